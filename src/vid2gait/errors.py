@@ -1,0 +1,65 @@
+"""Exceptions and warnings of vid2gait (STYLE.md §4).
+
+Every error raised on bad input subclasses both :class:`Vid2GaitError` and the builtin a caller would
+expect, so ``except ValueError`` keeps working.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "Vid2GaitError",
+    "VideoReadError",
+    "InputShapeError",
+    "NonFiniteError",
+    "SequenceTooShortError",
+    "FileFormatError",
+    "TrackingError",
+    "NotFittedError",
+    "ModelFormatError",
+    "ConvergenceWarning",
+    "TrackingWarning",
+]
+
+
+class Vid2GaitError(Exception):
+    """Base class of every vid2gait exception."""
+
+
+class VideoReadError(Vid2GaitError, OSError):
+    """A video file or frame folder could not be read."""
+
+
+class InputShapeError(Vid2GaitError, ValueError):
+    """An array or file has the wrong shape, size or columns."""
+
+
+class NonFiniteError(Vid2GaitError, ValueError):
+    """An input holds NaN or infinite values where finite ones are needed."""
+
+
+class SequenceTooShortError(Vid2GaitError, ValueError):
+    """A series or clip has fewer frames than the method needs."""
+
+
+class FileFormatError(Vid2GaitError, ValueError):
+    """A file (CSV, JSON, BVH, ASF/AMC, model) is malformed, truncated or lacks a needed field."""
+
+
+class TrackingError(Vid2GaitError, RuntimeError):
+    """The tracker cannot start (for example: no person found to initialise on)."""
+
+
+class NotFittedError(Vid2GaitError, AttributeError):
+    """A model was used before ``fit``."""
+
+
+class ModelFormatError(Vid2GaitError, ValueError):
+    """A model directory is of another kind or format version, or is incomplete."""
+
+
+class ConvergenceWarning(UserWarning):
+    """An iterative estimate stopped before converging; the result may be poor."""
+
+
+class TrackingWarning(UserWarning):
+    """Some frames of a clip could not be tracked (one summary warning per call)."""

@@ -1,0 +1,1 @@
+"""vid2gait.mocap"""

@@ -1,0 +1,189 @@
+"""Shared machinery of the gait models: the scikit-learn contract and JSON + NPZ persistence."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import ModelFormatError, NonFiniteError, NotFittedError, SequenceTooShortError
+from ..series import AngleSeries
+
+__all__ = ["GaitModel", "load", "register_model", "as_series_list", "check_series"]
+
+_REGISTRY: dict[str, type[GaitModel]] = {}
+
+
+def register_model(cls: type[GaitModel]) -> type[GaitModel]:
+    """Class decorator: make ``cls`` loadable by :func:`load` under ``cls.kind``."""
+    _REGISTRY[cls.kind] = cls
+    return cls
+
+
+def as_series_list(series: AngleSeries | Sequence[AngleSeries]) -> list[AngleSeries]:
+    """One series or several (same joints and fps) as a list."""
+    out = [series] if isinstance(series, AngleSeries) else list(series)
+    if not out:
+        raise ValueError("fit needs at least one AngleSeries; got none")
+    for s in out[1:]:
+        if s.joint_names != out[0].joint_names:
+            raise ValueError(
+                f"all series must have the same joints; got {list(out[0].joint_names)} and "
+                f"{list(s.joint_names)}"
+            )
+        if abs(s.fps - out[0].fps) > 1e-6:
+            raise ValueError(f"all series must have the same fps; got {out[0].fps:g} and {s.fps:g}")
+    return out
+
+
+def check_series(series: AngleSeries, *, min_frames: int, who: str) -> np.ndarray:
+    """Validate one series for fitting; return its values.
+
+    Raises ``NonFiniteError`` naming the first NaN, ``SequenceTooShortError`` with both numbers, and
+    ``ValueError`` for a constant joint (singular covariance).
+    """
+    v = series.values
+    if np.isnan(v).any():
+        t, j = np.argwhere(np.isnan(v))[0]
+        raise NonFiniteError(
+            f"angles contain {int(np.isnan(v).sum())} NaN values (first: frame {series.start_frame + t}, "
+            f"{series.joint_names[j]!r}); fill or trim them"
+        )
+    if series.n_frames < min_frames:
+        raise SequenceTooShortError(
+            f"{who} on {series.n_joints} joints needs at least {min_frames} frames; got {series.n_frames}"
+        )
+    std = v.std(axis=0)
+    const = [series.joint_names[j] for j in np.flatnonzero(std < 1e-9)]
+    if const:
+        raise ValueError(
+            f"{who}: joints {const} are constant (zero variance), so the covariance is singular; "
+            f"drop them with series.select(...)"
+        )
+    return v
+
+
+class GaitModel:
+    """Base class: ``fit(series) -> self``, ``simulate(n_frames, *, rng)``, ``score(series)``, save/load.
+
+    Subclasses set ``kind`` and ``format_version``, implement ``fit``, ``simulate`` and ``score``, and
+    describe their state by ``_get_state() -> (params: dict, arrays: dict)`` and
+    ``_set_state(params, arrays)``. Hyperparameters are the ``__init__`` keywords (``get_params``).
+    """
+
+    kind: ClassVar[str] = "base"
+    format_version: ClassVar[int] = 1
+    _fitted_attr: ClassVar[str] = "A_"
+
+    # -- scikit-learn style parameters
+    def get_params(self) -> dict[str, Any]:
+        """The hyperparameters given to ``__init__``."""
+        import inspect
+
+        sig = inspect.signature(type(self).__init__)
+        return {k: getattr(self, k) for k in sig.parameters if k != "self"}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({args})"
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, self._fitted_attr):
+            raise NotFittedError(
+                f"this {type(self).__name__} is not fitted yet; call fit(series) before using it"
+            )
+
+    # -- persistence
+    def _get_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        raise NotImplementedError
+
+    def _set_state(self, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def save(self, directory: str | os.PathLike[str]) -> Path:
+        """Write ``model.json`` (kind, format version, hyperparameters, metadata) and ``arrays.npz``.
+
+        The directory is written to a temporary sibling and renamed into place, so a failure never
+        leaves a half-written model over a finished one.
+        """
+        self._check_fitted()
+        d = Path(directory)
+        params, arrays = self._get_state()
+        doc = {
+            "kind": self.kind,
+            "format_version": self.format_version,
+            "hyperparameters": _jsonable(self.get_params()),
+            "state": _jsonable(params),
+        }
+        tmp = d.with_name(f".{d.name}.tmp{os.getpid()}")
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        (tmp / "model.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+        np.savez(tmp / "arrays.npz", **arrays)
+        if d.exists():
+            old = d.with_name(f".{d.name}.old{os.getpid()}")
+            os.replace(d, old)
+            os.replace(tmp, d)
+            shutil.rmtree(old)
+        else:
+            os.replace(tmp, d)
+        return d
+
+
+def load(directory: str | os.PathLike[str]) -> GaitModel:
+    """Load a model written by ``GaitModel.save``.
+
+    Raises
+    ------
+    ModelFormatError
+        If the directory lacks ``model.json``/``arrays.npz``, names an unknown kind, or was written by
+        another format version.
+    """
+    from . import _registry_imports  # noqa: F401  (registers every model kind)
+
+    d = Path(directory)
+    try:
+        doc = json.loads((d / "model.json").read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ModelFormatError(f"'{d}' is not a model directory: cannot read model.json ({exc})") from exc
+    except json.JSONDecodeError as exc:
+        raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from exc
+    kind = doc.get("kind")
+    cls = _REGISTRY.get(kind)  # type: ignore[arg-type]
+    if cls is None:
+        raise ModelFormatError(f"model in '{d}' has unknown kind {kind!r}; known kinds: {sorted(_REGISTRY)}")
+    if doc.get("format_version") != cls.format_version:
+        raise ModelFormatError(
+            f"model in '{d}' is {kind!r} format version {doc.get('format_version')!r}; this vid2gait "
+            f"reads version {cls.format_version}; refit the model"
+        )
+    try:
+        with np.load(d / "arrays.npz", allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except OSError as exc:
+        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({exc})") from exc
+    model = cls(**doc.get("hyperparameters", {}))
+    model._set_state(doc.get("state", {}), arrays)
+    return model
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _series_too_short(who: str, n_joints: int, need: int, got: int) -> SequenceTooShortError:
+    return SequenceTooShortError(f"{who} on {n_joints} joints needs at least {need} frames; got {got}")

@@ -1,0 +1,7 @@
+"""Articulated tracking by optical flow (Bregler & Malik 1998): video to joint angles."""
+
+from __future__ import annotations
+
+from ._result import TrackResult
+
+__all__ = ["TrackResult"]
