@@ -1,0 +1,260 @@
+"""Overlay videos: the tracked skeleton over the input, and original | Gaussian | non-Gaussian panels.
+
+The second is the seed paper's figures 1-2 (Saisan & Bissacco) as a video: the tracked gait, a gait
+synthesized by a Gaussian-driven model and one by a non-Gaussian (ICA) driven model, side by side, the
+synthesized stick figures posed by the tracked :class:`vid2gait.body.Skeleton` at the same scale.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..conventions import JOINT_NAMES
+from ..errors import InputShapeError, Vid2GaitError
+from ..series import AngleSeries
+from ._draw import as_bgr, blank_panel, draw_confidence_bar, draw_label, draw_skeleton
+
+__all__ = ["write_tracked_overlay", "write_synth_overlay", "synth_keypoints", "frames_of"]
+
+logger = logging.getLogger(__name__)
+
+Progress = Callable[[int, int], None]
+
+#: Figure colours (BGR) of the synthesized panels, by position after the original.
+_SYNTH_COLORS = ((220, 110, 70), (60, 60, 200), (80, 150, 40), (170, 80, 150))
+
+
+def frames_of(video: object) -> np.ndarray | list[np.ndarray]:
+    """The frames of ``video``: an array (n_frames, h, w[, 3]), a sequence, or an object with ``frames``."""
+    frames = getattr(video, "frames", video)
+    if isinstance(frames, np.ndarray):
+        if frames.ndim not in (3, 4):
+            raise InputShapeError(f"video frames must have shape (n_frames, h, w[, 3]); got {frames.shape}")
+        return frames
+    if isinstance(frames, Iterable):
+        return list(frames)
+    raise InputShapeError(f"expected video frames (an array or a sequence of frames); got {type(video)!r}")
+
+
+def _fps(video: object, fps: float | None, fallback: float) -> float:
+    if fps is not None:
+        return float(fps)
+    f = getattr(video, "fps", None)
+    return float(f) if f else float(fallback)
+
+
+def write_tracked_overlay(
+    video_frames: object,
+    track_result: object,
+    path: str | os.PathLike[str],
+    *,
+    fps: float | None = None,
+    progress: Progress | None = None,
+) -> Path:
+    """Write ``tracked.mp4``: the fitted skeleton over every frame, with a confidence bar or ``LOST``.
+
+    Parameters
+    ----------
+    video_frames : ndarray of shape (n_frames, height, width[, 3]), sequence, or video object
+        The input frames (BGR or grey); an object with ``frames`` (and ``fps``) is accepted.
+    track_result : TrackResult
+        Its ``keypoints`` (n_frames, 15, 2), ``confidence``, ``lost`` and ``angles.facing`` are drawn.
+    path : path-like
+        The ``.mp4`` to write (atomically).
+    fps : float, optional
+        Frame rate; default the video's, else the track's.
+    progress : callable(done, total), optional
+        Called after each frame.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    frames = frames_of(video_frames)
+    kp = np.asarray(track_result.keypoints, dtype=float)  # type: ignore[attr-defined]
+    n = min(len(frames), kp.shape[0])
+    if n == 0:
+        raise InputShapeError("write_tracked_overlay needs at least one frame and one tracked frame; got 0")
+    if len(frames) != kp.shape[0]:
+        logger.warning("video has %d frames but the track %d; drawing %d", len(frames), kp.shape[0], n)
+    conf = np.asarray(track_result.confidence, dtype=float)  # type: ignore[attr-defined]
+    lost = np.asarray(track_result.lost, dtype=bool)  # type: ignore[attr-defined]
+    near = track_result.angles.facing  # type: ignore[attr-defined]  # facing right -> right side near
+    rate = _fps(video_frames, fps, track_result.angles.fps)  # type: ignore[attr-defined]
+    first = as_bgr(frames[0])
+    from ..video import VideoWriter
+
+    with VideoWriter(path, rate, (first.shape[1], first.shape[0])) as out:
+        for i in range(n):
+            img = draw_skeleton(frames[i], kp[i], confidence=None if lost[i] else conf[i], near_side=near)
+            draw_confidence_bar(img, conf[i], lost=bool(lost[i]))
+            draw_label(img, f"frame {i}  {i / rate:5.2f} s", origin=(6, 6))
+            out.write(img)
+            if progress is not None:
+                progress(i + 1, n)
+    return Path(path)
+
+
+def _fill_root(root: np.ndarray) -> np.ndarray:
+    """Root poses with NaN rows filled by linear interpolation (held at the ends)."""
+    r = np.array(root, dtype=float)
+    t = np.arange(r.shape[0])
+    for c in range(r.shape[1]):
+        ok = np.isfinite(r[:, c])
+        if not ok.any():
+            raise InputShapeError(f"tracked root column {c} has no finite value; cannot place stick figures")
+        r[:, c] = np.interp(t, t[ok], r[ok, c])
+    return r
+
+
+def _skeleton_of(track_result: object) -> object:
+    info = getattr(track_result, "info", {}) or {}
+    if "skeleton" not in info:
+        raise Vid2GaitError(
+            "track_result.info has no 'skeleton'; the synthesized figures need the tracked Skeleton "
+            "(TrackResult.info['skeleton'] = Skeleton.to_dict())"
+        )
+    from ..body import Skeleton  # type: ignore[attr-defined]
+
+    return Skeleton.from_dict(info["skeleton"])
+
+
+def synth_keypoints(
+    series: AngleSeries,
+    track_result: object,
+    *,
+    root: str = "tracked",
+    n_frames: int | None = None,
+    skeleton: object | None = None,
+) -> np.ndarray:
+    """Image keypoints of a synthesized gait, posed by the tracked skeleton at the tracked scale.
+
+    Parameters
+    ----------
+    series : AngleSeries
+        Synthesized angles (radians) with the joints of :data:`~vid2gait.conventions.JOINT_NAMES`.
+    track_result : TrackResult
+        Gives the skeleton (``info['skeleton']``), the root path, the facing and ``info['yaw_deg']``.
+    root : {'tracked', 'steady'}
+        ``tracked``: the figure follows the tracked root path (gaps interpolated; past its end the last
+        pose is held); ``steady``: a fixed root at the median tracked pose (walking in place).
+    n_frames : int, optional
+        Frames to pose; default ``series.n_frames``.
+    skeleton : Skeleton, optional
+        Overrides the tracked one.
+
+    Returns
+    -------
+    ndarray of shape (n_frames, 15, 2)
+    """
+    if root not in ("tracked", "steady"):
+        raise ValueError(f"root must be 'tracked' or 'steady'; got {root!r}")
+    n = series.n_frames if n_frames is None else min(int(n_frames), series.n_frames)
+    angles = series.select(JOINT_NAMES).values[:n]
+    troot = track_result.angles.root  # type: ignore[attr-defined]
+    if troot is None:
+        raise InputShapeError("track_result.angles has no root pose; cannot place stick figures")
+    filled = _fill_root(troot)
+    if root == "steady":
+        r = np.repeat(np.median(filled, axis=0)[None], n, axis=0)
+    else:
+        idx = np.minimum(np.arange(n), filled.shape[0] - 1)
+        r = filled[idx]
+    skel = skeleton if skeleton is not None else _skeleton_of(track_result)
+    info = getattr(track_result, "info", {}) or {}
+    yaw = float(np.radians(info.get("yaw_deg", 0.0) or 0.0))
+    facing = track_result.angles.facing or "right"  # type: ignore[attr-defined]
+    kp = skel.pose_keypoints(angles, r, facing=facing, yaw=yaw)  # type: ignore[attr-defined]
+    return np.asarray(kp, dtype=float)
+
+
+def synth_panels(
+    frames: np.ndarray | list[np.ndarray],
+    track_result: object,
+    synth_kp: Mapping[str, np.ndarray],
+    i: int,
+    *,
+    labels: bool = True,
+) -> list[np.ndarray]:
+    """The panels of frame ``i``: original with the tracked skeleton, then one stick figure per entry."""
+    near = track_result.angles.facing  # type: ignore[attr-defined]
+    kp = np.asarray(track_result.keypoints, dtype=float)  # type: ignore[attr-defined]
+    lost = np.asarray(track_result.lost, dtype=bool)  # type: ignore[attr-defined]
+    orig = draw_skeleton(frames[i], kp[i], near_side=near)
+    h, w = orig.shape[:2]
+    panels = [draw_label(orig, "original (tracked)" + (" LOST" if lost[i] else "")) if labels else orig]
+    for k, (name, skp) in enumerate(synth_kp.items()):
+        c = _SYNTH_COLORS[k % len(_SYNTH_COLORS)]
+        p = blank_panel(w, h)
+        ground = np.nanmax(kp[:, [8, 14], 1]) if np.isfinite(kp[:, [8, 14], 1]).any() else None
+        if ground is not None and np.isfinite(ground):
+            g = int(min(h - 2, round(ground + 3)))
+            cv2.line(p, (0, g), (w - 1, g), (178, 186, 190), 1, cv2.LINE_AA)
+        p = draw_skeleton(p, skp[i], color=c, near_side=near)
+        panels.append(draw_label(p, f"{name} synthesis") if labels else p)
+    return panels
+
+
+def write_synth_overlay(
+    original_frames: object,
+    track_result: object,
+    synth: Mapping[str, AngleSeries],
+    path: str | os.PathLike[str],
+    *,
+    root: str = "tracked",
+    fps: float | None = None,
+    skeleton: object | None = None,
+    progress: Progress | None = None,
+) -> Path:
+    """Write ``synth_overlay.mp4``: original | each synthesized gait, side by side (paper figs 1-2).
+
+    Parameters
+    ----------
+    original_frames : ndarray of shape (n_frames, height, width[, 3]), sequence, or video object
+        The input video.
+    track_result : TrackResult
+        The track of that video (skeleton, keypoints, root path, facing).
+    synth : mapping of str to AngleSeries
+        Label to synthesized angles, in panel order, e.g. ``{"Gaussian": s1, "non-Gaussian": s2}``.
+    path : path-like
+        The ``.mp4`` to write (atomically).
+    root : {'tracked', 'steady'}
+        Root of the stick figures, see :func:`synth_keypoints`.
+    fps : float, optional
+        Frame rate; default the video's, else the track's.
+    skeleton : Skeleton, optional
+        Overrides ``Skeleton.from_dict(track_result.info['skeleton'])``.
+    progress : callable(done, total), optional
+        Called after each frame.
+
+    Returns
+    -------
+    Path
+        ``path``. The video has as many frames as the shortest of the video, the track and the series.
+    """
+    if not synth:
+        raise ValueError("write_synth_overlay needs at least one synthesized series; got none")
+    frames = frames_of(original_frames)
+    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])  # type: ignore[attr-defined]
+    if n == 0:
+        raise InputShapeError("write_synth_overlay needs at least one frame; got 0")
+    skp = {k: synth_keypoints(s, track_result, root=root, n_frames=n, skeleton=skeleton)
+           for k, s in synth.items()}
+    rate = _fps(original_frames, fps, track_result.angles.fps)  # type: ignore[attr-defined]
+    first = as_bgr(frames[0])
+    h, w = first.shape[:2]
+    from ..video import VideoWriter
+
+    with VideoWriter(path, rate, (w * (1 + len(synth)), h)) as out:
+        for i in range(n):
+            out.write(np.concatenate(synth_panels(frames, track_result, skp, i), axis=1))
+            if progress is not None:
+                progress(i + 1, n)
+    return Path(path)

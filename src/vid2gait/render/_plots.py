@@ -1,0 +1,334 @@
+"""Matplotlib figures of gaits: angles over time, original vs synthesized, histograms, spectra.
+
+matplotlib is imported inside the functions (Agg backend), so ``import vid2gait.render`` stays light.
+Every function writes one PNG atomically and returns its path. Angles are plotted in degrees.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..conventions import JOINT_NAMES
+from ..series import AngleSeries
+
+__all__ = ["plot_angles", "plot_histograms", "plot_spectra", "plot_cyclograms"]
+
+logger = logging.getLogger(__name__)
+
+_COLORS = ("#222222", "#3b6fd6", "#cc3d3d", "#2e9650", "#9450aa", "#d68a1e", "#1aa3a3", "#777777")
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: object, path: str | os.PathLike[str], dpi: int) -> Path:
+    plt = _pyplot()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
+    try:
+        fig.savefig(tmp, dpi=dpi)  # type: ignore[attr-defined]
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def _joint_order(series: Sequence[AngleSeries]) -> list[str]:
+    names: list[str] = [j for j in JOINT_NAMES if any(j in s.joint_names for s in series)]
+    for s in series:
+        names += [j for j in s.joint_names if j not in names]
+    return names
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = 2 if n > 1 else 1
+    return math.ceil(n / cols), cols
+
+
+def _panel_order(names: list[str]) -> list[str | None]:
+    """Left joints in the left column, right joints in the right column, where both sides exist."""
+    lefts = [n for n in names if n.startswith("left_")]
+    rights = [n for n in names if n.startswith("right_")]
+    others = [n for n in names if n not in lefts and n not in rights]
+    if lefts and {r[6:] for r in rights} == {l[5:] for l in lefts}:
+        order: list[str | None] = []
+        for l in lefts:
+            order += [l, "right_" + l[5:]]
+        for o in others:
+            order += [o]
+        return order
+    return list(names)
+
+
+def plot_angles(
+    series: AngleSeries | Sequence[AngleSeries],
+    path: str | os.PathLike[str],
+    *,
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+    max_seconds: float | None = None,
+    dpi: int = 90,
+) -> Path:
+    """Joint angles over time (degrees), one panel per joint, several series overlaid.
+
+    A series with ``confidence`` gets its lost frames (confidence 0) shaded grey and its low-confidence
+    frames (< 0.5) shaded orange.
+
+    Parameters
+    ----------
+    series : AngleSeries or sequence of AngleSeries
+        The first is drawn in black, the next in colours; joints are matched by name.
+    path : path-like
+        PNG to write.
+    labels : sequence of str, optional
+        Legend labels, one per series.
+    title : str, optional
+        Figure title.
+    max_seconds : float, optional
+        Plot only the first ``max_seconds`` of each series.
+    dpi : int
+        Resolution of the PNG.
+
+    Returns
+    -------
+    Path
+    """
+    plt = _pyplot()
+    ss = [series] if isinstance(series, AngleSeries) else list(series)
+    if not ss:
+        raise ValueError("plot_angles needs at least one series; got none")
+    if labels is not None and len(labels) != len(ss):
+        raise ValueError(f"plot_angles got {len(ss)} series but {len(labels)} labels")
+    names = _panel_order(_joint_order(ss))
+    rows, cols = _grid(len(names))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 1.9 * rows + 0.6), sharex=True, squeeze=False)
+    for ax, name in zip(axes.ravel(), names):
+        for k, s in enumerate(ss):
+            if name not in s.joint_names:
+                continue
+            t, y = s.times, s.degrees[:, s.joint_names.index(name)]
+            if max_seconds is not None:
+                keep = t - t[0] <= max_seconds
+                t, y = t[keep], y[keep]
+            lab = labels[k] if labels is not None else None
+            ax.plot(t, y, color=_COLORS[k % len(_COLORS)], lw=1.3 if k == 0 else 1.1, label=lab)
+            if s.confidence is not None and len(t):
+                c = s.confidence[: len(t)]
+                tr = ax.get_xaxis_transform()
+                ax.fill_between(t, 0, 1, where=c <= 0, color="0.6", alpha=0.35, transform=tr, lw=0)
+                ax.fill_between(t, 0, 1, where=(c > 0) & (c < 0.5), color="orange", alpha=0.2,
+                                transform=tr, lw=0)
+        ax.set_title(name.replace("_", " "), fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("deg", fontsize=8)
+    if labels is not None:
+        handles, labs = axes.ravel()[0].get_legend_handles_labels()
+        fig.legend(handles, labs, loc="upper right", ncol=len(ss), fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.95 if (title or labels) else 1))
+    return _save(fig, path, dpi)
+
+
+def _gauss_pdf(x: np.ndarray, mu: float, sd: float) -> np.ndarray:
+    return np.exp(-0.5 * ((x - mu) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
+
+
+def plot_histograms(
+    samples: Mapping[str, np.ndarray],
+    path: str | os.PathLike[str],
+    *,
+    densities: Mapping[str, Callable[[np.ndarray], np.ndarray]] | None = None,
+    title: str | None = None,
+    bins: int = 30,
+    dpi: int = 90,
+) -> Path:
+    """Histograms of residuals or sources, each with its fitted density and the moment-matched Gaussian.
+
+    Parameters
+    ----------
+    samples : mapping of str to ndarray of shape (n_samples,)
+        Name to samples (NaN dropped).
+    path : path-like
+        PNG to write.
+    densities : mapping of str to callable, optional
+        Name to a fitted density ``pdf(x) -> ndarray`` drawn over that histogram.
+    title : str, optional
+        Figure title.
+    bins : int
+        Histogram bins.
+    dpi : int
+        Resolution of the PNG.
+
+    Returns
+    -------
+    Path
+    """
+    from scipy.stats import kurtosis
+
+    plt = _pyplot()
+    if not samples:
+        raise ValueError("plot_histograms needs at least one sample array; got none")
+    n = len(samples)
+    cols = min(4, n)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows + 0.5), squeeze=False)
+    for ax, (name, x) in zip(axes.ravel(), samples.items()):
+        x = np.asarray(x, dtype=float).ravel()
+        x = x[np.isfinite(x)]
+        ax.set_title(name, fontsize=8, loc="left")
+        ax.tick_params(labelsize=7)
+        if x.size < 2:
+            ax.text(0.5, 0.5, "too few samples", ha="center", transform=ax.transAxes, fontsize=8)
+            continue
+        ax.hist(x, bins=bins, density=True, color="0.75", edgecolor="0.55", lw=0.4)
+        grid = np.linspace(x.min() - 0.1 * np.ptp(x), x.max() + 0.1 * np.ptp(x), 300)
+        sd = float(x.std()) or 1.0
+        ax.plot(grid, _gauss_pdf(grid, float(x.mean()), sd), color="#3b6fd6", lw=1.1, ls="--",
+                label="Gaussian")
+        if densities is not None and name in densities:
+            ax.plot(grid, np.asarray(densities[name](grid), dtype=float), color="#cc3d3d", lw=1.3,
+                    label="fitted")
+        k = float(kurtosis(x)) if np.ptp(x) > 0 else 0.0
+        ax.text(0.98, 0.95, f"excess kurt {k:+.2f}", ha="right", va="top", transform=ax.transAxes, fontsize=7)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    handles, labs = axes.ravel()[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labs, loc="upper right", ncol=2, fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    return _save(fig, path, dpi)
+
+
+def plot_spectra(
+    series: Mapping[str, AngleSeries],
+    path: str | os.PathLike[str],
+    *,
+    stride_hz: float | None = None,
+    title: str | None = None,
+    dpi: int = 90,
+) -> Path:
+    """Power spectra (Welch, degrees² per Hz, log scale) per joint, several series overlaid.
+
+    Parameters
+    ----------
+    series : mapping of str to AngleSeries
+        Label to series; NaN frames are dropped from each column (the longest finite run is used).
+    path : path-like
+        PNG to write.
+    stride_hz : float, optional
+        Marked with a dotted line (and its harmonics).
+    title : str, optional
+        Figure title.
+    dpi : int
+        Resolution of the PNG.
+
+    Returns
+    -------
+    Path
+    """
+    from scipy.signal import welch
+
+    plt = _pyplot()
+    if not series:
+        raise ValueError("plot_spectra needs at least one series; got none")
+    ss = list(series.values())
+    names = _panel_order(_joint_order(ss))
+    rows, cols = _grid(len(names))
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 1.9 * rows + 0.6), sharex=True, squeeze=False)
+    for ax, name in zip(axes.ravel(), names):
+        for k, (lab, s) in enumerate(series.items()):
+            if name not in s.joint_names:
+                continue
+            y = _longest_finite(s.degrees[:, s.joint_names.index(name)])
+            if y.size < 8:
+                continue
+            f, p = welch(y - y.mean(), fs=s.fps, nperseg=min(256, y.size))
+            ax.semilogy(f[1:], np.maximum(p[1:], 1e-8), color=_COLORS[k % len(_COLORS)], lw=1.1, label=lab)
+        if stride_hz:
+            for h in (1, 2, 3):
+                ax.axvline(h * stride_hz, color="0.5", ls=":", lw=0.8)
+        ax.set_title(name.replace("_", " "), fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("frequency (Hz)", fontsize=8)
+    handles, labs = axes.ravel()[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return _save(fig, path, dpi)
+
+
+def plot_cyclograms(
+    series: Mapping[str, AngleSeries],
+    path: str | os.PathLike[str],
+    *,
+    title: str | None = None,
+    dpi: int = 90,
+) -> Path:
+    """Hip-knee cyclograms (knee against hip angle, degrees), left and right side, series overlaid."""
+    plt = _pyplot()
+    if not series:
+        raise ValueError("plot_cyclograms needs at least one series; got none")
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.6), squeeze=False)
+    for ax, side in zip(axes[0], ("left", "right")):
+        for k, (lab, s) in enumerate(series.items()):
+            hip, knee = f"{side}_hip", f"{side}_knee"
+            if hip not in s.joint_names or knee not in s.joint_names:
+                continue
+            ax.plot(np.degrees(s.column(hip)), np.degrees(s.column(knee)), color=_COLORS[k % len(_COLORS)],
+                    lw=0.9, alpha=0.85, label=lab)
+        ax.set_title(f"{side} hip vs knee", fontsize=9, loc="left")
+        ax.set_xlabel("hip (deg)", fontsize=8)
+        ax.set_ylabel("knee (deg)", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    handles, labs = axes[0, 0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    return _save(fig, path, dpi)
+
+
+def _longest_finite(y: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(y)
+    if ok.all():
+        return y
+    best, start, run = (0, 0), None, 0
+    for i, v in enumerate(np.append(ok, False)):
+        if v and start is None:
+            start = i
+        elif not v and start is not None:
+            if i - start > run:
+                run, best = i - start, (start, i)
+            start = None
+    return y[best[0]:best[1]]

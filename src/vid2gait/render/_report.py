@@ -1,0 +1,265 @@
+"""Static HTML pages: ``report.html`` per video and ``index.html`` per batch.
+
+Pages are self-contained (inline CSS, no scripts, no external resources) and link only to files that
+exist, by relative paths, so an output folder can be moved or zipped and still browse.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import logging
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from urllib.parse import quote
+
+from ..series import atomic_write_text
+
+__all__ = ["write_report", "write_index"]
+
+logger = logging.getLogger(__name__)
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:24px auto;
+max-width:1180px;color:#222;background:#fafafa;padding:0 16px}
+h1{font-size:1.5em;margin-bottom:4px}h2{font-size:1.15em;margin-top:28px;border-bottom:1px solid #ddd}
+table{border-collapse:collapse;margin:8px 0;font-size:.92em}
+td,th{border:1px solid #ddd;padding:4px 9px;text-align:left}th{background:#f0f0f0}
+td.num{text-align:right;font-variant-numeric:tabular-nums}
+figure{margin:12px 0}figure img{max-width:100%;border:1px solid #ddd;background:#fff}
+figcaption{font-size:.88em;color:#555}.ok{color:#17803d}.failed{color:#b3261e}.skipped{color:#8a6d00}
+.muted{color:#777;font-size:.88em}img.thumb{max-width:260px;border:1px solid #ddd}
+ul.files{columns:2;font-size:.92em}
+"""
+
+
+def _e(x: object) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def _href(rel: str) -> str:
+    return quote(Path(rel).as_posix(), safe="/._-~")
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "–"
+        a = abs(v)
+        return f"{v:.3g}" if (a and (a < 1e-2 or a >= 1e4)) else f"{v:.3f}".rstrip("0").rstrip(".") or "0"
+    if v is None:
+        return "–"
+    return str(v)
+
+
+def _cell(v: object) -> str:
+    cls = ' class="num"' if isinstance(v, int | float) and not isinstance(v, bool) else ""
+    return f"<td{cls}>{_e(_fmt(v))}</td>"
+
+
+def _kv_table(d: Mapping[str, object]) -> str:
+    rows = "".join(f"<tr><th>{_e(k)}</th>{_cell(v)}</tr>" for k, v in d.items())
+    return f"<table>{rows}</table>"
+
+
+def _nested_table(d: Mapping[str, object], *, corner: str = "") -> str:
+    """Rows are the outer keys; columns the union of the inner keys (scalar values form one column)."""
+    cols: list[str] = []
+    for v in d.values():
+        for k in (v.keys() if isinstance(v, Mapping) else ["value"]):
+            if k not in cols:
+                cols.append(str(k))
+    head = "<tr>" + f"<th>{_e(corner)}</th>" + "".join(f"<th>{_e(c)}</th>" for c in cols) + "</tr>"
+    body = ""
+    for name, v in d.items():
+        vals = v if isinstance(v, Mapping) else {"value": v}
+        body += f"<tr><th>{_e(name)}</th>" + "".join(_cell(vals.get(c)) for c in cols) + "</tr>"
+    return f"<table>{head}{body}</table>"
+
+
+def _existing(out: Path, rels: Sequence[str]) -> list[str]:
+    return [r for r in rels if (out / r).is_file()]
+
+
+def _glob(out: Path, pattern: str) -> list[str]:
+    return sorted(p.relative_to(out).as_posix() for p in out.glob(pattern) if p.is_file())
+
+
+def write_report(
+    out_dir: str | os.PathLike[str],
+    *,
+    title: str,
+    track_summary: Mapping[str, object] | None = None,
+    scores: Mapping[str, Mapping[str, object]] | None = None,
+    fidelity: Mapping[str, object] | None = None,
+    stride_hz: float | None = None,
+    images: Sequence[tuple[str, str]] | None = None,
+    videos: Sequence[tuple[str, str]] | None = None,
+    files: Sequence[str] | None = None,
+    notes: Sequence[str] = (),
+    index_link: str | None = None,
+) -> Path:
+    """Write ``out_dir/report.html`` for one video.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        The video's output folder; every link is relative to it.
+    title : str
+        Page heading (usually the video's name).
+    track_summary : mapping, optional
+        Key to value (frames, fps, lost frames, mean confidence, seconds ...), shown as a table.
+    scores : mapping of str to mapping, optional
+        Model kind to ``{metric: value}``, shown as one table.
+    fidelity : mapping, optional
+        Model kind to AUC (or to ``{metric: value}``): how well a classifier tells synthesized from
+        tracked gait (0.5 = indistinguishable).
+    stride_hz : float, optional
+        Stride frequency of the tracked gait.
+    images : sequence of (caption, relative path), optional
+        Figures to show; default every ``*.png`` under ``plots/`` (and ``synth_strip.png`` first).
+    videos : sequence of (caption, relative path), optional
+        Videos to link; default ``tracked.mp4`` and ``synth_overlay.mp4`` where present.
+    files : sequence of str, optional
+        Other files to link; default angles.csv, track.json, the synthesized CSV/BVH and the models.
+    notes : sequence of str
+        Free-text lines shown under the heading (warnings, e.g. a skipped model).
+    index_link : str, optional
+        Relative link to the batch's ``index.html`` (``"../index.html"`` in a batch).
+
+    Returns
+    -------
+    Path
+        The written ``report.html``. Entries whose file does not exist are left out.
+    """
+    out = Path(out_dir)
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    if images is None:
+        imgs = [("Tracked (top) vs Gaussian- and non-Gaussian-driven synthesis (film strip)", r)
+                for r in _existing(out, ["synth_strip.png"])]
+        imgs += [("Tracked skeleton over the video", r) for r in _existing(out, ["plots/tracked_strip.png"])]
+        imgs += [(Path(r).stem.replace("_", " "), r) for r in _glob(out, "plots/*.png")
+                 if r != "plots/tracked_strip.png"]
+    else:
+        imgs = [(c, r) for c, r in images if (out / r).is_file()]
+    if videos is None:
+        vids = [(c, r) for c, r in (("Tracked skeleton over the video", "tracked.mp4"),
+                                    ("Original | Gaussian | non-Gaussian synthesis", "synth_overlay.mp4"))
+                if (out / r).is_file()]
+    else:
+        vids = [(c, r) for c, r in videos if (out / r).is_file()]
+    if files is None:
+        fl = _existing(out, ["angles.csv", "track.json", "scores.json"])
+        fl += _glob(out, "synth/*.csv") + _glob(out, "synth/*.bvh") + _glob(out, "models/*/model.json")
+    else:
+        fl = _existing(out, list(files))
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{_e(title)} - vid2gait report</title><style>{_CSS}</style></head><body>",
+        f"<h1>{_e(title)}</h1>",
+        f'<p class="muted">vid2gait report, written {_e(stamp)}'
+        + (f' &middot; <a href="{_href(index_link)}">batch index</a>' if index_link else "")
+        + "</p>",
+    ]
+    for n in notes:
+        parts.append(f'<p class="skipped">{_e(n)}</p>')
+    parts.append("<h2>Track</h2>")
+    summary = dict(track_summary or {})
+    if stride_hz is not None:
+        summary["stride frequency (Hz)"] = float(stride_hz)
+        if stride_hz and math.isfinite(stride_hz):
+            summary["stride period (s)"] = 1.0 / float(stride_hz)
+    parts.append(_kv_table(summary) if summary else '<p class="muted">no track summary</p>')
+    if vids:
+        parts.append("<h2>Videos</h2><ul>")
+        parts += [f'<li><a href="{_href(r)}">{_e(c)}</a> <span class="muted">({_e(r)}, MPEG-4)</span></li>'
+                  for c, r in vids]
+        parts.append("</ul>")
+    if scores:
+        parts.append("<h2>Model scores</h2>")
+        parts.append(_nested_table(scores, corner="model"))
+    if fidelity:
+        parts.append("<h2>Fidelity of synthesized gaits</h2>")
+        parts.append('<p class="muted">AUC of a classifier telling synthesized from tracked gait windows: '
+                     "0.5 means indistinguishable, 1.0 means always told apart.</p>")
+        parts.append(_nested_table(fidelity, corner="model"))
+    if imgs:
+        parts.append("<h2>Figures</h2>")
+        for c, r in imgs:
+            parts.append(f'<figure><img src="{_href(r)}" alt="{_e(c)}">'
+                         f"<figcaption>{_e(c)}</figcaption></figure>")
+    if fl:
+        parts.append('<h2>Files</h2><ul class="files">')
+        parts += [f'<li><a href="{_href(r)}">{_e(r)}</a></li>' for r in fl]
+        parts.append("</ul>")
+    parts.append("</body></html>\n")
+    path = out / "report.html"
+    atomic_write_text(path, "\n".join(parts))
+    return path
+
+
+def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object]) -> Path:
+    """Write ``out_root/index.html``: one row per video with its status, figures and report link.
+
+    Parameters
+    ----------
+    out_root : path-like
+        The batch output folder.
+    summary : mapping
+        The content of ``summary.json``: ``videos`` is a list of mappings with at least ``name`` and
+        ``status`` (``ok`` / ``failed`` / ``skipped``), optionally ``reason``, ``output`` (folder relative
+        to ``out_root``), ``n_frames``, ``fps``, ``stride_hz``, ``lost_fraction``, ``seconds``; and
+        ``versions`` and ``arguments`` mappings.
+
+    Returns
+    -------
+    Path
+        The written ``index.html``.
+    """
+    root = Path(out_root)
+    videos = list(summary.get("videos", []))  # type: ignore[call-overload]
+    n_ok = sum(1 for v in videos if v.get("status") == "ok")
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>vid2gait batch - {n_ok}/{len(videos)} done</title><style>{_CSS}</style></head><body>",
+        "<h1>vid2gait batch</h1>",
+        f'<p>{n_ok} of {len(videos)} videos processed. <a href="summary.json">summary.json</a></p>',
+        "<table><tr><th>video</th><th>status</th><th>frames</th><th>stride (Hz)</th><th>lost</th>"
+        "<th>seconds</th><th>preview</th><th>reason</th></tr>",
+    ]
+    for v in videos:
+        name = str(v.get("name", "?"))
+        status = str(v.get("status", "?"))
+        rel = v.get("output")
+        report = f"{rel}/report.html" if rel else None
+        link = (f'<a href="{_href(report)}">{_e(name)}</a>' if report and (root / report).is_file()
+                else _e(name))
+        thumb_rel = f"{rel}/plots/angles.png" if rel else None
+        thumb = (f'<img class="thumb" src="{_href(thumb_rel)}" alt="angles of {_e(name)}">'
+                 if thumb_rel and (root / thumb_rel).is_file() else "")
+        lost = v.get("lost_fraction")
+        parts.append(
+            f"<tr><td>{link}</td><td class=\"{_e(status)}\">{_e(status)}</td>{_cell(v.get('n_frames'))}"
+            f"{_cell(v.get('stride_hz'))}"
+            f"<td class=\"num\">{_e('–' if lost is None else f'{100 * float(lost):.0f} %')}</td>"
+            f"{_cell(v.get('seconds'))}<td>{thumb}</td><td>{_e(v.get('reason') or '')}</td></tr>"
+        )
+    parts.append("</table>")
+    versions = summary.get("versions")
+    if isinstance(versions, Mapping) and versions:
+        parts.append("<h2>Versions</h2>" + _kv_table({str(k): str(x) for k, x in versions.items()}))
+    args = summary.get("arguments")
+    if isinstance(args, Mapping) and args:
+        parts.append("<h2>Arguments</h2>" + _kv_table({str(k): str(x) for k, x in args.items()}))
+    parts.append("</body></html>\n")
+    path = root / "index.html"
+    atomic_write_text(path, "\n".join(parts))
+    return path
