@@ -1,0 +1,306 @@
+"""Automatic initialisation of the tracker: find the moving person and fit the skeleton to its silhouette.
+
+Steps (each in a private helper module):
+
+1. a background model, the per-pixel temporal median of frames spread over the clip
+   (:mod:`._silhouette`);
+2. per-frame foreground masks, ``max_c |frame − background| >`` a noise-adaptive threshold, cleaned by
+   morphology; the person is the largest connected component (or the one nearest ``near``), followed
+   through the clip by its centroid;
+3. facing from the direction of travel (the centroid's motion); for a person walking in place, from the
+   feet, which point forward;
+4. a 2-D capsule model of the default skeleton (:mod:`._capsules`) fitted to the silhouette of one early
+   frame: scale from the silhouette height, trunk from its principal axis, legs then arms by a grid
+   search over pairs of poses maximising IoU, then a least-squares refinement (:mod:`._posefit`);
+5. near/far assignment of the legs and arms by a depth-ordered render against the image
+   (:mod:`._sides`); the near side is the person's right when facing right (``docs/conventions.md``).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..conventions import KEYPOINT_NAMES
+from ..errors import InputShapeError, SequenceTooShortError, TrackingError
+from ..keypoints import Keypoints
+from . import _capsules as cap
+from . import _posefit, _sides
+from . import _silhouette as sil_mod
+
+__all__ = ["auto_init", "AutoInit", "fit_auto_init"]
+
+logger = logging.getLogger(__name__)
+
+_N_BACKGROUND = 25  # frames in the temporal median
+_N_CANDIDATES = 10  # early frames considered for the fit
+
+
+@dataclass(frozen=True)
+class AutoInit:
+    """Everything :func:`fit_auto_init` found (``auto_init`` returns only :attr:`keypoints`).
+
+    Attributes
+    ----------
+    keypoints : Keypoints
+        The 15 keypoints in input pixels, the facing and the chosen frame.
+    angles : dict of str to float
+        The fitted model's flexion angles (radians, ``JOINT_NAMES`` keys, ``docs/conventions.md``).
+    trunk : float
+        Trunk lean from the image vertical, radians, positive toward the facing direction.
+    scale : float
+        Input pixels per unit length (thigh length).
+    iou : float
+        Overlap of the fitted model with the silhouette, in [0, 1].
+    side_margin : float
+        Relative evidence for the left/right assignment (near 0: ambiguous, as with limbs of one shade).
+    in_place : bool
+        Whether the person was found walking in place.
+    """
+
+    keypoints: Keypoints
+    angles: dict
+    trunk: float
+    scale: float
+    iou: float
+    side_margin: float
+    in_place: bool
+
+
+def auto_init(
+    frames: np.ndarray,
+    *,
+    frame: int | None = None,
+    near: tuple[float, float] | None = None,
+    rng: int | np.random.Generator | None = None,
+) -> Keypoints:
+    """Find the walking person in a clip and return the keypoints of a skeleton fitted to it.
+
+    Parameters
+    ----------
+    frames : ndarray of shape (n_frames, height, width, 3) or (n_frames, height, width)
+        The clip, uint8 (BGR or grey). At least 2 frames; the person must move.
+    frame : int, optional
+        The frame to fit. By default the clearest silhouette among the first 10 frames (legs far apart,
+        one component of the usual size, clear of the border).
+    near : (x, y), optional
+        With several people, pick the one nearest this pixel (default: the largest moving one).
+    rng : int or numpy.random.Generator, optional
+        Accepted for API uniformity; the method is deterministic and draws no random numbers.
+
+    Returns
+    -------
+    Keypoints
+        The 15 points of ``KEYPOINT_NAMES`` in input pixels (hidden far-side joints where the fitted model
+        puts them), ``facing`` and ``frame``.
+
+    Raises
+    ------
+    InputShapeError
+        If ``frames`` is not a stack of grey or colour images, or ``frame`` / ``near`` are out of range.
+    SequenceTooShortError
+        If the clip has fewer than 2 frames.
+    TrackingError
+        If no moving person is found.
+
+    Notes
+    -----
+    The model is a side view: the person should walk roughly parallel to the image plane. Where near and
+    far limbs have the same shade and texture, left and right cannot be told apart from one frame; the
+    assignment then follows arm-leg counter-swing and may be mirrored (see :class:`AutoInit`).
+    """
+    return fit_auto_init(frames, frame=frame, near=near, rng=rng).keypoints
+
+
+def _validate(frames: np.ndarray, frame: int | None, near: tuple[float, float] | None) -> np.ndarray:
+    arr = np.asarray(frames)
+    if arr.ndim not in (3, 4) or (arr.ndim == 4 and arr.shape[-1] not in (1, 3, 4)):
+        raise InputShapeError(
+            f"frames must have shape (n_frames, height, width[, 3]); got {arr.shape}"
+        )
+    if arr.shape[0] < 2:
+        raise SequenceTooShortError(
+            f"automatic initialisation needs a clip of at least 2 frames to find the moving person; "
+            f"got {arr.shape[0]}"
+        )
+    if arr.ndim == 4 and arr.shape[-1] == 4:
+        arr = arr[..., :3]
+    if frame is not None and not 0 <= frame < arr.shape[0]:
+        raise InputShapeError(f"frame must be in [0, {arr.shape[0]}); got {frame}")
+    if near is not None:
+        h, w = arr.shape[1:3]
+        if len(near) != 2 or not (0 <= near[0] < w and 0 <= near[1] < h):
+            raise InputShapeError(f"near must be an (x, y) pixel inside the {w}x{h} frame; got {near}")
+    return arr
+
+
+def fit_auto_init(
+    frames: np.ndarray,
+    *,
+    frame: int | None = None,
+    near: tuple[float, float] | None = None,
+    rng: int | np.random.Generator | None = None,
+) -> AutoInit:
+    """:func:`auto_init` with the fitted model's angles, scale and diagnostics (see :class:`AutoInit`)."""
+    arr = _validate(frames, frame, near)
+    n, h, w = arr.shape[:3]
+    size = f"{n}-frame {w}x{h} clip"
+    idx = np.unique(np.linspace(0, n - 1, min(n, _N_BACKGROUND)).round().astype(int))
+    work, factor = sil_mod.working_frames(arr, idx)
+    bg = sil_mod.background(work)
+    diffs = np.stack([sil_mod.difference(f, bg) for f in work])
+    thr = sil_mod.threshold(diffs[:, ::4, ::4])
+    hw, ww = bg.shape[:2]
+    min_area = max(20, int(2e-4 * hw * ww))
+    near_w = None if near is None else (np.asarray(near, float) + 0.5) / factor - 0.5
+
+    track = _follow(diffs > thr, idx, min_area, near_w)
+    if not track:
+        raise TrackingError(
+            f"no moving person found in the {size}: no foreground region of {min_area} pixels or more "
+            f"differs from the background by more than {thr:.1f} grey levels in any of {len(idx)} sampled "
+            f"frames; check that the person moves and the camera is still"
+        )
+    facing, in_place = _facing(track, work, bg, thr)
+
+    candidates = [frame] if frame is not None else list(range(min(n, _N_CANDIDATES)))
+    cand_work, _ = sil_mod.working_frames(arr, np.array(candidates))
+    ref = np.median([b.area for _, b in track])
+    previous = track[0][1].centroid if near_w is None else near_w
+    best = None
+    for f_idx, img in zip(candidates, cand_work):
+        found = sil_mod.blobs(sil_mod.clean(sil_mod.difference(img, bg) > thr), min_area=min_area)
+        blob = sil_mod.pick(found, near=near_w, previous=previous)
+        if blob is None:
+            continue
+        score = _clarity(blob, ref, (hw, ww))
+        if best is None or score > best[0]:
+            best = (score, f_idx, img, blob)
+    if best is None:
+        raise TrackingError(
+            f"no person found in the {size} at frame(s) {candidates[0]}..{candidates[-1]}: the moving "
+            f"region seen elsewhere is absent there; pass another frame"
+        )
+    _, f_idx, img, blob = best
+    p = _posefit.fit_silhouette(blob.mask, facing)
+    sides = _sides.assign(p, facing, img, blob.mask)
+    kp = _keypoints(p, facing, sides, factor)
+    ends, radii = cap.segments(p, facing)
+    iou = _iou(ends, radii, blob.mask)
+    logger.info("auto-init: frame %d, facing %+d, scale %.1f px, IoU %.3f, side margin %.3f",
+                f_idx, facing, np.exp(p[3]) * factor, iou, sides.margin)
+    return AutoInit(
+        keypoints=Keypoints(points=kp, frame=f_idx, facing="right" if facing > 0 else "left"),
+        angles=_angles(p, facing, sides),
+        trunk=float(p[2]),
+        scale=float(np.exp(p[3]) * factor),
+        iou=iou,
+        side_margin=sides.margin,
+        in_place=in_place,
+    )
+
+
+def _follow(masks: np.ndarray, idx: np.ndarray, min_area: int, near: np.ndarray | None
+            ) -> list[tuple[int, sil_mod.Blob]]:
+    """The person's blob in each sampled frame where one is found, following the centroid."""
+    out: list[tuple[int, sil_mod.Blob]] = []
+    previous = None
+    for f_idx, m in zip(idx, masks):
+        found = sil_mod.blobs(sil_mod.clean(m), min_area=min_area)
+        blob = sil_mod.pick(found, near=near if not out else None, previous=previous)
+        if blob is not None:
+            out.append((int(f_idx), blob))
+            previous = blob.centroid
+    return out
+
+
+def _facing(track: list[tuple[int, sil_mod.Blob]], work: np.ndarray, bg: np.ndarray, thr: float
+            ) -> tuple[int, bool]:
+    """+1 facing right, -1 left, from the centroid's motion; and whether the person walks in place."""
+    t = np.array([f for f, _ in track], float)
+    x = np.array([b.centroid[0] for _, b in track])
+    height = float(np.median([b.height for _, b in track]))
+    if len(t) >= 2 and np.ptp(t) > 0:
+        slope = np.polyfit(t, x, 1)[0]
+        travel = abs(slope) * np.ptp(t)
+        if travel > 0.25 * height:
+            return (1 if slope > 0 else -1), False
+    return _facing_in_place(track), True
+
+
+def _facing_in_place(track: list[tuple[int, sil_mod.Blob]]) -> int:
+    """Facing of a person walking in place: the feet point forward, so the lowest rows of the silhouette
+    reach further toward the facing side than the ankles do, in most frames."""
+    votes = 0
+    for _, b in track:
+        ys, xs = np.nonzero(b.mask)
+        y_bot = ys.max()
+        low = xs[ys >= y_bot - 0.02 * b.height]
+        mid = xs[(ys >= y_bot - 0.12 * b.height) & (ys < y_bot - 0.06 * b.height)]
+        if len(low) and len(mid):
+            votes += int(np.sign((low.max() - mid.max()) - (mid.min() - low.min())))
+    return 1 if votes >= 0 else -1
+
+
+def _clarity(blob: sil_mod.Blob, ref_area: float, shape: tuple[int, int]) -> float:
+    """How suitable a silhouette is for the fit: of the usual size, clear of the border, legs apart."""
+    h, w = shape
+    x0, y0, x1, y1 = blob.bbox
+    if x0 <= 1 or y0 <= 1 or x1 >= w - 1 or y1 >= h - 1:
+        return -1.0 + blob.area / (ref_area + 1.0) * 1e-3
+    size = 1.0 - min(1.0, abs(blob.area - ref_area) / max(ref_area, 1.0))
+    ys, xs = np.nonzero(blob.mask)
+    low = xs[ys >= y1 - 0.3 * (y1 - y0)]
+    spread = np.ptp(low) / max(y1 - y0, 1) if low.size else 0.0
+    return float(size + spread)
+
+
+def _iou(ends: np.ndarray, radii: np.ndarray, sil: np.ndarray) -> float:
+    ys, xs = np.nonzero(sil)
+    m = 5 + int(radii.max())
+    x0, y0 = max(0, xs.min() - m), max(0, ys.min() - m)
+    x1, y1 = min(sil.shape[1], xs.max() + m), min(sil.shape[0], ys.max() + m)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    model = (cap.distances(ends, radii, np.stack([xx.ravel(), yy.ravel()], 1).astype(float)) <= 0).any(0)
+    s = sil[y0:y1, x0:x1].ravel()
+    return float((model & s).sum() / max((model | s).sum(), 1))
+
+
+def _near_far(sides: _sides.Sides) -> dict[str, str]:
+    other = {"a": "b", "b": "a"}
+    return {"leg_near": sides.leg_near, "leg_far": other[sides.leg_near],
+            "arm_near": sides.arm_near, "arm_far": other[sides.arm_near]}
+
+
+def _keypoints(p: np.ndarray, facing: int, sides: _sides.Sides, factor: float) -> np.ndarray:
+    """The 15 keypoints in input pixels; the near side is the right when facing right."""
+    j = cap.image_joints(p, facing)
+    nf = _near_far(sides)
+    near_side, far_side = ("right", "left") if facing > 0 else ("left", "right")
+    pts = {"head": j["head"], "neck": j["neck"], "pelvis": j["pelvis"]}
+    for side, which in ((near_side, "near"), (far_side, "far")):
+        leg, arm = nf[f"leg_{which}"], nf[f"arm_{which}"]
+        pts[f"{side}_shoulder"] = j["neck"]
+        pts[f"{side}_elbow"] = j[f"elbow_{arm}"]
+        pts[f"{side}_wrist"] = j[f"wrist_{arm}"]
+        pts[f"{side}_hip"] = j["pelvis"]
+        pts[f"{side}_knee"] = j[f"knee_{leg}"]
+        pts[f"{side}_ankle"] = j[f"ankle_{leg}"]
+    work = np.array([pts[k] for k in KEYPOINT_NAMES])
+    return (work + 0.5) * factor - 0.5
+
+
+def _angles(p: np.ndarray, facing: int, sides: _sides.Sides) -> dict[str, float]:
+    """The fitted flexion angles by anatomical side (radians)."""
+    nf = _near_far(sides)
+    legs = {"a": cap.LEG_A, "b": cap.LEG_B}
+    arms = {"a": cap.ARM_A, "b": cap.ARM_B}
+    near_side, far_side = ("right", "left") if facing > 0 else ("left", "right")
+    out = {}
+    for side, which in ((near_side, "near"), (far_side, "far")):
+        (ih, ik), (is_, ie) = legs[nf[f"leg_{which}"]], arms[nf[f"arm_{which}"]]
+        out |= {f"{side}_hip": float(p[ih]), f"{side}_knee": float(p[ik]),
+                f"{side}_shoulder": float(p[is_]), f"{side}_elbow": float(p[ie])}
+    return out

@@ -1,0 +1,129 @@
+"""A 2-D side-view capsule model of the default gait skeleton, for fitting to a silhouette.
+
+Convention
+----------
+Lengths are in units of the thigh length (``docs/conventions.md``). The parameter vector is
+``[x_px, y_px, lean, log_scale, hip_a, knee_a, hip_b, knee_b, shoulder_a, elbow_a, shoulder_b, elbow_b]``:
+pelvis centre in pixels, trunk lean from the image vertical (radians, positive toward the facing
+direction), the log of the scale in pixels per unit, and the flexion angles (radians, clinical convention)
+of two legs and two arms, ``a`` and ``b``, not yet assigned to the near or far side. The body frame has X
+forward and Y up; a point ``(X, Y)`` is drawn at ``u = x_px + s·f·X``, ``v = y_px − s·Y`` with ``f = +1``
+facing right and ``−1`` facing left. A segment at angle ``α`` from the downward vertical (positive forward)
+points along ``(sin α, −cos α)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Proportions (units of thigh length) and capsule radii of the default skeleton.
+TRUNK, NECK_HEAD, HEAD_R = 1.35, 0.35, 0.22
+THIGH, SHANK, FOOT = 1.0, 1.0, 0.35
+UPPER_ARM, FOREARM = 0.75, 0.7
+R_TRUNK, R_THIGH, R_SHANK, R_FOOT, R_UPPER, R_FORE = 0.22, 0.13, 0.10, 0.06, 0.09, 0.075
+#: Standing height, head top to sole, units.
+STANDING_HEIGHT = HEAD_R + NECK_HEAD + TRUNK + THIGH + SHANK + R_FOOT
+
+N_PARAMS = 12
+LEG_A, LEG_B, ARM_A, ARM_B = (4, 5), (6, 7), (8, 9), (10, 11)
+
+#: Segment order of :func:`segments`: name, chain, radius (units).
+SEGMENTS: tuple[tuple[str, str, float], ...] = (
+    ("trunk", "trunk", R_TRUNK),
+    ("head", "trunk", HEAD_R),
+    ("thigh_a", "leg_a", R_THIGH),
+    ("shank_a", "leg_a", R_SHANK),
+    ("foot_a", "leg_a", R_FOOT),
+    ("thigh_b", "leg_b", R_THIGH),
+    ("shank_b", "leg_b", R_SHANK),
+    ("foot_b", "leg_b", R_FOOT),
+    ("upper_a", "arm_a", R_UPPER),
+    ("fore_a", "arm_a", R_FORE),
+    ("upper_b", "arm_b", R_UPPER),
+    ("fore_b", "arm_b", R_FORE),
+)
+RADII = np.array([r for _, _, r in SEGMENTS])
+CHAIN_SEGMENTS = {c: [i for i, (_, ch, _) in enumerate(SEGMENTS) if ch == c] for c in
+                  ("trunk", "leg_a", "leg_b", "arm_a", "arm_b")}
+
+
+def _dir(alpha: np.ndarray | float) -> np.ndarray:
+    return np.array([np.sin(alpha), -np.cos(alpha)])
+
+
+def joints(p: np.ndarray) -> dict[str, np.ndarray]:
+    """Body-frame positions (units, X forward, Y up) of the model's joints for parameters ``p``."""
+    lean = p[2]
+    up = np.array([np.sin(lean), np.cos(lean)])
+    out = {"pelvis": np.zeros(2), "neck": TRUNK * up}
+    out["head"] = out["neck"] + NECK_HEAD * up
+    for side, (ih, ik) in (("a", LEG_A), ("b", LEG_B)):
+        a_thigh = -lean + p[ih]
+        a_shank = a_thigh - p[ik]
+        knee = THIGH * _dir(a_thigh)
+        ankle = knee + SHANK * _dir(a_shank)
+        out[f"knee_{side}"] = knee
+        out[f"ankle_{side}"] = ankle
+        out[f"toe_{side}"] = ankle + FOOT * np.array([np.cos(a_shank), np.sin(a_shank)])
+    for side, (is_, ie) in (("a", ARM_A), ("b", ARM_B)):
+        a_up = -lean + p[is_]
+        elbow = out["neck"] + UPPER_ARM * _dir(a_up)
+        out[f"elbow_{side}"] = elbow
+        out[f"wrist_{side}"] = elbow + FOREARM * _dir(a_up + p[ie])
+    return out
+
+
+def to_image(p: np.ndarray, facing: int, body: np.ndarray) -> np.ndarray:
+    """Pixel positions ``(..., 2)`` of body-frame points ``body`` ``(..., 2)``."""
+    s = np.exp(p[3])
+    return np.stack([p[0] + s * facing * body[..., 0], p[1] - s * body[..., 1]], axis=-1)
+
+
+def image_joints(p: np.ndarray, facing: int) -> dict[str, np.ndarray]:
+    """Pixel positions of the joints of :func:`joints`."""
+    return {k: to_image(p, facing, v) for k, v in joints(p).items()}
+
+
+def segments(p: np.ndarray, facing: int) -> tuple[np.ndarray, np.ndarray]:
+    """Capsule axes and radii in pixels.
+
+    Returns
+    -------
+    ends : ndarray of shape (12, 2, 2)
+        Start and end pixel of each segment of :data:`SEGMENTS` (the head is a zero-length capsule).
+    radii : ndarray of shape (12,)
+        Capsule radii, pixels.
+    """
+    j = image_joints(p, facing)
+    pairs = [
+        ("pelvis", "neck"), ("head", "head"),
+        ("pelvis", "knee_a"), ("knee_a", "ankle_a"), ("ankle_a", "toe_a"),
+        ("pelvis", "knee_b"), ("knee_b", "ankle_b"), ("ankle_b", "toe_b"),
+        ("neck", "elbow_a"), ("elbow_a", "wrist_a"),
+        ("neck", "elbow_b"), ("elbow_b", "wrist_b"),
+    ]
+    ends = np.array([[j[a], j[b]] for a, b in pairs])
+    return ends, RADII * np.exp(p[3])
+
+
+def distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Signed distance ``(n_segments, n_points)`` of pixels ``pts`` ``(n_points, 2)`` to each capsule."""
+    a = ends[:, 0, None, :]
+    d = ends[:, 1, None, :] - a
+    dd = np.maximum((d * d).sum(-1), 1e-12)
+    t = np.clip(((pts[None] - a) * d).sum(-1) / dd, 0.0, 1.0)
+    q = a + t[..., None] * d
+    return np.sqrt(((pts[None] - q) ** 2).sum(-1)) - radii[:, None]
+
+
+def axis_samples(ends: np.ndarray, radii: np.ndarray, *, n_along: int = 5) -> np.ndarray:
+    """Points inside each capsule: along the axis and at ±0.6 radius across it, ``(n, 2)`` pixels."""
+    t = np.linspace(0.0, 1.0, n_along)
+    a, b = ends[:, 0], ends[:, 1]
+    d = b - a
+    norm = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / norm
+    nrm[norm[:, 0] < 1e-6] = (1.0, 0.0)
+    base = a[:, None, :] + t[None, :, None] * d[:, None, :]
+    off = 0.6 * radii[:, None, None] * nrm[:, None, :]
+    return np.concatenate([base, base + off, base - off], axis=1).reshape(-1, 2)
