@@ -1,0 +1,260 @@
+"""Kinematic chain (product of exponentials), scaled orthographic camera, image Jacobians.
+
+Convention
+----------
+Points of segment ``k`` are given in the root (body) frame at the zero pose. At pose
+``(g_root, theta)`` a point ``p0`` of segment ``k`` is at
+``g_root @ exp(xi_1 theta_1) @ ... @ exp(xi_k theta_k) @ p0`` (camera frame), the product over the
+joints from the root to ``k`` (``docs/conventions.md``). The camera is scaled orthographic:
+``u = s X + c_u``, ``v = s Y + c_v``.
+
+Root perturbations are left (camera-frame) twists, ``g_root <- exp(hat(d)) g_root``; the image
+Jacobian's root block has columns ``(v_x, v_y, sigma, w_x, w_y, w_z)``: ``v_z`` is invisible under
+orthography and its slot holds ``sigma``, the log-scale rate (``s <- s exp(sigma)``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputShapeError
+from ._twist import exp
+
+__all__ = ["KinematicChain", "Camera", "revolute_twist", "ROOT_JACOBIAN_COLUMNS"]
+
+#: Names of the six root columns of :meth:`KinematicChain.image_jacobian`.
+ROOT_JACOBIAN_COLUMNS: tuple[str, ...] = ("v_x", "v_y", "sigma", "w_x", "w_y", "w_z")
+
+
+def revolute_twist(axis: Sequence[float], point: Sequence[float]) -> np.ndarray:
+    """Twist ``(-w x q, w)`` of a revolute joint with unit axis ``w`` through ``q``.
+
+    Parameters
+    ----------
+    axis, point : sequence of 3 floats
+        The axis is normalised.
+
+    Returns
+    -------
+    ndarray of shape (6,)
+    """
+    w = np.asarray(axis, dtype=float)
+    n = np.linalg.norm(w)
+    if w.shape != (3,) or not n > 0:
+        raise InputShapeError(f"joint axis must be a non-zero 3-vector; got {axis!r}")
+    w = w / n
+    q = np.asarray(point, dtype=float)
+    if q.shape != (3,):
+        raise InputShapeError(f"joint point must be a 3-vector; got {point!r}")
+    return np.concatenate([-np.cross(w, q), w])
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Scaled orthographic camera.
+
+    Parameters
+    ----------
+    scale : float
+        Pixels per unit length, ``s``.
+    offset : (c_u, c_v)
+        Principal offset, pixels.
+    """
+
+    scale: float = 1.0
+    offset: tuple[float, float] = (0.0, 0.0)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Project camera-frame points.
+
+        Parameters
+        ----------
+        points : ndarray of shape (..., 3)
+
+        Returns
+        -------
+        ndarray of shape (..., 2)
+            ``(s X + c_u, s Y + c_v)`` in pixels.
+        """
+        p = np.asarray(points, dtype=float)
+        return self.scale * p[..., :2] + np.asarray(self.offset, dtype=float)
+
+
+class KinematicChain:
+    """A tree of rigid segments joined by revolute joints, posed by a product of exponentials.
+
+    Parameters
+    ----------
+    segment_names : sequence of str, length n_segments
+    parents : sequence of int, length n_segments
+        Index of each segment's parent (``-1`` for segments rigid with the root). Parents come first.
+    joints : sequence of int, length n_segments
+        Index of the joint at each segment's proximal end (into ``twists``), or ``-1`` when the segment
+        is rigid with its parent.
+    twists : ndarray of shape (n_joints, 6)
+        Joint twists in the root frame at the zero pose.
+    joint_names : sequence of str, length n_joints, optional
+    """
+
+    def __init__(self, segment_names: Sequence[str], parents: Sequence[int], joints: Sequence[int],
+                 twists: np.ndarray, *, joint_names: Sequence[str] | None = None) -> None:
+        self.segment_names = tuple(segment_names)
+        self.parents = tuple(int(p) for p in parents)
+        self.joints = tuple(int(j) for j in joints)
+        self.twists = np.asarray(twists, dtype=float).reshape(-1, 6)
+        n_seg, n_j = len(self.segment_names), len(self.twists)
+        if len(self.parents) != n_seg or len(self.joints) != n_seg:
+            raise InputShapeError(
+                f"parents ({len(self.parents)}) and joints ({len(self.joints)}) must have one entry per "
+                f"segment ({n_seg})")
+        for k, p in enumerate(self.parents):
+            if not -1 <= p < k:
+                raise InputShapeError(f"segment {k} has parent {p}; parents must come first (or be -1)")
+        self.joint_names = tuple(joint_names) if joint_names is not None else tuple(
+            f"joint{j}" for j in range(n_j))
+        # chain[k, j]: joint j lies on the path root -> segment k
+        chain = np.zeros((n_seg, n_j), dtype=bool)
+        for k in range(n_seg):
+            if self.parents[k] >= 0:
+                chain[k] = chain[self.parents[k]]
+            if self.joints[k] >= 0:
+                chain[k, self.joints[k]] = True
+        self.chain_mask = chain
+        self._joint_segment = {self.joints[k]: k for k in range(n_seg) if self.joints[k] >= 0}
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.segment_names)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.twists)
+
+    def _check_angles(self, angles: np.ndarray) -> np.ndarray:
+        a = np.asarray(angles, dtype=float).reshape(-1)
+        if a.shape != (self.n_joints,):
+            raise InputShapeError(f"angles must have shape ({self.n_joints},); got {np.shape(angles)}")
+        return a
+
+    def segment_poses(self, root: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """Poses of every segment, ``g_root @ prod exp(xi_j theta_j)`` over the chain.
+
+        Parameters
+        ----------
+        root : ndarray of shape (4, 4)
+            Root pose (body frame to camera frame).
+        angles : ndarray of shape (n_joints,)
+            Joint angles, radians.
+
+        Returns
+        -------
+        ndarray of shape (n_segments, 4, 4)
+        """
+        a = self._check_angles(angles)
+        E = exp(self.twists, a)
+        out = np.empty((self.n_segments, 4, 4))
+        for k in range(self.n_segments):
+            base = np.asarray(root, dtype=float) if self.parents[k] < 0 else out[self.parents[k]]
+            out[k] = base @ E[self.joints[k]] if self.joints[k] >= 0 else base
+        return out
+
+    def points(self, root: np.ndarray, angles: np.ndarray, segments: np.ndarray,
+               points0: np.ndarray) -> np.ndarray:
+        """Forward kinematics of points on segments.
+
+        Parameters
+        ----------
+        root : ndarray of shape (4, 4)
+        angles : ndarray of shape (n_joints,)
+        segments : ndarray of int, shape (n_points,)
+            Segment of each point.
+        points0 : ndarray of shape (n_points, 3)
+            The points in the root frame at the zero pose.
+
+        Returns
+        -------
+        ndarray of shape (n_points, 3)
+            Camera-frame positions.
+        """
+        G = self.segment_poses(root, angles)[np.asarray(segments, dtype=int)]
+        p0 = np.asarray(points0, dtype=float)
+        return np.einsum("nij,nj->ni", G[:, :3, :3], p0) + G[:, :3, 3]
+
+    def joint_centres(self, root: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """Camera-frame position of every joint's point ``q_j`` (shape (n_joints, 3))."""
+        G = self.segment_poses(root, angles)
+        out = np.empty((self.n_joints, 3))
+        for j in range(self.n_joints):
+            w, v = self.twists[j, 3:], self.twists[j, :3]
+            q = np.cross(w, v)  # the point on the axis nearest the origin
+            g = G[self._joint_segment[j]]
+            out[j] = g[:3, :3] @ q + g[:3, 3]
+        return out
+
+    def current_axes(self, root: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each joint's axis ``w'_j`` and a point ``q'_j`` on it, in the camera frame at this pose.
+
+        Returns
+        -------
+        axes, points : ndarrays of shape (n_joints, 3)
+        """
+        G = self.segment_poses(root, angles)
+        axes = np.empty((self.n_joints, 3))
+        pts = np.empty((self.n_joints, 3))
+        for j in range(self.n_joints):
+            w, v = self.twists[j, 3:], self.twists[j, :3]
+            q = np.cross(w, v)
+            g = G[self._joint_segment[j]]  # exp(xi_j theta) fixes the axis, so the segment's pose maps it
+            axes[j] = g[:3, :3] @ w
+            pts[j] = g[:3, :3] @ q + g[:3, 3]
+        return axes, pts
+
+    def image_jacobian(self, root: np.ndarray, angles: np.ndarray, camera: Camera, segments: np.ndarray,
+                       points0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Image positions of points on segments and their analytic Jacobian.
+
+        Convention
+        ----------
+        Columns: six root columns ``ROOT_JACOBIAN_COLUMNS`` = ``(v_x, v_y, sigma, w_x, w_y, w_z)`` for the
+        left twist ``g_root <- exp(hat(d)) g_root`` (camera frame, ``v`` in scene units) with ``sigma``
+        the log-scale rate in the ``v_z`` slot, then one column per joint angle (radians). Rows: pixels.
+
+        Parameters
+        ----------
+        root : ndarray of shape (4, 4)
+        angles : ndarray of shape (n_joints,)
+        camera : Camera
+        segments : ndarray of int, shape (n_points,)
+        points0 : ndarray of shape (n_points, 3)
+
+        Returns
+        -------
+        uv : ndarray of shape (n_points, 2)
+            Projected image positions.
+        jac : ndarray of shape (n_points, 2, 6 + n_joints)
+            ``d uv / d (root twist, sigma, angles)``.
+        """
+        seg = np.asarray(segments, dtype=int)
+        P = self.points(root, angles, seg, points0)
+        s = camera.scale
+        n = len(P)
+        J = np.zeros((n, 3, 6 + self.n_joints))
+        J[:, 0, 0] = 1.0
+        J[:, 1, 1] = 1.0
+        # w x p for unit w along x, y, z: columns of -skew(p)
+        x, y, z = P[:, 0], P[:, 1], P[:, 2]
+        J[:, 1, 3], J[:, 2, 3] = -z, y
+        J[:, 0, 4], J[:, 2, 4] = z, -x
+        J[:, 0, 5], J[:, 1, 5] = -y, x
+        axes, qs = self.current_axes(root, angles)
+        mask = self.chain_mask[seg]  # (n, n_joints)
+        for j in range(self.n_joints):
+            m = mask[:, j]
+            if np.any(m):
+                J[m, :, 6 + j] = np.cross(axes[j], P[m] - qs[j])
+        jac = s * J[:, :2, :]
+        jac[:, :, 2] = s * P[:, :2]  # d(s X)/d sigma = s X
+        return camera.project(P), jac

@@ -1,0 +1,109 @@
+"""Support maps: per-pixel segment label, depth and 3-D surface point of the posed capsule model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputShapeError
+
+__all__ = ["SupportMap", "render_support"]
+
+
+@dataclass(frozen=True, eq=False)
+class SupportMap:
+    """The capsule model rendered into an image grid, nearest surface per pixel.
+
+    Parameters
+    ----------
+    labels : ndarray of int16, shape (H, W)
+        Segment index of the nearest surface (``Skeleton.segment_names`` order); -1 for background.
+    depth : ndarray of float32, shape (H, W)
+        Camera-frame Z of that surface (scene units; smaller is nearer); +inf for background.
+    points : ndarray of float32, shape (H, W, 3)
+        Camera-frame 3-D surface point (X, Y, Z), scene units, with the pelvis at the origin; NaN for
+        background.
+    level_scale : float
+        Image scale of this map relative to the pose's pixels (0.5 = one pyramid level down).
+    """
+
+    labels: np.ndarray
+    depth: np.ndarray
+    points: np.ndarray
+    level_scale: float = 1.0
+
+
+def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.0,
+                   with_points: bool = True) -> SupportMap:
+    """Render the depth-ordered support map of ``skeleton`` at ``pose``.
+
+    Convention
+    ----------
+    Pixel centres are at integer coordinates; a pixel belongs to a capsule when its centre lies within the
+    projected radius of the capsule's axis. Depth is the front (camera-side) surface of the capsule; where
+    capsules overlap, the nearer surface wins (self-occlusion of near and far limbs).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    pose : Pose
+    shape : (H, W)
+        Grid size at ``level_scale``.
+    level_scale : float, default 1.0
+        Multiply the pose's pixel coordinates by this (pyramid level ``l`` has ``0.5 ** l``).
+    with_points : bool, default True
+        Also fill ``points`` (otherwise it is an empty array).
+
+    Returns
+    -------
+    SupportMap
+    """
+    H, W = (int(v) for v in shape)
+    if H <= 0 or W <= 0:
+        raise InputShapeError(f"support map shape must be positive (H, W); got {shape!r}")
+    G = skeleton.segment_poses(pose)
+    s = float(pose.scale) * level_scale
+    c = np.asarray(pose.position, dtype=float) * level_scale
+    ends = np.einsum("kij,kej->kei", G[:, :3, :3], skeleton.capsule_ends) + G[:, None, :3, 3]
+    labels = np.full((H, W), -1, dtype=np.int16)
+    depth = np.full((H, W), np.inf, dtype=np.float32)
+    for k in range(len(ends)):
+        A, B = ends[k]
+        r3 = float(skeleton.capsule_radii[k])
+        r = r3 * s
+        a, b = A[:2] * s + c, B[:2] * s + c
+        x0 = max(int(np.floor(min(a[0], b[0]) - r)), 0)
+        x1 = min(int(np.ceil(max(a[0], b[0]) + r)) + 1, W)
+        y0 = max(int(np.floor(min(a[1], b[1]) - r)), 0)
+        y1 = min(int(np.ceil(max(a[1], b[1]) + r)) + 1, H)
+        if x0 >= x1 or y0 >= y1:
+            continue
+        xs = np.arange(x0, x1, dtype=np.float32)[None, :]
+        ys = np.arange(y0, y1, dtype=np.float32)[:, None]
+        ab = (b - a).astype(np.float32)
+        L2 = float(ab @ ab)
+        px, py = xs - np.float32(a[0]), ys - np.float32(a[1])
+        if L2 > 1e-12:
+            t = np.clip((px * ab[0] + py * ab[1]) / np.float32(L2), 0.0, 1.0)
+        else:
+            t = np.zeros((y1 - y0, x1 - x0), dtype=np.float32)
+        dx, dy = px - t * ab[0], py - t * ab[1]
+        d2 = dx * dx + dy * dy
+        inside = d2 < np.float32(r * r)
+        if not np.any(inside):
+            continue
+        zax = np.float32(A[2]) + t * np.float32(B[2] - A[2])
+        z = zax - np.sqrt(np.maximum(np.float32(r3 * r3) - d2 / np.float32(s * s), 0.0))
+        sub_d = depth[y0:y1, x0:x1]
+        win = inside & (z < sub_d)
+        sub_d[win] = z[win]
+        labels[y0:y1, x0:x1][win] = k
+    if with_points:
+        yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+        sx = np.float32(s)
+        pts = np.stack([(xx - np.float32(c[0])) / sx, (yy - np.float32(c[1])) / sx, depth], axis=-1)
+        pts[labels < 0] = np.nan
+    else:
+        pts = np.empty((0, 0, 3), dtype=np.float32)
+    return SupportMap(labels=labels, depth=depth, points=pts, level_scale=level_scale)
