@@ -1,1 +1,13 @@
-"""vid2gait.mocap"""
+"""Motion capture import (BVH, ASF/AMC) to :class:`~vid2gait.series.AngleSeries`, and BVH export.
+
+The importers measure the eight sagittal flexion angles of ``vid2gait.conventions.JOINT_NAMES``
+geometrically from forward kinematics (``docs/conventions.md``), so BVH and ASF/AMC versions of the same
+take agree whatever their rest poses, Euler orders and joint names.
+"""
+
+from __future__ import annotations
+
+from ._export import DEFAULT_PROPORTIONS, write_bvh
+from ._read import load_mocap, read_asf_amc, read_bvh
+
+__all__ = ["read_bvh", "read_asf_amc", "load_mocap", "write_bvh", "DEFAULT_PROPORTIONS"]

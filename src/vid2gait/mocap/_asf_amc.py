@@ -1,0 +1,260 @@
+"""Acclaim ASF (skeleton) and AMC (motion) parsing and forward kinematics.
+
+Convention
+----------
+An ASF bone has a rest ``direction`` (global frame), a ``length`` and a local frame ``axis a b c ORDER``:
+``C = R_ORDER[-1] @ ... @ R_ORDER[0]`` (the first letter is applied first). Its AMC values are rotations
+about the local axes in ``dof`` order, composed the same way, ``R = ... @ Ry @ Rx`` for ``dof rx ry rz``.
+The bone's global rotation is ``M = M_parent @ C @ R @ C^-1`` and its end is
+``start + length * M @ direction`` (the start is the parent's end, or the root position).
+Angles in degrees unless ``:units angle rad``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FileFormatError
+from ._bvh import _read_text
+from ._geometry import euler_matrix
+
+__all__ = ["ASFBone", "ASFSkeleton", "parse_asf", "parse_amc", "asf_positions"]
+
+
+@dataclass
+class ASFBone:
+    """One bone of an ASF skeleton (the root is a bone of length 0)."""
+
+    name: str
+    direction: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    length: float = 0.0
+    axis: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    axis_order: str = "xyz"
+    dof: tuple[str, ...] = ()
+    parent: str | None = None
+    children: list[str] = field(default_factory=list)
+
+
+@dataclass
+class ASFSkeleton:
+    """A parsed ASF file; ``bones`` in root-first (parents before children) order."""
+
+    path: Path
+    bones: dict[str, ASFBone]
+    angle_scale: float  # multiply file angles by this to get radians
+    root_order: tuple[str, ...]
+
+
+def _num(path: Path, kind: str, line_no: int, tok: str, what: str) -> float:
+    try:
+        return float(tok)
+    except ValueError:
+        raise FileFormatError(
+            f"{kind} file '{path}' line {line_no}: {what} {tok!r} is not a number"
+        ) from None
+
+
+def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
+    """Parse an ASF skeleton file.
+
+    Raises
+    ------
+    FileFormatError
+        If the file is missing, lacks ``:bonedata`` or ``:hierarchy``, has a non-numeric field, or its
+        hierarchy names a bone that ``:bonedata`` does not define.
+    """
+    path = Path(path)
+    lines = _read_text(path, "ASF").splitlines()
+    section = None
+    angle_scale = np.pi / 180.0
+    root = ASFBone(name="root")
+    root_order: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz")
+    bones: dict[str, ASFBone] = {}
+    cur: ASFBone | None = None
+    hierarchy: list[tuple[int, list[str]]] = []
+    seen: set[str] = set()
+    for no, raw in enumerate(lines, start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        if line.startswith(":"):
+            key, *rest = line[1:].split()
+            section = key.lower()
+            seen.add(section)
+            if section == "name" or section == "version":
+                section = None
+            continue
+        toks = line.split()
+        head = toks[0].lower()
+        if section == "units":
+            if head == "angle" and len(toks) > 1:
+                angle_scale = 1.0 if toks[1].lower().startswith("rad") else np.pi / 180.0
+        elif section == "root":
+            if head == "order":
+                root_order = tuple(t.lower() for t in toks[1:])
+            elif head == "axis" and len(toks) > 1:
+                root.axis_order = toks[1].lower()
+            elif head == "orientation":
+                root.axis = np.array([_num(path, "ASF", no, t, "root orientation") for t in toks[1:4]])
+        elif section == "bonedata":
+            if head == "begin":
+                cur = ASFBone(name="")
+            elif head == "end":
+                if cur is None or not cur.name:
+                    raise FileFormatError(f"ASF file '{path}' line {no}: a bone ends without a 'name'")
+                bones[cur.name] = cur
+                cur = None
+            elif cur is not None:
+                if head == "name":
+                    cur.name = toks[1]
+                elif head == "direction":
+                    cur.direction = np.array([_num(path, "ASF", no, t, "direction") for t in toks[1:4]])
+                elif head == "length":
+                    cur.length = _num(path, "ASF", no, toks[1], "length")
+                elif head == "axis":
+                    cur.axis = np.array([_num(path, "ASF", no, t, "axis") for t in toks[1:4]])
+                    cur.axis_order = toks[4].lower() if len(toks) > 4 else "xyz"
+                elif head == "dof":
+                    cur.dof = tuple(t.lower() for t in toks[1:])
+        elif section == "hierarchy":
+            if head not in ("begin", "end"):
+                hierarchy.append((no, toks))
+    for sec in ("bonedata", "hierarchy"):
+        if sec not in seen:
+            raise FileFormatError(f"ASF file '{path}' has no ':{sec}' section; is it an ASF skeleton?")
+    bones = {"root": root, **bones}
+    for no, toks in hierarchy:
+        for name in toks:
+            if name not in bones:
+                raise FileFormatError(
+                    f"ASF file '{path}' line {no}: hierarchy names bone {name!r}, not defined in :bonedata"
+                )
+        parent = toks[0]
+        for child in toks[1:]:
+            bones[child].parent = parent
+            bones[parent].children.append(child)
+    for b in bones.values():
+        bad = [d for d in b.dof if d not in ("rx", "ry", "rz")]
+        if bad and b.name != "root":
+            raise FileFormatError(
+                f"ASF file '{path}' bone {b.name!r} has degrees of freedom {bad}; "
+                "only rx, ry, rz are supported"
+            )
+    ordered: dict[str, ASFBone] = {}
+    todo = ["root"]
+    while todo:
+        name = todo.pop(0)
+        ordered[name] = bones[name]
+        todo.extend(bones[name].children)
+    return ASFSkeleton(path=path, bones=ordered, angle_scale=angle_scale, root_order=root_order)
+
+
+def parse_amc(path: str | os.PathLike[str], skeleton: ASFSkeleton) -> dict[str, np.ndarray]:
+    """Parse an AMC motion file against its skeleton.
+
+    Returns
+    -------
+    dict of str to ndarray of shape (n_frames, n_dof)
+        Values per bone in file units (the root has its ``order`` columns). Bones with degrees of
+        freedom that a frame omits are NaN there.
+
+    Raises
+    ------
+    FileFormatError
+        If the file is missing or empty, names a bone the ASF lacks, gives a bone the wrong number of
+        values, or holds a non-numeric value.
+    """
+    path = Path(path)
+    lines = _read_text(path, "AMC").splitlines()
+    ndof = {
+        name: (len(skeleton.root_order) if name == "root" else len(b.dof))
+        for name, b in skeleton.bones.items()
+    }
+    frames: list[dict[str, list[float]]] = []
+    frame_re = re.compile(r"^\d+$")
+    for no, raw in enumerate(lines, start=1):
+        line = raw.strip()
+        if not line or line.startswith("#") or line.startswith(":"):
+            continue
+        if frame_re.match(line):
+            frames.append({})
+            continue
+        toks = line.split()
+        if not frames:
+            raise FileFormatError(
+                f"AMC file '{path}' line {no}: expected a frame number before bone values; found {toks[0]!r}"
+            )
+        name = toks[0]
+        if name not in ndof:
+            raise FileFormatError(
+                f"AMC file '{path}' line {no}: bone {name!r} is not in the ASF skeleton '{skeleton.path}'"
+            )
+        if len(toks) - 1 != ndof[name]:
+            raise FileFormatError(
+                f"AMC file '{path}' line {no}: bone {name!r} has {len(toks) - 1} values; "
+                f"the ASF gives it {ndof[name]} degrees of freedom"
+            )
+        frames[-1][name] = [_num(path, "AMC", no, t, f"value of {name!r}") for t in toks[1:]]
+    if not frames:
+        raise FileFormatError(f"AMC file '{path}' holds no frames; expected frame numbers and bone values")
+    out = {}
+    for name, k in ndof.items():
+        if k == 0:
+            continue
+        arr = np.full((len(frames), k), np.nan)
+        for i, fr in enumerate(frames):
+            if name in fr:
+                arr[i] = fr[name]
+        out[name] = arr
+    return out
+
+
+def asf_positions(skeleton: ASFSkeleton, motion: dict[str, np.ndarray]) -> tuple[dict, dict]:
+    """Global start and end position of every bone by forward kinematics.
+
+    Parameters
+    ----------
+    skeleton : ASFSkeleton
+    motion : dict
+        From :func:`parse_amc`; NaN values (omitted bones) count as zero rotation.
+
+    Returns
+    -------
+    start, end : dict of str to ndarray of shape (n_frames, 3)
+        In ASF length units.
+    """
+    n = len(next(iter(motion.values())))
+    scale = skeleton.angle_scale
+    rot: dict[str, np.ndarray] = {}
+    start: dict[str, np.ndarray] = {}
+    end: dict[str, np.ndarray] = {}
+    for name, b in skeleton.bones.items():
+        axes = "".join(d[1] for d in (skeleton.root_order if name == "root" else b.dof) if d.startswith("r"))
+        c = euler_matrix(b.axis_order[::-1], (b.axis * scale)[::-1][None, :])[0]
+        vals = np.nan_to_num(motion.get(name, np.zeros((n, 0))))
+        if name == "root":
+            order = skeleton.root_order
+            rcols = [k for k, d in enumerate(order) if d.startswith("r")]
+            tcols = {d[1]: k for k, d in enumerate(order) if d.startswith("t")}
+            pos = np.zeros((n, 3))
+            if vals.shape[1]:
+                for ax, k in tcols.items():
+                    pos[:, "xyz".index(ax)] = vals[:, k]
+            r = vals[:, rcols] if vals.shape[1] else np.zeros((n, 0))
+            local = euler_matrix(axes[::-1], r[:, ::-1] * scale) if axes and r.shape[1] else np.eye(3)[None]
+            rot[name] = c @ local @ c.T
+            start[name] = end[name] = pos
+            continue
+        local = euler_matrix(axes[::-1], vals[:, ::-1] * scale) if axes else np.eye(3)[None]
+        parent_rot = rot[b.parent] if b.parent else np.eye(3)[None]
+        rot[name] = parent_rot @ c @ local @ c.T
+        start[name] = end[b.parent] if b.parent else np.zeros((n, 3))
+        end[name] = start[name] + b.length * np.einsum(
+            "nij,j->ni", np.broadcast_to(rot[name], (n, 3, 3)), b.direction
+        )
+    return start, end

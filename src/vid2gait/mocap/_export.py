@@ -1,0 +1,199 @@
+"""BVH export of an :class:`~vid2gait.series.AngleSeries` (a tracked or synthesized gait)."""
+
+from __future__ import annotations
+
+import io
+import logging
+import os
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..conventions import JOINT_NAMES
+from ..errors import InputShapeError, NonFiniteError
+from ..series import AngleSeries, atomic_write_text
+
+__all__ = ["DEFAULT_PROPORTIONS", "write_bvh"]
+
+logger = logging.getLogger(__name__)
+
+#: Segment lengths of the exported skeleton in body units (1 unit = thigh length), and the unit in cm.
+DEFAULT_PROPORTIONS: dict[str, float] = {
+    "thigh": 1.0,
+    "shank": 1.0,
+    "foot": 0.35,
+    "trunk": 1.35,
+    "neck_head": 0.35,
+    "upper_arm": 0.75,
+    "forearm": 0.7,
+    "hand": 0.2,
+    "hip_offset": 0.2,
+    "shoulder_offset": 0.3,
+    "unit_cm": 45.0,
+}
+
+_ROT = "CHANNELS 3 Zrotation Xrotation Yrotation"
+
+
+def _hierarchy(p: Mapping[str, float]) -> tuple[str, list[str]]:
+    """The HIERARCHY text and the joint names in channel order."""
+    u = p["unit_cm"]
+    order: list[str] = []
+    lines: list[str] = ["HIERARCHY"]
+
+    def fmt(v: tuple[float, float, float]) -> str:
+        return " ".join(f"{c * u:.4f}" for c in v)
+
+    def joint(kind: str, name: str, offset: tuple[float, float, float], depth: int, channels: str) -> None:
+        ind = "  " * depth
+        lines.extend(
+            [f"{ind}{kind} {name}", f"{ind}{{", f"{ind}  OFFSET {fmt(offset)}", f"{ind}  {channels}"]
+        )
+        order.append(name)
+
+    def end_site(offset: tuple[float, float, float], depth: int) -> None:
+        ind = "  " * depth
+        lines.extend([f"{ind}End Site", f"{ind}{{", f"{ind}  OFFSET {fmt(offset)}", f"{ind}}}"])
+
+    def close(depth: int) -> None:
+        lines.append("  " * depth + "}")
+
+    spine_low = 0.5 * p["trunk"]
+    joint(
+        "ROOT",
+        "Hips",
+        (0.0, 0.0, 0.0),
+        0,
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    )
+    joint("JOINT", "Spine", (0.0, 0.0, 0.0), 1, _ROT)
+    joint("JOINT", "Spine1", (0.0, spine_low, 0.0), 2, _ROT)
+    joint("JOINT", "Neck", (0.0, p["trunk"] - spine_low, 0.0), 3, _ROT)
+    joint("JOINT", "Head", (0.0, 0.4 * p["neck_head"], 0.0), 4, _ROT)
+    end_site((0.0, 0.6 * p["neck_head"], 0.0), 5)
+    close(4)
+    close(3)
+    for side, sx in (("Left", 1.0), ("Right", -1.0)):  # the character faces +Z, its left is +X
+        joint(
+            "JOINT", f"{side}Shoulder", (sx * p["shoulder_offset"] / 3, p["trunk"] - spine_low, 0.0), 3, _ROT
+        )
+        joint("JOINT", f"{side}Arm", (sx * p["shoulder_offset"] * 2 / 3, 0.0, 0.0), 4, _ROT)
+        joint("JOINT", f"{side}ForeArm", (0.0, -p["upper_arm"], 0.0), 5, _ROT)
+        joint("JOINT", f"{side}Hand", (0.0, -p["forearm"], 0.0), 6, _ROT)
+        end_site((0.0, -p["hand"], 0.0), 7)
+        for d in (6, 5, 4, 3):
+            close(d)
+    close(2)
+    close(1)
+    for side, sx in (("Left", 1.0), ("Right", -1.0)):
+        joint("JOINT", f"{side}UpLeg", (sx * p["hip_offset"], 0.0, 0.0), 1, _ROT)
+        joint("JOINT", f"{side}Leg", (0.0, -p["thigh"], 0.0), 2, _ROT)
+        joint("JOINT", f"{side}Foot", (0.0, -p["shank"], 0.0), 3, _ROT)
+        end_site((0.0, 0.0, p["foot"]), 4)
+        for d in (3, 2, 1):
+            close(d)
+    close(0)
+    return "\n".join(lines) + "\n", order
+
+
+def write_bvh(
+    series: AngleSeries,
+    path: str | os.PathLike[str],
+    *,
+    skeleton: Mapping[str, float] | None = None,
+) -> str:
+    """Write the eight joint angles of a series as a BVH file a character animation tool can load.
+
+    The skeleton (Y up, facing +Z, centimetres) is ``Hips`` (root, position channels) -> ``Spine`` ->
+    ``Spine1`` -> ``Neck`` -> ``Head``; ``Left/RightShoulder`` -> ``Arm`` -> ``ForeArm`` -> ``Hand`` from
+    ``Spine1``; ``Left/RightUpLeg`` -> ``Leg`` -> ``Foot`` from ``Hips``, with the project's proportions
+    (:data:`DEFAULT_PROPORTIONS`; its rest pose is standing with arms down, all angles zero). Each
+    flexion is a rotation about the lateral axis (``Xrotation``; the body's right is -X, so a hip,
+    shoulder or elbow flexion θ is ``Xrotation = -θ`` and a knee flexion is ``+θ``). The root stays in
+    place unless the series has a root pose: then the pelvis moves by its pixel displacement divided by
+    ``scale`` (body units; forward along the ``facing`` direction, right when unset) and the body leans
+    by ``trunk``. :func:`vid2gait.mocap.read_bvh` reads the angles back.
+
+    Parameters
+    ----------
+    series : AngleSeries
+        Holds all eight :data:`~vid2gait.conventions.JOINT_NAMES` (others are ignored), finite.
+    path : path-like
+        Output ``.bvh``, written atomically.
+    skeleton : mapping of str to float, optional
+        Overrides of :data:`DEFAULT_PROPORTIONS` (for example ``{"unit_cm": 50.0}``).
+
+    Returns
+    -------
+    str
+        The BVH text.
+
+    Raises
+    ------
+    InputShapeError
+        If the series lacks one of the eight joints, or ``skeleton`` has unknown keys or non-positive
+        lengths.
+    NonFiniteError
+        If the angles (or the root pose) hold NaN.
+    """
+    missing = [j for j in JOINT_NAMES if j not in series.joint_names]
+    if missing:
+        raise InputShapeError(
+            f"write_bvh needs the joints {list(JOINT_NAMES)}; the series lacks {missing} "
+            f"(it has {list(series.joint_names)})"
+        )
+    prop = dict(DEFAULT_PROPORTIONS)
+    if skeleton is not None:
+        unknown = sorted(set(skeleton) - set(prop))
+        if unknown:
+            raise InputShapeError(
+                f"write_bvh skeleton has unknown keys {unknown}; expected some of {sorted(prop)}"
+            )
+        prop.update({k: float(v) for k, v in skeleton.items()})
+        bad = {k: v for k, v in prop.items() if not (np.isfinite(v) and v > 0)}
+        if bad:
+            raise InputShapeError(f"write_bvh skeleton lengths must be positive; got {bad}")
+    deg = np.degrees(series.select(JOINT_NAMES).values)
+    if np.isnan(deg).any():
+        t, j = np.argwhere(np.isnan(deg))[0]
+        raise NonFiniteError(
+            f"write_bvh: angles contain {int(np.isnan(deg).sum())} NaN values (first: frame {t}, "
+            f"{JOINT_NAMES[j]!r}); fill or trim them"
+        )
+    n = series.n_frames
+    a = {name: deg[:, k] for k, name in enumerate(JOINT_NAMES)}
+    u = prop["unit_cm"]
+    root_pos = np.zeros((n, 3))
+    root_pos[:, 1] = (prop["thigh"] + prop["shank"]) * u
+    lean = np.zeros(n)
+    if series.root is not None:
+        r = series.root
+        if np.isnan(r).any():
+            raise NonFiniteError(
+                f"write_bvh: root pose holds {int(np.isnan(r).sum())} NaN values; fill them or drop the root"
+            )
+        sign = -1.0 if series.facing == "left" else 1.0
+        root_pos[:, 2] = sign * (r[:, 0] - r[0, 0]) / r[:, 3] * u
+        root_pos[:, 1] -= (r[:, 1] - r[0, 1]) / r[:, 3] * u
+        lean = np.degrees(r[:, 2])
+    text, order = _hierarchy(prop)
+    xrot = {"Hips": lean}
+    for side in ("left", "right"):
+        s = side.capitalize()
+        xrot[f"{s}UpLeg"] = -a[f"{side}_hip"]
+        xrot[f"{s}Leg"] = a[f"{side}_knee"]
+        xrot[f"{s}Arm"] = -a[f"{side}_shoulder"]
+        xrot[f"{s}ForeArm"] = -a[f"{side}_elbow"]
+    cols = [root_pos]
+    zero = np.zeros(n)
+    for name in order:
+        cols.append(np.column_stack([zero, xrot.get(name, zero), zero]))  # Z X Y
+    motion = np.hstack(cols)
+    buf = io.StringIO()
+    buf.write(text)
+    buf.write(f"MOTION\nFrames: {n}\nFrame Time: {1.0 / series.fps:.8f}\n")
+    np.savetxt(buf, motion, fmt="%.4f")
+    out = buf.getvalue()
+    atomic_write_text(path, out)
+    logger.debug("wrote %d frames to %s", n, path)
+    return out
