@@ -1,1 +1,22 @@
-"""vid2gait.video"""
+"""Video I/O: read video files and frame folders, write mp4 files or PNG frame folders.
+
+Frames are uint8 arrays in BGR channel order (OpenCV), shape (n_frames, height, width, 3).
+"""
+
+from __future__ import annotations
+
+from ._read import DEFAULT_FPS, Video, VideoInfo, iter_frames, list_frame_files, probe_video, read_video
+from ._write import VideoWriteError, VideoWriter, write_video
+
+__all__ = [
+    "DEFAULT_FPS",
+    "Video",
+    "VideoInfo",
+    "VideoWriteError",
+    "VideoWriter",
+    "iter_frames",
+    "list_frame_files",
+    "probe_video",
+    "read_video",
+    "write_video",
+]

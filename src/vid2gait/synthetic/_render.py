@@ -1,0 +1,375 @@
+"""`render_stick`: an `AngleSeries` to stick-figure frames with ground truth (`StickVideo`)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..conventions import FACINGS, JOINT_NAMES, KEYPOINT_NAMES
+from ..errors import InputShapeError, NonFiniteError
+from ..keypoints import Keypoints
+from ..series import AngleSeries
+from ._draw import BACKGROUNDS, TEXTURES, draw_capsule, make_background, make_patch
+from ._figure import GEOMETRY, POINT_NAMES, RADII, SEGMENTS, body_points, camera_rotation
+from ._gait import GAIT_DEFAULTS, gait_angles
+
+__all__ = ["StickVideo", "render_stick", "render_gait", "SCALE_PER_HEIGHT", "BODY_COLOURS"]
+
+logger = logging.getLogger(__name__)
+
+#: Pixels per unit of body length, as a fraction of the frame height (the figure fills ~75 %).
+SCALE_PER_HEIGHT = 0.19
+
+#: BGR colours of the figure: trunk, head, near-side limbs, far-side limbs.
+BODY_COLOURS: dict[str, tuple[float, float, float]] = {
+    "trunk": (175.0, 105.0, 60.0),
+    "head": (120.0, 160.0, 220.0),
+    "near": (60.0, 135.0, 235.0),
+    "far": (45.0, 90.0, 160.0),
+}
+
+# Walking speed used when the series carries no root motion of its own (units per second).
+_DEFAULT_SPEED = GAIT_DEFAULTS["walk"]["stride_length"] * GAIT_DEFAULTS["walk"]["stride_hz"]
+_KP_INDEX = [POINT_NAMES.index(n) for n in KEYPOINT_NAMES]
+
+
+@dataclass(frozen=True, eq=False)
+class StickVideo:
+    """Rendered stick-figure frames and their ground truth.
+
+    Parameters
+    ----------
+    frames : ndarray of uint8, shape (n_frames, height, width, 3)
+        BGR frames.
+    truth : AngleSeries
+        The eight joint angles drawn (radians, ``JOINT_NAMES`` order) with ``root`` (pelvis centre
+        ``x_px, y_px``, trunk lean from the image vertical in radians, positive toward the facing
+        direction, ``scale`` in pixels per unit) and ``facing``; ``meta`` records the render options.
+    keypoints : ndarray of shape (n_frames, 15, 2)
+        Projected image positions (pixels) of :data:`~vid2gait.conventions.KEYPOINT_NAMES`; for the far
+        side, where the joint is even when it is hidden.
+    """
+
+    frames: np.ndarray
+    truth: AngleSeries
+    keypoints: np.ndarray
+
+    @property
+    def fps(self) -> float:
+        """Frames per second."""
+        return self.truth.fps
+
+    @property
+    def facing(self) -> str:
+        """``'left'`` or ``'right'``."""
+        return str(self.truth.facing)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames."""
+        return int(self.frames.shape[0])
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        """``(width, height)`` in pixels."""
+        return int(self.frames.shape[2]), int(self.frames.shape[1])
+
+    def keypoints_at(self, frame: int = 0) -> Keypoints:
+        """The keypoints of one frame as a :class:`~vid2gait.keypoints.Keypoints`."""
+        return Keypoints(points=self.keypoints[frame], frame=frame, facing=self.facing)
+
+    def save(self, out_dir: str | os.PathLike[str], *, frame_folder: bool = False) -> Path:
+        """Write ``video.mp4`` (or ``frames/`` of PNGs), ``angles.csv`` and ``keypoints.json`` (frame 0).
+
+        Every file is written atomically. Returns ``out_dir`` as a ``Path``.
+        """
+        from ..video import write_video
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        target = out / "frames" if frame_folder else out / "video.mp4"
+        write_video(target, self.frames, fps=self.fps, frame_folder=frame_folder)
+        self.truth.to_csv(out / "angles.csv")
+        self.keypoints_at(0).to_json(out / "keypoints.json")
+        logger.info("wrote %d frames and truth to '%s'", self.n_frames, out)
+        return out
+
+
+def _check_options(size, facing, yaw_deg, limb_thickness, texture, background, noise_sigma, blur_sigma):
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height) integers; got {size!r}") from None
+    if w < 16 or h < 16 or tuple(size) != (w, h):
+        raise ValueError(f"size must be (width, height) integers of at least 16 pixels; got {size!r}")
+    if facing not in FACINGS:
+        raise ValueError(f"facing must be one of {FACINGS}; got {facing!r}")
+    if not (math.isfinite(yaw_deg) and abs(yaw_deg) < 90):
+        raise ValueError(f"yaw_deg must lie strictly between -90 and 90 degrees; got {yaw_deg!r}")
+    if not (math.isfinite(limb_thickness) and limb_thickness > 0):
+        raise ValueError(f"limb_thickness must be a positive number; got {limb_thickness!r}")
+    if texture not in TEXTURES:
+        raise ValueError(f"texture must be one of {TEXTURES}; got {texture!r}")
+    if background not in BACKGROUNDS:
+        raise ValueError(f"background must be one of {BACKGROUNDS}; got {background!r}")
+    for name, v in (("noise_sigma", noise_sigma), ("blur_sigma", blur_sigma)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0; got {v!r}")
+    return w, h
+
+
+def _angles_of(series: AngleSeries) -> np.ndarray:
+    if not isinstance(series, AngleSeries):
+        raise TypeError(f"render_stick needs an AngleSeries; got {type(series).__name__}")
+    missing = [j for j in JOINT_NAMES if j not in series.joint_names]
+    if missing:
+        raise InputShapeError(
+            f"render_stick needs all of {list(JOINT_NAMES)}; the series lacks {missing}"
+        )
+    angles = series.select(JOINT_NAMES).values
+    bad = ~np.isfinite(angles)
+    if bad.any():
+        t, j = np.argwhere(bad)[0]
+        raise NonFiniteError(
+            f"angles contain {int(bad.sum())} NaN values (first: frame {t}, {JOINT_NAMES[j]!r}); "
+            "fill or trim them before rendering"
+        )
+    return angles
+
+
+def _root_motion(series: AngleSeries) -> np.ndarray:
+    """(n_frames, 3): forward (units), bob (units, up), trunk lean (rad); see ROOT_MOTION_COLUMNS."""
+    n = series.n_frames
+    rm = series.meta.get("root_motion") if isinstance(series.meta, dict) else None
+    if rm is not None:
+        rm = np.asarray(rm, dtype=float)
+        if rm.shape == (n, 3) and np.isfinite(rm).all():
+            return rm
+        logger.warning("series meta 'root_motion' has shape %s, not (%d, 3); ignoring it", rm.shape, n)
+    out = np.zeros((n, 3))
+    out[:, 0] = _DEFAULT_SPEED * np.arange(n) / series.fps
+    if series.root is not None and np.isfinite(series.root[:, 2]).all():
+        out[:, 2] = series.root[:, 2]
+    return out
+
+
+def _fit_travel(travel: np.ndarray, lo_off: np.ndarray, hi_off: np.ndarray, room: float) -> float:
+    """Largest factor f in [0, 1] with max(f*travel + hi_off) - min(f*travel + lo_off) <= room."""
+
+    def width(f: float) -> float:
+        return float(np.max(f * travel + hi_off) - np.min(f * travel + lo_off))
+
+    if width(1.0) <= room:
+        return 1.0
+    if width(0.0) > room:
+        return 0.0
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if width(mid) <= room else (lo, mid)
+    return lo
+
+
+def render_stick(
+    series: AngleSeries,
+    *,
+    size: tuple[int, int] = (320, 240),
+    facing: str = "right",
+    yaw_deg: float = 0.0,
+    in_place: bool = False,
+    limb_thickness: float = 1.0,
+    texture: str = "textured",
+    background: str = "plain",
+    noise_sigma: float = 0.0,
+    blur_sigma: float = 0.0,
+    same_shade: bool = False,
+    rng: int | np.random.Generator | None = None,
+) -> StickVideo:
+    """Render a stick figure performing ``series``, with the ground truth of what was drawn.
+
+    The figure (segment lengths and radii of :data:`~vid2gait.synthetic._figure.GEOMETRY` and ``RADII``,
+    in thigh lengths, at ``0.19 × height`` pixels per unit) is posed in 3-D, projected by scaled
+    orthography and drawn as capsules in depth order (far first), the head as a disc. The person walks
+    along their facing direction at the speed in ``series.meta['root_motion']`` (from
+    :func:`walk_angles` / :func:`run_angles`; otherwise 1.26 units/s), slowed down if needed so that the
+    whole figure stays in view, or stays in place.
+
+    Parameters
+    ----------
+    series : AngleSeries
+        Holding the eight :data:`~vid2gait.conventions.JOINT_NAMES` (radians), no NaN.
+    size : (width, height), default (320, 240)
+        Frame size in pixels.
+    facing : {'right', 'left'}
+        Walking direction in the image. Facing right, the person's right side is near the camera.
+    yaw_deg : float, default 0
+        Oblique view: turns the person about the vertical, positive bringing the front toward the
+        camera; in (-90, 90).
+    in_place : bool, default False
+        Keep the pelvis at the same image column (treadmill).
+    limb_thickness : float, default 1
+        Multiplies every segment radius (not the head's).
+    texture : {'textured', 'plain'}
+        Limbs with a random texture fixed to each segment (so optical flow is well posed), or flat
+        shade with a slightly darker rim.
+    background : {'plain', 'texture', 'clutter'}
+        Uniform grey, a static smooth random texture, or static random rectangles, ellipses and lines.
+    noise_sigma : float, default 0
+        Standard deviation of Gaussian sensor noise, grey levels, added after the blur.
+    blur_sigma : float, default 0
+        Gaussian blur of the whole frame, pixels.
+    same_shade : bool, default False
+        Draw near and far limbs in the same colour (by default the far ones are darker).
+    rng : int, Generator or None
+        Seed for textures, background and noise.
+
+    Returns
+    -------
+    StickVideo
+
+    Raises
+    ------
+    InputShapeError
+        If the series lacks one of the eight joints.
+    NonFiniteError
+        If an angle is NaN.
+    ValueError
+        For an option out of range.
+    """
+    import cv2
+
+    w, h = _check_options(size, facing, float(yaw_deg), float(limb_thickness), texture, background,
+                          float(noise_sigma), float(blur_sigma))
+    angles = _angles_of(series)
+    rng = np.random.default_rng(rng)
+    n = angles.shape[0]
+    scale = SCALE_PER_HEIGHT * h
+    rot = camera_rotation(facing, yaw_deg)
+    motion = _root_motion(series)
+    if in_place:
+        motion[:, 0] = 0.0
+
+    cam = body_points(angles, motion[:, 2]) @ rot.T  # (n, n_points, 3), units, pelvis at origin
+    offsets = scale * cam[:, :, :2]
+    r_max = scale * max(RADII["trunk"] * limb_thickness, GEOMETRY["head_radius"])
+    pad = 2.0
+    fwd_cam = rot @ np.array([1.0, 0.0, 0.0])
+    up_cam = rot @ np.array([0.0, 1.0, 0.0])
+    travel_x = scale * motion[:, 0] * fwd_cam[0]
+    factor = _fit_travel(travel_x, offsets[:, :, 0].min(1) - r_max, offsets[:, :, 0].max(1) + r_max,
+                         w - 2 * pad)
+    if factor < 1.0:
+        logger.info("slowed the walk to %.0f %% of its speed to keep the figure in the %dx%d frame",
+                    100 * factor, w, h)
+    root_cam = (factor * motion[:, :1]) * fwd_cam + motion[:, 1:2] * up_cam  # (n, 3), units
+    rel = offsets + scale * root_cam[:, None, :2]
+    x_lo, x_hi = rel[:, :, 0].min() - r_max, rel[:, :, 0].max() + r_max
+    y_lo, y_hi = rel[:, :, 1].min() - r_max, rel[:, :, 1].max() + r_max
+    if x_hi - x_lo > w or y_hi - y_lo > h:
+        logger.warning(
+            "the figure (%.0fx%.0f px) does not fit the %dx%d frame", x_hi - x_lo, y_hi - y_lo, w, h
+        )
+    origin = np.array([(w - (x_hi + x_lo)) / 2.0, (h - (y_hi + y_lo)) / 2.0])
+    pelvis_px = origin + scale * root_cam[:, :2]
+    points_px = pelvis_px[:, None, :] + offsets  # (n, n_points, 2)
+    depth = cam[:, :, 2]
+
+    sign = 1.0 if facing == "right" else -1.0
+    trunk_img = points_px[:, POINT_NAMES.index("neck")] - points_px[:, POINT_NAMES.index("pelvis")]
+    trunk_lean = np.arctan2(sign * trunk_img[:, 0], -trunk_img[:, 1])
+    root = np.column_stack([pelvis_px, trunk_lean, np.full(n, scale)])
+
+    # one texture patch per segment, in its own coordinates
+    res = max(scale, 16.0)
+    near_side = facing
+    seg_info = []
+    for _name, kind, a, b, side in SEGMENTS:
+        if kind == "head":
+            radius_u, length_u, colour = GEOMETRY["head_radius"], 0.0, BODY_COLOURS["head"]
+        else:
+            radius_u = RADII[kind] * limb_thickness
+            length_u = GEOMETRY[kind]
+            if side is None:
+                colour = BODY_COLOURS["trunk"]
+            else:
+                colour = BODY_COLOURS["near" if (same_shade or side == near_side) else "far"]
+        patch = make_patch(rng, length=length_u, radius=radius_u, res=res, colour=colour,
+                           textured=texture == "textured")
+        seg_info.append((POINT_NAMES.index(a), POINT_NAMES.index(b), radius_u, length_u, patch, kind))
+    i_neck, i_head = POINT_NAMES.index("neck"), POINT_NAMES.index("head")
+    seg_depth = np.stack([(depth[:, ia] + depth[:, ib]) / 2 for ia, ib, *_ in seg_info], axis=1)
+
+    bg = make_background(background, (w, h), rng)
+    frames = np.empty((n, h, w, 3), dtype=np.uint8)
+    frame = np.empty_like(bg)
+    for t in range(n):
+        np.copyto(frame, bg)
+        for s in np.argsort(-seg_depth[t], kind="stable"):
+            ia, ib, radius_u, length_u, patch, kind = seg_info[s]
+            p0, p1 = points_px[t, ia], points_px[t, ib]
+            if kind == "head":
+                axis = points_px[t, i_head] - points_px[t, i_neck]
+                along = 1.0 / scale
+            else:
+                axis = p1 - p0
+                along = length_u / max(float(np.hypot(*axis)), 0.25 * length_u * scale)
+            norm = float(np.hypot(*axis))
+            axis = axis / norm if norm > 1e-9 else np.array([0.0, 1.0])
+            draw_capsule(frame, p0, p1, radius_u * scale, patch, axis=axis, along_scale=along, scale=scale,
+                         patch_radius=radius_u, res=res)
+        out = frame
+        if blur_sigma > 0:
+            out = cv2.GaussianBlur(out, (0, 0), float(blur_sigma))
+        if noise_sigma > 0:
+            out = out + np.float32(noise_sigma) * rng.standard_normal((h, w, 3), dtype=np.float32)
+        np.clip(out, 0.0, 255.0, out=out)
+        np.add(out, 0.5, out=out)
+        frames[t] = out.astype(np.uint8)
+
+    meta = {
+        "gait": series.meta.get("gait") if isinstance(series.meta, dict) else None,
+        "size": [w, h],
+        "yaw_deg": float(yaw_deg),
+        "in_place": bool(in_place),
+        "limb_thickness": float(limb_thickness),
+        "texture": texture,
+        "background": background,
+        "noise_sigma": float(noise_sigma),
+        "blur_sigma": float(blur_sigma),
+        "same_shade": bool(same_shade),
+        "speed_factor": factor,
+    }
+    truth = AngleSeries(values=angles, fps=series.fps, joint_names=JOINT_NAMES, root=root, facing=facing,
+                        start_frame=series.start_frame, meta=meta)
+    return StickVideo(frames=frames, truth=truth, keypoints=points_px[:, _KP_INDEX].copy())
+
+
+def render_gait(
+    gait: str = "walk",
+    n_frames: int = 90,
+    *,
+    fps: float = 30.0,
+    rng: int | np.random.Generator | None = None,
+    stride_hz: float | None = None,
+    variability: float = 1.0,
+    **options: object,
+) -> StickVideo:
+    """Generate a walk or run (:func:`gait_angles`) and render it (:func:`render_stick`).
+
+    ``rng`` seeds both (independent streams); ``options`` go to :func:`render_stick`.
+
+    Examples
+    --------
+    >>> video = render_gait("walk", 30, rng=1, size=(160, 120))
+    >>> video.frames.shape, video.truth.n_frames
+    ((30, 120, 160, 3), 30)
+    """
+    gen = np.random.default_rng(rng)
+    gait_rng, render_rng = gen.spawn(2)
+    series = gait_angles(gait, n_frames, fps=fps, rng=gait_rng, stride_hz=stride_hz, variability=variability)
+    return render_stick(series, rng=render_rng, **options)  # type: ignore[arg-type]
