@@ -1,7 +1,52 @@
-"""Gait models: fit on an AngleSeries, simulate new ones, score, save and load."""
+"""Gait models: fit on an AngleSeries, simulate new ones, score, save and load.
+
+``MODEL_KINDS`` maps the command line's ``--model`` names to factories; other model modules may add
+their kinds to it.
+"""
 
 from __future__ import annotations
 
-from ._base import GaitModel, load
+from collections.abc import Callable
+from typing import Any
 
-__all__ = ["GaitModel", "load"]
+from ._ar import ARModel
+from ._base import GaitModel, load
+from ._densities import GaussianDensity, HistogramDensity, KDEDensity
+from ._ica import ICAResult, fit_ica
+from ._input import GaussianInput, ICAInput
+from ._subspace import SubspaceLDS
+
+__all__ = [
+    "GaitModel",
+    "load",
+    "ARModel",
+    "SubspaceLDS",
+    "GaussianInput",
+    "ICAInput",
+    "HistogramDensity",
+    "KDEDensity",
+    "GaussianDensity",
+    "ICAResult",
+    "fit_ica",
+    "MODEL_KINDS",
+]
+
+#: ``--model`` name -> factory taking the model's keywords (``order`` at least). Extend, don't replace.
+MODEL_KINDS: dict[str, Callable[..., GaitModel]] = {
+    "ar-ica": lambda **kw: ARModel(**{"order": "auto", **kw}, input="ica"),
+    "ar-gauss": lambda **kw: ARModel(**{"order": "auto", **kw}, input="gaussian"),
+    "lds": lambda **kw: SubspaceLDS(**kw, input="gaussian"),
+    "lds-ica": lambda **kw: SubspaceLDS(**kw, input="ica"),
+}
+
+
+def make_model(kind: str, **kwargs: Any) -> GaitModel:
+    """A new, unfitted model of ``kind`` (a key of :data:`MODEL_KINDS`)."""
+    try:
+        factory = MODEL_KINDS[kind]
+    except KeyError:
+        raise ValueError(f"unknown model kind {kind!r}; known kinds: {sorted(MODEL_KINDS)}") from None
+    return factory(**kwargs)
+
+
+__all__.append("make_model")
