@@ -249,8 +249,6 @@ def plot_spectra(
     -------
     Path
     """
-    from scipy.signal import welch
-
     plt = _pyplot()
     if not series:
         raise ValueError("plot_spectra needs at least one series; got none")
@@ -265,8 +263,9 @@ def plot_spectra(
             y = _longest_finite(s.degrees[:, s.joint_names.index(name)])
             if y.size < 8:
                 continue
-            f, p = welch(y - y.mean(), fs=s.fps, nperseg=min(256, y.size))
-            ax.semilogy(f[1:], np.maximum(p[1:], 1e-8), color=_COLORS[k % len(_COLORS)], lw=1.1, label=lab)
+            f, p = _welch(y, s.fps)
+            ax.plot(f[1:], np.maximum(p[1:], 1e-8), color=_COLORS[k % len(_COLORS)], lw=1.1, label=lab)
+        ax.set_yscale("log")
         if stride_hz:
             for h in (1, 2, 3):
                 ax.axvline(h * stride_hz, color="0.5", ls=":", lw=0.8)
@@ -317,6 +316,18 @@ def plot_cyclograms(
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
     fig.tight_layout(rect=(0, 0, 1, 0.9))
     return _save(fig, path, dpi)
+
+
+def _welch(y: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Welch power spectral density: Hann windows of up to 128 frames, half overlap (deg² / Hz)."""
+    n = min(128, y.size)
+    step = max(1, n // 2)
+    win = np.hanning(n)
+    segs = [y[i:i + n] for i in range(0, y.size - n + 1, step)]
+    p = np.mean([np.abs(np.fft.rfft((s - s.mean()) * win)) ** 2 for s in segs], axis=0)
+    p = p / (fps * np.sum(win**2))
+    p[1:-1] *= 2
+    return np.fft.rfftfreq(n, d=1.0 / fps), p
 
 
 def _longest_finite(y: np.ndarray) -> np.ndarray:

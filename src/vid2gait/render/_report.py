@@ -31,7 +31,7 @@ td.num{text-align:right;font-variant-numeric:tabular-nums}
 figure{margin:12px 0}figure img{max-width:100%;border:1px solid #ddd;background:#fff}
 figcaption{font-size:.88em;color:#555}.ok{color:#17803d}.failed{color:#b3261e}.skipped{color:#8a6d00}
 .muted{color:#777;font-size:.88em}img.thumb{max-width:260px;border:1px solid #ddd}
-ul.files{columns:2;font-size:.92em}
+ul.files{columns:2;font-size:.92em}div.wide{overflow-x:auto}
 """
 
 
@@ -97,6 +97,7 @@ def write_report(
     title: str,
     track_summary: Mapping[str, object] | None = None,
     scores: Mapping[str, Mapping[str, object]] | None = None,
+    model_summary: Mapping[str, Mapping[str, object]] | None = None,
     fidelity: Mapping[str, object] | None = None,
     stride_hz: float | None = None,
     images: Sequence[tuple[str, str]] | None = None,
@@ -117,6 +118,8 @@ def write_report(
         Key to value (frames, fps, lost frames, mean confidence, seconds ...), shown as a table.
     scores : mapping of str to mapping, optional
         Model kind to ``{metric: value}``, shown as one table.
+    model_summary : mapping of str to mapping, optional
+        Model kind to its fitted structure (order, input, spectral radius ...), a second table.
     fidelity : mapping, optional
         Model kind to AUC (or to ``{metric: value}``): how well a classifier tells synthesized from
         tracked gait (0.5 = indistinguishable).
@@ -184,7 +187,10 @@ def write_report(
         parts.append("</ul>")
     if scores:
         parts.append("<h2>Model scores</h2>")
-        parts.append(_nested_table(scores, corner="model"))
+        parts.append('<div class="wide">' + _nested_table(scores, corner="model") + "</div>")
+    if model_summary:
+        parts.append("<h2>Fitted models</h2>")
+        parts.append('<div class="wide">' + _nested_table(model_summary, corner="model") + "</div>")
     if fidelity:
         parts.append("<h2>Fidelity of synthesized gaits</h2>")
         parts.append('<p class="muted">AUC of a classifier telling synthesized from tracked gait windows: '

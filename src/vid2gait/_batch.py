@@ -1,0 +1,325 @@
+"""A folder of videos to a batch of outputs (the work behind :func:`vid2gait.pipeline.run_folder`).
+
+Every input is processed by :func:`process_video` into ``OUT/<name>/``; a failing input is recorded in
+``summary.json`` with its reason and the others go on. Finished folders are kept on a rerun (resume);
+per-video seeds derive from the base seed and the video's name, so serial and parallel runs agree.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import datetime as _dt
+import json
+import logging
+import multiprocessing
+import os
+import shutil
+import time
+import zlib
+from collections.abc import Callable, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._pipeline_results import BatchResult, VideoResult
+from ._pipeline_video import process_video
+from .series import atomic_write_text
+
+__all__ = ["run_folder", "find_videos", "video_seed", "versions", "VIDEO_SUFFIXES"]
+
+logger = logging.getLogger(__name__)
+
+#: File suffixes taken as videos without probing (others are probed with OpenCV).
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv", ".flv",
+                  ".ogv", ".3gp", ".ts", ".mts", ".gif")
+_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+_SIDECAR_SUFFIXES = (".json", ".csv", ".txt", ".md", ".html", ".bvh", ".npz", ".py", ".yaml", ".yml")
+
+BatchProgress = Callable[[str, int, int], None]
+VideoProgress = Callable[[str, str, int, int], None]
+
+
+def video_seed(base_seed: int, name: str) -> int:
+    """The seed of one video: a hash of the base seed and the video's name (order and jobs independent)."""
+    ss = np.random.SeedSequence([int(base_seed) & 0xFFFFFFFF, zlib.crc32(name.encode("utf-8"))])
+    return int(ss.generate_state(1)[0])
+
+
+def versions() -> dict[str, str]:
+    """Versions of vid2gait and the libraries that shape its numbers (read without importing them)."""
+    from . import __version__
+
+    out = {"vid2gait": __version__}
+    for label, dist in (("numpy", "numpy"), ("scipy", "scipy"), ("opencv", "opencv-contrib-python-headless"),
+                        ("scikit-learn", "scikit-learn"), ("torch", "torch"), ("kornia", "kornia"),
+                        ("matplotlib", "matplotlib")):
+        try:
+            out[label] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[label] = "not installed"
+    if out["opencv"] == "not installed":
+        import cv2
+
+        out["opencv"] = cv2.__version__
+    return out
+
+
+def _opencv_opens(path: Path) -> bool:
+    import cv2
+
+    cap = cv2.VideoCapture(str(path))
+    try:
+        return bool(cap.isOpened()) and bool(cap.read()[0])
+    finally:
+        cap.release()
+
+
+def find_videos(video_dir: str | os.PathLike[str], *,
+                exclude: Sequence[str | os.PathLike[str]] = ()) -> tuple[list[Path], list[Path]]:
+    """The inputs of a folder, sorted by name, and the entries that are not inputs.
+
+    Inputs are files with a video suffix (:data:`VIDEO_SUFFIXES`, whatever their content: a corrupt
+    one is an input that will fail), other files OpenCV opens and decodes a frame from, and sub-folders
+    holding ``.png``/``.jpg`` files (frame folders). Hidden entries, ``exclude`` d paths and sidecar
+    files (JSON, CSV, text) are never inputs.
+
+    Raises
+    ------
+    NotADirectoryError
+        If ``video_dir`` is not a folder.
+    """
+    root = Path(video_dir)
+    if not root.is_dir():
+        raise NotADirectoryError(f"video folder '{root}' does not exist or is not a folder")
+    skip = {Path(p).resolve() for p in exclude}
+    inputs: list[Path] = []
+    ignored: list[Path] = []
+    for p in sorted(root.iterdir(), key=lambda q: q.name):
+        if p.name.startswith(".") or p.resolve() in skip:
+            continue
+        if p.is_dir():
+            if any(c.suffix.lower() in _IMAGE_SUFFIXES for c in p.iterdir() if c.is_file()):
+                inputs.append(p)
+            else:
+                ignored.append(p)
+        elif p.suffix.lower() in VIDEO_SUFFIXES:
+            inputs.append(p)
+        elif p.suffix.lower() in _SIDECAR_SUFFIXES or p.suffix.lower() in _IMAGE_SUFFIXES:
+            ignored.append(p)
+        elif p.is_file() and _opencv_opens(p):
+            inputs.append(p)
+        else:
+            ignored.append(p)
+    return inputs, ignored
+
+
+def _names(inputs: list[Path]) -> list[str]:
+    """Output folder names: the stems, with the suffix appended where two inputs share a stem."""
+    stems = [p.stem if p.is_file() else p.name for p in inputs]
+    out = []
+    for p, s in zip(inputs, stems):
+        if stems.count(s) > 1 and p.suffix:
+            s = f"{s}-{p.suffix.lstrip('.').lower()}"
+        out.append(s)
+    return out
+
+
+def _reason(exc: BaseException) -> str:
+    msg = str(exc).strip() or repr(exc)
+    return f"{type(exc).__name__}: {msg}"
+
+
+def _one(task: dict[str, Any], progress: VideoProgress | None = None) -> dict[str, Any]:
+    """Process one input; never raises for a bad video (the failure is returned as a record)."""
+    name = task["name"]
+    t0 = time.perf_counter()
+    cb = None if progress is None else (lambda stage, d, n: progress(name, stage, d, n))
+    try:
+        res = process_video(task["path"], task["out"], init=task["init"], models=task["models"],
+                            n_synth=task["n_synth"], rng=task["seed"], overwrite=task["overwrite"],
+                            progress=cb, index_link="../index.html")
+        return res.to_dict()
+    except (KeyboardInterrupt, SystemExit, MemoryError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of one video is recorded, the batch goes on
+        logger.error("'%s' failed: %s", task["path"], _reason(exc))
+        logger.debug("traceback of '%s'", task["path"], exc_info=True)
+        return VideoResult(name=name, source=str(task["path"]), status="failed", reason=_reason(exc),
+                           seed=task["seed"], seconds=time.perf_counter() - t0).to_dict()
+
+
+def _init_worker(threads: int) -> None:
+    """Spawned worker: share the cores among the workers (torch and OpenCV threads)."""
+    os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+    try:
+        import cv2
+
+        cv2.setNumThreads(threads)
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        import torch
+
+        torch.set_num_threads(threads)
+    except ImportError:  # pragma: no cover
+        pass
+
+
+def _write_summary(out: Path, records: dict[str, dict[str, Any]], order: list[str], ignored: list[Path],
+                   arguments: dict[str, Any], started: str, seconds: float | None) -> dict[str, Any]:
+    videos = [records[n] for n in order if n in records]
+    doc = {
+        "format_version": 1,
+        "started": started,
+        "seconds": seconds,
+        "finished": seconds is not None,
+        "n_videos": len(order),
+        "n_ok": sum(v["status"] == "ok" for v in videos),
+        "n_failed": sum(v["status"] == "failed" for v in videos),
+        "versions": versions(),
+        "arguments": arguments,
+        "videos": videos,
+        "ignored": [p.name for p in ignored],
+    }
+    atomic_write_text(out / "summary.json", json.dumps(doc, indent=1) + "\n")
+    return doc
+
+
+def run_folder(
+    video_dir: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    init_dir: str | os.PathLike[str] | None = None,
+    jobs: int = 1,
+    overwrite: bool = False,
+    fail_fast: bool = False,
+    models: Sequence[str] = ("ar-ica", "lds"),
+    n_synth: int | None = None,
+    rng: int = 0,
+    progress: BatchProgress | None = None,
+    video_progress: VideoProgress | None = None,
+) -> BatchResult:
+    """Process every video of a folder: per-video outputs, ``summary.json`` and ``index.html``.
+
+    Parameters
+    ----------
+    video_dir : path-like
+        Folder of video files and frame folders (:func:`find_videos`), processed in sorted order.
+    out_dir : path-like
+        Batch output folder; each input gets ``out_dir/<name>/`` (:func:`process_video`).
+    init_dir : path-like, optional
+        Keypoints for an input come from ``init_dir/<name>.json`` when it exists; otherwise the
+        tracker initialises automatically.
+    jobs : int
+        Videos processed at once (spawned worker processes); the outputs do not depend on it.
+    overwrite : bool
+        Redo videos whose outputs exist (default: keep them, so a killed run resumes).
+    fail_fast : bool
+        Stop at the first failure; the inputs not yet started are recorded as ``skipped``.
+    models : sequence of str
+        Model kinds to fit (keys of :data:`vid2gait.models.MODEL_KINDS`).
+    n_synth : int, optional
+        Frames synthesized per model; default each video's length.
+    rng : int
+        Base seed; video ``name`` uses :func:`video_seed` ``(rng, name)``.
+    progress : callable(name, done, total), optional
+        Called when a video finishes (``done`` videos of ``total``).
+    video_progress : callable(name, stage, done, total), optional
+        Per-video progress (serial runs only; workers do not report it).
+
+    Returns
+    -------
+    BatchResult
+        ``exit_code`` is 0 when every video is done, else 1.
+
+    Raises
+    ------
+    NotADirectoryError
+        If ``video_dir`` is not a folder.
+    ValueError
+        If ``jobs`` < 1 or a model kind is unknown.
+    """
+    t_start = time.perf_counter()
+    src, out = Path(video_dir), Path(out_dir)
+    jobs = int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1; got {jobs}")
+    from .models import MODEL_KINDS
+
+    unknown = [m for m in models if m not in MODEL_KINDS]
+    if unknown or not models:
+        raise ValueError(f"unknown model kinds {unknown or list(models)}; known kinds: {sorted(MODEL_KINDS)}")
+    inputs, ignored = find_videos(src, exclude=[out] + ([init_dir] if init_dir else []))
+    for p in ignored:
+        logger.info("ignoring '%s': not a video file or a folder of frames", p)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(".*.partial*"):  # left by a killed run
+        logger.info("removing '%s', left by an interrupted run", stale)
+        shutil.rmtree(stale, ignore_errors=True)
+    names = _names(inputs)
+    arguments = {"video_dir": str(src), "out_dir": str(out), "init_dir": None if init_dir is None else
+                 str(init_dir), "jobs": jobs, "overwrite": overwrite, "fail_fast": fail_fast,
+                 "models": list(models), "n_synth": n_synth, "seed": int(rng)}
+    started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    tasks = []
+    for p, name in zip(inputs, names):
+        init = None
+        if init_dir is not None and (Path(init_dir) / f"{name}.json").is_file():
+            init = str(Path(init_dir) / f"{name}.json")
+        elif init_dir is not None and (Path(init_dir) / f"{p.stem}.json").is_file():
+            init = str(Path(init_dir) / f"{p.stem}.json")
+        tasks.append({"name": name, "path": str(p), "out": str(out / name), "init": init,
+                      "models": list(models), "n_synth": n_synth, "seed": video_seed(rng, name),
+                      "overwrite": overwrite})
+    records: dict[str, dict[str, Any]] = {}
+    _write_summary(out, records, names, ignored, arguments, started, None)
+
+    def finish(rec: dict[str, Any]) -> None:
+        records[rec["name"]] = rec
+        _write_summary(out, records, names, ignored, arguments, started, None)
+        if progress is not None:
+            progress(rec["name"], len(records), len(tasks))
+
+    failed = False
+    if jobs == 1 or len(tasks) <= 1:
+        for t in tasks:
+            if failed and fail_fast:
+                break
+            rec = _one(t, video_progress)
+            finish(rec)
+            failed = failed or rec["status"] == "failed"
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        threads = max(1, (os.cpu_count() or 1) // jobs)
+        with cf.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx,
+                                    initializer=_init_worker, initargs=(threads,)) as pool:
+            futures = {pool.submit(_one, t): t for t in tasks}
+            for fut in cf.as_completed(futures):
+                t = futures[fut]
+                try:
+                    rec = fut.result()
+                except cf.CancelledError:
+                    continue
+                except Exception as exc:  # noqa: BLE001 - a worker that died (e.g. killed) is recorded
+                    rec = VideoResult(name=t["name"], source=t["path"], status="failed", seed=t["seed"],
+                                      reason=f"worker process failed: {_reason(exc)}").to_dict()
+                finish(rec)
+                if rec["status"] == "failed" and fail_fast and not failed:
+                    failed = True
+                    for f in futures:
+                        f.cancel()
+    first_fail = next((n for n in names if records.get(n, {}).get("status") == "failed"), None)
+    for t in tasks:
+        if t["name"] not in records:
+            records[t["name"]] = VideoResult(
+                name=t["name"], source=t["path"], status="skipped", seed=t["seed"],
+                reason=f"not run: --fail-fast stopped the batch after '{first_fail}' failed").to_dict()
+    seconds = time.perf_counter() - t_start
+    doc = _write_summary(out, records, names, ignored, arguments, started, seconds)
+    from .render import write_index
+
+    write_index(out, doc)
+    return BatchResult(out_dir=out, videos=tuple(VideoResult.from_dict(records[n]) for n in names),
+                       ignored=tuple(p.name for p in ignored), seconds=seconds)

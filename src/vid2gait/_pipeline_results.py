@@ -1,0 +1,161 @@
+"""Result records of the pipeline: one per video (`VideoResult`) and one per batch (`BatchResult`)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["VideoResult", "BatchResult", "STATUSES"]
+
+#: ``ok``: every output written; ``failed``: the video could not be processed (``reason`` says why);
+#: ``skipped``: not attempted (``--fail-fast`` after an earlier failure).
+STATUSES = ("ok", "failed", "skipped")
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-able copy: non-finite floats become None, paths strings, tuples lists, keys strings."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, Path):
+        return obj.as_posix()
+    if isinstance(obj, bool) or obj is None or isinstance(obj, str | int):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    try:  # numpy scalars
+        v = obj.item()
+    except AttributeError:
+        return str(obj)
+    return _clean(v)
+
+
+@dataclass(frozen=True)
+class VideoResult:
+    """What happened to one video.
+
+    Parameters
+    ----------
+    name : str
+        Name of the video's output folder (its file or folder stem).
+    source : str
+        The input path.
+    status : {'ok', 'failed', 'skipped'}
+    reason : str, optional
+        Why it failed or was skipped (exception type and message).
+    output : str, optional
+        Output folder relative to the batch output folder (``name``) when ``ok``.
+    seed : int, optional
+        The seed of every random draw for this video (model fits and syntheses).
+    resumed : bool
+        True when the outputs were already there from an earlier run and were kept.
+    n_frames, fps, frame_size, duration_s : video facts (when read)
+    lost_fraction : float, optional
+        Fraction of frames where the track was lost.
+    stride_hz : float, optional
+        Stride frequency of the tracked gait (Hz).
+    seconds : float, optional
+        Wall-clock seconds of processing.
+    stage_seconds : dict
+        Seconds per stage (read, track, overlay, models, synth, plots, report).
+    scores : dict
+        Model kind to its scores on the tracked series.
+    fidelity : dict
+        Model kind to the fidelity AUCs of its synthesized gait.
+    notes : list of str
+        Non-fatal problems (a model that could not be fitted, ...).
+    """
+
+    name: str
+    source: str
+    status: str
+    reason: str | None = None
+    output: str | None = None
+    seed: int | None = None
+    resumed: bool = False
+    n_frames: int | None = None
+    fps: float | None = None
+    frame_size: tuple[int, int] | None = None
+    duration_s: float | None = None
+    lost_fraction: float | None = None
+    stride_hz: float | None = None
+    seconds: float | None = None
+    stage_seconds: dict = field(default_factory=dict)
+    scores: dict = field(default_factory=dict)
+    fidelity: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"VideoResult status must be one of {STATUSES}; got {self.status!r}")
+
+    @property
+    def ok(self) -> bool:
+        """True when every output was written."""
+        return self.status == "ok"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict (the ``videos`` entries of ``summary.json``)."""
+        return _clean(asdict(self))
+
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> VideoResult:
+        """Inverse of :meth:`to_dict` (unknown keys are ignored)."""
+        known = set(cls.__dataclass_fields__)
+        d = {k: v for k, v in doc.items() if k in known}
+        if d.get("frame_size") is not None:
+            d["frame_size"] = tuple(d["frame_size"])
+        return cls(**d)
+
+    def save(self, path: str | Path) -> None:
+        """Write as JSON (atomically)."""
+        from .series import atomic_write_text
+
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What happened to a folder of videos.
+
+    Parameters
+    ----------
+    out_dir : Path
+        The batch output folder (holds ``summary.json`` and ``index.html``).
+    videos : tuple of VideoResult
+        One per input, in sorted input order.
+    ignored : tuple of str
+        Entries of the input folder that are neither a video OpenCV opens nor a frame folder.
+    seconds : float
+        Wall-clock seconds of the whole run.
+    """
+
+    out_dir: Path
+    videos: tuple[VideoResult, ...]
+    ignored: tuple[str, ...] = ()
+    seconds: float = 0.0
+
+    @property
+    def n_ok(self) -> int:
+        return sum(v.status == "ok" for v in self.videos)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(v.status == "failed" for v in self.videos)
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every video is done, 1 when some failed or were skipped (DESIGN.md exit codes)."""
+        return 0 if all(v.status == "ok" for v in self.videos) else 1
+
+    @property
+    def summary_path(self) -> Path:
+        return self.out_dir / "summary.json"
+
+    @property
+    def index_path(self) -> Path:
+        return self.out_dir / "index.html"

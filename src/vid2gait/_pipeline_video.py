@@ -1,0 +1,328 @@
+"""One video to every output of DESIGN.md (the work behind :func:`vid2gait.pipeline.process_video`)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._gaitstats import flatten_scores, longest_finite_run, stride_frequency
+from ._pipeline_results import VideoResult
+from .errors import SequenceTooShortError, Vid2GaitError
+from .series import AngleSeries, atomic_write_text
+
+__all__ = ["process_video", "RESULT_FILE", "is_done"]
+
+logger = logging.getLogger(__name__)
+
+#: Written last into a finished video folder; its presence marks the folder as done.
+RESULT_FILE = "result.json"
+
+Progress = Callable[[str, int, int], None]
+
+
+def is_done(out_dir: str | os.PathLike[str]) -> bool:
+    """True when ``out_dir`` holds a finished video's outputs (its ``result.json``)."""
+    return (Path(out_dir) / RESULT_FILE).is_file()
+
+
+def _gaussian(model: object, kind: str) -> bool:
+    inp = getattr(model, "input", None)
+    if isinstance(inp, str):
+        return inp == "gaussian"
+    return "gauss" in kind or kind == "lds"
+
+
+def _stage(progress: Progress | None, name: str, done: int, total: int) -> None:
+    if progress is not None:
+        progress(name, done, total)
+
+
+def _track_summary(track: Any, video: Any, seconds: float) -> dict[str, Any]:
+    conf = np.asarray(track.confidence, dtype=float)
+    res = np.asarray(track.residuals, dtype=float)
+    info = track.info or {}
+    n = track.n_frames
+    out = {
+        "frames": n,
+        "fps": float(video.fps),
+        "duration (s)": n / float(video.fps),
+        "frame size": "x".join(str(v) for v in track.frame_size),
+        "facing": track.angles.facing,
+        "lost frames": int(np.sum(track.lost)),
+        "mean confidence": float(np.nanmean(conf)) if n else None,
+        "median residual (grey levels)": float(np.nanmedian(res)) if np.isfinite(res).any() else None,
+        "init": info.get("init_method", info.get("init")),
+        "tracking seconds": seconds,
+        "tracking speed (frames/s)": n / seconds if seconds > 0 else None,
+    }
+    if "yaw_deg" in info:
+        out["yaw (deg)"] = info["yaw_deg"]
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def _fidelity(original: AngleSeries, synth: AngleSeries, rng: int) -> dict[str, Any] | None:
+    try:
+        from .evaluate import fidelity_auc  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    auc = fidelity_auc(original, synth, rng=rng)
+    if isinstance(auc, Mapping):
+        return dict(auc)
+    return {"auc": float(auc)}
+
+
+def _replace_dir(tmp: Path, final: Path) -> None:
+    """Move the finished ``tmp`` folder to ``final``, replacing an older one without a gap in which
+    neither exists as a finished folder."""
+    if final.exists():
+        trash = final.with_name(f".{final.name}.old{os.getpid()}")
+        if trash.exists():
+            shutil.rmtree(trash)
+        os.replace(final, trash)
+        os.replace(tmp, final)
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        os.replace(tmp, final)
+
+
+def process_video(
+    path: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    init: object = None,
+    models: Sequence[str] = ("ar-ica", "lds"),
+    n_synth: int | None = None,
+    rng: int = 0,
+    overwrite: bool = False,
+    progress: Progress | None = None,
+    index_link: str | None = None,
+) -> VideoResult:
+    """Track one video, fit gait models, synthesize gaits, and write every output of DESIGN.md.
+
+    Outputs in ``out_dir``: ``angles.csv``, ``track.json``, ``tracked.mp4``, ``models/<kind>/``,
+    ``scores.json``, ``synth/<kind>.csv`` and ``synth/<kind>.bvh``, ``synth_overlay.mp4`` (original |
+    Gaussian | non-Gaussian), ``synth_strip.png``, ``plots/*.png``, ``report.html`` and, last,
+    ``result.json``. The folder is built under a temporary name next to ``out_dir`` and renamed into
+    place when complete, so a crash never leaves a half-finished ``out_dir``.
+
+    Parameters
+    ----------
+    path : path-like
+        A video file or a folder of frames (:func:`vid2gait.video.read_video`).
+    out_dir : path-like
+        The video's output folder.
+    init : Keypoints or path-like, optional
+        Initial pose (a keypoints JSON); default automatic initialisation.
+    models : sequence of str
+        Keys of :data:`vid2gait.models.MODEL_KINDS` to fit. The overlay shows the first Gaussian-input
+        and the first non-Gaussian-input model among them.
+    n_synth : int, optional
+        Frames to synthesize per model; default the number of tracked frames.
+    rng : int
+        Seed of every random draw (model fits and syntheses); the same seed gives the same outputs.
+    overwrite : bool
+        Redo a video whose outputs already exist (otherwise they are kept and returned).
+    progress : callable(stage, done, total), optional
+        Called as the work advances; ``stage`` is one of read, track, overlay, models, synth, plots,
+        report.
+    index_link : str, optional
+        Relative link from the report to a batch ``index.html``.
+
+    Returns
+    -------
+    VideoResult
+        ``status='ok'``. ``resumed=True`` when finished outputs were found and kept.
+
+    Raises
+    ------
+    VideoReadError
+        If the video cannot be read.
+    SequenceTooShortError
+        If the clip is too short to fit any of the models.
+    Vid2GaitError
+        Other failures (tracking could not start, no model could be fitted ...).
+    """
+    path, out = Path(path), Path(out_dir)
+    if not models:
+        raise ValueError("process_video needs at least one model kind; got none")
+    from .models import MODEL_KINDS
+
+    unknown = [m for m in models if m not in MODEL_KINDS]
+    if unknown:
+        raise ValueError(f"unknown model kinds {unknown}; known kinds: {sorted(MODEL_KINDS)}")
+    seed = int(rng)
+    if is_done(out) and not overwrite:
+        doc = json.loads((out / RESULT_FILE).read_text(encoding="utf-8"))
+        logger.info("'%s' is already done; keeping it (use overwrite=True to redo)", out)
+        return VideoResult.from_dict({**doc, "resumed": True})
+    tmp = out.with_name(f".{out.name}.partial{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        result = _build(path, tmp, out.name, init=init, models=list(models), n_synth=n_synth, seed=seed,
+                        progress=progress, index_link=index_link)
+        result.save(tmp / RESULT_FILE)
+        _replace_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return result
+
+
+def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str], n_synth: int | None,
+           seed: int, progress: Progress | None, index_link: str | None) -> VideoResult:
+    from . import render
+    from .keypoints import Keypoints, read_keypoints
+    from .track import track_video  # type: ignore[attr-defined]
+    from .video import read_video
+
+    t_all = time.perf_counter()
+    stages: dict[str, float] = {}
+    notes: list[str] = []
+    t0 = time.perf_counter()
+    _stage(progress, "read", 0, 1)
+    video = read_video(path)
+    stages["read"] = time.perf_counter() - t0
+    if video.n_frames < 2:
+        raise SequenceTooShortError(
+            f"'{path}' has {video.n_frames} frame; tracking needs at least 2 (a gait needs many more)")
+    w, h = video.frame_size
+    if init is not None and not isinstance(init, Keypoints):
+        init = read_keypoints(init, frame_size=(w, h))  # type: ignore[arg-type]
+
+    t0 = time.perf_counter()
+    track = track_video(video, init=init,
+                        progress=None if progress is None else (lambda d, t: _stage(progress, "track", d, t)))
+    stages["track"] = time.perf_counter() - t0
+    track.save(tmp)
+
+    t0 = time.perf_counter()
+    render.write_tracked_overlay(video, track, tmp / "tracked.mp4",
+                                 progress=None if progress is None else
+                                 (lambda d, t: _stage(progress, "overlay", d, t)))
+    render.write_tracked_strip(video, track, tmp / "plots" / "tracked_strip.png")
+    stages["overlay"] = time.perf_counter() - t0
+
+    # ---- models: fit on the longest run of fully tracked frames
+    t0 = time.perf_counter()
+    series = longest_finite_run(track.angles)
+    if series.n_frames < track.n_frames:
+        last = series.start_frame + series.n_frames - 1
+        notes.append(f"models fitted on frames {series.start_frame}-{last}"
+                     f" (the longest run without lost frames, {series.n_frames} of {track.n_frames})")
+    ss = np.random.SeedSequence(seed)
+    fit_seeds = {k: int(s.generate_state(1)[0]) for k, s in zip(models, ss.spawn(len(models)))}
+    sim_seeds = {k: int(s.generate_state(1)[0]) for k, s in zip(models, ss.spawn(len(models)))}
+    fitted: dict[str, Any] = {}
+    scores: dict[str, Any] = {}
+    structure: dict[str, Any] = {}
+    errors: dict[str, str] = {}
+    from .models import make_model  # type: ignore[attr-defined]
+
+    for i, kind in enumerate(models):
+        _stage(progress, "models", i, len(models))
+        try:
+            model = make_model(kind).fit(series, rng=fit_seeds[kind])
+        except (Vid2GaitError, ValueError, np.linalg.LinAlgError) as exc:
+            errors[kind] = f"{type(exc).__name__}: {exc}"
+            notes.append(f"model {kind} not fitted: {errors[kind]}")
+            logger.warning("'%s': model %s not fitted: %s", path, kind, exc)
+            continue
+        model.save(tmp / "models" / kind)
+        fitted[kind] = model
+        scores[kind] = dict(model.score(series))
+        if hasattr(model, "summary"):
+            summ = model.summary()
+            structure[kind] = {k: v for k, v in summ.items() if not isinstance(v, list | tuple | dict)}
+    _stage(progress, "models", len(models), len(models))
+    if not fitted:
+        raise Vid2GaitError(f"no gait model could be fitted to '{path}': " +
+                            "; ".join(f"{k}: {v}" for k, v in errors.items()))
+    from .models._base import _jsonable
+
+    atomic_write_text(tmp / "scores.json",
+                      json.dumps(_jsonable({"scores": scores, "models": structure, "fitted_on": {
+                          "start_frame": series.start_frame, "n_frames": series.n_frames}}), indent=1) + "\n")
+    stages["models"] = time.perf_counter() - t0
+
+    # ---- synthesis
+    t0 = time.perf_counter()
+    n_out = track.n_frames if n_synth is None else int(n_synth)
+    synth: dict[str, AngleSeries] = {}
+    fidelity: dict[str, Any] = {}
+    from .mocap import write_bvh  # type: ignore[attr-defined]
+
+    for i, (kind, model) in enumerate(fitted.items()):
+        _stage(progress, "synth", i, len(fitted))
+        s = model.simulate(n_out, rng=sim_seeds[kind])
+        s.to_csv(tmp / "synth" / f"{kind}.csv")
+        write_bvh(s, tmp / "synth" / f"{kind}.bvh")
+        synth[kind] = s
+        fid = _fidelity(series, s, sim_seeds[kind])
+        if fid is not None:
+            fidelity[kind] = fid
+    g = next((k for k in fitted if _gaussian(fitted[k], k)), None)
+    ng = next((k for k in fitted if not _gaussian(fitted[k], k)), None)
+    panels = {}
+    if g is not None:
+        panels[f"Gaussian ({g})"] = synth[g]
+    if ng is not None:
+        panels[f"non-Gaussian ({ng})"] = synth[ng]
+    render.write_synth_overlay(video, track, panels, tmp / "synth_overlay.mp4",
+                               progress=None if progress is None else
+                               (lambda d, t: _stage(progress, "synth", d, t)))
+    render.write_synth_strip(video, track, panels, tmp / "synth_strip.png")
+    stages["synth"] = time.perf_counter() - t0
+
+    # ---- plots
+    t0 = time.perf_counter()
+    stride = stride_frequency(series)
+    _stage(progress, "plots", 0, 4)
+    render.plot_angles(track.angles, tmp / "plots" / "angles.png", title=f"{name}: tracked angles")
+    labels = ["tracked"] + list(panels)
+    render.plot_angles([series, *panels.values()], tmp / "plots" / "original_vs_synth.png", labels=labels,
+                       title=f"{name}: tracked vs synthesized", max_seconds=series.n_frames / series.fps)
+    _stage(progress, "plots", 1, 4)
+    for kind, model in fitted.items():
+        src = getattr(model, "sources_", None)
+        dens = getattr(model, "densities_", None)
+        if src is None:
+            continue
+        src = np.asarray(src)
+        samples = {f"source {j + 1}": src[:, j] for j in range(src.shape[1])}
+        pdfs = ({f"source {j + 1}": d.pdf for j, d in enumerate(dens)}
+                if dens is not None and all(hasattr(d, "pdf") for d in dens) else None)
+        render.plot_histograms(samples, tmp / "plots" / f"sources_{kind}.png", densities=pdfs,
+                               title=f"{name}: {kind} input sources, with fitted densities")
+    _stage(progress, "plots", 2, 4)
+    render.plot_spectra({"tracked": series, **panels}, tmp / "plots" / "spectra.png", stride_hz=stride,
+                        title=f"{name}: power spectra")
+    render.plot_cyclograms({"tracked": series, **panels}, tmp / "plots" / "cyclograms.png",
+                           title=f"{name}: hip-knee cyclograms")
+    _stage(progress, "plots", 4, 4)
+    stages["plots"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    _stage(progress, "report", 0, 1)
+    summary = _track_summary(track, video, stages["track"])
+    render.write_report(tmp, title=name, track_summary=summary,
+                        scores={k: flatten_scores(v) for k, v in scores.items()}, model_summary=structure,
+                        fidelity=fidelity or None, stride_hz=stride, notes=notes, index_link=index_link)
+    stages["report"] = time.perf_counter() - t0
+    _stage(progress, "report", 1, 1)
+    return VideoResult(
+        name=name, source=str(path), status="ok", output=name, seed=seed, n_frames=track.n_frames,
+        fps=float(video.fps), frame_size=(w, h), duration_s=track.n_frames / float(video.fps),
+        lost_fraction=float(np.mean(track.lost)) if track.n_frames else None, stride_hz=stride,
+        seconds=time.perf_counter() - t_all, stage_seconds=stages,
+        scores={k: flatten_scores(v) for k, v in scores.items()}, fidelity=fidelity, notes=notes,
+    )

@@ -1,0 +1,61 @@
+"""``vid2gait run VIDEO_DIR -o OUT``: every video of a folder to angles, models, syntheses and a report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import progress_enabled
+
+__all__ = ["add_parser"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``run``; defaults live in :func:`vid2gait.pipeline.run_folder`."""
+    p = subparsers.add_parser(
+        "run",
+        help="track + fit + synthesize + report, for every video in a folder",
+        description="Process every video file and frame folder of VIDEO_DIR (sorted): track the joint "
+        "angles, fit gait models, synthesize gaits and write overlays, plots and report.html per video, "
+        "summary.json and index.html per batch. Finished videos are kept unless --overwrite. Exit code "
+        "0 when every video is done, 1 when some failed.",
+        argument_default=argparse.SUPPRESS,
+    )
+    p.add_argument("video_dir", metavar="VIDEO_DIR", help="folder of video files and/or frame folders")
+    p.add_argument("-o", "--out", dest="out_dir", required=True, metavar="OUT", help="output folder")
+    p.add_argument("--init-dir", metavar="DIR", help="keypoints JSON per video: DIR/<name>.json")
+    p.add_argument("--jobs", type=int, metavar="N", help="videos processed in parallel (default 1)")
+    p.add_argument("--overwrite", action="store_true", help="redo videos whose outputs exist")
+    p.add_argument("--fail-fast", action="store_true", help="stop at the first failing video")
+    p.add_argument("--models", nargs="+", metavar="KIND", help="model kinds (default: ar-ica lds)")
+    p.add_argument("--n-synth", type=int, metavar="FRAMES", help="frames synthesized per model")
+    p.add_argument("--seed", type=int, dest="rng", metavar="S", help="base random seed (default 0)")
+    p.set_defaults(func=_main)
+    return p
+
+
+_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng")
+
+
+def _main(args: argparse.Namespace) -> int:
+    from ..pipeline import run_folder
+    from ._progress import BatchBars
+
+    kwargs = {k: getattr(args, k) for k in _KEYS if hasattr(args, k)}
+    bars = BatchBars(enabled=progress_enabled(args))
+    try:
+        batch = run_folder(args.video_dir, args.out_dir, progress=bars.batch, video_progress=bars.video,
+                           **kwargs)
+    finally:
+        bars.close()
+    return report(batch)
+
+
+def report(batch: object) -> int:
+    """Print the batch's outcome (one line per failure) and the index path; return the exit code."""
+    for v in batch.videos:  # type: ignore[attr-defined]
+        if v.status != "ok":
+            print(f"{v.name}: {v.status}: {v.reason}", file=sys.stderr)
+    print(f"{batch.n_ok} of {len(batch.videos)} videos done in {batch.seconds:.1f} s; "  # type: ignore[attr-defined]
+          f"report: {batch.index_path}")  # type: ignore[attr-defined]
+    return int(batch.exit_code)  # type: ignore[attr-defined]
