@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from vid2gait.errors import FileFormatError
@@ -154,3 +155,48 @@ def test_load_mocap_unknown_suffix_and_missing_skeleton(tmp_path):
 def test_source_fps_must_be_positive():
     with pytest.raises(ValueError, match=r"source_fps > 0; got 0"):
         read_asf_amc(FIX / "16.asf", FIX / "16_15.amc", source_fps=0)
+
+
+def test_bvh_frame_line_with_wrong_count_but_right_total(tmp_path):
+    head, lines = _motion_lines(BVH)
+    a, b = lines[5].split(), lines[6].split()
+    lines[5], lines[6] = " ".join(a + b[:1]), " ".join(b[1:])  # one value moved to the previous line
+    p = _write(tmp_path, "shift.bvh", head + "\n".join(lines) + "\n")
+    with pytest.raises(FileFormatError, match=r"'.*shift\.bvh' motion frame 3 has 91 values; expected 90"):
+        read_bvh(p)
+
+
+def test_bvh_frames_wrapped_over_lines_are_read(tmp_path):
+    head, lines = _motion_lines(BVH)
+    wrapped = []
+    for ln in lines[2:]:
+        v = ln.split()
+        wrapped += [" ".join(v[:45]), " ".join(v[45:])]
+    p = _write(tmp_path, "wrap.bvh", head + "\n".join(lines[:2] + wrapped) + "\n")
+    np.testing.assert_array_equal(read_bvh(p).values, read_bvh(FIX / "16_15.bvh").values)
+
+
+def test_amc_frame_numbers_must_be_consecutive(tmp_path):
+    amc = _write(tmp_path, "skip.amc", AMC.replace("\n3\n", "\n4\n", 1))
+    with pytest.raises(FileFormatError, match=r"'.*skip\.amc' line \d+: frame number 4 follows 2; expected"):
+        read_asf_amc(FIX / "16.asf", amc)
+
+
+def test_amc_in_radians_matches_degrees(tmp_path):
+    # rewrite every rotation in radians and declare :RADIANS; the root translation stays as is
+    out = []
+    for line in AMC.splitlines():
+        t = line.split()
+        if line == ":DEGREES":
+            line = ":RADIANS"
+        elif len(t) > 1 and not line.startswith(("#", ":")):
+            vals = [float(x) for x in t[1:]]
+            k = 3 if t[0] == "root" else 0
+            line = " ".join(
+                [t[0]] + [repr(v) for v in vals[:k]] + [repr(float(np.radians(v))) for v in vals[k:]]
+            )
+        out.append(line)
+    amc = _write(tmp_path, "rad.amc", "\n".join(out) + "\n")
+    a = read_asf_amc(FIX / "16.asf", amc)
+    b = read_asf_amc(FIX / "16.asf", FIX / "16_15.amc")
+    np.testing.assert_allclose(a.values, b.values, atol=1e-9, equal_nan=True)

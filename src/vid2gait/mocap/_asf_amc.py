@@ -160,14 +160,15 @@ def parse_amc(path: str | os.PathLike[str], skeleton: ASFSkeleton) -> dict[str, 
     Returns
     -------
     dict of str to ndarray of shape (n_frames, n_dof)
-        Values per bone in file units (the root has its ``order`` columns). Bones with degrees of
-        freedom that a frame omits are NaN there.
+        Values per bone (the root has its ``order`` columns), angles in the ASF's units (an AMC header
+        ``:DEGREES`` / ``:RADIANS`` that differs is converted). Bones with degrees of freedom that a
+        frame omits are NaN there.
 
     Raises
     ------
     FileFormatError
         If the file is missing or empty, names a bone the ASF lacks, gives a bone the wrong number of
-        values, or holds a non-numeric value.
+        values, holds a non-numeric value, or its frame numbers are not consecutive.
     """
     path = Path(path)
     lines = _read_text(path, "AMC").splitlines()
@@ -177,11 +178,24 @@ def parse_amc(path: str | os.PathLike[str], skeleton: ASFSkeleton) -> dict[str, 
     }
     frames: list[dict[str, list[float]]] = []
     frame_re = re.compile(r"^\d+$")
+    numbers: list[int] = []
+    amc_scale: float | None = None
     for no, raw in enumerate(lines, start=1):
         line = raw.strip()
-        if not line or line.startswith("#") or line.startswith(":"):
+        if not line or line.startswith("#"):
+            continue
+        if line.startswith(":"):
+            key = line[1:].strip().lower()
+            if key in ("degrees", "radians"):
+                amc_scale = np.pi / 180.0 if key == "degrees" else 1.0
             continue
         if frame_re.match(line):
+            if numbers and int(line) != numbers[-1] + 1:
+                raise FileFormatError(
+                    f"AMC file '{path}' line {no}: frame number {int(line)} follows {numbers[-1]}; "
+                    "expected consecutive frames"
+                )
+            numbers.append(int(line))
             frames.append({})
             continue
         toks = line.split()
@@ -210,6 +224,13 @@ def parse_amc(path: str | os.PathLike[str], skeleton: ASFSkeleton) -> dict[str, 
         for i, fr in enumerate(frames):
             if name in fr:
                 arr[i] = fr[name]
+        if amc_scale is not None and amc_scale != skeleton.angle_scale:  # ':RADIANS' AMC, degrees ASF
+            rot = [
+                k
+                for k, d in enumerate(skeleton.root_order if name == "root" else skeleton.bones[name].dof)
+                if d.startswith("r")
+            ]
+            arr[:, rot] *= amc_scale / skeleton.angle_scale
         out[name] = arr
     return out
 

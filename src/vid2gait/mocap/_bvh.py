@@ -199,12 +199,20 @@ def _parse_motion(path: Path, text: str, n_channels: int) -> tuple[np.ndarray, f
                     ) from None
         raise  # pragma: no cover - np.array and float() accept the same strings
     need = n_frames * n_channels
-    if values.size != need or len(rows) != n_frames:
-        what = "truncated" if values.size < need or len(rows) < n_frames else "has extra values"
+    if values.size != need:
+        what = "truncated" if values.size < need else "has extra values"
         raise FileFormatError(
             f"BVH file '{path}' is {what}: it declares {n_frames} frames of {n_channels} channels "
             f"({need} values) but holds {len(rows)} frame lines with {values.size} values"
         )
+    if len(rows) == n_frames:  # one frame per line (else frames wrap over lines: only the total counts)
+        for i, row in enumerate(rows):
+            k = len(row.split())
+            if k != n_channels:
+                raise FileFormatError(
+                    f"BVH file '{path}' motion frame {i} has {k} values; "
+                    f"expected {n_channels} (one per channel)"
+                )
     if not np.isfinite(values).all():
         raise FileFormatError(
             f"BVH file '{path}' motion holds {int((~np.isfinite(values)).sum())} non-finite values"

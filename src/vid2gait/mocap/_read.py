@@ -218,10 +218,11 @@ def read_asf_amc(
     amc = Path(amc_path)
     # every bone with degrees of freedom on the chains from the root to the measured segments
     needed: set[str] = {"root"}
-    for b in found.values():
-        while b is not None:
-            needed.add(b)
-            b = parent_of[b]
+    for bone in found.values():
+        cur: str | None = bone
+        while cur is not None:
+            needed.add(cur)
+            cur = parent_of[cur]
     for b in sorted(needed):
         if b in motion and np.isnan(motion[b]).any():
             rows = np.flatnonzero(np.isnan(motion[b]).any(axis=1))
