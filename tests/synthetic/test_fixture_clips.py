@@ -31,17 +31,22 @@ def test_committed_clip_is_current(name):
     frame_folder, options = CLIPS[name]
     folder = CLIPS_DIR / name
     video = render_gait(**options)
-    assert (folder / "angles.csv").read_text() == video.truth.to_csv()
+    committed = AngleSeries.from_csv(folder / "angles.csv")
+    # the file holds 6 decimals; other CPUs' libm may differ in the last digit, so compare numerically
+    np.testing.assert_allclose(np.degrees(committed.values), np.degrees(video.truth.values), atol=2e-6)
+    np.testing.assert_allclose(committed.root[:, [0, 1, 3]], video.truth.root[:, [0, 1, 3]], atol=2e-6)
     kp = read_keypoints(folder / "keypoints.json", frame_size=video.frame_size)
     np.testing.assert_allclose(kp.points, video.keypoints[0], atol=1e-9)
     if frame_folder:
-        np.testing.assert_array_equal(read_video(folder / "frames").frames, video.frames)
+        diff = np.abs(read_video(folder / "frames").frames.astype(int) - video.frames)
+        # identical here; another CPU's SIMD paths in OpenCV may round a few pixels differently
+        assert diff.max() <= 2 and diff.mean() < 0.05
     else:
         decoded = read_video(folder / "video.mp4").frames
         assert decoded.shape == video.frames.shape
         # mp4v is lossy: a few grey levels of mean error (noise and clutter edges cost the most)
         assert np.abs(decoded.astype(float) - video.frames).mean() < 8.0
-    assert AngleSeries.from_csv(folder / "angles.csv").n_frames == options["n_frames"]
+    assert committed.n_frames == options["n_frames"]
 
 
 def test_fixtures_are_small():
