@@ -200,3 +200,13 @@ def test_amc_in_radians_matches_degrees(tmp_path):
     a = read_asf_amc(FIX / "16.asf", amc)
     b = read_asf_amc(FIX / "16.asf", FIX / "16_15.amc")
     np.testing.assert_allclose(a.values, b.values, atol=1e-9, equal_nan=True)
+
+
+def test_bvh_with_zero_frames(tmp_path):
+    head, lines = _motion_lines(BVH)
+    p = _write(tmp_path, "zero.bvh", head + "Frames: 0\n" + lines[1] + "\n")
+    with pytest.raises(FileFormatError, match=r"'.*zero\.bvh' declares 0 frames; expected at least 1"):
+        read_bvh(p)
+    one = _write(tmp_path, "one.bvh", head + "Frames: 1\n" + "\n".join(lines[1:3]) + "\n")
+    s = read_bvh(one)  # a single pose is kept as is (no time span to resample)
+    assert s.n_frames == 1 and s.fps == 30.0 and np.isfinite(s.values[0, 2:]).all()

@@ -182,6 +182,8 @@ def _parse_motion(path: Path, text: str, n_channels: int) -> tuple[np.ndarray, f
             f"BVH file '{path}': Frames {header['frames']!r} / Frame Time {header['frame time']!r} "
             "are not numbers"
         ) from None
+    if n_frames < 1:
+        raise FileFormatError(f"BVH file '{path}' declares {n_frames} frames; expected at least 1")
     if not (frame_time > 0 and np.isfinite(frame_time)):
         raise FileFormatError(f"BVH file '{path}': Frame Time must be > 0; found {frame_time!r}")
     rows = lines[k:]

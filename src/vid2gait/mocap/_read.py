@@ -55,7 +55,9 @@ def _snap_fps(fps: float) -> float:
 
 def _finish(values: np.ndarray, *, fps_src: float, fps: float | None, meta: dict) -> AngleSeries:
     series = AngleSeries(values=values, fps=fps_src, joint_names=JOINT_NAMES, meta=meta)
-    if fps is not None:
+    if fps is not None and series.n_frames < 2:  # a single pose has no time span to resample
+        series = series.with_values(series.values, fps=float(fps))
+    elif fps is not None:
         series = series.resample(fps)
     return series
 
