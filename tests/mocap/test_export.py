@@ -153,3 +153,16 @@ def test_write_bvh_errors(tmp_path):
     with pytest.raises(InputShapeError, match=r"lengths must be positive; got \{'thigh': -1\.0\}"):
         write_bvh(s, tmp_path / "x.bvh", skeleton={"thigh": -1.0})
     assert not (tmp_path / "x.bvh").exists()
+
+
+def test_skeleton_object_with_geometry_sets_the_lengths(tmp_path):
+    class _Skel:  # duck type of vid2gait.body.Skeleton: a ``geometry`` mapping in thigh units
+        geometry = {"thigh": 1.2, "shank": 1.1, "r_thigh": 0.13}
+
+    s = _gait(n=8)
+    p = tmp_path / "g.bvh"
+    write_bvh(s, p, skeleton=_Skel())
+    hip, knee = _pos(p, "RightUpLeg"), _pos(p, "RightLeg")
+    assert np.linalg.norm(knee[0] - hip[0]) == pytest.approx(1.2 * 45.0, abs=1e-3)
+    with pytest.raises(InputShapeError, match=r"mapping of lengths or have a 'geometry' mapping; got int"):
+        write_bvh(s, p, skeleton=3)

@@ -6,6 +6,7 @@ import io
 import logging
 import os
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -27,8 +28,8 @@ DEFAULT_PROPORTIONS: dict[str, float] = {
     "upper_arm": 0.75,
     "forearm": 0.7,
     "hand": 0.2,
-    "hip_offset": 0.2,
-    "shoulder_offset": 0.3,
+    "hip_half_width": 0.2,
+    "shoulder_half_width": 0.3,
     "unit_cm": 45.0,
 }
 
@@ -75,9 +76,13 @@ def _hierarchy(p: Mapping[str, float]) -> tuple[str, list[str]]:
     close(3)
     for side, sx in (("Left", 1.0), ("Right", -1.0)):  # the character faces +Z, its left is +X
         joint(
-            "JOINT", f"{side}Shoulder", (sx * p["shoulder_offset"] / 3, p["trunk"] - spine_low, 0.0), 3, _ROT
+            "JOINT",
+            f"{side}Shoulder",
+            (sx * p["shoulder_half_width"] / 3, p["trunk"] - spine_low, 0.0),
+            3,
+            _ROT,
         )
-        joint("JOINT", f"{side}Arm", (sx * p["shoulder_offset"] * 2 / 3, 0.0, 0.0), 4, _ROT)
+        joint("JOINT", f"{side}Arm", (sx * p["shoulder_half_width"] * 2 / 3, 0.0, 0.0), 4, _ROT)
         joint("JOINT", f"{side}ForeArm", (0.0, -p["upper_arm"], 0.0), 5, _ROT)
         joint("JOINT", f"{side}Hand", (0.0, -p["forearm"], 0.0), 6, _ROT)
         end_site((0.0, -p["hand"], 0.0), 7)
@@ -86,7 +91,7 @@ def _hierarchy(p: Mapping[str, float]) -> tuple[str, list[str]]:
     close(2)
     close(1)
     for side, sx in (("Left", 1.0), ("Right", -1.0)):
-        joint("JOINT", f"{side}UpLeg", (sx * p["hip_offset"], 0.0, 0.0), 1, _ROT)
+        joint("JOINT", f"{side}UpLeg", (sx * p["hip_half_width"], 0.0, 0.0), 1, _ROT)
         joint("JOINT", f"{side}Leg", (0.0, -p["thigh"], 0.0), 2, _ROT)
         joint("JOINT", f"{side}Foot", (0.0, -p["shank"], 0.0), 3, _ROT)
         end_site((0.0, 0.0, p["foot"]), 4)
@@ -100,7 +105,7 @@ def write_bvh(
     series: AngleSeries,
     path: str | os.PathLike[str],
     *,
-    skeleton: Mapping[str, float] | None = None,
+    skeleton: Mapping[str, float] | Any | None = None,
 ) -> str:
     """Write the eight joint angles of a series as a BVH file a character animation tool can load.
 
@@ -120,8 +125,9 @@ def write_bvh(
         Holds all eight :data:`~vid2gait.conventions.JOINT_NAMES` (others are ignored), finite.
     path : path-like
         Output ``.bvh``, written atomically.
-    skeleton : mapping of str to float, optional
-        Overrides of :data:`DEFAULT_PROPORTIONS` (for example ``{"unit_cm": 50.0}``).
+    skeleton : mapping of str to float, or vid2gait.body.Skeleton, optional
+        Overrides of :data:`DEFAULT_PROPORTIONS` (for example ``{"unit_cm": 50.0}``), or a skeleton
+        object whose ``geometry`` mapping gives the segment lengths (its radii are ignored).
 
     Returns
     -------
@@ -143,6 +149,14 @@ def write_bvh(
             f"(it has {list(series.joint_names)})"
         )
     prop = dict(DEFAULT_PROPORTIONS)
+    if skeleton is not None and not isinstance(skeleton, Mapping):
+        geometry = getattr(skeleton, "geometry", None)
+        if not isinstance(geometry, Mapping):
+            raise InputShapeError(
+                f"write_bvh skeleton must be a mapping of lengths or have a 'geometry' mapping; "
+                f"got {type(skeleton).__name__}"
+            )
+        skeleton = {k: v for k, v in geometry.items() if k in prop}
     if skeleton is not None:
         unknown = sorted(set(skeleton) - set(prop))
         if unknown:
