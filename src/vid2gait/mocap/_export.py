@@ -67,8 +67,9 @@ def _hierarchy(p: Mapping[str, float]) -> tuple[str, list[str]]:
         0,
         "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
     )
-    joint("JOINT", "Spine", (0.0, 0.0, 0.0), 1, _ROT)
-    joint("JOINT", "Spine1", (0.0, spine_low, 0.0), 2, _ROT)
+    spine0 = 0.1 * p["trunk"]  # no zero-length bones: animation tools build a bone per joint pair
+    joint("JOINT", "Spine", (0.0, spine0, 0.0), 1, _ROT)
+    joint("JOINT", "Spine1", (0.0, spine_low - spine0, 0.0), 2, _ROT)
     joint("JOINT", "Neck", (0.0, p["trunk"] - spine_low, 0.0), 3, _ROT)
     joint("JOINT", "Head", (0.0, 0.4 * p["neck_head"], 0.0), 4, _ROT)
     end_site((0.0, 0.6 * p["neck_head"], 0.0), 5)
