@@ -78,3 +78,17 @@ def test_select_and_crop():
     assert c.n_frames == 10 and c.start_frame == 15 and c.root.shape == (10, 4)
     with pytest.raises(KeyError, match="'nose' not in series"):
         s.select(["nose"])
+
+
+def test_resample_low_passes_columns_with_nan_gaps():
+    # 50 Hz at 120 fps would alias to 10 Hz at 30 fps; the anti-alias filter must act even when a
+    # column has a NaN gap (each finite run is filtered on its own)
+    t = np.arange(600) / 120.0
+    v = (np.sin(2 * np.pi * 1.0 * t) + 0.5 * np.sin(2 * np.pi * 50.0 * t))[:, None]
+    v[300:305] = np.nan
+    r = AngleSeries(values=v, fps=120, joint_names=["left_knee"]).resample(30)
+    ok = np.isfinite(r.values[:, 0])
+    assert (~ok).sum() >= 1  # the gap stays a gap
+    clean = np.sin(2 * np.pi * r.times)
+    err = np.abs(r.values[ok, 0] - clean[ok])
+    assert np.median(err) < 0.05  # unfiltered, the aliased 50 Hz would leave errors ~0.3

@@ -350,8 +350,10 @@ def _lowpass(values: np.ndarray, *, cutoff: float, fps: float) -> np.ndarray:
     sos = butter(4, cutoff / (fps / 2), output="sos")
     out = values.copy()
     for j in range(values.shape[1]):
-        col = values[:, j]
-        ok = np.isfinite(col)
-        if ok.all() and col.size > 27:
-            out[:, j] = sosfiltfilt(sos, col)
+        ok = np.isfinite(values[:, j])
+        # filter each finite run on its own (NaN gaps are lost-track frames, never bridged)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a > 27:  # sosfiltfilt's default padding needs more than 3 * (2 * 4 + 1) samples
+                out[a:b, j] = sosfiltfilt(sos, values[a:b, j])
     return out
