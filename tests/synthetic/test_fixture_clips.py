@@ -38,14 +38,14 @@ def test_committed_clip_is_current(name):
     kp = read_keypoints(folder / "keypoints.json", frame_size=video.frame_size)
     np.testing.assert_allclose(kp.points, video.keypoints[0], atol=1e-9)
     if frame_folder:
-        diff = np.abs(read_video(folder / "frames").frames.astype(int) - video.frames)
+        diff = np.abs(read_video(folder / "frames").frames.astype(np.int16) - video.frames)
         # identical here; another CPU's SIMD paths in OpenCV may round a few pixels differently
         assert diff.max() <= 2 and diff.mean() < 0.05
     else:
         decoded = read_video(folder / "video.mp4").frames
         assert decoded.shape == video.frames.shape
         # mp4v is lossy: a few grey levels of mean error (noise and clutter edges cost the most)
-        assert np.abs(decoded.astype(float) - video.frames).mean() < 8.0
+        assert np.abs(decoded.astype(np.int16) - video.frames).mean() < 8.0
     assert committed.n_frames == options["n_frames"]
 
 

@@ -211,3 +211,16 @@ def test_errors():
     ):
         with pytest.raises(ValueError, match=msg):
             render_stick(good, **kwargs)
+
+
+def test_no_slip_stride_length_keeps_the_stance_foot_still():
+    # with stride_length=2.9 thigh lengths the walking stance foot stays put (the default 1.4 is
+    # the brief's slower crossing, with the foot sliding back at about half the pelvis speed)
+    s = walk_angles(90, rng=0, variability=0.0, stride_length=2.9, phase0=0.0)
+    v = render_stick(s, size=(1200, 240))
+    ankle_dx = np.diff(v.keypoints[:, KEYPOINT_NAMES.index("left_ankle"), 0])
+    phase = s.meta["phase"][1:] % 1
+    stance = (phase > 0.05) & (phase < 0.55)
+    pelvis_dx = np.diff(v.truth.root[:, 0]).mean()
+    assert v.truth.meta["speed_factor"] == 1.0
+    assert abs(ankle_dx[stance].mean()) < 0.05 * pelvis_dx  # 5 % of the walking speed

@@ -45,6 +45,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--frame-folder", action="store_true", help="write PNG frames instead of video.mp4")
     p.add_argument("--thickness", type=float, default=None, metavar="K", help="limb thickness factor")
     p.add_argument("--variability", type=float, default=None, help="stride-to-stride variability scale")
+    p.add_argument("--stride-length", type=float, default=None, metavar="UNITS",
+                   help="distance per stride in thigh lengths (about 2.9 walking, 4.8 running "
+                   "keeps the stance foot still)")
     p.set_defaults(func=_run)
     return p
 
@@ -65,6 +68,7 @@ _OPTION_MAP = {
     "in_place": "in_place",
     "thickness": "limb_thickness",
     "variability": "variability",
+    "stride_length": "stride_length",
 }
 
 

@@ -56,6 +56,7 @@ def gait_angles(
     stride_hz: float | None = None,
     variability: float = 1.0,
     phase0: float | None = None,
+    stride_length: float | None = None,
 ) -> AngleSeries:
     """Joint angles of a synthetic walk or run: both sides, arms and legs, with variability.
 
@@ -80,6 +81,11 @@ def gait_angles(
         Scale of the stride-to-stride variability; 0 gives exactly periodic angles.
     phase0 : float, optional
         Phase of the left leg at frame 0, in cycles (0 = left heel strike); random when omitted.
+    stride_length : float, optional
+        Distance covered per stride, thigh lengths, for the root motion; default 1.4 walking, 2.2
+        running (short enough to cross a frame slowly; the stance foot then slides back a little).
+        About 2.9 (walk) or 4.8 (run) keeps the stance foot still, at the cost of crossing the frame
+        faster (the renderer then slows the walk to keep the figure in view).
 
     Returns
     -------
@@ -107,6 +113,9 @@ def gait_angles(
     f0 = d["stride_hz"] if stride_hz is None else float(stride_hz)
     if not (math.isfinite(f0) and f0 > 0):
         raise ValueError(f"stride_hz must be a positive finite number; got {stride_hz!r}")
+    length = d["stride_length"] if stride_length is None else float(stride_length)
+    if not (math.isfinite(length) and length >= 0):
+        raise ValueError(f"stride_length must be a finite number >= 0; got {stride_length!r}")
     variability = float(variability)
     if not (math.isfinite(variability) and variability >= 0):
         raise ValueError(f"variability must be a finite number >= 0; got {variability!r}")
@@ -131,7 +140,7 @@ def gait_angles(
             deg = np.maximum(deg, 0.0)  # these joints do not hyperextend
         values[:, j] = np.radians(deg)
 
-    forward = d["stride_length"] * (phase - start)
+    forward = length * (phase - start)
     bob = d["bob"] * np.cos(2 * np.pi * 2 * (phase - d["bob_peak"]))
     lean = np.radians(d["lean_deg"] + d["lean_osc_deg"] * np.cos(2 * np.pi * 2 * phase))
     root_motion = np.column_stack([forward, bob, lean])
@@ -143,7 +152,7 @@ def gait_angles(
         meta={
             "gait": gait,
             "stride_hz": f0,
-            "stride_length": d["stride_length"],
+            "stride_length": length,
             "phase": phase,
             "root_motion": root_motion,
         },
@@ -158,6 +167,7 @@ def walk_angles(
     stride_hz: float | None = None,
     variability: float = 1.0,
     phase0: float | None = None,
+    stride_length: float | None = None,
 ) -> AngleSeries:
     """Joint angles of a synthetic walk (hip about -10..+30°, knee 0..65°, ~0.9 strides/s).
 
@@ -170,7 +180,8 @@ def walk_angles(
     (90, 8)
     """
     return gait_angles(
-        "walk", n_frames, fps=fps, rng=rng, stride_hz=stride_hz, variability=variability, phase0=phase0
+        "walk", n_frames, fps=fps, rng=rng, stride_hz=stride_hz, variability=variability, phase0=phase0,
+        stride_length=stride_length,
     )
 
 
@@ -182,11 +193,13 @@ def run_angles(
     stride_hz: float | None = None,
     variability: float = 1.0,
     phase0: float | None = None,
+    stride_length: float | None = None,
 ) -> AngleSeries:
     """Joint angles of a synthetic run (hip about -15..+50°, knee to ~125°, elbow 70..110°, ~1.4 Hz).
 
     See :func:`gait_angles` for the parameters and the returned series.
     """
     return gait_angles(
-        "run", n_frames, fps=fps, rng=rng, stride_hz=stride_hz, variability=variability, phase0=phase0
+        "run", n_frames, fps=fps, rng=rng, stride_hz=stride_hz, variability=variability, phase0=phase0,
+        stride_length=stride_length,
     )

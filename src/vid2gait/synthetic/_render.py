@@ -357,6 +357,7 @@ def render_gait(
     rng: int | np.random.Generator | None = None,
     stride_hz: float | None = None,
     variability: float = 1.0,
+    stride_length: float | None = None,
     **options: object,
 ) -> StickVideo:
     """Generate a walk or run (:func:`gait_angles`) and render it (:func:`render_stick`).
@@ -371,5 +372,6 @@ def render_gait(
     """
     gen = np.random.default_rng(rng)
     gait_rng, render_rng = gen.spawn(2)
-    series = gait_angles(gait, n_frames, fps=fps, rng=gait_rng, stride_hz=stride_hz, variability=variability)
+    series = gait_angles(gait, n_frames, fps=fps, rng=gait_rng, stride_hz=stride_hz, variability=variability,
+                         stride_length=stride_length)
     return render_stick(series, rng=render_rng, **options)  # type: ignore[arg-type]
