@@ -71,7 +71,7 @@ def test_failed_write_leaves_nothing(tmp_path):
             w.write(_frames(n=1)[0])
             raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
-    msg = r"must be uint8 of shape \(48, 64, 3\); got uint8 of shape \(10, 10, 3\)"
+    msg = r"must be uint8 of shape \(48, 64, 3\) \(or \(48, 64\) grey\); got uint8 of shape \(10, 10, 3\)"
     with pytest.raises(InputShapeError, match=msg):
         with VideoWriter(tmp_path / "frames", 30, (64, 48)) as w:
             w.write(np.zeros((10, 10, 3), np.uint8))
@@ -145,3 +145,12 @@ def test_bad_arguments(tmp_path):
         read_video(path, max_frames=0)
     with pytest.raises(ValueError, match="fps must be a positive finite number; got -1.0"):
         read_video(path, fps=-1)
+
+
+def test_grey_frames_are_written_as_bgr(tmp_path):
+    grey = _frames(n=3)[:, :, :, 1]
+    with VideoWriter(tmp_path / "g", 30, (64, 48)) as w:
+        for f in grey:
+            w.write(f)
+    back = read_video(tmp_path / "g").frames
+    np.testing.assert_array_equal(back, np.repeat(grey[..., None], 3, axis=3))

@@ -100,15 +100,17 @@ class VideoWriter:
             self._writer = writer
 
     def write(self, frame: np.ndarray) -> None:
-        """Append one frame, uint8 of shape (height, width, 3), BGR."""
+        """Append one frame, uint8 of shape (height, width, 3), BGR, or (height, width) grey."""
         if self._closed:
             raise VideoWriteError(f"VideoWriter for '{self.path}' is closed; frames cannot be added")
         frame = np.asarray(frame)
         w, h = self.frame_size
+        if frame.shape == (h, w) and frame.dtype == np.uint8:
+            frame = np.repeat(frame[:, :, None], 3, axis=2)  # grey frames are written as BGR
         if frame.shape != (h, w, 3) or frame.dtype != np.uint8:
             raise InputShapeError(
-                f"frame {self.n_written} for '{self.path}' must be uint8 of shape ({h}, {w}, 3); "
-                f"got {frame.dtype} of shape {frame.shape}"
+                f"frame {self.n_written} for '{self.path}' must be uint8 of shape ({h}, {w}, 3) "
+                f"(or ({h}, {w}) grey); got {frame.dtype} of shape {frame.shape}"
             )
         if self.frame_folder:
             import cv2
