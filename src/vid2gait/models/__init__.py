@@ -14,6 +14,7 @@ from ._base import GaitModel, load
 from ._densities import GaussianDensity, HistogramDensity, KDEDensity
 from ._ica import ICAResult, fit_ica
 from ._input import GaussianInput, ICAInput
+from ._linear import longest_finite_run
 from ._subspace import SubspaceLDS
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "ICAResult",
     "fit_ica",
     "MODEL_KINDS",
+    "longest_finite_run",
 ]
 
 #: ``--model`` name -> factory taking the model's keywords (``order`` at least). Extend, don't replace.

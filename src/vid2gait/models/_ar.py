@@ -237,7 +237,7 @@ class ARModel(GaitModel):
         if self.ridge:
             g = g + self.ridge * np.trace(g) / g.shape[0] * np.eye(g.shape[0])
         # eq. 15: A = (sum y(t+1) x(t)^T) (sum x(t) x(t)^T)^-1, solved without forming the inverse
-        return np.linalg.lstsq(g, h.T, rcond=None)[0].T
+        return np.ascontiguousarray(np.linalg.lstsq(g, h.T, rcond=None)[0].T)
 
     def _choose_order(self, zs: list[np.ndarray]) -> int:
         dim = zs[0].shape[1]

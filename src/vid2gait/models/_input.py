@@ -99,9 +99,9 @@ class ICAInput(GaussianInput):
     def fit(self, residuals: np.ndarray, *, rng: np.random.Generator | int | None = None) -> ICAInput:
         """ICA of ``residuals`` (n_samples, dim), then one density per source."""
         res = fit_ica(np.asarray(residuals, dtype=float), n_restarts=self.restarts, rng=rng)
-        self.mixing_ = res.mixing
+        self.mixing_ = np.ascontiguousarray(res.mixing)
         self.mean_ = res.mean
-        self.sources_ = res.sources
+        self.sources_ = np.ascontiguousarray(res.sources)
         self.method_ = res.method
         if self.density == "histogram":
             self.densities_ = [HistogramDensity.fit(s, n_bins=self.n_bins) for s in res.sources.T]

@@ -34,7 +34,12 @@ class SubspaceLDS(GaitModel):
     ----------
     order : int, optional
         State dimension. ``None`` chooses it from the canonical correlations ``singular_values_``
-        (:func:`~vid2gait.models._subspace_id.choose_order`).
+        (:func:`~vid2gait.models._subspace_id.choose_order`: BIC on the one-step prediction error of
+        the canonical states, stopping early once less than ``order_tol`` of the variance is left).
+    order_tol : float, default 0.01
+        Fraction of output variance left unexplained at which the order search stops (0: BIC only).
+        Smooth gait data are nearly deterministic, and BIC alone then picks dozens of states and an
+        unstable ``A``.
     input : {'gaussian', 'ica'}, default 'gaussian'
         Innovations Gaussian with covariance ``innovation_cov_``, or split by static ICA into
         ``B_`` and independent sources with histogram/KDE densities (beyond the paper).
@@ -79,6 +84,7 @@ class SubspaceLDS(GaitModel):
         *,
         input: str = "gaussian",
         horizon: int | None = None,
+        order_tol: float = 0.01,
         stable: bool = True,
         max_radius: float = 0.995,
         density: str = "histogram",
@@ -88,6 +94,7 @@ class SubspaceLDS(GaitModel):
         self.order = order
         self.input = input
         self.horizon = horizon
+        self.order_tol = order_tol
         self.stable = stable
         self.max_radius = max_radius
         self.density = density
@@ -127,13 +134,13 @@ class SubspaceLDS(GaitModel):
                                who=f"SubspaceLDS(horizon={i})")
         mean = np.mean(np.vstack([s.values for s in items]), axis=0)
         ys = [s.values - mean for s in items]
-        res = ssi_stochastic(ys, horizon=i, order=self.order,
+        res = ssi_stochastic(ys, horizon=i, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
         self.horizon_ = i
         self.order_ = res.order
         self.mean_ = mean
-        self.A_, self.C_, self.K_ = res.A, res.C, res.K
-        self.innovation_cov_ = res.innovation_cov
+        self.A_, self.C_, self.K_ = (np.ascontiguousarray(x) for x in (res.A, res.C, res.K))
+        self.innovation_cov_ = np.ascontiguousarray(res.innovation_cov)
         self.singular_values_ = res.singular_values
         self.raw_spectral_radius_ = res.raw_spectral_radius
         self.spectral_radius_ = spectral_radius(res.A)

@@ -79,7 +79,8 @@ def _sqrtm_factor(s: np.ndarray) -> np.ndarray:
 
 
 def choose_order(
-    singular_values: np.ndarray, cov_ys: np.ndarray, cov_yy: np.ndarray, n_columns: int, max_order: int
+    singular_values: np.ndarray, cov_ys: np.ndarray, cov_yy: np.ndarray, n_columns: int, max_order: int,
+    *, tol: float = 0.0,
 ) -> int:
     """State dimension by BIC on the one-step prediction error of the CVA states.
 
@@ -89,7 +90,9 @@ def choose_order(
     minimises ``J log det R(n) + log(J) * 2 n m`` over ``n = 1 .. max_order`` (``J`` Hankel columns,
     ``2 n m`` free parameters of (C, K) up to a change of state basis). Unlike Bauer's singular-value
     criterion, whose penalty grows with the number of outputs, this keeps the few near-deterministic
-    harmonic modes of a short gait.
+    harmonic modes of a short gait. On smooth, nearly noise-free series (mocap, synthetic gaits) BIC
+    keeps adding states that fit rounding-level detail and make ``A`` unstable, so the search also stops
+    at the first ``n`` whose unexplained variance ``trace R(n) / trace S_yy`` is below ``tol``.
 
     Parameters
     ----------
@@ -99,6 +102,8 @@ def choose_order(
     cov_yy : ndarray of shape (m, m)
     n_columns : int
     max_order : int
+    tol : float, default 0.0
+        Stop at the first order leaving less than this fraction of the output variance unexplained.
     """
     m = cov_yy.shape[0]
     best = (np.inf, 1)
@@ -111,8 +116,11 @@ def choose_order(
         if sign <= 0:
             break
         crit = n_columns * logdet + np.log(n_columns) * 2 * n * m
+        logger.debug("order %d: BIC %.1f, unexplained %.2e", n, crit, float(np.trace(r)) / (scale * m))
         if crit < best[0]:
             best = (crit, n)
+        if float(np.trace(r)) / (scale * m) < tol:
+            break
     return best[1]
 
 
@@ -146,7 +154,8 @@ def kalman_gain(a: np.ndarray, c: np.ndarray, q: np.ndarray, r: np.ndarray, s: n
 
 
 def ssi_stochastic(
-    ys: list[np.ndarray], *, horizon: int, order: int | None, max_radius: float | None
+    ys: list[np.ndarray], *, horizon: int, order: int | None, max_radius: float | None,
+    order_tol: float = 0.0,
 ) -> SSIResult:
     """Identify an innovation-form model from centred outputs.
 
@@ -158,6 +167,8 @@ def ssi_stochastic(
         Block rows ``i`` of the past and of the future (max order ``(i - 1) m``).
     order : int, optional
         State dimension; chosen by :func:`choose_order` when None.
+    order_tol : float, default 0.0
+        See :func:`choose_order`.
     max_radius : float, optional
         If given, eigenvalues of ``A`` above it are pulled onto that circle (before the noise
         covariances are computed, so they stay consistent with the returned ``A``).
@@ -178,7 +189,7 @@ def ssi_stochastic(
         # all candidate states at once: X = S^1/2 V^T Lp^-1 Y_p; covariance with the output y(i)
         t_all = (vt[:n_max].T * np.sqrt(sv[:n_max])).T @ sla.solve_triangular(lp, np.eye(im), lower=True)
         cov_ys = cov[im : im + m, :im] @ t_all.T
-        n = choose_order(sv, cov_ys, cov[im : im + m, im : im + m], j, n_max)
+        n = choose_order(sv, cov_ys, cov[im : im + m, im : im + m], j, n_max, tol=order_tol)
     else:
         n = int(order)
     u1, s1, v1 = u[:, :n], sv[:n], vt[:n].T
