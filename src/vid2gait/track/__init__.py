@@ -3,5 +3,6 @@
 from __future__ import annotations
 
 from ._result import TrackResult
+from ._tracker import TrackOptions, track_video
 
-__all__ = ["TrackResult"]
+__all__ = ["TrackResult", "track_video", "TrackOptions"]

@@ -1,0 +1,121 @@
+"""Template points on the body model, image sampling and per-point visibility.
+
+Convention
+----------
+Template points are fixed in the rest (body) frame: a grid over each segment's capsule in its own
+sagittal plane (axis direction and the in-plane normal), ``spacing`` units apart, kept ``margin`` units
+inside the rim so that they carry the limb's own texture, not its edge. The chain moves them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["TemplatePoints", "make_points", "sample", "visible", "Pyramid"]
+
+
+@dataclass(frozen=True, eq=False)
+class TemplatePoints:
+    """Points of the body model, in the rest frame."""
+
+    segments: np.ndarray  # (n,) int
+    rest: np.ndarray  # (n, 3)
+    coarse: np.ndarray  # (n,) int: the finest pyramid level the point is used at is 0; coarser levels use
+    # the points with coarse >= level
+
+
+def make_points(skeleton, *, spacing: float, margin: float, levels: int) -> TemplatePoints:
+    """Grid points over every segment (see module convention).
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    spacing : float
+        Grid step, units (about one working pixel).
+    margin : float
+        Distance kept from the rim, units.
+    levels : int
+        Pyramid levels; a point used at level ``l`` lies on the grid of step ``spacing * 2**l``.
+    """
+    segs, pts, coarse = [], [], []
+    for k, ((A, B), r) in enumerate(zip(skeleton.capsule_ends, skeleton.capsule_radii)):
+        axis = B - A
+        L = float(np.linalg.norm(axis))
+        rr = r - margin
+        if rr <= 0:
+            rr = 0.5 * r
+        if L < 1e-9:  # disc (head) in the x-y plane
+            u, n = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+            ts = np.arange(-rr, rr + 1e-9, spacing)
+            T, D = np.meshgrid(ts, ts, indexing="ij")
+            keep = T ** 2 + D ** 2 <= rr ** 2
+            ti, di = np.meshgrid(np.arange(len(ts)), np.arange(len(ts)), indexing="ij")
+        else:
+            u = axis / L
+            n = np.cross([0.0, 0.0, 1.0], u)
+            n /= np.linalg.norm(n)
+            ts = np.arange(0.0, L + 1e-9, spacing)
+            ds = np.arange(-rr, rr + 1e-9, spacing)
+            T, D = np.meshgrid(ts, ds, indexing="ij")
+            keep = np.ones_like(T, dtype=bool)
+            ti, di = np.meshgrid(np.arange(len(ts)), np.arange(len(ds)), indexing="ij")
+        P = A + T[keep, None] * u + D[keep, None] * n
+        lv = np.zeros(P.shape[0], dtype=int)
+        for lev in range(1, levels):
+            step = 2 ** lev
+            on = (ti[keep] % step == 0) & (di[keep] % step == 0)
+            lv[on] = lev
+        segs.append(np.full(len(P), k))
+        pts.append(P)
+        coarse.append(lv)
+    return TemplatePoints(segments=np.concatenate(segs), rest=np.concatenate(pts),
+                          coarse=np.concatenate(coarse))
+
+
+def sample(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear samples of a float32 image (H, W[, C]) at points ``uv`` (n, 2), replicating the border."""
+    import cv2
+
+    m = np.ascontiguousarray(uv, dtype=np.float32).reshape(1, -1, 2)
+    out = cv2.remap(image, m, None, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(len(uv), -1) if image.ndim == 3 else out.reshape(-1)
+
+
+def visible(labels: np.ndarray, uv: np.ndarray, segments: np.ndarray, *, ring: float = 1.0) -> np.ndarray:
+    """Whether each point is the nearest surface at its pixel and at four pixels ``ring`` away.
+
+    The ring keeps points off the borders of occluding limbs (antialiased edges, small pose errors).
+    """
+    H, W = labels.shape
+    ok = np.ones(len(uv), dtype=bool)
+    for dx, dy in ((0.0, 0.0), (ring, 0.0), (-ring, 0.0), (0.0, ring), (0.0, -ring)):
+        x = np.rint(uv[:, 0] + dx).astype(np.int64)
+        y = np.rint(uv[:, 1] + dy).astype(np.int64)
+        inside = (x >= 0) & (x < W) & (y >= 0) & (y < H)
+        lab = np.full(len(uv), -2, dtype=np.int64)
+        lab[inside] = labels[y[inside], x[inside]]
+        ok &= lab == segments
+    return ok
+
+
+class Pyramid:
+    """Gaussian pyramid of one grey frame with its gradients, stacked (I, I_x, I_y) per level."""
+
+    def __init__(self, grey: np.ndarray, levels: int, *, presmooth: float = 0.8) -> None:
+        import cv2
+
+        img = grey.astype(np.float32)
+        if presmooth > 0:
+            img = cv2.GaussianBlur(img, (0, 0), presmooth)
+        self.levels: list[np.ndarray] = []
+        for lev in range(levels):
+            if lev > 0:
+                img = cv2.pyrDown(img)
+            gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+            gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+            self.levels.append(np.dstack([img, gx, gy]))
+
+    def shape(self, level: int) -> tuple[int, int]:
+        return self.levels[level].shape[:2]

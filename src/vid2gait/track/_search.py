@@ -1,0 +1,161 @@
+"""Discrete search over each limb's two joint angles: large inter-frame motion and re-acquisition.
+
+A knee swings up to ~25 degrees per frame in a run at 30 Hz (20 px at the working resolution), more than
+the Gauss-Newton basin. Before the continuous fit, each limb (hip-knee, shoulder-elbow) tries a grid of
+angle offsets around the prediction and keeps the one whose points best match the template (truncated
+squared residuals, so occluded points cost a constant), if it beats the prediction clearly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..body import render_support
+from ._points import sample
+
+__all__ = ["LIMBS", "limb_search"]
+
+#: (proximal joint, distal joint, segment names of the limb) in JOINT_NAMES indices.
+LIMBS: tuple[tuple[int, int, tuple[str, ...]], ...] = (
+    (0, 1, ("left_upper_arm", "left_forearm")),
+    (2, 3, ("left_thigh", "left_shank", "left_foot")),
+    (4, 5, ("right_upper_arm", "right_forearm")),
+    (6, 7, ("right_thigh", "right_shank", "right_foot")),
+)
+
+_OFF1 = np.radians(np.arange(-16.0, 16.1, 4.0))
+_OFF2 = np.radians(np.arange(-32.0, 32.1, 4.0))
+#: absolute grids (degrees) for re-acquiring a limb that was hidden: (proximal, distal) per limb kind
+_WIDE = {"arm": (np.arange(-60.0, 70.1, 5.0), np.arange(0.0, 130.1, 6.0)),
+         "leg": (np.arange(-40.0, 60.1, 4.0), np.arange(0.0, 120.1, 6.0))}
+
+
+def _rotz(points: np.ndarray, centre: np.ndarray, ang: np.ndarray) -> np.ndarray:
+    """Rotate points (n, 3) or (m, n, 3) about z through ``centre`` by angles (m,) -> (m, n, 3)."""
+    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+    p = points if points.ndim == 3 else points[None]
+    x = p[..., 0] - centre[0]
+    y = p[..., 1] - centre[1]
+    out = np.empty((len(ang), p.shape[1], 3))
+    out[:, :, 0] = c * x - s * y + centre[0]
+    out[:, :, 1] = s * x + c * y + centre[1]
+    out[:, :, 2] = p[..., 2]
+    return out
+
+
+def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8,
+                penalty: float = 0.02, min_seen: float = 0.35, max_fit: float = 0.25,
+                wide: np.ndarray | None = None, labels: np.ndarray | None = None
+                ) -> tuple[np.ndarray, list[float]]:
+    """Best angles per limb on a grid of offsets around ``pose.angles``.
+
+    Parameters
+    ----------
+    track : _Track
+        Holds the skeleton, template points and keyframe intensities.
+    pyr : Pyramid
+        The current frame.
+    pose : Pose
+        Start pose (the prediction).
+    level : int
+        Pyramid level to score at.
+    tau : float
+        Truncation of the residuals, grey levels.
+    margin : float
+        A candidate replaces the start only if its cost is below ``margin`` times the start's.
+    penalty : float
+        Cost added per radian squared of offset, in units of ``tau**2`` (prefers small moves on ties).
+    min_seen : float
+        The winner must have this fraction of its points clear of nearer segments (and 15 points).
+    max_fit : float
+        ... and a mean truncated squared residual over them below ``max_fit * tau**2`` (a real match).
+    wide : ndarray of bool, shape (4,), optional
+        Limbs to search over the wide absolute grid (re-acquisition after being hidden).
+    labels : ndarray (h, w), optional
+        Support map at ``pose`` and ``level`` (rendered when not given).
+
+    Returns
+    -------
+    angles : ndarray of shape (8,)
+    gains : list of float
+        Per limb, the cost ratio best/start (1 when unchanged).
+    """
+    sk = track.sk
+    f = 0.5 ** level
+    angles = pose.angles.copy()
+    R = pose.rotation
+    s = float(pose.scale) * f
+    off = np.asarray(pose.position, dtype=float) * f
+    img = pyr.levels[level][:, :, 0]
+    H, W = img.shape
+    segs = track.pts.segments
+    sel_level = track.level_sel[level]
+    gains = []
+    T1n, T2n = (a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
+    if labels is None:
+        labels = render_support(sk, pose, (H, W), level_scale=f, with_points=False).labels
+    G = sk.segment_poses(pose)
+    mid = np.einsum("kij,kj->ki", G[:, :3, :3], sk.capsule_ends.mean(axis=1)) + G[:, :3, 3]
+    depth = mid[:, 2]
+    for j1, j2, names in LIMBS:
+        ks = [sk.segment_names.index(nm) for nm in names]
+        c1 = np.cross(sk.chain.twists[j1, 3:], sk.chain.twists[j1, :3])
+        c2 = np.cross(sk.chain.twists[j2, 3:], sk.chain.twists[j2, :3])
+        sgn2 = float(sk.chain.twists[j2, 5])  # +1 elbow (about +z), -1 knee (about -z)
+        prox = sel_level & track.key_valid & (segs == ks[0])
+        dist = sel_level & track.key_valid & np.isin(segs, ks[1:])
+        if np.sum(prox) + np.sum(dist) < 20:
+            gains.append(1.0)
+            continue
+        occluders = [k for k in range(len(depth)) if k not in ks and depth[k] < depth[ks].min() - 0.05]
+        occ_lut = np.zeros(len(depth) + 1, dtype=bool)
+        occ_lut[occluders] = True
+        if wide is not None and wide[len(gains)]:
+            g1, g2 = _WIDE["leg" if len(names) == 3 else "arm"]
+            A1, A2 = (np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
+            A1, A2 = np.r_[angles[j1], A1], np.r_[angles[j2], A2]  # entry 0: the start
+            T1, T2 = A1 - angles[j1], A2 - angles[j2]
+            pen = 0.0
+        else:
+            T1, T2 = T1n, T2n
+            pen = penalty
+        a1 = angles[j1] + T1
+        a2 = angles[j2] + T2
+        P1 = _rotz(track.pts.rest[prox], c1, a1)  # (m, n1, 3)
+        Pd = track.pts.rest[dist]
+        Pd2 = _rotz(_rotz(Pd, c2, sgn2 * a2), c1, a1)  # distal: knee/elbow rotation, then the proximal
+        P = np.concatenate([P1, Pd2], axis=1)
+        uv = np.einsum("ij,mnj->mni", R[:2], P) * s + off
+        T = np.concatenate([track.key[level][prox], track.key[level][dist]])
+        vals = sample(img, uv.reshape(-1, 2)).reshape(uv.shape[:2])
+        inside = (uv[..., 0] >= 0) & (uv[..., 0] < W - 1) & (uv[..., 1] >= 0) & (uv[..., 1] < H - 1)
+        e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
+        xi = np.clip(np.rint(uv[..., 0]).astype(np.int64), 0, W - 1)
+        yi = np.clip(np.rint(uv[..., 1]).astype(np.int64), 0, H - 1)
+        seen = inside & ~occ_lut[labels[yi, xi]]  # label -1 indexes the last (False) entry
+        n_seen = np.sum(seen, axis=1)
+        frac = n_seen / seen.shape[1]
+        fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
+        cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
+        i0 = int(np.argmin(np.abs(T1) + np.abs(T2)))  # the zero offset
+        ib = int(np.argmin(cost))
+        ratio = float(cost[ib] / max(cost[i0], 1e-12))
+        if ib != i0 and ratio < margin and frac[ib] >= min_seen and n_seen[ib] >= 15 \
+                and fit[ib] < max_fit * tau * tau:
+            angles[j1], angles[j2] = a1[ib], a2[ib]
+        gains.append(ratio)
+    return angles, gains
+
+
+def limb_support(track, visible: np.ndarray) -> np.ndarray:
+    """Fraction of each limb's template points visible, per limb (4,)."""
+    out = np.zeros(len(LIMBS))
+    for i, (_, _, names) in enumerate(LIMBS):
+        ks = [track.sk.segment_names.index(nm) for nm in names]
+        m = np.isin(track.pts.segments, ks)
+        out[i] = float(np.mean(visible[m])) if np.any(m) else 0.0
+    return out
+
+
+
+
