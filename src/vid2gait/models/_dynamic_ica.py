@@ -54,7 +54,7 @@ class DynamicICA(ARModel):
     n_lags : int, default 10
         Blocks ``C A^(k-1) B``, k = 1..n_lags, of the FIR-truncated block-Toeplitz mixing matrix
         (eq. 13) kept in ``mixing_filter_``; also the lags of the dependence score.
-    max_iter : int, default 300
+    max_iter : int, default 2000
         Natural-gradient steps.
     lr : float, default 0.2
         Initial natural-gradient step (adapted by backtracking).
@@ -102,7 +102,7 @@ class DynamicICA(ARModel):
         order: int | str = 2,
         *,
         n_lags: int = 10,
-        max_iter: int = 300,
+        max_iter: int = 2000,
         lr: float = 0.2,
         rng: np.random.Generator | int | None = None,
         stable: bool = True,

@@ -102,12 +102,17 @@ def rts_smoother(res: KalmanResult, A: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def kalman_em(y: np.ndarray, A: np.ndarray, Q: np.ndarray, C: np.ndarray, R: np.ndarray,
               m0: np.ndarray, P0: np.ndarray, *, n_iter: int = 50, tol: float = 1e-6,
-              min_var: float = 1e-8) -> tuple[dict[str, np.ndarray], list[float]]:
+              min_var: float = 1e-8, diagonal_R: bool = False, max_radius: float | None = None
+              ) -> tuple[dict[str, np.ndarray], list[float]]:
     """Maximum-likelihood A, Q, C, R, m0, P0 by EM (Shumway & Stoffer 1982) from a starting point.
 
     Returns the parameters (a dict with keys ``A, Q, C, R, m0, P0``) and the log-likelihood before each
-    M-step. Stops when the log-likelihood gains less than ``tol`` per frame.
+    M-step. Stops when the log-likelihood gains less than ``tol`` per frame. ``diagonal_R`` keeps the
+    output noise independent per output (the exact M-step of that constrained model); ``max_radius``
+    pulls eigenvalues of A above it onto that circle after each M-step (then Q is re-estimated).
     """
+    from ._linear import clip_eigenvalues
+
     n, p = y.shape
     lls: list[float] = []
     for _ in range(n_iter):
@@ -122,12 +127,16 @@ def kalman_em(y: np.ndarray, A: np.ndarray, Q: np.ndarray, C: np.ndarray, R: np.
         S11 = Exx[1:].sum(0)
         S10 = Ex1x.sum(0)
         A = np.linalg.solve(S00.T, S10.T).T
-        Q = _sym((S11 - A @ S10.T) / (n - 1))
+        if max_radius is not None:
+            A = clip_eigenvalues(A, max_radius)
+        Q = _sym((S11 - A @ S10.T - S10 @ A.T + A @ S00 @ A.T) / (n - 1))
         Q = Q + min_var * np.eye(len(Q))
         Syx = y.T @ ms
         Sxx = Exx.sum(0)
         C = np.linalg.solve(Sxx.T, Syx.T).T
         R = _sym((y.T @ y - C @ Syx.T) / n)
+        if diagonal_R:
+            R = np.diag(np.diag(R))
         R = R + min_var * np.eye(p)
         m0 = ms[0]
         P0 = _sym(Ps[0]) + min_var * np.eye(len(m0))

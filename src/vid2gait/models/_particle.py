@@ -19,7 +19,7 @@ from ..errors import InputShapeError
 from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, check_series, register_model
 from ._kalman import kalman_em
-from ._linear import eigen_summary, spectral_radius
+from ._linear import clip_eigenvalues, eigen_summary, spectral_radius
 from ._scoring import rms_deg
 from ._smc import FilterResult, backward_simulate, particle_filter
 from ._smc_density import DENSITY_KINDS, InputDensity
@@ -71,6 +71,11 @@ class ParticleLDS(GaitModel):
         Particle EM iterations (after up to 30 Gaussian EM iterations from the subspace start).
     n_smooth : int, default 10
         Backward-simulated trajectories per E-step.
+    stable : bool, default True
+        After each M-step, pull eigenvalues of A above ``max_radius`` onto that circle.
+    max_radius : float, default 0.995
+    diagonal_R : bool, default True
+        Output noise independent per joint (fewer parameters on short gaits); False: full R.
     rng : int, numpy.random.Generator or None
 
     Attributes
@@ -93,13 +98,16 @@ class ParticleLDS(GaitModel):
     format_version = 1
 
     def __init__(self, n_states: int | None = None, *, n_particles: int = 1000, density: str = "laplace",
-                 n_em_iter: int = 10, n_smooth: int = 10,
-                 rng: np.random.Generator | int | None = None) -> None:
+                 n_em_iter: int = 10, n_smooth: int = 10, stable: bool = True, max_radius: float = 0.995,
+                 diagonal_R: bool = True, rng: np.random.Generator | int | None = None) -> None:
         self.n_states = n_states
         self.n_particles = n_particles
         self.density = density
         self.n_em_iter = n_em_iter
         self.n_smooth = n_smooth
+        self.stable = stable
+        self.max_radius = max_radius
+        self.diagonal_R = diagonal_R
         self.rng = rng
 
     # ------------------------------------------------------------------ construction
@@ -181,6 +189,8 @@ class ParticleLDS(GaitModel):
             val = getattr(self, name)
             if not (isinstance(val, int | np.integer) and val >= 2):
                 raise ValueError(f"ParticleLDS {name} must be an int >= 2; got {val!r}")
+        if not 0 < float(self.max_radius) < 1:
+            raise ValueError(f"ParticleLDS max_radius must be in (0, 1); got {self.max_radius!r}")
         if not (isinstance(self.n_em_iter, int | np.integer) and self.n_em_iter >= 0):
             raise ValueError(f"ParticleLDS n_em_iter must be an int >= 0; got {self.n_em_iter!r}")
 
@@ -225,7 +235,9 @@ class ParticleLDS(GaitModel):
         import scipy.linalg as sla
 
         P0 = sla.solve_discrete_lyapunov(A, Q) if spectral_radius(A) < 1 else np.eye(d)
-        g, _ = kalman_em(y0, A, Q, C, R, np.zeros(d), P0, n_iter=30)
+        max_r = float(self.max_radius) if self.stable else None
+        g, _ = kalman_em(y0, A, Q, C, R, np.zeros(d), P0, n_iter=30, diagonal_R=bool(self.diagonal_R),
+                         max_radius=max_r)
         self.gaussian_params_ = g
         A, C, R = g["A"], g["C"], g["R"]
         B = np.linalg.cholesky(g["Q"])
@@ -244,8 +256,13 @@ class ParticleLDS(GaitModel):
             Ya = np.tile(y0, (X.shape[0], 1))
             C = np.linalg.lstsq(Xa, Ya, rcond=None)[0].T
             E = Ya - Xa @ C.T
-            R = _sym(E.T @ E / len(E)) + 1e-8 * scale * np.eye(len(R))
+            R = _sym(E.T @ E / len(E))
+            if self.diagonal_R:
+                R = np.diag(np.diag(R))
+            R = R + 1e-8 * scale * np.eye(len(R))
             A = np.linalg.lstsq(X0, X1, rcond=None)[0].T
+            if max_r is not None:
+                A = clip_eigenvalues(A, max_r)
             inc = X1 - X0 @ A.T
             if self.density == "gaussian":
                 B = np.linalg.cholesky(_sym(inc.T @ inc / len(inc)) + 1e-10 * np.eye(d))

@@ -88,7 +88,14 @@ class _ComponentCache:
         self.store: dict[int, tuple[np.ndarray, ...]] = {}
 
     def get(self, codes: np.ndarray) -> tuple[np.ndarray, ...]:
-        """For unique codes: (Linv (u, p, p), logdet S (u,), gain (u, m, p), post chol (u, m, m))."""
+        """For unique codes: (Linv (u, p, p), logdet S (u,), gain (u, m, p), post chol (u, m, m)).
+
+        Results are kept only while the number of possible combinations is small (<= 4096);
+        otherwise they are recomputed at each step, so memory stays bounded.
+        """
+        keep = self.k ** self.w.shape[0] <= 4096
+        if not keep:
+            self.store = {}
         missing = [c for c in codes.tolist() if c not in self.store]
         if missing:
             miss = np.asarray(missing)
