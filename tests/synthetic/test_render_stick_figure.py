@@ -224,3 +224,41 @@ def test_no_slip_stride_length_keeps_the_stance_foot_still():
     pelvis_dx = np.diff(v.truth.root[:, 0]).mean()
     assert v.truth.meta["speed_factor"] == 1.0
     assert abs(ankle_dx[stance].mean()) < 0.05 * pelvis_dx  # 5 % of the walking speed
+
+
+def test_labels_mark_the_visible_segment():
+    from vid2gait.synthetic import SEGMENT_NAMES
+
+    v = render_gait("walk", 20, rng=4, texture="plain", with_labels=True)
+    assert v.labels.shape == (20, 240, 320) and v.labels.dtype == np.int8
+    for t in range(0, 20, 5):
+        x, y = np.round(_kp(v, "right_knee", t)).astype(int)  # facing right: the right leg is near
+        assert SEGMENT_NAMES[v.labels[t, y, x]] in ("right_thigh", "right_shank")
+        x, y = np.round(_kp(v, "head", t)).astype(int)
+        assert SEGMENT_NAMES[v.labels[t, y, x]] == "head"
+        body = np.abs(v.frames[t].astype(np.int16) - GREY).max(axis=2) > 12
+        # labels cover pixel centres within the radius; the drawn edge is anti-aliased over one pixel
+        assert ((v.labels[t] >= 0) != body).mean() < 0.01
+    assert render_gait("walk", 2, rng=4).labels is None
+
+
+def test_labels_match_the_body_support_map():
+    # the tracker's support map (vid2gait.body, written separately) must label the same pixels as
+    # the renderer's depth test, given the truth pose
+    body = pytest.importorskip("vid2gait.body")
+    from vid2gait.synthetic import SEGMENT_NAMES
+
+    assert SEGMENT_NAMES == tuple(body.SEGMENT_NAMES)
+    skeleton = body.Skeleton()
+    for facing, yaw_deg in (("right", 0.0), ("left", 30.0)):
+        v = render_gait("run", 10, rng=2, facing=facing, yaw_deg=yaw_deg, with_labels=True, size=(160, 120))
+        yaw = np.radians(yaw_deg)
+        for t in (0, 5, 9):
+            x, y, trunk, scale = v.truth.root[t]
+            lean = np.arctan2(np.tan(trunk), np.cos(yaw))  # image lean back to the 3-D lean
+            pose = body.Pose(position=np.array([x, y]), scale=scale, angles=v.truth.values[t], facing=facing,
+                             rotation=body.root_rotation(lean, facing=facing, yaw=yaw), yaw=yaw)
+            support = body.render_support(skeleton, pose, (120, 160), with_points=False)
+            either = (v.labels[t] >= 0) | (support.labels >= 0)
+            # float32 rounding may flip a pixel centre lying exactly on a capsule's rim
+            assert (v.labels[t] != support.labels)[either].mean() < 0.005

@@ -6,7 +6,7 @@ can be measured against it. See ``docs/conventions.md`` for the angle convention
 
 from __future__ import annotations
 
-from ._figure import GEOMETRY, RADII
+from ._figure import GEOMETRY, RADII, SEGMENT_NAMES
 from ._gait import GAIT_DEFAULTS, ROOT_MOTION_COLUMNS, gait_angles, run_angles, walk_angles
 from ._render import BODY_COLOURS, SCALE_PER_HEIGHT, StickVideo, render_gait, render_stick
 
@@ -17,6 +17,7 @@ __all__ = [
     "RADII",
     "ROOT_MOTION_COLUMNS",
     "SCALE_PER_HEIGHT",
+    "SEGMENT_NAMES",
     "StickVideo",
     "gait_angles",
     "render_gait",

@@ -113,28 +113,36 @@ def make_background(
 
 def draw_capsule(
     frame: np.ndarray,
+    zbuf: np.ndarray,
     p0: np.ndarray,
     p1: np.ndarray,
     radius: float,
     patch: np.ndarray,
     *,
+    depth: tuple[float, float],
     axis: np.ndarray,
     along_scale: float,
     scale: float,
     patch_radius: float,
     res: float,
+    labels: np.ndarray | None = None,
+    label: int = -1,
 ) -> None:
-    """Draw one textured capsule into ``frame`` (float32, modified in place).
+    """Draw one textured capsule into ``frame`` where it is nearer than ``zbuf`` (both modified in place).
 
     Parameters
     ----------
     frame : ndarray of float32, shape (height, width, 3)
+    zbuf : ndarray of float32, shape (height, width)
+        Camera-frame Z (units) of the nearest surface drawn so far; +inf where none.
     p0, p1 : ndarray of shape (2,)
         Image positions (pixels) of the segment's ends; equal for a disc (the head).
     radius : float
         Capsule radius, pixels.
     patch : ndarray of float32, shape (rows, cols, 3)
         The segment's texture (:func:`make_patch`).
+    depth : (float, float)
+        Camera Z of the two ends (units); the visible surface is the capsule's camera-side one.
     axis : ndarray of shape (2,)
         Unit image direction of the texture's along-axis coordinate.
     along_scale : float
@@ -142,9 +150,13 @@ def draw_capsule(
     scale : float
         Pixels per unit of body length (for the across-axis coordinate).
     patch_radius : float
-        The radius (units) the patch was made with.
+        The radius (units) the patch was made with (the capsule's radius in units).
     res : float
         Patch resolution, patch pixels per unit.
+    labels : ndarray of int16, shape (height, width), optional
+        Where given, set to ``label`` at the pixels (centres within the radius) this capsule wins.
+    label : int
+        The segment's index for ``labels``.
     """
     import cv2
 
@@ -165,10 +177,21 @@ def draw_capsule(
         dx = xs - t * np.float32(seg[0])
         dy = ys - t * np.float32(seg[1])
     else:
+        t = np.float32(0.0)
         dx = np.broadcast_to(xs, (y1 - y0, x1 - x0))
         dy = ys
-    dist = np.sqrt(dx * dx + dy * dy)
+    d2 = dx * dx + dy * dy
+    dist = np.sqrt(d2)
     alpha = np.clip(np.float32(r + 0.5) - dist, 0.0, 1.0)
+    if not alpha.any():
+        return
+    # camera-side surface of the capsule: axis depth minus the bulge of the round cross-section
+    r_units = np.float32(patch_radius)
+    z = np.float32(depth[0]) + t * np.float32(depth[1] - depth[0])
+    z = z - np.sqrt(np.maximum(r_units * r_units - d2 / np.float32(scale * scale), 0.0))
+    zregion = zbuf[y0:y1, x0:x1]
+    visible = z < zregion
+    alpha *= visible
     if not alpha.any():
         return
     shade = 1.0 - np.float32(_EDGE_DARKENING) * np.minimum(dist / np.float32(max(r, 0.5)), 1.0) ** 4
@@ -195,3 +218,7 @@ def draw_capsule(
     region = frame[y0:y1, x0:x1]
     a = alpha[:, :, None]
     region += a * (tex * shade[:, :, None] - region)
+    inside = visible & (d2 <= np.float32(r * r))
+    zregion[inside] = z[inside]
+    if labels is not None:
+        labels[y0:y1, x0:x1][inside] = label

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..conventions import JOINT_NAMES, KEYPOINT_NAMES
 
-__all__ = ["GEOMETRY", "RADII", "SEGMENTS", "body_points", "camera_rotation", "POINT_NAMES"]
+__all__ = ["GEOMETRY", "RADII", "SEGMENTS", "SEGMENT_NAMES", "body_points", "camera_rotation", "POINT_NAMES"]
 
 #: Segment lengths and offsets, in thigh lengths (shared numbers with the tracker's body model).
 GEOMETRY: dict[str, float] = {
@@ -48,7 +48,8 @@ RADII: dict[str, float] = {
     "forearm": 0.075,
 }
 
-#: Drawn segments: (name, kind, first point, second point, side or None). Order breaks depth ties.
+#: Drawn segments: (name, kind, first point, second point, side or None), in the order of the
+#: tracker's skeleton segments (``vid2gait.body.SEGMENT_NAMES``), so label indices agree.
 SEGMENTS: tuple[tuple[str, str, str, str, str | None], ...] = (
     ("trunk", "trunk", "pelvis", "neck", None),
     ("head", "head", "head", "head", None),
@@ -56,14 +57,17 @@ SEGMENTS: tuple[tuple[str, str, str, str, str | None], ...] = (
         (f"{s}_{kind}", kind, a.format(s=s), b.format(s=s), s)
         for s in ("left", "right")
         for kind, a, b in (
+            ("upper_arm", "{s}_shoulder", "{s}_elbow"),
+            ("forearm", "{s}_elbow", "{s}_wrist"),
             ("thigh", "{s}_hip", "{s}_knee"),
             ("shank", "{s}_knee", "{s}_ankle"),
             ("foot", "{s}_ankle", "{s}_toe"),
-            ("upper_arm", "{s}_shoulder", "{s}_elbow"),
-            ("forearm", "{s}_elbow", "{s}_wrist"),
         )
     ),
 )
+
+#: Segment names, the values of ``StickVideo.labels`` (index into this tuple; -1 is background).
+SEGMENT_NAMES: tuple[str, ...] = tuple(seg[0] for seg in SEGMENTS)
 
 #: All points computed by :func:`body_points`: the keypoints plus the toes.
 POINT_NAMES: tuple[str, ...] = (*KEYPOINT_NAMES, "left_toe", "right_toe")

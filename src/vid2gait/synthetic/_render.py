@@ -15,10 +15,10 @@ from ..errors import InputShapeError, NonFiniteError
 from ..keypoints import Keypoints
 from ..series import AngleSeries
 from ._draw import BACKGROUNDS, TEXTURES, draw_capsule, make_background, make_patch
-from ._figure import GEOMETRY, POINT_NAMES, RADII, SEGMENTS, body_points, camera_rotation
+from ._figure import GEOMETRY, POINT_NAMES, RADII, SEGMENT_NAMES, SEGMENTS, body_points, camera_rotation
 from ._gait import GAIT_DEFAULTS, gait_angles
 
-__all__ = ["StickVideo", "render_stick", "render_gait", "SCALE_PER_HEIGHT", "BODY_COLOURS"]
+__all__ = ["StickVideo", "render_stick", "render_gait", "SCALE_PER_HEIGHT", "BODY_COLOURS", "SEGMENT_NAMES"]
 
 logger = logging.getLogger(__name__)
 
@@ -53,11 +53,15 @@ class StickVideo:
     keypoints : ndarray of shape (n_frames, 15, 2)
         Projected image positions (pixels) of :data:`~vid2gait.conventions.KEYPOINT_NAMES`; for the far
         side, where the joint is even when it is hidden.
+    labels : ndarray of int8, shape (n_frames, height, width), optional
+        With ``render_stick(..., with_labels=True)``: the visible segment at each pixel centre, an index
+        into :data:`SEGMENT_NAMES` (the tracker skeleton's segment order); -1 for background.
     """
 
     frames: np.ndarray
     truth: AngleSeries
     keypoints: np.ndarray
+    labels: np.ndarray | None = None
 
     @property
     def fps(self) -> float:
@@ -189,12 +193,15 @@ def render_stick(
     blur_sigma: float = 0.0,
     same_shade: bool = False,
     rng: int | np.random.Generator | None = None,
+    with_labels: bool = False,
 ) -> StickVideo:
     """Render a stick figure performing ``series``, with the ground truth of what was drawn.
 
     The figure (segment lengths and radii of :data:`~vid2gait.synthetic._figure.GEOMETRY` and ``RADII``,
     in thigh lengths, at ``0.19 × height`` pixels per unit) is posed in 3-D, projected by scaled
-    orthography and drawn as capsules in depth order (far first), the head as a disc. The person walks
+    orthography and drawn as capsules in depth order (far first, with a per-pixel depth test on the
+    capsules' camera-side surfaces, so that interpenetrating capsules at the joints are resolved too),
+    the head as a disc. The person walks
     along their facing direction at the speed in ``series.meta['root_motion']`` (from
     :func:`walk_angles` / :func:`run_angles`; otherwise 1.26 units/s), slowed down if needed so that the
     whole figure stays in view, or stays in place.
@@ -227,6 +234,9 @@ def render_stick(
         Draw near and far limbs in the same colour (by default the far ones are darker).
     rng : int, Generator or None
         Seed for textures, background and noise.
+    with_labels : bool, default False
+        Also return the per-pixel visible segment (``StickVideo.labels``), the ground truth for
+        support maps and occlusion.
 
     Returns
     -------
@@ -306,9 +316,12 @@ def render_stick(
 
     bg = make_background(background, (w, h), rng)
     frames = np.empty((n, h, w, 3), dtype=np.uint8)
+    labels = np.full((n, h, w), -1, dtype=np.int8) if with_labels else None
     frame = np.empty_like(bg)
+    zbuf = np.empty((h, w), dtype=np.float32)
     for t in range(n):
         np.copyto(frame, bg)
+        zbuf.fill(np.inf)
         for s in np.argsort(-seg_depth[t], kind="stable"):
             ia, ib, radius_u, length_u, patch, kind = seg_info[s]
             p0, p1 = points_px[t, ia], points_px[t, ib]
@@ -320,8 +333,9 @@ def render_stick(
                 along = length_u / max(float(np.hypot(*axis)), 0.25 * length_u * scale)
             norm = float(np.hypot(*axis))
             axis = axis / norm if norm > 1e-9 else np.array([0.0, 1.0])
-            draw_capsule(frame, p0, p1, radius_u * scale, patch, axis=axis, along_scale=along, scale=scale,
-                         patch_radius=radius_u, res=res)
+            draw_capsule(frame, zbuf, p0, p1, radius_u * scale, patch, depth=(depth[t, ia], depth[t, ib]),
+                         axis=axis, along_scale=along, scale=scale, patch_radius=radius_u, res=res,
+                         labels=None if labels is None else labels[t], label=int(s))
         out = frame
         if blur_sigma > 0:
             out = cv2.GaussianBlur(out, (0, 0), float(blur_sigma))
@@ -346,7 +360,7 @@ def render_stick(
     }
     truth = AngleSeries(values=angles, fps=series.fps, joint_names=JOINT_NAMES, root=root, facing=facing,
                         start_frame=series.start_frame, meta=meta)
-    return StickVideo(frames=frames, truth=truth, keypoints=points_px[:, _KP_INDEX].copy())
+    return StickVideo(frames=frames, truth=truth, keypoints=points_px[:, _KP_INDEX].copy(), labels=labels)
 
 
 def render_gait(
