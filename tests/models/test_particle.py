@@ -176,3 +176,26 @@ def test_errors():
     m = ParticleLDS.from_params(np.eye(2) * 0.5, np.ones((2, 1)), np.eye(2), np.eye(2))
     with pytest.raises(ValueError, match=r"square invertible B; got B of shape \(2, 1\)"):
         m.smooth(np.zeros((5, 2)))
+
+
+def test_predict_score_and_model_kinds():
+    from vid2gait.models import MODEL_KINDS, make_model
+
+    assert {"dynica", "particle"} <= set(MODEL_KINDS)
+    rng = np.random.default_rng(8)
+    A, B, C, R = _system(rng, r=0.01)
+    y = _simulate(rng, A, B, C, R, 120, laplace=True)
+    s = AngleSeries(y, fps=30, joint_names=NAMES4)
+    m = make_model("particle", order=4, n_particles=200, n_em_iter=2, n_smooth=4).fit(s, rng=0)
+    assert isinstance(m, ParticleLDS) and m.A_.shape == (4, 4)
+    sc = m.score(s, rng=1)
+    assert set(sc) >= {"residual_rms_deg", "kl", "prediction_rms_deg", "log_likelihood", "stable"}
+    # one-step prediction error is below the output's own spread (a model that predicts at all)
+    assert sc["residual_rms_deg"] < np.degrees(y.std())
+    assert sc["prediction_rms_deg"][1] == pytest.approx(sc["residual_rms_deg"], rel=0.05)
+    p5 = m.predict(s, k=5, rng=1)
+    assert np.isnan(p5[:5]).all() and np.isfinite(p5[5:]).all()
+    assert m.simulate(50, rng=0).n_frames == 50
+
+
+NAMES4 = ["j0", "j1", "j2", "j3"]

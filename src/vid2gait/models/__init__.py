@@ -12,9 +12,11 @@ from typing import Any
 from ._ar import ARModel
 from ._base import GaitModel, load
 from ._densities import GaussianDensity, HistogramDensity, KDEDensity
+from ._dynamic_ica import DynamicICA
 from ._ica import ICAResult, fit_ica
 from ._input import GaussianInput, ICAInput
 from ._linear import longest_finite_run
+from ._particle import ParticleLDS
 from ._subspace import SubspaceLDS
 
 __all__ = [
@@ -31,6 +33,8 @@ __all__ = [
     "fit_ica",
     "MODEL_KINDS",
     "longest_finite_run",
+    "DynamicICA",
+    "ParticleLDS",
 ]
 
 #: ``--model`` name -> factory taking the model's keywords (``order`` at least). Extend, don't replace.
@@ -39,6 +43,8 @@ MODEL_KINDS: dict[str, Callable[..., GaitModel]] = {
     "ar-gauss": lambda **kw: ARModel(**{"order": "auto", **kw}, input="gaussian"),
     "lds": lambda **kw: SubspaceLDS(**kw, input="gaussian"),
     "lds-ica": lambda **kw: SubspaceLDS(**kw, input="ica"),
+    "dynica": lambda **kw: DynamicICA(**{"order": "auto", **kw}),
+    "particle": lambda **kw: ParticleLDS(**{("n_states" if k == "order" else k): v for k, v in kw.items()}),
 }
 
 

@@ -194,7 +194,8 @@ class ParticleLDS(GaitModel):
         if not (isinstance(self.n_em_iter, int | np.integer) and self.n_em_iter >= 0):
             raise ValueError(f"ParticleLDS n_em_iter must be an int >= 0; got {self.n_em_iter!r}")
 
-    def fit(self, series: AngleSeries | Sequence[AngleSeries]) -> ParticleLDS:
+    def fit(self, series: AngleSeries | Sequence[AngleSeries], *,
+            rng: np.random.Generator | int | None = None) -> ParticleLDS:
         """Particle-EM maximum likelihood from a :class:`SubspaceLDS` + Gaussian-EM start.
 
         E-step: guided particle filter and backward simulation (``n_smooth`` trajectories). M-step:
@@ -206,6 +207,8 @@ class ParticleLDS(GaitModel):
         ----------
         series : AngleSeries
             One series, shape (n_frames, n_joints); at least ``6 * n_joints + 20`` frames.
+        rng : int, numpy.random.Generator or None
+            Overrides the constructor's ``rng``.
 
         Raises
         ------
@@ -222,7 +225,7 @@ class ParticleLDS(GaitModel):
             raise ValueError(f"ParticleLDS fits one series at a time; got {len(items)}")
         s = items[0]
         y = check_series(s, min_frames=6 * s.n_joints + 20, who="ParticleLDS")
-        rng = np.random.default_rng(self.rng)
+        rng = np.random.default_rng(self.rng if rng is None else rng)
         mu = y.mean(axis=0)
         y0 = y - mu
         sub = SubspaceLDS(order=self.n_states).fit(s)
@@ -372,12 +375,58 @@ class ParticleLDS(GaitModel):
             x = self.A_ @ x + self.B_ @ v[t]
         return AngleSeries(values=y + self.mean_, fps=self.fps_, joint_names=self.joint_names_)
 
-    def score(self, series: AngleSeries, *, rng: np.random.Generator | int | None = None) -> dict[str, Any]:
-        """``log_likelihood`` (nats per frame), ``residual_rms_deg`` (one-step prediction), stability."""
+    def predict(self, series: AngleSeries, *, k: int = 1,
+                rng: np.random.Generator | int | None = None) -> np.ndarray:
+        """k-step-ahead predictions ``E[y(t) | y(0..t-k)]`` from the particle filter.
+
+        Returns
+        -------
+        ndarray of shape (n_frames, n_joints)
+            Radians; NaN for the first ``k`` frames.
+        """
+        k = int(k)
+        if k < 1:
+            raise ValueError(f"predict needs k >= 1; got {k}")
         res = self.filter(series, rng=rng)
+        return self._predict_from(res, k)
+
+    def _predict_from(self, res: FilterResult, k: int) -> np.ndarray:
+        n = res.means.shape[0]
+        out = np.full((n, self.C_.shape[0]), np.nan)
+        if n > k:
+            out[k:] = res.means[:n - k] @ (self.C_ @ np.linalg.matrix_power(self.A_, k)).T + self.mean_
+        return out
+
+    def score(self, series: AngleSeries, *, ks: Sequence[int] = (1, 5, 15),
+              rng: np.random.Generator | int | None = None) -> dict[str, Any]:
+        """Scores on ``series`` with this model (no refit).
+
+        Returns
+        -------
+        dict
+            ``residual_rms_deg`` (one-step prediction RMS, degrees), ``kl`` (mean over inputs of the
+            histogram KL between the smoothed inputs of the series and the model's input densities,
+            nats; :func:`vid2gait.evaluate.kl_divergence`), ``prediction_rms_deg`` ({k: RMS degrees}),
+            ``log_likelihood`` (nats per frame), ``spectral_radius``, ``stable`` and ``min_ess``.
+        """
+        from ._scoring import kl_divergence
+
+        r = self._rng_for(rng)
+        res = self.filter(series, rng=r, store=self.B_.shape[0] == self.B_.shape[1])
+        kl = float("nan")
+        if res.particles is not None and series.n_frames > 2:
+            X = backward_simulate(res, self.A_, self.B_, self.density_, n_trajectories=int(self.n_smooth),
+                                  rng=r)
+            inc = (X[:, 1:] - X[:, :-1] @ self.A_.T).reshape(-1, self.A_.shape[0])
+            v = np.linalg.solve(self.B_, inc.T).T
+            kl = float(np.mean([kl_divergence(v[:, i], self.density_.component(i))
+                                for i in range(v.shape[1])]))
         return {
-            "log_likelihood": res.log_likelihood / series.n_frames,
             "residual_rms_deg": rms_deg(res.pred_y[1:] + self.mean_, series.values[1:]),
+            "kl": kl,
+            "prediction_rms_deg": {int(k): rms_deg(self._predict_from(res, int(k)), series.values)
+                                   for k in ks},
+            "log_likelihood": res.log_likelihood / series.n_frames,
             "spectral_radius": spectral_radius(self.A_),
             "stable": bool(spectral_radius(self.A_) < 1),
             "min_ess": float(res.ess[1:].min()) if series.n_frames > 1 else float(self.n_particles),

@@ -174,6 +174,27 @@ class InputDensity:
             return self.logpdf(v)
         return _mix_logpdf(np.atleast_2d(v), *self._proposal).sum(axis=1)
 
+    def cdf_each(self, x: np.ndarray, i: int) -> np.ndarray:
+        """CDF of component ``i`` at the points ``x`` (any shape)."""
+        from scipy.special import ndtr
+
+        x = np.asarray(x, dtype=float)
+        if self.kind == "gaussian":
+            return ndtr(x)
+        if self.kind == "laplace":
+            b = 1.0 / np.sqrt(2.0)
+            return np.where(x < 0, 0.5 * np.exp(x / b), 1.0 - 0.5 * np.exp(-x / b))
+        if self.kind == "mixture":
+            w, mu, var = (a[i] for a in self._proposal)
+            return np.sum(w * ndtr((x[..., None] - mu) / np.sqrt(var)), axis=-1) / w.sum()
+        e, pr = self.arrays["edges"][i], self.arrays["probs"][i]
+        cum = np.concatenate([[0.0], np.cumsum(pr)])
+        return (1 - _HIST_FLOOR) * np.interp(x, e, cum / cum[-1]) + _HIST_FLOOR * ndtr(x)
+
+    def component(self, i: int) -> _Component:
+        """Component ``i`` as a 1-D density with ``cdf`` (for :func:`vid2gait.evaluate.kl_divergence`)."""
+        return _Component(self, i)
+
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Draw ``n`` samples, shape (n, n_inputs)."""
         m = self.n_inputs
@@ -197,3 +218,13 @@ class InputDensity:
             floor = rng.random(n) < _HIST_FLOOR
             out[floor, i] = rng.standard_normal(int(floor.sum()))
         return out
+
+
+class _Component:
+    """One component of an :class:`InputDensity`, seen as a 1-D density with ``cdf``."""
+
+    def __init__(self, parent: InputDensity, i: int) -> None:
+        self.parent, self.i = parent, i
+
+    def cdf(self, x: np.ndarray) -> np.ndarray:
+        return self.parent.cdf_each(x, self.i)
