@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         video = render_gait(**options)
         folder = video.save(out / name, frame_folder=frame_folder)
         doc = {"function": "vid2gait.synthetic.render_gait", "frame_folder": frame_folder,
-               **{k: list(v) if isinstance(v, tuple) else v for k, v in options.items()}}
+               "options": {k: list(v) if isinstance(v, tuple) else v for k, v in options.items()}}
         atomic_write_text(folder / "render.json", json.dumps(doc, indent=1, sort_keys=True) + "\n")
         size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
         log.info("%s: %d frames, %.0f kB", folder, video.n_frames, size / 1e3)

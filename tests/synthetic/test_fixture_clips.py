@@ -52,3 +52,13 @@ def test_committed_clip_is_current(name):
 def test_fixtures_are_small():
     total = sum(p.stat().st_size for p in CLIPS_DIR.rglob("*") if p.is_file())
     assert total < 3e6  # the brief's budget for committed clips
+
+
+@pytest.mark.parametrize("name", sorted(CLIPS))
+def test_render_json_reproduces_the_options(name):
+    import json
+
+    doc = json.loads((CLIPS_DIR / name / "render.json").read_text())
+    frame_folder, options = CLIPS[name]
+    assert doc["frame_folder"] == frame_folder
+    assert {k: tuple(v) if isinstance(v, list) else v for k, v in doc["options"].items()} == options
