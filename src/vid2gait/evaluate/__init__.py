@@ -2,6 +2,19 @@
 
 from __future__ import annotations
 
+from ._fidelity import compare_gaits, fidelity_auc, window_features
 from ._metrics import amari_index, kl_divergence, prediction_error, residual_rms
+from ._stats import StrideFrequency, higher_order_stats, stride_frequency
 
-__all__ = ["amari_index", "kl_divergence", "prediction_error", "residual_rms"]
+__all__ = [
+    "amari_index",
+    "kl_divergence",
+    "prediction_error",
+    "residual_rms",
+    "higher_order_stats",
+    "stride_frequency",
+    "StrideFrequency",
+    "fidelity_auc",
+    "compare_gaits",
+    "window_features",
+]
