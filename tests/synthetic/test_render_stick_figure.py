@@ -262,3 +262,28 @@ def test_labels_match_the_body_support_map():
             either = (v.labels[t] >= 0) | (support.labels >= 0)
             # float32 rounding may flip a pixel centre lying exactly on a capsule's rim
             assert (v.labels[t] != support.labels)[either].mean() < 0.005
+
+
+@pytest.mark.parametrize("facing,sign", [("right", 1.0), ("left", -1.0)])
+def test_flexion_signs_over_a_whole_walk(facing, sign):
+    # image axes x right, y down: facing right, a rotation from the thigh's line toward the back is a
+    # positive 2-D cross product (thigh x shank); facing left mirrors it
+    v = render_gait("walk", 60, rng=3, facing=facing, in_place=True)
+
+    def cross(a, b, c):
+        pa, pb, pc = (_kp(v, n, slice(None)) for n in (a, b, c))
+        u, w = pb - pa, pc - pb
+        return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+
+    for side in ("left", "right"):
+        knee = np.degrees(v.truth.column(f"{side}_knee"))
+        k = cross(f"{side}_hip", f"{side}_knee", f"{side}_ankle")
+        assert np.all(sign * k[knee > 2] > 0)  # shank behind the thigh's line
+        elbow = np.degrees(v.truth.column(f"{side}_elbow"))
+        e = cross(f"{side}_shoulder", f"{side}_elbow", f"{side}_wrist")
+        assert np.all(sign * e[elbow > 2] < 0)  # forearm forward of the upper arm's line
+        hip = v.truth.column(f"{side}_hip")
+        lean = v.truth.root[:, 2]
+        forward = sign * (_kp(v, f"{side}_knee", slice(None)) - _kp(v, f"{side}_hip", slice(None)))[:, 0]
+        # thigh angle from the image vertical is hip - lean; its sine is the forward offset / thigh
+        np.testing.assert_allclose(forward / v.truth.root[:, 3], np.sin(hip - lean), atol=1e-9)
