@@ -60,7 +60,7 @@ def make_patch(
     cols = int(math.ceil((length + 2 * radius) * res)) + 3
     rows = int(math.ceil(2 * radius * res)) + 3
     base = np.asarray(colour, dtype=np.float32)
-    patch = np.broadcast_to(base, (rows, cols, 3)).astype(np.float32)
+    patch: np.ndarray = np.broadcast_to(base, (rows, cols, 3)).astype(np.float32)
     if textured:
         cell = max(_TEXTURE_CELL * res, 2.0)
         pattern = _smooth_noise(rng, (rows, cols), cell)
@@ -172,6 +172,9 @@ def draw_capsule(
     ys = np.arange(y0, y1, dtype=np.float32)[:, None] - np.float32(p0[1])
     seg = np.asarray(p1, dtype=float) - np.asarray(p0, dtype=float)
     seg_len2 = float(seg @ seg)
+    t: np.ndarray | np.float32
+    dx: np.ndarray
+    dy: np.ndarray
     if seg_len2 > 1e-12:
         t = np.clip((xs * np.float32(seg[0] / seg_len2) + ys * np.float32(seg[1] / seg_len2)), 0.0, 1.0)
         dx = xs - t * np.float32(seg[0])

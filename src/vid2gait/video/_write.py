@@ -89,7 +89,7 @@ class VideoWriter:
 
             if len(fourcc) != 4:
                 raise ValueError(f"fourcc must have 4 characters; got {fourcc!r}")
-            writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*fourcc), fps, (w, h))
+            writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter.fourcc(*fourcc), fps, (w, h))
             if not writer.isOpened():
                 writer.release()
                 self._tmp.unlink(missing_ok=True)
@@ -119,7 +119,7 @@ class VideoWriter:
             if not cv2.imwrite(str(name), np.ascontiguousarray(frame)):
                 self.abort()
                 raise VideoWriteError(f"could not write frame {self.n_written} to '{self.path}'")
-        else:
+        elif self._writer is not None:
             self._writer.write(np.ascontiguousarray(frame))
         self.n_written += 1
 
