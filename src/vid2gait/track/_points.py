@@ -78,9 +78,14 @@ def sample(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Bilinear samples of a float32 image (H, W[, C]) at points ``uv`` (n, 2), replicating the border."""
     import cv2
 
-    m = np.ascontiguousarray(uv, dtype=np.float32).reshape(1, -1, 2)
+    n = len(uv)
+    width = 4096  # remap maps must stay under SHRT_MAX columns
+    rows = max(1, -(-n // width))
+    m = np.zeros((rows * min(width, max(n, 1)), 2), dtype=np.float32)
+    m[:n] = uv
+    m = m.reshape(rows, -1, 2)
     out = cv2.remap(image, m, None, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(len(uv), -1) if image.ndim == 3 else out.reshape(-1)
+    return out.reshape(-1, image.shape[2])[:n] if image.ndim == 3 else out.reshape(-1)[:n]
 
 
 def visible(labels: np.ndarray, uv: np.ndarray, segments: np.ndarray, *, ring: float = 1.0) -> np.ndarray:

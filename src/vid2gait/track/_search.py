@@ -45,7 +45,7 @@ def _rotz(points: np.ndarray, centre: np.ndarray, ang: np.ndarray) -> np.ndarray
 
 def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8,
                 penalty: float = 0.02, min_seen: float = 0.35, max_fit: float = 0.25,
-                wide: np.ndarray | None = None, labels: np.ndarray | None = None
+                wide: np.ndarray | None = None, keep_inliers: float = 0.7, labels: np.ndarray | None = None
                 ) -> tuple[np.ndarray, list[float]]:
     """Best angles per limb on a grid of offsets around ``pose.angles``.
 
@@ -69,6 +69,8 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         The winner must have this fraction of its points clear of nearer segments (and 15 points).
     max_fit : float
         ... and a mean truncated squared residual over them below ``max_fit * tau**2`` (a real match).
+    keep_inliers : float
+        A limb whose points at the start pose are this fraction within ``tau / 2`` is not searched.
     wide : ndarray of bool, shape (4,), optional
         Limbs to search over the wide absolute grid (re-acquisition after being hidden).
     labels : ndarray (h, w), optional
@@ -138,6 +140,10 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
         cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
         i0 = int(np.argmin(np.abs(T1) + np.abs(T2)))  # the zero offset
+        good0 = seen[i0] & (e2[i0] < 0.25 * tau * tau)
+        if n_seen[i0] >= 15 and np.sum(good0) >= keep_inliers * n_seen[i0]:
+            gains.append(1.0)  # the prediction already fits: no search
+            continue
         ib = int(np.argmin(cost))
         ratio = float(cost[ib] / max(cost[i0], 1e-12))
         if ib != i0 and ratio < margin and frac[ib] >= min_seen and n_seen[ib] >= 15 \

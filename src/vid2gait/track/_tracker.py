@@ -195,6 +195,13 @@ class _Track:
             diag.update(rms=math.nan, mad=math.nan, inliers=0.0)
         diag["visible"] = vis
         diag["support"] = float(np.mean(vis))
+        bad = np.zeros(len(LIMBS), dtype=bool)
+        for i, (_, _, names) in enumerate(LIMBS):
+            ks = [self.sk.segment_names.index(nm) for nm in names]
+            m = np.isin(self.pts.segments, ks) & diag["checked"]
+            if np.sum(m) >= 15:
+                bad[i] = np.mean(diag["inlier"][m]) < 0.5
+        diag["limb_bad"] = bad
         return pose, diag
 
     def flow_start(self, flow: np.ndarray, prev_pose: Pose, pose: Pose, prior: Prior) -> Pose:
@@ -328,13 +335,14 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         _store(t, pose, skeleton, factor, 1.0, 0.0, angles, root, keyp, resid, conf, lost)
         prev, prev2 = pose, None
         hidden = limb_support(tr, vis) < opts.freeze_support
+        hidden_before = hidden
         low = 0
         lost_at = None
         if progress is not None:
             progress(t + 1, n)
         for u in range(t + 1, n):
             pyr_u = Pyramid(grey[u], opts.pyramid_levels)
-            pred = _extrapolate(prev, prev2, frozen=hidden)
+            pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
             sig = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
             prior = Prior(pred, sig)
             start_pose = pred
@@ -342,7 +350,11 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 flow = dis.calc(grey[u - 1], grey[u], None)
                 start_pose = tr.flow_start(flow, prev, pred, prior)
             pose, dg = tr.fit(pyr_u, start_pose, prior, wide=hidden)
-            frozen[u] = dg["frozen"]
+            frozen[u] = dg["frozen"] | dg["limb_bad"]
+            if logger.isEnabledFor(logging.DEBUG):
+                logger.debug("frame %d: conf %.2f frozen %s bad %s search %s angles %s", u, c if False else 0,
+                             dg["frozen"].astype(int), dg["limb_bad"].astype(int),
+                             np.round(dg.get("search_gain", []), 2), np.round(np.degrees(pose.angles), 1))
             if u == t + 1 and math.isfinite(dg["mad"]):
                 tr.noise = max(dg["mad"], 2.0)
             c = float(dg["inliers"]) * min(1.0, dg["support"] / 0.25)
@@ -353,7 +365,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 break
             if c > 0.8:
                 tr.fill_key(pyr_u, pose, dg["visible"], tr.trusted(dg))
-            hidden = dg["frozen"]
+            hidden_before, hidden = hidden, frozen[u]
             tr.set_prev(pyr_u, pose, dg["visible"])
             prev2, prev = prev, pose
             if progress is not None:

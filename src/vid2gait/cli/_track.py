@@ -1,0 +1,107 @@
+"""``vid2gait track VIDEO... -o OUT``: joint angles of every video, with an overlay of the fitted skeleton."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["add_parser"]
+
+logger = logging.getLogger(__name__)
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``track``."""
+    p = subparsers.add_parser(
+        "track",
+        help="track the joint angles of a walking person in one or more videos",
+        description="For each VIDEO (file or frame folder) write OUT/<stem>/angles.csv, track.json and "
+        "tracked.mp4 (the fitted skeleton over the video). A video that fails is logged and skipped; the "
+        "exit code is then 1.",
+    )
+    p.add_argument("videos", nargs="+", metavar="VIDEO", help="video files or frame folders")
+    p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
+    p.add_argument("--init", metavar="KEYPOINTS.json", default=None,
+                   help="initial pose (keypoints JSON); default: automatic initialisation")
+    p.add_argument("--overlay", action=argparse.BooleanOptionalAction, default=True,
+                   help="write tracked.mp4 (default on)")
+    p.add_argument("--working-height", type=int, default=None, metavar="PX",
+                   help="track at this frame height (default: the API's)")
+    p.set_defaults(func=_run)
+    return p
+
+
+def _draw_fallback(frames: np.ndarray, keypoints: np.ndarray, path: Path, fps: float) -> None:
+    """Skeleton lines over the frames with cv2 (used when vid2gait.render is not available)."""
+    import cv2
+
+    from ..conventions import BONES, KEYPOINT_NAMES
+    from ..video import write_video
+
+    idx = {n: i for i, n in enumerate(KEYPOINT_NAMES)}
+    out = []
+    for f, kp in zip(frames, keypoints):
+        img = f.copy() if f.ndim == 3 else cv2.cvtColor(f, cv2.COLOR_GRAY2BGR)
+        if np.all(np.isfinite(kp)):
+            for a, b in BONES:
+                colour = (0, 0, 255) if a.startswith("right") or b.startswith("right") else (
+                    (255, 0, 0) if a.startswith("left") or b.startswith("left") else (0, 255, 0))
+                pa, pb = kp[idx[a]], kp[idx[b]]
+                cv2.line(img, (int(round(pa[0])), int(round(pa[1]))), (int(round(pb[0])), int(round(pb[1]))),
+                         colour, 2, cv2.LINE_AA)
+        out.append(img)
+    write_video(path, np.stack(out), fps=fps)
+
+
+def _write_overlay(video, result, path: Path) -> None:
+    try:
+        from ..render import write_tracked_overlay
+    except ImportError:
+        _draw_fallback(video.frames, result.keypoints, path, video.fps)
+        return
+    write_tracked_overlay(video, result, path)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..errors import Vid2GaitError
+    from ..track import track_video
+    from ..video import read_video
+    from . import progress_enabled
+
+    out = Path(args.out)
+    failed = 0
+    kwargs = {}
+    if args.working_height is not None:
+        kwargs["working_height"] = args.working_height
+    for video_path in args.videos:
+        src = Path(video_path)
+        stem = src.stem if src.is_file() else src.name
+        bar = None
+        try:
+            video = read_video(src)
+            if progress_enabled(args):
+                from tqdm import tqdm
+
+                bar = tqdm(total=video.n_frames, desc=stem, unit="frame", leave=False)
+
+            def progress(done: int, total: int, bar=bar) -> None:
+                if bar is not None:
+                    bar.update(done - bar.n)
+
+            result = track_video(video, init=args.init, progress=progress, **kwargs)
+            d = out / stem
+            result.save(d)
+            if args.overlay:
+                _write_overlay(video, result, d / "tracked.mp4")
+            logger.info("%s: %d frames, %d lost, %.1f fps -> %s", stem, result.n_frames,
+                        int(np.sum(result.lost)), result.timing.get("fps", float("nan")), d)
+        except (Vid2GaitError, OSError, ValueError) as exc:
+            failed += 1
+            logger.error("%s: %s", video_path, exc)
+        finally:
+            if bar is not None:
+                bar.close()
+    return 1 if failed else 0
