@@ -351,13 +351,13 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 start_pose = tr.flow_start(flow, prev, pred, prior)
             pose, dg = tr.fit(pyr_u, start_pose, prior, wide=hidden)
             frozen[u] = dg["frozen"] | dg["limb_bad"]
-            if logger.isEnabledFor(logging.DEBUG):
-                logger.debug("frame %d: conf %.2f frozen %s bad %s search %s angles %s", u, c if False else 0,
-                             dg["frozen"].astype(int), dg["limb_bad"].astype(int),
-                             np.round(dg.get("search_gain", []), 2), np.round(np.degrees(pose.angles), 1))
             if u == t + 1 and math.isfinite(dg["mad"]):
                 tr.noise = max(dg["mad"], 2.0)
             c = float(dg["inliers"]) * min(1.0, dg["support"] / 0.25)
+            if logger.isEnabledFor(logging.DEBUG):
+                logger.debug("frame %d: conf %.2f frozen %s bad %s search %s angles %s", u, c,
+                             dg["frozen"].astype(int), dg["limb_bad"].astype(int),
+                             np.round(dg.get("search_gain", []), 2), np.round(np.degrees(pose.angles), 1))
             _store(u, pose, skeleton, factor, c, dg["rms"], angles, root, keyp, resid, conf, lost)
             low = low + 1 if c < lost_threshold else 0
             if low >= opts.lost_frames:
