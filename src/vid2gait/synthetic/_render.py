@@ -15,15 +15,13 @@ from ..errors import InputShapeError, NonFiniteError
 from ..keypoints import Keypoints
 from ..series import AngleSeries
 from ._draw import BACKGROUNDS, TEXTURES, draw_capsule, make_background, make_patch
-from ._figure import GEOMETRY, POINT_NAMES, RADII, SEGMENT_NAMES, SEGMENTS, body_points, camera_rotation
-from ._gait import GAIT_DEFAULTS, gait_angles
+from ._figure import GEOMETRY, POINT_NAMES, RADII, SEGMENT_NAMES, SEGMENTS
+from ._gait import gait_angles
+from ._place import SCALE_PER_HEIGHT, place_figure, root_motion_of
 
 __all__ = ["StickVideo", "render_stick", "render_gait", "SCALE_PER_HEIGHT", "BODY_COLOURS", "SEGMENT_NAMES"]
 
 logger = logging.getLogger(__name__)
-
-#: Pixels per unit of body length, as a fraction of the frame height (the figure fills ~75 %).
-SCALE_PER_HEIGHT = 0.19
 
 #: BGR colours of the figure: trunk, head, near-side limbs, far-side limbs.
 BODY_COLOURS: dict[str, tuple[float, float, float]] = {
@@ -33,8 +31,6 @@ BODY_COLOURS: dict[str, tuple[float, float, float]] = {
     "far": (45.0, 90.0, 160.0),
 }
 
-# Walking speed used when the series carries no root motion of its own (units per second).
-_DEFAULT_SPEED = GAIT_DEFAULTS["walk"]["stride_length"] * GAIT_DEFAULTS["walk"]["stride_hz"]
 _KP_INDEX = [POINT_NAMES.index(n) for n in KEYPOINT_NAMES]
 
 
@@ -146,39 +142,6 @@ def _angles_of(series: AngleSeries) -> np.ndarray:
     return angles
 
 
-def _root_motion(series: AngleSeries) -> np.ndarray:
-    """(n_frames, 3): forward (units), bob (units, up), trunk lean (rad); see ROOT_MOTION_COLUMNS."""
-    n = series.n_frames
-    rm = series.meta.get("root_motion") if isinstance(series.meta, dict) else None
-    if rm is not None:
-        rm = np.asarray(rm, dtype=float)
-        if rm.shape == (n, 3) and np.isfinite(rm).all():
-            return rm
-        logger.warning("series meta 'root_motion' has shape %s, not (%d, 3); ignoring it", rm.shape, n)
-    out = np.zeros((n, 3))
-    out[:, 0] = _DEFAULT_SPEED * np.arange(n) / series.fps
-    if series.root is not None and np.isfinite(series.root[:, 2]).all():
-        out[:, 2] = series.root[:, 2]
-    return out
-
-
-def _fit_travel(travel: np.ndarray, lo_off: np.ndarray, hi_off: np.ndarray, room: float) -> float:
-    """Largest factor f in [0, 1] with max(f*travel + hi_off) - min(f*travel + lo_off) <= room."""
-
-    def width(f: float) -> float:
-        return float(np.max(f * travel + hi_off) - np.min(f * travel + lo_off))
-
-    if width(1.0) <= room:
-        return 1.0
-    if width(0.0) > room:
-        return 0.0
-    lo, hi = 0.0, 1.0
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if width(mid) <= room else (lo, mid)
-    return lo
-
-
 def render_stick(
     series: AngleSeries,
     *,
@@ -259,44 +222,13 @@ def render_stick(
     rng = np.random.default_rng(rng)
     n = angles.shape[0]
     scale = SCALE_PER_HEIGHT * h
-    rot = camera_rotation(facing, yaw_deg)
-    motion = _root_motion(series)
-    if in_place:
-        motion[:, 0] = 0.0
-
-    cam = body_points(angles, motion[:, 2]) @ rot.T  # (n, n_points, 3), units, pelvis at origin
-    offsets = scale * cam[:, :, :2]
-    r_max = scale * max(RADII["trunk"] * limb_thickness, GEOMETRY["head_radius"])
-    pad = 2.0
-    fwd_cam = rot @ np.array([1.0, 0.0, 0.0])
-    up_cam = rot @ np.array([0.0, 1.0, 0.0])
-    travel_x = scale * motion[:, 0] * fwd_cam[0]
-    factor = _fit_travel(travel_x, offsets[:, :, 0].min(1) - r_max, offsets[:, :, 0].max(1) + r_max,
-                         w - 2 * pad)
-    if factor < 1.0:
-        logger.info("slowed the walk to %.0f %% of its speed to keep the figure in the %dx%d frame",
-                    100 * factor, w, h)
-    root_cam = (factor * motion[:, :1]) * fwd_cam + motion[:, 1:2] * up_cam  # (n, 3), units
-    rel = offsets + scale * root_cam[:, None, :2]
-    x_lo, x_hi = rel[:, :, 0].min() - r_max, rel[:, :, 0].max() + r_max
-    y_lo, y_hi = rel[:, :, 1].min() - r_max, rel[:, :, 1].max() + r_max
-    if x_hi - x_lo > w or y_hi - y_lo > h:
-        logger.warning(
-            "the figure (%.0fx%.0f px) does not fit the %dx%d frame", x_hi - x_lo, y_hi - y_lo, w, h
-        )
-    origin = np.array([(w - (x_hi + x_lo)) / 2.0, (h - (y_hi + y_lo)) / 2.0])
-    pelvis_px = origin + scale * root_cam[:, :2]
-    points_px = pelvis_px[:, None, :] + offsets  # (n, n_points, 2)
-    depth = cam[:, :, 2]
-
-    sign = 1.0 if facing == "right" else -1.0
-    trunk_img = points_px[:, POINT_NAMES.index("neck")] - points_px[:, POINT_NAMES.index("pelvis")]
-    trunk_lean = np.arctan2(sign * trunk_img[:, 0], -trunk_img[:, 1])
-    root = np.column_stack([pelvis_px, trunk_lean, np.full(n, scale)])
+    points_px, depth, root, factor = place_figure(
+        angles, root_motion_of(series), size=(w, h), facing=facing, yaw_deg=float(yaw_deg), in_place=in_place,
+        limb_thickness=float(limb_thickness),
+    )
 
     # one texture patch per segment, in its own coordinates
     res = max(scale, 16.0)
-    near_side = facing
     seg_info = []
     for _name, kind, a, b, side in SEGMENTS:
         if kind == "head":
@@ -307,7 +239,7 @@ def render_stick(
             if side is None:
                 colour = BODY_COLOURS["trunk"]
             else:
-                colour = BODY_COLOURS["near" if (same_shade or side == near_side) else "far"]
+                colour = BODY_COLOURS["near" if (same_shade or side == facing) else "far"]
         patch = make_patch(rng, length=length_u, radius=radius_u, res=res, colour=colour,
                            textured=texture == "textured")
         seg_info.append((POINT_NAMES.index(a), POINT_NAMES.index(b), radius_u, length_u, patch, kind))
