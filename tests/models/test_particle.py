@@ -170,6 +170,9 @@ def test_errors():
     with pytest.raises(ValueError, match="density must be one of"):
         ParticleLDS(density="cauchy").fit(AngleSeries(np.random.default_rng(0).normal(size=(80, 2)),
                                                       fps=30, joint_names=["a", "b"]))
+    with pytest.raises(ValueError, match="m_step must be 'deconv' or 'ica'; got 'em'"):
+        ParticleLDS(m_step="em").fit(AngleSeries(np.random.default_rng(0).normal(size=(80, 2)),
+                                                 fps=30, joint_names=["a", "b"]))
     with pytest.raises(ValueError, match="needs at least 32 frames; got 20"):
         ParticleLDS(2).fit(AngleSeries(np.random.default_rng(0).normal(size=(20, 2)), fps=30,
                                        joint_names=["a", "b"]))
@@ -199,3 +202,15 @@ def test_predict_score_and_model_kinds():
 
 
 NAMES4 = ["j0", "j1", "j2", "j3"]
+
+
+def test_deconv_m_step_runs_and_keeps_unit_variance_sources():
+    rng = np.random.default_rng(9)
+    A, B, C, R = _system(rng, r=0.02)
+    y = _simulate(rng, A, B, C, R, 150, laplace=True)
+    s = AngleSeries(y, fps=30, joint_names=NAMES4)
+    m = ParticleLDS(4, n_particles=150, n_em_iter=1, n_smooth=4, m_step="deconv", rng=0).fit(s)
+    np.testing.assert_allclose(m.sources_.std(axis=0), 1.0, atol=1e-9)
+    assert m.score(s, rng=0)["stable"]
+    # the eigenvalues still land near the truth (one step of EM on 150 frames: loose 0.25)
+    assert _eig_err(m.A_, A) < 0.25

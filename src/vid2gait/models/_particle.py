@@ -54,6 +54,27 @@ def _sym(m: np.ndarray) -> np.ndarray:
     return 0.5 * (m + m.T)
 
 
+def _deconv_m_step(X: np.ndarray, A: np.ndarray, B: np.ndarray, max_r: float | None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Non-Gaussian (generalised) M-step for A and B on smoothed trajectories X (J, T, d).
+
+    Maximises ``sum log q(B^-1 (x(t+1) - A x(t))) - T log|det B|`` with adaptive generalised-Gaussian
+    sources: the blind-deconvolution contrast of :mod:`._deconv` with an order-1 filter, started from
+    the least-squares A and ICA B. Returns A, B and the unit-variance sources.
+    """
+    from ._deconv import ar_from_demixing, demixing_from_ar, natural_gradient_deconvolution
+
+    zs = [x for x in X]
+    res = natural_gradient_deconvolution(zs, demixing_from_ar(A, B), max_iter=200)
+    A2, B2 = ar_from_demixing(res.W)
+    if max_r is not None:
+        A2 = clip_eigenvalues(A2, max_r)
+    inc = (X[:, 1:] - X[:, :-1] @ A2.T).reshape(-1, A.shape[0])
+    V = np.linalg.solve(B2, inc.T).T
+    sd = V.std(axis=0)
+    return A2, B2 * sd[None, :], V / sd
+
+
 @register_model
 class ParticleLDS(GaitModel):
     """Linear state-space gait model with output noise and non-Gaussian input, by particle methods.
@@ -76,6 +97,12 @@ class ParticleLDS(GaitModel):
     max_radius : float, default 0.995
     diagonal_R : bool, default True
         Output noise independent per joint (fewer parameters on short gaits); False: full R.
+    m_step : {'ica', 'deconv'}, default 'ica'
+        How A and B are updated for non-Gaussian input. ``'ica'``: least-squares A, then static ICA of
+        the smoothed increments (two-stage, as the paper's section 3.3). ``'deconv'``: then a
+        generalised M-step that maximises the non-Gaussian transition likelihood of the smoothed
+        trajectories over A and B jointly (natural-gradient blind deconvolution, as ``DynamicICA``);
+        measured no better on 4-state Laplace systems (eigenvalue error 0.110 vs 0.107, 5 seeds).
     rng : int, numpy.random.Generator or None
 
     Attributes
@@ -99,7 +126,8 @@ class ParticleLDS(GaitModel):
 
     def __init__(self, n_states: int | None = None, *, n_particles: int = 1000, density: str = "laplace",
                  n_em_iter: int = 10, n_smooth: int = 10, stable: bool = True, max_radius: float = 0.995,
-                 diagonal_R: bool = True, rng: np.random.Generator | int | None = None) -> None:
+                 diagonal_R: bool = True, m_step: str = "ica",
+                 rng: np.random.Generator | int | None = None) -> None:
         self.n_states = n_states
         self.n_particles = n_particles
         self.density = density
@@ -108,6 +136,7 @@ class ParticleLDS(GaitModel):
         self.stable = stable
         self.max_radius = max_radius
         self.diagonal_R = diagonal_R
+        self.m_step = m_step
         self.rng = rng
 
     # ------------------------------------------------------------------ construction
@@ -189,6 +218,8 @@ class ParticleLDS(GaitModel):
             val = getattr(self, name)
             if not (isinstance(val, int | np.integer) and val >= 2):
                 raise ValueError(f"ParticleLDS {name} must be an int >= 2; got {val!r}")
+        if self.m_step not in ("deconv", "ica"):
+            raise ValueError(f"ParticleLDS m_step must be 'deconv' or 'ica'; got {self.m_step!r}")
         if not 0 < float(self.max_radius) < 1:
             raise ValueError(f"ParticleLDS max_radius must be in (0, 1); got {self.max_radius!r}")
         if not (isinstance(self.n_em_iter, int | np.integer) and self.n_em_iter >= 0):
@@ -273,6 +304,8 @@ class ParticleLDS(GaitModel):
             else:
                 ica = fit_ica(inc, n_restarts=2, rng=rng)
                 B, V = ica.mixing, ica.sources
+                if self.m_step == "deconv":
+                    A, B, V = _deconv_m_step(X, A, B, max_r)
             m0 = X[:, 0].mean(axis=0)
             dx = X[:, 0] - m0
             P0 = _sym(dx.T @ dx / len(dx)) + 1e-6 * np.eye(d) * max(scale, 1e-12)
