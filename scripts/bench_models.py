@@ -1,0 +1,259 @@
+"""Benchmarks of the gait models (issue 4).
+
+(a) SubspaceLDS against nfoursid (if importable) on 6-state, 4-output systems with 2000 samples:
+    eigenvalue error and fit time.
+(b) Our ICA (FastICA restarts + picard) against one plain FastICA run and one picard run: Amari index and
+    failures over 50 seeds at 100 and 300 samples.
+(c) Every real series in /work/shared/data/mocap (skipped when absent), per model: stability, held-out
+    prediction error (k = 1, 5, 15), stride frequency error, velocity kurtosis real vs synthesized and
+    fidelity AUC, as markdown tables, then Gaussian vs non-Gaussian input side by side.
+
+Run: ``.venv/bin/python scripts/bench_models.py [--part a b c] [--seeds 50]``. Prints markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import block_diag
+from scipy.optimize import linear_sum_assignment
+from threadpoolctl import threadpool_limits
+
+from vid2gait import AngleSeries
+from vid2gait.errors import Vid2GaitError
+from vid2gait.evaluate import amari_index, compare_gaits, prediction_error
+from vid2gait.models import ARModel, SubspaceLDS, fit_ica, longest_finite_run
+from vid2gait.models._ica import _fastica_run, _picard_run
+
+MOCAP = Path("/work/shared/data/mocap")
+LAM6 = np.array([0.95 * np.exp(0.3j), 0.95 * np.exp(-0.3j), 0.8 * np.exp(1.1j), 0.8 * np.exp(-1.1j), 0.6, -0.5])
+
+
+def _system6(seed: int, n: int = 2000) -> np.ndarray:
+    """x(t+1) = A x + w, y = C x + v: A block-diagonal with the eigenvalues LAM6, C random 4 x 6."""
+    rng = np.random.default_rng(seed)
+    rot = [np.array([[z.real, -z.imag], [z.imag, z.real]]) for z in LAM6[:4:2]]
+    a = block_diag(*rot, [[0.6]], [[-0.5]])
+    c = rng.normal(size=(4, 6))
+    x = np.zeros(6)
+    y = np.empty((n + 300, 4))
+    w = rng.normal(size=(n + 300, 6))
+    v = rng.normal(size=(n + 300, 4))
+    for t in range(n + 300):
+        y[t] = c @ x + v[t]
+        x = a @ x + w[t]
+    return y[300:]
+
+
+def _eig_error(est: np.ndarray) -> tuple[float, float]:
+    d = np.abs(np.asarray(est)[:, None] - LAM6[None, :])
+    r, c = linear_sum_assignment(d)
+    return float(d[r, c].mean()), float(d[r, c].max())
+
+
+def _system6_innovation(seed: int, n: int = 2000) -> np.ndarray:
+    """Innovation form x(t+1) = A x + K e, y = C x + e with K = 0.3 N(0, 1) (A - K C stable)."""
+    rng = np.random.default_rng(seed)
+    rot = [np.array([[z.real, -z.imag], [z.imag, z.real]]) for z in LAM6[:4:2]]
+    a = block_diag(*rot, [[0.6]], [[-0.5]])
+    while True:
+        c = rng.normal(size=(4, 6))
+        k = 0.3 * rng.normal(size=(6, 4))
+        if np.max(np.abs(np.linalg.eigvals(a - k @ c))) < 0.95:
+            break
+    x = np.zeros(6)
+    y = np.empty((n + 300, 4))
+    e = rng.normal(size=(n + 300, 4))
+    for t in range(n + 300):
+        y[t] = c @ x + e[t]
+        x = a @ x + k @ e[t]
+    return y[300:]
+
+
+def part_a(n_seeds: int = 10) -> None:
+    print("## (a) SubspaceLDS vs nfoursid: 6 states, 4 outputs, 2000 samples, 10 systems each\n")
+    print("Eigenvalues 0.95 e^(+-0.3i), 0.8 e^(+-1.1i), 0.6, -0.5; error = distance between matched "
+          "eigenvalues (optimal assignment), mean over the 6 and worst; time = best of 5 fits.\n")
+    print("| system | horizon | mean eigenvalue error (mean / median over systems) | worst | "
+          "fit time (ms) | order chosen when not given |")
+    print("|---|---|---|---|---|---|")
+    best = np.inf
+    for sname, make in (("process + sensor noise", _system6), ("innovation form", _system6_innovation)):
+        for horizon in (3, None):
+            rows = []
+            for seed in range(n_seeds):
+                s = AngleSeries(make(seed), fps=30, joint_names=["a", "b", "c", "d"])
+                times = []
+                for _ in range(5):
+                    t0 = time.perf_counter()
+                    m = SubspaceLDS(order=6, horizon=horizon).fit(s)
+                    times.append(time.perf_counter() - t0)
+                auto = SubspaceLDS(horizon=horizon).fit(s).order_
+                rows.append((*_eig_error(np.linalg.eigvals(m.A_)), min(times), auto))
+            r = np.array(rows)
+            best = min(best, float(np.median(r[:, 2])))
+            print(f"| {sname} | {m.horizon_} | {r[:, 0].mean():.3f} / {np.median(r[:, 0]):.3f} | "
+                  f"{r[:, 1].mean():.3f} | {1000 * np.median(r[:, 2]):.1f} | "
+                  f"{', '.join(str(int(k)) for k in r[:, 3])} |")
+    r = np.array([[0, 0, best]])
+    try:
+        import nfoursid  # noqa: F401
+    except ImportError:
+        print("\nnfoursid is not installed (not allowed here); issue 4 quotes it at eigenvalue error 0.020 "
+              "in 0.27 s on such a system. Speed-up vs that figure: "
+              f"{0.27 / np.median(r[:, 2]):.0f}x (different machine).\n")
+        return
+    print("\n(nfoursid comparison not implemented: import succeeded but its API was not benchmarked)\n")
+
+
+def _mixture(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    src = np.column_stack([rng.laplace(size=n), rng.laplace(size=n), rng.uniform(-1, 1, n),
+                           rng.uniform(-1, 1, n)])
+    a = rng.normal(size=(4, 4))
+    return src @ a.T, a
+
+
+def part_b(n_seeds: int = 50) -> None:
+    print(f"## (b) ICA at gait lengths: 4 sources (2 Laplace, 2 uniform), random mixing, {n_seeds} seeds\n")
+    print("| samples | method | mean Amari | median | max | not converged | Amari > 0.2 | time (ms) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for n in (100, 300):
+        res: dict[str, list[tuple[float, bool, float]]] = {"ours": [], "FastICA (1 run)": [], "picard (1 run)": []}
+        for seed in range(n_seeds):
+            x, a = _mixture(seed, n)
+            x0 = x - x.mean(axis=0)
+            t0 = time.perf_counter()
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                r = fit_ica(x, rng=seed)
+            res["ours"].append((amari_index(r.unmixing, a), r.converged and not caught,
+                                time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            w, ok = _fastica_run(x0, seed, 200, 1e-4)  # scikit-learn defaults
+            res["FastICA (1 run)"].append((amari_index(w, a), ok, time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            w, ok = _picard_run(x0, seed, 500)
+            res["picard (1 run)"].append((amari_index(w, a), ok, time.perf_counter() - t0))
+        for name, vals in res.items():
+            am = np.array([v[0] for v in vals])
+            nc = sum(not v[1] for v in vals)
+            print(f"| {n} | {name} | {am.mean():.3f} | {np.median(am):.3f} | {am.max():.3f} | {nc} | "
+                  f"{int((am > 0.2).sum())} | {1000 * np.median([v[2] for v in vals]):.1f} |")
+    print()
+
+
+def _real_series() -> list[tuple[str, AngleSeries]]:
+    from vid2gait.mocap import load_mocap
+
+    files = sorted(glob.glob(str(MOCAP / "**/*.amc"), recursive=True)
+                   + glob.glob(str(MOCAP / "**/*.bvh"), recursive=True))
+    out = []
+    for f in files:
+        s = longest_finite_run(load_mocap(f))
+        out.append((str(Path(f).relative_to(MOCAP)), s))
+    return out
+
+
+MODELS = {
+    "AR(1) gauss": lambda: ARModel(order=1),
+    "AR(1) ica": lambda: ARModel(order=1, input="ica"),
+    "AR(auto) gauss": lambda: ARModel(order="auto"),
+    "AR(auto) ica": lambda: ARModel(order="auto", input="ica"),
+    "LDS gauss": lambda: SubspaceLDS(),
+    "LDS ica": lambda: SubspaceLDS(input="ica"),
+}
+
+
+def _fmt(x: float, nd: int = 2) -> str:
+    return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
+
+
+def part_c(n_rep: int = 3) -> None:
+    if not MOCAP.is_dir():
+        print("## (c) real mocap: /work/shared/data/mocap is absent; skipped\n")
+        return
+    try:
+        series = _real_series()
+    except ImportError:
+        print("## (c) real mocap: vid2gait.mocap is not available; skipped\n")
+        return
+    print(f"## (c) real mocap at 30 Hz ({len(series)} series; longest NaN-free run of each)\n")
+    print("Fit on the whole series for stability and synthesis (simulate as many frames as the series, "
+          f"{n_rep} seeds); held-out error: fit on the first 75 %, predict the last 25 % k frames ahead.\n")
+    print("| series | frames | model | order | raw radius | radius | pred k=1 / 5 / 15 (deg) | "
+          "stride Hz real / synth | vel. kurtosis err | AUC |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    agg: dict[str, dict[str, list[float]]] = {k: {"auc": [], "kurt": [], "stride": [], "p1": [], "p15": [],
+                                                  "stable": [], "fit": []} for k in MODELS}
+    for name, s in series:
+        for mname, make in MODELS.items():
+            m = make()
+            try:
+                m.fit(s, rng=0)
+            except (Vid2GaitError, ValueError) as exc:
+                print(f"| {name} | {s.n_frames} | {mname} | cannot fit: {str(exc)[:60]} |||||||")
+                agg[mname]["fit"].append(0.0)
+                continue
+            agg[mname]["fit"].append(1.0)
+            agg[mname]["stable"].append(float(m.spectral_radius_ < 1))
+            try:
+                pe = prediction_error(make(), s, k=(1, 5, 15), holdout=0.25, rng=0)
+            except (Vid2GaitError, ValueError):
+                pe = {1: np.nan, 5: np.nan, 15: np.nan}
+            sims = [m.simulate(s.n_frames, rng=r) for r in range(n_rep)]
+            cg = compare_gaits(s, sims, rng=0)
+            agg[mname]["auc"].append(cg["fidelity_auc"])
+            agg[mname]["kurt"].append(cg["velocity_kurtosis_error"])
+            agg[mname]["stride"].append(cg["stride_error_hz"])
+            agg[mname]["p1"].append(pe[1])
+            agg[mname]["p15"].append(pe[15])
+            print(f"| {name} | {s.n_frames} | {mname} | {m.order_} | {m.raw_spectral_radius_:.3f} | "
+                  f"{m.spectral_radius_:.3f} | {_fmt(pe[1])} / {_fmt(pe[5])} / {_fmt(pe[15])} | "
+                  f"{cg['stride_hz_real']:.2f} / {cg['stride_hz_synth']:.2f} | "
+                  f"{cg['velocity_kurtosis_error']:.2f} | {_fmt(cg['fidelity_auc'])} |")
+    print("\n### Summary over the series (mean; '—' where no series qualified)\n")
+    print("| model | fitted | stable | pred k=1 (deg) | pred k=15 (deg) | stride error (Hz) | "
+          "vel. kurtosis err | fidelity AUC |")
+    print("|---|---|---|---|---|---|---|---|")
+    for mname, d in agg.items():
+        mean = lambda v: float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")  # noqa: E731
+        print(f"| {mname} | {int(sum(d['fit']))}/{len(d['fit'])} | {int(sum(d['stable']))}/{len(d['stable'])} | "
+              f"{_fmt(mean(d['p1']))} | {_fmt(mean(d['p15']))} | {_fmt(mean(d['stride']), 3)} | "
+              f"{_fmt(mean(d['kurt']))} | {_fmt(mean(d['auc']))} |")
+    print("\n### Gaussian vs non-Gaussian input, paired over the series both fitted\n")
+    for g, i in (("AR(1) gauss", "AR(1) ica"), ("AR(auto) gauss", "AR(auto) ica"), ("LDS gauss", "LDS ica")):
+        for key, label in (("auc", "fidelity AUC"), ("kurt", "velocity kurtosis error")):
+            a, b = np.array(agg[g][key], dtype=float), np.array(agg[i][key], dtype=float)
+            ok = np.isfinite(a) & np.isfinite(b)
+            if ok.sum() == 0:
+                continue
+            better = int((b[ok] < a[ok]).sum())
+            print(f"- {i} vs {g}, {label}: {b[ok].mean():.3f} vs {a[ok].mean():.3f} (lower is closer to "
+                  f"the real gait); ICA lower on {better} of {int(ok.sum())} series")
+    print()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", nargs="+", choices=("a", "b", "c"), default=["a", "b", "c"])
+    ap.add_argument("--seeds", type=int, default=50, help="ICA seeds for part b (default 50)")
+    ap.add_argument("--threads", type=int, default=1, help="BLAS threads (default 1: small matrices)")
+    args = ap.parse_args()
+    warnings.simplefilter("error")  # as the tests: any stray warning is a bug
+    with threadpool_limits(args.threads):
+        if "a" in args.part:
+            part_a()
+        if "b" in args.part:
+            part_b(args.seeds)
+        if "c" in args.part:
+            part_c()
+
+
+if __name__ == "__main__":
+    main()
