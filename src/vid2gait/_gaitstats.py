@@ -41,7 +41,8 @@ def stride_frequency(series: AngleSeries, *, fmin: float = 0.3, fmax: float = 3.
     The hip difference swings once per stride (one cycle of each leg), so its fundamental is the
     stride frequency; the peak of a zero-padded, Hann-windowed periodogram in ``[fmin, fmax]`` Hz is
     refined by parabolic interpolation. Falls back to the sum of all joints' spectra without both hips.
-    Returns None for a series shorter than 8 frames or than one period of ``fmin``.
+    Frequencies below one cycle per series length are not searched. Returns None for a series shorter
+    than 8 frames or without a peak in the band.
 
     Parameters
     ----------
@@ -55,8 +56,9 @@ def stride_frequency(series: AngleSeries, *, fmin: float = 0.3, fmax: float = 3.
     float or None
     """
     v = series.values
-    if series.n_frames < 8 or not np.isfinite(v).all() or series.n_frames / series.fps < 1.0 / fmin:
+    if series.n_frames < 8 or not np.isfinite(v).all():
         return None
+    fmin = max(fmin, series.fps / series.n_frames)  # at least one whole cycle in the window
     names = series.joint_names
     if "left_hip" in names and "right_hip" in names:
         x = (series.column("left_hip") - series.column("right_hip"))[:, None]

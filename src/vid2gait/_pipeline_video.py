@@ -79,6 +79,14 @@ def _fidelity(original: AngleSeries, synth: AngleSeries, rng: int) -> dict[str, 
     return {"auc": float(auc)}
 
 
+def _with_constants(s: AngleSeries, const: Mapping[str, float], names: Sequence[str]) -> AngleSeries:
+    """``s`` with the ``const`` joints added back as constant columns, in the order of ``names``."""
+    if not const:
+        return s
+    cols = [np.full(s.n_frames, const[j]) if j in const else s.column(j) for j in names]
+    return s.with_values(np.column_stack(cols), joint_names=tuple(names))
+
+
 def _replace_dir(tmp: Path, final: Path) -> None:
     """Move the finished ``tmp`` folder to ``final``, replacing an older one without a gap in which
     neither exists as a finished folder."""
@@ -219,6 +227,13 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
         last = series.start_frame + series.n_frames - 1
         notes.append(f"models fitted on frames {series.start_frame}-{last}"
                      f" (the longest run without lost frames, {series.n_frames} of {track.n_frames})")
+    const = {j: float(series.column(j)[0]) for j in series.joint_names if np.ptp(series.column(j)) < 1e-6}
+    if len(const) == series.n_joints:
+        raise Vid2GaitError(f"every tracked angle of '{path}' is constant; there is no gait to model")
+    fit_on = series.select([j for j in series.joint_names if j not in const]) if const else series
+    if const:
+        notes.append(f"joints {sorted(const)} are constant in the track; they are held constant in the "
+                     "synthesized gaits and left out of the models")
     ss = np.random.SeedSequence(seed)
     fit_seeds = {k: int(s.generate_state(1)[0]) for k, s in zip(models, ss.spawn(len(models)))}
     sim_seeds = {k: int(s.generate_state(1)[0]) for k, s in zip(models, ss.spawn(len(models)))}
@@ -231,7 +246,7 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
     for i, kind in enumerate(models):
         _stage(progress, "models", i, len(models))
         try:
-            model = make_model(kind).fit(series, rng=fit_seeds[kind])
+            model = make_model(kind).fit(fit_on, rng=fit_seeds[kind])
         except (Vid2GaitError, ValueError, np.linalg.LinAlgError) as exc:
             errors[kind] = f"{type(exc).__name__}: {exc}"
             notes.append(f"model {kind} not fitted: {errors[kind]}")
@@ -239,7 +254,7 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
             continue
         model.save(tmp / "models" / kind)
         fitted[kind] = model
-        scores[kind] = dict(model.score(series))
+        scores[kind] = dict(model.score(fit_on))
         if hasattr(model, "summary"):
             summ = model.summary()
             structure[kind] = {k: v for k, v in summ.items() if not isinstance(v, list | tuple | dict)}
@@ -263,7 +278,7 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
 
     for i, (kind, model) in enumerate(fitted.items()):
         _stage(progress, "synth", i, len(fitted))
-        s = model.simulate(n_out, rng=sim_seeds[kind])
+        s = _with_constants(model.simulate(n_out, rng=sim_seeds[kind]), const, series.joint_names)
         s.to_csv(tmp / "synth" / f"{kind}.csv")
         write_bvh(s, tmp / "synth" / f"{kind}.bvh")
         synth[kind] = s

@@ -18,7 +18,7 @@ class BatchBars:
     def _tqdm(self, **kw: Any) -> Any:
         from tqdm import tqdm
 
-        return tqdm(dynamic_ncols=True, leave=False, **kw)
+        return tqdm(**{"dynamic_ncols": True, "leave": False, **kw})
 
     def batch(self, name: str, done: int, total: int) -> None:
         """``progress`` callback: a video finished."""

@@ -1,0 +1,252 @@
+"""End-to-end: a folder of clips (good and bad) through `run_folder`; resume; jobs=2 equals jobs=1."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vid2gait import JOINT_NAMES, AngleSeries
+from vid2gait.pipeline import find_videos, process_video, run_folder, video_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = ROOT / "fixtures" / "clips"
+#: committed fixture clips used here (made by scripts/make_fixtures.py); regenerated if not committed yet
+CLIPS = {
+    "walk_textured_side": {"gait": "walk", "n_frames": 60, "rng": 101, "size": (160, 120)},
+    "run_clutter": {"gait": "run", "n_frames": 60, "rng": 103, "size": (160, 120), "background": "clutter"},
+}
+MODELS = ("ar-ica", "lds")
+
+
+def _clip(name: str, tmp: Path) -> Path:
+    """Folder with the clip's video (frames/ or video.mp4), angles.csv and keypoints.json."""
+    if (FIXTURES / name / "angles.csv").is_file():
+        return FIXTURES / name
+    from vid2gait.synthetic import render_gait
+
+    return render_gait(**CLIPS[name]).save(tmp / "clips" / name, frame_folder=name == "walk_textured_side")
+
+
+def _add_clip(src: Path, videos: Path, init: Path) -> None:
+    name = src.name
+    if (src / "frames").is_dir():
+        shutil.copytree(src / "frames", videos / name)
+    else:
+        shutil.copy(src / "video.mp4", videos / f"{name}.mp4")
+    shutil.copy(src / "keypoints.json", init / f"{name}.json")
+
+
+def _one_frame_video(path: Path) -> None:
+    from vid2gait.synthetic import render_gait
+    from vid2gait.video import write_video
+
+    write_video(path, render_gait("walk", 1, rng=5, size=(160, 120)).frames, fps=30.0)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    """Two good clips and four bad inputs, with keypoints for the good ones."""
+    tmp = tmp_path_factory.mktemp("pipeline")
+    videos, init = tmp / "videos", tmp / "init"
+    videos.mkdir()
+    init.mkdir()
+    clips = {n: _clip(n, tmp) for n in CLIPS}
+    for src in clips.values():
+        _add_clip(src, videos, init)
+    good_mp4 = (videos / "run_clutter.mp4").read_bytes()
+    (videos / "corrupt.mp4").write_bytes(good_mp4[: len(good_mp4) // 3][:4000])  # truncated, no index
+    (videos / "not_a_video.avi").write_text("this is text, not a video\n")
+    _one_frame_video(videos / "one_frame.mp4")
+    (videos / "broken_frames").mkdir()
+    for i in range(3):
+        (videos / "broken_frames" / f"{i:03d}.png").write_bytes(b"\x89PNG not really")
+    (videos / "README.txt").write_text("sidecar, not an input\n")
+    return {"tmp": tmp, "videos": videos, "init": init, "clips": clips}
+
+
+@pytest.fixture(scope="module")
+def serial(folder):
+    out = folder["tmp"] / "out_serial"
+    batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7)
+    return batch
+
+
+def test_inputs_found_sorted(folder):
+    inputs, ignored = find_videos(folder["videos"])
+    assert [p.name for p in inputs] == ["broken_frames", "corrupt.mp4", "not_a_video.avi", "one_frame.mp4",
+                                        "run_clutter.mp4", "walk_textured_side"]
+    assert [p.name for p in ignored] == ["README.txt"]
+
+
+def test_bad_videos_recorded_others_done(serial):
+    status = {v.name: v for v in serial.videos}
+    assert {n: v.status for n, v in status.items()} == {
+        "broken_frames": "failed", "corrupt": "failed", "not_a_video": "failed", "one_frame": "failed",
+        "run_clutter": "ok", "walk_textured_side": "ok"}
+    assert serial.exit_code == 1
+    assert re.search(r"VideoReadError: .*broken_frames", status["broken_frames"].reason)
+    assert re.search(r"VideoReadError: .*corrupt\.mp4", status["corrupt"].reason)
+    assert re.search(r"VideoReadError: .*not_a_video\.avi", status["not_a_video"].reason)
+    assert re.search(r"SequenceTooShortError: .*1 frame", status["one_frame"].reason)
+    doc = json.loads(serial.summary_path.read_text())
+    assert doc["n_ok"] == 2 and doc["n_failed"] == 4 and doc["finished"]
+    assert set(doc["versions"]) >= {"vid2gait", "numpy", "opencv", "scikit-learn", "torch"}
+    assert doc["arguments"]["seed"] == 7 and doc["arguments"]["models"] == list(MODELS)
+    seeds = {v["name"]: v["seed"] for v in doc["videos"]}
+    assert seeds == {v.name: video_seed(7, v.name) for v in serial.videos}
+    assert doc["ignored"] == ["README.txt"]
+    # failed videos leave no output folder, and no temporary folder is left behind
+    names = sorted(p.name for p in serial.out_dir.iterdir())
+    assert names == ["index.html", "run_clutter", "summary.json", "walk_textured_side"]
+
+
+EXPECTED = ["angles.csv", "track.json", "tracked.mp4", "scores.json", "synth_overlay.mp4", "synth_strip.png",
+            "report.html", "result.json", "plots/angles.png", "plots/original_vs_synth.png",
+            "plots/spectra.png", "plots/cyclograms.png", "plots/tracked_strip.png"]
+
+
+@pytest.mark.parametrize("name", sorted(CLIPS))
+def test_outputs_exist_and_are_sane(serial, folder, name):
+    out = serial.out_dir / name
+    for rel in EXPECTED:
+        assert (out / rel).is_file() and (out / rel).stat().st_size > 0, rel
+    for kind in MODELS:
+        assert (out / "models" / kind / "model.json").is_file()
+        assert (out / "plots" / f"sources_{kind}.png").is_file()
+        s = AngleSeries.from_csv(out / "synth" / f"{kind}.csv")
+        assert s.n_frames == 60 and s.joint_names == JOINT_NAMES and np.isfinite(s.values).all()
+        assert (out / "synth" / f"{kind}.bvh").read_text().startswith("HIERARCHY")
+    from vid2gait.video import read_video
+
+    overlay = read_video(out / "synth_overlay.mp4")
+    assert overlay.n_frames == 60 and overlay.frame_size == (3 * 160, 120)  # original | Gaussian | non-G.
+    assert read_video(out / "tracked.mp4").n_frames == 60
+    scores = json.loads((out / "scores.json").read_text())["scores"]
+    assert set(scores) == set(MODELS)
+
+
+@pytest.mark.parametrize("name", sorted(CLIPS))
+def test_tracked_angles_close_to_truth(serial, folder, name):
+    truth = AngleSeries.from_csv(folder["clips"][name] / "angles.csv")
+    tracked = AngleSeries.from_csv(serial.out_dir / name / "angles.csv")
+    err = tracked.degrees - truth.degrees
+    ok = np.isfinite(err).all(axis=1)
+    # the issue's goal for the fixture clips: within 3 degrees RMS over the tracked frames, and at
+    # least 90 % of the frames tracked
+    assert ok.mean() >= 0.9
+    rmse = float(np.sqrt(np.mean(err[ok] ** 2)))
+    assert rmse <= 3.0, f"{name}: tracked angles RMSE {rmse:.2f} deg"
+
+
+class _Links(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.links: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        for k, v in attrs:
+            if k in ("href", "src"):
+                self.links.append(v)
+
+
+@pytest.mark.parametrize("page", ["index.html", "walk_textured_side/report.html", "run_clutter/report.html"])
+def test_report_links_resolve(serial, page):
+    from urllib.parse import unquote
+
+    path = serial.out_dir / page
+    parser = _Links()
+    parser.feed(path.read_text())
+    assert len(parser.links) >= 5
+    for link in parser.links:
+        assert not re.match(r"^[a-z]+:", link), f"external link {link}"
+        assert (path.parent / unquote(link)).resolve().is_file(), f"{page}: broken link {link}"
+
+
+def test_parallel_equals_serial(serial, folder):
+    out = folder["tmp"] / "out_jobs2"
+    batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7, jobs=2)
+    assert [(v.name, v.status) for v in batch.videos] == [(v.name, v.status) for v in serial.videos]
+    for v in serial.videos:
+        if v.status != "ok":
+            continue
+        a = AngleSeries.from_csv(serial.out_dir / v.name / "angles.csv")
+        b = AngleSeries.from_csv(out / v.name / "angles.csv")
+        # the CSVs hold 6 decimals; the workers use fewer threads, which may change float sums in the
+        # last bits only
+        np.testing.assert_allclose(b.values, a.values, atol=1e-5, equal_nan=True)
+        for kind in MODELS:
+            sa = AngleSeries.from_csv(serial.out_dir / v.name / "synth" / f"{kind}.csv")
+            sb = AngleSeries.from_csv(out / v.name / "synth" / f"{kind}.csv")
+            np.testing.assert_allclose(sb.values, sa.values, atol=1e-4)
+
+
+class _Killed(BaseException):
+    """Stands for the process being killed half-way (not an Exception, so nothing records it)."""
+
+
+def test_resume_after_crash_and_overwrite(folder, monkeypatch, tmp_path):
+    import vid2gait.render as render
+
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    for n in CLIPS:
+        _add_clip(folder["clips"][n], videos, tmp_path)
+    out = tmp_path / "out"
+    real = render.write_report
+    calls = []
+
+    def crash_on_second(out_dir, **kw):
+        calls.append(out_dir)
+        if len(calls) == 2:
+            raise _Killed
+        return real(out_dir, **kw)
+
+    monkeypatch.setattr(render, "write_report", crash_on_second)
+    with pytest.raises(_Killed):
+        run_folder(videos, out, init_dir=tmp_path, models=("ar-gauss",))
+    monkeypatch.setattr(render, "write_report", real)
+    first, second = "run_clutter", "walk_textured_side"  # sorted order
+    assert (out / first / "result.json").is_file()
+    assert not (out / second).exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["finished"] and [v["name"] for v in summary["videos"]] == [first]
+    (out / f".{second}.partial999").mkdir()  # what a SIGKILL would leave
+    stamp = (out / first / "result.json").stat().st_mtime_ns
+
+    batch = run_folder(videos, out, init_dir=tmp_path, models=("ar-gauss",))
+    assert batch.exit_code == 0
+    assert {v.name: v.resumed for v in batch.videos} == {first: True, second: False}
+    assert (out / first / "result.json").stat().st_mtime_ns == stamp
+    assert (out / second / "report.html").is_file()
+    assert not list(out.glob(".*"))
+
+    res = process_video(videos / f"{first}.mp4", out / first, init=tmp_path / f"{first}.json",
+                        models=("ar-gauss",), overwrite=True, rng=batch.videos[0].seed)
+    assert not res.resumed and (out / first / "result.json").stat().st_mtime_ns != stamp
+    # same seed, same outputs
+    assert res.scores == batch.videos[0].scores
+
+
+def test_fail_fast_skips_the_rest(folder, tmp_path):
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    (videos / "a_bad.mp4").write_text("no video here")
+    _add_clip(folder["clips"]["run_clutter"], videos, tmp_path)
+    batch = run_folder(videos, tmp_path / "out", fail_fast=True, models=("ar-gauss",))
+    assert [(v.name, v.status) for v in batch.videos] == [("a_bad", "failed"), ("run_clutter", "skipped")]
+    assert "fail-fast" in batch.videos[1].reason and batch.exit_code == 1
+
+
+def test_bad_arguments(folder, tmp_path):
+    with pytest.raises(ValueError, match=r"unknown model kinds \['nope'\]"):
+        run_folder(folder["videos"], tmp_path, models=("nope",))
+    with pytest.raises(ValueError, match="jobs must be >= 1; got 0"):
+        run_folder(folder["videos"], tmp_path, jobs=0)
+    with pytest.raises(NotADirectoryError, match="does not exist"):
+        run_folder(tmp_path / "missing", tmp_path / "out")
