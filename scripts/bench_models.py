@@ -27,11 +27,12 @@ from threadpoolctl import threadpool_limits
 from vid2gait import AngleSeries
 from vid2gait.errors import Vid2GaitError
 from vid2gait.evaluate import amari_index, compare_gaits, prediction_error
-from vid2gait.models import ARModel, SubspaceLDS, fit_ica, longest_finite_run
+from vid2gait.models import MODEL_KINDS, ARModel, SubspaceLDS, fit_ica, longest_finite_run
 from vid2gait.models._ica import _fastica_run, _picard_run
 
 MOCAP = Path("/work/shared/data/mocap")
-LAM6 = np.array([0.95 * np.exp(0.3j), 0.95 * np.exp(-0.3j), 0.8 * np.exp(1.1j), 0.8 * np.exp(-1.1j), 0.6, -0.5])
+LAM6 = np.array([0.95 * np.exp(0.3j), 0.95 * np.exp(-0.3j), 0.8 * np.exp(1.1j), 0.8 * np.exp(-1.1j),
+                 0.6, -0.5])
 
 
 def _system6(seed: int, n: int = 2000) -> np.ndarray:
@@ -124,7 +125,8 @@ def part_b(n_seeds: int = 50) -> None:
     print("| samples | method | mean Amari | median | max | not converged | Amari > 0.2 | time (ms) |")
     print("|---|---|---|---|---|---|---|---|")
     for n in (100, 300):
-        res: dict[str, list[tuple[float, bool, float]]] = {"ours": [], "FastICA (1 run)": [], "picard (1 run)": []}
+        res: dict[str, list[tuple[float, bool, float]]] = {
+            "ours": [], "FastICA (1 run)": [], "picard (1 run)": []}
         for seed in range(n_seeds):
             x, a = _mixture(seed, n)
             x0 = x - x.mean(axis=0)
@@ -161,10 +163,12 @@ def _real_series() -> list[tuple[str, AngleSeries]]:
 
 
 MODELS = {
-    "AR(1) gauss": lambda: ARModel(order=1),
+    "AR(1) gauss": lambda: ARModel(order=1),  # the paper's eq. 14-15, stability fix at 0.995
     "AR(1) ica": lambda: ARModel(order=1, input="ica"),
-    "AR(auto) gauss": lambda: ARModel(order="auto"),
-    "AR(auto) ica": lambda: ARModel(order="auto", input="ica"),
+    "AR(bic) gauss": lambda: ARModel(order="auto"),  # plain LS, order by BIC
+    "AR(bic) ica": lambda: ARModel(order="auto", input="ica"),
+    "AR(gait) gauss": lambda: MODEL_KINDS["ar-gauss"](),  # held-out order, ridge, radius 0.999
+    "AR(gait) ica": lambda: MODEL_KINDS["ar-ica"](),
     "LDS gauss": lambda: SubspaceLDS(),
     "LDS ica": lambda: SubspaceLDS(input="ica"),
 }
@@ -174,7 +178,7 @@ def _fmt(x: float, nd: int = 2) -> str:
     return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
 
 
-def part_c(n_rep: int = 3) -> None:
+def part_c(n_rep: int = 5) -> None:
     if not MOCAP.is_dir():
         print("## (c) real mocap: /work/shared/data/mocap is absent; skipped\n")
         return
@@ -223,11 +227,14 @@ def part_c(n_rep: int = 3) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for mname, d in agg.items():
         mean = lambda v: float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")  # noqa: E731
-        print(f"| {mname} | {int(sum(d['fit']))}/{len(d['fit'])} | {int(sum(d['stable']))}/{len(d['stable'])} | "
+        fitted = f"{int(sum(d['fit']))}/{len(d['fit'])}"
+        stable = f"{int(sum(d['stable']))}/{len(d['stable'])}"
+        print(f"| {mname} | {fitted} | {stable} | "
               f"{_fmt(mean(d['p1']))} | {_fmt(mean(d['p15']))} | {_fmt(mean(d['stride']), 3)} | "
               f"{_fmt(mean(d['kurt']))} | {_fmt(mean(d['auc']))} |")
     print("\n### Gaussian vs non-Gaussian input, paired over the series both fitted\n")
-    for g, i in (("AR(1) gauss", "AR(1) ica"), ("AR(auto) gauss", "AR(auto) ica"), ("LDS gauss", "LDS ica")):
+    for g, i in (("AR(1) gauss", "AR(1) ica"), ("AR(bic) gauss", "AR(bic) ica"),
+                 ("AR(gait) gauss", "AR(gait) ica"), ("LDS gauss", "LDS ica")):
         for key, label in (("auc", "fidelity AUC"), ("kurt", "velocity kurtosis error")):
             a, b = np.array(agg[g][key], dtype=float), np.array(agg[i][key], dtype=float)
             ok = np.isfinite(a) & np.isfinite(b)

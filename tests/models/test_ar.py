@@ -97,6 +97,20 @@ def test_walk_model_is_stable_and_keeps_the_stride_frequency():
     assert abs(ev[0]["frequency_hz"] - 0.9) < 0.1
 
 
+def test_holdout_order_keeps_the_stride_of_a_walk():
+    from vid2gait.evaluate import stride_frequency
+    from vid2gait.models import MODEL_KINDS
+
+    s = walk_angles(150, rng=4, stride_hz=0.9)
+    m = MODEL_KINDS["ar-gauss"]().fit(s)
+    assert m.order_ >= 2 and m.spectral_radius_ <= 0.999 + 1e-12
+    f = [stride_frequency(m.simulate(150, rng=r)).frequency_hz for r in range(3)]
+    # the synthesized walks keep the stride frequency within 0.1 Hz (real mocap: see bench_models.py)
+    assert np.max(np.abs(np.array(f) - 0.9)) < 0.1
+    with pytest.raises(ValueError, match="order_criterion must be 'bic' or 'holdout'; got 'aic'"):
+        ARModel(order="auto", order_criterion="aic").fit(s)
+
+
 def test_several_series_do_not_regress_across_boundaries():
     s = walk_angles(90, rng=1)
     one = ARModel(order=2).fit(s)

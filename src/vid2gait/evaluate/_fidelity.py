@@ -83,7 +83,7 @@ def fidelity_auc(
     Raises
     ------
     SequenceTooShortError
-        If either side yields fewer than 2 windows (or 2 blocks).
+        If either side has fewer than 3 blocks of one window (3 seconds with 1-second windows).
     InputShapeError
         If joints or fps differ.
     """
@@ -102,9 +102,9 @@ def fidelity_auc(
     fr, gr = _windows(real_l, w, n_splits)
     fs, gs = _windows(synth_l, w, n_splits)
     n_gr, n_gs = len(set(gr)), len(set(gs))
-    if len(fr) < 2 or len(fs) < 2 or n_gr < 2 or n_gs < 2:
+    if n_gr < 3 or n_gs < 3:  # 2-fold CV on 2 windows per class is noise, not a test
         raise SequenceTooShortError(
-            f"fidelity_auc with {window_s:g} s windows ({w} frames) needs at least 2 blocks of {w} frames "
+            f"fidelity_auc with {window_s:g} s windows ({w} frames) needs at least 3 blocks of {w} frames "
             f"on each side; got {sum(s.n_frames for s in real_l)} real and "
             f"{sum(s.n_frames for s in synth_l)} synthesized frames")
     x = np.vstack(fr + fs)

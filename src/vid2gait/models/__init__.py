@@ -32,15 +32,21 @@ __all__ = [
     "ICAResult",
     "fit_ica",
     "MODEL_KINDS",
+    "GAIT_AR",
     "longest_finite_run",
     "DynamicICA",
     "ParticleLDS",
 ]
 
+#: The AR configuration that keeps real gaits periodic (docs/models.md, scripts/bench_models.py): order
+#: chosen by held-out 1/5/15-step prediction up to 8, light ridge, spectral radius at most 0.999.
+GAIT_AR: dict[str, Any] = {"order": "auto", "order_criterion": "holdout", "max_order": 8, "ridge": 1e-3,
+                           "max_radius": 0.999}
+
 #: ``--model`` name -> factory taking the model's keywords (``order`` at least). Extend, don't replace.
 MODEL_KINDS: dict[str, Callable[..., GaitModel]] = {
-    "ar-ica": lambda **kw: ARModel(**{"order": "auto", **kw}, input="ica"),
-    "ar-gauss": lambda **kw: ARModel(**{"order": "auto", **kw}, input="gaussian"),
+    "ar-ica": lambda **kw: ARModel(**{**GAIT_AR, **kw}, input="ica"),
+    "ar-gauss": lambda **kw: ARModel(**{**GAIT_AR, **kw}, input="gaussian"),
     "lds": lambda **kw: SubspaceLDS(**kw, input="gaussian"),
     "lds-ica": lambda **kw: SubspaceLDS(**kw, input="ica"),
     "dynica": lambda **kw: DynamicICA(**{"order": "auto", **kw}),

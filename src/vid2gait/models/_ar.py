@@ -42,8 +42,13 @@ class ARModel(GaitModel):
     Parameters
     ----------
     order : int or 'auto', default 1
-        AR order p. ``'auto'`` picks p in 1..``max_order`` by BIC, among the orders the data can
-        support (at least 3 regression rows per coefficient of an equation).
+        AR order p. ``'auto'`` picks p in 1..``max_order`` by ``order_criterion``.
+    order_criterion : {'bic', 'holdout'}, default 'bic'
+        How ``order='auto'`` chooses: ``'bic'`` minimises ``N log det(Sigma_p) + log(N) dim^2 p``
+        among the orders with at least 3 regression rows per coefficient of an equation;
+        ``'holdout'`` fits each order on the first 75 % of every series and keeps the one with the
+        smallest mean RMS error of 1-, 5- and 15-step predictions of the last 25 % (this targets the
+        gait's long-range dynamics: its periodicity), among the orders the heads can support.
     input : {'gaussian', 'ica'}, default 'gaussian'
         ``'gaussian'``: ``B = chol(cov(e))``, ``v ~ N(0, I)``. ``'ica'``: static ICA of the residuals,
         one density per source (the paper, section 3.3).
@@ -113,6 +118,7 @@ class ARModel(GaitModel):
         order: int | str = 1,
         *,
         input: str = "gaussian",
+        order_criterion: str = "bic",
         stable: bool = True,
         max_radius: float = 0.995,
         ridge: float = 0.0,
@@ -124,6 +130,7 @@ class ARModel(GaitModel):
     ) -> None:
         self.order = order
         self.input = input
+        self.order_criterion = order_criterion
         self.stable = stable
         self.max_radius = max_radius
         self.ridge = ridge
@@ -143,6 +150,9 @@ class ARModel(GaitModel):
             raise ValueError(f"ARModel max_radius must be in (0, 1); got {self.max_radius!r}")
         if self.density not in ("histogram", "kde"):
             raise ValueError(f"ARModel density must be 'histogram' or 'kde'; got {self.density!r}")
+        if getattr(self, "order_criterion", "bic") not in ("bic", "holdout"):
+            raise ValueError(
+                f"ARModel order_criterion must be 'bic' or 'holdout'; got {self.order_criterion!r}")
 
     def _who(self) -> str:
         return f"ARModel(order={self.order})"
@@ -240,6 +250,8 @@ class ARModel(GaitModel):
         return np.ascontiguousarray(np.linalg.lstsq(g, h.T, rcond=None)[0].T)
 
     def _choose_order(self, zs: list[np.ndarray]) -> int:
+        if getattr(self, "order_criterion", "bic") == "holdout":
+            return self._choose_order_holdout(zs)
         dim = zs[0].shape[1]
         best = (np.inf, 1)
         for p in range(1, int(self.max_order) + 1):
@@ -253,6 +265,44 @@ class ARModel(GaitModel):
             logger.debug("ARModel order %d: BIC %.1f", p, bic)
             if sign > 0 and bic < best[0]:
                 best = (bic, p)
+        return best[1]
+
+    def _choose_order_holdout(self, zs: list[np.ndarray], ks: tuple[int, ...] = (1, 5, 15)) -> int:
+        dim = zs[0].shape[1]
+        cuts = [int(round(0.75 * z.shape[0])) for z in zs]
+        heads = [z[:c] for z, c in zip(zs, cuts)]
+        best = (np.inf, 1)
+        for p in range(1, int(self.max_order) + 1):
+            rows = sum(max(h.shape[0] - p, 0) for h in heads)
+            if p > 1 and (rows < dim * p + 1 or min(h.shape[0] for h in heads) < p + 2):
+                break
+            a = self._least_squares(heads, p)
+            if self.stable:
+                rad = spectral_radius(companion(a))
+                if rad > self.max_radius:
+                    c = self.max_radius / rad
+                    for i in range(p):
+                        a[:, i * dim : (i + 1) * dim] *= c ** (i + 1)
+            comp = companion(a)
+            errs = []
+            for k in ks:
+                ck = np.linalg.matrix_power(comp, k)[:dim]
+                sq, cnt = 0.0, 0
+                for z, c in zip(zs, cuts):
+                    n = z.shape[0]
+                    first = max(c, p - 1 + k)  # predicted frames t in the tail, from states at t - k
+                    if first >= n:
+                        continue
+                    states = np.hstack([z[first - k - i : n - k - i] for i in range(p)])
+                    d = z[first:] - states @ ck.T
+                    sq += float(np.sum(d * d))
+                    cnt += d.size
+                if cnt:
+                    errs.append(np.sqrt(sq / cnt))
+            score = float(np.mean(errs)) if errs else np.inf
+            logger.debug("ARModel order %d: held-out prediction RMS %.4g", p, score)
+            if score < best[0]:
+                best = (score, p)
         return best[1]
 
     # ------------------------------------------------------------------ fitted views
