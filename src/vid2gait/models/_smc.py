@@ -78,43 +78,51 @@ def _logsumexp(a: np.ndarray) -> float:
     return m + float(np.log(np.sum(np.exp(a - m))))
 
 
-class _ComponentCache:
-    """Per-combination Kalman quantities for the input-space proposal, computed once per combination."""
+class _ComponentTable:
+    """Kalman quantities of the input-space proposal for each combination of mixture components.
 
-    def __init__(self, G: np.ndarray, R: np.ndarray, mix: tuple[np.ndarray, ...]) -> None:
+    A combination (one component per input) is coded in mixed radix ``sum_i c_i K^i``. With at most
+    ``max_table`` combinations all are computed once per filter pass; otherwise those drawn at a step
+    are computed then (memory stays bounded).
+    """
+
+    def __init__(self, G: np.ndarray, R: np.ndarray, mix: tuple[np.ndarray, ...], *,
+                 max_table: int = 4096) -> None:
         self.G, self.R = G, R
         self.w, self.mu, self.var = mix
         self.k = self.w.shape[1]
-        self.store: dict[int, tuple[np.ndarray, ...]] = {}
+        self.m = self.w.shape[0]
+        self.n_comb = self.k**self.m if self.m * np.log(max(self.k, 1)) < np.log(1e15) else None
+        self.table = (self._compute(np.arange(self.n_comb))
+                      if self.n_comb is not None and self.n_comb <= max_table else None)
 
-    def get(self, codes: np.ndarray) -> tuple[np.ndarray, ...]:
-        """For unique codes: (Linv (u, p, p), logdet S (u,), gain (u, m, p), post chol (u, m, m)).
+    def _compute(self, codes: np.ndarray | None = None, comp: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, ...]:
+        """(Linv (u, p, p), logdet S (u,), gain (u, m, p), posterior chol (u, m, m)) per combination.
 
-        Results are kept only while the number of possible combinations is small (<= 4096);
-        otherwise they are recomputed at each step, so memory stays bounded.
+        Combinations given by ``codes`` (u,) or directly as component indices ``comp`` (u, m).
         """
-        keep = self.k ** self.w.shape[0] <= 4096
-        if not keep:
-            self.store = {}
-        missing = [c for c in codes.tolist() if c not in self.store]
-        if missing:
-            miss = np.asarray(missing)
-            comp = np.stack([(miss // self.k**i) % self.k for i in range(self.w.shape[0])], axis=1)
-            var = self.var[np.arange(self.w.shape[0])[None], comp]               # (u, m)
-            GD = self.G[None] * var[:, None, :]                                  # G diag(var)
-            S = GD @ self.G.T + self.R[None]
-            L = np.linalg.cholesky(S)
-            Linv = np.linalg.inv(L)
-            logdet = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
-            Sinv = np.swapaxes(Linv, 1, 2) @ Linv
-            K = np.swapaxes(GD, 1, 2) @ Sinv                                     # diag(var) G^T S^-1
-            P = var[:, :, None] * np.eye(var.shape[1])[None] - K @ GD
-            P = 0.5 * (P + np.swapaxes(P, 1, 2)) + 1e-12 * np.eye(var.shape[1])[None]
-            Pc = np.linalg.cholesky(P)
-            for j, c in enumerate(missing):
-                self.store[c] = (Linv[j], logdet[j], K[j], Pc[j])
-        items = [self.store[c] for c in codes.tolist()]
-        return tuple(np.stack([it[i] for it in items]) for i in range(4))
+        if comp is None:
+            comp = np.stack([(codes // self.k**i) % self.k for i in range(self.m)], axis=1)
+        var = self.var[np.arange(self.m)[None], comp]                        # (u, m)
+        GD = self.G[None] * var[:, None, :]                                  # G diag(var)
+        S = GD @ self.G.T + self.R[None]
+        L = np.linalg.cholesky(S)
+        Linv = np.linalg.inv(L)
+        logdet = 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
+        Sinv = np.swapaxes(Linv, 1, 2) @ Linv
+        K = np.swapaxes(GD, 1, 2) @ Sinv                                     # diag(var) G^T S^-1
+        P = var[:, :, None] * np.eye(self.m)[None] - K @ GD
+        P = 0.5 * (P + np.swapaxes(P, 1, 2)) + 1e-12 * np.eye(self.m)[None]
+        return Linv, logdet, K, np.linalg.cholesky(P)
+
+    def get(self, comp: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The four arrays of :meth:`_compute`, one entry per particle (``comp`` of shape (N, m))."""
+        if self.table is not None:
+            codes = comp @ (self.k ** np.arange(self.m))
+            return tuple(a[codes] for a in self.table)
+        uniq, inv = np.unique(comp, axis=0, return_inverse=True)
+        return tuple(a[inv.reshape(-1)] for a in self._compute(comp=uniq))
 
 
 def particle_filter(y: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray, R: np.ndarray,
@@ -125,7 +133,7 @@ def particle_filter(y: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray, 
     d, m = B.shape
     N = n_particles
     G = C @ B
-    cache = _ComponentCache(G, R, density.proposal_mixture)
+    table = _ComponentTable(G, R, density.proposal_mixture)
     w_mix, mu_mix = density.proposal_mixture[0], density.proposal_mixture[1]
     k = w_mix.shape[1]
     cum_w = np.cumsum(w_mix / w_mix.sum(axis=1, keepdims=True), axis=1)
@@ -159,18 +167,22 @@ def particle_filter(y: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray, 
                 n_res += 1
             u = rng.random((N, m))
             comp = (u[:, :, None] > cum_w[None]).sum(axis=2).clip(0, k - 1)     # (N, m)
-            codes = (comp * k ** np.arange(m)[None]).sum(axis=1)
-            uniq, inv = np.unique(codes, return_inverse=True)
-            Linv, logdet, K, Pc = cache.get(uniq)
             mu = mu_mix[np.arange(m)[None], comp]                                 # (N, m)
             AX = X @ A.T
             yhat = AX @ C.T + mu @ G.T                                            # (N, p)
             pred_y[t] = np.exp(logw) @ yhat
             r = y[t] - yhat
-            z = np.einsum("nij,nj->ni", Linv[inv], r)
-            logpy = -0.5 * ((z**2).sum(1) + logdet[inv] + p * _LOG2PI)
-            v = mu + np.einsum("nij,nj->ni", K[inv], r)
-            v = v + np.einsum("nij,nj->ni", Pc[inv], rng.standard_normal((N, m)))
+            eps = rng.standard_normal((N, m))
+            if k == 1:  # one combination (Gaussian input): plain matrix products
+                Linv, logdet, K, Pc = (a[0] for a in table.table)  # type: ignore[union-attr]
+                z = r @ Linv.T
+                logpy = -0.5 * ((z**2).sum(1) + logdet + p * _LOG2PI)
+                v = mu + r @ K.T + eps @ Pc.T
+            else:
+                Linv, logdet, K, Pc = table.get(comp)
+                z = np.einsum("nij,nj->ni", Linv, r)
+                logpy = -0.5 * ((z**2).sum(1) + logdet + p * _LOG2PI)
+                v = mu + np.einsum("nij,nj->ni", K, r) + np.einsum("nij,nj->ni", Pc, eps)
             X = AX + v @ B.T
             incr = logpy
             if density.kind != "gaussian":

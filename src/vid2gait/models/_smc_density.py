@@ -28,11 +28,20 @@ def _norm_logpdf(x: np.ndarray, mu: np.ndarray, var: np.ndarray) -> np.ndarray:
 
 def _mix_logpdf(x: np.ndarray, w: np.ndarray, mu: np.ndarray, var: np.ndarray) -> np.ndarray:
     """Log-density of 1-D mixtures: x (N, n), w/mu/var (n, K) -> (N, n)."""
+    coef = w / np.sqrt(2.0 * np.pi * var)
+    q = np.sum(coef[None] * np.exp(-0.5 * (x[:, :, None] - mu[None]) ** 2 / var[None]), axis=2)
+    bad = q < 1e-250
     with np.errstate(divide="ignore"):
-        lw = np.log(w)
-    a = lw[None] + _norm_logpdf(x[:, :, None], mu[None], var[None])
-    m = a.max(axis=2, keepdims=True)
-    return (m + np.log(np.exp(a - m).sum(axis=2, keepdims=True)))[..., 0]
+        out = np.log(q)
+    if bad.any():  # far tails: the stable log-sum-exp
+        with np.errstate(divide="ignore"):
+            lw = np.log(w)
+        xb = x[bad]
+        cols = np.nonzero(bad)[1]
+        a = lw[cols] + _norm_logpdf(xb[:, None], mu[cols], var[cols])
+        mx = a.max(axis=1, keepdims=True)
+        out[bad] = (mx + np.log(np.exp(a - mx).sum(axis=1, keepdims=True)))[:, 0]
+    return out
 
 
 def _fit_mixture_grid(x: np.ndarray, mass: np.ndarray, k: int, n_iter: int = 80) -> tuple[np.ndarray, ...]:
