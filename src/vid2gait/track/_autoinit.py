@@ -185,19 +185,20 @@ def fit_auto_init(
         )
     _, f_idx, img, blob = best
     p = _posefit.fit_silhouette(blob.mask, facing)
+    p = _posefit.fit_trunk_colour(p, facing, img, blob.mask)
     sides = _sides.assign(p, facing, img, blob.mask)
     kp = _keypoints(p, facing, sides, factor)
     ends, radii = cap.segments(p, facing)
     iou = _iou(ends, radii, blob.mask)
     logger.info("auto-init: frame %d, facing %+d, scale %.1f px, IoU %.3f, side margin %.3f",
-                f_idx, facing, np.exp(p[3]) * factor, iou, sides.margin)
+                f_idx, facing, np.exp(p[3]) * factor, iou, sides.leg_margin)
     return AutoInit(
         keypoints=Keypoints(points=kp, frame=f_idx, facing="right" if facing > 0 else "left"),
         angles=_angles(p, facing, sides),
         trunk=float(p[2]),
         scale=float(np.exp(p[3]) * factor),
         iou=iou,
-        side_margin=sides.margin,
+        side_margin=sides.leg_margin,
         in_place=in_place,
     )
 

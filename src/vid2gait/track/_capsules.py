@@ -84,6 +84,18 @@ def image_joints(p: np.ndarray, facing: int) -> dict[str, np.ndarray]:
     return {k: to_image(p, facing, v) for k, v in joints(p).items()}
 
 
+_PAIRS = (
+    ("pelvis", "neck"), ("head", "head"),
+    ("pelvis", "knee_a"), ("knee_a", "ankle_a"), ("ankle_a", "toe_a"),
+    ("pelvis", "knee_b"), ("knee_b", "ankle_b"), ("ankle_b", "toe_b"),
+    ("neck", "elbow_a"), ("elbow_a", "wrist_a"),
+    ("neck", "elbow_b"), ("elbow_b", "wrist_b"),
+)
+_NAMES = ("pelvis", "neck", "head", "knee_a", "ankle_a", "toe_a", "knee_b", "ankle_b", "toe_b",
+          "elbow_a", "wrist_a", "elbow_b", "wrist_b")
+_PAIR_INDEX = np.array([[_NAMES.index(a), _NAMES.index(b)] for a, b in _PAIRS])
+
+
 def segments(p: np.ndarray, facing: int) -> tuple[np.ndarray, np.ndarray]:
     """Capsule axes and radii in pixels.
 
@@ -94,16 +106,10 @@ def segments(p: np.ndarray, facing: int) -> tuple[np.ndarray, np.ndarray]:
     radii : ndarray of shape (12,)
         Capsule radii, pixels.
     """
-    j = image_joints(p, facing)
-    pairs = [
-        ("pelvis", "neck"), ("head", "head"),
-        ("pelvis", "knee_a"), ("knee_a", "ankle_a"), ("ankle_a", "toe_a"),
-        ("pelvis", "knee_b"), ("knee_b", "ankle_b"), ("ankle_b", "toe_b"),
-        ("neck", "elbow_a"), ("elbow_a", "wrist_a"),
-        ("neck", "elbow_b"), ("elbow_b", "wrist_b"),
-    ]
-    ends = np.array([[j[a], j[b]] for a, b in pairs])
-    return ends, RADII * np.exp(p[3])
+    j = joints(p)
+    body = np.array([j[k] for k in _NAMES])
+    pts = to_image(p, facing, body)
+    return pts[_PAIR_INDEX], RADII * np.exp(p[3])
 
 
 def distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarray:

@@ -9,10 +9,9 @@ import logging
 
 import cv2
 import numpy as np
-from scipy.ndimage import map_coordinates
-from scipy.optimize import least_squares
 
 from . import _capsules as cap
+from ._refine import refine
 
 logger = logging.getLogger(__name__)
 
@@ -20,9 +19,6 @@ _DEG = np.pi / 180.0
 # Grids of the coarse search (radians): hip/knee for legs, shoulder/elbow for arms.
 _LEG_GRID = np.array([(h, k) for h in np.arange(-45, 61, 7.5) for k in np.arange(0, 111, 10)]) * _DEG
 _ARM_GRID = np.array([(s, e) for s in np.arange(-70, 71, 10) for e in np.arange(0, 121, 15)]) * _DEG
-# Bounds of the refinement (radians), per parameter.
-_LOW = np.array([-np.inf, -np.inf, -0.6, -np.inf] + [-1.2, -0.2] * 2 + [-1.8, -0.2] * 2)
-_HIGH = np.array([np.inf, np.inf, 0.6, np.inf] + [1.4, 2.2] * 2 + [1.8, 2.5] * 2)
 
 
 def initial_root(sil: np.ndarray, facing: int) -> np.ndarray:
@@ -89,15 +85,17 @@ def _masks(p: np.ndarray, facing: int, chain: str, grid: np.ndarray, shape: tupl
 
 def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple[int, int]:
     """The two grid entries whose union with ``rest`` best overlaps ``target`` (IoU)."""
-    m = (masks & ~rest).astype(np.float32)
-    t = target.astype(np.float32)
+    r, rt, t_all = rest.sum(), (rest & target).sum(), target.sum()
+    m = masks & ~rest
+    keep = m.any(axis=0)  # pixels no candidate reaches only add constants
+    m = m[:, keep].astype(np.float32)
+    t = target[keep].astype(np.float32)
     a = m.sum(1)
     at = m @ t
     both = m @ m.T
     both_t = (m * t) @ m.T
-    r, rt = rest.sum(), (rest & target).sum()
     inter = rt + at[:, None] + at[None, :] - both_t
-    union = r + a[:, None] + a[None, :] - both + t.sum() - inter
+    union = r + a[:, None] + a[None, :] - both + t_all - inter
     iou = inter / np.maximum(union, 1.0)
     i, j = np.unravel_index(int(np.argmax(iou)), iou.shape)
     return int(i), int(j)
@@ -106,8 +104,8 @@ def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple
 def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
     """Legs, then arms, by an exhaustive search over pairs of grid poses (IoU with the silhouette)."""
     x0, y0, x1, y1 = box
-    step = 2.0
-    yy, xx = np.mgrid[y0:y1:2, x0:x1:2]
+    step = float(max(1, round(np.exp(p[3]) / 15.0)))  # ~15 samples per unit length
+    yy, xx = np.mgrid[y0:y1:step, x0:x1:step].astype(int)
     shape = yy.shape
     origin = np.array([x0, y0], float)
     target = sil[yy.ravel(), xx.ravel()]
@@ -124,44 +122,85 @@ def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int
     return p
 
 
-def refine(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
-    """Least-squares refinement of all 12 parameters: silhouette covered, model inside the silhouette.
-
-    Residuals (pixels): for silhouette pixels, their distance outside the nearest capsule; for points
-    sampled inside the capsules, their distance to the silhouette (a distance transform, bilinear); plus
-    weak priors that keep knees and elbows from bending the wrong way.
-    """
-    x0, y0, x1, y1 = box
-    ys, xs = np.nonzero(sil[y0:y1, x0:x1])
-    stride = max(1, len(xs) // 1200)
-    pix = np.stack([xs[::stride] + x0, ys[::stride] + y0], 1).astype(float)
-    outside = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 3)
-    w_cov = 1.0 / np.sqrt(len(pix))
-
-    def residuals(q: np.ndarray) -> np.ndarray:
-        ends, radii = cap.segments(q, facing)
-        cover = np.maximum(cap.distances(ends, radii, pix).min(axis=0), 0.0)
-        inside = cap.axis_samples(ends, radii)
-        dt = map_coordinates(outside, [inside[:, 1], inside[:, 0]], order=1, mode="nearest")
-        prior = np.maximum(-q[[5, 7, 9, 11]], 0.0) * 20.0
-        return np.concatenate([w_cov * cover, dt / np.sqrt(len(dt)), prior])
-
-    lo, hi = _LOW.copy(), _HIGH.copy()
-    lo[[0, 1, 3]] = p[[0, 1, 3]] - [40.0, 40.0, 0.3]
-    hi[[0, 1, 3]] = p[[0, 1, 3]] + [40.0, 40.0, 0.3]
-    start = np.clip(p, lo + 1e-6, hi - 1e-6)
-    res = least_squares(residuals, start, bounds=(lo, hi), loss="soft_l1", f_scale=0.05,
-                        x_scale=np.r_[1.0, 1.0, 0.02, 0.01, [0.05] * 8], max_nfev=60)
-    return res.x
-
-
 def fit_silhouette(sil: np.ndarray, facing: int) -> np.ndarray:
     """Fit the capsule model to a boolean silhouette; returns the 12 parameters of :mod:`._capsules`."""
+    box = _box(sil)
+    p = initial_root(sil, facing)
+    p = grid_search(p, facing, sil, box)
+    every = list(range(len(cap.SEGMENTS)))
+    return refine(p, facing, box, cover=[(sil, every)], inside=[(every, sil)])
+
+
+def _box(sil: np.ndarray) -> tuple[int, int, int, int]:
     ys, xs = np.nonzero(sil)
     h, w = sil.shape
     m = 0.3 * (ys.max() - ys.min())
-    box = (max(0, int(xs.min() - m)), max(0, int(ys.min() - m)),
-           min(w, int(xs.max() + m + 1)), min(h, int(ys.max() + m + 1)))
-    p = initial_root(sil, facing)
-    p = grid_search(p, facing, sil, box)
-    return refine(p, facing, sil, box)
+    return (max(0, int(xs.min() - m)), max(0, int(ys.min() - m)),
+            min(w, int(xs.max() + m + 1)), min(h, int(ys.max() + m + 1)))
+
+
+def _capsule_mask(p: np.ndarray, facing: int, segs: list[int], shape: tuple[int, int], *,
+                  shrink: float = 1.0, grow: float = 0.0) -> np.ndarray:
+    ends, radii = cap.segments(p, facing)
+    out = np.zeros(shape, np.uint8)
+    for i in segs:
+        a, b = np.round(ends[i] * 16).astype(np.int64)
+        th = max(1, int(round(2 * (radii[i] * shrink + grow))))
+        cv2.line(out, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
+    return out.astype(bool)
+
+
+#: Chromaticity distance (rgb / (r + g + b)) below which trunk and limbs are taken to share a colour.
+_MIN_CHROMA_GAP = 0.06
+
+
+def trunk_pixels(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray) -> np.ndarray | None:
+    """Silhouette pixels of the trunk's colour, or None when trunk and limbs do not differ in colour.
+
+    The image is averaged over ~0.12 body unit inside the silhouette and turned into chromaticity (a
+    texture or shading scales brightness, not hue); the reference colours are the medians over the inner
+    part of the fitted trunk and over the limbs away from it; each pixel takes the nearer reference. The
+    two must differ by :data:`_MIN_CHROMA_GAP` and by three robust spreads of the limb colours along
+    the line joining them.
+    """
+    s = float(np.exp(p[3]))
+    k = max(3, int(round(0.12 * s)) | 1)
+    m = sil.astype(np.float32)
+    num = cv2.boxFilter(image * m[..., None], -1, (k, k), normalize=False)
+    den = cv2.boxFilter(m, -1, (k, k), normalize=False)
+    smooth = num / np.maximum(den, 1e-6)[..., None]
+    if smooth.shape[-1] > 1:  # chromaticity: a limb texture scales brightness, not hue
+        smooth = smooth / np.maximum(smooth.sum(-1, keepdims=True), 1.0)
+    inner = _capsule_mask(p, facing, [0], sil.shape, shrink=0.6) & sil
+    limbs = sil & ~_capsule_mask(p, facing, [0, 1], sil.shape, grow=2.0)
+    if inner.sum() < 10 or limbs.sum() < 10:
+        return None
+    t_ref = np.median(smooth[inner], axis=0)
+    l_ref = np.median(smooth[limbs], axis=0)
+    axis = (t_ref - l_ref) / max(float(np.linalg.norm(t_ref - l_ref)), 1e-9)
+    pl = (smooth[limbs] - l_ref) @ axis  # the trunk's own pixels are mixed with the near arm's: not used
+    spread = 3.0 * 1.4826 * np.median(np.abs(pl - np.median(pl)))
+    gap = float(np.linalg.norm(t_ref - l_ref))
+    if gap < max(_MIN_CHROMA_GAP, spread):
+        return None
+    d_t = ((smooth - t_ref) ** 2).sum(-1)
+    d_l = ((smooth - l_ref) ** 2).sum(-1)
+    return sil & (d_t < d_l)
+
+
+def fit_trunk_colour(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray) -> np.ndarray:
+    """Refine ``p`` with the trunk's own colour: the outline alone leaves the pelvis free to slide where
+    the thighs meet the trunk. Trunk-coloured pixels are covered by the trunk, the others by the head and
+    limbs; the trunk lies on trunk-coloured pixels (closed over the near arm crossing it); the limbs
+    anywhere on the silhouette (far limbs may be hidden). Returns ``p`` unchanged when the trunk has no
+    colour of its own."""
+    trunk = trunk_pixels(p, facing, image, sil)
+    if trunk is None:
+        return p
+    r = max(1, int(round(0.25 * np.exp(p[3]))))
+    closed = cv2.morphologyEx(trunk.astype(np.uint8), cv2.MORPH_CLOSE,
+                              cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    closed = closed.astype(bool) & sil
+    others = list(range(1, len(cap.SEGMENTS)))
+    return refine(p, facing, _box(sil), cover=[(trunk, [0]), (sil & ~trunk, others)],
+                  inside=[([0], closed), (others, sil)])

@@ -1,0 +1,144 @@
+"""Least-squares refinement of the capsule model (:mod:`._capsules`) against target masks.
+
+Private helper of :mod:`._posefit`. Two kinds of residual, in pixels:
+
+- *cover*: a pixel of a target mask must lie inside one of the capsules allowed to explain it; the
+  residual is its distance outside the nearest of them;
+- *inside*: points sampled inside a capsule must lie on pixels of a mask where that capsule may be seen;
+  the residual is the distance transform of the mask's complement there (bilinear).
+
+With the whole silhouette as the only target this is a symmetric chamfer fit; with the silhouette split
+into colour classes (trunk, near limbs, far limbs) each class constrains its own segments, which pins the
+internal structure that the outline alone leaves ambiguous. The Jacobian is analytic in the distances and
+numerical (cheap) in the capsule ends.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.ndimage import map_coordinates
+from scipy.optimize import least_squares
+
+from . import _capsules as cap
+
+# Bounds of the refinement (radians), per parameter.
+_LOW = np.array([-np.inf, -np.inf, -0.6, -np.inf] + [-1.2, -0.2] * 2 + [-1.8, -0.2] * 2)
+_HIGH = np.array([np.inf, np.inf, 0.6, np.inf] + [1.4, 2.2] * 2 + [1.8, 2.5] * 2)
+_FLEX = [5, 7, 9, 11]  # knees and elbows: flexion is positive
+_REF_COUNT = 300  # every group weighs as if it had this many residuals
+
+
+def _sample(mask: np.ndarray, box: tuple[int, int, int, int], n_max: int) -> np.ndarray:
+    x0, y0, x1, y1 = box
+    ys, xs = np.nonzero(mask[y0:y1, x0:x1])
+    stride = max(1, len(xs) // n_max)
+    return np.stack([xs[::stride] + x0, ys[::stride] + y0], 1).astype(float)
+
+
+def bilinear_gradient(img: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact gradient of the bilinear interpolant of ``img`` at pixels ``pts`` (n, 2), as (gx, gy)."""
+    h, w = img.shape
+    ok = (pts[:, 0] >= 0) & (pts[:, 0] <= w - 1.001) & (pts[:, 1] >= 0) & (pts[:, 1] <= h - 1.001)
+    x = np.clip(pts[:, 0], 0, w - 1.001)
+    y = np.clip(pts[:, 1], 0, h - 1.001)
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    fx, fy = x - x0, y - y0
+    a, b = img[y0, x0], img[y0, x0 + 1]
+    c, d = img[y0 + 1, x0], img[y0 + 1, x0 + 1]
+    return ((1 - fy) * (b - a) + fy * (d - c)) * ok, ((1 - fx) * (c - a) + fx * (d - b)) * ok
+
+
+def refine(
+    p: np.ndarray,
+    facing: int,
+    box: tuple[int, int, int, int],
+    cover: list[tuple[np.ndarray, list[int]]],
+    inside: list[tuple[list[int], np.ndarray]],
+    *,
+    max_nfev: int = 60,
+) -> np.ndarray:
+    """Refine the 12 parameters ``p`` (robust least squares, soft L1 at 2 pixels).
+
+    Parameters
+    ----------
+    p : ndarray of shape (12,)
+        Start.
+    facing : {+1, -1}
+    box : (x0, y0, x1, y1)
+        Region of the target pixels.
+    cover : list of (mask, segments)
+        Boolean masks (h, w) and the segment indices (of :data:`._capsules.SEGMENTS`) that may cover them.
+    inside : list of (segments, mask)
+        Segment indices and the boolean mask (h, w) their inside points must fall on.
+    """
+    groups_c = []
+    for mask, segs in cover:
+        pix = _sample(mask, box, 500)
+        if len(pix):
+            groups_c.append((pix, np.asarray(segs), np.sqrt(_REF_COUNT / len(pix))))
+    groups_i = []
+    for segs, mask in inside:
+        dt = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
+        segs = np.asarray(segs)
+        n = len(cap.axis_samples(*(a[segs] for a in cap.segments(p, facing))))
+        groups_i.append((segs, dt, np.sqrt(_REF_COUNT / n)))
+
+    def residuals(q: np.ndarray) -> np.ndarray:
+        ends, radii = cap.segments(q, facing)
+        out = []
+        for pix, segs, w in groups_c:
+            out.append(w * np.maximum(cap.distances(ends[segs], radii[segs], pix).min(axis=0), 0.0))
+        for segs, dt, w in groups_i:
+            pts = cap.axis_samples(ends[segs], radii[segs])
+            out.append(w * map_coordinates(dt, [pts[:, 1], pts[:, 0]], order=1, mode="nearest"))
+        out.append(np.maximum(-q[_FLEX], 0.0) * 100.0)
+        return np.concatenate(out)
+
+    def jacobian(q: np.ndarray) -> np.ndarray:
+        ends, radii = cap.segments(q, facing)
+        h = 1e-6
+        d_ends = np.empty((cap.N_PARAMS,) + ends.shape)
+        d_radii = np.empty((cap.N_PARAMS,) + radii.shape)
+        for k in range(cap.N_PARAMS):
+            qk = q.copy()
+            qk[k] += h
+            e, r = cap.segments(qk, facing)
+            d_ends[k], d_radii[k] = (e - ends) / h, (r - radii) / h
+        blocks = []
+        for pix, segs, w in groups_c:
+            a, b = ends[segs, 0, None, :], ends[segs, 1, None, :]
+            d = b - a
+            t = np.clip(((pix[None] - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-12), 0.0, 1.0)
+            diff = pix[None] - (a + t[..., None] * d)
+            dist = np.sqrt((diff**2).sum(-1))
+            k_best = np.argmin(dist - radii[segs, None], axis=0)
+            cols = np.arange(len(pix))
+            tb = t[k_best, cols]
+            nrm = diff[k_best, cols] / np.maximum(dist[k_best, cols], 1e-9)[:, None]
+            active = (dist[k_best, cols] - radii[segs][k_best]) > 0
+            sk = segs[k_best]
+            j = -((1 - tb)[None, :, None] * d_ends[:, sk, 0, :] + tb[None, :, None] * d_ends[:, sk, 1, :])
+            j = (j * nrm[None]).sum(-1) - d_radii[:, sk]
+            blocks.append(j * (active[None] * w))
+        for segs, dt, w in groups_i:
+            pts = cap.axis_samples(ends[segs], radii[segs])
+            gx, gy = bilinear_gradient(dt, pts)
+            jb = np.empty((cap.N_PARAMS, len(pts)))
+            for k in range(cap.N_PARAMS):
+                dp = (cap.axis_samples(ends[segs] + h * d_ends[k, segs], radii[segs] + h * d_radii[k, segs])
+                      - pts) / h
+                jb[k] = (dp[:, 0] * gx + dp[:, 1] * gy) * w
+            blocks.append(jb)
+        jp = np.zeros((cap.N_PARAMS, len(_FLEX)))
+        jp[_FLEX, np.arange(len(_FLEX))] = np.where(q[_FLEX] < 0, -100.0, 0.0)
+        blocks.append(jp)
+        return np.concatenate(blocks, axis=1).T
+
+    lo, hi = _LOW.copy(), _HIGH.copy()
+    lo[[0, 1, 3]] = p[[0, 1, 3]] - [40.0, 40.0, 0.3]
+    hi[[0, 1, 3]] = p[[0, 1, 3]] + [40.0, 40.0, 0.3]
+    start = np.clip(p, lo + 1e-6, hi - 1e-6)
+    res = least_squares(residuals, start, jac=jacobian, bounds=(lo, hi), loss="soft_l1", f_scale=2.0,
+                        x_scale=np.r_[1.0, 1.0, 0.02, 0.01, [0.05] * 8], max_nfev=max_nfev)
+    return res.x
