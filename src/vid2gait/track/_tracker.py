@@ -39,6 +39,7 @@ class TrackOptions:
     iterations: tuple[int, ...] = (3, 2)  # Gauss-Newton steps per level, finest first
     flow_init: bool = False
     search: bool = True
+    search_level: int = 1
     freeze_support: float = 0.25
     key_weight: float = 1.0
     prev_weight: float = 0.5
@@ -144,24 +145,9 @@ class _Track:
             self.key_valid |= new
         return int(np.sum(new))
 
-    def fit(self, pyr: Pyramid, pose: Pose, prior: Prior, wide: np.ndarray | None = None
-            ) -> tuple[Pose, dict]:
+    def _refine(self, pyr: Pyramid, pose: Pose, prior: Prior, active: np.ndarray) -> Pose:
+        """Gauss-Newton on the brightness residuals, coarse to fine."""
         o = self.opts
-        diag: dict = {}
-        if o.search:
-            lev = o.pyramid_levels - 1
-            new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide)
-            diag["search_gain"] = gains
-            pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=new,
-                        facing=pose.facing, yaw=pose.yaw)
-        # limbs hidden at the start pose keep their angles (few points near an occluder's edge cannot
-        # fix two coupled joints; the search re-acquires them when they come out)
-        frozen = limb_support(self, self.visibility(pose, 0)) < o.freeze_support
-        active = self.active
-        for hide, (j1, j2, _) in zip(frozen, LIMBS):
-            if hide:
-                active = active[(active != 6 + j1) & (active != 6 + j2)]
-        diag["frozen"] = frozen
         for level in reversed(range(o.pyramid_levels)):
             n_it = o.iterations[min(level, len(o.iterations) - 1)]
             sel = self.level_sel[level]
@@ -178,6 +164,58 @@ class _Track:
                 pose = apply_update(pose, d)
                 if np.max(np.abs(d[6:])) < 1e-4 and np.max(np.abs(d[:2])) * pose.scale < 0.02:
                     break
+        return pose
+
+    def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
+        """Per limb, mean truncated squared keyframe residual at level 0 over its visible points (+inf if
+        fewer than 10)."""
+        vis = self.visibility(pose, 0) & self.key_valid
+        uv = self.project(pose, 0)
+        tau2 = (4.0 * max(self.noise, 5.0)) ** 2
+        out = np.full(len(LIMBS), np.inf)
+        for i, (_, _, names) in enumerate(LIMBS):
+            ks = [self.sk.segment_names.index(nm) for nm in names]
+            m = vis & np.isin(self.pts.segments, ks)
+            if np.sum(m) >= 10:
+                e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
+                out[i] = float(np.mean(np.minimum(e * e, tau2)))
+        return out
+
+    def fit(self, pyr: Pyramid, pose: Pose, prior: Prior, wide: np.ndarray | None = None
+            ) -> tuple[Pose, dict]:
+        o = self.opts
+        diag: dict = {}
+        start = pose
+        moved = np.zeros(len(LIMBS), dtype=bool)
+        if o.search:
+            lev = min(o.search_level, o.pyramid_levels - 1)
+            new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide)
+            diag["search_gain"] = gains
+            moved = np.array([new[j1] != pose.angles[j1] or new[j2] != pose.angles[j2]
+                              for j1, j2, _ in LIMBS])
+            pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=new,
+                        facing=pose.facing, yaw=pose.yaw)
+        # limbs hidden at the start pose keep their angles (few points near an occluder's edge cannot
+        # fix two coupled joints; the search re-acquires them when they come out)
+        frozen = limb_support(self, self.visibility(pose, 0)) < o.freeze_support
+        active = self.active
+        for hide, (j1, j2, _) in zip(frozen, LIMBS):
+            if hide:
+                active = active[(active != 6 + j1) & (active != 6 + j2)]
+        diag["frozen"] = frozen
+        pose = self._refine(pyr, pose, prior, active)
+        if np.any(moved & ~frozen):
+            # the coarse search can be fooled by a look-alike limb: refine the unsearched start too and
+            # keep, limb by limb, whichever fits the keyframe better at full resolution
+            alt = self._refine(pyr, start, prior, active)
+            ca, cb = self.limb_costs(pyr, alt), self.limb_costs(pyr, pose)
+            angles = pose.angles.copy()
+            for i, (j1, j2, _) in enumerate(LIMBS):
+                if moved[i] and ca[i] < cb[i]:
+                    angles[[j1, j2]] = alt.angles[[j1, j2]]
+            diag["search_kept"] = [bool(moved[i] and not ca[i] < cb[i]) for i in range(len(LIMBS))]
+            pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                        facing=pose.facing, yaw=pose.yaw)
         # final residuals against the keyframe at level 0
         vis = self.visibility(pose, 0)
         uv = self.project(pose, 0)
@@ -186,7 +224,7 @@ class _Track:
         diag["inlier"] = np.zeros_like(m)
         if np.sum(m) > 10:
             e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
-            good = np.abs(e) < 3.0 * max(self.noise, 2.0)
+            good = np.abs(e) < max(3.0 * self.noise, 10.0)
             diag["inlier"][m] = good
             diag["rms"] = float(np.sqrt(np.mean(e ** 2)))
             diag["mad"] = float(1.4826 * np.median(np.abs(e)))
@@ -197,10 +235,10 @@ class _Track:
         diag["support"] = float(np.mean(vis))
         bad = np.zeros(len(LIMBS), dtype=bool)
         for i, (_, _, names) in enumerate(LIMBS):
-            ks = [self.sk.segment_names.index(nm) for nm in names]
-            m = np.isin(self.pts.segments, ks) & diag["checked"]
-            if np.sum(m) >= 15:
-                bad[i] = np.mean(diag["inlier"][m]) < 0.5
+            for nm in names:  # a limb is bad when one of its segments mostly misfits the keyframe
+                m = (self.pts.segments == self.sk.segment_names.index(nm)) & diag["checked"]
+                if np.sum(m) >= 15 and np.mean(diag["inlier"][m]) < 0.5:
+                    bad[i] = True
         diag["limb_bad"] = bad
         return pose, diag
 
@@ -405,6 +443,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             "hidden_frames": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": int(c)
                               for c, (j1, j2, _) in zip(n_hidden, LIMBS)},
             "hidden_filled": bool(fill_hidden),
+            "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
+                              for i, (j1, j2, _) in enumerate(LIMBS)},
             "version": _version()}
     timing = {"seconds": seconds, "fps": tracked / max(seconds, 1e-9),
               "init_seconds": t_init - t0, "track_fps": tracked / max(time.perf_counter() - t_init, 1e-9)}
@@ -447,6 +487,17 @@ def _fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> li
             counts[i] += len(inner)
         t = e
     return counts
+
+
+def _ranges(mask: np.ndarray) -> list[list[int]]:
+    """``[[first, last], ...]`` frame ranges (inclusive) where ``mask`` is true."""
+    out: list[list[int]] = []
+    for i in np.flatnonzero(mask):
+        if out and out[-1][1] == i - 1:
+            out[-1][1] = int(i)
+        else:
+            out.append([int(i), int(i)])
+    return out
 
 
 def _version() -> str:
