@@ -72,10 +72,24 @@ def test_walk_is_stable_and_periodic():
     assert np.all((ratio > 0.5) & (ratio < 2.0))
 
 
-@pytest.mark.parametrize("inp", ["gaussian", "ica"])
-def test_save_load_round_trip_is_exact(tmp_path, inp):
+def test_principal_components_fit_short_runs():
+    s = walk_angles(40, rng=3)  # 40 frames: too short for 8 joints, enough for 4 components
+    m = SubspaceLDS(n_components=4).fit(s)
+    assert m.components_.shape == (8, 4) and m.C_.shape == (8, m.order_) and m.B_.shape == (4, 4)
+    assert m.spectral_radius_ < 1
+    sim = m.simulate(120, rng=0)
+    assert np.isfinite(sim.values).all() and sim.values.shape == (120, 8)
+    # the innovation covariance has the rank of the component space
+    assert np.linalg.matrix_rank(m.innovation_cov_, tol=1e-10) == 4
+    msg = r"SubspaceLDS\(horizon=2\) on 4 principal components needs at least 27 frames"
+    with pytest.raises(SequenceTooShortError, match=msg):
+        SubspaceLDS(n_components=4).fit(walk_angles(20, rng=0))
+
+
+@pytest.mark.parametrize("inp,k", [("gaussian", None), ("ica", None), ("ica", 0.99)])
+def test_save_load_round_trip_is_exact(tmp_path, inp, k):
     s = walk_angles(120, rng=1)
-    m = SubspaceLDS(input=inp).fit(s, rng=0)
+    m = SubspaceLDS(input=inp, n_components=k).fit(s, rng=0)
     m.save(tmp_path / "m")
     r = load(tmp_path / "m")
     assert isinstance(r, SubspaceLDS)

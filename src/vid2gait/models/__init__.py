@@ -49,7 +49,7 @@ MODEL_KINDS: dict[str, Callable[..., GaitModel]] = {
     "ar-gauss": lambda **kw: ARModel(**{**GAIT_AR, **kw}, input="gaussian"),
     "lds": lambda **kw: SubspaceLDS(**kw, input="gaussian"),
     "lds-ica": lambda **kw: SubspaceLDS(**kw, input="ica"),
-    "dynica": lambda **kw: DynamicICA(**{"order": "auto", **kw}),
+    "dynica": lambda **kw: DynamicICA(**{**GAIT_AR, **kw}),
     "particle": lambda **kw: ParticleLDS(**{("n_states" if k == "order" else k): v for k, v in kw.items()}),
 }
 

@@ -16,7 +16,7 @@ import numpy as np
 from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, register_model
 from ._input import GaussianInput, ICAInput, input_from_state
-from ._linear import companion, eigen_summary, prepare_series, spectral_radius
+from ._linear import companion, eigen_summary, pca_basis, prepare_series, spectral_radius
 from ._scoring import mean_source_kl, rms_deg
 
 __all__ = ["ARModel"]
@@ -223,18 +223,7 @@ class ARModel(GaitModel):
         return self
 
     def _basis(self, y0: np.ndarray) -> np.ndarray:
-        n_j = y0.shape[1]
-        if self.n_components is None:
-            return np.eye(n_j)
-        _, s, vt = np.linalg.svd(y0, full_matrices=False)
-        if isinstance(self.n_components, float) and 0 < self.n_components < 1:
-            frac = np.cumsum(s**2) / np.sum(s**2)
-            k = int(np.searchsorted(frac, self.n_components) + 1)
-        else:
-            k = int(self.n_components)
-            if not 1 <= k <= n_j:
-                raise ValueError(f"ARModel n_components must be in 1..{n_j} or a fraction; got {k}")
-        return vt[:k].T
+        return pca_basis(y0, self.n_components, who="ARModel")
 
     def _least_squares(self, zs: list[np.ndarray], p: int) -> np.ndarray:
         dim = zs[0].shape[1]

@@ -11,7 +11,7 @@ from ..series import AngleSeries
 from ._base import as_series_list, check_series
 
 __all__ = ["companion", "spectral_radius", "eigen_summary", "prepare_series", "clip_eigenvalues",
-           "longest_finite_run"]
+           "longest_finite_run", "pca_basis"]
 
 
 def companion(a: np.ndarray) -> np.ndarray:
@@ -104,3 +104,23 @@ def longest_finite_run(series: AngleSeries) -> AngleSeries:
                 best_start, best_len = start, t - start
             start = None
     return series.crop(best_start, best_start + best_len)
+
+
+def pca_basis(y0: np.ndarray, n_components: int | float | None, *, who: str) -> np.ndarray:
+    """Orthonormal basis of the leading principal components of centred data ``y0`` (n, n_joints).
+
+    ``None``: the identity (every joint). An int: that many components. A float in (0, 1): the fewest
+    components that keep that fraction of the variance. Returns shape (n_joints, k).
+    """
+    n_j = y0.shape[1]
+    if n_components is None:
+        return np.eye(n_j)
+    _, s, vt = np.linalg.svd(y0, full_matrices=False)
+    if isinstance(n_components, float) and 0 < n_components < 1:
+        frac = np.cumsum(s**2) / np.sum(s**2)
+        k = int(np.searchsorted(frac, n_components) + 1)
+    else:
+        k = int(n_components)
+        if not 1 <= k <= n_j:
+            raise ValueError(f"{who} n_components must be in 1..{n_j} or a fraction in (0, 1); got {k}")
+    return np.ascontiguousarray(vt[:k].T)

@@ -14,10 +14,11 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import SequenceTooShortError
 from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, register_model
 from ._input import GaussianInput, ICAInput, input_from_state
-from ._linear import eigen_summary, prepare_series, spectral_radius
+from ._linear import eigen_summary, pca_basis, prepare_series, spectral_radius
 from ._scoring import mean_source_kl, rms_deg
 from ._subspace_id import ssi_stochastic
 
@@ -47,6 +48,11 @@ class SubspaceLDS(GaitModel):
         Block rows of the past and of the future Hankel matrices; the largest identifiable order is
         ``(horizon - 1) * n_joints``. Default: ``n_frames / (3 n_joints + 2)`` clipped to 2..6 (keeps
         the Hankel matrix at least 1.5 times as wide as it is tall on short gaits).
+    n_components : int or float, optional
+        Identify the system on the leading principal components of the angles (an int, or the
+        fraction of variance kept), so that short series (runs of 36-46 frames at 30 Hz) fill the
+        Hankel matrix. ``C_``, ``K_`` and ``innovation_cov_`` are mapped back to the joints; the input
+        model (``B_``, sources) lives in the component space. ``None``: every joint.
     stable : bool, default True
         Pull eigenvalues of ``A`` above ``max_radius`` onto that circle (``A = V diag(l) V^-1``), before
         the noise covariances are estimated.
@@ -66,8 +72,10 @@ class SubspaceLDS(GaitModel):
     innovation_cov_ : ndarray of shape (n_joints, n_joints)
     singular_values_ : ndarray of shape (horizon * n_joints,)
         Canonical correlations between past and future outputs.
-    residuals_ : ndarray of shape (n_rows, n_joints)
-        Training innovations (after a burn-in of ``horizon`` frames per series).
+    residuals_ : ndarray of shape (n_rows, dim)
+        Training innovations (after a burn-in of ``horizon`` frames per series), in the component
+        space (``dim = n_joints`` without ``n_components``).
+    components_ : ndarray of shape (n_joints, dim)
     B_, sources_, densities_
         As for :class:`ARModel` (``B_ = chol(innovation_cov_)`` for Gaussian input).
     spectral_radius_, raw_spectral_radius_ : float
@@ -85,6 +93,7 @@ class SubspaceLDS(GaitModel):
         input: str = "gaussian",
         horizon: int | None = None,
         order_tol: float = 0.01,
+        n_components: int | float | None = None,
         stable: bool = True,
         max_radius: float = 0.995,
         density: str = "histogram",
@@ -95,6 +104,7 @@ class SubspaceLDS(GaitModel):
         self.input = input
         self.horizon = horizon
         self.order_tol = order_tol
+        self.n_components = n_components
         self.stable = stable
         self.max_radius = max_radius
         self.density = density
@@ -119,7 +129,12 @@ class SubspaceLDS(GaitModel):
         if self.input not in ("gaussian", "ica"):
             raise ValueError(f"SubspaceLDS input must be 'gaussian' or 'ica'; got {self.input!r}")
         items = as_series_list(series)
-        m = items[0].n_joints
+        basis = None
+        if self.n_components is not None:
+            items = prepare_series(items, min_frames_each=2, min_total=2, who="SubspaceLDS")
+            stacked = np.vstack([s.values for s in items])
+            basis = pca_basis(stacked - stacked.mean(axis=0), self.n_components, who="SubspaceLDS")
+        m = items[0].n_joints if basis is None else basis.shape[1]
         total = sum(s.n_frames for s in items)
         i = self.horizon if self.horizon is not None else int(np.clip(total // (3 * m + 2), 2, 6))
         if i < 2:
@@ -130,24 +145,33 @@ class SubspaceLDS(GaitModel):
                 f"got {self.order}; raise horizon")
         # Hankel columns >= 1.5 x rows: sum(n_k - 2i + 1) >= 3 i m
         need = 3 * i * m + len(items) * (2 * i - 1)
-        items = prepare_series(items, min_frames_each=2 * i, min_total=need,
-                               who=f"SubspaceLDS(horizon={i})")
+        if basis is None:
+            items = prepare_series(items, min_frames_each=2 * i, min_total=need,
+                                   who=f"SubspaceLDS(horizon={i})")
+            basis = np.eye(m)
+        elif total < need or min(s.n_frames for s in items) < 2 * i:
+            raise SequenceTooShortError(
+                f"SubspaceLDS(horizon={i}) on {m} principal components needs at least {need} frames "
+                f"(and {2 * i} per series); got {total}")
         mean = np.mean(np.vstack([s.values for s in items]), axis=0)
-        ys = [s.values - mean for s in items]
+        ys = [(s.values - mean) @ basis for s in items]
         res = ssi_stochastic(ys, horizon=i, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
         self.horizon_ = i
         self.order_ = res.order
         self.mean_ = mean
-        self.A_, self.C_, self.K_ = (np.ascontiguousarray(x) for x in (res.A, res.C, res.K))
-        self.innovation_cov_ = np.ascontiguousarray(res.innovation_cov)
+        self.components_ = basis
+        self.A_ = np.ascontiguousarray(res.A)
+        self.C_ = np.ascontiguousarray(basis @ res.C)
+        self.K_ = np.ascontiguousarray(res.K @ basis.T)
+        self.innovation_cov_ = np.ascontiguousarray(basis @ res.innovation_cov @ basis.T)
         self.singular_values_ = res.singular_values
         self.raw_spectral_radius_ = res.raw_spectral_radius
         self.spectral_radius_ = spectral_radius(res.A)
         self.fps_ = items[0].fps
         self.joint_names_ = items[0].joint_names
         self.initial_ = np.array(items[0].values[:i])
-        innov = [self._innovations(y)[i:] for y in ys]
+        innov = [self._innovations(s.values - mean)[i:] @ basis for s in items]
         self.residuals_ = np.vstack(innov)
         inp: GaussianInput
         if self.input == "ica":
@@ -269,7 +293,7 @@ class SubspaceLDS(GaitModel):
         n0 = init.shape[0]
         x = self._filter(init - self.mean_)[-1]
         n_new = max(n_frames - n0, 0)
-        e = self.input_.sample(n_new, rng=rng)
+        e = self.input_.sample(n_new, rng=rng) @ self.components_.T
         y = np.empty((n_new, self.mean_.size))
         for t in range(n_new):
             y[t] = self.C_ @ x + e[t]
@@ -282,7 +306,7 @@ class SubspaceLDS(GaitModel):
         self._check_fitted()
         pred1 = self.predict(series, k=1)
         ok = np.isfinite(pred1).all(axis=1)
-        resid = (series.values - pred1)[ok]
+        resid = ((series.values - pred1) @ self.components_)[ok]
         return {
             "residual_rms_deg": rms_deg(pred1, series.values),
             "kl": mean_source_kl(self.input_.sources(resid), self.densities_),
@@ -309,7 +333,7 @@ class SubspaceLDS(GaitModel):
                   "input": ip}
         arrays = {"mean": self.mean_, "A": self.A_, "C": self.C_, "K": self.K_,
                   "innovation_cov": self.innovation_cov_, "singular_values": self.singular_values_,
-                  "residuals": self.residuals_, "initial": self.initial_}
+                  "residuals": self.residuals_, "initial": self.initial_, "components": self.components_}
         arrays.update({f"input_{k}": v for k, v in ia.items()})
         return params, arrays
 
@@ -319,7 +343,8 @@ class SubspaceLDS(GaitModel):
         self.fps_ = float(params["fps"])
         self.joint_names_ = tuple(params["joint_names"])
         self.raw_spectral_radius_ = float(params["raw_spectral_radius"])
-        for name in ("mean", "C", "K", "innovation_cov", "singular_values", "residuals", "initial"):
+        for name in ("mean", "C", "K", "innovation_cov", "singular_values", "residuals", "initial",
+                     "components"):
             setattr(self, name + "_", arrays[name])
         self.input_ = input_from_state(
             params["input"], {k[6:]: v for k, v in arrays.items() if k.startswith("input_")})
