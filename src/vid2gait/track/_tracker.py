@@ -36,7 +36,7 @@ class TrackOptions:
 
     working_height: int = 240
     pyramid_levels: int = 2
-    iterations: tuple[int, ...] = (3, 2)  # Gauss-Newton steps per level, finest first
+    iterations: tuple[int, ...] = (3, 4)  # Gauss-Newton steps per level, finest first
     flow_init: bool = False
     search: bool = True
     search_level: int = 1
@@ -167,18 +167,20 @@ class _Track:
         return pose
 
     def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
-        """Per limb, mean truncated squared keyframe residual at level 0 over its visible points (+inf if
-        fewer than 10)."""
+        """Per limb, mean truncated squared keyframe residual at level 0 over its keyframe points, a hidden
+        point costing as much as a mismatched one (so hiding a limb is no way to improve its fit)."""
         vis = self.visibility(pose, 0) & self.key_valid
         uv = self.project(pose, 0)
         tau2 = (4.0 * max(self.noise, 5.0)) ** 2
         out = np.full(len(LIMBS), np.inf)
         for i, (_, _, names) in enumerate(LIMBS):
             ks = [self.sk.segment_names.index(nm) for nm in names]
-            m = vis & np.isin(self.pts.segments, ks)
-            if np.sum(m) >= 10:
+            limb = np.isin(self.pts.segments, ks) & self.key_valid
+            m = vis & limb
+            if np.sum(limb) >= 10:
                 e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
-                out[i] = float(np.mean(np.minimum(e * e, tau2)))
+                hidden = float(np.sum(limb) - np.sum(m))
+                out[i] = (float(np.sum(np.minimum(e * e, tau2))) + tau2 * hidden) / float(np.sum(limb))
         return out
 
     def fit(self, pyr: Pyramid, pose: Pose, prior: Prior, wide: np.ndarray | None = None
@@ -211,9 +213,9 @@ class _Track:
             ca, cb = self.limb_costs(pyr, alt), self.limb_costs(pyr, pose)
             angles = pose.angles.copy()
             for i, (j1, j2, _) in enumerate(LIMBS):
-                if moved[i] and ca[i] < cb[i]:
+                if moved[i] and ca[i] <= cb[i]:
                     angles[[j1, j2]] = alt.angles[[j1, j2]]
-            diag["search_kept"] = [bool(moved[i] and not ca[i] < cb[i]) for i in range(len(LIMBS))]
+            diag["search_kept"] = [bool(moved[i] and ca[i] > cb[i]) for i in range(len(LIMBS))]
             pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
                         facing=pose.facing, yaw=pose.yaw)
         # final residuals against the keyframe at level 0

@@ -1,0 +1,43 @@
+"""``vid2gait track``: files per video, one bad video does not stop the others."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from vid2gait.cli import main
+
+synthetic = pytest.importorskip("vid2gait.synthetic")
+
+
+def test_track_writes_outputs_and_skips_a_bad_video(tmp_path):
+    video = synthetic.render_gait("walk", 12, rng=3, size=(160, 120))
+    clip = video.save(tmp_path / "walk")
+    bad = tmp_path / "bad.mp4"
+    bad.write_bytes(b"junk")
+    out = tmp_path / "out"
+    code = main(["-q", "track", str(clip / "video.mp4"), str(bad), "-o", str(out), "--init",
+                 str(clip / "keypoints.json")])
+    assert code == 1  # the bad video failed, the good one was written
+    d = out / "video"
+    assert (d / "angles.csv").is_file() and (d / "track.json").is_file() and (d / "tracked.mp4").is_file()
+    doc = json.loads((d / "track.json").read_text())
+    assert doc["n_frames"] == 12 and doc["info"]["init"] == "keypoints"
+    from vid2gait import AngleSeries
+
+    s = AngleSeries.from_csv(d / "angles.csv")
+    # mp4 compression changes the pixels a little; 12 frames of a walk at 160x120 stay within 3 deg
+    err = np.degrees(s.values - video.truth.values)
+    assert np.sqrt(np.nanmean(err[:, [2, 3, 6, 7]] ** 2)) < 3.0
+
+
+def test_track_no_overlay(tmp_path):
+    video = synthetic.render_gait("walk", 6, rng=4, size=(160, 120))
+    clip = video.save(tmp_path / "w")
+    out = tmp_path / "o"
+    argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(out), "--init", str(clip / "keypoints.json"),
+            "--no-overlay"]
+    assert main(argv) == 0
+    assert (out / "video" / "angles.csv").is_file() and not (out / "video" / "tracked.mp4").exists()
