@@ -168,6 +168,7 @@ def test_report_links_resolve(serial, page):
         assert (path.parent / unquote(link)).resolve().is_file(), f"{page}: broken link {link}"
 
 
+@pytest.mark.slow
 def test_parallel_equals_serial(serial, folder):
     out = folder["tmp"] / "out_jobs2"
     batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7, jobs=2)

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ._gaitstats import flatten_scores, longest_finite_run, stride_frequency
+from ._gaitstats import flatten_scores, longest_finite_run
 from ._pipeline_results import VideoResult
 from .errors import SequenceTooShortError, Vid2GaitError
 from .series import AngleSeries, atomic_write_text
@@ -85,6 +85,15 @@ def _with_constants(s: AngleSeries, const: Mapping[str, float], names: Sequence[
         return s
     cols = [np.full(s.n_frames, const[j]) if j in const else s.column(j) for j in names]
     return s.with_values(np.column_stack(cols), joint_names=tuple(names))
+
+
+def _stride(series: AngleSeries) -> float | None:
+    from .evaluate import stride_frequency
+
+    try:
+        return float(stride_frequency(series).frequency_hz)
+    except (Vid2GaitError, ValueError):
+        return None
 
 
 def _replace_dir(tmp: Path, final: Path) -> None:
@@ -240,24 +249,43 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
     fitted: dict[str, Any] = {}
     scores: dict[str, Any] = {}
     structure: dict[str, Any] = {}
+    synth: dict[str, AngleSeries] = {}
+    fidelity: dict[str, Any] = {}
     errors: dict[str, str] = {}
+    n_out = track.n_frames if n_synth is None else int(n_synth)
+    from .mocap import write_bvh  # type: ignore[attr-defined]
     from .models import make_model  # type: ignore[attr-defined]
 
+    t_synth = 0.0
     for i, kind in enumerate(models):
         _stage(progress, "models", i, len(models))
-        try:
+        try:  # one model that cannot be fitted or simulated is noted; the others go on
             model = make_model(kind).fit(fit_on, rng=fit_seeds[kind])
-        except (Vid2GaitError, ValueError, np.linalg.LinAlgError) as exc:
+            score = dict(model.score(fit_on))
+            t1 = time.perf_counter()
+            sim = _with_constants(model.simulate(n_out, rng=sim_seeds[kind]), const, series.joint_names)
+            if not np.isfinite(sim.values).all():
+                raise Vid2GaitError(f"{kind} simulated non-finite angles (an unstable model)")
+            t_synth += time.perf_counter() - t1
+        except (Vid2GaitError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             errors[kind] = f"{type(exc).__name__}: {exc}"
-            notes.append(f"model {kind} not fitted: {errors[kind]}")
-            logger.warning("'%s': model %s not fitted: %s", path, kind, exc)
+            notes.append(f"model {kind} left out: {errors[kind]}")
+            logger.warning("'%s': model %s left out: %s", path, kind, exc)
             continue
         model.save(tmp / "models" / kind)
-        fitted[kind] = model
-        scores[kind] = dict(model.score(fit_on))
+        sim.to_csv(tmp / "synth" / f"{kind}.csv")
+        write_bvh(sim, tmp / "synth" / f"{kind}.bvh")
+        fitted[kind], scores[kind], synth[kind] = model, score, sim
         if hasattr(model, "summary"):
-            summ = model.summary()
-            structure[kind] = {k: v for k, v in summ.items() if not isinstance(v, list | tuple | dict)}
+            structure[kind] = {k: v for k, v in model.summary().items()
+                               if not isinstance(v, list | tuple | dict)}
+        try:
+            fid = _fidelity(series, sim, sim_seeds[kind])
+        except (Vid2GaitError, ValueError) as exc:
+            notes.append(f"fidelity of {kind} not measured: {exc}")
+            fid = None
+        if fid is not None:
+            fidelity[kind] = fid
     _stage(progress, "models", len(models), len(models))
     if not fitted:
         raise Vid2GaitError(f"no gait model could be fitted to '{path}': " +
@@ -265,26 +293,13 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
     from .models._base import _jsonable
 
     atomic_write_text(tmp / "scores.json",
-                      json.dumps(_jsonable({"scores": scores, "models": structure, "fitted_on": {
-                          "start_frame": series.start_frame, "n_frames": series.n_frames}}), indent=1) + "\n")
-    stages["models"] = time.perf_counter() - t0
+                      json.dumps(_jsonable({"scores": scores, "models": structure, "fidelity": fidelity,
+                                            "fitted_on": {"start_frame": series.start_frame,
+                                                          "n_frames": series.n_frames}}), indent=1) + "\n")
+    stages["models"] = time.perf_counter() - t0 - t_synth
 
-    # ---- synthesis
-    t0 = time.perf_counter()
-    n_out = track.n_frames if n_synth is None else int(n_synth)
-    synth: dict[str, AngleSeries] = {}
-    fidelity: dict[str, Any] = {}
-    from .mocap import write_bvh  # type: ignore[attr-defined]
-
-    for i, (kind, model) in enumerate(fitted.items()):
-        _stage(progress, "synth", i, len(fitted))
-        s = _with_constants(model.simulate(n_out, rng=sim_seeds[kind]), const, series.joint_names)
-        s.to_csv(tmp / "synth" / f"{kind}.csv")
-        write_bvh(s, tmp / "synth" / f"{kind}.bvh")
-        synth[kind] = s
-        fid = _fidelity(series, s, sim_seeds[kind])
-        if fid is not None:
-            fidelity[kind] = fid
+    # ---- synthesis overlay
+    t0 = time.perf_counter() - t_synth
     g = next((k for k in fitted if _gaussian(fitted[k], k)), None)
     ng = next((k for k in fitted if not _gaussian(fitted[k], k)), None)
     panels = {}
@@ -300,7 +315,7 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
 
     # ---- plots
     t0 = time.perf_counter()
-    stride = stride_frequency(series)
+    stride = _stride(series)
     _stage(progress, "plots", 0, 4)
     render.plot_angles(track.angles, tmp / "plots" / "angles.png", title=f"{name}: tracked angles")
     labels = ["tracked"] + list(panels)

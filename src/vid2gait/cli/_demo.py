@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import progress_enabled
 
@@ -30,9 +31,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def _main(args: argparse.Namespace) -> int:
     from ..pipeline import run_demo
     from ._progress import BatchBars
-    from ._run import report
+    from ._run import check_arguments, report
 
     kwargs = {k: getattr(args, k) for k in ("out_dir", "jobs", "rng", "overwrite") if hasattr(args, k)}
+    problem = check_arguments(kwargs)
+    if problem:
+        print(f"vid2gait demo: {problem}", file=sys.stderr)
+        return 2
     bars = BatchBars(enabled=progress_enabled(args))
     try:
         batch = run_demo(progress=bars.batch, video_progress=bars.video, **kwargs)

@@ -42,6 +42,10 @@ def _main(args: argparse.Namespace) -> int:
     from ._progress import BatchBars
 
     kwargs = {k: getattr(args, k) for k in _KEYS if hasattr(args, k)}
+    problem = check_arguments(kwargs)
+    if problem:
+        print(f"vid2gait run: {problem}", file=sys.stderr)
+        return 2
     bars = BatchBars(enabled=progress_enabled(args))
     try:
         batch = run_folder(args.video_dir, args.out_dir, progress=bars.batch, video_progress=bars.video,
@@ -49,6 +53,21 @@ def _main(args: argparse.Namespace) -> int:
     finally:
         bars.close()
     return report(batch)
+
+
+def check_arguments(kwargs: dict) -> str | None:
+    """A usage problem with ``--models`` / ``--jobs`` / ``--n-synth``, or None."""
+    if "models" in kwargs:
+        from ..models import MODEL_KINDS
+
+        unknown = [m for m in kwargs["models"] if m not in MODEL_KINDS]
+        if unknown:
+            return f"unknown model kinds {unknown}; choose from {sorted(MODEL_KINDS)}"
+    if kwargs.get("jobs", 1) < 1:
+        return f"--jobs must be at least 1; got {kwargs['jobs']}"
+    if kwargs.get("n_synth") is not None and kwargs["n_synth"] < 2:
+        return f"--n-synth must be at least 2 frames; got {kwargs['n_synth']}"
+    return None
 
 
 def report(batch: object) -> int:

@@ -47,6 +47,14 @@ def _save(fig: object, path: str | os.PathLike[str], dpi: int) -> Path:
     return path
 
 
+def _adjust(fig: object, *, left: float = 0.65, right: float = 0.15, bottom: float = 0.5, top: float = 0.6,
+            hspace: float = 0.55, wspace: float = 0.18) -> None:
+    """Fixed margins in inches (``tight_layout`` costs as much as drawing the figure twice)."""
+    w, h = fig.get_size_inches()  # type: ignore[attr-defined]
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,  # type: ignore[attr-defined]
+                        hspace=hspace, wspace=wspace)
+
+
 def _joint_order(series: Sequence[AngleSeries]) -> list[str]:
     names: list[str] = [j for j in JOINT_NAMES if any(j in s.joint_names for s in series)]
     for s in series:
@@ -146,7 +154,7 @@ def plot_angles(
         fig.legend(handles, labs, loc="upper right", ncol=len(ss), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 0.95 if (title or labels) else 1))
+    _adjust(fig, top=0.6 if (title or labels) else 0.35)
     return _save(fig, path, dpi)
 
 
@@ -184,8 +192,6 @@ def plot_histograms(
     -------
     Path
     """
-    from scipy.stats import kurtosis
-
     plt = _pyplot()
     if not samples:
         raise ValueError("plot_histograms needs at least one sample array; got none")
@@ -209,7 +215,8 @@ def plot_histograms(
         if densities is not None and name in densities:
             ax.plot(grid, np.asarray(densities[name](grid), dtype=float), color="#cc3d3d", lw=1.3,
                     label="fitted")
-        k = float(kurtosis(x)) if np.ptp(x) > 0 else 0.0
+        z = (x - x.mean()) / sd
+        k = float(np.mean(z**4) - 3.0) if np.ptp(x) > 0 else 0.0
         ax.text(0.98, 0.95, f"excess kurt {k:+.2f}", ha="right", va="top", transform=ax.transAxes, fontsize=7)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
@@ -218,7 +225,7 @@ def plot_histograms(
         fig.legend(handles, labs, loc="upper right", ncol=2, fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    _adjust(fig, left=0.45, hspace=0.45, wspace=0.25)
     return _save(fig, path, dpi)
 
 
@@ -281,7 +288,7 @@ def plot_spectra(
         fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    _adjust(fig)
     return _save(fig, path, dpi)
 
 
@@ -314,7 +321,7 @@ def plot_cyclograms(
         fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    _adjust(fig, wspace=0.3)
     return _save(fig, path, dpi)
 
 

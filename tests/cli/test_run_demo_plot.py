@@ -1,0 +1,100 @@
+"""`vid2gait run`, `demo` and `plot` in-process through `main(argv)`: outputs, exit codes, usage errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+
+from vid2gait.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+CLIP = ROOT / "fixtures" / "clips" / "run_clutter"
+CLIP_OPTIONS = {"gait": "run", "n_frames": 60, "rng": 103, "size": (160, 120), "background": "clutter"}
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory) -> Path:
+    """Folder with video.mp4, angles.csv and keypoints.json (the committed fixture, or made the same way)."""
+    if (CLIP / "video.mp4").is_file():
+        return CLIP
+    from vid2gait.synthetic import render_gait
+
+    return render_gait(**CLIP_OPTIONS).save(tmp_path_factory.mktemp("clip") / "run_clutter")
+
+
+@pytest.fixture(scope="module")
+def ran(clip, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("cli_run")
+    videos, init = tmp / "videos", tmp / "init"
+    videos.mkdir()
+    init.mkdir()
+    shutil.copy(clip / "video.mp4", videos / "run.mp4")
+    shutil.copy(clip / "keypoints.json", init / "run.json")
+    (videos / "zz_broken.mp4").write_bytes(b"\x00" * 100)
+    code = main(["-q", "run", str(videos), "-o", str(tmp / "out"), "--init-dir", str(init), "--models",
+                 "ar-gauss", "--seed", "3", "--n-synth", "45"])
+    return code, tmp
+
+
+def test_run_records_the_bad_video_and_exits_1(ran, capsys):
+    code, tmp = ran
+    assert code == 1
+    doc = json.loads((tmp / "out" / "summary.json").read_text())
+    assert [(v["name"], v["status"]) for v in doc["videos"]] == [("run", "ok"), ("zz_broken", "failed")]
+    assert doc["arguments"]["seed"] == 3 and doc["arguments"]["models"] == ["ar-gauss"]
+    assert (tmp / "out" / "index.html").is_file() and (tmp / "out" / "run" / "report.html").is_file()
+    from vid2gait import AngleSeries
+
+    assert AngleSeries.from_csv(tmp / "out" / "run" / "synth" / "ar-gauss.csv").n_frames == 45
+
+
+def test_run_again_resumes_and_prints_the_index(ran, capsys):
+    code, tmp = ran
+    stamp = (tmp / "out" / "run" / "result.json").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(["-q", "run", str(tmp / "videos"), "-o", str(tmp / "out"), "--models", "ar-gauss"]) == 1
+    out, err = capsys.readouterr()
+    assert f"report: {tmp / 'out' / 'index.html'}" in out and "zz_broken: failed: VideoReadError" in err
+    assert (tmp / "out" / "run" / "result.json").stat().st_mtime_ns == stamp  # kept, not redone
+
+
+def test_run_usage_errors(tmp_path, capsys):
+    assert main(["run", str(tmp_path)]) == 2  # no -o
+    assert main(["run", str(tmp_path), "-o", str(tmp_path / "o"), "--models", "nope"]) == 2
+    assert "unknown model kinds ['nope']" in capsys.readouterr().err
+    assert main(["run", str(tmp_path), "-o", str(tmp_path / "o"), "--jobs", "0"]) == 2
+    assert "--jobs must be at least 1; got 0" in capsys.readouterr().err
+    assert main(["-q", "run", str(tmp_path / "missing"), "-o", str(tmp_path / "o")]) == 1  # logged
+
+
+def test_plot_overlays_angles_files(ran, clip, tmp_path, capsys, caplog):
+    _, tmp = ran
+    out = tmp_path / "cmp.png"
+    files = [str(clip / "angles.csv"), str(tmp / "out" / "run" / "angles.csv"),
+             str(tmp / "out" / "run" / "synth" / "ar-gauss.csv")]
+    assert main(["plot", *files, "-o", str(out), "--labels", "truth", "tracked", "synth"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and str(out) in capsys.readouterr().out
+    knees = tmp_path / "knees.png"
+    assert main(["plot", files[0], "-o", str(knees), "--joints", "left_knee", "right_knee"]) == 0
+    assert main(["plot", *files, "-o", str(out), "--labels", "one"]) == 2
+    assert "got 3 files but 1 --labels" in capsys.readouterr().err
+    assert main(["-q", "plot", str(tmp_path / "nope.csv"), "-o", str(out)]) == 1
+    assert "could not read angles file" in caplog.text
+    assert main(["-q", "plot", files[0], "-o", str(out), "--joints", "tail"]) == 1
+    assert "has none of the joints ['tail']" in caplog.text
+
+
+@pytest.mark.slow
+def test_demo_runs_in_under_two_minutes(tmp_path, capsys):
+    t0 = time.perf_counter()
+    assert main(["-q", "demo", "-o", str(tmp_path / "demo")]) == 0
+    seconds = time.perf_counter() - t0
+    assert seconds < 120, f"demo took {seconds:.0f} s"  # the issue's budget on 2 cores
+    out = capsys.readouterr().out
+    assert str(tmp_path / "demo" / "results" / "index.html") in out
+    doc = json.loads((tmp_path / "demo" / "results" / "summary.json").read_text())
+    assert sorted(v["name"] for v in doc["videos"] if v["status"] == "ok") == ["run_cluttered", "walk_plain"]
