@@ -29,6 +29,19 @@ __all__ = ["KinematicChain", "Camera", "revolute_twist", "ROOT_JACOBIAN_COLUMNS"
 ROOT_JACOBIAN_COLUMNS: tuple[str, ...] = ("v_x", "v_y", "sigma", "w_x", "w_y", "w_z")
 
 
+def _cross_rows(a: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``cross(a, B[i])`` for every row of ``B`` (n, 3) (np.cross's axis handling is slow here)."""
+    out = np.empty_like(B)
+    out[:, 0] = a[1] * B[:, 2] - a[2] * B[:, 1]
+    out[:, 1] = a[2] * B[:, 0] - a[0] * B[:, 2]
+    out[:, 2] = a[0] * B[:, 1] - a[1] * B[:, 0]
+    return out
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def revolute_twist(axis: Sequence[float], point: Sequence[float]) -> np.ndarray:
     """Twist ``(-w x q, w)`` of a revolute joint with unit axis ``w`` through ``q``.
 
@@ -189,7 +202,7 @@ class KinematicChain:
         out = np.empty((self.n_joints, 3))
         for j in range(self.n_joints):
             w, v = self.twists[j, 3:], self.twists[j, :3]
-            q = np.cross(w, v)  # the point on the axis nearest the origin
+            q = _cross3(w, v)  # the point on the axis nearest the origin
             g = G[self._joint_segment[j]]
             out[j] = g[:3, :3] @ q + g[:3, 3]
         return out
@@ -206,7 +219,7 @@ class KinematicChain:
         pts = np.empty((self.n_joints, 3))
         for j in range(self.n_joints):
             w, v = self.twists[j, 3:], self.twists[j, :3]
-            q = np.cross(w, v)
+            q = _cross3(w, v)
             g = G[self._joint_segment[j]]  # exp(xi_j theta) fixes the axis, so the segment's pose maps it
             axes[j] = g[:3, :3] @ w
             pts[j] = g[:3, :3] @ q + g[:3, 3]
@@ -254,7 +267,7 @@ class KinematicChain:
         for j in range(self.n_joints):
             m = mask[:, j]
             if np.any(m):
-                J[m, :, 6 + j] = np.cross(axes[j], P[m] - qs[j])
+                J[m, :, 6 + j] = _cross_rows(axes[j], P[m] - qs[j])
         jac = s * J[:, :2, :]
         jac[:, :, 2] = s * P[:, :2]  # d(s X)/d sigma = s X
         return camera.project(P), jac

@@ -112,10 +112,33 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         occluders = [k for k in range(len(depth)) if k not in ks and depth[k] < depth[ks].min() - 0.05]
         occ_lut = np.zeros(len(depth) + 1, dtype=bool)
         occ_lut[occluders] = True
+        Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
+        T = np.concatenate([track.key[level][prox], track.key[level][dist]])
+
+        def score(a1: np.ndarray, a2: np.ndarray, Pp=Pp, Pd=Pd, T=T, c1=c1, c2=c2, sgn2=sgn2,
+                  occ_lut=occ_lut):
+            P1 = _rotz(Pp, c1, a1)  # (m, n1, 3)
+            Pd2 = _rotz(_rotz(Pd, c2, sgn2 * a2), c1, a1)  # distal: knee/elbow rotation, then proximal
+            P = np.concatenate([P1, Pd2], axis=1)
+            uv = np.einsum("ij,mnj->mni", R[:2], P) * s + off
+            vals = sample(img, uv.reshape(-1, 2)).reshape(uv.shape[:2])
+            inside = (uv[..., 0] >= 0) & (uv[..., 0] < W - 1) & (uv[..., 1] >= 0) & (uv[..., 1] < H - 1)
+            e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
+            xi = np.clip(np.rint(uv[..., 0]).astype(np.int64), 0, W - 1)
+            yi = np.clip(np.rint(uv[..., 1]).astype(np.int64), 0, H - 1)
+            seen = inside & ~occ_lut[labels[yi, xi]]  # label -1 indexes the last (False) entry
+            n_seen = np.sum(seen, axis=1)
+            fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
+            good = np.sum(seen & (e2 < 0.25 * tau * tau), axis=1)
+            return fit, n_seen / seen.shape[1], n_seen, good
+
+        fit0, frac0, n0, good0 = score(angles[[j1]], angles[[j2]])
+        if n0[0] >= 15 and good0[0] >= keep_inliers * n0[0]:
+            gains.append(1.0)  # the prediction already fits: no search
+            continue
         if wide is not None and wide[len(gains)]:
             g1, g2 = _WIDE["leg" if len(names) == 3 else "arm"]
             A1, A2 = (np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
-            A1, A2 = np.r_[angles[j1], A1], np.r_[angles[j2], A2]  # entry 0: the start
             T1, T2 = A1 - angles[j1], A2 - angles[j2]
             pen = 0.0
         else:
@@ -123,31 +146,12 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             pen = penalty
         a1 = angles[j1] + T1
         a2 = angles[j2] + T2
-        P1 = _rotz(track.pts.rest[prox], c1, a1)  # (m, n1, 3)
-        Pd = track.pts.rest[dist]
-        Pd2 = _rotz(_rotz(Pd, c2, sgn2 * a2), c1, a1)  # distal: knee/elbow rotation, then the proximal
-        P = np.concatenate([P1, Pd2], axis=1)
-        uv = np.einsum("ij,mnj->mni", R[:2], P) * s + off
-        T = np.concatenate([track.key[level][prox], track.key[level][dist]])
-        vals = sample(img, uv.reshape(-1, 2)).reshape(uv.shape[:2])
-        inside = (uv[..., 0] >= 0) & (uv[..., 0] < W - 1) & (uv[..., 1] >= 0) & (uv[..., 1] < H - 1)
-        e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
-        xi = np.clip(np.rint(uv[..., 0]).astype(np.int64), 0, W - 1)
-        yi = np.clip(np.rint(uv[..., 1]).astype(np.int64), 0, H - 1)
-        seen = inside & ~occ_lut[labels[yi, xi]]  # label -1 indexes the last (False) entry
-        n_seen = np.sum(seen, axis=1)
-        frac = n_seen / seen.shape[1]
-        fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
+        fit, frac, n_seen, _ = score(a1, a2)
         cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
-        i0 = int(np.argmin(np.abs(T1) + np.abs(T2)))  # the zero offset
-        good0 = seen[i0] & (e2[i0] < 0.25 * tau * tau)
-        if n_seen[i0] >= 15 and np.sum(good0) >= keep_inliers * n_seen[i0]:
-            gains.append(1.0)  # the prediction already fits: no search
-            continue
+        cost0 = float(fit0[0] + tau * tau * 0.3 * (1.0 - frac0[0]))
         ib = int(np.argmin(cost))
-        ratio = float(cost[ib] / max(cost[i0], 1e-12))
-        if ib != i0 and ratio < margin and frac[ib] >= min_seen and n_seen[ib] >= 15 \
-                and fit[ib] < max_fit * tau * tau:
+        ratio = float(cost[ib] / max(cost0, 1e-12))
+        if ratio < margin and frac[ib] >= min_seen and n_seen[ib] >= 15 and fit[ib] < max_fit * tau * tau:
             angles[j1], angles[j2] = a1[ib], a2[ib]
         gains.append(ratio)
     return angles, gains

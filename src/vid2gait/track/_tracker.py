@@ -152,8 +152,12 @@ class _Track:
             n_it = o.iterations[min(level, len(o.iterations) - 1)]
             sel = self.level_sel[level]
             seg, rest = self.pts.segments[sel], self.pts.rest[sel]
+            f = 0.5 ** level
+            h, w = self.shape
+            labels = render_support(self.sk, pose, (int(math.ceil(h * f)), int(math.ceil(w * f))),
+                                    level_scale=f, with_points=False).labels  # once per level
             for _ in range(n_it):
-                vis = self.visibility(pose, level)[sel]
+                vis = visible(labels, self.project(pose, level)[sel], seg, ring=1.0)
                 refs = [(self.key[level][sel], self.key_valid[sel], o.key_weight),
                         (self.prev[level][sel], self.prev_valid[sel], o.prev_weight)]
                 H, g, e, w = photometric_rows(self.sk, pose, pyr.levels[level], level, seg, rest, refs, vis,
