@@ -171,6 +171,8 @@ MODELS = {
     "AR(gait) ica": lambda: MODEL_KINDS["ar-ica"](),
     "LDS gauss": lambda: SubspaceLDS(),
     "LDS ica": lambda: SubspaceLDS(input="ica"),
+    "LDS(pca) gauss": lambda: SubspaceLDS(n_components=0.99),  # 99 % of the variance
+    "LDS(pca) ica": lambda: SubspaceLDS(n_components=0.99, input="ica"),
 }
 
 
@@ -234,7 +236,8 @@ def part_c(n_rep: int = 5) -> None:
               f"{_fmt(mean(d['kurt']))} | {_fmt(mean(d['auc']))} |")
     print("\n### Gaussian vs non-Gaussian input, paired over the series both fitted\n")
     for g, i in (("AR(1) gauss", "AR(1) ica"), ("AR(bic) gauss", "AR(bic) ica"),
-                 ("AR(gait) gauss", "AR(gait) ica"), ("LDS gauss", "LDS ica")):
+                 ("AR(gait) gauss", "AR(gait) ica"), ("LDS gauss", "LDS ica"),
+                 ("LDS(pca) gauss", "LDS(pca) ica")):
         for key, label in (("auc", "fidelity AUC"), ("kurt", "velocity kurtosis error")):
             a, b = np.array(agg[g][key], dtype=float), np.array(agg[i][key], dtype=float)
             ok = np.isfinite(a) & np.isfinite(b)
