@@ -171,6 +171,10 @@ def test_load_refuses_another_format_version(tmp_path):
     (tmp_path / "m" / "model.json").write_text(json.dumps(doc))
     with pytest.raises(ModelFormatError, match="'ar' format version 99"):
         load(tmp_path / "m")
+    doc["kind"] = "hmm"
+    (tmp_path / "m" / "model.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelFormatError, match="unknown kind 'hmm'"):
+        load(tmp_path / "m")
 
 
 def test_bad_input_errors():
