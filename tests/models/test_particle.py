@@ -214,3 +214,21 @@ def test_deconv_m_step_runs_and_keeps_unit_variance_sources():
     assert m.score(s, rng=0)["stable"]
     # the eigenvalues still land near the truth (one step of EM on 150 frames: loose 0.25)
     assert _eig_err(m.A_, A) < 0.25
+
+
+def test_collapsed_gaussian_proposal_targets_the_same_likelihood():
+    # with many inputs the proposal falls back to one moment-matched Gaussian per input; the exact
+    # density ratio in the weights keeps the target, so both proposals estimate the same log p(y)
+    from vid2gait.models._smc import particle_filter, proposal_mixture
+
+    rng = np.random.default_rng(6)
+    A, B, C, R = _system(rng, r=1e-3)
+    y = _simulate(rng, A, B, C, R, 150, laplace=True)
+    dens = InputDensity("laplace", 4)
+    assert proposal_mixture(dens, max_table=1)[0].shape == (4, 1)
+    P0 = _stationary(A, B)
+    args = (y, A, B, C, R, np.zeros(4), P0, dens)
+    full = particle_filter(*args, n_particles=1000, rng=np.random.default_rng(0))
+    coll = particle_filter(*args, n_particles=1000, rng=np.random.default_rng(0), max_table=1)
+    # Monte Carlo sd of each estimate ~1 nat (measured); 4 nats is a 3-sigma band on the difference
+    assert abs(full.log_likelihood - coll.log_likelihood) < 4.0

@@ -35,7 +35,7 @@ logger = logging.getLogger(__name__)
 
 #: Shapes tried for each source's generalised-Gaussian density (1 = Laplace, 2 = Gaussian, large ~ uniform).
 BETA_GRID = np.array([1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0])
-_EPS = 0.02  # smoothing of |u| near 0: |u| ~ sqrt(u^2 + eps^2)
+_EPS = 0.1  # smoothing of |u| near 0: |u| ~ sqrt(u^2 + eps^2)
 
 
 @dataclass(frozen=True)

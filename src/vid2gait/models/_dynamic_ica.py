@@ -54,8 +54,13 @@ class DynamicICA(ARModel):
     n_lags : int, default 10
         Blocks ``C A^(k-1) B``, k = 1..n_lags, of the FIR-truncated block-Toeplitz mixing matrix
         (eq. 13) kept in ``mixing_filter_``; also the lags of the dependence score.
-    max_iter : int, default 2000
+    max_iter : int, default 1000
         Natural-gradient steps.
+    tol : float, default 1e-6
+        Converged when a step gains less than ``tol`` in log-likelihood per frame. On short real gaits
+        with a high order the likelihood keeps creeping up (the sparse, Laplace-like sources make it
+        nearly piecewise linear) and held-out prediction gets slightly worse with more steps, so a
+        large ``max_iter`` is not better there.
     lr : float, default 0.2
         Initial natural-gradient step (adapted by backtracking).
     rng : int, numpy.random.Generator or None
@@ -67,6 +72,12 @@ class DynamicICA(ARModel):
         Model the first principal components only (as in :class:`ARModel`).
     n_bins : int, optional
         Histogram bins of the source densities.
+    order_criterion : {'bic', 'holdout'}, default 'bic'
+        How ``order='auto'`` is chosen (as in :class:`ARModel`).
+    max_order : int, default 6
+        Largest order tried by ``order='auto'``.
+    ridge : float, default 0.0
+        Ridge of the two-stage least-squares start only; the deconvolution itself is unpenalised.
 
     Attributes
     ----------
@@ -102,18 +113,24 @@ class DynamicICA(ARModel):
         order: int | str = 2,
         *,
         n_lags: int = 10,
-        max_iter: int = 2000,
+        max_iter: int = 1000,
+        tol: float = 1e-6,
         lr: float = 0.2,
         rng: np.random.Generator | int | None = None,
         stable: bool = True,
         max_radius: float = 0.995,
         n_components: int | float | None = None,
         n_bins: int | None = None,
+        order_criterion: str = "bic",
+        max_order: int = 6,
+        ridge: float = 0.0,
     ) -> None:
-        super().__init__(order, input="ica", stable=stable, max_radius=max_radius,
-                         n_components=n_components, n_bins=n_bins)
+        super().__init__(order, input="ica", order_criterion=order_criterion, stable=stable,
+                         max_radius=max_radius, ridge=ridge, n_components=n_components, n_bins=n_bins,
+                         max_order=max_order)
         self.n_lags = n_lags
         self.max_iter = max_iter
+        self.tol = tol
         self.lr = lr
         self.rng = rng
 
@@ -126,6 +143,8 @@ class DynamicICA(ARModel):
             raise ValueError(f"DynamicICA n_lags must be a positive int; got {self.n_lags!r}")
         if not (isinstance(self.max_iter, int | np.integer) and self.max_iter >= 0):
             raise ValueError(f"DynamicICA max_iter must be a non-negative int; got {self.max_iter!r}")
+        if not (np.isfinite(self.tol) and self.tol > 0):
+            raise ValueError(f"DynamicICA tol must be a positive number; got {self.tol!r}")
         if not (np.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"DynamicICA lr must be a positive number; got {self.lr!r}")
 
@@ -158,7 +177,8 @@ class DynamicICA(ARModel):
         self.two_stage_B_ = self.input_.mixing_.copy()
         zs = [(s.values - self.mean_) @ basis for s in as_series_list(series)]
         res = natural_gradient_deconvolution(zs, demixing_from_ar(self.A_, self.two_stage_B_),
-                                             max_iter=int(self.max_iter), lr=float(self.lr))
+                                             max_iter=int(self.max_iter), lr=float(self.lr),
+                                             tol=float(self.tol))
         if not res.converged and self.max_iter > 0:
             warnings.warn(
                 f"DynamicICA: natural gradient did not converge in max_iter={self.max_iter} steps "

@@ -25,9 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._smc_density import InputDensity
+from ._smc_density import InputDensity, _mix_logpdf
 
-__all__ = ["FilterResult", "particle_filter", "backward_simulate", "systematic_resample"]
+__all__ = ["FilterResult", "particle_filter", "backward_simulate", "systematic_resample",
+           "proposal_mixture"]
 
 _LOG2PI = float(np.log(2.0 * np.pi))
 
@@ -125,16 +126,39 @@ class _ComponentTable:
         return tuple(a[inv.reshape(-1)] for a in self._compute(comp=uniq))
 
 
+def proposal_mixture(density: InputDensity, *, max_table: int = 4096,
+                     inflate: float = 1.2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The per-input Gaussian mixtures the proposal uses: weights, means, variances (n_inputs, K).
+
+    The density's own mixture approximation while its ``K ** n_inputs`` component combinations are
+    at most ``max_table``; beyond that (many inputs) one moment-matched Gaussian per input, its
+    variance inflated by ``inflate`` for heavier tails. Either way the weights carry the exact
+    density ratio, so only the efficiency changes, not the target.
+    """
+    w, mu, var = density.proposal_mixture
+    n_in, k = w.shape
+    if k == 1 or n_in * np.log(k) <= np.log(max_table):
+        return w, mu, var
+    wn = w / w.sum(axis=1, keepdims=True)
+    mean = (wn * mu).sum(axis=1, keepdims=True)
+    second = (wn * (var + mu**2)).sum(axis=1, keepdims=True)
+    return np.ones((n_in, 1)), mean, inflate * (second - mean**2)
+
+
 def particle_filter(y: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray, R: np.ndarray,
                     m0: np.ndarray, P0: np.ndarray, density: InputDensity, *, n_particles: int,
-                    rng: np.random.Generator, store: bool = False) -> FilterResult:
-    """Guided particle filter for ``y`` of shape (n_frames, n_outputs); see the module docstring."""
+                    rng: np.random.Generator, store: bool = False, max_table: int = 4096) -> FilterResult:
+    """Guided particle filter for ``y`` of shape (n_frames, n_outputs); see the module docstring.
+
+    ``max_table`` bounds the number of mixture-component combinations (see :func:`proposal_mixture`).
+    """
     n, p = y.shape
     d, m = B.shape
     N = n_particles
     G = C @ B
-    table = _ComponentTable(G, R, density.proposal_mixture)
-    w_mix, mu_mix = density.proposal_mixture[0], density.proposal_mixture[1]
+    mix = proposal_mixture(density, max_table=max_table)
+    table = _ComponentTable(G, R, mix, max_table=max_table)
+    w_mix, mu_mix = mix[0], mix[1]
     k = w_mix.shape[1]
     cum_w = np.cumsum(w_mix / w_mix.sum(axis=1, keepdims=True), axis=1)
     means = np.empty((n, d))
@@ -186,7 +210,7 @@ def particle_filter(y: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray, 
             X = AX + v @ B.T
             incr = logpy
             if density.kind != "gaussian":
-                incr = incr + density.logpdf(v) - density.proposal_logpdf(v)
+                incr = incr + density.logpdf(v) - _mix_logpdf(v, *mix).sum(axis=1)
             a = logw + incr
             ll += _logsumexp(a)
             logw = a - _logsumexp(a)
