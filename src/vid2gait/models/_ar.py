@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..series import AngleSeries
+from ._ar_order import ar_least_squares, bic_order, holdout_order, lagged
 from ._base import GaitModel, as_series_list, register_model
 from ._input import GaussianInput, ICAInput, input_from_state
 from ._linear import companion, eigen_summary, pca_basis, prepare_series, spectral_radius
@@ -24,11 +25,7 @@ __all__ = ["ARModel"]
 logger = logging.getLogger(__name__)
 
 
-def _lagged(z: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """Regressors ``[z(t-1), ..., z(t-p)]`` and targets ``z(t)`` for t = p .. n-1."""
-    n = z.shape[0]
-    phi = np.hstack([z[p - i : n - i] for i in range(1, p + 1)])
-    return phi, z[p:]
+_lagged = lagged  # used by DynamicICA
 
 
 @register_model
@@ -226,73 +223,13 @@ class ARModel(GaitModel):
         return pca_basis(y0, self.n_components, who="ARModel")
 
     def _least_squares(self, zs: list[np.ndarray], p: int) -> np.ndarray:
-        dim = zs[0].shape[1]
-        g = np.zeros((dim * p, dim * p))
-        h = np.zeros((dim, dim * p))
-        for z in zs:
-            phi, tgt = _lagged(z, p)
-            g += phi.T @ phi
-            h += tgt.T @ phi
-        if self.ridge:
-            g = g + self.ridge * np.trace(g) / g.shape[0] * np.eye(g.shape[0])
-        # eq. 15: A = (sum y(t+1) x(t)^T) (sum x(t) x(t)^T)^-1, solved without forming the inverse
-        return np.ascontiguousarray(np.linalg.lstsq(g, h.T, rcond=None)[0].T)
+        return ar_least_squares(zs, p, ridge=float(self.ridge))
 
     def _choose_order(self, zs: list[np.ndarray]) -> int:
         if getattr(self, "order_criterion", "bic") == "holdout":
-            return self._choose_order_holdout(zs)
-        dim = zs[0].shape[1]
-        best = (np.inf, 1)
-        for p in range(1, int(self.max_order) + 1):
-            rows = sum(max(z.shape[0] - p, 0) for z in zs)
-            if p > 1 and rows < 3 * dim * p:
-                break
-            a = self._least_squares(zs, p)
-            e = np.vstack([tgt - phi @ a.T for phi, tgt in (_lagged(z, p) for z in zs)])
-            sign, logdet = np.linalg.slogdet(e.T @ e / rows)
-            bic = rows * logdet + np.log(rows) * dim * dim * p
-            logger.debug("ARModel order %d: BIC %.1f", p, bic)
-            if sign > 0 and bic < best[0]:
-                best = (bic, p)
-        return best[1]
-
-    def _choose_order_holdout(self, zs: list[np.ndarray], ks: tuple[int, ...] = (1, 5, 15)) -> int:
-        dim = zs[0].shape[1]
-        cuts = [int(round(0.75 * z.shape[0])) for z in zs]
-        heads = [z[:c] for z, c in zip(zs, cuts)]
-        best = (np.inf, 1)
-        for p in range(1, int(self.max_order) + 1):
-            rows = sum(max(h.shape[0] - p, 0) for h in heads)
-            if p > 1 and (rows < dim * p + 1 or min(h.shape[0] for h in heads) < p + 2):
-                break
-            a = self._least_squares(heads, p)
-            if self.stable:
-                rad = spectral_radius(companion(a))
-                if rad > self.max_radius:
-                    c = self.max_radius / rad
-                    for i in range(p):
-                        a[:, i * dim : (i + 1) * dim] *= c ** (i + 1)
-            comp = companion(a)
-            errs = []
-            for k in ks:
-                ck = np.linalg.matrix_power(comp, k)[:dim]
-                sq, cnt = 0.0, 0
-                for z, c in zip(zs, cuts):
-                    n = z.shape[0]
-                    first = max(c, p - 1 + k)  # predicted frames t in the tail, from states at t - k
-                    if first >= n:
-                        continue
-                    states = np.hstack([z[first - k - i : n - k - i] for i in range(p)])
-                    d = z[first:] - states @ ck.T
-                    sq += float(np.sum(d * d))
-                    cnt += d.size
-                if cnt:
-                    errs.append(np.sqrt(sq / cnt))
-            score = float(np.mean(errs)) if errs else np.inf
-            logger.debug("ARModel order %d: held-out prediction RMS %.4g", p, score)
-            if score < best[0]:
-                best = (score, p)
-        return best[1]
+            return holdout_order(zs, max_order=int(self.max_order), ridge=float(self.ridge),
+                                 max_radius=float(self.max_radius) if self.stable else None)
+        return bic_order(zs, max_order=int(self.max_order), ridge=float(self.ridge))
 
     # ------------------------------------------------------------------ fitted views
     @property
