@@ -33,6 +33,7 @@ from test_particle import _eig_err, _kl_laplace, _simulate, _stationary, _system
 
 from vid2gait import AngleSeries  # noqa: E402
 from vid2gait.errors import ConvergenceWarning  # noqa: E402
+from vid2gait.models import make_model  # noqa: E402
 from vid2gait.models._ar import ARModel  # noqa: E402
 from vid2gait.models._deconv import (  # noqa: E402
     amari_index_lags,
@@ -131,8 +132,18 @@ def table_filter(n_seeds: int) -> None:
             rows["bootstrap"].append((llb - exact, time.perf_counter() - t0, np.nan))
         for name, v in rows.items():
             v = np.array(v)
+            ess = f"{v[:, 2].mean():8.0f}" if name == "guided" else f"{'-':>8s}"
             print(f"{r:8.0e} {name:10s} {v[:, 0].mean():9.2f}+-{v[:, 0].std():<7.2f} "
-                  f"{np.abs(v[:, 0]).max():9.2f} {v[:, 1].mean():8.3f} {np.nanmean(v[:, 2]):8.0f}")
+                  f"{np.abs(v[:, 0]).max():9.2f} {v[:, 1].mean():8.3f} {ess}")
+    rng = np.random.default_rng(0)
+    A, B, C, R = _system(rng, r=1e-2)
+    y = _simulate(rng, A, B, C, R, 200, laplace=True)
+    m = ParticleLDS.from_params(A, B, C, R, density="laplace", x0_cov=_stationary(A, B), rng=0)
+    m.filter(y)  # the Laplace mixture approximation is fitted once per process
+    t0 = time.perf_counter()
+    for _ in range(5):
+        m.filter(y)
+    print(f"Laplace input (625-combination mixture proposal): {(time.perf_counter() - t0) / 5:.3f} s/pass")
 
 
 def table_em(n_seeds: int) -> None:
@@ -167,13 +178,14 @@ def table_mocap() -> None:
     if not os.path.isdir(root):
         print(f"\n## 4. mocap: {root} not found; skipped")
         return
-    print("\n## 4. Real mocap (30 fps, 8 joints): train on the first 70 %, one-step RMS (deg) on the rest")
+    print("\n## 4. Real mocap (30 fps, 8 joints; MODEL_KINDS defaults): train on the first 70 %, "
+          "one-step RMS (deg) on the rest")
     print(f"{'series':34s} {'frames':>6s} {'ar-ica':>14s} {'dynica':>14s} {'particle':>14s}")
     files = sorted(glob.glob(f"{root}/**/*.bvh", recursive=True) + glob.glob(f"{root}/**/*.amc",
                                                                              recursive=True))
     for f in files:
         s = load_mocap(f)
-        if s.n_frames < 100:
+        if s.n_frames < 75:
             continue
         if np.isnan(s.values).any():
             print(f"{os.path.relpath(f, root):34s} {s.n_frames:6d}  has NaN angles; skipped")
@@ -186,11 +198,11 @@ def table_mocap() -> None:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", ConvergenceWarning)
                     if name == "ar-ica":
-                        m = ARModel(order=2, input="ica").fit(tr, rng=0)
+                        m = make_model("ar-ica").fit(tr, rng=0)
                     elif name == "dynica":
-                        m = DynamicICA(order=2, rng=0).fit(tr)
+                        m = make_model("dynica").fit(tr, rng=0)
                     else:
-                        m = ParticleLDS(density="laplace", n_particles=500, n_em_iter=4, rng=0).fit(tr)
+                        m = make_model("particle").fit(tr, rng=0)
                 if name == "particle":
                     full = m.filter(s)
                     err = rms_deg(full.pred_y[k:] + m.mean_, s.values[k:])

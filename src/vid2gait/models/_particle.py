@@ -18,8 +18,8 @@ import numpy as np
 from ..errors import InputShapeError
 from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, check_series, register_model
-from ._kalman import kalman_em
-from ._linear import clip_eigenvalues, eigen_summary, spectral_radius
+from ._linear import eigen_summary, spectral_radius
+from ._particle_em import gaussian_start, particle_em
 from ._scoring import rms_deg
 from ._smc import FilterResult, backward_simulate, particle_filter
 from ._smc_density import DENSITY_KINDS, InputDensity
@@ -52,27 +52,6 @@ class SmoothResult:
 
 def _sym(m: np.ndarray) -> np.ndarray:
     return 0.5 * (m + m.T)
-
-
-def _deconv_m_step(X: np.ndarray, A: np.ndarray, B: np.ndarray, max_r: float | None
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Non-Gaussian (generalised) M-step for A and B on smoothed trajectories X (J, T, d).
-
-    Maximises ``sum log q(B^-1 (x(t+1) - A x(t))) - T log|det B|`` with adaptive generalised-Gaussian
-    sources: the blind-deconvolution contrast of :mod:`._deconv` with an order-1 filter, started from
-    the least-squares A and ICA B. Returns A, B and the unit-variance sources.
-    """
-    from ._deconv import ar_from_demixing, demixing_from_ar, natural_gradient_deconvolution
-
-    zs = [x for x in X]
-    res = natural_gradient_deconvolution(zs, demixing_from_ar(A, B), max_iter=200)
-    A2, B2 = ar_from_demixing(res.W)
-    if max_r is not None:
-        A2 = clip_eigenvalues(A2, max_r)
-    inc = (X[:, 1:] - X[:, :-1] @ A2.T).reshape(-1, A.shape[0])
-    V = np.linalg.solve(B2, inc.T).T
-    sd = V.std(axis=0)
-    return A2, B2 * sd[None, :], V / sd
 
 
 @register_model
@@ -247,9 +226,6 @@ class ParticleLDS(GaitModel):
             Too few frames (both numbers given), NaN angles, a constant joint, several series, or
             invalid hyperparameters.
         """
-        from ._ica import fit_ica
-        from ._subspace import SubspaceLDS
-
         self._check_params()
         items = as_series_list(series)
         if len(items) != 1:
@@ -258,62 +234,14 @@ class ParticleLDS(GaitModel):
         y = check_series(s, min_frames=6 * s.n_joints + 20, who="ParticleLDS")
         rng = np.random.default_rng(self.rng if rng is None else rng)
         mu = y.mean(axis=0)
-        y0 = y - mu
-        sub = SubspaceLDS(order=self.n_states).fit(s)
-        A, C = sub.A_, sub.C_
-        d = A.shape[0]
-        sig = sub.innovation_cov_
-        scale = float(np.trace(sig)) / len(sig)
-        Q = sub.K_ @ sig @ sub.K_.T + 0.05 * scale * np.eye(d)
-        R = 0.5 * sig + 1e-6 * scale * np.eye(len(sig))
-        import scipy.linalg as sla
-
-        P0 = sla.solve_discrete_lyapunov(A, Q) if spectral_radius(A) < 1 else np.eye(d)
         max_r = float(self.max_radius) if self.stable else None
-        g, _ = kalman_em(y0, A, Q, C, R, np.zeros(d), P0, n_iter=30, diagonal_R=bool(self.diagonal_R),
-                         max_radius=max_r)
+        g = gaussian_start(s, y - mu, n_states=self.n_states, diagonal_R=bool(self.diagonal_R),
+                           max_radius=max_r)
         self.gaussian_params_ = g
-        A, C, R = g["A"], g["C"], g["R"]
-        B = np.linalg.cholesky(g["Q"])
-        m0, P0 = g["m0"], g["P0"]
-        dens = InputDensity("gaussian" if self.density == "gaussian" else
-                            ("laplace" if self.density == "laplace" else "gaussian"), d)
-        lls: list[float] = []
-        V = np.zeros((0, d))
-        for it in range(int(self.n_em_iter)):
-            res = particle_filter(y0, A, B, C, R, m0, P0, dens, n_particles=int(self.n_particles),
-                                  rng=rng, store=True)
-            lls.append(res.log_likelihood)
-            X = backward_simulate(res, A, B, dens, n_trajectories=int(self.n_smooth), rng=rng)
-            X0, X1 = X[:, :-1].reshape(-1, d), X[:, 1:].reshape(-1, d)
-            Xa = X.reshape(-1, d)
-            Ya = np.tile(y0, (X.shape[0], 1))
-            C = np.linalg.lstsq(Xa, Ya, rcond=None)[0].T
-            E = Ya - Xa @ C.T
-            R = _sym(E.T @ E / len(E))
-            if self.diagonal_R:
-                R = np.diag(np.diag(R))
-            R = R + 1e-8 * scale * np.eye(len(R))
-            A = np.linalg.lstsq(X0, X1, rcond=None)[0].T
-            if max_r is not None:
-                A = clip_eigenvalues(A, max_r)
-            inc = X1 - X0 @ A.T
-            if self.density == "gaussian":
-                B = np.linalg.cholesky(_sym(inc.T @ inc / len(inc)) + 1e-10 * np.eye(d))
-                V = np.linalg.solve(B, inc.T).T
-            else:
-                ica = fit_ica(inc, n_restarts=2, rng=rng)
-                B, V = ica.mixing, ica.sources
-                if self.m_step == "deconv":
-                    A, B, V = _deconv_m_step(X, A, B, max_r)
-            m0 = X[:, 0].mean(axis=0)
-            dx = X[:, 0] - m0
-            P0 = _sym(dx.T @ dx / len(dx)) + 1e-6 * np.eye(d) * max(scale, 1e-12)
-            if self.density in ("histogram", "mixture"):
-                dens = InputDensity.fit(self.density, V)
-            elif self.density == "laplace":
-                dens = InputDensity("laplace", d)
-            logger.debug("ParticleLDS EM %d: log-lik %.2f", it, lls[-1])
+        A, B, C, R, m0, P0, dens, V, lls = particle_em(
+            y - mu, g, density=self.density, n_iter=int(self.n_em_iter), n_particles=int(self.n_particles),
+            n_smooth=int(self.n_smooth), diagonal_R=bool(self.diagonal_R), max_radius=max_r,
+            m_step=self.m_step, rng=rng)
         self.A_, self.B_, self.C_, self.R_ = A, B, C, R
         self.x0_mean_, self.x0_cov_ = m0, P0
         self.mean_ = mu
