@@ -7,6 +7,7 @@ import logging
 import os
 import shutil
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -195,8 +196,25 @@ def process_video(
     return result
 
 
-def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str], n_synth: int | None,
-           seed: int, progress: Progress | None, index_link: str | None) -> VideoResult:
+def _build(path: Path, tmp: Path, name: str, **kw: Any) -> VideoResult:
+    """Run the steps with warnings recorded (and logged), so that they become notes of the report."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        return _steps(path, tmp, name, caught=caught, **kw)
+
+
+def _warning_notes(caught: list[warnings.WarningMessage]) -> list[str]:
+    seen: dict[str, None] = {}
+    for w in caught:
+        seen.setdefault(f"{w.category.__name__}: {w.message}", None)
+    for msg in seen:
+        logger.warning("%s", msg)
+    return list(seen)
+
+
+def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMessage], init: object,
+           models: list[str], n_synth: int | None, seed: int, progress: Progress | None,
+           index_link: str | None) -> VideoResult:
     from . import render
     from .keypoints import Keypoints, read_keypoints
     from .track import track_video  # type: ignore[attr-defined]
@@ -344,6 +362,7 @@ def _build(path: Path, tmp: Path, name: str, *, init: object, models: list[str],
     t0 = time.perf_counter()
     _stage(progress, "report", 0, 1)
     summary = _track_summary(track, video, stages["track"])
+    notes += _warning_notes(caught)
     render.write_report(tmp, title=name, track_summary=summary,
                         scores={k: flatten_scores(v) for k, v in scores.items()}, model_summary=structure,
                         fidelity=fidelity or None, stride_hz=stride, notes=notes, index_link=index_link)
