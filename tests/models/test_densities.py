@@ -25,6 +25,18 @@ def test_samples_follow_the_fitted_density(cls):
     assert d.var() == pytest.approx(x.var(), rel=0.1)
 
 
+def test_histogram_sampling_never_fills_empty_bins():
+    # two clusters with empty bins between them, as heavy-tailed ICA sources at gait lengths have
+    x = np.concatenate([np.linspace(-1, -0.9, 40), np.linspace(0.9, 1.0, 40), [5.0]])
+    d = HistogramDensity.fit(x, n_bins=60)
+    assert (d.probs == 0).sum() > 40
+    y = d.sample(20000, rng=0)
+    # every sample lies in an occupied bin; the sample variance is the density's within 5 % (the lone
+    # far bin holds 1/81 of the mass: its count varies by ~6 %, i.e. ~1.5 % of the variance per sd)
+    assert np.all(d.pdf(y) > 0)
+    assert y.var() == pytest.approx(d.var(), rel=0.05)
+
+
 def test_histogram_uses_freedman_diaconis_bins_or_n_bins():
     x = np.random.default_rng(1).normal(size=1000)
     iqr = np.subtract(*np.percentile(x, [75, 25]))

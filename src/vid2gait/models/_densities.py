@@ -101,9 +101,12 @@ class HistogramDensity:
         """``n`` samples by inverse CDF, shape (n,)."""
         rng = np.random.default_rng(rng)
         u = rng.uniform(size=n)
-        # inverse of the piecewise-linear CDF; flat parts (empty bins) are never hit with probability 1
-        keep = np.concatenate([[True], np.diff(self._cum) > 0])
-        return np.interp(u, self._cum[keep], self.edges[keep])
+        # inverse of the piecewise-linear CDF: the bin k with cum[k] <= u < cum[k+1] (never an empty
+        # bin), then the same fraction of the way through that bin
+        idx = np.clip(np.searchsorted(self._cum, u, side="right") - 1, 0, self.probs.size - 1)
+        lo, hi = self._cum[idx], self._cum[idx + 1]
+        frac = np.clip((u - lo) / np.maximum(hi - lo, 1e-300), 0.0, 1.0)
+        return self.edges[idx] + frac * (self.edges[idx + 1] - self.edges[idx])
 
     def var(self) -> float:
         """Variance of the piecewise-uniform distribution."""

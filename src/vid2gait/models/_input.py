@@ -1,7 +1,7 @@
 """Input models of the linear gait models: e = B v with v Gaussian, or ICA sources with learned densities.
 
 ``GaussianInput``: ``B = chol(cov(e))``, ``v ~ N(0, I)``. ``ICAInput`` (paper, section 3.3): static ICA of
-the residuals ``e = B v + mu`` into the mixing ``B`` and unit-variance independent sources ``v``, one
+the (centred) residuals ``e = B v`` into the mixing ``B`` and unit-variance independent sources ``v``, one
 density per source (histogram with Freedman-Diaconis bins, or a Gaussian KDE), sampled independently.
 """
 
@@ -79,7 +79,10 @@ class ICAInput(GaussianInput):
     Attributes (after ``fit``)
     --------------------------
     mixing_ : ndarray of shape (dim, dim)
-        ``B``: residuals ``e = B v + mean_``.
+        ``B``: residuals ``e = B v``.
+    mean_ : ndarray of shape (dim,)
+        Zero: like the Gaussian input, the ICA input is zero-mean, so the simulated series keep the
+        training mean (the residuals are centred before ICA).
     sources_ : ndarray of shape (n_samples, dim)
         Unit-variance independent sources of the training residuals.
     densities_ : list of HistogramDensity or KDEDensity
@@ -100,7 +103,9 @@ class ICAInput(GaussianInput):
         """ICA of ``residuals`` (n_samples, dim), then one density per source."""
         res = fit_ica(np.asarray(residuals, dtype=float), n_restarts=self.restarts, rng=rng)
         self.mixing_ = np.ascontiguousarray(res.mixing)
-        self.mean_ = res.mean
+        # zero-mean input, as GaussianInput: the residuals' sample mean is an artifact of the fit (no
+        # intercept, ridge, burn-in) and a mode near eigenvalue 1 would integrate it into a drift
+        self.mean_ = np.zeros(res.mean.shape)
         self.sources_ = np.ascontiguousarray(res.sources)
         self.method_ = res.method
         if self.density == "histogram":
