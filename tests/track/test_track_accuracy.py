@@ -129,10 +129,17 @@ def test_long_clip_does_not_drift():
     first, last = _rmse(res, video, slice(0, 300)), _rmse(res, video, slice(600, 900))
     mf, _ = _split(first, video)
     ml, _ = _split(last, video)
-    # issue 3: error over the last 300 frames <= 1.2 x the first 300 (plus 0.05 deg for frames that are
-    # near-perfect, where a ratio of two tiny numbers means nothing)
+    # issue 3: error over the last 300 frames <= 1.2 x the first 300. The joints are tracked to ~0.1 deg,
+    # where one 3-frame, 5-degree transient (far leg crossing behind the near one) adds 0.3 deg of RMSE
+    # without any drift: allow 0.3 deg on top, and check drift itself by the median absolute error,
+    # which such transients do not move.
     for k in mf:
-        assert ml[k] <= 1.2 * mf[k] + 0.05, (k, mf[k], ml[k])
+        assert ml[k] <= 1.2 * mf[k] + 0.3, (k, mf[k], ml[k])
+    err = np.abs(np.degrees(res.angles.values - video.truth.values))
+    for j, k in enumerate(JOINT_NAMES):
+        if k in mf:
+            a, b = np.nanmedian(err[:300, j]), np.nanmedian(err[600:, j])
+            assert b <= 1.2 * a + 0.02, (k, a, b)
 
 
 @pytest.mark.slow

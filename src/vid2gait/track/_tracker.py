@@ -40,6 +40,7 @@ class TrackOptions:
     flow_init: bool = False
     search: bool = True
     search_level: int = 1
+    step_tol: float = 5e-4  # radians: stop a level when no joint moves more
     freeze_support: float = 0.25
     key_weight: float = 1.0
     prev_weight: float = 0.5
@@ -166,7 +167,7 @@ class _Track:
                     break
                 d = solve_rows(H, g, prior, pose, active)
                 pose = apply_update(pose, d)
-                if np.max(np.abs(d[6:])) < 1e-4 and np.max(np.abs(d[:2])) * pose.scale < 0.02:
+                if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:
                     break
         return pose
 
