@@ -178,13 +178,14 @@ def test_parallel_equals_serial(serial, folder):
             continue
         a = AngleSeries.from_csv(serial.out_dir / v.name / "angles.csv")
         b = AngleSeries.from_csv(out / v.name / "angles.csv")
-        # the CSVs hold 6 decimals; the workers use fewer threads, which may change float sums in the
-        # last bits only
-        np.testing.assert_allclose(b.values, a.values, atol=1e-5, equal_nan=True)
+        # same code, same seeds: equal up to float summation order (workers may use fewer BLAS/torch
+        # threads); measured equal to the last printed digit on 2 cores
+        np.testing.assert_allclose(b.values, a.values, atol=1e-6, equal_nan=True)
         for kind in MODELS:
             sa = AngleSeries.from_csv(serial.out_dir / v.name / "synth" / f"{kind}.csv")
             sb = AngleSeries.from_csv(out / v.name / "synth" / f"{kind}.csv")
-            np.testing.assert_allclose(sb.values, sa.values, atol=1e-4)
+            np.testing.assert_allclose(sb.values, sa.values, atol=1e-6)
+        assert {v2.name: v2.seed for v2 in batch.videos} == {v2.name: v2.seed for v2 in serial.videos}
 
 
 class _Killed(BaseException):
