@@ -25,8 +25,14 @@ from scipy.optimize import linear_sum_assignment
 from threadpoolctl import threadpool_limits
 
 from vid2gait import AngleSeries
-from vid2gait.errors import Vid2GaitError
-from vid2gait.evaluate import amari_index, compare_gaits, prediction_error
+from vid2gait.errors import SequenceTooShortError, Vid2GaitError
+from vid2gait.evaluate import (
+    amari_index,
+    fidelity_auc,
+    higher_order_stats,
+    prediction_error,
+    stride_frequency,
+)
 from vid2gait.models import MODEL_KINDS, ARModel, SubspaceLDS, fit_ica, longest_finite_run
 from vid2gait.models._ica import _fastica_run, _picard_run
 
@@ -180,7 +186,21 @@ def _fmt(x: float, nd: int = 2) -> str:
     return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
 
 
-def part_c(n_rep: int = 5) -> None:
+def _heldout_kl(model, s: AngleSeries) -> float:
+    """Fit on the first 75 %; mean KL of the tail's one-step residual sources against the densities."""
+    from vid2gait.models._scoring import mean_source_kl
+
+    cut = int(round(0.75 * s.n_frames))
+    model.fit(s.crop(0, cut), rng=0)
+    pred = model.predict(s, k=1)
+    resid = (s.values - pred)[cut:] @ model.components_
+    resid = resid[np.isfinite(resid).all(axis=1)]
+    if resid.shape[0] < 8:
+        return float("nan")
+    return mean_source_kl(model.input_.sources(resid), model.densities_)
+
+
+def part_c(n_rep: int = 20, n_auc: int = 5) -> None:
     if not MOCAP.is_dir():
         print("## (c) real mocap: /work/shared/data/mocap is absent; skipped\n")
         return
@@ -190,55 +210,69 @@ def part_c(n_rep: int = 5) -> None:
         print("## (c) real mocap: vid2gait.mocap is not available; skipped\n")
         return
     print(f"## (c) real mocap at 30 Hz ({len(series)} series; longest NaN-free run of each)\n")
-    print("Fit on the whole series for stability and synthesis (simulate as many frames as the series, "
-          f"{n_rep} seeds); held-out error: fit on the first 75 %, predict the last 25 % k frames ahead.\n")
+    print("Fit on the whole series for stability and synthesis (simulate as many frames as the series: "
+          f"{n_rep} seeds for the stride frequency and velocity kurtosis, the first {n_auc} for the "
+          "fidelity AUC, which needs 3 s of real data); held-out error: fit on the first 75 %, predict "
+          "the last 25 % k frames ahead; held-out KL: mean over inputs of the histogram KL between the "
+          "tail's one-step residuals (unmixed by the head's B) and the head's input densities.\n")
     print("| series | frames | model | order | raw radius | radius | pred k=1 / 5 / 15 (deg) | "
-          "stride Hz real / synth | vel. kurtosis err | AUC |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "held-out KL | stride Hz real / synth | vel. kurtosis err | AUC |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     agg: dict[str, dict[str, list[float]]] = {k: {"auc": [], "kurt": [], "stride": [], "p1": [], "p15": [],
-                                                  "stable": [], "fit": []} for k in MODELS}
+                                                  "stable": [], "fit": [], "kl": []} for k in MODELS}
     for name, s in series:
         for mname, make in MODELS.items():
             m = make()
             try:
                 m.fit(s, rng=0)
             except (Vid2GaitError, ValueError) as exc:
-                print(f"| {name} | {s.n_frames} | {mname} | cannot fit: {str(exc)[:60]} |||||||")
+                print(f"| {name} | {s.n_frames} | {mname} | cannot fit: {str(exc)[:60]} ||||||||")
                 agg[mname]["fit"].append(0.0)
                 continue
             agg[mname]["fit"].append(1.0)
             agg[mname]["stable"].append(float(m.spectral_radius_ < 1))
             try:
                 pe = prediction_error(make(), s, k=(1, 5, 15), holdout=0.25, rng=0)
+                kl = _heldout_kl(make(), s)
             except (Vid2GaitError, ValueError):
                 pe = {1: np.nan, 5: np.nan, 15: np.nan}
+                kl = float("nan")
             sims = [m.simulate(s.n_frames, rng=r) for r in range(n_rep)]
-            cg = compare_gaits(s, sims, rng=0)
-            agg[mname]["auc"].append(cg["fidelity_auc"])
-            agg[mname]["kurt"].append(cg["velocity_kurtosis_error"])
-            agg[mname]["stride"].append(cg["stride_error_hz"])
-            agg[mname]["p1"].append(pe[1])
-            agg[mname]["p15"].append(pe[15])
+            f_real = stride_frequency(s).frequency_hz
+            f_syn = np.array([stride_frequency(x).frequency_hz for x in sims])
+            k_real = higher_order_stats(s)["velocity_kurtosis"]
+            k_syn = np.mean([higher_order_stats(x)["velocity_kurtosis"] for x in sims], axis=0)
+            kurt = float(np.mean(np.abs(k_syn - k_real)))
+            stride = float(np.mean(np.abs(f_syn - f_real)))
+            try:
+                auc = fidelity_auc(s, sims[:n_auc], rng=0)
+            except SequenceTooShortError:
+                auc = float("nan")
+            for key, val in (("auc", auc), ("kurt", kurt), ("stride", stride), ("p1", pe[1]),
+                             ("p15", pe[15]), ("kl", kl)):
+                agg[mname][key].append(val)
             print(f"| {name} | {s.n_frames} | {mname} | {m.order_} | {m.raw_spectral_radius_:.3f} | "
                   f"{m.spectral_radius_:.3f} | {_fmt(pe[1])} / {_fmt(pe[5])} / {_fmt(pe[15])} | "
-                  f"{cg['stride_hz_real']:.2f} / {cg['stride_hz_synth']:.2f} | "
-                  f"{cg['velocity_kurtosis_error']:.2f} | {_fmt(cg['fidelity_auc'])} |")
+                  f"{_fmt(kl, 3)} | "
+                  f"{f_real:.2f} / {np.median(f_syn):.2f} | {kurt:.2f} | {_fmt(auc)} |")
     print("\n### Summary over the series (mean; '—' where no series qualified)\n")
-    print("| model | fitted | stable | pred k=1 (deg) | pred k=15 (deg) | stride error (Hz) | "
+    print("| model | fitted | stable | pred k=1 (deg) | pred k=15 (deg) | held-out KL | stride error (Hz) | "
           "vel. kurtosis err | fidelity AUC |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for mname, d in agg.items():
         mean = lambda v: float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")  # noqa: E731
         fitted = f"{int(sum(d['fit']))}/{len(d['fit'])}"
         stable = f"{int(sum(d['stable']))}/{len(d['stable'])}"
         print(f"| {mname} | {fitted} | {stable} | "
-              f"{_fmt(mean(d['p1']))} | {_fmt(mean(d['p15']))} | {_fmt(mean(d['stride']), 3)} | "
+              f"{_fmt(mean(d['p1']))} | {_fmt(mean(d['p15']))} | {_fmt(mean(d['kl']), 3)} | "
+              f"{_fmt(mean(d['stride']), 3)} | "
               f"{_fmt(mean(d['kurt']))} | {_fmt(mean(d['auc']))} |")
     print("\n### Gaussian vs non-Gaussian input, paired over the series both fitted\n")
     for g, i in (("AR(1) gauss", "AR(1) ica"), ("AR(bic) gauss", "AR(bic) ica"),
                  ("AR(gait) gauss", "AR(gait) ica"), ("LDS gauss", "LDS ica"),
                  ("LDS(pca) gauss", "LDS(pca) ica")):
-        for key, label in (("auc", "fidelity AUC"), ("kurt", "velocity kurtosis error")):
+        for key, label in (("auc", "fidelity AUC"), ("kurt", "velocity kurtosis error"),
+                           ("kl", "held-out KL of the input"), ("stride", "stride frequency error")):
             a, b = np.array(agg[g][key], dtype=float), np.array(agg[i][key], dtype=float)
             ok = np.isfinite(a) & np.isfinite(b)
             if ok.sum() == 0:
