@@ -64,3 +64,12 @@ def test_fit_fails_clearly(tmp_path, caplog):
 
 def test_model_kinds_are_one_mapping():
     assert {"ar-ica", "ar-gauss", "lds", "lds-ica"} <= set(MODEL_KINDS)
+
+
+def test_fit_on_several_files(tmp_path):
+    for i in range(2):
+        walk_angles(100, rng=10 + i).to_csv(tmp_path / f"walk{i}.csv")
+    files = [str(tmp_path / f"walk{i}.csv") for i in range(2)]
+    assert main(["fit", *files, "-o", str(tmp_path / "m"), "--model", "ar-gauss"]) == 0
+    doc = json.loads((tmp_path / "m" / "fit.json").read_text())
+    assert len(doc["inputs"]) == 2 and len(doc["scores"]) == 2
