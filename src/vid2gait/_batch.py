@@ -263,7 +263,7 @@ def run_folder(
                  str(init_dir), "jobs": jobs, "overwrite": overwrite, "fail_fast": fail_fast,
                  "models": list(models), "n_synth": n_synth, "seed": int(rng)}
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    tasks = []
+    tasks: list[dict[str, Any]] = []
     for p, name in zip(inputs, names):
         init = None
         if init_dir is not None and (Path(init_dir) / f"{name}.json").is_file():

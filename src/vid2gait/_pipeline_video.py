@@ -278,7 +278,8 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
     for i, kind in enumerate(models):
         _stage(progress, "models", i, len(models))
         try:  # one model that cannot be fitted or simulated is noted; the others go on
-            model = make_model(kind).fit(fit_on, rng=fit_seeds[kind])
+            model: Any = make_model(kind)
+            model.fit(fit_on, rng=fit_seeds[kind])
             score = dict(model.score(fit_on))
             t1 = time.perf_counter()
             sim = _with_constants(model.simulate(n_out, rng=sim_seeds[kind]), const, series.joint_names)

@@ -11,6 +11,7 @@ import logging
 import os
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -18,6 +19,10 @@ import numpy as np
 from ..conventions import JOINT_NAMES
 from ..errors import InputShapeError, Vid2GaitError
 from ..series import AngleSeries
+
+if TYPE_CHECKING:
+    from ..body import Skeleton
+    from ..track import TrackResult
 from ._draw import as_bgr, blank_panel, draw_confidence_bar, draw_label, draw_skeleton
 
 __all__ = ["write_tracked_overlay", "write_synth_overlay", "synth_keypoints", "frames_of"]
@@ -51,7 +56,7 @@ def _fps(video: object, fps: float | None, fallback: float) -> float:
 
 def write_tracked_overlay(
     video_frames: object,
-    track_result: object,
+    track_result: TrackResult,
     path: str | os.PathLike[str],
     *,
     fps: float | None = None,
@@ -78,16 +83,16 @@ def write_tracked_overlay(
         ``path``.
     """
     frames = frames_of(video_frames)
-    kp = np.asarray(track_result.keypoints, dtype=float)  # type: ignore[attr-defined]
+    kp = np.asarray(track_result.keypoints, dtype=float)
     n = min(len(frames), kp.shape[0])
     if n == 0:
         raise InputShapeError("write_tracked_overlay needs at least one frame and one tracked frame; got 0")
     if len(frames) != kp.shape[0]:
         logger.warning("video has %d frames but the track %d; drawing %d", len(frames), kp.shape[0], n)
-    conf = np.asarray(track_result.confidence, dtype=float)  # type: ignore[attr-defined]
-    lost = np.asarray(track_result.lost, dtype=bool)  # type: ignore[attr-defined]
-    near = track_result.angles.facing  # type: ignore[attr-defined]  # facing right -> right side near
-    rate = _fps(video_frames, fps, track_result.angles.fps)  # type: ignore[attr-defined]
+    conf = np.asarray(track_result.confidence, dtype=float)
+    lost = np.asarray(track_result.lost, dtype=bool)
+    near = track_result.angles.facing  # facing right -> right side near
+    rate = _fps(video_frames, fps, track_result.angles.fps)
     first = as_bgr(frames[0])
     from ..video import VideoWriter
 
@@ -114,25 +119,25 @@ def _fill_root(root: np.ndarray) -> np.ndarray:
     return r
 
 
-def _skeleton_of(track_result: object) -> object:
+def _skeleton_of(track_result: TrackResult) -> Skeleton:
     info = getattr(track_result, "info", {}) or {}
     if "skeleton" not in info:
         raise Vid2GaitError(
             "track_result.info has no 'skeleton'; the synthesized figures need the tracked Skeleton "
             "(TrackResult.info['skeleton'] = Skeleton.to_dict())"
         )
-    from ..body import Skeleton  # type: ignore[attr-defined]
+    from ..body import Skeleton as _Skeleton
 
-    return Skeleton.from_dict(info["skeleton"])
+    return _Skeleton.from_dict(info["skeleton"])
 
 
 def synth_keypoints(
     series: AngleSeries,
-    track_result: object,
+    track_result: TrackResult,
     *,
     root: str = "tracked",
     n_frames: int | None = None,
-    skeleton: object | None = None,
+    skeleton: Skeleton | None = None,
 ) -> np.ndarray:
     """Image keypoints of a synthesized gait, posed by the tracked skeleton at the tracked scale.
 
@@ -158,7 +163,7 @@ def synth_keypoints(
         raise ValueError(f"root must be 'tracked' or 'steady'; got {root!r}")
     n = series.n_frames if n_frames is None else min(int(n_frames), series.n_frames)
     angles = series.select(JOINT_NAMES).values[:n]
-    troot = track_result.angles.root  # type: ignore[attr-defined]
+    troot = track_result.angles.root
     if troot is None:
         raise InputShapeError("track_result.angles has no root pose; cannot place stick figures")
     filled = _fill_root(troot)
@@ -170,23 +175,23 @@ def synth_keypoints(
     skel = skeleton if skeleton is not None else _skeleton_of(track_result)
     info = getattr(track_result, "info", {}) or {}
     yaw = float(np.radians(info.get("yaw_deg", 0.0) or 0.0))
-    facing = track_result.angles.facing or "right"  # type: ignore[attr-defined]
-    kp = skel.pose_keypoints(angles, r, facing=facing, yaw=yaw)  # type: ignore[attr-defined]
+    facing = track_result.angles.facing or "right"
+    kp = skel.pose_keypoints(angles, r, facing=facing, yaw=yaw)
     return np.asarray(kp, dtype=float)
 
 
 def synth_panels(
     frames: np.ndarray | list[np.ndarray],
-    track_result: object,
+    track_result: TrackResult,
     synth_kp: Mapping[str, np.ndarray],
     i: int,
     *,
     labels: bool = True,
 ) -> list[np.ndarray]:
     """The panels of frame ``i``: original with the tracked skeleton, then one stick figure per entry."""
-    near = track_result.angles.facing  # type: ignore[attr-defined]
-    kp = np.asarray(track_result.keypoints, dtype=float)  # type: ignore[attr-defined]
-    lost = np.asarray(track_result.lost, dtype=bool)  # type: ignore[attr-defined]
+    near = track_result.angles.facing
+    kp = np.asarray(track_result.keypoints, dtype=float)
+    lost = np.asarray(track_result.lost, dtype=bool)
     orig = draw_skeleton(frames[i], kp[i], near_side=near)
     h, w = orig.shape[:2]
     panels = [draw_label(orig, "original (tracked)" + (" LOST" if lost[i] else "")) if labels else orig]
@@ -204,13 +209,13 @@ def synth_panels(
 
 def write_synth_overlay(
     original_frames: object,
-    track_result: object,
+    track_result: TrackResult,
     synth: Mapping[str, AngleSeries],
     path: str | os.PathLike[str],
     *,
     root: str = "tracked",
     fps: float | None = None,
-    skeleton: object | None = None,
+    skeleton: Skeleton | None = None,
     progress: Progress | None = None,
 ) -> Path:
     """Write ``synth_overlay.mp4``: original | each synthesized gait, side by side (paper figs 1-2).
@@ -242,12 +247,12 @@ def write_synth_overlay(
     if not synth:
         raise ValueError("write_synth_overlay needs at least one synthesized series; got none")
     frames = frames_of(original_frames)
-    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])  # type: ignore[attr-defined]
+    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])
     if n == 0:
         raise InputShapeError("write_synth_overlay needs at least one frame; got 0")
     skp = {k: synth_keypoints(s, track_result, root=root, n_frames=n, skeleton=skeleton)
            for k, s in synth.items()}
-    rate = _fps(original_frames, fps, track_result.angles.fps)  # type: ignore[attr-defined]
+    rate = _fps(original_frames, fps, track_result.angles.fps)
     first = as_bgr(frames[0])
     h, w = first.shape[:2]
     from ..video import VideoWriter

@@ -67,13 +67,13 @@ def _grid(n: int) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
-def _panel_order(names: list[str]) -> list[str | None]:
+def _panel_order(names: list[str]) -> list[str]:
     """Left joints in the left column, right joints in the right column, where both sides exist."""
     lefts = [n for n in names if n.startswith("left_")]
     rights = [n for n in names if n.startswith("right_")]
     others = [n for n in names if n not in lefts and n not in rights]
     if lefts and {r[6:] for r in rights} == {l[5:] for l in lefts}:
-        order: list[str | None] = []
+        order: list[str] = []
         for l in lefts:
             order += [l, "right_" + l[5:]]
         for o in others:

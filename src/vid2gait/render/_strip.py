@@ -6,12 +6,17 @@ import logging
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from ..errors import InputShapeError, Vid2GaitError
 from ..series import AngleSeries
+
+if TYPE_CHECKING:
+    from ..body import Skeleton
+    from ..track import TrackResult
 from ._draw import as_bgr, draw_label, draw_skeleton
 from ._overlay import frames_of, synth_keypoints, synth_panels
 
@@ -57,14 +62,14 @@ def _cell_width(kp: np.ndarray, h: int, w: int) -> int:
 
 def write_synth_strip(
     original_frames: object,
-    track_result: object,
+    track_result: TrackResult,
     synth: Mapping[str, AngleSeries],
     path: str | os.PathLike[str],
     *,
     n_columns: int = 8,
     seconds: float = 2.0,
     root: str = "tracked",
-    skeleton: object | None = None,
+    skeleton: Skeleton | None = None,
 ) -> Path:
     """A PNG film strip: one row per sequence (original, then each synthesis), ``n_columns`` frames.
 
@@ -96,15 +101,15 @@ def write_synth_strip(
     Path
     """
     frames = frames_of(original_frames)
-    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])  # type: ignore[attr-defined]
+    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])
     if n == 0:
         raise InputShapeError("write_synth_strip needs at least one frame; got 0")
     skp = {k: synth_keypoints(s, track_result, root=root, n_frames=n, skeleton=skeleton)
            for k, s in synth.items()}
-    kp = np.asarray(track_result.keypoints, dtype=float)  # type: ignore[attr-defined]
+    kp = np.asarray(track_result.keypoints, dtype=float)
     h, w = as_bgr(frames[0]).shape[:2]
     cw = _cell_width(kp, h, w)
-    cols = _columns(n, n_columns, int(round(seconds * track_result.angles.fps)))  # type: ignore[attr-defined]
+    cols = _columns(n, n_columns, int(round(seconds * track_result.angles.fps)))
     rows: list[list[np.ndarray]] = [[] for _ in range(1 + len(synth))]
     centres = [kp[:, _PELVIS, 0]] + [s[:, _PELVIS, 0] for s in skp.values()]
     for i in cols:
@@ -123,18 +128,18 @@ def write_synth_strip(
 
 def write_tracked_strip(
     video_frames: object,
-    track_result: object,
+    track_result: TrackResult,
     path: str | os.PathLike[str],
     *,
     n_columns: int = 6,
 ) -> Path:
     """A PNG of ``n_columns`` frames spread over the clip with the tracked skeleton drawn (a preview)."""
     frames = frames_of(video_frames)
-    kp = np.asarray(track_result.keypoints, dtype=float)  # type: ignore[attr-defined]
+    kp = np.asarray(track_result.keypoints, dtype=float)
     n = min(len(frames), kp.shape[0])
     if n == 0:
         raise InputShapeError("write_tracked_strip needs at least one frame; got 0")
-    near = track_result.angles.facing  # type: ignore[attr-defined]
+    near = track_result.angles.facing
     cells = []
     for i in _columns(n, n_columns, n):
         img = draw_skeleton(frames[i], kp[i], near_side=near)
