@@ -293,8 +293,9 @@ def run_folder(
     else:
         ctx = multiprocessing.get_context("spawn")
         threads = max(1, (os.cpu_count() or 1) // jobs)
-        with cf.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx,
-                                    initializer=_init_worker, initargs=(threads,)) as pool:
+        pool = cf.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx,
+                                      initializer=_init_worker, initargs=(threads,))
+        try:
             futures = {pool.submit(_one, t): t for t in tasks}
             for fut in cf.as_completed(futures):
                 t = futures[fut]
@@ -310,6 +311,10 @@ def run_folder(
                     failed = True
                     for f in futures:
                         f.cancel()
+        except BaseException:  # interrupted: drop the queued videos, do not wait for them
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     first_fail = next((n for n in names if records.get(n, {}).get("status") == "failed"), None)
     for t in tasks:
         if t["name"] not in records:
