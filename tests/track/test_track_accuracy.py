@@ -1,8 +1,8 @@
 """Tracker accuracy against the renderer's ground truth (issue 3's table), RMSE per joint in degrees.
 
-The far-side arm of a side view is hidden behind the trunk for a large part of each stride; the tracker
-holds it while hidden and bridges the gap by a spline (``info["hidden_ranges"]``). Its error is reported
-separately from the other six joints.
+The far-side arm of a side view is hidden behind the trunk for about half of each stride; the tracker
+holds it while hidden and bridges the gaps from the other arm half a stride away (gait symmetry) or by a
+spline (``info["hidden_ranges"]``). Its error is reported separately from the other six joints.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def test_textured_side_view_legs_and_near_arm(gait):
     assert max(main.values()) <= 1.0, main
 
 
-@pytest.mark.xfail(strict=True, reason="far arm hidden behind the trunk ~1/3 of a stride; spline-bridged")
+@pytest.mark.xfail(strict=True, reason="far arm hidden behind the trunk half of a stride; bridged, ~2-5 deg")
 @pytest.mark.parametrize("gait", ["walk", "run"])
 def test_textured_side_view_far_arm(gait):
     video = _render(gait)

@@ -17,6 +17,7 @@ from ..conventions import JOINT_NAMES, KEYPOINT_NAMES
 from ..errors import InputShapeError, TrackingError, TrackingWarning
 from ..keypoints import Keypoints, read_keypoints
 from ..series import AngleSeries
+from ._fill import fill_hidden as _fill_hidden
 from ._input import load_clip, working_frames
 from ._points import Pyramid, make_points, sample, visible
 from ._result import TrackResult
@@ -244,7 +245,7 @@ class _Track:
         for i, (_, _, names) in enumerate(LIMBS):
             for nm in names:  # a limb is bad when one of its segments mostly misfits the keyframe
                 m = (self.pts.segments == self.sk.segment_names.index(nm)) & diag["checked"]
-                if np.sum(m) >= 15 and np.mean(diag["inlier"][m]) < 0.5:
+                if np.sum(m) >= 8 and np.mean(diag["inlier"][m]) < 0.5:
                     bad[i] = True
         diag["limb_bad"] = bad
         return pose, diag
@@ -310,10 +311,11 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     reacquire : bool, default True
         After a loss, re-initialise automatically when ``_autoinit`` is available.
     fill_hidden : bool, default True
-        A limb hidden behind the body (under 25 % of its surface visible) keeps its angles while hidden;
-        with ``fill_hidden`` those frames are then bridged by a cubic spline through the limb's tracked
-        frames of the same run (counts in ``info["hidden_frames"]``); without it they hold the last
-        tracked value.
+        A limb hidden behind the body (under 25 % of its surface visible) or misfit keeps its angles
+        while hidden; with ``fill_hidden`` those frames are then bridged from the contralateral limb half
+        a stride away (gait symmetry, when it fits the tracked frames) or by a cubic spline through the
+        limb's tracked frames (:mod:`vid2gait.track._fill`; ranges in ``info["hidden_ranges"]``, counts
+        in ``info["hidden_frames"]``); without it they hold the last tracked value.
 
     Returns
     -------
@@ -457,43 +459,6 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
               "init_seconds": t_init - t0, "track_fps": tracked / max(time.perf_counter() - t_init, 1e-9)}
     return TrackResult(angles=series, keypoints=keyp, residuals=resid, lost=lost,
                        frame_size=clip.frame_size, timing=timing, info=info)
-
-
-def _fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> list[int]:
-    """Bridge the frames where a limb was hidden by a natural cubic spline through its tracked frames.
-
-    Works run by run (a run = consecutive frames not lost); hidden frames before the first or after the
-    last tracked frame of a run keep their held value. Returns the number of frames filled per limb.
-    """
-    from scipy.interpolate import CubicSpline
-
-    counts = [0] * len(LIMBS)
-    n = len(lost)
-    t = 0
-    while t < n:
-        if lost[t]:
-            t += 1
-            continue
-        e = t
-        while e < n and not lost[e]:
-            e += 1
-        idx = np.arange(t, e)
-        for i, (j1, j2, _) in enumerate(LIMBS):
-            hid = frozen[t:e, i]
-            if not np.any(hid) or np.sum(~hid) < 2:
-                continue
-            x = idx[~hid]
-            inner = idx[hid & (idx > x[0]) & (idx < x[-1])]
-            if len(inner) == 0:
-                continue
-            for j in (j1, j2):
-                if len(x) >= 3:
-                    angles[inner, j] = CubicSpline(x, angles[x, j], bc_type="natural")(inner)
-                else:
-                    angles[inner, j] = np.interp(inner, x, angles[x, j])
-            counts[i] += len(inner)
-        t = e
-    return counts
 
 
 def _ranges(mask: np.ndarray) -> list[list[int]]:
