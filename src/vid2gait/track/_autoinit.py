@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..conventions import KEYPOINT_NAMES
@@ -36,6 +37,7 @@ logger = logging.getLogger(__name__)
 
 _N_BACKGROUND = 25  # frames in the temporal median
 _N_CANDIDATES = 10  # early frames considered for the fit
+_NOISY_THRESHOLD = 20.0  # above this foreground threshold (grey levels), frames are denoised first
 
 
 @dataclass(frozen=True)
@@ -151,7 +153,13 @@ def fit_auto_init(
     work, factor = sil_mod.working_frames(arr, idx)
     bg = sil_mod.background(work)
     diffs = np.stack([sil_mod.difference(f, bg) for f in work])
-    thr = sil_mod.threshold(diffs[:, ::4, ::4])
+    thr = sil_mod.threshold(diffs[:, ::4, ::4], work.shape[-1])
+    noisy = thr > _NOISY_THRESHOLD
+    if noisy:
+        work = sil_mod.denoise(work)
+        bg = sil_mod.background(work)
+        diffs = np.stack([sil_mod.difference(f, bg) for f in work])
+        thr = sil_mod.threshold(diffs[:, ::4, ::4], work.shape[-1])
     hw, ww = bg.shape[:2]
     min_area = max(20, int(2e-4 * hw * ww))
     near_w = None if near is None else (np.asarray(near, float) + 0.5) / factor - 0.5
@@ -167,12 +175,17 @@ def fit_auto_init(
 
     candidates = [frame] if frame is not None else list(range(min(n, _N_CANDIDATES)))
     cand_work, _ = sil_mod.working_frames(arr, np.array(candidates))
+    if noisy:
+        cand_work = sil_mod.denoise(cand_work)
     ref = np.median([b.area for _, b in track])
-    previous = track[0][1].centroid if near_w is None else near_w
+    previous = track[0][1]
     best = None
     for f_idx, img in zip(candidates, cand_work):
-        found = sil_mod.blobs(sil_mod.clean(sil_mod.difference(img, bg) > thr), min_area=min_area)
-        blob = sil_mod.pick(found, near=near_w, previous=previous)
+        mask = sil_mod.clean(sil_mod.difference(img, bg) > thr)
+        if noisy:  # the denoising blur widened the silhouette by about a pixel
+            mask = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        found = sil_mod.blobs(mask, min_area=min_area)
+        blob = sil_mod.pick(found, near=None, previous=previous)
         if blob is None:
             continue
         score = _clarity(blob, ref, (hw, ww))
@@ -213,7 +226,7 @@ def _follow(masks: np.ndarray, idx: np.ndarray, min_area: int, near: np.ndarray 
         blob = sil_mod.pick(found, near=near if not out else None, previous=previous)
         if blob is not None:
             out.append((int(f_idx), blob))
-            previous = blob.centroid
+            previous = blob
     return out
 
 

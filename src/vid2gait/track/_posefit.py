@@ -166,7 +166,7 @@ def trunk_pixels(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray)
     s = float(np.exp(p[3]))
     k = max(3, int(round(0.12 * s)) | 1)
     m = sil.astype(np.float32)
-    num = cv2.boxFilter(image * m[..., None], -1, (k, k), normalize=False)
+    num = cv2.boxFilter(image * m[..., None], -1, (k, k), normalize=False).reshape(image.shape)
     den = cv2.boxFilter(m, -1, (k, k), normalize=False)
     smooth = num / np.maximum(den, 1e-6)[..., None]
     if smooth.shape[-1] > 1:  # chromaticity: a limb texture scales brightness, not hue

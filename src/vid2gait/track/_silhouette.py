@@ -63,10 +63,51 @@ def working_frames(frames: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray,
     return sub.astype(np.float32), factor
 
 
-def background(work: np.ndarray) -> np.ndarray:
-    """Per-pixel temporal median of ``work`` (k, h, w, c): the scene without a person walking across."""
+def denoise(work: np.ndarray) -> np.ndarray:
+    """Gaussian blur (σ = 1 px) of each frame: cuts sensor noise ~3.5x, widens edges by ~1 px."""
+    out = np.empty_like(work)
+    for i in range(len(work)):
+        out[i] = cv2.GaussianBlur(work[i], (0, 0), 1.0).reshape(work[i].shape)
+    return out
+
+
+def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
+    """The scene without the moving person: per pixel, the most frequent colour over ``work``.
+
+    Parameters
+    ----------
+    work : ndarray of shape (k, h, w, c), float32
+        Frames spread over the clip.
+    bin_width : float
+        Brightness bin (grey levels) of the per-pixel histogram.
+
+    Returns
+    -------
+    ndarray of shape (h, w, c)
+        The mean of the samples within one bin of the mode of each channel's histogram (smoothed over
+        three bins); the temporal median where no sample is near all the modes.
+
+    Notes
+    -----
+    A person passing a pixel shows varied limb colours there, the background one colour, so the mode is
+    the background even when the person covers the pixel in more than half of the frames (a short clip,
+    a slow walk), where a temporal median would keep a ghost of the person.
+    """
+    n_bins = int(np.ceil(256.0 / bin_width))
+    sel = np.ones(work.shape[:3], bool)
+    for c in range(work.shape[-1]):
+        b = np.clip((work[..., c] / bin_width).astype(np.int16), 0, n_bins - 1)
+        counts = np.stack([(b == i).sum(axis=0, dtype=np.int16) for i in range(n_bins)])
+        smooth = counts.copy()
+        smooth[1:] += counts[:-1]
+        smooth[:-1] += counts[1:]
+        mode = np.argmax(smooth, axis=0).astype(np.int16)
+        sel &= np.abs(b - mode[None]) <= 1
+    w = sel.astype(np.float32)[..., None]
+    n = w.sum(axis=0)
     k = work.shape[0]
-    return np.partition(work, k // 2, axis=0)[k // 2]
+    median = np.partition(work, k // 2, axis=0)[k // 2]
+    return np.where(n > 0, (work * w).sum(axis=0) / np.maximum(n, 1.0), median)
 
 
 def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
@@ -74,18 +115,19 @@ def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
     return np.abs(frame - bg).max(axis=-1)
 
 
-def noise_level(diffs: np.ndarray) -> float:
-    """Robust spread of the background part of difference images (grey levels).
+def noise_level(diffs: np.ndarray, n_channels: int) -> float:
+    """Robust noise standard deviation of difference images (grey levels).
 
-    Most pixels are background, so the median absolute difference is a noise estimate; for the maximum over
-    channels of |N(0, σ²)| it is about 1.0 σ (3 channels) to 0.67 σ (1 channel).
+    Most pixels are background, so the median of ``max_c |frame - bg|`` measures the noise: for Gaussian
+    noise of standard deviation σ per channel it is 0.674 σ (one channel) or 1.26 σ (the maximum of
+    three).
     """
-    return float(np.median(diffs)) * 1.4826
+    return float(np.median(diffs)) / (1.26 if n_channels >= 3 else 0.674)
 
 
-def threshold(diffs: np.ndarray) -> float:
-    """The foreground threshold: well above the noise (5 σ), and at least 12 grey levels."""
-    return max(12.0, 5.0 * noise_level(diffs))
+def threshold(diffs: np.ndarray, n_channels: int) -> float:
+    """The foreground threshold: 5 noise deviations, and at least 12 grey levels."""
+    return max(12.0, 5.0 * noise_level(diffs, n_channels))
 
 
 def clean(mask: np.ndarray, *, radius: int = 1) -> np.ndarray:
@@ -126,14 +168,21 @@ def blobs(mask: np.ndarray, *, min_area: int) -> list[Blob]:
     return out
 
 
-def pick(found: list[Blob], *, near: np.ndarray | None, previous: np.ndarray | None = None) -> Blob | None:
-    """The person among ``found``: nearest ``near`` (or the previous centroid), else the largest."""
+def pick(found: list[Blob], *, near: np.ndarray | None, previous: Blob | None = None) -> Blob | None:
+    """The person among ``found``.
+
+    Nearest ``near`` if given; else the one nearest the ``previous`` blob among those of at least half
+    its area (so a fragment is not taken for the person); else the largest.
+    """
     if not found:
         return None
-    target = near if near is not None else previous
-    if target is None:
+    if near is not None:
+        target, pool = near, found
+    elif previous is not None:
+        target = previous.centroid
+        pool = [b for b in found if b.area >= 0.5 * previous.area] or found
+    else:
         return found[0]
-    big = [b for b in found if b.area >= 0.25 * found[0].area] or found
 
     def dist(b: Blob) -> float:
         x0, y0, x1, y1 = b.bbox
@@ -141,4 +190,4 @@ def pick(found: list[Blob], *, near: np.ndarray | None, previous: np.ndarray | N
         dy = max(y0 - target[1], 0.0, target[1] - y1)
         return float(np.hypot(dx, dy) + 1e-3 * np.hypot(*(b.centroid - target)))
 
-    return min(big, key=dist)
+    return min(pool, key=dist)

@@ -1,0 +1,167 @@
+"""Automatic initialisation (no keypoints given) against the renderer's ground truth.
+
+Distances are in units of the thigh length (the renderer's ``truth.root[:, 3]`` pixels per unit), so the
+tolerances do not depend on the frame size.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from vid2gait.conventions import JOINT_NAMES, KEYPOINT_NAMES
+from vid2gait.errors import InputShapeError, SequenceTooShortError, TrackingError
+from vid2gait.track._autoinit import auto_init, fit_auto_init
+
+synthetic = pytest.importorskip("vid2gait.synthetic")
+
+_MIRROR = [KEYPOINT_NAMES.index(n.replace("left", "@").replace("right", "left").replace("@", "right"))
+           for n in KEYPOINT_NAMES]
+_LEG_POINTS = [KEYPOINT_NAMES.index(f"{s}_{j}") for s in ("left", "right") for j in ("knee", "ankle")]
+_LEG_JOINTS = [JOINT_NAMES.index(f"{s}_{j}") for s in ("left", "right") for j in ("hip", "knee")]
+
+
+def _errors(points, truth, scale):
+    """Per-keypoint distance (thigh lengths) and whether the legs fit the mirrored truth better."""
+    err = np.linalg.norm(points - truth, axis=1) / scale
+    mirrored = np.linalg.norm(points - truth[_MIRROR], axis=1) / scale
+    return err, bool(mirrored[_LEG_POINTS].mean() < err[_LEG_POINTS].mean())
+
+
+def _check(result, video, *, median_tol=0.1, angle_tol=5.0, leg_tol=6.0):
+    kp = result.keypoints
+    f = kp.frame
+    assert kp.facing == video.facing
+    err, swapped = _errors(kp.points, video.keypoints[f], video.truth.root[f, 3])
+    assert not swapped, "left and right legs are swapped"
+    assert np.median(err) <= median_tol, err
+    ang = np.degrees([result.angles[k] - video.truth.values[f, j] for j, k in enumerate(JOINT_NAMES)])
+    far = "left" if video.facing == "right" else "right"
+    seen = [j for j, k in enumerate(JOINT_NAMES) if not k.startswith((f"{far}_shoulder", f"{far}_elbow"))]
+    assert np.sqrt(np.mean(ang[seen] ** 2)) <= angle_tol, dict(zip(JOINT_NAMES, np.round(ang, 1)))
+    assert np.abs(ang[_LEG_JOINTS]).max() <= leg_tol, dict(zip(JOINT_NAMES, np.round(ang, 1)))
+    return err, ang
+
+
+@pytest.mark.parametrize(
+    ("gait", "facing", "background", "seed"),
+    [
+        ("walk", "right", "texture", 301),
+        ("walk", "left", "plain", 302),
+        ("walk", "right", "clutter", 303),
+        ("run", "left", "texture", 304),
+        ("run", "right", "plain", 305),
+        ("run", "left", "clutter", 306),
+    ],
+)
+def test_side_view_matches_truth(gait, facing, background, seed):
+    video = synthetic.render_gait(gait, 40, rng=seed, size=(320, 240), facing=facing, background=background)
+    result = fit_auto_init(video.frames)
+    assert result.keypoints.frame < 10  # an early frame, as the tracker expects
+    # Tolerances: the median keypoint within 0.1 thigh length (4.6 px here; the brief's target); the six
+    # angles other than the far arm's within 5 deg RMS (the far arm is mostly hidden behind the trunk:
+    # its angles are the model's guess, not checked) and the legs' four angles within 6 deg each
+    # (measured on 24 other seeds: RMS < 3 deg but for one at 4.4, legs < 5 deg).
+    _check(result, video)
+    assert result.side_margin > 0.1  # near and far shades differ: the side choice has evidence
+
+
+def test_same_shade_keeps_sides_from_occlusion():
+    # With near and far limbs in one colour, the near thigh and arm still cover the trunk: measured
+    # correct on 6 of 6 seeds; tolerance as above.
+    video = synthetic.render_gait("walk", 40, rng=311, facing="left", same_shade=True)
+    _check(fit_auto_init(video.frames), video)
+
+
+def test_large_frames_in_input_pixels():
+    video = synthetic.render_gait("walk", 40, rng=312, size=(640, 480), background="texture")
+    result = fit_auto_init(video.frames)
+    _check(result, video)  # keypoints are in the input's pixels: 0.1 unit is 9 px at this size
+    f = result.keypoints.frame
+    assert result.scale == pytest.approx(video.truth.root[f, 3], rel=0.05)
+
+
+def test_grey_frames_fit_up_to_sides():
+    # Grey frames: the figure is found and fitted as in colour, but the side cues are weaker (in grey the
+    # far limbs are about as bright as the trunk): left/right is not checked here (measured: 1 of 4
+    # seeds right), only the fit up to a mirror.
+    video = synthetic.render_gait("walk", 30, rng=314, background="texture")
+    grey = video.frames.mean(axis=-1).round().astype(np.uint8)
+    kp = auto_init(grey)
+    f = kp.frame
+    assert kp.facing == "right"
+    err, swapped = _errors(kp.points, video.keypoints[f], video.truth.root[f, 3])
+    if swapped:
+        err = np.linalg.norm(kp.points - video.keypoints[f][_MIRROR], axis=1) / video.truth.root[f, 3]
+    assert np.median(err) <= 0.1
+
+
+def test_noise_and_blur():
+    # Sensor noise of 8 grey levels and a 1-px blur over clutter: the silhouette is ~1 px wider and
+    # ragged; the median keypoint error stays within 0.15 thigh length (measured 0.03-0.12) and the legs
+    # within 8 deg; a thin, nearly straight arm may bend at the wrong place (its elbow measured 24 deg
+    # off here), so the arms are held to 15 deg RMS only.
+    video = synthetic.render_gait("run", 40, rng=313, facing="left", background="clutter", noise_sigma=8.0,
+                                  blur_sigma=1.0)
+    _check(fit_auto_init(video.frames), video, median_tol=0.15, angle_tol=15.0, leg_tol=8.0)
+
+
+def _two_people():
+    big = synthetic.render_gait("walk", 30, rng=321, size=(320, 240), facing="right")
+    small = synthetic.render_gait("run", 30, rng=322, size=(160, 120), facing="left")
+    frames = big.frames.copy()
+    region = frames[:, 120:, 160:]
+    person = np.abs(small.frames.astype(int) - 150).max(axis=-1) > 0  # plain background is grey 150
+    region[person] = small.frames[person]
+    return frames, big, small, np.array([160.0, 120.0])
+
+
+def test_several_people_largest_or_nearest():
+    frames, big, small, offset = _two_people()
+    result = fit_auto_init(frames)
+    _check(result, big)
+    chosen = fit_auto_init(frames, near=(280.0, 200.0))
+    f = chosen.keypoints.frame
+    err, swapped = _errors(chosen.keypoints.points, small.keypoints[f] + offset, small.truth.root[f, 3])
+    assert chosen.keypoints.facing == "left" and not swapped
+    assert np.median(err) <= 0.15  # a 23 px/unit figure: 0.15 unit is 3.4 px
+    assert chosen.scale == pytest.approx(small.truth.root[f, 3], rel=0.08)
+
+
+def test_frame_keyword_and_returned_keypoints():
+    # A forced frame is fitted as it is; frame 14 of this clip has the legs apart (hips 31 and -12 deg).
+    # Frames with the legs crossing fit less well (median error up to ~0.2 unit measured): the default
+    # choice avoids them.
+    video = synthetic.render_gait("walk", 30, rng=331)
+    kp = auto_init(video.frames, frame=14)
+    assert kp.frame == 14 and kp.facing == "right"
+    err, swapped = _errors(kp.points, video.keypoints[14], video.truth.root[14, 3])
+    assert not swapped and np.median(err) <= 0.1
+    kp.check_inside(320, 240)
+
+
+@pytest.mark.slow
+def test_speed_on_150_frames():
+    video = synthetic.render_gait("walk", 150, rng=341)
+    fit_auto_init(video.frames[:20])  # warm imports
+    t0 = time.process_time()
+    auto_init(video.frames)
+    # Measured ~0.4 s of CPU on one core; the bound leaves room for a loaded CI machine.
+    assert time.process_time() - t0 < 3.0
+
+
+def test_errors_name_the_input():
+    with pytest.raises(SequenceTooShortError, match=r"at least 2 frames .*; got 1"):
+        auto_init(np.zeros((1, 48, 64, 3), np.uint8))
+    with pytest.raises(InputShapeError, match=r"frames must have shape \(n_frames, height, width\[, 3\]\); "
+                                              r"got \(5, 48\)"):
+        auto_init(np.zeros((5, 48), np.uint8))
+    still = np.full((5, 48, 64, 3), 100, np.uint8)
+    with pytest.raises(TrackingError, match=r"no moving person found in the 5-frame 64x48 clip"):
+        auto_init(still)
+    with pytest.raises(InputShapeError, match=r"frame must be in \[0, 5\); got 7"):
+        auto_init(still, frame=7)
+    with pytest.raises(InputShapeError, match=r"near must be an \(x, y\) pixel inside the 64x48 frame"):
+        auto_init(still, near=(80.0, 10.0))
