@@ -135,10 +135,15 @@ def test_outputs_exist_and_are_sane(serial, folder, name):
 def test_tracked_angles_close_to_truth(serial, folder, name):
     truth = AngleSeries.from_csv(folder["clips"][name] / "angles.csv")
     tracked = AngleSeries.from_csv(serial.out_dir / name / "angles.csv")
-    err = tracked.degrees - truth.degrees
+    facing = json.loads((serial.out_dir / name / "track.json").read_text())["facing"]
+    far = "left" if facing == "right" else "right"
+    # legs and the near arm: the far arm is hidden behind the trunk for part of each stride (the
+    # tracker bridges it; its own tests hold it to a looser bound)
+    joints = [j for j in JOINT_NAMES if j not in (f"{far}_shoulder", f"{far}_elbow")]
+    err = tracked.select(joints).degrees - truth.select(joints).degrees
     ok = np.isfinite(err).all(axis=1)
-    # the goal for the fixture clips: within 3 degrees RMS over the tracked frames, and at
-    # least 90 % of the frames tracked
+    # the goal for the fixture clips, through the whole pipeline (mp4 decoding included):
+    # within 3 degrees RMS over the tracked frames, and at least 90 % of the frames tracked
     assert ok.mean() >= 0.9
     rmse = float(np.sqrt(np.mean(err[ok] ** 2)))
     assert rmse <= 3.0, f"{name}: tracked angles RMSE {rmse:.2f} deg"
