@@ -73,7 +73,11 @@ def folder(tmp_path_factory):
 @pytest.fixture(scope="module")
 def serial(folder):
     out = folder["tmp"] / "out_serial"
-    batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7)
+    events: dict[str, list] = {"batch": [], "video": []}
+    batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7,
+                       progress=lambda *a: events["batch"].append(a),
+                       video_progress=lambda *a: events["video"].append(a))
+    folder["events"] = events
     return batch
 
 
@@ -82,6 +86,16 @@ def test_inputs_found_sorted(folder):
     assert [p.name for p in inputs] == ["broken_frames", "corrupt.mp4", "not_a_video.avi", "one_frame.mp4",
                                         "run_clutter.mp4", "walk_textured_side"]
     assert [p.name for p in ignored] == ["README.txt"]
+
+
+def test_progress_callbacks(serial, folder):
+    events = folder["events"]
+    assert [e[1:] for e in events["batch"]] == [(k, 6) for k in range(1, 7)]
+    stages = {(name, stage) for name, stage, _, _ in events["video"]}
+    for stage in ("read", "track", "overlay", "models", "synth", "plots", "report"):
+        assert ("walk_textured_side", stage) in stages
+    track = [(d, n) for name, stage, d, n in events["video"] if (name, stage) == ("run_clutter", "track")]
+    assert track[-1][0] == track[-1][1] == 60  # one call per frame, up to all 60
 
 
 def test_bad_videos_recorded_others_done(serial):
