@@ -90,7 +90,7 @@ def test_inputs_found_sorted(folder):
 
 def test_progress_callbacks(serial, folder):
     events = folder["events"]
-    assert [e[1:] for e in events["batch"]] == [(k, 6) for k in range(1, 7)]
+    assert [e[1:] for e in events["batch"]] == [(k, 6) for k in range(0, 7)]
     stages = {(name, stage) for name, stage, _, _ in events["video"]}
     for stage in ("read", "track", "overlay", "models", "synth", "plots", "report"):
         assert ("walk_textured_side", stage) in stages

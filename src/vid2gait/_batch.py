@@ -150,6 +150,32 @@ def _one(task: dict[str, Any], progress: VideoProgress | None = None) -> dict[st
                            seed=task["seed"], seconds=time.perf_counter() - t0).to_dict()
 
 
+class _QueueProgress:
+    """Picklable per-video progress for worker processes: events go through a manager queue to the
+    parent, which calls the user's callback (throttled to stage changes and every 5th step)."""
+
+    def __init__(self, queue: Any) -> None:
+        self.queue = queue
+        self._last: tuple[str, str] | None = None
+
+    def __call__(self, name: str, stage: str, done: int, total: int) -> None:
+        if (name, stage) != self._last or done >= total or done % 5 == 0:
+            self._last = (name, stage)
+            self.queue.put((name, stage, done, total))
+
+
+def _drain(queue: Any, callback: VideoProgress | None) -> None:
+    import queue as _queue
+
+    while True:
+        try:
+            event = queue.get_nowait()
+        except (_queue.Empty, EOFError, OSError):
+            return
+        if callback is not None:
+            callback(*event)
+
+
 def _init_worker(threads: int) -> None:
     """Spawned worker: share the cores among the workers (torch and OpenCV threads)."""
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
@@ -225,9 +251,11 @@ def run_folder(
     rng : int
         Base seed; video ``name`` uses :func:`video_seed` ``(rng, name)``.
     progress : callable(name, done, total), optional
-        Called when a video finishes (``done`` videos of ``total``).
+        Called once at the start (``name`` empty, ``done`` 0) and when a video finishes (``done``
+        videos of ``total``).
     video_progress : callable(name, stage, done, total), optional
-        Per-video progress (serial runs only; workers do not report it).
+        Per-video progress (see :func:`process_video`); from worker processes it arrives through a
+        queue, throttled to every 5th step, and is called in this process.
 
     Returns
     -------
@@ -275,6 +303,8 @@ def run_folder(
                       "overwrite": overwrite})
     records: dict[str, dict[str, Any]] = {}
     _write_summary(out, records, names, ignored, arguments, started, None)
+    if progress is not None:
+        progress("", 0, len(tasks))
 
     def finish(rec: dict[str, Any]) -> None:
         records[rec["name"]] = rec
@@ -293,27 +323,38 @@ def run_folder(
     else:
         ctx = multiprocessing.get_context("spawn")
         threads = max(1, (os.cpu_count() or 1) // jobs)
+        manager = ctx.Manager() if video_progress is not None else None
+        events = manager.Queue() if manager is not None else None
         pool = cf.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=ctx,
                                       initializer=_init_worker, initargs=(threads,))
         try:
-            futures = {pool.submit(_one, t): t for t in tasks}
-            for fut in cf.as_completed(futures):
-                t = futures[fut]
-                try:
-                    rec = fut.result()
-                except cf.CancelledError:
-                    continue
-                except Exception as exc:  # noqa: BLE001 - a worker that died (e.g. killed) is recorded
-                    rec = VideoResult(name=t["name"], source=t["path"], status="failed", seed=t["seed"],
-                                      reason=f"worker process failed: {_reason(exc)}").to_dict()
-                finish(rec)
-                if rec["status"] == "failed" and fail_fast and not failed:
-                    failed = True
-                    for f in futures:
-                        f.cancel()
+            cb = None if events is None else _QueueProgress(events)
+            futures = {pool.submit(_one, t, cb): t for t in tasks}
+            pending = set(futures)
+            while pending:
+                done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                if events is not None:
+                    _drain(events, video_progress)
+                for fut in sorted(done, key=lambda f: futures[f]["name"]):
+                    t = futures[fut]
+                    try:
+                        rec = fut.result()
+                    except cf.CancelledError:
+                        continue
+                    except Exception as exc:  # noqa: BLE001 - a worker that died (e.g. killed) is recorded
+                        rec = VideoResult(name=t["name"], source=t["path"], status="failed", seed=t["seed"],
+                                          reason=f"worker process failed: {_reason(exc)}").to_dict()
+                    finish(rec)
+                    if rec["status"] == "failed" and fail_fast and not failed:
+                        failed = True
+                        for f in futures:
+                            f.cancel()
         except BaseException:  # interrupted: drop the queued videos, do not wait for them
             pool.shutdown(wait=False, cancel_futures=True)
             raise
+        finally:
+            if manager is not None:
+                manager.shutdown()
         pool.shutdown()
     first_fail = next((n for n in names if records.get(n, {}).get("status") == "failed"), None)
     for t in tasks:

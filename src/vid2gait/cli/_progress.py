@@ -1,4 +1,4 @@
-"""tqdm bars for the batch commands (``run``, ``demo``): one per batch, one per video in serial runs."""
+"""tqdm bars for the batch commands (``run``, ``demo``): one per batch, one per video being processed."""
 
 from __future__ import annotations
 
@@ -6,14 +6,16 @@ from typing import Any
 
 
 class BatchBars:
-    """Progress callbacks for :func:`vid2gait.pipeline.run_folder` drawn as tqdm bars on stderr."""
+    """Progress callbacks for :func:`vid2gait.pipeline.run_folder` drawn as tqdm bars on stderr.
 
-    def __init__(self, *, enabled: bool, n_videos: int | None = None) -> None:
+    One bar counts finished videos; each video being processed (several with ``--jobs``) has its own bar
+    for the current stage (frames while tracking and drawing, steps otherwise).
+    """
+
+    def __init__(self, *, enabled: bool) -> None:
         self.enabled = enabled
         self._batch: Any = None
-        self._video: Any = None
-        self._video_key: tuple[str, str] | None = None
-        self._n = n_videos
+        self._videos: dict[str, tuple[Any, str, int]] = {}
 
     def _tqdm(self, **kw: Any) -> Any:
         from tqdm import tqdm
@@ -26,27 +28,35 @@ class BatchBars:
             return
         if self._batch is None:
             self._batch = self._tqdm(total=total, desc="videos", unit="video", position=0, leave=True)
-        self._batch.set_postfix_str(name, refresh=False)
+        if name:
+            self._batch.set_postfix_str(name, refresh=False)
         self._batch.update(done - self._batch.n)
-        if self._video is not None:
-            self._video.close()
-            self._video = None
-            self._video_key = None
+        bar = self._videos.pop(name, None)
+        if bar is not None:
+            bar[0].close()
 
     def video(self, name: str, stage: str, done: int, total: int) -> None:
         """``video_progress`` callback: a stage of one video advanced."""
         if not self.enabled:
             return
-        if self._video_key != (name, stage):
-            if self._video is not None:
-                self._video.close()
-            unit = "frame" if stage in ("track", "overlay") else "step"
-            self._video = self._tqdm(total=max(total, 1), desc=f"{name}: {stage}", unit=unit, position=1)
-            self._video_key = (name, stage)
-        self._video.update(max(0, done - self._video.n))
+        unit = "frame" if stage in ("track", "overlay") else "step"
+        if name not in self._videos:
+            used = {p for _, _, p in self._videos.values()}
+            pos = next(p for p in range(1, len(used) + 2) if p not in used)
+            self._videos[name] = (self._tqdm(total=max(total, 1), desc=f"{name}: {stage}", unit=unit,
+                                             position=pos), stage, pos)
+        bar, current, pos = self._videos[name]
+        if current != stage:
+            bar.reset(total=max(total, 1))
+            bar.unit = unit
+            bar.set_description_str(f"{name}: {stage}", refresh=False)
+            self._videos[name] = (bar, stage, pos)
+        bar.update(max(0, done - bar.n))
 
     def close(self) -> None:
-        for bar in (self._video, self._batch):
-            if bar is not None:
-                bar.close()
-        self._video = self._batch = None
+        for bar, _, _ in self._videos.values():
+            bar.close()
+        self._videos.clear()
+        if self._batch is not None:
+            self._batch.close()
+            self._batch = None
