@@ -137,6 +137,7 @@ class KinematicChain:
                 chain[k, self.joints[k]] = True
         self.chain_mask = chain
         self._joint_segment = {self.joints[k]: k for k in range(n_seg) if self.joints[k] >= 0}
+        self._cache: dict[bytes, np.ndarray] = {}  # a few recent poses (trackers ask for one pose often)
 
     @property
     def n_segments(self) -> int:
@@ -167,11 +168,19 @@ class KinematicChain:
         ndarray of shape (n_segments, 4, 4)
         """
         a = self._check_angles(angles)
+        root = np.asarray(root, dtype=float)
+        key = root.tobytes() + a.tobytes()
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit.copy()
         E = exp(self.twists, a)
         out = np.empty((self.n_segments, 4, 4))
         for k in range(self.n_segments):
-            base = np.asarray(root, dtype=float) if self.parents[k] < 0 else out[self.parents[k]]
+            base = root if self.parents[k] < 0 else out[self.parents[k]]
             out[k] = base @ E[self.joints[k]] if self.joints[k] >= 0 else base
+        if len(self._cache) >= 8:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = out.copy()
         return out
 
     def points(self, root: np.ndarray, angles: np.ndarray, segments: np.ndarray,

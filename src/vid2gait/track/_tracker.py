@@ -99,18 +99,40 @@ class _Track:
         self.active = np.array(sorted(act))
         self.noise = 4.0
         self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
+        self._proj_cache: dict[bytes, np.ndarray] = {}
+        self._label_cache: dict[bytes, np.ndarray] = {}
+
+    @staticmethod
+    def _key(pose: Pose, level: int) -> bytes:
+        return (np.asarray(pose.position, dtype=float).tobytes() + pose.rotation.tobytes()
+                + pose.angles.tobytes() + float(pose.scale).hex().encode() + bytes([level]))
+
+    def _remember(self, cache: dict, key: bytes, value: np.ndarray) -> np.ndarray:
+        if len(cache) >= 6:
+            cache.pop(next(iter(cache)))
+        cache[key] = value
+        return value
 
     def project(self, pose: Pose, level: int = 0) -> np.ndarray:
+        key = self._key(pose, level)
+        if key in self._proj_cache:
+            return self._proj_cache[key]
         f = 0.5 ** level
         P = self.sk.chain.points(pose.root, pose.angles, self.pts.segments, self.pts.rest)
-        return (P[:, :2] * pose.scale + np.asarray(pose.position)) * f
+        return self._remember(self._proj_cache, key, (P[:, :2] * pose.scale + np.asarray(pose.position)) * f)
 
-    def visibility(self, pose: Pose, level: int = 0) -> np.ndarray:
+    def labels(self, pose: Pose, level: int = 0) -> np.ndarray:
+        key = self._key(pose, level)
+        if key in self._label_cache:
+            return self._label_cache[key]
         f = 0.5 ** level
         h, w = self.shape
         shape = (int(math.ceil(h * f)), int(math.ceil(w * f)))
-        labels = render_support(self.sk, pose, shape, level_scale=f, with_points=False).labels
-        return visible(labels, self.project(pose, level), self.pts.segments, ring=1.0)
+        lab = render_support(self.sk, pose, shape, level_scale=f, with_points=False).labels
+        return self._remember(self._label_cache, key, lab)
+
+    def visibility(self, pose: Pose, level: int = 0) -> np.ndarray:
+        return visible(self.labels(pose, level), self.project(pose, level), self.pts.segments, ring=1.0)
 
     def sample_refs(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> list[np.ndarray]:
         return [sample(pyr.levels[lev][:, :, 0], self.project(pose, lev)) for lev in range(len(pyr.levels))]
@@ -154,10 +176,7 @@ class _Track:
             n_it = o.iterations[min(level, len(o.iterations) - 1)]
             sel = self.level_sel[level]
             seg, rest = self.pts.segments[sel], self.pts.rest[sel]
-            f = 0.5 ** level
-            h, w = self.shape
-            labels = render_support(self.sk, pose, (int(math.ceil(h * f)), int(math.ceil(w * f))),
-                                    level_scale=f, with_points=False).labels  # once per level
+            labels = self.labels(pose, level)  # once per level
             for _ in range(n_it):
                 vis = visible(labels, self.project(pose, level)[sel], seg, ring=1.0)
                 refs = [(self.key[level][sel], self.key_valid[sel], o.key_weight),
@@ -197,7 +216,8 @@ class _Track:
         moved = np.zeros(len(LIMBS), dtype=bool)
         if o.search:
             lev = min(o.search_level, o.pyramid_levels - 1)
-            new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide)
+            new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide,
+                                     labels=self.labels(pose, lev))
             diag["search_gain"] = gains
             moved = np.array([new[j1] != pose.angles[j1] or new[j2] != pose.angles[j2]
                               for j1, j2, _ in LIMBS])
