@@ -190,7 +190,11 @@ def test_report_links_resolve(serial, page):
 @pytest.mark.slow
 def test_parallel_equals_serial(serial, folder):
     out = folder["tmp"] / "out_jobs2"
-    batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7, jobs=2)
+    events = []
+    batch = run_folder(folder["videos"], out, init_dir=folder["init"], models=MODELS, rng=7, jobs=2,
+                       video_progress=lambda *a: events.append(a))
+    # per-video progress comes back from the workers
+    assert {(n, st) for n, st, _, _ in events} >= {(n, "track") for n in CLIPS}
     assert [(v.name, v.status) for v in batch.videos] == [(v.name, v.status) for v in serial.videos]
     for v in serial.videos:
         if v.status != "ok":
@@ -211,27 +215,20 @@ class _Killed(BaseException):
     """Stands for the process being killed half-way (not an Exception, so nothing records it)."""
 
 
-def test_resume_after_crash_and_overwrite(folder, monkeypatch, tmp_path):
-    import vid2gait.render as render
-
+def test_resume_after_crash_and_overwrite(folder, tmp_path):
     videos = tmp_path / "videos"
     videos.mkdir()
     for n in CLIPS:
         _add_clip(folder["clips"][n], videos, tmp_path)
     out = tmp_path / "out"
-    real = render.write_report
-    calls = []
 
-    def crash_on_second(out_dir, **kw):
-        calls.append(out_dir)
-        if len(calls) == 2:
+    def killed_while_tracking_the_second(name, stage, done, total):
+        if name == "walk_textured_side" and stage == "track" and done == 10:
             raise _Killed
-        return real(out_dir, **kw)
 
-    monkeypatch.setattr(render, "write_report", crash_on_second)
     with pytest.raises(_Killed):
-        run_folder(videos, out, init_dir=tmp_path, models=("ar-gauss",))
-    monkeypatch.setattr(render, "write_report", real)
+        run_folder(videos, out, init_dir=tmp_path, models=("ar-gauss",),
+                   video_progress=killed_while_tracking_the_second)
     first, second = "run_clutter", "walk_textured_side"  # sorted order
     assert (out / first / "result.json").is_file()
     assert not (out / second).exists()
