@@ -138,3 +138,10 @@ def test_lost_track_is_reported_not_guessed():
     assert res.lost[7:].all() and not res.lost[:6].any()
     assert np.isnan(res.angles.values[7:]).all()
     assert (res.confidence[res.lost] == 0).all()
+
+
+def test_progress_is_reported_per_frame():
+    frames, kp = _figure_clip(4)
+    calls = []
+    track_video(frames, init=kp, progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
