@@ -148,18 +148,23 @@ def photometric_rows(skeleton, pose: Pose, pyramid_level: np.ndarray, level: int
     A = smp[:, 1:2] * Ja[:, 0, :] + smp[:, 2:3] * Ja[:, 1, :]
     H = np.zeros((P, P))
     g = np.zeros(P)
-    all_e, all_w = [], []
+    parts = []
     for inten, valid, weight in refs:
         m = valid[idx]
-        if not np.any(m):
-            continue
-        e = smp[m, 0] - inten[idx][m]
-        w = weight * tukey(e, 4.685 * noise) / noise ** 2
+        if np.any(m):
+            parts.append((m, smp[m, 0] - inten[idx][m], weight))
+    if not parts:
+        return H, g, np.zeros(0), np.zeros(0)
+    # robust scale from the current residuals (wide while misaligned, the noise level once converged)
+    scale = max(noise, 1.4826 * float(np.median(np.abs(np.concatenate([e for _, e, _ in parts])))))
+    all_e, all_w = [], []
+    for m, e, weight in parts:
+        w = weight * tukey(e, 4.685 * scale) / scale ** 2
         Am = A[m]
         H += (Am * w[:, None]).T @ Am
         g += (Am * w[:, None]).T @ e
         all_e.append(e)
-        all_w.append(w * noise ** 2 / weight)
+        all_w.append(w * scale ** 2 / weight)
     if not all_e:
         return H, g, np.zeros(0), np.zeros(0)
     return H, g, np.concatenate(all_e), np.concatenate(all_w)
