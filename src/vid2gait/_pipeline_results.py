@@ -61,7 +61,7 @@ class VideoResult:
     seconds : float, optional
         Wall-clock seconds of processing.
     stage_seconds : dict
-        Seconds per stage (read, track, overlay, models, synth, plots, report).
+        Seconds per stage (read, track, overlay, models, fidelity, synth, plots, report).
     scores : dict
         Model kind to its scores on the tracked series.
     fidelity : dict

@@ -274,7 +274,7 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
     from .mocap import write_bvh  # type: ignore[attr-defined]
     from .models import make_model  # type: ignore[attr-defined]
 
-    t_synth = 0.0
+    t_synth = t_fid = 0.0
     for i, kind in enumerate(models):
         _stage(progress, "models", i, len(models))
         try:  # one model that cannot be fitted or simulated is noted; the others go on
@@ -298,11 +298,13 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
         if hasattr(model, "summary"):
             structure[kind] = {k: v for k, v in model.summary().items()
                                if not isinstance(v, list | tuple | dict)}
+        t1 = time.perf_counter()
         try:
             fid = _fidelity(series, sim, sim_seeds[kind])
         except (Vid2GaitError, ValueError) as exc:
             notes.append(f"fidelity of {kind} not measured: {exc}")
             fid = None
+        t_fid += time.perf_counter() - t1
         if fid is not None:
             fidelity[kind] = fid
     _stage(progress, "models", len(models), len(models))
@@ -315,7 +317,8 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
                       json.dumps(_jsonable({"scores": scores, "models": structure, "fidelity": fidelity,
                                             "fitted_on": {"start_frame": series.start_frame,
                                                           "n_frames": series.n_frames}}), indent=1) + "\n")
-    stages["models"] = time.perf_counter() - t0 - t_synth
+    stages["models"] = time.perf_counter() - t0 - t_synth - t_fid
+    stages["fidelity"] = t_fid
 
     # ---- synthesis overlay
     t0 = time.perf_counter() - t_synth
