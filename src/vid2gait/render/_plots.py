@@ -283,6 +283,8 @@ def plot_spectra(
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("frequency (Hz)", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("deg² / Hz", fontsize=8)
     handles, labs = axes.ravel()[0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
