@@ -125,10 +125,11 @@ class _Track:
         key = self._key(pose, level)
         if key in self._label_cache:
             return self._label_cache[key]
-        f = 0.5 ** level
-        h, w = self.shape
-        shape = (int(math.ceil(h * f)), int(math.ceil(w * f)))
-        lab = render_support(self.sk, pose, shape, level_scale=f, with_points=False).labels
+        if level > 0:  # pyrDown keeps every other pixel centre: subsample the full-resolution map
+            step = 2 ** level
+            lab = self.labels(pose, 0)[::step, ::step]
+        else:
+            lab = render_support(self.sk, pose, self.shape, with_points=False).labels
         return self._remember(self._label_cache, key, lab)
 
     def visibility(self, pose: Pose, level: int = 0) -> np.ndarray:
