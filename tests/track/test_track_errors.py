@@ -145,3 +145,12 @@ def test_progress_is_reported_per_frame():
     calls = []
     track_video(frames, init=kp, progress=lambda done, total: calls.append((done, total)))
     assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
+
+
+def test_grey_and_colour_frames_agree():
+    frames, kp = _figure_clip(5)
+    colour = np.repeat(frames[..., None], 3, axis=3)
+    a = track_video(frames, init=kp)
+    b = track_video(colour, init=kp)
+    # BGR -> grey of equal channels is the identity: identical tracks
+    np.testing.assert_allclose(a.angles.values, b.angles.values, atol=1e-9)
