@@ -220,9 +220,9 @@ def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object])
         The batch output folder.
     summary : mapping
         The content of ``summary.json``: ``videos`` is a list of mappings with at least ``name`` and
-        ``status`` (``ok`` / ``failed`` / ``skipped``), optionally ``reason``, ``output`` (folder relative
-        to ``out_root``), ``n_frames``, ``fps``, ``stride_hz``, ``lost_fraction``, ``seconds``; and
-        ``versions`` and ``arguments`` mappings.
+        ``status`` (``ok`` / ``failed`` / ``skipped``), optionally ``reason``, ``resumed`` (outputs kept
+        from an earlier run), ``output`` (folder relative to ``out_root``), ``n_frames``, ``fps``,
+        ``stride_hz``, ``lost_fraction``, ``seconds``; and ``versions`` and ``arguments`` mappings.
 
     Returns
     -------
@@ -252,8 +252,9 @@ def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object])
         thumb = (f'<img class="thumb" src="{_href(thumb_rel)}" alt="angles of {_e(name)}">'
                  if thumb_rel and (root / thumb_rel).is_file() else "")
         lost = v.get("lost_fraction")
+        shown = f"{status} (kept)" if v.get("resumed") else status
         parts.append(
-            f"<tr><td>{link}</td><td class=\"{_e(status)}\">{_e(status)}</td>{_cell(v.get('n_frames'))}"
+            f"<tr><td>{link}</td><td class=\"{_e(status)}\">{_e(shown)}</td>{_cell(v.get('n_frames'))}"
             f"{_cell(v.get('stride_hz'))}"
             f"<td class=\"num\">{_e('–' if lost is None else f'{100 * float(lost):.0f} %')}</td>"
             f"{_cell(v.get('seconds'))}<td>{thumb}</td><td>{_e(v.get('reason') or '')}</td></tr>"
