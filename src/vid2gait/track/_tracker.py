@@ -42,6 +42,7 @@ class TrackOptions:
     search: bool = True
     search_level: int = 1
     step_tol: float = 5e-4  # radians: stop a level when no joint moves more
+    alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
     freeze_support: float = 0.25
     key_weight: float = 1.0
     prev_weight: float = 0.5
@@ -170,11 +171,13 @@ class _Track:
             self.key_valid |= new
         return int(np.sum(new))
 
-    def _refine(self, pyr: Pyramid, pose: Pose, prior: Prior, active: np.ndarray) -> Pose:
+    def _refine(self, pyr: Pyramid, pose: Pose, prior: Prior, active: np.ndarray,
+                iterations: tuple[int, ...] | None = None) -> Pose:
         """Gauss-Newton on the brightness residuals, coarse to fine."""
         o = self.opts
+        its = o.iterations if iterations is None else iterations
         for level in reversed(range(o.pyramid_levels)):
-            n_it = o.iterations[min(level, len(o.iterations) - 1)]
+            n_it = its[min(level, len(its) - 1)]
             sel = self.level_sel[level]
             seg, rest = self.pts.segments[sel], self.pts.rest[sel]
             labels = self.labels(pose, level)  # once per level
@@ -236,7 +239,7 @@ class _Track:
         if np.any(moved & ~frozen):
             # the coarse search can be fooled by a look-alike limb: refine the unsearched start too and
             # keep, limb by limb, whichever fits the keyframe better at full resolution
-            alt = self._refine(pyr, start, prior, active)
+            alt = self._refine(pyr, start, prior, active, iterations=o.alt_iterations)
             ca, cb = self.limb_costs(pyr, alt), self.limb_costs(pyr, pose)
             angles = pose.angles.copy()
             for i, (j1, j2, _) in enumerate(LIMBS):
