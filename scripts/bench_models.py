@@ -1,20 +1,28 @@
 """Benchmarks of the gait models (issue 4).
 
-(a) SubspaceLDS against nfoursid (if importable) on 6-state, 4-output systems with 2000 samples:
-    eigenvalue error and fit time.
+(a) SubspaceLDS against nfoursid on 6-state, 4-output systems with 2000 samples: eigenvalue error and
+    fit time on the same data, same machine. nfoursid runs in this interpreter if it imports, else in
+    the interpreter given by --nfoursid-python / $NFOURSID_PYTHON (scripts/nfoursid_runner.py, data
+    passed as .npz; e.g. ``python3 -m venv /tmp/nfenv && /tmp/nfenv/bin/pip install nfoursid``);
+    without either, ours only.
 (b) Our ICA (FastICA restarts + picard) against one plain FastICA run and one picard run: Amari index and
     failures over 50 seeds at 100 and 300 samples.
 (c) Every real series in /work/shared/data/mocap (skipped when absent), per model: stability, held-out
     prediction error (k = 1, 5, 15), stride frequency error, velocity kurtosis real vs synthesized and
     fidelity AUC, as markdown tables, then Gaussian vs non-Gaussian input side by side.
 
-Run: ``.venv/bin/python scripts/bench_models.py [--part a b c] [--seeds 50]``. Prints markdown.
+Run: ``.venv/bin/python scripts/bench_models.py [--part a b c] [--seeds 50] [--systems 50]
+[--nfoursid-python /tmp/nfenv/bin/python]``. Prints markdown.
 """
 
 from __future__ import annotations
 
 import argparse
 import glob
+import os
+import subprocess
+import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -82,40 +90,102 @@ def _system6_innovation(seed: int, n: int = 2000) -> np.ndarray:
     return y[300:]
 
 
-def part_a(n_seeds: int = 10) -> None:
-    print("## (a) SubspaceLDS vs nfoursid: 6 states, 4 outputs, 2000 samples, 10 systems each\n")
-    print("Eigenvalues 0.95 e^(+-0.3i), 0.8 e^(+-1.1i), 0.6, -0.5; error = distance between matched "
-          "eigenvalues (optimal assignment), mean over the 6 and worst; time = best of 5 fits.\n")
-    print("| system | horizon | mean eigenvalue error (mean / median over systems) | worst | "
-          "fit time (ms) | order chosen when not given |")
-    print("|---|---|---|---|---|---|")
-    best = np.inf
-    for sname, make in (("process + sensor noise", _system6), ("innovation form", _system6_innovation)):
-        for horizon in (3, None):
-            rows = []
-            for seed in range(n_seeds):
-                s = AngleSeries(make(seed), fps=30, joint_names=["a", "b", "c", "d"])
-                times = []
-                for _ in range(5):
-                    t0 = time.perf_counter()
-                    m = SubspaceLDS(order=6, horizon=horizon).fit(s)
-                    times.append(time.perf_counter() - t0)
-                auto = SubspaceLDS(horizon=horizon).fit(s).order_
-                rows.append((*_eig_error(np.linalg.eigvals(m.A_)), min(times), auto))
-            r = np.array(rows)
-            best = min(best, float(np.median(r[:, 2])))
-            print(f"| {sname} | {m.horizon_} | {r[:, 0].mean():.3f} / {np.median(r[:, 0]):.3f} | "
-                  f"{r[:, 1].mean():.3f} | {1000 * np.median(r[:, 2]):.1f} | "
-                  f"{', '.join(str(int(k)) for k in r[:, 3])} |")
-    r = np.array([[0, 0, best]])
+def _nfoursid(ys: np.ndarray, block_rows: tuple[int, ...], n_time: int, reps: int,
+              python: str | None, threads: int) -> tuple[dict | None, str]:
+    """nfoursid's eigenvalues and times on ``ys``: in this interpreter if it imports nfoursid, else in
+    ``python`` (an interpreter that has it) through .npz files. Returns (result or None, how/why)."""
+    inp = {"y": ys, "block_rows": np.array(block_rows), "order": 6, "n_time": n_time, "reps": reps}
+    sys.path.insert(0, str(Path(__file__).parent))
+    import nfoursid_runner
+
     try:
         import nfoursid  # noqa: F401
     except ImportError:
-        print("\nnfoursid is not installed (not allowed here); issue 4 quotes it at eigenvalue error 0.020 "
-              "in 0.27 s on such a system. Speed-up vs that figure: "
-              f"{0.27 / np.median(r[:, 2]):.0f}x (different machine).\n")
-        return
-    print("\n(nfoursid comparison not implemented: import succeeded but its API was not benchmarked)\n")
+        pass
+    else:
+        return nfoursid_runner.run(inp), "nfoursid in this interpreter"
+    if not python:
+        return None, ("nfoursid is not importable here and no interpreter with it was given "
+                      "(--nfoursid-python or $NFOURSID_PYTHON)")
+    env = dict(os.environ, **{k: str(threads) for k in (
+        "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")})
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.npz"
+        np.savez(src, **inp)
+        proc = subprocess.run([python, nfoursid_runner.__file__, str(src), str(dst)], env=env,
+                              capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            return None, f"nfoursid run in {python} failed: {proc.stderr.strip().splitlines()[-1:]}"
+        with np.load(dst) as f:
+            return dict(f), f"nfoursid {f['version']} run by {python} (same machine, same data)"
+
+
+def part_a(n_seeds: int = 50, *, nfoursid_python: str | None = None, threads: int = 1,
+           n_time: int = 10, reps: int = 5) -> None:
+    block_rows = (4, 6, 10)  # nfoursid: 4 is its best on these systems, 10 a common choice
+    print(f"## (a) SubspaceLDS vs nfoursid: 6 states, 4 outputs, 2000 samples, {n_seeds} systems each\n")
+    print("Eigenvalues 0.95 e^(+-0.3i), 0.8 e^(+-1.1i), 0.6, -0.5, C random 4 x 6; error = distance "
+          "between matched eigenvalues (optimal assignment), mean over the 6 and worst of the 6, each "
+          "averaged over the systems (median of the mean in brackets); order 6 given to both; fit "
+          f"time = median over the first {n_time} systems of the best of {reps} fits (whole "
+          "`SubspaceLDS.fit`, which also computes the Kalman gain and innovations; nfoursid from the "
+          "DataFrame to `system_identification`).\n")
+    systems = {"process + sensor noise": np.stack([_system6(s) for s in range(n_seeds)]),
+               "innovation form": np.stack([_system6_innovation(s) for s in range(n_seeds)])}
+    rows: dict[str, list[tuple[str, str, np.ndarray, float, str]]] = {}
+    for sname, ys in systems.items():
+        rows[sname] = []
+        for horizon in (None, 6):  # None: the default (5 at 2000 samples)
+            errs, times, autos = [], [], []
+            for k, y in enumerate(ys):
+                s = AngleSeries(y, fps=30, joint_names=["a", "b", "c", "d"])
+                t = []
+                for _ in range(reps if k < n_time else 1):
+                    t0 = time.perf_counter()
+                    m = SubspaceLDS(order=6, horizon=horizon).fit(s)
+                    t.append(time.perf_counter() - t0)
+                if k < n_time:
+                    times.append(min(t))
+                errs.append(_eig_error(np.linalg.eigvals(m.A_)))
+                autos.append(SubspaceLDS(horizon=horizon).fit(s).order_)
+            cnt = np.bincount(autos, minlength=7)
+            orders = ", ".join(f"{o}: {c}" for o, c in enumerate(cnt) if c)
+            label = f"{m.horizon_}" + (" (default)" if horizon is None else "")
+            rows[sname].append(("SubspaceLDS", label, np.array(errs), float(np.median(times)), orders))
+    nf_status = {}
+    for sname, ys in systems.items():
+        res, how = _nfoursid(ys, block_rows, n_time, reps, nfoursid_python, threads)
+        nf_status[sname] = how
+        if res is None:
+            continue
+        for b, br in enumerate(block_rows):
+            errs = [_eig_error(e) for e in res["eigenvalues"][b]]
+            rows[sname].append(("nfoursid", str(br), np.array(errs),
+                                float(np.nanmedian(res["seconds"][b])), "—"))
+    print("| system | method | block rows | mean eigenvalue error (median) | worst of 6 | fit time (ms) | "
+          "order chosen when not given (order: systems) |")
+    print("|---|---|---|---|---|---|---|")
+    for sname, rs in rows.items():
+        for meth, label, e, t, orders in rs:
+            print(f"| {sname} | {meth} | {label} | {e[:, 0].mean():.4f} ({np.median(e[:, 0]):.4f}) | "
+                  f"{e[:, 1].mean():.3f} | {1000 * t:.1f} | {orders} |")
+    print()
+    for sname, rs in rows.items():
+        ours = rs[0]
+        nf = [r for r in rs if r[0] == "nfoursid"]
+        if not nf:
+            print(f"- {sname}: {nf_status[sname]}; issue 4 quotes nfoursid at eigenvalue error 0.020 in "
+                  f"0.27 s on another machine (ours {1000 * ours[3]:.1f} ms here).")
+            continue
+        best = min(nf, key=lambda r: r[2][:, 0].mean())
+        fastest = min(r[3] for r in nf)
+        print(f"- {sname}: ours (horizon {ours[1]}) {ours[2][:, 0].mean():.4f} mean / "
+              f"{ours[2][:, 1].mean():.3f} worst vs nfoursid's best ({best[1]} block rows) "
+              f"{best[2][:, 0].mean():.4f} / {best[2][:, 1].mean():.3f}; ours lower on "
+              f"{int((ours[2][:, 0] <= best[2][:, 0]).sum())} of {len(ours[2])} systems; "
+              f"{best[3] / ours[3]:.0f}x faster than that nfoursid fit and {fastest / ours[3]:.0f}x "
+              f"faster than its fastest. {nf_status[sname]}.")
+    print()
 
 
 def _mixture(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -288,11 +358,15 @@ def main() -> None:
     ap.add_argument("--part", nargs="+", choices=("a", "b", "c"), default=["a", "b", "c"])
     ap.add_argument("--seeds", type=int, default=50, help="ICA seeds for part b (default 50)")
     ap.add_argument("--threads", type=int, default=1, help="BLAS threads (default 1: small matrices)")
+    ap.add_argument("--systems", type=int, default=50, help="systems per kind in part a (default 50)")
+    ap.add_argument("--nfoursid-python", default=os.environ.get("NFOURSID_PYTHON"),
+                    help="a Python that has nfoursid, for part a when this one lacks it "
+                         "(default $NFOURSID_PYTHON)")
     args = ap.parse_args()
     warnings.simplefilter("error")  # as the tests: any stray warning is a bug
     with threadpool_limits(args.threads):
         if "a" in args.part:
-            part_a()
+            part_a(args.systems, nfoursid_python=args.nfoursid_python, threads=args.threads)
         if "b" in args.part:
             part_b(args.seeds)
         if "c" in args.part:

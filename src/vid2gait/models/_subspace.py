@@ -45,9 +45,14 @@ class SubspaceLDS(GaitModel):
         Innovations Gaussian with covariance ``innovation_cov_``, or split by static ICA into
         ``B_`` and independent sources with histogram/KDE densities (beyond the paper).
     horizon : int, optional
-        Block rows of the past and of the future Hankel matrices; the largest identifiable order is
-        ``(horizon - 1) * n_joints``. Default: ``n_frames / (3 n_joints + 2)`` clipped to 2..6 (keeps
-        the Hankel matrix at least 1.5 times as wide as it is tall on short gaits).
+        Block rows of the future Hankel matrix; the largest identifiable order is
+        ``(horizon - 1) * n_joints``. Default: ``n_frames / (3 n_joints + 2)`` (keeps the Hankel matrix
+        at least 1.5 times as wide as it is tall on short gaits), clipped to 2..5. Longer horizons add
+        variance: on 200 random 6-state, 4-output systems with 2000 samples (scripts/bench_models.py
+        part a) the mean eigenvalue error is 0.055 at horizon 5 and 0.064 at 6.
+    past : int, optional
+        Block rows of the past Hankel matrix (default ``horizon``): the Kalman states are projections
+        on ``past`` past frames.
     n_components : int or float, optional
         Identify the system on the leading principal components of the angles (an int, or the
         fraction of variance kept), so that short series (runs of 36-46 frames at 30 Hz) fill the
@@ -63,14 +68,14 @@ class SubspaceLDS(GaitModel):
 
     Attributes
     ----------
-    order_, horizon_ : int
+    order_, horizon_, past_ : int
     mean_ : ndarray of shape (n_joints,)
     A_ : ndarray of shape (order, order)
     C_ : ndarray of shape (n_joints, order)
     K_ : ndarray of shape (order, n_joints)
         Steady-state Kalman gain.
     innovation_cov_ : ndarray of shape (n_joints, n_joints)
-    singular_values_ : ndarray of shape (horizon * n_joints,)
+    singular_values_ : ndarray of shape (min(horizon, past) * n_joints,)
         Canonical correlations between past and future outputs.
     residuals_ : ndarray of shape (n_rows, dim)
         Training innovations (after a burn-in of ``horizon`` frames per series), in the component
@@ -92,6 +97,7 @@ class SubspaceLDS(GaitModel):
         *,
         input: str = "gaussian",
         horizon: int | None = None,
+        past: int | None = None,
         order_tol: float = 0.01,
         n_components: int | float | None = None,
         stable: bool = True,
@@ -103,6 +109,7 @@ class SubspaceLDS(GaitModel):
         self.order = order
         self.input = input
         self.horizon = horizon
+        self.past = past
         self.order_tol = order_tol
         self.n_components = n_components
         self.stable = stable
@@ -112,7 +119,7 @@ class SubspaceLDS(GaitModel):
         self.ica_restarts = ica_restarts
 
     def _who(self) -> str:
-        return f"SubspaceLDS(order={self.order}, horizon={self.horizon})"
+        return f"SubspaceLDS(order={self.order}, horizon={self.horizon}, past={self.past})"
 
     def fit(
         self, series: AngleSeries | Sequence[AngleSeries], *, rng: np.random.Generator | int | None = None
@@ -136,28 +143,36 @@ class SubspaceLDS(GaitModel):
             basis = pca_basis(stacked - stacked.mean(axis=0), self.n_components, who="SubspaceLDS")
         m = items[0].n_joints if basis is None else basis.shape[1]
         total = sum(s.n_frames for s in items)
-        i = self.horizon if self.horizon is not None else int(np.clip(total // (3 * m + 2), 2, 6))
+        if self.horizon is not None:
+            i = int(self.horizon)
+        else:
+            i = int(np.clip(total // (3 * m + 2), 2, 5))
         if i < 2:
             raise ValueError(f"SubspaceLDS horizon must be >= 2; got {i}")
+        p = i if self.past is None else int(self.past)
+        if p < 1:
+            raise ValueError(f"SubspaceLDS past must be >= 1; got {p}")
         if self.order is not None and not 1 <= int(self.order) <= (i - 1) * m:
             raise ValueError(
                 f"SubspaceLDS order must be in 1..{(i - 1) * m} for horizon {i} on {m} joints; "
                 f"got {self.order}; raise horizon")
-        # Hankel columns >= 1.5 x rows: sum(n_k - 2i + 1) >= 3 i m
-        need = 3 * i * m + len(items) * (2 * i - 1)
+        # Hankel columns >= 1.5 x rows: sum(n_k - (p + i) + 1) >= 1.5 (p + i) m
+        rows = p + i
+        need = math.ceil(1.5 * rows * m) + len(items) * (rows - 1)
+        who = f"SubspaceLDS(horizon={i})" if p == i else f"SubspaceLDS(horizon={i}, past={p})"
         if basis is None:
-            items = prepare_series(items, min_frames_each=2 * i, min_total=need,
-                                   who=f"SubspaceLDS(horizon={i})")
+            items = prepare_series(items, min_frames_each=rows, min_total=need, who=who)
             basis = np.eye(m)
-        elif total < need or min(s.n_frames for s in items) < 2 * i:
+        elif total < need or min(s.n_frames for s in items) < rows:
             raise SequenceTooShortError(
-                f"SubspaceLDS(horizon={i}) on {m} principal components needs at least {need} frames "
-                f"(and {2 * i} per series); got {total}")
+                f"{who} on {m} principal components needs at least {need} frames "
+                f"(and {rows} per series); got {total}")
         mean = np.mean(np.vstack([s.values for s in items]), axis=0)
         ys = [(s.values - mean) @ basis for s in items]
-        res = ssi_stochastic(ys, horizon=i, order=self.order, order_tol=float(self.order_tol),
+        res = ssi_stochastic(ys, horizon=i, past=p, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
         self.horizon_ = i
+        self.past_ = p
         self.order_ = res.order
         self.mean_ = mean
         self.components_ = basis
@@ -204,7 +219,9 @@ class SubspaceLDS(GaitModel):
             w = np.empty(w_u.shape, dtype=complex)
             powers = np.arange(u.shape[0])
             for j in range(n_s):
-                w[:, j] = lfilter([0.0, 1.0], [1.0, -lam[j]], w_u[:, j]) + w0[j] * lam[j] ** powers
+                w[:, j] = lfilter([0.0, 1.0], [1.0, -lam[j]], w_u[:, j])
+                if w0[j] != 0:  # free response of the initial state (none from the zero state)
+                    w[:, j] += w0[j] * lam[j] ** powers
             return np.real(w @ v.T)
         x = np.zeros((u.shape[0], n_s))
         x[0] = x_init
@@ -318,7 +335,8 @@ class SubspaceLDS(GaitModel):
         """Order, horizon, spectral radius, eigenvalues and leading canonical correlations."""
         self._check_fitted()
         return {
-            "kind": self.kind, "order": self.order_, "horizon": self.horizon_, "input": self.input,
+            "kind": self.kind, "order": self.order_, "horizon": self.horizon_, "past": self.past_,
+            "input": self.input,
             "spectral_radius": self.spectral_radius_, "raw_spectral_radius": self.raw_spectral_radius_,
             "stable": bool(self.spectral_radius_ < 1), "ica_method": getattr(self.input_, "method_", None),
             "eigenvalues": eigen_summary(self.A_, self.fps_),
@@ -328,7 +346,7 @@ class SubspaceLDS(GaitModel):
     # ------------------------------------------------------------------ persistence
     def _get_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         ip, ia = self.input_.get_state()
-        params = {"order_": self.order_, "horizon_": self.horizon_, "fps": self.fps_,
+        params = {"order_": self.order_, "horizon_": self.horizon_, "past_": self.past_, "fps": self.fps_,
                   "joint_names": list(self.joint_names_), "raw_spectral_radius": self.raw_spectral_radius_,
                   "input": ip}
         arrays = {"mean": self.mean_, "A": self.A_, "C": self.C_, "K": self.K_,
@@ -340,6 +358,7 @@ class SubspaceLDS(GaitModel):
     def _set_state(self, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         self.order_ = int(params["order_"])
         self.horizon_ = int(params["horizon_"])
+        self.past_ = int(params.get("past_", self.horizon_))  # models saved before `past` existed
         self.fps_ = float(params["fps"])
         self.joint_names_ = tuple(params["joint_names"])
         self.raw_spectral_radius_ = float(params["raw_spectral_radius"])

@@ -124,29 +124,75 @@ def choose_order(
     return best[1]
 
 
+def _dare_doubling(a: np.ndarray, c: np.ndarray, q: np.ndarray, r: np.ndarray, s: np.ndarray,
+                   *, max_iter: int = 60) -> np.ndarray | None:
+    """Stabilizing solution of the filter DARE by the structure-preserving doubling algorithm.
+
+    The cross term is removed first (``A_s = A - S R^-1 C``, ``Q_s = Q - S R^-1 S^T``, the Schur
+    complement of the PSD ``[[Q, S], [S^T, R]]``), leaving ``P = A_s P A_s^T + Q_s - A_s P C^T
+    (C P C^T + R)^-1 C P A_s^T``. Doubling (Chu, Fan, Lin & Wang, 2004) converges quadratically,
+    in a few dozen small matrix products rather than scipy's QZ decomposition. Returns None when it
+    does not converge (the caller then uses scipy).
+    """
+    n = a.shape[0]
+    try:
+        rinv_c = np.linalg.solve(r, c)
+        rinv_st = np.linalg.solve(r, s.T)
+    except np.linalg.LinAlgError:
+        return None
+    ak = (a - s @ rinv_c).T  # the control-form DARE in A_s^T, B = C^T
+    gk = c.T @ rinv_c
+    hk = q - s @ rinv_st
+    hk = (hk + hk.T) / 2
+    eye = np.eye(n)
+    for _ in range(max_iter):
+        w = eye + gk @ hk
+        try:
+            w_a = np.linalg.solve(w, ak)  # W^-1 A
+            w_g = np.linalg.solve(w, gk)  # W^-1 G
+        except np.linalg.LinAlgError:
+            return None
+        h_new = hk + ak.T @ hk @ w_a
+        gk = gk + ak @ w_g @ ak.T
+        ak = ak @ w_a
+        h_new = (h_new + h_new.T) / 2
+        gk = (gk + gk.T) / 2
+        if not np.isfinite(h_new).all():
+            return None
+        done = np.max(np.abs(h_new - hk)) <= 1e-13 * max(1.0, float(np.max(np.abs(h_new))))
+        hk = h_new
+        if done:
+            return hk
+    return None
+
+
 def kalman_gain(a: np.ndarray, c: np.ndarray, q: np.ndarray, r: np.ndarray, s: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Steady-state gain ``K`` and innovation covariance of the forward innovation form.
 
-    Solves ``P = A P A^T + Q - (A P C^T + S)(C P C^T + R)^-1 (A P C^T + S)^T`` (scipy's DARE, with a
-    fixed-point iteration as fallback); ``K = (A P C^T + S)(C P C^T + R)^-1``.
+    Solves ``P = A P A^T + Q - (A P C^T + S)(C P C^T + R)^-1 (A P C^T + S)^T`` by doubling
+    (:func:`_dare_doubling`), else scipy's DARE, else a fixed-point iteration;
+    ``K = (A P C^T + S)(C P C^T + R)^-1``.
     """
-    try:
-        p = sla.solve_discrete_are(a.T, c.T, q, r, s=s)
-        if not np.isfinite(p).all():
-            raise np.linalg.LinAlgError("non-finite DARE solution")
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        logger.debug("DARE failed (%s); iterating the Riccati recursion", exc)
-        p = q.copy()
-        for _ in range(2000):
-            g = a @ p @ c.T + s
-            lam = c @ p @ c.T + r
-            p_new = a @ p @ a.T + q - g @ np.linalg.solve(lam, g.T)
-            p_new = (p_new + p_new.T) / 2
-            if np.max(np.abs(p_new - p)) < 1e-12 * max(1.0, float(np.max(np.abs(p)))):
+    p = _dare_doubling(a, c, q, r, s)
+    if p is None:
+        logger.debug("doubling did not converge; using scipy's DARE")
+        try:
+            p = sla.solve_discrete_are(a.T, c.T, q, r, s=s)
+            if not np.isfinite(p).all():
+                raise np.linalg.LinAlgError("non-finite DARE solution")
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            logger.debug("DARE failed (%s); iterating the Riccati recursion", exc)
+            p = q.copy()
+            for _ in range(2000):
+                g = a @ p @ c.T + s
+                lam = c @ p @ c.T + r
+                p_new = a @ p @ a.T + q - g @ np.linalg.solve(lam, g.T)
+                p_new = (p_new + p_new.T) / 2
+                if np.max(np.abs(p_new - p)) < 1e-12 * max(1.0, float(np.max(np.abs(p)))):
+                    p = p_new
+                    break
                 p = p_new
-                break
-            p = p_new
     lam = c @ p @ c.T + r
     lam = (lam + lam.T) / 2
     k = np.linalg.solve(lam.T, (a @ p @ c.T + s).T).T
@@ -155,7 +201,7 @@ def kalman_gain(a: np.ndarray, c: np.ndarray, q: np.ndarray, r: np.ndarray, s: n
 
 def ssi_stochastic(
     ys: list[np.ndarray], *, horizon: int, order: int | None, max_radius: float | None,
-    order_tol: float = 0.0,
+    order_tol: float = 0.0, past: int | None = None,
 ) -> SSIResult:
     """Identify an innovation-form model from centred outputs.
 
@@ -164,7 +210,7 @@ def ssi_stochastic(
     ys : list of ndarray of shape (n_frames_k, m)
         Centred outputs of one or several series.
     horizon : int
-        Block rows ``i`` of the past and of the future (max order ``(i - 1) m``).
+        Block rows ``f`` of the future (max order ``(f - 1) m``).
     order : int, optional
         State dimension; chosen by :func:`choose_order` when None.
     order_tol : float, default 0.0
@@ -172,21 +218,26 @@ def ssi_stochastic(
     max_radius : float, optional
         If given, eigenvalues of ``A`` above it are pulled onto that circle (before the noise
         covariances are computed, so they stay consistent with the returned ``A``).
+    past : int, optional
+        Block rows ``p`` of the past (default ``horizon``). The Kalman states ``X_p`` are the
+        projections of the future on ``p`` past outputs, ``X_(p+1)`` those of the shorter future on
+        ``p + 1`` past outputs (the non-steady-state filter of Algorithm 3, exact for any ``p``).
     """
-    i = horizon
+    f = horizon
+    p = f if past is None else int(past)
     m = ys[0].shape[1]
-    ht = hankel_blocks(ys, 2 * i)
+    ht = hankel_blocks(ys, p + f)
     j = ht.shape[0]
     cov = ht.T @ ht / j
-    im = i * m
+    im = p * m  # past rows; future rows are cov[im:]
     lp = _sqrtm_factor(cov[:im, :im])
     lf = _sqrtm_factor(cov[im:, im:])
     # CVA-weighted projection: M = Lf^-1 S_fp Lp^-T; its singular values are the canonical correlations
     mm = sla.solve_triangular(lf, sla.solve_triangular(lp, cov[im:, :im].T, lower=True).T, lower=True)
     u, sv, vt = np.linalg.svd(mm)
-    n_max = (i - 1) * m
+    n_max = (f - 1) * m
     if order is None:
-        # all candidate states at once: X = S^1/2 V^T Lp^-1 Y_p; covariance with the output y(i)
+        # all candidate states at once: X = S^1/2 V^T Lp^-1 Y_p; covariance with the output y(p)
         t_all = (vt[:n_max].T * np.sqrt(sv[:n_max])).T @ sla.solve_triangular(lp, np.eye(im), lower=True)
         cov_ys = cov[im : im + m, :im] @ t_all.T
         n = choose_order(sv, cov_ys, cov[im : im + m, im : im + m], j, n_max, tol=order_tol)
@@ -194,23 +245,23 @@ def ssi_stochastic(
         n = int(order)
     u1, s1, v1 = u[:, :n], sv[:n], vt[:n].T
     sq = np.sqrt(s1)
-    gamma = lf @ (u1 * sq)  # observability matrix Gamma_i
+    gamma = lf @ (u1 * sq)  # observability matrix Gamma_f
     # Every matrix below is a linear map of the Hankel rows, so only their covariance is needed:
-    # X_i = T1 Y_p, with T1 = S1^1/2 V1^T Lp^-1 (Kalman states);
-    # X_{i+1} = T2 Y_p^+, with T2 = pinv(Gamma_{i-1}) S_(f-,p+) S_(p+,p+)^-1 (shifted states);
-    # Y_{i|i}: the first future block row.
+    # X_p = T1 Y_p, with T1 = S1^1/2 V1^T Lp^-1 (Kalman states);
+    # X_{p+1} = T2 Y_p^+, with T2 = pinv(Gamma_{f-1}) S_(f-,p+) S_(p+,p+)^-1 (shifted states);
+    # Y_{p|p}: the first future block row.
     ipm = im + m
     t1 = (v1 * sq).T @ sla.solve_triangular(lp, np.eye(im), lower=True)
     lpp = _sqrtm_factor(cov[:ipm, :ipm])
     proj = sla.cho_solve((lpp, True), cov[:ipm, ipm:]).T  # S_(f-,p+) S_(p+,p+)^-1
-    g1 = gamma[: im - m]
+    g1 = gamma[:-m]
     t2 = np.linalg.solve(g1.T @ g1, g1.T @ proj)
-    rows = 2 * im
+    rows = cov.shape[0]
     tz = np.zeros((2 * n + m, rows))
     tz[:n, :im] = t1
     tz[n : 2 * n, :ipm] = t2
     tz[2 * n :, im:ipm] = np.eye(m)
-    zz = tz @ cov @ tz.T  # covariance of [X_i; X_{i+1}; Y_ii]
+    zz = tz @ cov @ tz.T  # covariance of [X_p; X_{p+1}; Y_pp]
     gram = zz[:n, :n]
     theta = np.linalg.solve(gram, zz[:n, n:]).T
     a, c = theta[:n], theta[n:]
@@ -218,7 +269,7 @@ def ssi_stochastic(
     if max_radius is not None and raw > max_radius:
         a = clip_eigenvalues(a, max_radius)
         logger.info("SubspaceLDS: spectral radius %.4f pulled to %.4f", raw, max_radius)
-    # residual covariances [[Q, S], [S^T, R]] of [X_{i+1}; Y_ii] - [A; C] X_i
+    # residual covariances [[Q, S], [S^T, R]] of [X_{p+1}; Y_pp] - [A; C] X_p
     proj_res = np.hstack([-np.vstack([a, c]), np.eye(n + m)])
     qrs = proj_res @ zz @ proj_res.T
     qrs = (qrs + qrs.T) / 2
