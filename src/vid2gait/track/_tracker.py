@@ -8,48 +8,25 @@ import os
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..body import Pose, Skeleton, render_support
+from ..body import Pose, Skeleton
 from ..conventions import JOINT_NAMES, KEYPOINT_NAMES
 from ..errors import InputShapeError, TrackingError, TrackingWarning
 from ..keypoints import Keypoints, read_keypoints
 from ..series import AngleSeries
 from ._fill import fill_hidden as _fill_hidden
 from ._input import load_clip, working_frames
-from ._points import Pyramid, make_points, sample, visible
+from ._points import Pyramid
 from ._result import TrackResult
-from ._search import LIMBS, limb_search, limb_support
-from ._solver import Prior, apply_update, flow_rows, photometric_rows, pose_difference, solve_rows
+from ._search import LIMBS, limb_support
+from ._solver import Prior, apply_update, pose_difference
+from ._state import TrackOptions, TrackState
 
 __all__ = ["track_video", "TrackOptions"]
 
 logger = logging.getLogger(__name__)
-
-_ROOT_ACTIVE = (0, 1, 2, 5)  # v_x, v_y, log-scale, in-plane rotation
-
-
-@dataclass(frozen=True)
-class TrackOptions:
-    """Tuning of :func:`track_video` (defaults are the tested ones)."""
-
-    working_height: int = 240
-    pyramid_levels: int = 2
-    iterations: tuple[int, ...] = (3, 4)  # Gauss-Newton steps per level, finest first
-    flow_init: bool = False
-    search: bool = True
-    search_level: int = 1
-    step_tol: float = 5e-4  # radians: stop a level when no joint moves more
-    alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
-    freeze_support: float = 0.25
-    key_weight: float = 1.0
-    prev_weight: float = 0.5
-    estimate_yaw: bool = False
-    lost_threshold: float = 0.35
-    lost_frames: int = 3
-    max_points: int = 4000
 
 
 def _resolve_init(init, clip, factor: float) -> Keypoints | None:
@@ -77,215 +54,6 @@ def _auto_init(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
                             f"({exc}); pass init=KEYPOINTS") from exc
     kp = auto_init(frames)
     return Keypoints(kp.points * factor, frame=kp.frame + offset, facing=kp.facing)
-
-
-class _Track:
-    """State of one tracking run at the working resolution."""
-
-    def __init__(self, skeleton: Skeleton, pose: Pose, shape: tuple[int, int], opts: TrackOptions) -> None:
-        self.sk = skeleton
-        self.opts = opts
-        self.shape = shape
-        area = float(np.sum(2 * skeleton.capsule_radii * (np.linalg.norm(
-            skeleton.capsule_ends[:, 1] - skeleton.capsule_ends[:, 0], axis=1) + 2 * skeleton.capsule_radii)))
-        spacing = max(1.0 / pose.scale, math.sqrt(area / opts.max_points))
-        self.pts = make_points(skeleton, spacing=spacing, margin=1.0 / pose.scale, levels=opts.pyramid_levels)
-        n = len(self.pts.rest)
-        L = opts.pyramid_levels
-        self.key = [np.zeros(n, dtype=np.float32) for _ in range(L)]
-        self.key_valid = np.zeros(n, dtype=bool)
-        self.prev = [np.zeros(n, dtype=np.float32) for _ in range(L)]
-        self.prev_valid = np.zeros(n, dtype=bool)
-        act = list(_ROOT_ACTIVE) + ([4] if opts.estimate_yaw else []) + list(range(6, 14))
-        self.active = np.array(sorted(act))
-        self.noise = 4.0
-        self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
-        self._proj_cache: dict[bytes, np.ndarray] = {}
-        self._label_cache: dict[bytes, np.ndarray] = {}
-
-    @staticmethod
-    def _key(pose: Pose, level: int) -> bytes:
-        return (np.asarray(pose.position, dtype=float).tobytes() + pose.rotation.tobytes()
-                + pose.angles.tobytes() + float(pose.scale).hex().encode() + bytes([level]))
-
-    def _remember(self, cache: dict, key: bytes, value: np.ndarray) -> np.ndarray:
-        if len(cache) >= 6:
-            cache.pop(next(iter(cache)))
-        cache[key] = value
-        return value
-
-    def project(self, pose: Pose, level: int = 0) -> np.ndarray:
-        key = self._key(pose, level)
-        if key in self._proj_cache:
-            return self._proj_cache[key]
-        f = 0.5 ** level
-        P = self.sk.chain.points(pose.root, pose.angles, self.pts.segments, self.pts.rest)
-        return self._remember(self._proj_cache, key, (P[:, :2] * pose.scale + np.asarray(pose.position)) * f)
-
-    def labels(self, pose: Pose, level: int = 0) -> np.ndarray:
-        key = self._key(pose, level)
-        if key in self._label_cache:
-            return self._label_cache[key]
-        if level > 0:  # pyrDown keeps every other pixel centre: subsample the full-resolution map
-            step = 2 ** level
-            lab = self.labels(pose, 0)[::step, ::step]
-        else:
-            lab = render_support(self.sk, pose, self.shape, with_points=False).labels
-        return self._remember(self._label_cache, key, lab)
-
-    def visibility(self, pose: Pose, level: int = 0) -> np.ndarray:
-        return visible(self.labels(pose, level), self.project(pose, level), self.pts.segments, ring=1.0)
-
-    def sample_refs(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> list[np.ndarray]:
-        return [sample(pyr.levels[lev][:, :, 0], self.project(pose, lev)) for lev in range(len(pyr.levels))]
-
-    def set_prev(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> None:
-        self.prev = self.sample_refs(pyr, pose, vis)
-        self.prev_valid = vis.copy()
-
-    def trusted(self, diag: dict) -> np.ndarray:
-        """Per point: whether its segment (or, lacking a keyframe, its limb) fits the keyframe well."""
-        seg = self.pts.segments
-        chk, inl = diag["checked"], diag["inlier"]
-        n_seg = self.sk.chain.n_segments
-        n_chk = np.bincount(seg[chk], minlength=n_seg)
-        n_inl = np.bincount(seg[chk & inl], minlength=n_seg)
-        ok = (n_chk >= 15) & (n_inl >= 0.85 * n_chk)
-        for _, _, names in LIMBS:
-            ks = [self.sk.segment_names.index(nm) for nm in names]
-            c, i = n_chk[ks].sum(), n_inl[ks].sum()
-            limb_ok = c >= 30 and i >= 0.9 * c
-            for k in ks:
-                if n_chk[k] < 15:
-                    ok[k] = limb_ok
-        return ok[seg]
-
-    def fill_key(self, pyr: Pyramid, pose: Pose, vis: np.ndarray, trusted: np.ndarray | None = None) -> int:
-        new = vis & ~self.key_valid
-        if trusted is not None:
-            new &= trusted
-        if np.any(new):
-            vals = self.sample_refs(pyr, pose, vis)
-            for lev in range(len(vals)):
-                self.key[lev][new] = vals[lev][new]
-            self.key_valid |= new
-        return int(np.sum(new))
-
-    def _refine(self, pyr: Pyramid, pose: Pose, prior: Prior, active: np.ndarray,
-                iterations: tuple[int, ...] | None = None) -> Pose:
-        """Gauss-Newton on the brightness residuals, coarse to fine."""
-        o = self.opts
-        its = o.iterations if iterations is None else iterations
-        for level in reversed(range(o.pyramid_levels)):
-            n_it = its[min(level, len(its) - 1)]
-            sel = self.level_sel[level]
-            seg, rest = self.pts.segments[sel], self.pts.rest[sel]
-            labels = self.labels(pose, level)  # once per level
-            for _ in range(n_it):
-                vis = visible(labels, self.project(pose, level)[sel], seg, ring=1.0)
-                refs = [(self.key[level][sel], self.key_valid[sel], o.key_weight),
-                        (self.prev[level][sel], self.prev_valid[sel], o.prev_weight)]
-                H, g, e, w = photometric_rows(self.sk, pose, pyr.levels[level], level, seg, rest, refs, vis,
-                                              active, self.noise)
-                if len(e) == 0:
-                    break
-                d = solve_rows(H, g, prior, pose, active)
-                pose = apply_update(pose, d)
-                if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:
-                    break
-        return pose
-
-    def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
-        """Per limb, mean truncated squared keyframe residual at level 0 over its keyframe points, a hidden
-        point costing as much as a mismatched one (so hiding a limb is no way to improve its fit)."""
-        vis = self.visibility(pose, 0) & self.key_valid
-        uv = self.project(pose, 0)
-        tau2 = (4.0 * max(self.noise, 5.0)) ** 2
-        out = np.full(len(LIMBS), np.inf)
-        for i, (_, _, names) in enumerate(LIMBS):
-            ks = [self.sk.segment_names.index(nm) for nm in names]
-            limb = np.isin(self.pts.segments, ks) & self.key_valid
-            m = vis & limb
-            if np.sum(limb) >= 10:
-                e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
-                hidden = float(np.sum(limb) - np.sum(m))
-                out[i] = (float(np.sum(np.minimum(e * e, tau2))) + tau2 * hidden) / float(np.sum(limb))
-        return out
-
-    def fit(self, pyr: Pyramid, pose: Pose, prior: Prior, wide: np.ndarray | None = None
-            ) -> tuple[Pose, dict]:
-        o = self.opts
-        diag: dict = {}
-        start = pose
-        moved = np.zeros(len(LIMBS), dtype=bool)
-        if o.search:
-            lev = min(o.search_level, o.pyramid_levels - 1)
-            new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide,
-                                     labels=self.labels(pose, lev))
-            diag["search_gain"] = gains
-            moved = np.array([new[j1] != pose.angles[j1] or new[j2] != pose.angles[j2]
-                              for j1, j2, _ in LIMBS])
-            pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=new,
-                        facing=pose.facing, yaw=pose.yaw)
-        # limbs hidden at the start pose keep their angles (few points near an occluder's edge cannot
-        # fix two coupled joints; the search re-acquires them when they come out)
-        frozen = limb_support(self, self.visibility(pose, 0)) < o.freeze_support
-        active = self.active
-        for hide, (j1, j2, _) in zip(frozen, LIMBS):
-            if hide:
-                active = active[(active != 6 + j1) & (active != 6 + j2)]
-        diag["frozen"] = frozen
-        pose = self._refine(pyr, pose, prior, active)
-        if np.any(moved & ~frozen):
-            # the coarse search can be fooled by a look-alike limb: refine the unsearched start too and
-            # keep, limb by limb, whichever fits the keyframe better at full resolution
-            alt = self._refine(pyr, start, prior, active, iterations=o.alt_iterations)
-            ca, cb = self.limb_costs(pyr, alt), self.limb_costs(pyr, pose)
-            angles = pose.angles.copy()
-            for i, (j1, j2, _) in enumerate(LIMBS):
-                if moved[i] and ca[i] <= cb[i]:
-                    angles[[j1, j2]] = alt.angles[[j1, j2]]
-            diag["search_kept"] = [bool(moved[i] and ca[i] > cb[i]) for i in range(len(LIMBS))]
-            pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
-                        facing=pose.facing, yaw=pose.yaw)
-        # final residuals against the keyframe at level 0
-        vis = self.visibility(pose, 0)
-        uv = self.project(pose, 0)
-        m = vis & self.key_valid
-        diag["checked"] = m
-        diag["inlier"] = np.zeros_like(m)
-        if np.sum(m) > 10:
-            e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
-            good = np.abs(e) < max(3.0 * self.noise, 10.0)
-            diag["inlier"][m] = good
-            diag["rms"] = float(np.sqrt(np.mean(e ** 2)))
-            diag["mad"] = float(1.4826 * np.median(np.abs(e)))
-            diag["inliers"] = float(np.mean(good))
-        else:
-            diag.update(rms=math.nan, mad=math.nan, inliers=0.0)
-        diag["visible"] = vis
-        diag["support"] = float(np.mean(vis))
-        bad = np.zeros(len(LIMBS), dtype=bool)
-        for i, (_, _, names) in enumerate(LIMBS):
-            for nm in names:  # a limb is bad when one of its segments mostly misfits the keyframe
-                m = (self.pts.segments == self.sk.segment_names.index(nm)) & diag["checked"]
-                if np.sum(m) >= 8 and np.mean(diag["inlier"][m]) < 0.5:
-                    bad[i] = True
-        diag["limb_bad"] = bad
-        return pose, diag
-
-    def flow_start(self, flow: np.ndarray, prev_pose: Pose, pose: Pose, prior: Prior) -> Pose:
-        vis = self.prev_valid
-        if np.sum(vis) < 50:
-            return pose
-        uv = self.project(prev_pose, 0)[vis]
-        tgt = uv + sample(flow, uv)
-        seg, rest = self.pts.segments[vis], self.pts.rest[vis]
-        for _ in range(2):
-            H, g = flow_rows(self.sk, pose, seg, rest, tgt, self.active, scale_px=1.0)
-            d = solve_rows(H, g, prior, pose, self.active)
-            pose = apply_update(pose, d)
-        return pose
 
 
 def _extrapolate(prev: Pose, prev2: Pose | None, *, frozen: np.ndarray | None = None,
@@ -398,7 +166,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     while t < n:
         skeleton, pose = Skeleton.from_keypoints(kp)
         yaw, facing = pose.yaw, pose.facing
-        tr = _Track(skeleton, pose, (h, w), opts)
+        tr = TrackState(skeleton, pose, (h, w), opts)
         pyr = Pyramid(grey[t], opts.pyramid_levels)
         vis = tr.visibility(pose)
         tr.fill_key(pyr, pose, vis)
