@@ -269,3 +269,14 @@ def test_bad_arguments(folder, tmp_path):
         run_folder(folder["videos"], tmp_path, jobs=0)
     with pytest.raises(NotADirectoryError, match="does not exist"):
         run_folder(tmp_path / "missing", tmp_path / "out")
+
+
+def test_overlay_pairs_models_of_the_same_dynamics():
+    from vid2gait._pipeline_video import overlay_pair
+    from vid2gait.models import make_model
+
+    fitted = {k: make_model(k) for k in ("ar-ica", "lds", "ar-gauss")}
+    # the paper's comparison: the same AR dynamics, Gaussian vs ICA input
+    assert overlay_pair(fitted) == ("ar-gauss", "ar-ica")
+    fitted = {k: make_model(k) for k in ("ar-ica", "lds")}
+    assert overlay_pair(fitted) == ("lds", "ar-ica")

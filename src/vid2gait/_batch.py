@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ._pipeline_results import BatchResult, VideoResult
-from ._pipeline_video import process_video
+from ._pipeline_video import DEFAULT_MODELS, process_video
 from .series import atomic_write_text
 
 __all__ = ["run_folder", "find_videos", "video_seed", "versions", "VIDEO_SUFFIXES"]
@@ -221,7 +221,7 @@ def run_folder(
     jobs: int = 1,
     overwrite: bool = False,
     fail_fast: bool = False,
-    models: Sequence[str] = ("ar-ica", "lds"),
+    models: Sequence[str] = DEFAULT_MODELS,
     n_synth: int | None = None,
     rng: int = 0,
     progress: BatchProgress | None = None,

@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 from ._pipeline_results import BatchResult
+from ._pipeline_video import DEFAULT_MODELS
 
 __all__ = ["make_demo_folder", "run_demo", "DEMO_CLIPS"]
 
@@ -63,7 +64,7 @@ def run_demo(
     *,
     jobs: int = 1,
     rng: int = 0,
-    models: tuple[str, ...] = ("ar-ica", "lds"),
+    models: tuple[str, ...] = DEFAULT_MODELS,
     overwrite: bool = False,
     progress=None,  # noqa: ANN001
     video_progress=None,  # noqa: ANN001

@@ -41,6 +41,29 @@ def _gaussian(model: object, kind: str) -> bool:
     return "gauss" in kind or kind == "lds"
 
 
+#: Models fitted when none are named: the paper's pair (same AR dynamics, Gaussian vs ICA input) and
+#: the Gaussian subspace LDS.
+DEFAULT_MODELS: tuple[str, ...] = ("ar-ica", "ar-gauss", "lds")
+
+#: Gaussian twin of each non-Gaussian kind (same dynamics, Gaussian input).
+_GAUSSIAN_TWIN = {"ar-ica": "ar-gauss", "lds-ica": "lds", "dynica": "ar-gauss"}
+
+
+def overlay_pair(fitted: dict[str, object]) -> tuple[str | None, str | None]:
+    """The (Gaussian, non-Gaussian) kinds shown side by side in the synthesis overlay.
+
+    A non-Gaussian model is paired with its Gaussian twin of the same dynamics when both were fitted
+    (``ar-ica`` with ``ar-gauss``, as in the seed paper's figures), so that the panels differ only in the
+    input density; otherwise the first Gaussian-input and the first non-Gaussian-input model.
+    """
+    for ng, g in _GAUSSIAN_TWIN.items():
+        if ng in fitted and g in fitted:
+            return g, ng
+    g = next((k for k in fitted if _gaussian(fitted[k], k)), None)
+    ng = next((k for k in fitted if not _gaussian(fitted[k], k)), None)
+    return g, ng
+
+
 def _stage(progress: Progress | None, name: str, done: int, total: int) -> None:
     if progress is not None:
         progress(name, done, total)
@@ -116,7 +139,7 @@ def process_video(
     out_dir: str | os.PathLike[str],
     *,
     init: object = None,
-    models: Sequence[str] = ("ar-ica", "lds"),
+    models: Sequence[str] = DEFAULT_MODELS,
     n_synth: int | None = None,
     rng: int = 0,
     overwrite: bool = False,
@@ -140,8 +163,9 @@ def process_video(
     init : Keypoints or path-like, optional
         Initial pose (a keypoints JSON); default automatic initialisation.
     models : sequence of str
-        Keys of :data:`vid2gait.models.MODEL_KINDS` to fit. The overlay shows the first Gaussian-input
-        and the first non-Gaussian-input model among them.
+        Keys of :data:`vid2gait.models.MODEL_KINDS` to fit. The overlay shows a Gaussian-input and a
+        non-Gaussian-input model among them, twins of the same dynamics when both are fitted
+        (:func:`overlay_pair`).
     n_synth : int, optional
         Frames to synthesize per model; default the number of tracked frames.
     rng : int
@@ -322,8 +346,7 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
 
     # ---- synthesis overlay
     t0 = time.perf_counter() - t_synth
-    g = next((k for k in fitted if _gaussian(fitted[k], k)), None)
-    ng = next((k for k in fitted if not _gaussian(fitted[k], k)), None)
+    g, ng = overlay_pair(fitted)
     panels = {}
     if g is not None:
         panels[f"Gaussian ({g})"] = synth[g]

@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--jobs", type=int, metavar="N", help="videos processed in parallel (default 1)")
     p.add_argument("--overwrite", action="store_true", help="redo videos whose outputs exist")
     p.add_argument("--fail-fast", action="store_true", help="stop at the first failing video")
-    p.add_argument("--models", nargs="+", metavar="KIND", help="model kinds (default: ar-ica lds)")
+    p.add_argument("--models", nargs="+", metavar="KIND", help="model kinds (default: ar-ica ar-gauss lds)")
     p.add_argument("--n-synth", type=int, metavar="FRAMES", help="frames synthesized per model")
     p.add_argument("--seed", type=int, dest="rng", metavar="S", help="base random seed (default 0)")
     p.set_defaults(func=_main)
