@@ -20,8 +20,9 @@ from ._search import LIMBS
 
 __all__ = ["fill_hidden", "SYMMETRY_MAX_RMS_DEG"]
 
-#: Largest RMS error (degrees) of the symmetry map on tracked frames for it to be used.
-SYMMETRY_MAX_RMS_DEG = 3.0
+#: Largest RMS error (degrees) of the symmetry map on tracked frames for it to be used (a spline over a
+#: half-stride gap is worse than that).
+SYMMETRY_MAX_RMS_DEG = 6.0
 _CONTRA = {0: 2, 1: 3, 2: 0, 3: 1}  # limb index -> contralateral limb index
 
 
@@ -75,7 +76,7 @@ def _symmetric(angles, frozen, i, t, e, lag) -> np.ndarray:
                 coef = np.polyfit(x[keep], y[keep], 1)
                 r = np.abs(np.polyval(coef, x) - y)
                 keep = r <= np.quantile(r, 0.8)
-            b = float(np.clip(coef[0], 0.5, 1.5))
+            b = float(np.clip(coef[0], 0.8, 1.25))
             a = float(np.mean(y[keep] - b * x[keep]))
             worst = max(worst, math.degrees(float(np.sqrt(np.mean((a + b * x[keep] - y[keep]) ** 2)))))
             pred[:, k] = a + b * angles[np.clip(src, t, e - 1), jc]
