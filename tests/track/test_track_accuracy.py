@@ -63,8 +63,11 @@ def test_textured_side_view_legs_and_near_arm(gait):
     assert max(main.values()) <= 1.0, main
 
 
-@pytest.mark.xfail(strict=True, reason="far arm hidden behind the trunk half of a stride; bridged, ~2-5 deg")
-@pytest.mark.parametrize("gait", ["walk", "run"])
+@pytest.mark.parametrize("gait", [
+    "walk",
+    pytest.param("run", marks=pytest.mark.xfail(
+        strict=True, reason="far arm hidden behind the trunk half of a stride: bridged to ~2 deg")),
+])
 def test_textured_side_view_far_arm(gait):
     video = _render(gait)
     _, arm = _split(_rmse(_track(video), video), video)

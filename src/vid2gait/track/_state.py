@@ -30,6 +30,7 @@ class TrackOptions:
     search_level: int = 1
     step_tol: float = 5e-4  # radians: stop a level when no joint moves more
     alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
+    easy_iterations: tuple[int, ...] | None = (3, 0)  # when every limb fits at the prediction
     freeze_support: float = 0.25
     key_weight: float = 1.0
     prev_weight: float = 0.5
@@ -196,7 +197,9 @@ class TrackState:
             if hide:
                 active = active[(active != 6 + j1) & (active != 6 + j2)]
         diag["frozen"] = frozen
-        pose = self._refine(pyr, pose, prior, active)
+        easy = o.search and all(g == 1.0 for g in diag.get("search_gain", [0.0]))
+        # every limb already fits at the prediction: skip the coarse level
+        pose = self._refine(pyr, pose, prior, active, iterations=o.easy_iterations if easy else None)
         if np.any(moved & ~frozen):
             # the coarse search can be fooled by a look-alike limb: refine the unsearched start too and
             # keep, limb by limb, whichever fits the keyframe better at full resolution
