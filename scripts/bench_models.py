@@ -120,7 +120,7 @@ def _nfoursid(ys: np.ndarray, block_rows: tuple[int, ...], n_time: int, reps: in
             return dict(f), f"nfoursid {f['version']} run by {python} (same machine, same data)"
 
 
-def part_a(n_seeds: int = 50, *, nfoursid_python: str | None = None, threads: int = 1,
+def part_a(n_seeds: int = 200, *, nfoursid_python: str | None = None, threads: int = 1,
            n_time: int = 10, reps: int = 5) -> None:
     block_rows = (4, 6, 10)  # nfoursid: 4 is its best on these systems, 10 a common choice
     print(f"## (a) SubspaceLDS vs nfoursid: 6 states, 4 outputs, 2000 samples, {n_seeds} systems each\n")
@@ -135,7 +135,7 @@ def part_a(n_seeds: int = 50, *, nfoursid_python: str | None = None, threads: in
     rows: dict[str, list[tuple[str, str, np.ndarray, float, str]]] = {}
     for sname, ys in systems.items():
         rows[sname] = []
-        for horizon in (None, 6):  # None: the default (5 at 2000 samples)
+        for horizon in (None, 3, 4, 6, 8):  # None: the default (5 at 2000 samples)
             errs, times, autos = [], [], []
             for k, y in enumerate(ys):
                 s = AngleSeries(y, fps=30, joint_names=["a", "b", "c", "d"])
@@ -147,9 +147,10 @@ def part_a(n_seeds: int = 50, *, nfoursid_python: str | None = None, threads: in
                 if k < n_time:
                     times.append(min(t))
                 errs.append(_eig_error(np.linalg.eigvals(m.A_)))
-                autos.append(SubspaceLDS(horizon=horizon).fit(s).order_)
+                if horizon is None:
+                    autos.append(SubspaceLDS().fit(s).order_)
             cnt = np.bincount(autos, minlength=7)
-            orders = ", ".join(f"{o}: {c}" for o, c in enumerate(cnt) if c)
+            orders = ", ".join(f"{o}: {c}" for o, c in enumerate(cnt) if c) or "—"
             label = f"{m.horizon_}" + (" (default)" if horizon is None else "")
             rows[sname].append(("SubspaceLDS", label, np.array(errs), float(np.median(times)), orders))
     nf_status = {}
@@ -358,7 +359,7 @@ def main() -> None:
     ap.add_argument("--part", nargs="+", choices=("a", "b", "c"), default=["a", "b", "c"])
     ap.add_argument("--seeds", type=int, default=50, help="ICA seeds for part b (default 50)")
     ap.add_argument("--threads", type=int, default=1, help="BLAS threads (default 1: small matrices)")
-    ap.add_argument("--systems", type=int, default=50, help="systems per kind in part a (default 50)")
+    ap.add_argument("--systems", type=int, default=200, help="systems per kind in part a (default 200)")
     ap.add_argument("--nfoursid-python", default=os.environ.get("NFOURSID_PYTHON"),
                     help="a Python that has nfoursid, for part a when this one lacks it "
                          "(default $NFOURSID_PYTHON)")
