@@ -146,10 +146,11 @@ def test_frame_keyword_and_returned_keypoints():
 def test_speed_on_150_frames():
     video = synthetic.render_gait("walk", 150, rng=341)
     fit_auto_init(video.frames[:20])  # warm imports
-    t0 = time.process_time()
+    t0 = time.thread_time()
     auto_init(video.frames)
-    # Measured ~0.4 s of CPU on one core; the bound leaves room for a loaded CI machine.
-    assert time.process_time() - t0 < 3.0
+    # Measured 0.75-0.9 s of CPU (one thread, 2-core machine under load); the bound leaves room for a
+    # slower CI machine.
+    assert time.thread_time() - t0 < 3.0
 
 
 def test_errors_name_the_input():

@@ -147,6 +147,15 @@ def fit_auto_init(
 ) -> AutoInit:
     """:func:`auto_init` with the fitted model's angles, scale and diagnostics (see :class:`AutoInit`)."""
     arr = _validate(frames, frame, near)
+    try:  # small matrices: BLAS threads only contend (threadpoolctl comes with scikit-learn)
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover
+        return _fit(arr, frame, near)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _fit(arr, frame, near)
+
+
+def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -> AutoInit:
     n, h, w = arr.shape[:3]
     size = f"{n}-frame {w}x{h} clip"
     idx = np.unique(np.linspace(0, n - 1, min(n, _N_BACKGROUND)).round().astype(int))
@@ -197,8 +206,7 @@ def fit_auto_init(
             f"region seen elsewhere is absent there; pass another frame"
         )
     _, f_idx, img, blob = best
-    p = _posefit.fit_silhouette(blob.mask, facing)
-    p = _posefit.fit_trunk_colour(p, facing, img, blob.mask)
+    p = _posefit.fit_silhouette(blob.mask, facing, image=img)
     sides = _sides.assign(p, facing, img, blob.mask)
     kp = _keypoints(p, facing, sides, factor)
     ends, radii = cap.segments(p, facing)

@@ -14,6 +14,8 @@ points along ``(sin α, −cos α)``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # Proportions (units of thigh length) and capsule radii of the default skeleton.
@@ -96,6 +98,28 @@ _NAMES = ("pelvis", "neck", "head", "knee_a", "ankle_a", "toe_a", "knee_b", "ank
 _PAIR_INDEX = np.array([[_NAMES.index(a), _NAMES.index(b)] for a, b in _PAIRS])
 
 
+def _body_array(p: np.ndarray) -> np.ndarray:
+    """:func:`joints` as an array ``(13, 2)`` in ``_NAMES`` order (scalar math: this runs thousands of
+    times per fit)."""
+    q = [float(v) for v in p]
+    lean = q[2]
+    su, cu = math.sin(lean), math.cos(lean)
+    nx, ny = TRUNK * su, TRUNK * cu
+    out = [(0.0, 0.0), (nx, ny), (nx + NECK_HEAD * su, ny + NECK_HEAD * cu)]
+    for ih, ik in (LEG_A, LEG_B):
+        a_t = q[ih] - lean
+        a_s = a_t - q[ik]
+        kx, ky = THIGH * math.sin(a_t), -THIGH * math.cos(a_t)
+        ax, ay = kx + SHANK * math.sin(a_s), ky - SHANK * math.cos(a_s)
+        out += [(kx, ky), (ax, ay), (ax + FOOT * math.cos(a_s), ay + FOOT * math.sin(a_s))]
+    for is_, ie in (ARM_A, ARM_B):
+        a_u = q[is_] - lean
+        ex, ey = nx + UPPER_ARM * math.sin(a_u), ny - UPPER_ARM * math.cos(a_u)
+        a_f = a_u + q[ie]
+        out += [(ex, ey), (ex + FOREARM * math.sin(a_f), ey - FOREARM * math.cos(a_f))]
+    return np.array(out)
+
+
 def segments(p: np.ndarray, facing: int) -> tuple[np.ndarray, np.ndarray]:
     """Capsule axes and radii in pixels.
 
@@ -106,10 +130,12 @@ def segments(p: np.ndarray, facing: int) -> tuple[np.ndarray, np.ndarray]:
     radii : ndarray of shape (12,)
         Capsule radii, pixels.
     """
-    j = joints(p)
-    body = np.array([j[k] for k in _NAMES])
-    pts = to_image(p, facing, body)
-    return pts[_PAIR_INDEX], RADII * np.exp(p[3])
+    body = _body_array(p)
+    s = math.exp(float(p[3]))
+    pts = np.empty_like(body)
+    pts[:, 0] = p[0] + s * facing * body[:, 0]
+    pts[:, 1] = p[1] - s * body[:, 1]
+    return pts[_PAIR_INDEX], RADII * s
 
 
 def distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -123,13 +149,18 @@ def distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarra
 
 
 def axis_samples(ends: np.ndarray, radii: np.ndarray, *, n_along: int = 5) -> np.ndarray:
-    """Points inside each capsule: along the axis and at ±0.6 radius across it, ``(n, 2)`` pixels."""
+    """Points inside each capsule: along the axis and at ±0.6 radius across it.
+
+    ``ends`` (..., n_seg, 2, 2) and ``radii`` (..., n_seg) give points (..., n_seg * 3 * n_along, 2),
+    pixels; leading axes are batch axes.
+    """
     t = np.linspace(0.0, 1.0, n_along)
-    a, b = ends[:, 0], ends[:, 1]
+    a, b = ends[..., 0, :], ends[..., 1, :]
     d = b - a
-    norm = np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / norm
-    nrm[norm[:, 0] < 1e-6] = (1.0, 0.0)
-    base = a[:, None, :] + t[None, :, None] * d[:, None, :]
-    off = 0.6 * radii[:, None, None] * nrm[:, None, :]
-    return np.concatenate([base, base + off, base - off], axis=1).reshape(-1, 2)
+    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    nrm = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.maximum(norm, 1e-9)
+    nrm = np.where(norm < 1e-6, np.array([1.0, 0.0]), nrm)
+    base = a[..., None, :] + t[:, None] * d[..., None, :]
+    off = 0.6 * radii[..., None, None] * nrm[..., None, :]
+    out = np.concatenate([base, base + off, base - off], axis=-2)
+    return out.reshape(*out.shape[:-3], -1, 2)

@@ -83,7 +83,7 @@ def _masks(p: np.ndarray, facing: int, chain: str, grid: np.ndarray, shape: tupl
     return out
 
 
-def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple[int, int]:
+def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple[int, int, float]:
     """The two grid entries whose union with ``rest`` best overlaps ``target`` (IoU)."""
     r, rt, t_all = rest.sum(), (rest & target).sum(), target.sum()
     m = masks & ~rest
@@ -98,11 +98,12 @@ def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple
     union = r + a[:, None] + a[None, :] - both + t_all - inter
     iou = inter / np.maximum(union, 1.0)
     i, j = np.unravel_index(int(np.argmax(iou)), iou.shape)
-    return int(i), int(j)
+    return int(i), int(j), float(iou[i, j])
 
 
-def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
-    """Legs, then arms, by an exhaustive search over pairs of grid poses (IoU with the silhouette)."""
+def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int, int, int], *,
+                arms: bool = True) -> tuple[np.ndarray, float]:
+    """Legs, then arms, by an exhaustive search over pairs of grid poses; the pose and its IoU."""
     x0, y0, x1, y1 = box
     step = float(max(1, round(np.exp(p[3]) / 15.0)))  # ~15 samples per unit length
     yy, xx = np.mgrid[y0:y1:step, x0:x1:step].astype(int)
@@ -113,22 +114,47 @@ def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int
     ends, radii = cap.segments(p, facing)
     trunk = _draw(ends[:2], radii[:2], shape, origin, step).ravel()
     legs = _masks(p, facing, "leg_a", _LEG_GRID, shape, origin, step)
-    i, j = _best_pair(legs, trunk, target)
+    i, j, iou = _best_pair(legs, trunk, target)
     p[list(cap.LEG_A)], p[list(cap.LEG_B)] = _LEG_GRID[i], _LEG_GRID[j]
+    if not arms:
+        return p, iou
     rest = trunk | legs[i] | legs[j]
-    arms = _masks(p, facing, "arm_a", _ARM_GRID, shape, origin, step)
-    i, j = _best_pair(arms, rest, target)
+    arm_masks = _masks(p, facing, "arm_a", _ARM_GRID, shape, origin, step)
+    i, j, iou = _best_pair(arm_masks, rest, target)
     p[list(cap.ARM_A)], p[list(cap.ARM_B)] = _ARM_GRID[i], _ARM_GRID[j]
-    return p
+    return p, iou
 
 
-def fit_silhouette(sil: np.ndarray, facing: int) -> np.ndarray:
-    """Fit the capsule model to a boolean silhouette; returns the 12 parameters of :mod:`._capsules`."""
+def fit_silhouette(sil: np.ndarray, facing: int, *, image: np.ndarray | None = None) -> np.ndarray:
+    """Fit the capsule model to a boolean silhouette; returns the 12 parameters of :mod:`._capsules`.
+
+    The principal-axis root is uncertain where the thighs meet the trunk: the grid search runs from nine
+    roots (pelvis shifted by ±0.1 unit along the walk, lean ±4 deg); the three best by IoU are refined
+    against the silhouette. When ``image`` is given and the trunk has a colour of its own, each is then
+    refined with it (:func:`fit_trunk_colour`) and the lowest final cost wins; else the lowest silhouette
+    cost.
+    """
     box = _box(sil)
-    p = initial_root(sil, facing)
-    p = grid_search(p, facing, sil, box)
     every = list(range(len(cap.SEGMENTS)))
-    return refine(p, facing, box, cover=[(sil, every)], inside=[(every, sil)])
+    root = initial_root(sil, facing)
+    s = np.exp(root[3])
+    starts = []
+    for dx in (-0.1 * s, 0.0, 0.1 * s):
+        for dlean in (-4 * _DEG, 0.0, 4 * _DEG):
+            start = root.copy()
+            start[0] += dx * facing
+            start[2] += dlean
+            starts.append(grid_search(start, facing, sil, box, arms=False))
+    starts.sort(key=lambda pi: -pi[1])
+    best = None
+    for p, _ in starts[:3]:
+        p, _ = grid_search(p, facing, sil, box)
+        p, cost = refine(p, facing, box, cover=[(sil, every)], inside=[(every, sil)], max_nfev=30)
+        if image is not None:
+            p, cost = fit_trunk_colour(p, facing, image, sil, silhouette_cost=cost)
+        if best is None or cost < best[1]:
+            best = (p, cost)
+    return best[0]
 
 
 def _box(sil: np.ndarray) -> tuple[int, int, int, int]:
@@ -154,8 +180,10 @@ def _capsule_mask(p: np.ndarray, facing: int, segs: list[int], shape: tuple[int,
 _MIN_CHROMA_GAP = 0.06
 
 
-def trunk_pixels(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray) -> np.ndarray | None:
-    """Silhouette pixels of the trunk's colour, or None when trunk and limbs do not differ in colour.
+def trunk_pixels(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Silhouette pixels surely of the trunk's colour and surely not, or None when trunk and limbs do not
+    differ in colour.
 
     The image is averaged over ~0.12 body unit inside the silhouette and turned into chromaticity (a
     texture or shading scales brightness, not hue); the reference colours are the medians over the inner
@@ -185,22 +213,24 @@ def trunk_pixels(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray)
         return None
     d_t = ((smooth - t_ref) ** 2).sum(-1)
     d_l = ((smooth - l_ref) ** 2).sum(-1)
-    return sil & (d_t < d_l)
+    trunk = (sil & (d_t < d_l)).astype(np.uint8)
+    # the averaging window smears colours over the border: leave a margin of its size unassigned
+    kernel = np.ones((k, k), np.uint8)
+    sure_trunk = cv2.erode(trunk, kernel).astype(bool)
+    sure_other = sil & ~cv2.dilate(trunk, kernel).astype(bool)
+    return sure_trunk, sure_other
 
 
-def fit_trunk_colour(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray) -> np.ndarray:
+def fit_trunk_colour(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray, *,
+                     silhouette_cost: float = np.inf) -> tuple[np.ndarray, float]:
     """Refine ``p`` with the trunk's own colour: the outline alone leaves the pelvis free to slide where
-    the thighs meet the trunk. Trunk-coloured pixels are covered by the trunk, the others by the head and
-    limbs; the trunk lies on trunk-coloured pixels (closed over the near arm crossing it); the limbs
-    anywhere on the silhouette (far limbs may be hidden). Returns ``p`` unchanged when the trunk has no
-    colour of its own."""
-    trunk = trunk_pixels(p, facing, image, sil)
-    if trunk is None:
-        return p
-    r = max(1, int(round(0.25 * np.exp(p[3]))))
-    closed = cv2.morphologyEx(trunk.astype(np.uint8), cv2.MORPH_CLOSE,
-                              cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
-    closed = closed.astype(bool) & sil
-    others = list(range(1, len(cap.SEGMENTS)))
-    return refine(p, facing, _box(sil), cover=[(trunk, [0]), (sil & ~trunk, others)],
-                  inside=[([0], closed), (others, sil)])
+    the thighs meet the trunk. Trunk-coloured pixels must be covered by the trunk, the other silhouette
+    pixels by the head and limbs, and every capsule must lie on the silhouette. Returns the parameters and
+    the final cost; ``p`` and ``silhouette_cost`` unchanged when the trunk has no colour of its own."""
+    classes = trunk_pixels(p, facing, image, sil)
+    if classes is None:
+        return p, silhouette_cost
+    trunk, other = classes
+    every = list(range(len(cap.SEGMENTS)))
+    return refine(p, facing, _box(sil), cover=[(trunk, [0]), (other, every[1:])], inside=[(every, sil)],
+                  max_nfev=40)

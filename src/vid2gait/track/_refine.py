@@ -27,6 +27,8 @@ _LOW = np.array([-np.inf, -np.inf, -0.6, -np.inf] + [-1.2, -0.2] * 2 + [-1.8, -0
 _HIGH = np.array([np.inf, np.inf, 0.6, np.inf] + [1.4, 2.2] * 2 + [1.8, 2.5] * 2)
 _FLEX = [5, 7, 9, 11]  # knees and elbows: flexion is positive
 _REF_COUNT = 300  # every group weighs as if it had this many residuals
+#: Default ``edge_pad`` (pixels): a threshold at ~15 % of the edge contrast on a 1-px anti-aliased edge.
+EDGE_PAD = 0.4
 
 
 def _sample(mask: np.ndarray, box: tuple[int, int, int, int], n_max: int) -> np.ndarray:
@@ -57,8 +59,10 @@ def refine(
     inside: list[tuple[list[int], np.ndarray]],
     *,
     max_nfev: int = 60,
-) -> np.ndarray:
-    """Refine the 12 parameters ``p`` (robust least squares, soft L1 at 2 pixels).
+    edge_pad: float = EDGE_PAD,
+) -> tuple[np.ndarray, float]:
+    """Refine the 12 parameters ``p`` (robust least squares, soft L1 at 2 pixels); return them and the
+    final robust cost.
 
     Parameters
     ----------
@@ -71,7 +75,14 @@ def refine(
         Boolean masks (h, w) and the segment indices (of :data:`._capsules.SEGMENTS`) that may cover them.
     inside : list of (segments, mask)
         Segment indices and the boolean mask (h, w) their inside points must fall on.
+    edge_pad : float
+        Pixels added to every radius: a foreground mask thresholded on an anti-aliased or slightly
+        blurred edge reaches a little beyond the true outline.
     """
+    def segs_of(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ends, radii = cap.segments(q, facing)
+        return ends, radii + edge_pad
+
     groups_c = []
     for mask, segs in cover:
         pix = _sample(mask, box, 500)
@@ -85,7 +96,7 @@ def refine(
         groups_i.append((segs, dt, np.sqrt(_REF_COUNT / n)))
 
     def residuals(q: np.ndarray) -> np.ndarray:
-        ends, radii = cap.segments(q, facing)
+        ends, radii = segs_of(q)
         out = []
         for pix, segs, w in groups_c:
             out.append(w * np.maximum(cap.distances(ends[segs], radii[segs], pix).min(axis=0), 0.0))
@@ -96,14 +107,14 @@ def refine(
         return np.concatenate(out)
 
     def jacobian(q: np.ndarray) -> np.ndarray:
-        ends, radii = cap.segments(q, facing)
+        ends, radii = segs_of(q)
         h = 1e-6
         d_ends = np.empty((cap.N_PARAMS,) + ends.shape)
         d_radii = np.empty((cap.N_PARAMS,) + radii.shape)
         for k in range(cap.N_PARAMS):
             qk = q.copy()
             qk[k] += h
-            e, r = cap.segments(qk, facing)
+            e, r = segs_of(qk)
             d_ends[k], d_radii[k] = (e - ends) / h, (r - radii) / h
         blocks = []
         for pix, segs, w in groups_c:
@@ -124,12 +135,10 @@ def refine(
         for segs, dt, w in groups_i:
             pts = cap.axis_samples(ends[segs], radii[segs])
             gx, gy = bilinear_gradient(dt, pts)
-            jb = np.empty((cap.N_PARAMS, len(pts)))
-            for k in range(cap.N_PARAMS):
-                dp = (cap.axis_samples(ends[segs] + h * d_ends[k, segs], radii[segs] + h * d_radii[k, segs])
-                      - pts) / h
-                jb[k] = (dp[:, 0] * gx + dp[:, 1] * gy) * w
-            blocks.append(jb)
+            moved = cap.axis_samples(ends[segs][None] + h * d_ends[:, segs],
+                                     radii[segs][None] + h * d_radii[:, segs])
+            dp = (moved - pts[None]) / h
+            blocks.append((dp[..., 0] * gx + dp[..., 1] * gy) * w)
         jp = np.zeros((cap.N_PARAMS, len(_FLEX)))
         jp[_FLEX, np.arange(len(_FLEX))] = np.where(q[_FLEX] < 0, -100.0, 0.0)
         blocks.append(jp)
@@ -141,4 +150,4 @@ def refine(
     start = np.clip(p, lo + 1e-6, hi - 1e-6)
     res = least_squares(residuals, start, jac=jacobian, bounds=(lo, hi), loss="soft_l1", f_scale=2.0,
                         x_scale=np.r_[1.0, 1.0, 0.02, 0.01, [0.05] * 8], max_nfev=max_nfev)
-    return res.x
+    return res.x, float(res.cost)

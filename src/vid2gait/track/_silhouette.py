@@ -105,9 +105,12 @@ def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
         sel &= np.abs(b - mode[None]) <= 1
     w = sel.astype(np.float32)[..., None]
     n = w.sum(axis=0)
-    k = work.shape[0]
-    median = np.partition(work, k // 2, axis=0)[k // 2]
-    return np.where(n > 0, (work * w).sum(axis=0) / np.maximum(n, 1.0), median)
+    out = (work * w).sum(axis=0) / np.maximum(n, 1.0)
+    empty = n[..., 0] == 0
+    if empty.any():
+        k = work.shape[0]
+        out[empty] = np.partition(work[:, empty], k // 2, axis=0)[k // 2]
+    return out
 
 
 def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
