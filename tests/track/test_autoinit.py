@@ -166,3 +166,45 @@ def test_errors_name_the_input():
         auto_init(still, frame=7)
     with pytest.raises(InputShapeError, match=r"near must be an \(x, y\) pixel inside the 64x48 frame"):
         auto_init(still, near=(80.0, 10.0))
+
+
+_TRACKED: dict = {}
+
+
+def _tracked_errors(gait):
+    """RMSE (deg) after frame 30 of the six joints other than the far arm's, tracked from the truth
+    keypoints of frame 0 and from the automatic initialisation (150 frames, textured side view)."""
+    if gait not in _TRACKED:
+        import warnings
+
+        from vid2gait.track import track_video
+
+        video = synthetic.render_gait(gait, 150, rng=1)
+        far = "left" if video.facing == "right" else "right"
+        seen = [j for j, k in enumerate(JOINT_NAMES) if not k.startswith((f"{far}_shoulder", f"{far}_elbow"))]
+        out = {}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=UserWarning)  # lost frames are measured, not raised
+            for name, init in (("keypoints", video.keypoints_at(0)), ("auto", None)):
+                res = track_video(video.frames, init=init, fps=video.fps)
+                err = np.degrees(res.angles.values[30:, seen] - video.truth.values[30:, seen])
+                out[name] = float(np.mean(np.sqrt(np.nanmean(err**2, axis=0))))
+        _TRACKED[gait] = out
+    return _TRACKED[gait]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gait", ["walk", "run"])
+def test_tracking_from_auto_init(gait):
+    err = _tracked_errors(gait)
+    # Measured: walk 2.0 deg (keypoint init 0.07), run 0.6 deg (0.13). The tracker keeps the init's
+    # small pose error (about 1-2 deg per leg joint) as a bias; 3 deg bounds it.
+    assert err["auto"] <= 3.0, err
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 3 target not met: with keypoint init the tracker is within "
+                   "~0.1 deg, and the silhouette fit's 1-2 deg pose error persists through tracking")
+def test_tracking_from_auto_init_within_1_5x_of_keypoint_init():
+    err = _tracked_errors("walk")
+    assert err["auto"] <= 1.5 * err["keypoints"], err
