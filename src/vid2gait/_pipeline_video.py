@@ -56,9 +56,9 @@ def overlay_pair(fitted: dict[str, object]) -> tuple[str | None, str | None]:
     (``ar-ica`` with ``ar-gauss``, as in the seed paper's figures), so that the panels differ only in the
     input density; otherwise the first Gaussian-input and the first non-Gaussian-input model.
     """
-    for ng, g in _GAUSSIAN_TWIN.items():
-        if ng in fitted and g in fitted:
-            return g, ng
+    for non_gauss, gauss in _GAUSSIAN_TWIN.items():
+        if non_gauss in fitted and gauss in fitted:
+            return gauss, non_gauss
     g = next((k for k in fitted if _gaussian(fitted[k], k)), None)
     ng = next((k for k in fitted if not _gaussian(fitted[k], k)), None)
     return g, ng

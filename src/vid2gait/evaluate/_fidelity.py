@@ -149,7 +149,7 @@ def compare_gaits(
     f_real = stride_frequency(real).frequency_hz
     f_synth = float(np.mean([stride_frequency(s).frequency_hz for s in synth_l]))
     h_real = higher_order_stats(real)
-    k_synth = np.mean([higher_order_stats(s)["velocity_kurtosis"] for s in synth_l], axis=0)
+    k_synth = np.mean([np.asarray(higher_order_stats(s)["velocity_kurtosis"]) for s in synth_l], axis=0)
     std_synth = np.mean([s.values.std(axis=0) for s in synth_l], axis=0)
     try:
         auc = fidelity_auc(real, synth_l, window_s=window_s, rng=rng)

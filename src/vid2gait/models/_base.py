@@ -98,6 +98,19 @@ class GaitModel:
                 f"this {type(self).__name__} is not fitted yet; call fit(series) before using it"
             )
 
+    # -- the model contract (every subclass implements these)
+    def fit(self, *args: Any, **kwargs: Any) -> GaitModel:
+        """``fit(series, *, rng=None)``: fit on one series or several; return ``self``."""
+        raise NotImplementedError
+
+    def simulate(self, *args: Any, **kwargs: Any) -> AngleSeries:
+        """``simulate(n_frames, *, rng=None)``: a new series of ``n_frames`` frames from the model."""
+        raise NotImplementedError
+
+    def score(self, *args: Any, **kwargs: Any) -> dict[str, Any]:
+        """Goodness-of-fit figures of the model on ``series``."""
+        raise NotImplementedError
+
     # -- persistence
     def _get_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         raise NotImplementedError
@@ -125,7 +138,7 @@ class GaitModel:
             shutil.rmtree(tmp)
         tmp.mkdir(parents=True)
         (tmp / "model.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-        np.savez(tmp / "arrays.npz", **arrays)
+        np.savez(tmp / "arrays.npz", **arrays)  # type: ignore[arg-type]
         if d.exists():
             old = d.with_name(f".{d.name}.old{os.getpid()}")
             os.replace(d, old)

@@ -14,6 +14,8 @@ import numpy as np
 from ._densities import GaussianDensity, HistogramDensity, KDEDensity, density_from_state
 from ._ica import fit_ica
 
+Density = GaussianDensity | HistogramDensity | KDEDensity
+
 __all__ = ["GaussianInput", "ICAInput", "input_from_state"]
 
 
@@ -37,7 +39,7 @@ class GaussianInput:
         cov = cov + 1e-12 * max(float(np.trace(cov)), 1e-12) * np.eye(cov.shape[0])
         self.mixing_ = np.linalg.cholesky(cov)
         self.mean_ = np.zeros(e.shape[1])
-        self.densities_ = [GaussianDensity() for _ in range(e.shape[1])]
+        self.densities_: list[Density] = [GaussianDensity() for _ in range(e.shape[1])]
         return self
 
     @property

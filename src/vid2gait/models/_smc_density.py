@@ -22,7 +22,7 @@ _LOG2PI = float(np.log(2.0 * np.pi))
 _HIST_FLOOR = 0.01  # weight of the N(0, 1) floor mixed into a histogram density
 
 
-def _norm_logpdf(x: np.ndarray, mu: np.ndarray, var: np.ndarray) -> np.ndarray:
+def _norm_logpdf(x: np.ndarray, mu: np.ndarray | float, var: np.ndarray | float) -> np.ndarray:
     return -0.5 * ((x - mu) ** 2 / var + np.log(var) + _LOG2PI)
 
 
