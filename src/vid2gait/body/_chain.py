@@ -138,6 +138,15 @@ class KinematicChain:
         self.chain_mask = chain
         self._joint_segment = {self.joints[k]: k for k in range(n_seg) if self.joints[k] >= 0}
         self._cache: dict[bytes, np.ndarray] = {}  # a few recent poses (trackers ask for one pose often)
+        # revolute joints (unit axis): Rodrigues' formula with precomputed skew matrices (fast path)
+        w = self.twists[:, 3:]
+        self._revolute = bool(np.allclose(np.linalg.norm(w, axis=1), 1.0, rtol=0.0, atol=1e-12))
+        K = np.zeros((n_j, 3, 3))
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
+        K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
+        self._K, self._K2 = K, K @ K
+        self._q = np.cross(w, self.twists[:, :3])  # the point on each axis nearest the origin
+        self._order = [(k, self.parents[k], self.joints[k]) for k in range(n_seg)]
 
     @property
     def n_segments(self) -> int:
@@ -173,15 +182,32 @@ class KinematicChain:
         hit = self._cache.get(key)
         if hit is not None:
             return hit.copy()
-        E = exp(self.twists, a)
+        E = self._revolute_exp(a) if self._revolute else exp(self.twists, a)
         out = np.empty((self.n_segments, 4, 4))
-        for k in range(self.n_segments):
-            base = root if self.parents[k] < 0 else out[self.parents[k]]
-            out[k] = base @ E[self.joints[k]] if self.joints[k] >= 0 else base
+        for k, p, j in self._order:
+            base = root if p < 0 else out[p]
+            if j >= 0:
+                np.matmul(base, E[j], out=out[k])
+            else:
+                out[k] = base
         if len(self._cache) >= 8:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = out.copy()
         return out
+
+    def _revolute_exp(self, a: np.ndarray) -> np.ndarray:
+        """``exp(xi_j a_j)`` (n_joints, 4, 4) for unit-axis joints: ``[[R, (I - R) q], [0, 1]]``."""
+        E = np.zeros((len(a), 4, 4))
+        R = E[:, :3, :3]
+        R += self._K * np.sin(a)[:, None, None]
+        R += self._K2 * (1.0 - np.cos(a))[:, None, None]
+        # (I - R) q with R = I + sin K + (1 - cos) K^2
+        E[:, :3, 3] = -np.einsum("jab,jb->ja", R, self._q)
+        R[:, 0, 0] += 1.0
+        R[:, 1, 1] += 1.0
+        R[:, 2, 2] += 1.0
+        E[:, 3, 3] = 1.0
+        return E
 
     def points(self, root: np.ndarray, angles: np.ndarray, segments: np.ndarray,
                points0: np.ndarray) -> np.ndarray:

@@ -68,37 +68,49 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
     ends = np.einsum("kij,kej->kei", G[:, :3, :3], skeleton.capsule_ends) + G[:, None, :3, 3]
     labels = np.full((H, W), -1, dtype=np.int16)
     depth = np.full((H, W), np.inf, dtype=np.float32)
+    ends2 = ends[:, :, :2] * s + c
+    radii = np.asarray(skeleton.capsule_radii, dtype=float)
+    lo = np.floor(ends2.min(axis=1) - (radii * s)[:, None]).astype(int)
+    hi = np.ceil(ends2.max(axis=1) + (radii * s)[:, None]).astype(int) + 1
     for k in range(len(ends)):
-        A, B = ends[k]
-        r3 = float(skeleton.capsule_radii[k])
-        r = r3 * s
-        a, b = A[:2] * s + c, B[:2] * s + c
-        x0 = max(int(np.floor(min(a[0], b[0]) - r)), 0)
-        x1 = min(int(np.ceil(max(a[0], b[0]) + r)) + 1, W)
-        y0 = max(int(np.floor(min(a[1], b[1]) - r)), 0)
-        y1 = min(int(np.ceil(max(a[1], b[1]) + r)) + 1, H)
+        x0, y0 = max(int(lo[k, 0]), 0), max(int(lo[k, 1]), 0)
+        x1, y1 = min(int(hi[k, 0]), W), min(int(hi[k, 1]), H)
         if x0 >= x1 or y0 >= y1:
             continue
-        xs = np.arange(x0, x1, dtype=np.float32)[None, :]
-        ys = np.arange(y0, y1, dtype=np.float32)[:, None]
-        ab = (b - a).astype(np.float32)
-        L2 = float(ab @ ab)
-        px, py = xs - np.float32(a[0]), ys - np.float32(a[1])
+        r3 = float(radii[k])
+        r = r3 * s
+        a, b = ends2[k, 0], ends2[k, 1]
+        ab0, ab1 = np.float32(b[0] - a[0]), np.float32(b[1] - a[1])
+        L2 = float(ab0 * ab0 + ab1 * ab1)
+        px = np.arange(x0, x1, dtype=np.float32) - np.float32(a[0])  # (w,)
+        py = (np.arange(y0, y1, dtype=np.float32) - np.float32(a[1]))[:, None]  # (h, 1)
         if L2 > 1e-12:
-            t = np.clip((px * ab[0] + py * ab[1]) / np.float32(L2), 0.0, 1.0)
+            inv = np.float32(1.0 / L2)
+            t = (px * (ab0 * inv)) + py * (ab1 * inv)
+            np.clip(t, 0.0, 1.0, out=t)
+            dx = px - t * ab0
+            dy = py - t * ab1
         else:
             t = np.zeros((y1 - y0, x1 - x0), dtype=np.float32)
-        dx, dy = px - t * ab[0], py - t * ab[1]
-        d2 = dx * dx + dy * dy
+            dx, dy = px + t, py + t
+        d2 = dx * dx
+        d2 += dy * dy
         inside = d2 < np.float32(r * r)
-        if not np.any(inside):
+        ii = np.flatnonzero(inside)
+        if len(ii) == 0:
             continue
-        zax = np.float32(A[2]) + t * np.float32(B[2] - A[2])
-        z = zax - np.sqrt(np.maximum(np.float32(r3 * r3) - d2 / np.float32(s * s), 0.0))
-        sub_d = depth[y0:y1, x0:x1]
-        win = inside & (z < sub_d)
-        sub_d[win] = z[win]
-        labels[y0:y1, x0:x1][win] = k
+        # depth only at the covered pixels: front surface of the capsule
+        tf, d2f = t.ravel()[ii], d2.ravel()[ii]
+        A3, B3 = ends[k, 0, 2], ends[k, 1, 2]
+        z = np.float32(A3) + tf * np.float32(B3 - A3)
+        z -= np.sqrt(np.maximum(np.float32(r3 * r3) - d2f / np.float32(s * s), 0.0))
+        yy, xx = np.divmod(ii, x1 - x0)
+        yy += y0
+        xx += x0
+        win = z < depth[yy, xx]
+        yy, xx = yy[win], xx[win]
+        depth[yy, xx] = z[win]
+        labels[yy, xx] = k
     if with_points:
         yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
         sx = np.float32(s)

@@ -13,11 +13,10 @@ import math
 
 import numpy as np
 
-from ..body import Camera, Pose, exp
+from ..body import Pose
 from ..body._twist import _log_rotation
-from ._points import sample
 
-__all__ = ["apply_update", "pose_difference", "Prior", "solve_rows", "photometric_rows", "flow_rows",
+__all__ = ["apply_update", "pose_difference", "Prior", "solve_rows", "flow_rows",
            "JOINT_LIMITS_DEG"]
 
 #: Soft joint limits (degrees) in JOINT_NAMES order: shoulder, elbow, hip, knee per side.
@@ -30,10 +29,33 @@ def apply_update(pose: Pose, d: np.ndarray) -> Pose:
     pos = np.asarray(pose.position, dtype=float) + s * d[:2]
     R = pose.rotation
     w = d[3:6]
-    if np.any(w != 0):
-        R = exp(np.r_[0.0, 0.0, 0.0, w])[:3, :3] @ R
+    if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:
+        R = _rodrigues(w) @ R
     return Pose(position=pos, scale=s * math.exp(float(d[2])), rotation=R, angles=pose.angles + d[6:],
                 facing=pose.facing, yaw=pose.yaw)
+
+
+def _rodrigues(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of the rotation vector ``w`` (3,)."""
+    t = math.sqrt(float(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
+    if t < 1e-4:  # series: sin t / t, (1 - cos t) / t^2
+        a, b = 1.0 - t * t / 6.0, 0.5 - t * t / 24.0
+    else:
+        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / (t * t)
+    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def _log_small(R: np.ndarray) -> np.ndarray:
+    """Rotation vector of ``R`` (3, 3); closed form away from pi (the tracker's relative rotations)."""
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    if c < -0.9:
+        return _log_rotation(R)
+    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin(t) * axis
+    s = math.sqrt(float(v @ v))
+    t = math.atan2(s, min(c, 1.0))
+    return v * (1.0 + t * t / 6.0 if t < 1e-4 else t / math.sin(t))
 
 
 def pose_difference(a: Pose, b: Pose) -> np.ndarray:
@@ -41,7 +63,7 @@ def pose_difference(a: Pose, b: Pose) -> np.ndarray:
     d = np.zeros(14)
     d[:2] = (np.asarray(a.position) - np.asarray(b.position)) / float(b.scale)
     d[2] = math.log(float(a.scale) / float(b.scale))
-    d[3:6] = _log_rotation(a.rotation @ b.rotation.T)
+    d[3:6] = _log_small(a.rotation @ b.rotation.T)
     d[6:] = a.angles - b.angles
     return d
 
@@ -67,15 +89,15 @@ class Prior:
     def terms(self, pose: Pose, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(H, g)`` on the active parameters: the prior's Gauss-Newton terms at ``pose``."""
         dev = pose_difference(pose, self.predicted)
-        H = np.diag(self.lam.copy())
+        h = self.lam.copy()  # the prior's Hessian is diagonal
         g = self.lam * dev
         th = pose.angles
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         out = np.where(th < lo, th - lo, np.where(th > hi, th - hi, 0.0))
         for j in np.flatnonzero(out):
-            H[6 + j, 6 + j] += self.limit_lam
+            h[6 + j] += self.limit_lam
             g[6 + j] += self.limit_lam * out[j]
-        return H[np.ix_(active, active)], g[active]
+        return np.diag(h[active]), g[active]
 
 
 def huber(e: np.ndarray, k: float) -> np.ndarray:
@@ -106,68 +128,6 @@ def solve_rows(H_data: np.ndarray, g_data: np.ndarray, prior: Prior | None, pose
     d = np.zeros(14)
     d[active] = x
     return d
-
-
-def photometric_rows(skeleton, pose: Pose, pyramid_level: np.ndarray, level: int, segments: np.ndarray,
-                     rest: np.ndarray, refs: list[tuple[np.ndarray, np.ndarray, float]],
-                     vis: np.ndarray, active: np.ndarray, noise: float
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Normal equations of the brightness residuals ``I_t(x(phi)) - T`` against several references.
-
-    Parameters
-    ----------
-    pyramid_level : ndarray of float32, shape (h, w, 3)
-        ``(I, I_x, I_y)`` of the current frame at ``level``.
-    refs : list of (intensities (n,), valid (n,) bool, weight)
-        Template intensities at this level for each reference.
-    vis : ndarray of bool, shape (n,)
-        Points visible at the current pose.
-    noise : float
-        Residual scale (grey levels) for the Huber weights and the normalisation.
-
-    Returns
-    -------
-    H, g : the data terms on the active parameters
-    residuals : ndarray (m,) of the stacked residuals, weights : ndarray (m,) their robust weights
-    """
-    f = 0.5 ** level
-    cam = Camera(scale=float(pose.scale) * f,
-                 offset=(float(pose.position[0]) * f, float(pose.position[1]) * f))
-    sel = vis.copy()
-    any_ref = np.zeros_like(sel)
-    for _, valid, _ in refs:
-        any_ref |= valid
-    sel &= any_ref
-    idx = np.flatnonzero(sel)
-    P = len(active)
-    if len(idx) < 3 * P:
-        return np.zeros((P, P)), np.zeros(P), np.zeros(0), np.zeros(0)
-    uv, J = skeleton.chain.image_jacobian(pose.root, pose.angles, cam, segments[idx], rest[idx])
-    smp = sample(pyramid_level, uv)
-    Ja = J[:, :, active]
-    A = smp[:, 1:2] * Ja[:, 0, :] + smp[:, 2:3] * Ja[:, 1, :]
-    H = np.zeros((P, P))
-    g = np.zeros(P)
-    parts = []
-    for inten, valid, weight in refs:
-        m = valid[idx]
-        if np.any(m):
-            parts.append((m, smp[m, 0] - inten[idx][m], weight))
-    if not parts:
-        return H, g, np.zeros(0), np.zeros(0)
-    # robust scale from the current residuals (wide while misaligned, the noise level once converged)
-    scale = max(noise, 1.4826 * float(np.median(np.abs(np.concatenate([e for _, e, _ in parts])))))
-    all_e, all_w = [], []
-    for m, e, weight in parts:
-        w = weight * tukey(e, 4.685 * scale) / scale ** 2
-        Am = A[m]
-        H += (Am * w[:, None]).T @ Am
-        g += (Am * w[:, None]).T @ e
-        all_e.append(e)
-        all_w.append(w * scale ** 2 / weight)
-    if not all_e:
-        return H, g, np.zeros(0), np.zeros(0)
-    return H, g, np.concatenate(all_e), np.concatenate(all_w)
 
 
 def flow_rows(skeleton, pose: Pose, segments: np.ndarray, rest: np.ndarray, targets: np.ndarray,

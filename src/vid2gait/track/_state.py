@@ -9,9 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body import Pose, Skeleton, render_support
-from ._points import Pyramid, make_points, sample, visible
+from ._points import Pyramid, make_points, sample
+from ._rows import PointSet, axes_terms, eroded_labels, lookup_visible, photometric_design
 from ._search import LIMBS, limb_search, limb_support
-from ._solver import Prior, apply_update, flow_rows, photometric_rows, solve_rows
+from ._solver import Prior, apply_update, flow_rows, solve_rows, tukey
 
 __all__ = ["TrackOptions", "TrackState"]
 
@@ -62,8 +63,14 @@ class TrackState:
         self.active = np.array(sorted(act))
         self.noise = 4.0
         self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
+        self.level_idx = [np.flatnonzero(sel) for sel in self.level_sel]
+        chain = skeleton.chain
+        self.kin_all = PointSet(chain, self.pts.segments, self.pts.rest)
+        self.kin_level = [PointSet(chain, self.pts.segments[i], self.pts.rest[i]) for i in self.level_idx]
+        self._cam_cache: dict[bytes, np.ndarray] = {}
         self._proj_cache: dict[bytes, np.ndarray] = {}
         self._label_cache: dict[bytes, np.ndarray] = {}
+        self._eroded_cache: dict[bytes, np.ndarray] = {}
 
     @staticmethod
     def _key(pose: Pose, level: int) -> bytes:
@@ -81,8 +88,12 @@ class TrackState:
         if key in self._proj_cache:
             return self._proj_cache[key]
         f = 0.5 ** level
-        P = self.sk.chain.points(pose.root, pose.angles, self.pts.segments, self.pts.rest)
-        return self._remember(self._proj_cache, key, (P[:, :2] * pose.scale + np.asarray(pose.position)) * f)
+        key0 = key[:-1]
+        uv = self._cam_cache.get(key0)
+        if uv is None:
+            P = self.kin_all.camera_points(self.sk.chain.segment_poses(pose.root, pose.angles))
+            uv = self._remember(self._cam_cache, key0, P[:, :2] * pose.scale + np.asarray(pose.position))
+        return self._remember(self._proj_cache, key, uv * f if level else uv)
 
     def labels(self, pose: Pose, level: int = 0) -> np.ndarray:
         key = self._key(pose, level)
@@ -95,8 +106,17 @@ class TrackState:
             lab = render_support(self.sk, pose, self.shape, with_points=False).labels
         return self._remember(self._label_cache, key, lab)
 
+    def eroded(self, pose: Pose, level: int = 0) -> np.ndarray:
+        """The support map at ``pose`` kept where a point one pixel away in x or y has the same label."""
+        key = self._key(pose, level)
+        hit = self._eroded_cache.get(key)
+        if hit is None:
+            hit = self._remember(self._eroded_cache, key, eroded_labels(self.labels(pose, level)))
+        return hit
+
     def visibility(self, pose: Pose, level: int = 0) -> np.ndarray:
-        return visible(self.labels(pose, level), self.project(pose, level), self.pts.segments, ring=1.0)
+        """Per template point: the nearest surface at its pixel and one pixel around (ring 1)."""
+        return lookup_visible(self.eroded(pose, level), self.project(pose, level), self.pts.segments)
 
     def sample_refs(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> list[np.ndarray]:
         return [sample(pyr.levels[lev][:, :, 0], self.project(pose, lev)) for lev in range(len(pyr.levels))]
@@ -135,22 +155,49 @@ class TrackState:
 
     def _refine(self, pyr: Pyramid, pose: Pose, prior: Prior, active: np.ndarray,
                 iterations: tuple[int, ...] | None = None) -> Pose:
-        """Gauss-Newton on the brightness residuals, coarse to fine."""
+        """Gauss-Newton on the brightness residuals (keyframe and previous frame), coarse to fine.
+
+        One support map per level (at the level's start pose); the rows of all visible points are built
+        in one batched expression (:func:`._rows.photometric_design`); a level stops early when no joint
+        moves more than ``step_tol`` and the root less than 0.05 px.
+        """
         o = self.opts
         its = o.iterations if iterations is None else iterations
+        chain = self.sk.chain
+        n_act = len(active)
         for level in reversed(range(o.pyramid_levels)):
             n_it = its[min(level, len(its) - 1)]
-            sel = self.level_sel[level]
-            seg, rest = self.pts.segments[sel], self.pts.rest[sel]
-            labels = self.labels(pose, level)  # once per level
+            if n_it <= 0:
+                continue
+            f = 0.5 ** level
+            kin = self.kin_level[level]
+            sel = self.level_idx[level]
+            eroded = self.eroded(pose, level)  # once per level
+            key, key_ok = self.key[level][sel], self.key_valid[sel]
+            prev, prev_ok = self.prev[level][sel], self.prev_valid[sel]
+            any_ref = key_ok | prev_ok
+            img = pyr.levels[level]
             for _ in range(n_it):
-                vis = visible(labels, self.project(pose, level)[sel], seg, ring=1.0)
-                refs = [(self.key[level][sel], self.key_valid[sel], o.key_weight),
-                        (self.prev[level][sel], self.prev_valid[sel], o.prev_weight)]
-                H, g, e, w = photometric_rows(self.sk, pose, pyr.levels[level], level, seg, rest, refs, vis,
-                                              active, self.noise)
-                if len(e) == 0:
+                G = chain.segment_poses(pose.root, pose.angles)
+                P = kin.camera_points(G, out=kin._P)
+                s = float(pose.scale) * f
+                uv = P[:, :2] * s + np.asarray(pose.position, dtype=float) * f
+                idx = np.flatnonzero(lookup_visible(eroded, uv, kin.segments) & any_ref)
+                if len(idx) < 3 * n_act:
                     break
+                smp = sample(img, uv[idx])
+                mk, mp = key_ok[idx], prev_ok[idx]
+                ek = smp[:, 0] - key[idx]
+                ep = smp[:, 0] - prev[idx]
+                # robust scale from the current residuals (wide while misaligned, the noise once converged)
+                scale = max(self.noise, 1.4826 * float(np.median(np.abs(np.concatenate([ek[mk], ep[mp]])))))
+                c = 4.685 * scale
+                wk = (o.key_weight / scale ** 2) * tukey(ek, c) * mk
+                wp = (o.prev_weight / scale ** 2) * tukey(ep, c) * mp
+                axes, wq = axes_terms(chain, G)
+                A = photometric_design(P[idx], kin.mask[idx], smp[:, 1], smp[:, 2], s, axes, wq)[:, active]
+                H = (A * (wk + wp)[:, None]).T @ A
+                g = A.T @ (wk * ek + wp * ep)
                 d = solve_rows(H, g, prior, pose, active)
                 pose = apply_update(pose, d)
                 if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:

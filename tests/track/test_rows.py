@@ -1,0 +1,51 @@
+"""The tracker's batched rows and visibility lookups against the reference implementations."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vid2gait.body import Camera, Skeleton, exp, render_support
+from vid2gait.body._skeleton import Pose
+from vid2gait.track._points import make_points, visible
+from vid2gait.track._rows import PointSet, axes_terms, eroded_labels, lookup_visible, photometric_design
+
+
+def _setup(seed=0):
+    rng = np.random.default_rng(seed)
+    sk = Skeleton()
+    g = exp(rng.normal(size=6) * [0, 0, 0, 0.3, 0.3, 0.3])
+    angles = rng.uniform(-1.0, 1.0, size=8)
+    pts = make_points(sk, spacing=0.05, margin=0.02, levels=2)
+    return rng, sk, g, angles, pts
+
+
+def test_photometric_design_matches_image_jacobian():
+    rng, sk, g, angles, pts = _setup()
+    cam = Camera(scale=40.0, offset=(160.0, 120.0))
+    uv, J = sk.chain.image_jacobian(g, angles, cam, pts.segments, pts.rest)
+    ix, iy = rng.normal(size=(2, len(uv)))
+    ref = ix[:, None] * J[:, 0, :] + iy[:, None] * J[:, 1, :]
+    kin = PointSet(sk.chain, pts.segments, pts.rest)
+    G = sk.chain.segment_poses(g, angles)
+    P = kin.camera_points(G)
+    axes, wq = axes_terms(sk.chain, G)
+    A = photometric_design(P, kin.mask, ix, iy, cam.scale, axes, wq)
+    # same quantity by two algebraic routes: agreement to float64 round-off (1e-9 relative)
+    assert np.linalg.norm(A - ref) <= 1e-9 * np.linalg.norm(ref)
+    np.testing.assert_allclose(cam.project(P), uv, atol=1e-9)
+
+
+def test_eroded_lookup_equals_ring_visibility():
+    rng, sk, g, angles, pts = _setup(1)
+    pose = Pose(position=np.array([160.0, 110.0]), scale=45.0, rotation=g[:3, :3], angles=angles)
+    lab = render_support(sk, pose, (240, 320), with_points=False).labels
+    uv = np.c_[rng.uniform(-5, 325, 5000), rng.uniform(-5, 245, 5000)]
+    seg = rng.integers(0, sk.chain.n_segments, 5000)
+    inside = (uv[:, 0] > 100) & (uv[:, 0] < 220)
+    seg[inside] = lab[np.clip(np.rint(uv[inside, 1]).astype(int), 0, 239),
+                      np.clip(np.rint(uv[inside, 0]).astype(int), 0, 319)].clip(0)  # many hits
+    a = visible(lab, uv, seg, ring=1.0)
+    b = lookup_visible(eroded_labels(lab), uv, seg)
+    assert a.sum() > 100  # enough agreeing hits to compare (163 with this seed)
+    assert (~a).sum() > 1000
+    np.testing.assert_array_equal(a, b)
