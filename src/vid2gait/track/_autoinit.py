@@ -2,18 +2,25 @@
 
 Steps (each in a private helper module):
 
-1. a background model, the per-pixel temporal median of frames spread over the clip
-   (:mod:`._silhouette`);
+1. a background model, per pixel the mode of 25 frames spread over the clip (robust to a person
+   covering a pixel in more than half of them) (:mod:`._silhouette`);
 2. per-frame foreground masks, ``max_c |frame − background| >`` a noise-adaptive threshold, cleaned by
    morphology; the person is the largest connected component (or the one nearest ``near``), followed
    through the clip by its centroid;
-3. facing from the direction of travel (the centroid's motion); for a person walking in place, from the
-   feet, which point forward;
+3. facing from the direction of travel (the centroid's motion). A person walking in place leaves the
+   trunk and head in the background: they are painted out from the surroundings (plain backgrounds
+   only), and the facing is the one whose fitted model (knees bending backward, feet forward) matches
+   the silhouette better;
 4. a 2-D capsule model of the default skeleton (:mod:`._capsules`) fitted to the silhouette of one early
    frame: scale from the silhouette height, trunk from its principal axis, legs then arms by a grid
    search over pairs of poses maximising IoU, then a least-squares refinement (:mod:`._posefit`);
-5. near/far assignment of the legs and arms by a depth-ordered render against the image
-   (:mod:`._sides`); the near side is the person's right when facing right (``docs/conventions.md``).
+5. near/far assignment of the legs and arms from occlusion order and shading (:mod:`._sides`); the near
+   side is the person's right when facing right (``docs/conventions.md``).
+
+Limits: the model is a side view (yaw 30 deg gives ~0.1 unit median error, ~12 deg RMS); walking in place
+works on plain backgrounds only; grey frames are fitted as well as colour ones but left/right is often
+mirrored there (the far limbs and the trunk are about as bright); a forced ``frame`` with the legs
+crossing fits less well than the default choice.
 """
 
 from __future__ import annotations
@@ -181,6 +188,12 @@ def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -
             f"frames; check that the person moves and the camera is still"
         )
     facing, in_place = _facing(track, work, bg, thr)
+    if in_place:  # the background holds the static trunk and head: paint them out
+        bg, thr = sil_mod.clean_background(bg, sil_mod.motion_region([b for _, b in track], bg.shape[:2]),
+                                           thr)
+        diffs = np.stack([sil_mod.difference(f, bg) for f in work])
+        track = _follow(diffs > thr, idx, min_area, near_w) or track
+        facing = _facing_in_place(track)
 
     candidates = [frame] if frame is not None else list(range(min(n, _N_CANDIDATES)))
     cand_work, _ = sil_mod.working_frames(arr, np.array(candidates))
@@ -207,6 +220,12 @@ def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -
         )
     _, f_idx, img, blob = best
     p = _posefit.fit_silhouette(blob.mask, facing, image=img)
+    if in_place:
+        # No travel to tell the facing: the knees bend backward and the feet point forward, so the model
+        # facing the wrong way fits the silhouette worse.
+        q = _posefit.fit_silhouette(blob.mask, -facing, image=img)
+        if _iou(*cap.segments(q, -facing), blob.mask) > _iou(*cap.segments(p, facing), blob.mask):
+            p, facing = q, -facing
     sides = _sides.assign(p, facing, img, blob.mask)
     kp = _keypoints(p, facing, sides, factor)
     ends, radii = cap.segments(p, facing)

@@ -194,3 +194,37 @@ def pick(found: list[Blob], *, near: np.ndarray | None, previous: Blob | None = 
         return float(np.hypot(dx, dy) + 1e-3 * np.hypot(*(b.centroid - target)))
 
     return min(pool, key=dist)
+
+
+def motion_region(found: list[Blob], shape: tuple[int, int], *, grow: float = 0.3) -> np.ndarray:
+    """Boolean mask (h, w) of the union of the blobs' boxes, grown by ``grow`` × their height."""
+    x0 = min(b.bbox[0] for b in found)
+    y0 = min(b.bbox[1] for b in found)
+    x1 = max(b.bbox[2] for b in found)
+    y1 = max(b.bbox[3] for b in found)
+    g = int(round(grow * (y1 - y0)))
+    out = np.zeros(shape, bool)
+    out[max(0, y0 - g):min(shape[0], y1 + g), max(0, x0 - g):min(shape[1], x1 + g)] = True
+    return out
+
+
+def clean_background(bg: np.ndarray, region: np.ndarray, thr: float) -> tuple[np.ndarray, np.ndarray]:
+    """Background and per-pixel threshold for a person walking in place.
+
+    The temporal background keeps the person's static parts (trunk, head) inside ``region``; there it is
+    replaced by an inpainting from the surroundings (OpenCV Telea). The inpainting is smooth, so the
+    threshold inside the region is raised to three robust spreads of the background's fine texture
+    around it (and kept at ``thr`` elsewhere).
+    """
+    img = np.clip(bg, 0, 255).astype(np.uint8)
+    mask = region.astype(np.uint8)
+    painted = cv2.inpaint(img, mask, 5, cv2.INPAINT_TELEA).astype(np.float32).reshape(bg.shape)
+    ring = cv2.dilate(mask, np.ones((15, 15), np.uint8)).astype(bool) & ~region
+    smooth = cv2.GaussianBlur(bg, (0, 0), 3.0).reshape(bg.shape)
+    detail = np.abs(bg - smooth).max(axis=-1)[ring]
+    spread = 1.4826 * float(np.median(detail)) if detail.size else 0.0
+    thr_map = np.full(region.shape, thr, np.float32)
+    thr_map[region] = max(thr, 3.0 * spread)
+    out = bg.copy()
+    out[region] = painted[region]
+    return out, thr_map
