@@ -91,27 +91,41 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     img = pyr.levels[level][:, :, 0]
     H, W = img.shape
     segs = track.pts.segments
-    sel_level = track.level_sel[level]
     gains = []
-    T1n, T2n = (a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
+    T1n, T2n = _GRID
     if labels is None:
         labels = render_support(sk, pose, (H, W), level_scale=f, with_points=False).labels
     G = sk.segment_poses(pose)
     mid = np.einsum("kij,kj->ki", G[:, :3, :3], sk.capsule_ends.mean(axis=1)) + G[:, :3, 3]
     depth = mid[:, 2]
-    for j1, j2, names in LIMBS:
-        ks = [sk.segment_names.index(nm) for nm in names]
-        c1 = np.cross(sk.chain.twists[j1, 3:], sk.chain.twists[j1, :3])
-        c2 = np.cross(sk.chain.twists[j2, 3:], sk.chain.twists[j2, :3])
-        sgn2 = float(sk.chain.twists[j2, 5])  # +1 elbow (about +z), -1 knee (about -z)
-        prox = sel_level & track.key_valid & (segs == ks[0])
-        dist = sel_level & track.key_valid & np.isin(segs, ks[1:])
-        if np.sum(prox) + np.sum(dist) < 20:
+    # every limb's points at the start pose in one pass (forward kinematics = the search's offset 0)
+    cand = np.flatnonzero(track.level_sel[level] & track.key_valid)
+    uv0 = track.project(pose, level)[cand]
+    e20 = np.minimum((sample(img, uv0) - track.key[level][cand]) ** 2, tau * tau)
+    inside0 = (uv0[:, 0] >= 0) & (uv0[:, 0] < W - 1) & (uv0[:, 1] >= 0) & (uv0[:, 1] < H - 1)
+    lab0 = labels[np.clip(np.rint(uv0[:, 1]).astype(np.int64), 0, H - 1),
+                  np.clip(np.rint(uv0[:, 0]).astype(np.int64), 0, W - 1)]
+    seg0 = segs[cand]
+    for (j1, j2, names), (ks, c1, c2, sgn2, in_limb) in zip(LIMBS, _statics(sk)):
+        lm = in_limb[seg0]
+        n_limb = int(np.count_nonzero(lm))
+        if n_limb < 20:
             gains.append(1.0)
             continue
-        occluders = [k for k in range(len(depth)) if k not in ks and depth[k] < depth[ks].min() - 0.05]
-        occ_lut = np.zeros(len(depth) + 1, dtype=bool)
-        occ_lut[occluders] = True
+        ks_min = depth[ks].min() - 0.05
+        occ_lut = np.zeros(len(depth) + 1, dtype=bool)  # label -1 indexes the last (False) entry
+        occ_lut[:-1] = depth < ks_min
+        occ_lut[ks] = False
+        seen0 = inside0[lm] & ~occ_lut[lab0[lm]]
+        e2l = e20[lm]
+        n0 = int(np.count_nonzero(seen0))
+        good0 = int(np.count_nonzero(seen0 & (e2l < 0.25 * tau * tau)))
+        fit0, frac0 = float(np.sum(e2l[seen0])) / max(n0, 1), n0 / n_limb
+        if n0 >= 15 and good0 >= keep_inliers * n0:
+            gains.append(1.0)  # the prediction already fits: no search
+            continue
+        prox = sel_level_key(track, level) & (segs == ks[0])
+        dist = sel_level_key(track, level) & np.isin(segs, ks[1:])
         Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
         T = np.concatenate([track.key[level][prox], track.key[level][dist]])
 
@@ -132,10 +146,6 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             good = np.sum(seen & (e2 < 0.25 * tau * tau), axis=1)
             return fit, n_seen / seen.shape[1], n_seen, good
 
-        fit0, frac0, n0, good0 = score(angles[[j1]], angles[[j2]])
-        if n0[0] >= 15 and good0[0] >= keep_inliers * n0[0]:
-            gains.append(1.0)  # the prediction already fits: no search
-            continue
         if wide is not None and wide[len(gains)]:
             g1, g2 = _WIDE["leg" if len(names) == 3 else "arm"]
             A1, A2 = (np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
@@ -148,7 +158,7 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         a2 = angles[j2] + T2
         fit, frac, n_seen, _ = score(a1, a2)
         cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
-        cost0 = float(fit0[0] + tau * tau * 0.3 * (1.0 - frac0[0]))
+        cost0 = fit0 + tau * tau * 0.3 * (1.0 - frac0)
         ib = int(np.argmin(cost))
         ratio = float(cost[ib] / max(cost0, 1e-12))
         if ratio < margin and frac[ib] >= min_seen and n_seen[ib] >= 15 and fit[ib] < max_fit * tau * tau:
@@ -157,13 +167,44 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     return angles, gains
 
 
+_GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
+_STATICS: dict[int, tuple] = {}
+
+
+def _statics(sk) -> list[tuple]:
+    """Per limb: segment indices, the two joints' axis points, the distal sign, a per-segment mask."""
+    hit = _STATICS.get(id(sk))
+    if hit is not None and hit[0] is sk:
+        return hit[1]
+    out = []
+    for j1, j2, names in LIMBS:
+        ks = [sk.segment_names.index(nm) for nm in names]
+        c1 = np.cross(sk.chain.twists[j1, 3:], sk.chain.twists[j1, :3])
+        c2 = np.cross(sk.chain.twists[j2, 3:], sk.chain.twists[j2, :3])
+        sgn2 = float(sk.chain.twists[j2, 5])  # +1 elbow (about +z), -1 knee (about -z)
+        in_limb = np.zeros(sk.chain.n_segments, dtype=bool)
+        in_limb[ks] = True
+        out.append((ks, c1, c2, sgn2, in_limb))
+    if len(_STATICS) > 16:
+        _STATICS.clear()
+    _STATICS[id(sk)] = (sk, out)
+    return out
+
+
+def sel_level_key(track, level: int) -> np.ndarray:
+    """Points used at ``level`` that have a keyframe intensity."""
+    return track.level_sel[level] & track.key_valid
+
+
 def limb_support(track, visible: np.ndarray) -> np.ndarray:
     """Fraction of each limb's template points visible, per limb (4,)."""
+    n_seg = track.sk.chain.n_segments
+    n_all = np.bincount(track.pts.segments, minlength=n_seg)
+    n_vis = np.bincount(track.pts.segments[visible], minlength=n_seg)
     out = np.zeros(len(LIMBS))
-    for i, (_, _, names) in enumerate(LIMBS):
-        ks = [track.sk.segment_names.index(nm) for nm in names]
-        m = np.isin(track.pts.segments, ks)
-        out[i] = float(np.mean(visible[m])) if np.any(m) else 0.0
+    for i, (ks, *_) in enumerate(_statics(track.sk)):
+        tot = int(n_all[ks].sum())
+        out[i] = float(n_vis[ks].sum()) / tot if tot else 0.0
     return out
 
 

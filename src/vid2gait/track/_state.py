@@ -4,6 +4,8 @@ one frame (limb search, Gauss-Newton coarse to fine, hypothesis check, reliabili
 from __future__ import annotations
 
 import math
+import time
+from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +41,7 @@ class TrackOptions:
     lost_threshold: float = 0.35
     lost_frames: int = 3
     max_points: int = 4000
+    alt_min_move: float = math.radians(4.5)  # a search move this large (either joint) is double-checked
 
 
 
@@ -71,6 +74,7 @@ class TrackState:
         self._proj_cache: dict[bytes, np.ndarray] = {}
         self._label_cache: dict[bytes, np.ndarray] = {}
         self._eroded_cache: dict[bytes, np.ndarray] = {}
+        self.stage_s: defaultdict[str, float] = defaultdict(float)  # seconds spent per stage of fit
 
     @staticmethod
     def _key(pose: Pose, level: int) -> bytes:
@@ -226,18 +230,22 @@ class TrackState:
         o = self.opts
         diag: dict = {}
         start = pose
-        moved = np.zeros(len(LIMBS), dtype=bool)
+        moved = jumped = np.zeros(len(LIMBS), dtype=bool)
+        clock = time.perf_counter
+        t0 = clock()
         if o.search:
             lev = min(o.search_level, o.pyramid_levels - 1)
             new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide,
                                      labels=self.labels(pose, lev))
             diag["search_gain"] = gains
-            moved = np.array([new[j1] != pose.angles[j1] or new[j2] != pose.angles[j2]
-                              for j1, j2, _ in LIMBS])
+            step = np.abs(new - pose.angles)
+            moved = np.array([step[j1] > 0 or step[j2] > 0 for j1, j2, _ in LIMBS])
+            jumped = np.array([max(step[j1], step[j2]) > o.alt_min_move for j1, j2, _ in LIMBS])
             pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=new,
                         facing=pose.facing, yaw=pose.yaw)
         # limbs hidden at the start pose keep their angles (few points near an occluder's edge cannot
         # fix two coupled joints; the search re-acquires them when they come out)
+        t1 = clock()
         frozen = limb_support(self, self.visibility(pose, 0)) < o.freeze_support
         active = self.active
         for hide, (j1, j2, _) in zip(frozen, LIMBS):
@@ -247,9 +255,11 @@ class TrackState:
         easy = o.search and all(g == 1.0 for g in diag.get("search_gain", [0.0]))
         # every limb already fits at the prediction: skip the coarse level
         pose = self._refine(pyr, pose, prior, active, iterations=o.easy_iterations if easy else None)
-        if np.any(moved & ~frozen):
+        t2 = clock()
+        if np.any(jumped & ~frozen):
             # the coarse search can be fooled by a look-alike limb: refine the unsearched start too and
-            # keep, limb by limb, whichever fits the keyframe better at full resolution
+            # keep, limb by limb, whichever fits the keyframe better at full resolution (a move of one
+            # grid step stays in the refinement's basin from either start: no check)
             alt = self._refine(pyr, start, prior, active, iterations=o.alt_iterations)
             ca, cb = self.limb_costs(pyr, alt), self.limb_costs(pyr, pose)
             angles = pose.angles.copy()
@@ -259,6 +269,7 @@ class TrackState:
             diag["search_kept"] = [bool(moved[i] and ca[i] > cb[i]) for i in range(len(LIMBS))]
             pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
                         facing=pose.facing, yaw=pose.yaw)
+        t3 = clock()
         # final residuals against the keyframe at level 0
         vis = self.visibility(pose, 0)
         uv = self.project(pose, 0)
@@ -277,12 +288,21 @@ class TrackState:
         diag["visible"] = vis
         diag["support"] = float(np.mean(vis))
         bad = np.zeros(len(LIMBS), dtype=bool)
+        n_seg = self.sk.chain.n_segments
+        n_chk = np.bincount(self.pts.segments[diag["checked"]], minlength=n_seg)
+        n_inl = np.bincount(self.pts.segments[diag["checked"] & diag["inlier"]], minlength=n_seg)
         for i, (_, _, names) in enumerate(LIMBS):
             for nm in names:  # a limb is bad when one of its segments mostly misfits the keyframe
-                m = (self.pts.segments == self.sk.segment_names.index(nm)) & diag["checked"]
-                if np.sum(m) >= 8 and np.mean(diag["inlier"][m]) < 0.5:
+                k = self.sk.segment_names.index(nm)
+                if n_chk[k] >= 8 and n_inl[k] < 0.5 * n_chk[k]:
                     bad[i] = True
         diag["limb_bad"] = bad
+        t4 = clock()
+        st = self.stage_s
+        st["search"] += t1 - t0
+        st["refine"] += t2 - t1
+        st["check"] += t3 - t2
+        st["final"] += t4 - t3
         return pose, diag
 
     def flow_start(self, flow: np.ndarray, prev_pose: Pose, pose: Pose, prior: Prior) -> Pose:

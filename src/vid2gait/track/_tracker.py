@@ -162,6 +162,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     skeleton, yaw, facing = None, 0.0, kp.facing
     start = kp.frame
     n_reinit = 0
+    stages: dict[str, float] = {"pyramid": 0.0}
     t = start
     while t < n:
         skeleton, pose = Skeleton.from_keypoints(kp)
@@ -180,7 +181,9 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         if progress is not None:
             progress(t + 1, n)
         for u in range(t + 1, n):
+            tp = time.perf_counter()
             pyr_u = Pyramid(grey[u], opts.pyramid_levels)
+            stages["pyramid"] += time.perf_counter() - tp
             pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
             sig = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
             prior = Prior(pred, sig)
@@ -209,6 +212,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             prev2, prev = prev, pose
             if progress is not None:
                 progress(u + 1, n)
+        for k, v in tr.stage_s.items():
+            stages[k] = stages.get(k, 0.0) + v
         if lost_at is None:
             break
         angles[lost_at:u + 1] = np.nan
@@ -247,8 +252,11 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
                               for i, (j1, j2, _) in enumerate(LIMBS)},
             "version": _version()}
+    track_s = time.perf_counter() - t_init
+    stages["other"] = max(track_s - sum(stages.values()), 0.0)
     timing = {"seconds": seconds, "fps": tracked / max(seconds, 1e-9),
-              "init_seconds": t_init - t0, "track_fps": tracked / max(time.perf_counter() - t_init, 1e-9)}
+              "init_seconds": t_init - t0, "track_fps": tracked / max(track_s, 1e-9),
+              "stages_ms": {k: 1000.0 * v / tracked for k, v in stages.items()}}
     return TrackResult(angles=series, keypoints=keyp, residuals=resid, lost=lost,
                        frame_size=clip.frame_size, timing=timing, info=info)
 
