@@ -187,12 +187,13 @@ def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -
             f"differs from the background by more than {thr:.1f} grey levels in any of {len(idx)} sampled "
             f"frames; check that the person moves and the camera is still"
         )
-    facing, in_place = _facing(track, work, bg, thr)
+    facing, in_place = _facing(track)
+    thr_map: float | np.ndarray = thr
     if in_place:  # the background holds the static trunk and head: paint them out
-        bg, thr = sil_mod.clean_background(bg, sil_mod.motion_region([b for _, b in track], bg.shape[:2]),
-                                           thr)
+        region = sil_mod.motion_region([b for _, b in track], bg.shape[:2])
+        bg, thr_map = sil_mod.clean_background(bg, region, thr)
         diffs = np.stack([sil_mod.difference(f, bg) for f in work])
-        track = _follow(diffs > thr, idx, min_area, near_w) or track
+        track = _follow(diffs > thr_map, idx, min_area, near_w) or track
         facing = _facing_in_place(track)
 
     candidates = [frame] if frame is not None else list(range(min(n, _N_CANDIDATES)))
@@ -203,7 +204,7 @@ def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -
     previous = track[0][1]
     best = None
     for f_idx, img in zip(candidates, cand_work):
-        mask = sil_mod.clean(sil_mod.difference(img, bg) > thr)
+        mask = sil_mod.clean(sil_mod.difference(img, bg) > thr_map)
         if noisy:  # the denoising blur widened the silhouette by about a pixel
             mask = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
         found = sil_mod.blobs(mask, min_area=min_area)
@@ -257,8 +258,7 @@ def _follow(masks: np.ndarray, idx: np.ndarray, min_area: int, near: np.ndarray 
     return out
 
 
-def _facing(track: list[tuple[int, sil_mod.Blob]], work: np.ndarray, bg: np.ndarray, thr: float
-            ) -> tuple[int, bool]:
+def _facing(track: list[tuple[int, sil_mod.Blob]]) -> tuple[int, bool]:
     """+1 facing right, -1 left, from the centroid's motion; and whether the person walks in place."""
     t = np.array([f for f, _ in track], float)
     x = np.array([b.centroid[0] for _, b in track])
@@ -339,7 +339,7 @@ def _angles(p: np.ndarray, facing: int, sides: _sides.Sides) -> dict[str, float]
     legs = {"a": cap.LEG_A, "b": cap.LEG_B}
     arms = {"a": cap.ARM_A, "b": cap.ARM_B}
     near_side, far_side = ("right", "left") if facing > 0 else ("left", "right")
-    out = {}
+    out: dict[str, float] = {}
     for side, which in ((near_side, "near"), (far_side, "far")):
         (ih, ik), (is_, ie) = legs[nf[f"leg_{which}"]], arms[nf[f"arm_{which}"]]
         out |= {f"{side}_hip": float(p[ih]), f"{side}_knee": float(p[ik]),

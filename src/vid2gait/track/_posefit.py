@@ -146,7 +146,7 @@ def fit_silhouette(sil: np.ndarray, facing: int, *, image: np.ndarray | None = N
             start[2] += dlean
             starts.append(grid_search(start, facing, sil, box, arms=False))
     starts.sort(key=lambda pi: -pi[1])
-    best = None
+    best: tuple[np.ndarray, float] | None = None
     for p, _ in starts[:3]:
         p, _ = grid_search(p, facing, sil, box)
         p, cost = refine(p, facing, box, cover=[(sil, every)], inside=[(every, sil)], max_nfev=30)
@@ -154,6 +154,7 @@ def fit_silhouette(sil: np.ndarray, facing: int, *, image: np.ndarray | None = N
             p, cost = fit_trunk_colour(p, facing, image, sil, silhouette_cost=cost)
         if best is None or cost < best[1]:
             best = (p, cost)
+    assert best is not None  # three starts at least
     return best[0]
 
 

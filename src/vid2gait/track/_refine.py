@@ -89,11 +89,11 @@ def refine(
         if len(pix):
             groups_c.append((pix, np.asarray(segs), np.sqrt(_REF_COUNT / len(pix))))
     groups_i = []
-    for segs, mask in inside:
+    for seg_list, mask in inside:
         dt = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
-        segs = np.asarray(segs)
-        n = len(cap.axis_samples(*(a[segs] for a in cap.segments(p, facing))))
-        groups_i.append((segs, dt, np.sqrt(_REF_COUNT / n)))
+        idx = np.asarray(seg_list)
+        n = len(cap.axis_samples(*(a[idx] for a in cap.segments(p, facing))))
+        groups_i.append((idx, dt, np.sqrt(_REF_COUNT / n)))
 
     def residuals(q: np.ndarray) -> np.ndarray:
         ends, radii = segs_of(q)

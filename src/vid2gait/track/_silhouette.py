@@ -136,10 +136,8 @@ def threshold(diffs: np.ndarray, n_channels: int) -> float:
 def clean(mask: np.ndarray, *, radius: int = 1) -> np.ndarray:
     """Morphological opening then closing with a small disc (removes speckle, fills pinholes)."""
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-    m = mask.astype(np.uint8)
-    m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
-    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
-    return m.astype(bool)
+    opened = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, k)
+    return np.asarray(cv2.morphologyEx(opened, cv2.MORPH_CLOSE, k), dtype=bool)
 
 
 def blobs(mask: np.ndarray, *, min_area: int) -> list[Blob]:
