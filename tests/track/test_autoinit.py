@@ -197,8 +197,8 @@ def _tracked_errors(gait):
 @pytest.mark.parametrize("gait", ["walk", "run"])
 def test_tracking_from_auto_init(gait):
     err = _tracked_errors(gait)
-    # Measured: walk 2.0 deg (keypoint init 0.07), run 0.6 deg (0.13). The tracker keeps the init's
-    # small pose error (about 1-2 deg per leg joint) as a bias; 3 deg bounds it.
+    # Measured: walk 1.2 deg (keypoint init 0.06), run 1.2 deg (0.14). The tracker keeps the init's
+    # small pose error (about 0.5-2 deg per joint) as a bias; 3 deg bounds it.
     assert err["auto"] <= 3.0, err
 
 

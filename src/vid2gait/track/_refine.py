@@ -27,8 +27,9 @@ _LOW = np.array([-np.inf, -np.inf, -0.6, -np.inf] + [-1.2, -0.2] * 2 + [-1.8, -0
 _HIGH = np.array([np.inf, np.inf, 0.6, np.inf] + [1.4, 2.2] * 2 + [1.8, 2.5] * 2)
 _FLEX = [5, 7, 9, 11]  # knees and elbows: flexion is positive
 _REF_COUNT = 300  # every group weighs as if it had this many residuals
-#: Default ``edge_pad`` (pixels): a threshold at ~15 % of the edge contrast on a 1-px anti-aliased edge.
-EDGE_PAD = 0.4
+#: Default ``edge_pad`` (pixels): a low threshold on an anti-aliased edge keeps a fraction of its outer
+#: pixel. Chosen on 24 rendered clips (pads of -0.4 to 0.8 px tried): 0.2 gave the lowest angle errors.
+EDGE_PAD = 0.2
 
 
 def _sample(mask: np.ndarray, box: tuple[int, int, int, int], n_max: int) -> np.ndarray:
