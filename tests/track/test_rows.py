@@ -6,8 +6,16 @@ import numpy as np
 
 from vid2gait.body import Camera, Skeleton, exp, render_support
 from vid2gait.body._skeleton import Pose
-from vid2gait.track._points import make_points, visible
-from vid2gait.track._rows import PointSet, axes_terms, eroded_labels, lookup_visible, photometric_design
+from vid2gait.track._points import make_points, sample, visible
+from vid2gait.track._rows import (
+    PointSet,
+    axes_terms,
+    design_rows,
+    eroded_labels,
+    lookup_visible,
+    photometric_design,
+    sample_xy,
+)
 
 
 def _setup(seed=0):
@@ -49,3 +57,17 @@ def test_eroded_lookup_equals_ring_visibility():
     assert a.sum() > 100  # enough agreeing hits to compare (163 with this seed)
     assert (~a).sum() > 1000
     np.testing.assert_array_equal(a, b)
+
+
+def test_design_rows_is_the_transposed_design():
+    rng, sk, g, angles, pts = _setup(2)
+    kin = PointSet(sk.chain, pts.segments, pts.rest)
+    G = sk.chain.segment_poses(g, angles)
+    ix, iy = rng.normal(size=(2, kin.n))
+    axes, wq = axes_terms(sk.chain, G)
+    A = photometric_design(kin.camera_points(G), kin.mask, ix, iy, 30.0, axes, wq)
+    At = design_rows(kin.camera_points_T(G), kin.maskT, ix, iy, 30.0, axes, wq)
+    np.testing.assert_allclose(At, A.T, rtol=1e-12, atol=1e-9)  # same arithmetic, other layout
+    img = rng.uniform(0, 255, size=(40, 50, 3)).astype(np.float32)
+    x, y = rng.uniform(-2, 52, 300), rng.uniform(-2, 42, 300)
+    np.testing.assert_allclose(sample_xy(img, x, y), sample(img, np.c_[x, y]).T, atol=1e-4)

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PointSet", "eroded_labels", "lookup_visible"]
+__all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", "axes_terms",
+           "design_rows", "sample_xy", "visible_xy"]
 
 
 class PointSet:
@@ -38,8 +39,11 @@ class PointSet:
         self.blocks = [(k, int(starts[k]), int(starts[k + 1])) for k in range(chain.n_segments)
                        if starts[k + 1] > starts[k]]
         self.mask = chain.chain_mask[seg].astype(float)  # (n, n_joints)
+        self.maskT = np.ascontiguousarray(self.mask.T)  # (n_joints, n)
+        self.rest_hT = np.ascontiguousarray(self.rest_h.T)  # (4, n)
         self.chain = chain
         self._P = np.empty((self.n, 3))
+        self._PT = np.empty((3, self.n))
 
     def camera_points(self, G: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Camera-frame points (n, 3) for segment poses ``G`` (n_segments, 4, 4)."""
@@ -47,6 +51,14 @@ class PointSet:
         for k, a, b in self.blocks:
             np.matmul(self.rest_h[a:b], G[k, :3, :].T, out=P[a:b])
         return P
+
+
+    def camera_points_T(self, G: np.ndarray) -> np.ndarray:
+        """Camera-frame points as rows (3, n) for segment poses ``G`` (in a buffer reused per call)."""
+        PT = self._PT
+        for k, a, b in self.blocks:
+            np.matmul(G[k, :3, :], self.rest_hT[:, a:b], out=PT[:, a:b])
+        return PT
 
 
 def axes_terms(chain, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,16 +112,22 @@ def photometric_design(P: np.ndarray, mask: np.ndarray, Ix: np.ndarray, Iy: np.n
 
 
 def eroded_labels(labels: np.ndarray) -> np.ndarray:
-    """Labels kept only where the four 4-neighbours carry the same label (else -3).
+    """Labels kept only where the four 4-neighbours carry the same label (else -3; -3 on the frame).
 
     ``lookup_visible`` on this map equals :func:`vid2gait.track._points.visible` with ``ring=1``.
     """
-    H, W = labels.shape
-    pad = np.full((H + 2, W + 2), -2, dtype=np.int16)
-    pad[1:-1, 1:-1] = labels
-    c = pad[1:-1, 1:-1]
-    same = (pad[1:-1, 2:] == c) & (pad[1:-1, :-2] == c) & (pad[2:, 1:-1] == c) & (pad[:-2, 1:-1] == c)
-    return np.where(same, labels, np.int16(-3)).astype(np.int16)
+    import cv2
+
+    lab = np.ascontiguousarray(labels, dtype=np.int16)
+    lo = cv2.erode(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
+    hi = cv2.dilate(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
+    out = np.where(lo == hi, lab, np.int16(-3)).astype(np.int16)
+    out[0, :] = out[-1, :] = -3  # a neighbour outside the image never matches
+    out[:, 0] = out[:, -1] = -3
+    return out
+
+
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
 
 
 def lookup_visible(eroded: np.ndarray, uv: np.ndarray, segments: np.ndarray) -> np.ndarray:
@@ -120,4 +138,62 @@ def lookup_visible(eroded: np.ndarray, uv: np.ndarray, segments: np.ndarray) -> 
     inside = (x >= 0) & (x < W) & (y >= 0) & (y < H)
     xi = np.where(inside, x, 0).astype(np.intp)
     yi = np.where(inside, y, 0).astype(np.intp)
+    return inside & (eroded[yi, xi] == segments)
+
+
+def design_rows(PT: np.ndarray, maskT: np.ndarray, Ix: np.ndarray, Iy: np.ndarray, s: float,
+                axes: np.ndarray, wq: np.ndarray) -> np.ndarray:
+    """:func:`photometric_design` transposed: rows (6 + n_joints, n) from points as rows ``PT`` (3, n)
+    and ``maskT`` (n_joints, n) (contiguous rows: the fast layout for the normal equations)."""
+    X, Y, Z = PT
+    nj = len(axes)
+    A = np.empty((6 + nj, len(X)))
+    A[0] = Ix
+    A[1] = Iy
+    np.multiply(Ix, X, out=A[2])
+    A[2] += Iy * Y
+    np.multiply(Z, Iy, out=A[3])
+    np.negative(A[3], out=A[3])
+    np.multiply(Z, Ix, out=A[4])
+    np.multiply(X, Iy, out=A[5])
+    A[5] -= Y * Ix
+    J = A[6:]
+    np.matmul(axes, A[3:6], out=J)
+    J -= wq[:, :1] * Ix
+    J -= wq[:, 1:2] * Iy
+    J *= maskT
+    A *= s
+    return A
+
+
+def sample_xy(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Bilinear samples (C, n) (or (n,) for one channel) of a float32 image at ``(x, y)`` (n,) pixels,
+    replicating the border (:func:`vid2gait.track._points.sample` with separate coordinate maps)."""
+    import cv2
+
+    n = len(x)
+    width = 4096  # remap maps must stay under SHRT_MAX columns
+    if n <= width:
+        mx = x.astype(np.float32).reshape(1, -1)
+        my = y.astype(np.float32).reshape(1, -1)
+    else:
+        rows = -(-n // width)
+        mx = np.zeros(rows * width, dtype=np.float32)
+        my = np.zeros(rows * width, dtype=np.float32)
+        mx[:n], my[:n] = x, y
+        mx, my = mx.reshape(rows, width), my.reshape(rows, width)
+    out = cv2.remap(image, mx, my, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    if image.ndim == 3:
+        return out.reshape(-1, image.shape[2])[:n].T
+    return out.reshape(-1)[:n]
+
+
+def visible_xy(eroded: np.ndarray, x: np.ndarray, y: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """:func:`lookup_visible` with the coordinates as two arrays (n,)."""
+    H, W = eroded.shape
+    xr = np.rint(x)
+    yr = np.rint(y)
+    inside = (xr >= 0) & (xr < W) & (yr >= 0) & (yr < H)
+    xi = np.where(inside, xr, 0).astype(np.intp)
+    yi = np.where(inside, yr, 0).astype(np.intp)
     return inside & (eroded[yi, xi] == segments)

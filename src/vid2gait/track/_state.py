@@ -12,7 +12,7 @@ import numpy as np
 
 from ..body import Pose, Skeleton, render_support
 from ._points import Pyramid, make_points, sample
-from ._rows import PointSet, axes_terms, eroded_labels, lookup_visible, photometric_design
+from ._rows import PointSet, axes_terms, design_rows, eroded_labels, lookup_visible, sample_xy, visible_xy
 from ._search import LIMBS, limb_search, limb_support
 from ._solver import Prior, apply_update, flow_rows, solve_rows, tukey
 
@@ -41,6 +41,7 @@ class TrackOptions:
     lost_threshold: float = 0.35
     lost_frames: int = 3
     max_points: int = 4000
+    map_reuse_px: float = 0.5  # a support map serves poses whose points all lie within this (level-0 px)
     alt_min_move: float = math.radians(4.5)  # a search move this large (either joint) is double-checked
 
 
@@ -74,6 +75,8 @@ class TrackState:
         self._proj_cache: dict[bytes, np.ndarray] = {}
         self._label_cache: dict[bytes, np.ndarray] = {}
         self._eroded_cache: dict[bytes, np.ndarray] = {}
+        self._rendered: dict[bytes, np.ndarray] = {}  # level-0 projections of the poses rendered last
+        self.map_hits = [0, 0]  # support maps (reused from a nearby pose, rendered)
         self.stage_s: defaultdict[str, float] = defaultdict(float)  # seconds spent per stage of fit
 
     @staticmethod
@@ -108,6 +111,7 @@ class TrackState:
             lab = self.labels(pose, 0)[::step, ::step]
         else:
             lab = render_support(self.sk, pose, self.shape, with_points=False).labels
+            self._remember(self._rendered, key, self.project(pose, 0))
         return self._remember(self._label_cache, key, lab)
 
     def eroded(self, pose: Pose, level: int = 0) -> np.ndarray:
@@ -118,9 +122,34 @@ class TrackState:
             hit = self._remember(self._eroded_cache, key, eroded_labels(self.labels(pose, level)))
         return hit
 
-    def visibility(self, pose: Pose, level: int = 0) -> np.ndarray:
-        """Per template point: the nearest surface at its pixel and one pixel around (ring 1)."""
-        return lookup_visible(self.eroded(pose, level), self.project(pose, level), self.pts.segments)
+    def eroded_near(self, pose: Pose, level: int = 0) -> np.ndarray:
+        """:meth:`eroded`, or the map of a pose rendered before whose template points all lie within
+        ``opts.map_reuse_px`` (level-0 pixels) of this pose's: a support map changes only at its rims,
+        which the visibility ring (1 px) already keeps points away from."""
+        key0 = self._key(pose, 0)
+        tol = self.opts.map_reuse_px
+        if tol > 0 and key0 not in self._label_cache:
+            uv = self.project(pose, 0)
+            for k, uv_r in reversed(self._rendered.items()):
+                if k in self._label_cache and float(np.max(np.abs(uv - uv_r))) < tol:
+                    self.map_hits[0] += 1
+                    kl = k[:-1] + bytes([level])
+                    hit = self._eroded_cache.get(kl)
+                    if hit is None:
+                        lab = self._label_cache[k]
+                        if level:
+                            lab = lab[::2 ** level, ::2 ** level]
+                        hit = self._remember(self._eroded_cache, kl, eroded_labels(lab))
+                    return hit
+        if key0 not in self._label_cache:
+            self.map_hits[1] += 1
+        return self.eroded(pose, level)
+
+    def visibility(self, pose: Pose, level: int = 0, *, near: bool = False) -> np.ndarray:
+        """Per template point: the nearest surface at its pixel and one pixel around (ring 1); with
+        ``near``, from the map of a nearby pose when there is one (:meth:`eroded_near`)."""
+        m = self.eroded_near(pose, level) if near else self.eroded(pose, level)
+        return lookup_visible(m, self.project(pose, level), self.pts.segments)
 
     def sample_refs(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> list[np.ndarray]:
         return [sample(pyr.levels[lev][:, :, 0], self.project(pose, lev)) for lev in range(len(pyr.levels))]
@@ -176,32 +205,34 @@ class TrackState:
             f = 0.5 ** level
             kin = self.kin_level[level]
             sel = self.level_idx[level]
-            eroded = self.eroded(pose, level)  # once per level
+            eroded = self.eroded_near(pose, level)  # once per level
             key, key_ok = self.key[level][sel], self.key_valid[sel]
             prev, prev_ok = self.prev[level][sel], self.prev_valid[sel]
             any_ref = key_ok | prev_ok
             img = pyr.levels[level]
+            ix = np.ix_(active, active)
             for _ in range(n_it):
                 G = chain.segment_poses(pose.root, pose.angles)
-                P = kin.camera_points(G, out=kin._P)
+                PT = kin.camera_points_T(G)
                 s = float(pose.scale) * f
-                uv = P[:, :2] * s + np.asarray(pose.position, dtype=float) * f
-                idx = np.flatnonzero(lookup_visible(eroded, uv, kin.segments) & any_ref)
+                x = PT[0] * s + float(pose.position[0]) * f
+                y = PT[1] * s + float(pose.position[1]) * f
+                idx = np.flatnonzero(visible_xy(eroded, x, y, kin.segments) & any_ref)
                 if len(idx) < 3 * n_act:
                     break
-                smp = sample(img, uv[idx])
+                smp = sample_xy(img, x[idx], y[idx])
                 mk, mp = key_ok[idx], prev_ok[idx]
-                ek = smp[:, 0] - key[idx]
-                ep = smp[:, 0] - prev[idx]
+                ek = smp[0] - key[idx]
+                ep = smp[0] - prev[idx]
                 # robust scale from the current residuals (wide while misaligned, the noise once converged)
                 scale = max(self.noise, 1.4826 * float(np.median(np.abs(np.concatenate([ek[mk], ep[mp]])))))
                 c = 4.685 * scale
                 wk = (o.key_weight / scale ** 2) * tukey(ek, c) * mk
                 wp = (o.prev_weight / scale ** 2) * tukey(ep, c) * mp
                 axes, wq = axes_terms(chain, G)
-                A = photometric_design(P[idx], kin.mask[idx], smp[:, 1], smp[:, 2], s, axes, wq)[:, active]
-                H = (A * (wk + wp)[:, None]).T @ A
-                g = A.T @ (wk * ek + wp * ep)
+                A = design_rows(PT[:, idx], kin.maskT[:, idx], smp[1], smp[2], s, axes, wq)
+                H = ((A * (wk + wp)) @ A.T)[ix]
+                g = (A @ (wk * ek + wp * ep))[active]
                 d = solve_rows(H, g, prior, pose, active)
                 pose = apply_update(pose, d)
                 if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:
@@ -211,7 +242,7 @@ class TrackState:
     def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
         """Per limb, mean truncated squared keyframe residual at level 0 over its keyframe points, a hidden
         point costing as much as a mismatched one (so hiding a limb is no way to improve its fit)."""
-        vis = self.visibility(pose, 0) & self.key_valid
+        vis = self.visibility(pose, 0, near=True) & self.key_valid
         uv = self.project(pose, 0)
         tau2 = (4.0 * max(self.noise, 5.0)) ** 2
         out = np.full(len(LIMBS), np.inf)
@@ -271,7 +302,7 @@ class TrackState:
                         facing=pose.facing, yaw=pose.yaw)
         t3 = clock()
         # final residuals against the keyframe at level 0
-        vis = self.visibility(pose, 0)
+        vis = self.visibility(pose, 0, near=True)
         uv = self.project(pose, 0)
         m = vis & self.key_valid
         diag["checked"] = m
