@@ -122,7 +122,8 @@ def assign(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray) -> Si
     The arms are decided by occlusion (an upper arm always overlaps the trunk at the shoulder, the near
     one in front of it). The legs then by shading consistency when the two sides are shaded differently
     (the near leg is the brighter one if the near arm is the brighter arm: one light, one shade per
-    side), else by their own occlusion cues, else by arm-leg counter-swing.
+    side; with the far arm hidden, the near leg is the one shaded like the near arm), else by their own
+    occlusion cues, else by arm-leg counter-swing.
 
     Parameters
     ----------
@@ -156,6 +157,18 @@ def assign(p: np.ndarray, facing: int, image: np.ndarray, sil: np.ndarray) -> Si
         leg_near = "a" if (shade_leg > 0) == near_arm_brighter else "b"
         leg_margin = max(leg_margin, min(1.0, min(abs(shade_leg), abs(shade_arm)) / (2 * MIN_SHADE_GAP)))
         how = "shading"
+    elif arm_margin > 0.1 and shade_leg is not None and abs(shade_leg) > MIN_SHADE_GAP and \
+            _own(image, sil, masks, f"arm_{arm_near}", f"arm_{'b' if arm_near == 'a' else 'a'}", legs) \
+            is not None:
+        # the far arm is hidden: the near leg is the one shaded like the near arm
+        near_arm = _own(image, sil, masks, f"arm_{arm_near}", f"arm_{'b' if arm_near == 'a' else 'a'}", legs)
+        own_a = _own(image, sil, masks, "leg_a", "leg_b", arms)
+        own_b = _own(image, sil, masks, "leg_b", "leg_a", arms)
+        assert near_arm is not None and own_a is not None and own_b is not None  # shade_leg was found
+        closer_a = abs(float(own_a.mean() - near_arm.mean())) < abs(float(own_b.mean() - near_arm.mean()))
+        leg_near = "a" if closer_a else "b"
+        leg_margin = max(leg_margin, min(1.0, abs(shade_leg) / (2 * MIN_SHADE_GAP)))
+        how = "shading like the near arm"
     elif arm_margin > 0.1 and leg_margin < 0.1:
         # the near leg swings opposite to the near arm
         leg_near = "a" if (hip_gap * shoulder_gap < 0) == (arm_near == "a") else "b"
