@@ -130,6 +130,13 @@ def test_several_people_largest_or_nearest():
     assert chosen.scale == pytest.approx(small.truth.root[f, 3], rel=0.08)
 
 
+def test_float_frames_in_unit_range():
+    video = synthetic.render_gait("run", 30, rng=351)
+    kp = auto_init(video.frames.astype(np.float32) / 255.0)
+    err, swapped = _errors(kp.points, video.keypoints[kp.frame], video.truth.root[kp.frame, 3])
+    assert kp.facing == "right" and not swapped and np.median(err) <= 0.1  # as for the uint8 frames
+
+
 def test_frame_keyword_and_returned_keypoints():
     # A forced frame is fitted as it is; frame 14 of this clip has the legs apart (hips 31 and -12 deg).
     # Frames with the legs crossing fit less well (median error up to ~0.2 unit measured): the default
@@ -162,6 +169,8 @@ def test_errors_name_the_input():
     still = np.full((5, 48, 64, 3), 100, np.uint8)
     with pytest.raises(TrackingError, match=r"no moving person found in the 5-frame 64x48 clip"):
         auto_init(still)
+    with pytest.raises(TypeError, match=r"frames must be uint8 .*; got dtype bool"):
+        auto_init(still > 0)
     with pytest.raises(InputShapeError, match=r"frame must be in \[0, 5\); got 7"):
         auto_init(still, frame=7)
     with pytest.raises(InputShapeError, match=r"near must be an \(x, y\) pixel inside the 64x48 frame"):

@@ -90,7 +90,8 @@ def auto_init(
     Parameters
     ----------
     frames : ndarray of shape (n_frames, height, width, 3) or (n_frames, height, width)
-        The clip, uint8 (BGR or grey). At least 2 frames; the person must move.
+        The clip, uint8 (BGR or grey; float images in [0, 1] are scaled to 0-255). At least 2 frames;
+        the person must move.
     frame : int, optional
         The frame to fit. By default the clearest silhouette among the first 10 frames (legs far apart,
         one component of the usual size, clear of the border).
@@ -136,6 +137,10 @@ def _validate(frames: np.ndarray, frame: int | None, near: tuple[float, float] |
         )
     if arr.ndim == 4 and arr.shape[-1] == 4:
         arr = arr[..., :3]
+    if arr.dtype.kind not in "uif":
+        raise TypeError(f"frames must be uint8 (or numeric) images; got dtype {arr.dtype}")
+    if arr.dtype.kind == "f" and np.nanmax(arr) <= 1.0:
+        arr = arr * 255.0  # images in [0, 1]
     if frame is not None and not 0 <= frame < arr.shape[0]:
         raise InputShapeError(f"frame must be in [0, {arr.shape[0]}); got {frame}")
     if near is not None:
