@@ -1,18 +1,25 @@
-"""Benchmark of the tracker: frames per second at 320x240, 640x480 and 1280x720, and the ratio of its
-per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames.
+"""Benchmark of the tracker: frames per second at 320x240, 640x480 and 1280x720, the ratio of its
+per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames, and where the time goes.
 
-Usage: ``python scripts/bench_track.py [--frames N] [--threads T]`` (prints a table; figures for
-docs/benchmarks.md). Frames are rendered stick-figure walks (``vid2gait.synthetic``), tracked from the
-keypoints of frame 0; rendering and initialisation are not timed.
+Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]``
+(prints two tables; figures for docs/benchmarks.md). Frames are rendered stick-figure walks
+(``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
+timed. Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
+the load average is printed with it). Frames larger than the working height (240) are tracked at 240
+rows, so the larger sizes differ by the reading and resizing of the frames; the DIS flow runs on the
+input frames.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import warnings
 
 import numpy as np
+
+_SIZES = ((320, 240), (640, 480), (1280, 720))
 
 
 def _dis_seconds_per_frame(frames: np.ndarray) -> float:
@@ -21,10 +28,25 @@ def _dis_seconds_per_frame(frames: np.ndarray) -> float:
     grey = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST)
     dis.calc(grey[0], grey[1], None)
-    t0 = time.perf_counter()
-    for a, b in zip(grey[:-1], grey[1:]):
-        dis.calc(a, b, None)
-    return (time.perf_counter() - t0) / (len(grey) - 1)
+    best = np.inf
+    for _ in range(2):
+        t0 = time.perf_counter()
+        for a, b in zip(grey[:-1], grey[1:]):
+            dis.calc(a, b, None)
+        best = min(best, (time.perf_counter() - t0) / (len(grey) - 1))
+    return best
+
+
+def _main_rmse(res, video) -> float:
+    """Largest per-joint RMSE (degrees) over the legs and the near arm (the far arm is hidden half of
+    each stride and reported by the accuracy tests separately)."""
+    from vid2gait.conventions import JOINT_NAMES
+
+    far = "left" if video.facing == "right" else "right"
+    err = np.degrees(res.angles.values - video.truth.values)
+    rmse = np.sqrt(np.nanmean(err ** 2, axis=0))
+    return float(max(r for r, name in zip(rmse, JOINT_NAMES) if not name.startswith(far + "_shoulder")
+                     and not name.startswith(far + "_elbow")))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,26 +56,42 @@ def main(argv: list[str] | None = None) -> int:
     from vid2gait.track import track_video
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=120)
+    ap.add_argument("--frames", type=int, default=150)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per size; the fastest is reported")
     ap.add_argument("--threads", type=int, default=None, help="cv2.setNumThreads (default: OpenCV's)")
     ap.add_argument("--gait", default="walk", choices=("walk", "run"))
     args = ap.parse_args(argv)
     if args.threads is not None:
         cv2.setNumThreads(args.threads)
-    print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
-          f"{'knee RMSE':>9}")
-    for size in ((320, 240), (640, 480), (1280, 720)):
+    rows, stages = [], []
+    for size in _SIZES:
         video = render_gait(args.gait, args.frames, rng=1, size=size)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             track_video(video.frames[:3], init=video.keypoints_at(0))  # warm-up (imports, allocations)
-            res = track_video(video.frames, init=video.keypoints_at(0))
-        fps = res.timing["track_fps"]
+            best = None
+            for _ in range(max(args.repeat, 1)):
+                res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
+                if best is None or res.timing["track_fps"] > best.timing["track_fps"]:
+                    best = res
+        fps = best.timing["track_fps"]
         dis = _dis_seconds_per_frame(video.frames)
-        err = np.degrees(res.angles.values - video.truth.values)
-        knee = float(np.sqrt(np.nanmean(err[:, [3, 7]] ** 2)))
-        print(f"{size[0]:>5}x{size[1]:<4} {video.n_frames:>6} {fps:>10.1f} {1000 / fps:>9.2f} "
-              f"{1000 * dis:>7.2f} {1 / fps / dis:>6.1f} {knee:>9.2f}")
+        rows.append((size, video.n_frames, fps, dis, _main_rmse(best, video)))
+        stages.append((size, best.timing.get("stages_ms", {})))
+    load = os.getloadavg()
+    print(f"{args.gait}, {args.frames} frames, best of {args.repeat}; cv2 threads {cv2.getNumThreads()}; "
+          f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
+          f"{'max RMSE':>9}")
+    for size, n, fps, dis, err in rows:
+        print(f"{size[0]:>5}x{size[1]:<4} {n:>6} {fps:>10.1f} {1000 / fps:>9.2f} {1000 * dis:>7.2f} "
+              f"{1 / fps / dis:>6.1f} {err:>9.2f}")
+    print("\nper-stage split, ms per frame (fastest run)")
+    names = list(dict.fromkeys(k for _, st in stages for k in st))
+    print(f"{'size':>10} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
+    for size, st in stages:
+        print(f"{size[0]:>5}x{size[1]:<4} " + " ".join(f"{st.get(k, 0.0):>8.2f}" for k in names))
+    print("(maps: support-map rendering and erosion, already counted inside search/refine/check/final)")
     return 0
 
 

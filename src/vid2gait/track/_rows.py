@@ -121,7 +121,8 @@ def eroded_labels(labels: np.ndarray) -> np.ndarray:
     lab = np.ascontiguousarray(labels, dtype=np.int16)
     lo = cv2.erode(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
     hi = cv2.dilate(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
-    out = np.where(lo == hi, lab, np.int16(-3)).astype(np.int16)
+    out = lab.copy()
+    out[lo != hi] = -3
     out[0, :] = out[-1, :] = -3  # a neighbour outside the image never matches
     out[:, 0] = out[:, -1] = -3
     return out

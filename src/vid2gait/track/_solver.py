@@ -86,17 +86,22 @@ class Prior:
         self.limit_lam = 1.0 / limit_sigma ** 2
         self.limits = np.radians(JOINT_LIMITS_DEG)
 
-    def terms(self, pose: Pose, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(H, g)`` on the active parameters: the prior's Gauss-Newton terms at ``pose``."""
+    def diagonal_terms(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        """``(h, g)`` (14,) each: the prior's (diagonal) Hessian and gradient at ``pose``."""
         dev = pose_difference(pose, self.predicted)
-        h = self.lam.copy()  # the prior's Hessian is diagonal
+        h = self.lam.copy()
         g = self.lam * dev
         th = pose.angles
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         out = np.where(th < lo, th - lo, np.where(th > hi, th - hi, 0.0))
-        for j in np.flatnonzero(out):
-            h[6 + j] += self.limit_lam
-            g[6 + j] += self.limit_lam * out[j]
+        if out.any():
+            h[6:] += self.limit_lam * (out != 0)
+            g[6:] += self.limit_lam * out
+        return h, g
+
+    def terms(self, pose: Pose, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(H, g)`` on the active parameters: the prior's Gauss-Newton terms at ``pose``."""
+        h, g = self.diagonal_terms(pose)
         return np.diag(h[active]), g[active]
 
 
@@ -115,18 +120,19 @@ def tukey(e: np.ndarray, c: float) -> np.ndarray:
 def solve_rows(H_data: np.ndarray, g_data: np.ndarray, prior: Prior | None, pose: Pose,
                active: np.ndarray) -> np.ndarray:
     """Solve ``(H_data + H_prior) d = -(g_data + g_prior)`` for the active parameters; return d (14,)."""
+    import cv2
+
     H, g = H_data.copy(), g_data.copy()
     if prior is not None:
-        Hp, gp = prior.terms(pose, active)
-        H += Hp
-        g += gp
-    H[np.diag_indices_from(H)] *= 1.0 + 1e-6
-    try:
-        x = -np.linalg.solve(H, g)
-    except np.linalg.LinAlgError:
+        hp, gp = prior.diagonal_terms(pose)
+        H.flat[::len(H) + 1] += hp[active]
+        g += gp[active]
+    H.flat[::len(H) + 1] *= 1.0 + 1e-6
+    ok, x = cv2.solve(H, -g.reshape(-1, 1), flags=cv2.DECOMP_CHOLESKY)  # H: symmetric, positive
+    if not ok or not np.all(np.isfinite(x)):
         x = -np.linalg.lstsq(H, g, rcond=None)[0]
     d = np.zeros(14)
-    d[active] = x
+    d[active] = x.ravel()
     return d
 
 

@@ -110,8 +110,10 @@ class TrackState:
             step = 2 ** level
             lab = self.labels(pose, 0)[::step, ::step]
         else:
+            t0 = time.perf_counter()
             lab = render_support(self.sk, pose, self.shape, with_points=False).labels
             self._remember(self._rendered, key, self.project(pose, 0))
+            self.stage_s["maps (part of the above)"] += time.perf_counter() - t0
         return self._remember(self._label_cache, key, lab)
 
     def eroded(self, pose: Pose, level: int = 0) -> np.ndarray:
@@ -119,7 +121,10 @@ class TrackState:
         key = self._key(pose, level)
         hit = self._eroded_cache.get(key)
         if hit is None:
-            hit = self._remember(self._eroded_cache, key, eroded_labels(self.labels(pose, level)))
+            lab = self.labels(pose, level)
+            t0 = time.perf_counter()
+            hit = self._remember(self._eroded_cache, key, eroded_labels(lab))
+            self.stage_s["maps (part of the above)"] += time.perf_counter() - t0
         return hit
 
     def eroded_near(self, pose: Pose, level: int = 0) -> np.ndarray:
@@ -131,7 +136,8 @@ class TrackState:
         if tol > 0 and key0 not in self._label_cache:
             uv = self.project(pose, 0)
             for k, uv_r in reversed(self._rendered.items()):
-                if k in self._label_cache and float(np.max(np.abs(uv - uv_r))) < tol:
+                if (k in self._label_cache and float(np.max(np.abs(uv[::32] - uv_r[::32]))) < tol
+                        and float(np.max(np.abs(uv - uv_r))) < tol):  # a sparse look first: cheap misses
                     self.map_hits[0] += 1
                     kl = k[:-1] + bytes([level])
                     hit = self._eroded_cache.get(kl)

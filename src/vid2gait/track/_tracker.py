@@ -253,7 +253,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                               for i, (j1, j2, _) in enumerate(LIMBS)},
             "version": _version()}
     track_s = time.perf_counter() - t_init
-    stages["other"] = max(track_s - sum(stages.values()), 0.0)
+    stages["other"] = max(track_s - sum(v for k, v in stages.items() if "part of" not in k), 0.0)
     timing = {"seconds": seconds, "fps": tracked / max(seconds, 1e-9),
               "init_seconds": t_init - t0, "track_fps": tracked / max(track_s, 1e-9),
               "stages_ms": {k: 1000.0 * v / tracked for k, v in stages.items()}}
