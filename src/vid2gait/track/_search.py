@@ -45,8 +45,8 @@ def _rotz(points: np.ndarray, centre: np.ndarray, ang: np.ndarray) -> np.ndarray
 
 def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8,
                 penalty: float = 0.02, min_seen: float = 0.35, max_fit: float = 0.25,
-                wide: np.ndarray | None = None, keep_inliers: float = 0.7, labels: np.ndarray | None = None
-                ) -> tuple[np.ndarray, list[float]]:
+                wide: np.ndarray | None = None, keep_inliers: float = 0.7, labels: np.ndarray | None = None,
+                coarse_to_fine: bool = True) -> tuple[np.ndarray, list[float]]:
     """Best angles per limb on a grid of offsets around ``pose.angles``.
 
     Parameters
@@ -75,6 +75,9 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         Limbs to search over the wide absolute grid (re-acquisition after being hidden).
     labels : ndarray (h, w), optional
         Support map at ``pose`` and ``level`` (rendered when not given).
+    coarse_to_fine : bool, default True
+        Score every other grid node first, then the nodes around the best of them (at most 54 of
+        the 153 candidates); otherwise the whole grid.
 
     Returns
     -------
@@ -151,12 +154,27 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             A1, A2 = (np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
             T1, T2 = A1 - angles[j1], A2 - angles[j2]
             pen = 0.0
+            a1, a2 = angles[j1] + T1, angles[j2] + T2
+            fit, frac, n_seen, _ = score(a1, a2)
+        elif coarse_to_fine:
+            # every other node of the grid, then the grid nodes around the best of those
+            pen = penalty
+            T1, T2 = _GRID_COARSE
+            fit, frac, n_seen, _ = score(angles[j1] + T1, angles[j2] + T2)
+            cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
+            ib = int(np.argmin(cost))
+            R1, R2 = T1[ib] + _STEP_RING[0], T2[ib] + _STEP_RING[1]
+            keep = (np.abs(R1) <= _OFF1[-1] + 1e-9) & (np.abs(R2) <= _OFF2[-1] + 1e-9)
+            R1, R2 = R1[keep], R2[keep]
+            fit2, frac2, n2, _ = score(angles[j1] + R1, angles[j2] + R2)
+            T1, T2 = np.r_[T1, R1], np.r_[T2, R2]
+            fit, frac, n_seen = np.r_[fit, fit2], np.r_[frac, frac2], np.r_[n_seen, n2]
+            a1, a2 = angles[j1] + T1, angles[j2] + T2
         else:
             T1, T2 = T1n, T2n
             pen = penalty
-        a1 = angles[j1] + T1
-        a2 = angles[j2] + T2
-        fit, frac, n_seen, _ = score(a1, a2)
+            a1, a2 = angles[j1] + T1, angles[j2] + T2
+            fit, frac, n_seen, _ = score(a1, a2)
         cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
         cost0 = fit0 + tau * tau * 0.3 * (1.0 - frac0)
         ib = int(np.argmin(cost))
@@ -168,6 +186,9 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
 
 
 _GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
+_GRID_COARSE = tuple(a.ravel() for a in np.meshgrid(_OFF1[::2], _OFF2[::2], indexing="ij"))
+_STEP = float(_OFF1[1] - _OFF1[0])
+_STEP_RING = tuple(a.ravel() for a in np.meshgrid([-_STEP, 0.0, _STEP], [-_STEP, 0.0, _STEP], indexing="ij"))
 _STATICS: dict[int, tuple] = {}
 
 

@@ -31,6 +31,7 @@ class TrackOptions:
     flow_init: bool = False
     search: bool = True
     search_level: int = 1
+    search_coarse_to_fine: bool = True  # limb search: every other grid node, then around the best
     step_tol: float = 5e-4  # radians: stop a level when no joint moves more
     alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
     easy_iterations: tuple[int, ...] | None = (3, 0)  # when every limb fits at the prediction
@@ -273,6 +274,7 @@ class TrackState:
         if o.search:
             lev = min(o.search_level, o.pyramid_levels - 1)
             new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide,
+                                     coarse_to_fine=o.search_coarse_to_fine,
                                      labels=self.labels(pose, lev))
             diag["search_gain"] = gains
             step = np.abs(new - pose.angles)
