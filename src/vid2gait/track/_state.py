@@ -31,7 +31,9 @@ class TrackOptions:
     flow_init: bool = False
     search: bool = True
     search_level: int = 1
-    search_coarse_to_fine: bool = True  # limb search: every other grid node, then around the best
+    # limb search over every other grid node, then around the best (7 % faster; run knees 0.47 -> 0.43
+    # deg, but the half-hidden far arm of a run 2.0 -> 2.5 deg): off by default
+    search_coarse_to_fine: bool = False
     step_tol: float = 5e-4  # radians: stop a level when no joint moves more
     alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
     easy_iterations: tuple[int, ...] | None = (3, 0)  # when every limb fits at the prediction
@@ -42,7 +44,10 @@ class TrackOptions:
     lost_threshold: float = 0.35
     lost_frames: int = 3
     max_points: int = 4000
-    map_reuse_px: float = 0.5  # a support map serves poses whose points all lie within this (level-0 px)
+    # > 0: a support map also serves (refinement starts, limb costs) poses whose points all lie within
+    # this many level-0 px of the rendered one; off: measured no faster once the final map is exact, and
+    # the hidden far arm of a cluttered walk drifts with it (7.7 -> 12-19 deg RMSE)
+    map_reuse_px: float = 0.0
     alt_min_move: float = math.radians(4.5)  # a search move this large (either joint) is double-checked
 
 
@@ -310,7 +315,7 @@ class TrackState:
                         facing=pose.facing, yaw=pose.yaw)
         t3 = clock()
         # final residuals against the keyframe at level 0
-        vis = self.visibility(pose, 0, near=True)
+        vis = self.visibility(pose, 0)  # exact: it picks the previous-frame and keyframe points
         uv = self.project(pose, 0)
         m = vis & self.key_valid
         diag["checked"] = m
