@@ -96,21 +96,16 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
         d2 = dx * dx
         d2 += dy * dy
         inside = d2 < np.float32(r * r)
-        ii = np.flatnonzero(inside)
-        if len(ii) == 0:
-            continue
-        # depth only at the covered pixels: front surface of the capsule
-        tf, d2f = t.ravel()[ii], d2.ravel()[ii]
+        # front surface of the capsule (+inf off it), then the depth test on the window
         A3, B3 = ends[k, 0, 2], ends[k, 1, 2]
-        z = np.float32(A3) + tf * np.float32(B3 - A3)
-        z -= np.sqrt(np.maximum(np.float32(r3 * r3) - d2f / np.float32(s * s), 0.0))
-        yy, xx = np.divmod(ii, x1 - x0)
-        yy += y0
-        xx += x0
-        win = z < depth[yy, xx]
-        yy, xx = yy[win], xx[win]
-        depth[yy, xx] = z[win]
-        labels[yy, xx] = k
+        z = t * np.float32(B3 - A3)
+        z += np.float32(A3)
+        z -= np.sqrt(np.maximum(np.float32(r3 * r3) - d2 / np.float32(s * s), 0.0))
+        z[~inside] = np.inf
+        sub_d = depth[y0:y1, x0:x1]
+        win = z < sub_d
+        np.copyto(sub_d, z, where=win)
+        np.copyto(labels[y0:y1, x0:x1], np.int16(k), where=win)
     if with_points:
         yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
         sx = np.float32(s)

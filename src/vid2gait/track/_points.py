@@ -120,7 +120,7 @@ class Pyramid:
                 img = cv2.pyrDown(img)
             gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
             gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-            self.levels.append(np.dstack([img, gx, gy]))
+            self.levels.append(cv2.merge([img, gx, gy]))
 
     def shape(self, level: int) -> tuple[int, int]:
         return self.levels[level].shape[:2]
