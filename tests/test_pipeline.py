@@ -280,3 +280,32 @@ def test_overlay_pairs_models_of_the_same_dynamics():
     assert overlay_pair(fitted) == ("ar-gauss", "ar-ica")
     fitted = {k: make_model(k) for k in ("ar-ica", "lds")}
     assert overlay_pair(fitted) == ("lds", "ar-ica")
+
+
+def test_unobserved_joints_stay_empty_and_out_of_the_models(tmp_path, monkeypatch):
+    """A limb the tracker never sees (NaN angles in every tracked frame) is not modelled or invented."""
+    from dataclasses import replace
+
+    import vid2gait.track as track_mod
+
+    real = track_mod.track_video
+
+    def hide_far_arm(*args, **kwargs):
+        res = real(*args, **kwargs)
+        v = res.angles.values.copy()
+        v[1:, [0, 1]] = np.nan  # left shoulder and elbow seen only in the init frame
+        return replace(res, angles=res.angles.with_values(v))
+
+    monkeypatch.setattr(track_mod, "track_video", hide_far_arm)
+    src = _clip("walk_textured_side", tmp_path)
+    videos = tmp_path / "videos"
+    shutil.copytree(src / "frames", videos / "walk")
+    out = tmp_path / "out"
+    process_video(videos / "walk", out, init=src / "keypoints.json", models=("ar-gauss",))
+    synth = AngleSeries.from_csv(out / "synth" / "ar-gauss.csv")
+    # the hidden joints stay empty in the synthesized gait; every other joint is synthesized
+    assert np.isnan(synth.column("left_shoulder")).all() and np.isnan(synth.column("left_elbow")).all()
+    assert np.isfinite(synth.select(["left_hip", "right_knee", "right_elbow"]).values).all()
+    model = json.loads((out / "models" / "ar-gauss" / "model.json").read_text())
+    assert "left_shoulder" not in json.dumps(model["state"])
+    assert "not observed" in (out / "report.html").read_text()

@@ -273,7 +273,18 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
 
     # ---- models: fit on the longest run of fully tracked frames
     t0 = time.perf_counter()
-    series = longest_finite_run(track.angles)
+    # joints the tracker could not observe in most tracked frames (a limb hidden behind the body for the
+    # whole clip has NaN angles there) are left out of the models and stay empty in the syntheses
+    tracked = track.angles.values[~np.asarray(track.lost, dtype=bool)]
+    seen = np.isfinite(tracked).mean(axis=0) if len(tracked) else np.zeros(track.angles.n_joints)
+    unobserved = [j for j, f in zip(track.angles.joint_names, seen) if f < 0.5]
+    if len(unobserved) == track.angles.n_joints:
+        raise Vid2GaitError(f"no joint of '{path}' was observed in most tracked frames; nothing to model")
+    if unobserved:
+        notes.append(f"joints {unobserved} were not observed in most tracked frames (hidden); they are "
+                     "left out of the models and empty in the synthesized gaits")
+    series = longest_finite_run(track.angles.select(
+        [j for j in track.angles.joint_names if j not in unobserved]))
     if series.n_frames < track.n_frames:
         last = series.start_frame + series.n_frames - 1
         notes.append(f"models fitted on frames {series.start_frame}-{last}"
@@ -282,6 +293,7 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
     if len(const) == series.n_joints:
         raise Vid2GaitError(f"every tracked angle of '{path}' is constant; there is no gait to model")
     fit_on = series.select([j for j in series.joint_names if j not in const]) if const else series
+    held = {**const, **{j: float("nan") for j in unobserved}}
     if const:
         notes.append(f"joints {sorted(const)} are constant in the track; they are held constant in the "
                      "synthesized gaits and left out of the models")
@@ -306,9 +318,10 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
             model.fit(fit_on, rng=fit_seeds[kind])
             score = dict(model.score(fit_on))
             t1 = time.perf_counter()
-            sim = _with_constants(model.simulate(n_out, rng=sim_seeds[kind]), const, series.joint_names)
+            sim = model.simulate(n_out, rng=sim_seeds[kind])
             if not np.isfinite(sim.values).all():
                 raise Vid2GaitError(f"{kind} simulated non-finite angles (an unstable model)")
+            sim = _with_constants(sim, held, track.angles.joint_names)
             t_synth += time.perf_counter() - t1
         except (Vid2GaitError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             errors[kind] = f"{type(exc).__name__}: {exc}"
@@ -317,14 +330,15 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
             continue
         model.save(tmp / "models" / kind)
         sim.to_csv(tmp / "synth" / f"{kind}.csv")
-        write_bvh(sim, tmp / "synth" / f"{kind}.bvh")
+        # a BVH needs every channel: unobserved joints are exported straight (0 degrees)
+        write_bvh(sim.with_values(np.nan_to_num(sim.values, nan=0.0)), tmp / "synth" / f"{kind}.bvh")
         fitted[kind], scores[kind], synth[kind] = model, score, sim
         if hasattr(model, "summary"):
             structure[kind] = {k: v for k, v in model.summary().items()
                                if not isinstance(v, list | tuple | dict)}
         t1 = time.perf_counter()
         try:
-            fid = _fidelity(series, sim, sim_seeds[kind])
+            fid = _fidelity(series, sim.select(series.joint_names), sim_seeds[kind])
         except (Vid2GaitError, ValueError) as exc:
             notes.append(f"fidelity of {kind} not measured: {exc}")
             fid = None
@@ -364,7 +378,8 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
     _stage(progress, "plots", 0, 4)
     render.plot_angles(track.angles, tmp / "plots" / "angles.png", title=f"{name}: tracked angles")
     labels = ["tracked"] + list(panels)
-    render.plot_angles([series, *panels.values()], tmp / "plots" / "original_vs_synth.png", labels=labels,
+    observed = {k: v.select(series.joint_names) for k, v in panels.items()}  # plots: observed joints
+    render.plot_angles([series, *observed.values()], tmp / "plots" / "original_vs_synth.png", labels=labels,
                        title=f"{name}: tracked vs synthesized", max_seconds=series.n_frames / series.fps)
     _stage(progress, "plots", 1, 4)
     for kind, model in fitted.items():
@@ -379,9 +394,9 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
         render.plot_histograms(samples, tmp / "plots" / f"sources_{kind}.png", densities=pdfs,
                                title=f"{name}: {kind} input sources, with fitted densities")
     _stage(progress, "plots", 2, 4)
-    render.plot_spectra({"tracked": series, **panels}, tmp / "plots" / "spectra.png", stride_hz=stride,
+    render.plot_spectra({"tracked": series, **observed}, tmp / "plots" / "spectra.png", stride_hz=stride,
                         title=f"{name}: power spectra")
-    render.plot_cyclograms({"tracked": series, **panels}, tmp / "plots" / "cyclograms.png",
+    render.plot_cyclograms({"tracked": series, **observed}, tmp / "plots" / "cyclograms.png",
                            title=f"{name}: hip-knee cyclograms")
     _stage(progress, "plots", 4, 4)
     stages["plots"] = time.perf_counter() - t0
