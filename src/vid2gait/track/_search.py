@@ -12,6 +12,7 @@ import numpy as np
 
 from ..body import render_support
 from ._points import sample
+from ._rows import sample_xy
 
 __all__ = ["LIMBS", "limb_search"]
 
@@ -30,17 +31,18 @@ _WIDE = {"arm": (np.arange(-60.0, 70.1, 5.0), np.arange(0.0, 130.1, 6.0)),
          "leg": (np.arange(-40.0, 60.1, 4.0), np.arange(0.0, 120.1, 6.0))}
 
 
-def _rotz(points: np.ndarray, centre: np.ndarray, ang: np.ndarray) -> np.ndarray:
-    """Rotate points (n, 3) or (m, n, 3) about z through ``centre`` by angles (m,) -> (m, n, 3)."""
+def _rotz_planes(X: np.ndarray, Y: np.ndarray, centre: np.ndarray, ang: np.ndarray) -> None:
+    """Rotate, in place, points given as coordinate planes ``X``, ``Y`` (m, n) about z through
+    ``centre`` by one angle per row ``ang`` (m,)."""
     c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-    p = points if points.ndim == 3 else points[None]
-    x = p[..., 0] - centre[0]
-    y = p[..., 1] - centre[1]
-    out = np.empty((len(ang), p.shape[1], 3))
-    out[:, :, 0] = c * x - s * y + centre[0]
-    out[:, :, 1] = s * x + c * y + centre[1]
-    out[:, :, 2] = p[..., 2]
-    return out
+    x = X - centre[0]
+    y = Y - centre[1]
+    np.multiply(c, x, out=X)
+    X -= s * y
+    X += centre[0]
+    np.multiply(s, x, out=Y)
+    Y += c * y
+    Y += centre[1]
 
 
 def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8,
@@ -132,17 +134,27 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
         T = np.concatenate([track.key[level][prox], track.key[level][dist]])
 
-        def score(a1: np.ndarray, a2: np.ndarray, Pp=Pp, Pd=Pd, T=T, c1=c1, c2=c2, sgn2=sgn2,
-                  occ_lut=occ_lut):
-            P1 = _rotz(Pp, c1, a1)  # (m, n1, 3)
-            Pd2 = _rotz(_rotz(Pd, c2, sgn2 * a2), c1, a1)  # distal: knee/elbow rotation, then proximal
-            P = np.concatenate([P1, Pd2], axis=1)
-            uv = np.einsum("ij,mnj->mni", R[:2], P) * s + off
-            vals = sample(img, uv.reshape(-1, 2)).reshape(uv.shape[:2])
-            inside = (uv[..., 0] >= 0) & (uv[..., 0] < W - 1) & (uv[..., 1] >= 0) & (uv[..., 1] < H - 1)
+        Px = np.concatenate([Pp[:, 0], Pd[:, 0]])
+        Py = np.concatenate([Pp[:, 1], Pd[:, 1]])
+        Pz = np.concatenate([Pp[:, 2], Pd[:, 2]])
+        n1 = len(Pp)
+
+        def score(a1: np.ndarray, a2: np.ndarray, Px=Px, Py=Py, Pz=Pz, n1=n1, T=T, c1=c1, c2=c2,
+                  sgn2=sgn2, occ_lut=occ_lut):
+            # points as planes (m, n): distal ones turn about the knee/elbow first, then all about the
+            # proximal joint (rotations about z in the rest frame), then the root rotation and camera
+            m = len(a1)
+            X = np.broadcast_to(Px, (m, len(Px))).copy()
+            Y = np.broadcast_to(Py, (m, len(Py))).copy()
+            _rotz_planes(X[:, n1:], Y[:, n1:], c2, sgn2 * a2)
+            _rotz_planes(X, Y, c1, a1)
+            u = (R[0, 0] * s) * X + (R[0, 1] * s) * Y + ((R[0, 2] * s) * Pz + off[0])
+            v = (R[1, 0] * s) * X + (R[1, 1] * s) * Y + ((R[1, 2] * s) * Pz + off[1])
+            vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
+            inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
             e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
-            xi = np.clip(np.rint(uv[..., 0]).astype(np.int64), 0, W - 1)
-            yi = np.clip(np.rint(uv[..., 1]).astype(np.int64), 0, H - 1)
+            xi = np.clip(np.rint(u), 0, W - 1).astype(np.intp)
+            yi = np.clip(np.rint(v), 0, H - 1).astype(np.intp)
             seen = inside & ~occ_lut[labels[yi, xi]]  # label -1 indexes the last (False) entry
             n_seen = np.sum(seen, axis=1)
             fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
