@@ -115,12 +115,14 @@ class Pyramid:
         if presmooth > 0:
             img = cv2.GaussianBlur(img, (0, 0), presmooth)
         self.levels: list[np.ndarray] = []
+        self.grey: list[np.ndarray] = []  # the intensity plane of each level, contiguous (for sampling)
         for lev in range(levels):
             if lev > 0:
                 img = cv2.pyrDown(img)
             gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
             gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
             self.levels.append(cv2.merge([img, gx, gy]))
+            self.grey.append(img)
 
     def shape(self, level: int) -> tuple[int, int]:
         return self.levels[level].shape[:2]

@@ -93,7 +93,7 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     R = pose.rotation
     s = float(pose.scale) * f
     off = np.asarray(pose.position, dtype=float) * f
-    img = pyr.levels[level][:, :, 0]
+    img = pyr.grey[level]
     H, W = img.shape
     segs = track.pts.segments
     gains = []

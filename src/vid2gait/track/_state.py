@@ -164,7 +164,7 @@ class TrackState:
         return lookup_visible(m, self.project(pose, level), self.pts.segments)
 
     def sample_refs(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> list[np.ndarray]:
-        return [sample(pyr.levels[lev][:, :, 0], self.project(pose, lev)) for lev in range(len(pyr.levels))]
+        return [sample(pyr.grey[lev], self.project(pose, lev)) for lev in range(len(pyr.levels))]
 
     def set_prev(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> None:
         self.prev = self.sample_refs(pyr, pose, vis)
@@ -263,7 +263,7 @@ class TrackState:
             limb = np.isin(self.pts.segments, ks) & self.key_valid
             m = vis & limb
             if np.sum(limb) >= 10:
-                e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
+                e = sample(pyr.grey[0], uv[m]) - self.key[0][m]
                 hidden = float(np.sum(limb) - np.sum(m))
                 out[i] = (float(np.sum(np.minimum(e * e, tau2))) + tau2 * hidden) / float(np.sum(limb))
         return out
@@ -321,7 +321,7 @@ class TrackState:
         diag["checked"] = m
         diag["inlier"] = np.zeros_like(m)
         if np.sum(m) > 10:
-            e = sample(pyr.levels[0][:, :, 0], uv[m]) - self.key[0][m]
+            e = sample(pyr.grey[0], uv[m]) - self.key[0][m]
             good = np.abs(e) < max(3.0 * self.noise, 10.0)
             diag["inlier"][m] = good
             diag["rms"] = float(np.sqrt(np.mean(e ** 2)))
