@@ -138,7 +138,12 @@ def test_outputs_exist_and_are_sane(serial, folder, name):
         assert (out / "models" / kind / "model.json").is_file()
         assert (out / "plots" / f"sources_{kind}.png").is_file()
         s = AngleSeries.from_csv(out / "synth" / f"{kind}.csv")
-        assert s.n_frames == n_frames and s.joint_names == JOINT_NAMES and np.isfinite(s.values).all()
+        assert s.n_frames == n_frames and s.joint_names == JOINT_NAMES
+        # every joint the tracker observed is synthesized; a limb hidden all along stays empty
+        tracked = AngleSeries.from_csv(out / "angles.csv").values
+        observed = np.isfinite(tracked).mean(axis=0) >= 0.5
+        assert observed[2:4].all() and observed[6:].all()  # legs are always observed
+        assert np.isfinite(s.values[:, observed]).all() and np.isnan(s.values[:, ~observed]).all()
         assert (out / "synth" / f"{kind}.bvh").read_text().startswith("HIERARCHY")
     from vid2gait.video import read_video
 

@@ -70,7 +70,12 @@ def test_textured_side_view_legs_and_near_arm(gait):
 ])
 def test_textured_side_view_far_arm(gait):
     video = _render(gait)
-    _, arm = _split(_rmse(_track(video), video), video)
+    res = _track(video)
+    _, arm = _split(_rmse(res, video), video)
+    # the error counts only where the tracker reports the arm: it must report it (measured or bridged
+    # between tracked frames) in at least 95 % of the frames, so that blanking cannot pass the test
+    far = [0, 1] if video.facing == "right" else [4, 5]
+    assert np.isfinite(res.angles.values[:, far]).mean() >= 0.95
     assert max(arm.values()) <= 1.0, arm
 
 

@@ -103,8 +103,12 @@ def test_zero_motion_gives_zero_update():
     res = track_video(frames, init=kp)
     # identical frames: every frame keeps the initial pose (to 0.05 deg, Gauss-Newton round-off)
     d = np.degrees(res.angles.values - res.angles.values[0])
-    assert np.max(np.abs(d)) < 0.05
+    assert np.nanmax(np.abs(d)) < 0.05
     assert not res.lost.any()
+    # legs and near (right) arm are measured in every frame; the far arm, hidden behind the trunk in
+    # this side view and never seen moving, is reported unknown (NaN), never a held guess
+    assert np.isfinite(res.angles.values[:, 2:]).all()
+    assert res.info["unobserved_frames"]["left_shoulder+elbow"] == int(np.isnan(d[:, 0]).sum())
 
 
 def test_translation_is_followed():

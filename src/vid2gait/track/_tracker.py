@@ -56,6 +56,28 @@ def _auto_init(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
     return Keypoints(kp.points * factor, frame=kp.frame + offset, facing=kp.facing)
 
 
+def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, frozen: np.ndarray,
+                     lost: np.ndarray) -> list[int]:
+    """NaN for the frames where a limb was hidden (or misfit) and not bridged between tracked frames.
+
+    The tracker holds a hidden limb's angles; values it still holds after :func:`fill_hidden` were never
+    measured nor bridged (for example an arm hidden behind the trunk until the end of the clip), so
+    they are reported as unknown: NaN angles, and NaN for the limb's two distal keypoints.
+    Returns the number of such frames per limb (:data:`LIMBS` order).
+    """
+    counts = []
+    for i, (j1, j2, _) in enumerate(LIMBS):
+        m = frozen[:, i] & ~lost & (angles[:, j1] == held[:, j1]) & (angles[:, j2] == held[:, j2])
+        angles[m, j1] = np.nan
+        angles[m, j2] = np.nan
+        side, part = JOINT_NAMES[j1].split("_")
+        distal = ("elbow", "wrist") if part == "shoulder" else ("knee", "ankle")
+        for name in distal:
+            keyp[m, KEYPOINT_NAMES.index(f"{side}_{name}")] = np.nan
+        counts.append(int(m.sum()))
+    return counts
+
+
 def _extrapolate(prev: Pose, prev2: Pose | None, *, frozen: np.ndarray | None = None,
                  damping: float = 0.8) -> Pose:
     """Constant-velocity prediction (damped); limbs flagged in ``frozen`` (4,) keep their angles."""
@@ -107,7 +129,9 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         while hidden; with ``fill_hidden`` those frames are then bridged from the contralateral limb half
         a stride away (gait symmetry, when it fits the tracked frames) or by a cubic spline through the
         limb's tracked frames (:mod:`vid2gait.track._fill`; ranges in ``info["hidden_ranges"]``, counts
-        in ``info["hidden_frames"]``); without it they hold the last tracked value.
+        in ``info["hidden_frames"]``). Hidden frames that are not bridged (no tracked frame of the
+        limb on one side, or ``fill_hidden=False``) are reported unknown: NaN angles for the limb and
+        NaN for its distal keypoints (counts in ``info["unobserved_frames"]``), never a held guess.
 
     Returns
     -------
@@ -232,7 +256,9 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             break
         n_reinit += 1
         t = kp.frame
+    held = angles.copy()
     n_hidden = _fill_hidden(angles, frozen, lost) if fill_hidden else [0, 0, 0, 0]
+    unobserved = _blank_unbridged(angles, keyp, held, frozen, lost)
     n_lost = int(np.sum(lost[start:]))
     if n_lost:
         warnings.warn(TrackingWarning(
@@ -249,6 +275,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             "hidden_frames": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": int(c)
                               for c, (j1, j2, _) in zip(n_hidden, LIMBS)},
             "hidden_filled": bool(fill_hidden),
+            "unobserved_frames": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": int(c)
+                                  for c, (j1, j2, _) in zip(unobserved, LIMBS)},
             "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
                               for i, (j1, j2, _) in enumerate(LIMBS)},
             "version": _version()}
