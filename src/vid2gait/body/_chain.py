@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputShapeError
 from ._twist import exp
@@ -42,7 +43,7 @@ def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def revolute_twist(axis: Sequence[float], point: Sequence[float]) -> np.ndarray:
+def revolute_twist(axis: ArrayLike, point: ArrayLike) -> np.ndarray:
     """Twist ``(-w x q, w)`` of a revolute joint with unit axis ``w`` through ``q``.
 
     Parameters

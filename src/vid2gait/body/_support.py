@@ -91,8 +91,8 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
             dx = px - t * ab0
             dy = py - t * ab1
         else:
-            t = np.zeros((y1 - y0, x1 - x0), dtype=np.float32)
-            dx, dy = px + t, py + t
+            t = np.zeros((y1 - y0, x1 - x0), dtype=np.float32)  # type: ignore[assignment]
+            dx, dy = px + t, py + t  # type: ignore[assignment]
         d2 = dx * dx
         d2 += dy * dy
         inside = d2 < np.float32(r * r)

@@ -83,7 +83,7 @@ def sample(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
     rows = max(1, -(-n // width))
     m = np.zeros((rows * min(width, max(n, 1)), 2), dtype=np.float32)
     m[:n] = uv
-    m = m.reshape(rows, -1, 2)
+    m = m.reshape(rows, -1, 2)  # type: ignore[assignment]
     out = cv2.remap(image, m, None, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     return out.reshape(-1, image.shape[2])[:n] if image.ndim == 3 else out.reshape(-1)[:n]
 
@@ -111,7 +111,7 @@ class Pyramid:
     def __init__(self, grey: np.ndarray, levels: int, *, presmooth: float = 0.8) -> None:
         import cv2
 
-        img = grey.astype(np.float32)
+        img: np.ndarray = grey.astype(np.float32)
         if presmooth > 0:
             img = cv2.GaussianBlur(img, (0, 0), presmooth)
         self.levels: list[np.ndarray] = []

@@ -179,8 +179,8 @@ def sample_xy(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         my = y.astype(np.float32).reshape(1, -1)
     else:
         rows = -(-n // width)
-        mx = np.zeros(rows * width, dtype=np.float32)
-        my = np.zeros(rows * width, dtype=np.float32)
+        mx = np.zeros(rows * width, dtype=np.float32)  # type: ignore[assignment]
+        my = np.zeros(rows * width, dtype=np.float32)  # type: ignore[assignment]
         mx[:n], my[:n] = x, y
         mx, my = mx.reshape(rows, width), my.reshape(rows, width)
     out = cv2.remap(image, mx, my, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

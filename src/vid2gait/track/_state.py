@@ -264,7 +264,7 @@ class TrackState:
             m = vis & limb
             if np.sum(limb) >= 10:
                 e = sample(pyr.grey[0], uv[m]) - self.key[0][m]
-                hidden = float(np.sum(limb) - np.sum(m))
+                hidden = float(np.sum(limb)) - float(np.sum(m))
                 out[i] = (float(np.sum(np.minimum(e * e, tau2))) + tau2 * hidden) / float(np.sum(limb))
         return out
 

@@ -182,7 +182,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     conf = np.zeros(n)
     lost = np.ones(n, dtype=bool)
     frozen = np.zeros((n, 4), dtype=bool)
-    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if flow_init else None
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if flow_init else None  # type: ignore[attr-defined]
     skeleton, yaw, facing = None, 0.0, kp.facing
     start = kp.frame
     n_reinit = 0
