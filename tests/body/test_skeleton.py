@@ -7,7 +7,7 @@ import pytest
 
 from vid2gait import Keypoints
 from vid2gait.body import Skeleton, render_support
-from vid2gait.conventions import KEYPOINT_NAMES
+from vid2gait.conventions import JOINT_NAMES, KEYPOINT_NAMES
 from vid2gait.errors import InputShapeError, NonFiniteError
 
 K = {n: i for i, n in enumerate(KEYPOINT_NAMES)}
@@ -47,7 +47,10 @@ def test_pose_keypoints_shapes_and_nan_rows():
     ang[1, 0] = np.nan
     out = sk.pose_keypoints(ang, np.tile([100.0, 100.0, 0.0, 40.0], (3, 1)), facing="left")
     assert out.shape == (3, 15, 2)
-    assert np.isnan(out[1]).all() and np.isfinite(out[[0, 2]]).all()
+    # a NaN left shoulder blanks the left elbow and wrist of that frame only
+    arm = [K["left_elbow"], K["left_wrist"]]
+    assert np.isnan(out[1, arm]).all() and np.isfinite(np.delete(out[1], arm, axis=0)).all()
+    assert np.isfinite(out[[0, 2]]).all()
     # standing straight: ankle 2 units (80 px) below the hip
     assert out[0, K["left_ankle"], 1] - out[0, K["left_hip"], 1] == pytest.approx(80.0)
     with pytest.raises(InputShapeError, match=r"root must have shape \(3, 4\)"):
@@ -99,3 +102,20 @@ def test_support_map_depth_order(facing, near):
     half = render_support(sk, pose, (120, 160), level_scale=0.5, with_points=False)
     n_full, n_half = np.sum(sm.labels >= 0), np.sum(half.labels >= 0)
     assert n_half == pytest.approx(n_full / 4, rel=0.1)
+
+
+def test_unknown_joint_blanks_only_the_keypoints_below_it():
+    sk = Skeleton()
+    ang = np.radians([[10.0, 20.0, 15.0, 30.0, -10.0, 25.0, -5.0, 10.0]])
+    root = np.array([[160.0, 110.0, 0.0, 45.0]])
+    full = sk.pose_keypoints(ang, root, facing="right")[0]
+    ang_nan = ang.copy()
+    ang_nan[0, JOINT_NAMES.index("left_shoulder")] = np.nan
+    part = sk.pose_keypoints(ang_nan, root, facing="right")[0]
+    blank = [KEYPOINT_NAMES.index(n) for n in ("left_elbow", "left_wrist")]
+    assert np.isnan(part[blank]).all()
+    keep = [i for i in range(len(KEYPOINT_NAMES)) if i not in blank]
+    np.testing.assert_allclose(part[keep], full[keep], atol=1e-9)  # the rest of the body is unchanged
+    root_nan = root.copy()
+    root_nan[0, 0] = np.nan
+    assert np.isnan(sk.pose_keypoints(ang, root_nan, facing="right")).all()

@@ -114,6 +114,17 @@ class Pose:
         return np.array([self.position[0], self.position[1], self.trunk_lean, self.scale])
 
 
+def _distal(joint: str) -> list[int]:
+    side, part = joint.split("_")
+    below = {"shoulder": ("elbow", "wrist"), "elbow": ("wrist",),
+             "hip": ("knee", "ankle"), "knee": ("ankle",)}
+    return [KEYPOINT_NAMES.index(f"{side}_{name}") for name in below[part]]
+
+
+#: Keypoints placed by each joint's angle (those below it on its limb).
+_DISTAL: dict[str, list[int]] = {j: _distal(j) for j in JOINT_NAMES}
+
+
 class Skeleton:
     """The default gait skeleton (pelvis root; trunk, head, arms, legs with feet), capsule shapes.
 
@@ -218,7 +229,8 @@ class Skeleton:
         Returns
         -------
         ndarray of shape (n_frames, 15, 2)
-            NaN rows where an input row holds NaN.
+            NaN rows where the root holds NaN; a NaN joint angle (a limb not observed) makes only the
+            keypoints below that joint NaN (elbow and wrist for a shoulder, wrist for an elbow, ...).
         """
         _check_facing(facing)
         a = np.asarray(angles, dtype=float)
@@ -231,13 +243,16 @@ class Skeleton:
         out = np.full((len(a), len(KEYPOINT_NAMES), 2), np.nan)
         cy = math.cos(yaw)
         for t in range(len(a)):
-            if not (np.all(np.isfinite(a[t])) and np.all(np.isfinite(r[t]))):
+            if not np.all(np.isfinite(r[t])):
                 continue
+            unknown = ~np.isfinite(a[t])
             lean = math.atan2(math.tan(r[t, 2]), cy) if abs(cy) > 1e-9 else r[t, 2]
             pose = Pose(position=r[t, :2], scale=float(r[t, 3]),
-                        rotation=root_rotation(lean, facing=facing, yaw=yaw), angles=a[t],
-                        facing=facing, yaw=yaw)
+                        rotation=root_rotation(lean, facing=facing, yaw=yaw),
+                        angles=np.where(unknown, 0.0, a[t]), facing=facing, yaw=yaw)
             out[t] = self.keypoints_at(pose)
+            for j in np.flatnonzero(unknown):
+                out[t, _DISTAL[JOINT_NAMES[j]]] = np.nan
         return out
 
     def segment_poses(self, pose: Pose) -> np.ndarray:
