@@ -18,7 +18,7 @@ from ._ar_order import ar_least_squares, bic_order, holdout_order, lagged
 from ._base import GaitModel, as_series_list, register_model
 from ._input import GaussianInput, ICAInput, input_from_state
 from ._linear import companion, eigen_summary, pca_basis, prepare_series, spectral_radius
-from ._scoring import mean_source_kl, rms_deg
+from ._scoring import prediction_scores
 
 __all__ = ["ARModel"]
 
@@ -347,16 +347,7 @@ class ARModel(GaitModel):
             :func:`vid2gait.evaluate.kl_divergence`) and ``prediction_rms_deg`` ({k: RMS degrees}).
         """
         self._check_fitted()
-        pred1 = self.predict(series, k=1)
-        basis = self.components_
-        ok = np.isfinite(pred1).all(axis=1)
-        resid = ((series.values - pred1) @ basis)[ok]
-        return {
-            "residual_rms_deg": rms_deg(pred1, series.values),
-            "kl": mean_source_kl(self.input_.sources(resid), self.densities_),
-            "prediction_rms_deg": {int(k): rms_deg(self.predict(series, k=int(k)), series.values)
-                                   for k in ks},
-        }
+        return prediction_scores(self, series, ks)
 
     def summary(self) -> dict[str, Any]:
         """Order, spectral radius (before and after the stability fix) and eigenvalues, for ``fit.json``."""

@@ -8,7 +8,7 @@ import numpy as np
 
 from ._densities import fd_bin_edges
 
-__all__ = ["kl_divergence", "rms_deg", "mean_source_kl"]
+__all__ = ["kl_divergence", "rms_deg", "mean_source_kl", "prediction_scores"]
 
 
 class _HasCDF(Protocol):
@@ -64,3 +64,20 @@ def mean_source_kl(sources: np.ndarray, densities: list[Any]) -> float:
     if s.shape[0] < 2:
         return float("nan")
     return float(np.mean([kl_divergence(s[:, i], d) for i, d in enumerate(densities)]))
+
+
+def prediction_scores(model: Any, series: Any, ks: Any = (1, 5, 15)) -> dict[str, Any]:
+    """The ``score`` dict of a model with ``predict``, ``components_``, ``input_`` and ``densities_``.
+
+    ``residual_rms_deg`` (one-step RMS error, degrees), ``kl`` (mean over sources of the histogram KL
+    between the series' inputs and the model's input densities, nats; :func:`kl_divergence`) and
+    ``prediction_rms_deg`` ({k: RMS degrees of the k-step predictions}).
+    """
+    pred1 = model.predict(series, k=1)
+    ok = np.isfinite(pred1).all(axis=1)
+    resid = ((series.values - pred1) @ model.components_)[ok]
+    return {
+        "residual_rms_deg": rms_deg(pred1, series.values),
+        "kl": mean_source_kl(model.input_.sources(resid), model.densities_),
+        "prediction_rms_deg": {int(k): rms_deg(model.predict(series, k=int(k)), series.values) for k in ks},
+    }

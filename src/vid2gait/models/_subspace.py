@@ -19,7 +19,7 @@ from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, register_model
 from ._input import GaussianInput, ICAInput, input_from_state
 from ._linear import eigen_summary, pca_basis, prepare_series, spectral_radius
-from ._scoring import mean_source_kl, rms_deg
+from ._scoring import prediction_scores
 from ._subspace_id import ssi_stochastic
 
 __all__ = ["SubspaceLDS"]
@@ -321,15 +321,7 @@ class SubspaceLDS(GaitModel):
     def score(self, series: AngleSeries, *, ks: Sequence[int] = (1, 5, 15)) -> dict[str, Any]:
         """Scores on ``series`` (no refit): as :meth:`ARModel.score`."""
         self._check_fitted()
-        pred1 = self.predict(series, k=1)
-        ok = np.isfinite(pred1).all(axis=1)
-        resid = ((series.values - pred1) @ self.components_)[ok]
-        return {
-            "residual_rms_deg": rms_deg(pred1, series.values),
-            "kl": mean_source_kl(self.input_.sources(resid), self.densities_),
-            "prediction_rms_deg": {int(k): rms_deg(self.predict(series, k=int(k)), series.values)
-                                   for k in ks},
-        }
+        return prediction_scores(self, series, ks)
 
     def summary(self) -> dict[str, Any]:
         """Order, horizon, spectral radius, eigenvalues and leading canonical correlations."""
