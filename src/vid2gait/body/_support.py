@@ -72,22 +72,33 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
     radii = np.asarray(skeleton.capsule_radii, dtype=float)
     lo = np.floor(ends2.min(axis=1) - (radii * s)[:, None]).astype(int)
     hi = np.ceil(ends2.max(axis=1) + (radii * s)[:, None]).astype(int) + 1
+    # per-capsule scalars in one go (float32, as the pixel grids)
+    a_all = ends2[:, 0].astype(np.float32)
+    ab_all = (ends2[:, 1] - ends2[:, 0]).astype(np.float32)
+    L2_all = (ab_all * ab_all).sum(axis=1)
+    zA = ends[:, 0, 2].astype(np.float32)
+    zAB = (ends[:, 1, 2] - ends[:, 0, 2]).astype(np.float32)
+    r3sq = (radii * radii).astype(np.float32)
+    rsq = ((radii * s) ** 2).astype(np.float32)
+    inv_s2 = np.float32(1.0 / (s * s))
+    xs = np.arange(W, dtype=np.float32)
+    ys = np.arange(H, dtype=np.float32)[:, None]
+    lo = np.maximum(lo, 0).tolist()
+    hi = hi.tolist()
     for k in range(len(ends)):
-        x0, y0 = max(int(lo[k, 0]), 0), max(int(lo[k, 1]), 0)
-        x1, y1 = min(int(hi[k, 0]), W), min(int(hi[k, 1]), H)
+        x0, y0 = lo[k]
+        x1, y1 = min(hi[k][0], W), min(hi[k][1], H)
         if x0 >= x1 or y0 >= y1:
             continue
-        r3 = float(radii[k])
-        r = r3 * s
-        a, b = ends2[k, 0], ends2[k, 1]
-        ab0, ab1 = np.float32(b[0] - a[0]), np.float32(b[1] - a[1])
-        L2 = float(ab0 * ab0 + ab1 * ab1)
-        px = np.arange(x0, x1, dtype=np.float32) - np.float32(a[0])  # (w,)
-        py = (np.arange(y0, y1, dtype=np.float32) - np.float32(a[1]))[:, None]  # (h, 1)
+        ab0, ab1 = ab_all[k]
+        L2 = L2_all[k]
+        px = xs[x0:x1] - a_all[k, 0]  # (w,)
+        py = ys[y0:y1] - a_all[k, 1]  # (h, 1)
         if L2 > 1e-12:
-            inv = np.float32(1.0 / L2)
-            t = (px * (ab0 * inv)) + py * (ab1 * inv)
-            np.clip(t, 0.0, 1.0, out=t)
+            inv = np.float32(1.0) / L2
+            t = px * (ab0 * inv) + py * (ab1 * inv)
+            np.maximum(t, 0.0, out=t)  # (ufuncs: np.clip has more call overhead)
+            np.minimum(t, 1.0, out=t)
             dx = px - t * ab0
             dy = py - t * ab1
         else:
@@ -95,15 +106,17 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
             dx, dy = px + t, py + t  # type: ignore[assignment]
         d2 = dx * dx
         d2 += dy * dy
-        inside = d2 < np.float32(r * r)
-        # front surface of the capsule (+inf off it), then the depth test on the window
-        A3, B3 = ends[k, 0, 2], ends[k, 1, 2]
-        z = t * np.float32(B3 - A3)
-        z += np.float32(A3)
-        z -= np.sqrt(np.maximum(np.float32(r3 * r3) - d2 / np.float32(s * s), 0.0))
-        z[~inside] = np.inf
+        # front surface of the capsule, then the depth test on the window (pixels off the capsule lose)
+        q = d2 * inv_s2
+        np.subtract(r3sq[k], q, out=q)
+        np.maximum(q, 0.0, out=q)
+        np.sqrt(q, out=q)
+        z = t * zAB[k]
+        z += zA[k]
+        z -= q
         sub_d = depth[y0:y1, x0:x1]
         win = z < sub_d
+        win &= d2 < rsq[k]
         np.copyto(sub_d, z, where=win)
         np.copyto(labels[y0:y1, x0:x1], np.int16(k), where=win)
     if with_points:

@@ -153,8 +153,8 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
             inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
             e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
-            xi = np.clip(np.rint(u), 0, W - 1).astype(np.intp)
-            yi = np.clip(np.rint(v), 0, H - 1).astype(np.intp)
+            xi = np.minimum(np.maximum(np.rint(u), 0), W - 1).astype(np.intp)  # ufuncs: np.clip is slower
+            yi = np.minimum(np.maximum(np.rint(v), 0), H - 1).astype(np.intp)
             seen = inside & ~occ_lut[labels[yi, xi]]  # label -1 indexes the last (False) entry
             n_seen = np.sum(seen, axis=1)
             fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)

@@ -113,7 +113,7 @@ def huber(e: np.ndarray, k: float) -> np.ndarray:
 
 def tukey(e: np.ndarray, c: float) -> np.ndarray:
     """Tukey biweight weights of residuals ``e`` with cut-off ``c`` (zero beyond it)."""
-    u = np.clip(np.abs(e) / c, 0.0, 1.0)
+    u = np.minimum(np.abs(e) / c, 1.0)  # (not np.clip: the same, with less call overhead)
     return (1.0 - u * u) ** 2
 
 
