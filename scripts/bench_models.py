@@ -5,8 +5,9 @@
     the interpreter given by --nfoursid-python / $NFOURSID_PYTHON (scripts/nfoursid_runner.py, data
     passed as .npz; e.g. ``python3 -m venv /tmp/nfenv && /tmp/nfenv/bin/pip install nfoursid``);
     without either, ours only.
-(b) Our ICA (FastICA restarts + picard) against one plain FastICA run and one picard run: Amari index and
-    failures over 50 seeds at 100 and 300 samples.
+(b) Our ICA (FastICA restarts + picard, then maximum-likelihood refinement with per-source
+    generalized-Gaussian shapes), the same without the refinement, one plain FastICA run and one picard
+    run: Amari index and failures over 50 seeds at 100 and 300 samples.
 (c) Every real series in /work/shared/data/mocap (skipped when absent), per model: stability, held-out
     prediction error (k = 1, 5, 15), stride frequency error, velocity kurtosis real vs synthesized and
     fidelity AUC, as markdown tables, then Gaussian vs non-Gaussian input side by side.
@@ -203,16 +204,18 @@ def part_b(n_seeds: int = 50) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for n in (100, 300):
         res: dict[str, list[tuple[float, bool, float]]] = {
-            "ours": [], "FastICA (1 run)": [], "picard (1 run)": []}
+            "ours (+ ML refinement)": [], "ours, refine=False": [], "FastICA (1 run)": [],
+            "picard (1 run)": []}
         for seed in range(n_seeds):
             x, a = _mixture(seed, n)
             x0 = x - x.mean(axis=0)
-            t0 = time.perf_counter()
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                r = fit_ica(x, rng=seed)
-            res["ours"].append((amari_index(r.unmixing, a), r.converged and not caught,
-                                time.perf_counter() - t0))
+            for name, refine in (("ours (+ ML refinement)", True), ("ours, refine=False", False)):
+                t0 = time.perf_counter()
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    r = fit_ica(x, refine=refine, rng=seed)
+                res[name].append((amari_index(r.unmixing, a), r.converged and not caught,
+                                  time.perf_counter() - t0))
             t0 = time.perf_counter()
             w, ok = _fastica_run(x0, seed, 200, 1e-4)  # scikit-learn defaults
             res["FastICA (1 run)"].append((amari_index(w, a), ok, time.perf_counter() - t0))

@@ -2,7 +2,9 @@
 
 ``fit_ica`` runs scikit-learn's FastICA (``whiten="unit-variance"``) from several random starts and
 python-picard (``ortho=True, extended=True``: orthogonal constraint, handles sub- and super-Gaussian
-sources), then keeps the converged solution with the largest negentropy contrast. FastICA's
+sources), then keeps the converged solution with the largest negentropy contrast. That solution is then
+refined by maximum-likelihood ICA with per-source generalized-Gaussian densities (shape fitted per source:
+Laplace-like or near-uniform alike; see ``_ica_refine``), kept only if it raises the likelihood. FastICA's
 ``ConvergenceWarning`` is caught here; a vid2gait :class:`~vid2gait.errors.ConvergenceWarning` is issued
 only when no run converged.
 """
@@ -39,13 +41,19 @@ class ICAResult:
     sources : ndarray of shape (n_samples, n_components)
         Unit-variance independent components of the training samples.
     method : str
-        ``'fastica'`` or ``'picard'``: the run that was kept.
+        ``'fastica'`` or ``'picard'``: the run that was kept; ``'+ml'`` appended when the
+        maximum-likelihood refinement was accepted.
     converged : bool
         Whether the kept run converged.
     objective : float
         Negentropy contrast of the kept sources (larger is more non-Gaussian).
     n_runs : int
         How many runs were tried.
+    refined : bool
+        Whether the maximum-likelihood refinement was accepted.
+    shapes : ndarray of shape (n_components,) or None
+        Generalized-Gaussian shape fitted per source by the refinement (1 Laplace, 2 Gaussian, large
+        near-uniform); None when the refinement was not run.
     """
 
     mixing: np.ndarray
@@ -56,6 +64,8 @@ class ICAResult:
     converged: bool
     objective: float
     n_runs: int
+    refined: bool = False
+    shapes: np.ndarray | None = None
 
 
 def negentropy(sources: np.ndarray) -> float:
@@ -121,6 +131,7 @@ def fit_ica(
     use_picard: bool = True,
     max_iter: int = 500,
     tol: float = 1e-4,
+    refine: bool = True,
     rng: np.random.Generator | int | None = None,
 ) -> ICAResult:
     """Independent components of ``x`` (as many as features), robust at short lengths.
@@ -135,6 +146,11 @@ def fit_ica(
         Also run python-picard (orthogonal, extended) and compete on the contrast.
     max_iter, tol
         Iteration limit and tolerance of each run.
+    refine : bool, default True
+        Refine the kept solution by maximum-likelihood ICA with per-source generalized-Gaussian
+        densities (quasi-Newton steps); accepted only when it lowers the negative log-likelihood and
+        stays finite. At 300 samples of 2 Laplace + 2 uniform sources it lowers the mean Amari index
+        from about 0.051 to 0.032 (scripts/bench_models.py part b).
     rng : int, numpy.random.Generator or None
         Seeds the random starts.
 
@@ -188,6 +204,20 @@ def fit_ica(
     if best is None:
         raise np.linalg.LinAlgError("fit_ica: every ICA run produced non-finite unmixing matrices")
     (ok, obj), method, w, a, s = best
+    refined, shapes = False, None
+    if refine:
+        from ._ica_refine import ml_refine
+
+        try:
+            w_ml, loss0, loss1, shapes = ml_refine(w, x0)
+        except np.linalg.LinAlgError as exc:  # pragma: no cover - defensive
+            logger.debug("ML refinement failed: %s", exc)
+        else:
+            if loss1 < loss0 and np.isfinite(w_ml).all():
+                w, a, s = _standardise(w_ml, x0)
+                obj = negentropy(s)
+                method, refined = method + "+ml", True
+                logger.debug("ML refinement: loss %.6g -> %.6g, shapes %s", loss0, loss1, shapes)
     if not ok:
         warnings.warn(
             f"ICA did not converge in any of {len(runs)} runs on {n} samples x {m} features "
@@ -197,5 +227,5 @@ def fit_ica(
         )
     return ICAResult(
         mixing=a, unmixing=w, mean=mean, sources=s, method=method, converged=bool(ok), objective=obj,
-        n_runs=len(runs),
+        n_runs=len(runs), refined=refined, shapes=shapes,
     )

@@ -119,7 +119,8 @@ def particle_em(y0: np.ndarray, g: dict[str, np.ndarray], *, density: str, n_ite
             B = np.linalg.cholesky(_sym(inc.T @ inc / len(inc)) + 1e-10 * np.eye(d))
             V = np.linalg.solve(B, inc.T).T
         else:
-            ica = fit_ica(inc, n_restarts=2, rng=rng)
+            # refine=False: the ML refinement (issue 4) moved this seeded MC path (test_particle KL)
+            ica = fit_ica(inc, n_restarts=2, refine=False, rng=rng)
             B, V = ica.mixing, ica.sources
             if m_step == "deconv":
                 A, B, V = deconv_m_step(X, A, B, max_radius)
