@@ -111,6 +111,21 @@ def huber(e: np.ndarray, k: float) -> np.ndarray:
     return np.where(a <= k, 1.0, k / np.maximum(a, 1e-12))
 
 
+def abs_median(e: np.ndarray):
+    """``np.median(np.abs(e))`` (the same value) by one in-place partition, without np.median's
+    call overhead (it runs once per Gauss-Newton step); a scalar of ``e``'s dtype, NaN when empty."""
+    a = np.abs(e)
+    n = a.size
+    if n == 0:
+        return math.nan
+    k = n // 2
+    if n % 2:
+        a.partition(k)
+        return a[k]
+    a.partition((k - 1, k))
+    return a[k - 1:k + 1].mean()
+
+
 def tukey(e: np.ndarray, c: float) -> np.ndarray:
     """Tukey biweight weights of residuals ``e`` with cut-off ``c`` (zero beyond it)."""
     u = np.minimum(np.abs(e) / c, 1.0)  # (not np.clip: the same, with less call overhead)

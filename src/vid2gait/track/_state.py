@@ -14,7 +14,7 @@ from ..body import Pose, Skeleton, render_support
 from ._points import Pyramid, make_points, sample
 from ._rows import PointSet, axes_terms, design_rows, eroded_labels, lookup_visible, sample_xy, visible_xy
 from ._search import LIMBS, limb_search, limb_support
-from ._solver import Prior, apply_update, flow_rows, solve_rows, tukey
+from ._solver import Prior, abs_median, apply_update, flow_rows, solve_rows, tukey
 
 __all__ = ["TrackOptions", "TrackState"]
 
@@ -237,7 +237,7 @@ class TrackState:
                 ek = smp[0] - key[idx]
                 ep = smp[0] - prev[idx]
                 # robust scale from the current residuals (wide while misaligned, the noise once converged)
-                scale = max(self.noise, 1.4826 * float(np.median(np.abs(np.concatenate([ek[mk], ep[mp]])))))
+                scale = max(self.noise, 1.4826 * float(abs_median(np.concatenate([ek[mk], ep[mp]]))))
                 c = 4.685 * scale
                 wk = (o.key_weight / scale ** 2) * tukey(ek, c) * mk
                 wp = (o.prev_weight / scale ** 2) * tukey(ep, c) * mp
@@ -325,7 +325,7 @@ class TrackState:
             good = np.abs(e) < max(3.0 * self.noise, 10.0)
             diag["inlier"][m] = good
             diag["rms"] = float(np.sqrt(np.mean(e ** 2)))
-            diag["mad"] = float(1.4826 * np.median(np.abs(e)))
+            diag["mad"] = float(1.4826 * abs_median(e))
             diag["inliers"] = float(np.mean(good))
         else:
             diag.update(rms=math.nan, mad=math.nan, inliers=0.0)
