@@ -106,22 +106,41 @@ def visible(labels: np.ndarray, uv: np.ndarray, segments: np.ndarray, *, ring: f
 
 
 class Pyramid:
-    """Gaussian pyramid of one grey frame with its gradients, stacked (I, I_x, I_y) per level."""
+    """Gaussian pyramid of one grey frame with its gradients, stacked (I, I_x, I_y) per level.
 
-    def __init__(self, grey: np.ndarray, levels: int, *, presmooth: float = 0.8) -> None:
+    ``reuse``: a pyramid of the same frame size and levels that is no longer needed; its buffers are
+    overwritten (and it must not be used afterwards). The values are the same; the frame-sized
+    allocations (page faults, cold caches) are what it saves.
+    """
+
+    def __init__(self, grey: np.ndarray, levels: int, *, presmooth: float = 0.8,
+                 reuse: Pyramid | None = None) -> None:
         import cv2
 
-        img: np.ndarray = grey.astype(np.float32)
+        bufs = reuse._bufs if (reuse is not None and reuse._key == (grey.shape, levels, presmooth)) else None
+        self._key = (grey.shape, levels, presmooth)
+        if bufs is None:
+            bufs = {}
+        self._bufs = bufs
+        if "in" not in bufs:
+            bufs["in"] = np.empty(grey.shape, dtype=np.float32)
+        img: np.ndarray = bufs["in"]
+        np.copyto(img, grey)
         if presmooth > 0:
-            img = cv2.GaussianBlur(img, (0, 0), presmooth)
+            img = cv2.GaussianBlur(img, (0, 0), presmooth, dst=bufs.get("blur"))
+            bufs["blur"] = img
         self.levels: list[np.ndarray] = []
         self.grey: list[np.ndarray] = []  # the intensity plane of each level, contiguous (for sampling)
         for lev in range(levels):
             if lev > 0:
-                img = cv2.pyrDown(img)
-            gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-            gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-            self.levels.append(cv2.merge([img, gx, gy]))
+                img = cv2.pyrDown(img, dst=bufs.get(("down", lev)))
+                bufs[("down", lev)] = img
+            gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125, dst=bufs.get(("gx", lev)))
+            gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, dst=bufs.get(("gy", lev)))
+            bufs[("gx", lev)], bufs[("gy", lev)] = gx, gy
+            stack = cv2.merge([img, gx, gy], dst=bufs.get(("stack", lev)))
+            bufs[("stack", lev)] = stack
+            self.levels.append(stack)
             self.grey.append(img)
 
     def shape(self, level: int) -> tuple[int, int]:

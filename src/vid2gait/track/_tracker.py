@@ -206,7 +206,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             progress(t + 1, n)
         for u in range(t + 1, n):
             tp = time.perf_counter()
-            pyr_u = Pyramid(grey[u], opts.pyramid_levels)
+            # the last frame's pyramid is done with (its intensities are sampled): reuse its buffers
+            pyr_u = pyr = Pyramid(grey[u], opts.pyramid_levels, reuse=pyr)
             stages["pyramid"] += time.perf_counter() - tp
             pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
             sig = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
