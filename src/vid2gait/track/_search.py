@@ -31,20 +31,6 @@ _WIDE = {"arm": (np.arange(-60.0, 70.1, 5.0), np.arange(0.0, 130.1, 6.0)),
          "leg": (np.arange(-40.0, 60.1, 4.0), np.arange(0.0, 120.1, 6.0))}
 
 
-def _rotz_planes(X: np.ndarray, Y: np.ndarray, centre: np.ndarray, ang: np.ndarray) -> None:
-    """Rotate, in place, points given as coordinate planes ``X``, ``Y`` (m, n) about z through
-    ``centre`` by one angle per row ``ang`` (m,)."""
-    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-    x = X - centre[0]
-    y = Y - centre[1]
-    np.multiply(c, x, out=X)
-    X -= s * y
-    X += centre[0]
-    np.multiply(s, x, out=Y)
-    Y += c * y
-    Y += centre[1]
-
-
 def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8,
                 penalty: float = 0.02, min_seen: float = 0.35, max_fit: float = 0.25,
                 wide: np.ndarray | None = None, keep_inliers: float = 0.7, labels: np.ndarray | None = None,
@@ -139,17 +125,32 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         Pz = np.concatenate([Pp[:, 2], Pd[:, 2]])
         n1 = len(Pp)
 
-        def score(a1: np.ndarray, a2: np.ndarray, Px=Px, Py=Py, Pz=Pz, n1=n1, T=T, c1=c1, c2=c2,
-                  sgn2=sgn2, occ_lut=occ_lut):
-            # points as planes (m, n): distal ones turn about the knee/elbow first, then all about the
-            # proximal joint (rotations about z in the rest frame), then the root rotation and camera
+        dxp, dyp = Px[:n1] - c1[0], Py[:n1] - c1[1]
+        dxd, dyd = Px[n1:] - c2[0], Py[n1:] - c2[1]
+        K = R[:2, :2] * s
+        kz = [(R[0, 2] * s) * Pz + off[0], (R[1, 2] * s) * Pz + off[1]]
+        dc = c2[:2] - c1[:2]
+
+        def score(a1: np.ndarray, a2: np.ndarray, n1=n1, T=T, sgn2=sgn2, occ_lut=occ_lut):
+            # distal points turn about the knee/elbow (z in the rest frame), then all about the proximal
+            # joint: rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) +
+            # rot(a1)(c2 - c1) + c1; with the root rotation and the camera that is per candidate row an
+            # affine map of the fixed offsets (dx, dy): u = p dx + q dy + r (+ the z term)
             m = len(a1)
-            X = np.broadcast_to(Px, (m, len(Px))).copy()
-            Y = np.broadcast_to(Py, (m, len(Py))).copy()
-            _rotz_planes(X[:, n1:], Y[:, n1:], c2, sgn2 * a2)
-            _rotz_planes(X, Y, c1, a1)
-            u = (R[0, 0] * s) * X + (R[0, 1] * s) * Y + ((R[0, 2] * s) * Pz + off[0])
-            v = (R[1, 0] * s) * X + (R[1, 1] * s) * Y + ((R[1, 2] * s) * Pz + off[1])
+            b = a1 + sgn2 * a2
+            ca, sa, cb, sb = np.cos(a1), np.sin(a1), np.cos(b), np.sin(b)
+            ox = ca * dc[0] - sa * dc[1] + c1[0]  # distal block's offset: rot(a1)(c2 - c1) + c1
+            oy = sa * dc[0] + ca * dc[1] + c1[1]
+            u = np.empty((m, len(T)))
+            v = np.empty((m, len(T)))
+            for out, k, z in ((u, K[0], kz[0]), (v, K[1], kz[1])):
+                for sl, c_, s_, o_x, o_y, dx, dy in ((slice(0, n1), ca, sa, c1[0], c1[1], dxp, dyp),
+                                                     (slice(n1, None), cb, sb, ox, oy, dxd, dyd)):
+                    blk = out[:, sl]
+                    np.multiply((k[0] * c_ + k[1] * s_)[:, None], dx, out=blk)
+                    blk += (k[1] * c_ - k[0] * s_)[:, None] * dy
+                    blk += np.asarray(k[0] * o_x + k[1] * o_y).reshape(-1, 1)
+                out += z
             vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
             inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
             e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
