@@ -131,7 +131,8 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         kz = [(R[0, 2] * s) * Pz + off[0], (R[1, 2] * s) * Pz + off[1]]
         dc = c2[:2] - c1[:2]
 
-        def score(a1: np.ndarray, a2: np.ndarray, n1=n1, T=T, sgn2=sgn2, occ_lut=occ_lut):
+        def score(a1: np.ndarray, a2: np.ndarray, n1=n1, T=T, sgn2=sgn2, occ_lut=occ_lut, c1=c1, dc=dc,
+                  K=K, kz=kz, dxp=dxp, dyp=dyp, dxd=dxd, dyd=dyd):
             # distal points turn about the knee/elbow (z in the rest frame), then all about the proximal
             # joint: rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) +
             # rot(a1)(c2 - c1) + c1; with the root rotation and the camera that is per candidate row an
