@@ -187,76 +187,83 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     start = kp.frame
     n_reinit = 0
     stages: dict[str, float] = {"pyramid": 0.0}
-    t = start
-    while t < n:
-        skeleton, pose = Skeleton.from_keypoints(kp)
-        yaw, facing = pose.yaw, pose.facing
-        tr = TrackState(skeleton, pose, (h, w), opts)
-        pyr = Pyramid(grey[t], opts.pyramid_levels)
-        vis = tr.visibility(pose)
-        tr.fill_key(pyr, pose, vis)
-        tr.set_prev(pyr, pose, vis)
-        _store(t, pose, skeleton, factor, 1.0, 0.0, angles, root, keyp, resid, conf, lost)
-        prev, prev2 = pose, None
-        hidden = limb_support(tr, vis) < opts.freeze_support
-        hidden_before = hidden
-        low = 0
-        lost_at = None
-        if progress is not None:
-            progress(t + 1, n)
-        for u in range(t + 1, n):
-            tp = time.perf_counter()
-            # the last frame's pyramid is done with (its intensities are sampled): reuse its buffers
-            pyr_u = pyr = Pyramid(grey[u], opts.pyramid_levels, reuse=pyr)
-            stages["pyramid"] += time.perf_counter() - tp
-            pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
-            sig = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
-            prior = Prior(pred, sig)
-            start_pose = pred
-            if dis is not None:
-                flow = dis.calc(grey[u - 1], grey[u], None)
-                start_pose = tr.flow_start(flow, prev, pred, prior)
-            pose, dg = tr.fit(pyr_u, start_pose, prior, wide=hidden)
-            frozen[u] = dg["frozen"] | dg["limb_bad"]
-            if u == t + 1 and math.isfinite(dg["mad"]):
-                tr.noise = max(dg["mad"], 2.0)
-            c = float(dg["inliers"]) * min(1.0, dg["support"] / 0.25)
-            if logger.isEnabledFor(logging.DEBUG):
-                logger.debug("frame %d: conf %.2f frozen %s bad %s search %s angles %s", u, c,
-                             dg["frozen"].astype(int), dg["limb_bad"].astype(int),
-                             np.round(dg.get("search_gain", []), 2), np.round(np.degrees(pose.angles), 1))
-            _store(u, pose, skeleton, factor, c, dg["rms"], angles, root, keyp, resid, conf, lost)
-            low = low + 1 if c < lost_threshold else 0
-            if low >= opts.lost_frames:
-                lost_at = u - low + 1
-                break
-            if c > 0.8:
-                tr.fill_key(pyr_u, pose, dg["visible"], tr.trusted(dg))
-            hidden_before, hidden = hidden, frozen[u]
-            tr.set_prev(pyr_u, pose, dg["visible"])
-            prev2, prev = prev, pose
+    # per-frame OpenCV calls on frames this small run faster on one thread (measured 3-4 % per frame
+    # on 2 cores; the same values): set for the tracking loop, restored after it
+    n_threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        t = start
+        while t < n:
+            skeleton, pose = Skeleton.from_keypoints(kp)
+            yaw, facing = pose.yaw, pose.facing
+            tr = TrackState(skeleton, pose, (h, w), opts)
+            pyr = Pyramid(grey[t], opts.pyramid_levels)
+            vis = tr.visibility(pose)
+            tr.fill_key(pyr, pose, vis)
+            tr.set_prev(pyr, pose, vis)
+            _store(t, pose, skeleton, factor, 1.0, 0.0, angles, root, keyp, resid, conf, lost)
+            prev, prev2 = pose, None
+            hidden = limb_support(tr, vis) < opts.freeze_support
+            hidden_before = hidden
+            low = 0
+            lost_at = None
             if progress is not None:
-                progress(u + 1, n)
-        for k, v in tr.stage_s.items():
-            stages[k] = stages.get(k, 0.0) + v
-        if lost_at is None:
-            break
-        angles[lost_at:u + 1] = np.nan
-        root[lost_at:u + 1] = np.nan
-        keyp[lost_at:u + 1] = np.nan
-        conf[lost_at:u + 1] = 0.0
-        lost[lost_at:u + 1] = True
-        logger.info("track lost at frame %d", lost_at)
-        t = u + 1
-        if not reacquire or t >= n - 1:
-            break
-        try:
-            kp = _auto_init(clip.frames[t:], factor, offset=t)
-        except (TrackingError, ValueError) as exc:
-            logger.info("could not re-acquire after frame %d: %s", t, exc)
-            break
-        n_reinit += 1
-        t = kp.frame
+                progress(t + 1, n)
+            for u in range(t + 1, n):
+                tp = time.perf_counter()
+                # the last frame's pyramid is done with (its intensities are sampled): reuse its buffers
+                pyr_u = pyr = Pyramid(grey[u], opts.pyramid_levels, reuse=pyr)
+                stages["pyramid"] += time.perf_counter() - tp
+                pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
+                sig = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
+                prior = Prior(pred, sig)
+                start_pose = pred
+                if dis is not None:
+                    flow = dis.calc(grey[u - 1], grey[u], None)
+                    start_pose = tr.flow_start(flow, prev, pred, prior)
+                pose, dg = tr.fit(pyr_u, start_pose, prior, wide=hidden)
+                frozen[u] = dg["frozen"] | dg["limb_bad"]
+                if u == t + 1 and math.isfinite(dg["mad"]):
+                    tr.noise = max(dg["mad"], 2.0)
+                c = float(dg["inliers"]) * min(1.0, dg["support"] / 0.25)
+                if logger.isEnabledFor(logging.DEBUG):
+                    logger.debug("frame %d: conf %.2f frozen %s bad %s search %s angles %s", u, c,
+                                 dg["frozen"].astype(int), dg["limb_bad"].astype(int),
+                                 np.round(dg.get("search_gain", []), 2), np.round(np.degrees(pose.angles), 1))
+                _store(u, pose, skeleton, factor, c, dg["rms"], angles, root, keyp, resid, conf, lost)
+                low = low + 1 if c < lost_threshold else 0
+                if low >= opts.lost_frames:
+                    lost_at = u - low + 1
+                    break
+                if c > 0.8:
+                    tr.fill_key(pyr_u, pose, dg["visible"], tr.trusted(dg))
+                hidden_before, hidden = hidden, frozen[u]
+                tr.set_prev(pyr_u, pose, dg["visible"])
+                prev2, prev = prev, pose
+                if progress is not None:
+                    progress(u + 1, n)
+            for k, v in tr.stage_s.items():
+                stages[k] = stages.get(k, 0.0) + v
+            if lost_at is None:
+                break
+            angles[lost_at:u + 1] = np.nan
+            root[lost_at:u + 1] = np.nan
+            keyp[lost_at:u + 1] = np.nan
+            conf[lost_at:u + 1] = 0.0
+            lost[lost_at:u + 1] = True
+            logger.info("track lost at frame %d", lost_at)
+            t = u + 1
+            if not reacquire or t >= n - 1:
+                break
+            try:
+                kp = _auto_init(clip.frames[t:], factor, offset=t)
+            except (TrackingError, ValueError) as exc:
+                logger.info("could not re-acquire after frame %d: %s", t, exc)
+                break
+            n_reinit += 1
+            t = kp.frame
+    finally:
+        cv2.setNumThreads(n_threads)
     held = angles.copy()
     n_hidden = _fill_hidden(angles, frozen, lost) if fill_hidden else [0, 0, 0, 0]
     unobserved = _blank_unbridged(angles, keyp, held, frozen, lost)
