@@ -86,6 +86,7 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     T1n, T2n = _GRID
     if labels is None:
         labels = render_support(sk, pose, (H, W), level_scale=f, with_points=False).labels
+    lab_flat, lab_w = np.ascontiguousarray(labels).reshape(-1), labels.shape[1]
     G = sk.segment_poses(pose)
     mid = np.einsum("kij,kj->ki", G[:, :3, :3], sk.capsule_ends.mean(axis=1)) + G[:, :3, 3]
     depth = mid[:, 2]
@@ -155,9 +156,15 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
             inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
             e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
-            xi = np.minimum(np.maximum(np.rint(u), 0), W - 1).astype(np.intp)  # ufuncs: np.clip is slower
-            yi = np.minimum(np.maximum(np.rint(v), 0), H - 1).astype(np.intp)
-            seen = inside & ~occ_lut[labels[yi, xi]]  # label -1 indexes the last (False) entry
+            # nearest pixel, clamped, as one flat index (in place; ufuncs: np.clip is slower)
+            xf, yf = np.rint(u), np.rint(v)
+            np.maximum(xf, 0, out=xf)
+            np.minimum(xf, W - 1, out=xf)
+            np.maximum(yf, 0, out=yf)
+            np.minimum(yf, H - 1, out=yf)
+            yf *= lab_w
+            yf += xf
+            seen = inside & ~occ_lut[lab_flat[yf.astype(np.intp)]]  # label -1 indexes the last (False) entry
             n_seen = np.sum(seen, axis=1)
             fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
             good = np.sum(seen & (e2 < 0.25 * tau * tau), axis=1)
