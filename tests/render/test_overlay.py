@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -63,9 +64,25 @@ def test_synth_overlay_panels_side_by_side(fake_track, tmp_path):
     assert video.frame_size == (480, 120) and video.n_frames == 35
     # the synthesized panels have the neutral background, not the video's grey
     assert np.abs(video.frames[3, 110, 170:200].astype(int) - (226, 233, 236)).max() < 20
+    # taller inputs are drawn at max_height per panel, the skeleton scaled with them
+    small = read_video(write_synth_overlay(frames, track, {"G": g}, tmp_path / "h.mp4", max_height=60))
+    assert small.frame_size == (2 * 80, 60)
+    def drawn_centroid(panel, raw, top):
+        """Centroid (x, y) of the pixels the overlay drew over the raw frame, below the label box."""
+        d = np.abs(panel.astype(int) - raw.astype(int)).max(axis=2)
+        d[:top] = 0
+        ys, xs = np.nonzero(d > 60)
+        return np.array([xs.mean(), ys.mean()])
+
+    raw = np.asarray(frames[3])
+    # compare below the label box (its text keeps its size, so it covers more of the small panel)
+    c_full = drawn_centroid(video.frames[3, :, :160], raw, 48)
+    raw_half = cv2.resize(raw, (80, 60), interpolation=cv2.INTER_AREA)
+    c_half = drawn_centroid(small.frames[3, :, :80], raw_half, 24)
+    # the skeleton's legs sit where they did, at half the scale (within 3 px of the full-size drawing)
+    assert np.abs(2 * c_half - c_full).max() < 3.0, (c_full, c_half)
     strip = write_synth_strip(frames, track, {"Gaussian": g, "non-Gaussian": ng}, tmp_path / "strip.png",
                               n_columns=5)
-    import cv2
 
     img = cv2.imread(str(strip))
     assert img.shape[0] == 3 * 120 and img.shape[1] >= 5 * 40

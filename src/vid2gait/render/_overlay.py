@@ -217,6 +217,7 @@ def write_synth_overlay(
     fps: float | None = None,
     skeleton: Skeleton | None = None,
     progress: Progress | None = None,
+    max_height: int | None = 360,
 ) -> Path:
     """Write ``synth_overlay.mp4``: original | each synthesized gait, side by side (paper figs 1-2).
 
@@ -238,6 +239,9 @@ def write_synth_overlay(
         Overrides ``Skeleton.from_dict(track_result.info['skeleton'])``.
     progress : callable(done, total), optional
         Called after each frame.
+    max_height : int or None, default 360
+        Taller inputs are drawn at this panel height (the side-by-side video of three 1080-row panels
+        would be slow to encode and too wide to watch); None keeps the input size.
 
     Returns
     -------
@@ -255,6 +259,15 @@ def write_synth_overlay(
     rate = _fps(original_frames, fps, track_result.angles.fps)
     first = as_bgr(frames[0])
     h, w = first.shape[:2]
+    if max_height is not None and h > max_height:
+        from dataclasses import replace
+
+        f = max_height / h
+        size = (max(1, round(w * f)), int(max_height))
+        frames = [cv2.resize(as_bgr(frames[i]), size, interpolation=cv2.INTER_AREA) for i in range(n)]
+        track_result = replace(track_result, keypoints=np.asarray(track_result.keypoints, dtype=float) * f)
+        skp = {k: v * f for k, v in skp.items()}
+        w, h = size
     from ..video import VideoWriter
 
     with VideoWriter(path, rate, (w * (1 + len(synth)), h)) as out:
