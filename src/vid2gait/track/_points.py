@@ -117,11 +117,13 @@ class Pyramid:
                  reuse: Pyramid | None = None) -> None:
         import cv2
 
-        bufs = reuse._bufs if (reuse is not None and reuse._key == (grey.shape, levels, presmooth)) else None
-        self._key = (grey.shape, levels, presmooth)
+        key: tuple[object, ...] = (grey.shape, levels, presmooth)
+        bufs: dict[object, np.ndarray] | None = (
+            reuse._bufs if (reuse is not None and reuse._key == key) else None)
+        self._key: tuple[object, ...] = key
         if bufs is None:
             bufs = {}
-        self._bufs = bufs
+        self._bufs: dict[object, np.ndarray] = bufs
         if "in" not in bufs:
             bufs["in"] = np.empty(grey.shape, dtype=np.float32)
         img: np.ndarray = bufs["in"]
