@@ -11,8 +11,10 @@
 (c) Every real series in /work/shared/data/mocap (skipped when absent), per model: stability, held-out
     prediction error (k = 1, 5, 15), stride frequency error, velocity kurtosis real vs synthesized and
     fidelity AUC, as markdown tables, then Gaussian vs non-Gaussian input side by side.
+(d) Dynamic ICA vs two-stage ar-ica, the particle filter vs the exact Kalman filter, particle EM vs
+    Gaussian EM, and both on real mocap: the tables of scripts/bench_dynamic.py (issue 5).
 
-Run: ``.venv/bin/python scripts/bench_models.py [--part a b c] [--seeds 50] [--systems 50]
+Run: ``.venv/bin/python scripts/bench_models.py [--part a b c d] [--quick] [--seeds 50] [--systems 50]
 [--nfoursid-python /tmp/nfenv/bin/python]``. Prints markdown.
 """
 
@@ -357,9 +359,28 @@ def part_c(n_rep: int = 20, n_auc: int = 5) -> None:
     print()
 
 
+def part_d(quick: bool = False) -> None:
+    """(d) Dynamic ICA and particle-filter identification (issue 5): the tables of bench_dynamic.py."""
+    import importlib.util
+
+    path = Path(__file__).with_name("bench_dynamic.py")
+    spec = importlib.util.spec_from_file_location("bench_dynamic", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    print("## (d) dynamic ICA and particle-filter identification (scripts/bench_dynamic.py)\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")  # DynamicICA reports its iteration limit on real gaits
+        mod.table_dynica(4 if quick else 10)
+        mod.table_filter(5 if quick else 20)
+        mod.table_em(2 if quick else 5)
+        mod.table_mocap()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", nargs="+", choices=("a", "b", "c"), default=["a", "b", "c"])
+    ap.add_argument("--part", nargs="+", choices=("a", "b", "c", "d"), default=["a", "b", "c", "d"])
+    ap.add_argument("--quick", action="store_true", help="fewer seeds in part d")
     ap.add_argument("--seeds", type=int, default=50, help="ICA seeds for part b (default 50)")
     ap.add_argument("--threads", type=int, default=1, help="BLAS threads (default 1: small matrices)")
     ap.add_argument("--systems", type=int, default=200, help="systems per kind in part a (default 200)")
@@ -375,6 +396,8 @@ def main() -> None:
             part_b(args.seeds)
         if "c" in args.part:
             part_c()
+        if "d" in args.part:
+            part_d(args.quick)
 
 
 if __name__ == "__main__":
