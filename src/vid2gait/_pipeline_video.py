@@ -17,7 +17,7 @@ import numpy as np
 from ._gaitstats import flatten_scores, longest_finite_run
 from ._pipeline_results import VideoResult
 from .errors import SequenceTooShortError, Vid2GaitError
-from .series import AngleSeries, atomic_write_text
+from .series import AngleSeries, atomic_replace_dir, atomic_write_text
 
 __all__ = ["process_video", "RESULT_FILE", "is_done"]
 
@@ -120,20 +120,6 @@ def _stride(series: AngleSeries) -> float | None:
         return None
 
 
-def _replace_dir(tmp: Path, final: Path) -> None:
-    """Move the finished ``tmp`` folder to ``final``, replacing an older one without a gap in which
-    neither exists as a finished folder."""
-    if final.exists():
-        trash = final.with_name(f".{final.name}.old{os.getpid()}")
-        if trash.exists():
-            shutil.rmtree(trash)
-        os.replace(final, trash)
-        os.replace(tmp, final)
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        os.replace(tmp, final)
-
-
 def process_video(
     path: str | os.PathLike[str],
     out_dir: str | os.PathLike[str],
@@ -213,7 +199,7 @@ def process_video(
         result = _build(path, tmp, out.name, init=init, models=list(models), n_synth=n_synth, seed=seed,
                         progress=progress, index_link=index_link)
         result.save(tmp / RESULT_FILE)
-        _replace_dir(tmp, out)
+        atomic_replace_dir(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

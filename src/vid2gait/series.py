@@ -22,7 +22,7 @@ import numpy as np
 from .conventions import FACINGS, JOINT_NAMES, ROOT_COLUMNS
 from .errors import FileFormatError, InputShapeError, NonFiniteError
 
-__all__ = ["AngleSeries", "atomic_write_text"]
+__all__ = ["AngleSeries", "atomic_write_text", "atomic_replace_dir"]
 
 _ROOT_CSV = ("root_x_px", "root_y_px", "trunk_deg", "scale")
 
@@ -34,6 +34,26 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
+
+
+def atomic_replace_dir(tmp: str | os.PathLike[str], final: str | os.PathLike[str]) -> None:
+    """Move the finished folder ``tmp`` to ``final``, replacing an older one.
+
+    The older folder is first renamed aside and removed only after the new one is in place, so at no
+    moment is ``final`` half written, and a crash leaves either the old or the new folder.
+    """
+    import shutil
+
+    tmp, final = Path(tmp), Path(final)
+    if final.exists():
+        trash = final.with_name(f".{final.name}.old{os.getpid()}")
+        if trash.exists():
+            shutil.rmtree(trash)
+        os.replace(final, trash)
+        os.replace(tmp, final)
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        os.replace(tmp, final)
 
 
 @dataclass(frozen=True, eq=False)

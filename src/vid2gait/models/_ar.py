@@ -15,8 +15,8 @@ import numpy as np
 
 from ..series import AngleSeries
 from ._ar_order import ar_least_squares, bic_order, holdout_order, lagged
-from ._base import GaitModel, as_series_list, register_model
-from ._input import GaussianInput, ICAInput, input_from_state
+from ._base import as_series_list, register_model
+from ._input import GaussianInput, ICAInput, InputDrivenModel, input_from_state
 from ._linear import companion, eigen_summary, pca_basis, prepare_series, spectral_radius
 from ._scoring import prediction_scores
 
@@ -29,7 +29,7 @@ _lagged = lagged  # used by DynamicICA
 
 
 @register_model
-class ARModel(GaitModel):
+class ARModel(InputDrivenModel):
     """Vector autoregressive gait model with Gaussian or ICA (non-Gaussian) input.
 
     ``y(t) - mu = sum_{i=1..p} A_i (y(t-i) - mu) + B v(t)``. For ``p = 1`` this is eq. 14 of the paper
@@ -233,24 +233,9 @@ class ARModel(GaitModel):
 
     # ------------------------------------------------------------------ fitted views
     @property
-    def B_(self) -> np.ndarray:
-        self._check_fitted()
-        return self.input_.mixing_
-
-    @property
     def noise_cov_(self) -> np.ndarray:
         self._check_fitted()
         return np.cov(self.residuals_, rowvar=False, bias=True).reshape(self.A_.shape[0], -1)
-
-    @property
-    def sources_(self) -> np.ndarray:
-        self._check_fitted()
-        return self.input_.sources(self.residuals_)
-
-    @property
-    def densities_(self) -> list:
-        self._check_fitted()
-        return self.input_.densities_
 
     @property
     def companion_(self) -> np.ndarray:

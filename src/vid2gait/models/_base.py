@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import ModelFormatError, NonFiniteError, NotFittedError, SequenceTooShortError
-from ..series import AngleSeries
+from ..series import AngleSeries, atomic_replace_dir
 
 __all__ = ["GaitModel", "load", "register_model", "as_series_list", "check_series"]
 
@@ -139,13 +139,7 @@ class GaitModel:
         tmp.mkdir(parents=True)
         (tmp / "model.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
         np.savez(tmp / "arrays.npz", **arrays)  # type: ignore[arg-type]
-        if d.exists():
-            old = d.with_name(f".{d.name}.old{os.getpid()}")
-            os.replace(d, old)
-            os.replace(tmp, d)
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, d)
+        atomic_replace_dir(tmp, d)
         return d
 
 

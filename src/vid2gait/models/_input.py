@@ -11,12 +11,13 @@ from typing import Any
 
 import numpy as np
 
+from ._base import GaitModel
 from ._densities import GaussianDensity, HistogramDensity, KDEDensity, density_from_state
 from ._ica import fit_ica
 
 Density = GaussianDensity | HistogramDensity | KDEDensity
 
-__all__ = ["GaussianInput", "ICAInput", "input_from_state"]
+__all__ = ["GaussianInput", "ICAInput", "InputDrivenModel", "input_from_state"]
 
 
 class GaussianInput:
@@ -149,3 +150,29 @@ def input_from_state(params: dict[str, Any], arrays: dict[str, np.ndarray]) -> G
         raise ValueError(f"unknown input kind {kind!r}; expected 'gaussian' or 'ica'")
     inp._set_arrays(params, arrays)
     return inp
+
+
+class InputDrivenModel(GaitModel):
+    """Base of the models driven by an input model ``input_`` (Gaussian or ICA) whose one-step
+    residuals (innovations) are ``residuals_``: the fitted views every such model shares."""
+
+    input_: Any
+    residuals_: np.ndarray
+
+    @property
+    def B_(self) -> np.ndarray:
+        """Input matrix: the residuals are ``B_ v`` with unit-variance inputs ``v``."""
+        self._check_fitted()
+        return self.input_.mixing_
+
+    @property
+    def sources_(self) -> np.ndarray:
+        """The training inputs ``v(t)``, shape (n_samples, n_inputs)."""
+        self._check_fitted()
+        return self.input_.sources(self.residuals_)
+
+    @property
+    def densities_(self) -> list:
+        """One fitted density per input component."""
+        self._check_fitted()
+        return self.input_.densities_

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..errors import SequenceTooShortError
 from ..series import AngleSeries
-from ._base import GaitModel, as_series_list, register_model
-from ._input import GaussianInput, ICAInput, input_from_state
+from ._base import as_series_list, register_model
+from ._input import GaussianInput, ICAInput, InputDrivenModel, input_from_state
 from ._linear import eigen_summary, pca_basis, prepare_series, spectral_radius
 from ._scoring import prediction_scores
 from ._subspace_id import ssi_stochastic
@@ -28,7 +28,7 @@ logger = logging.getLogger(__name__)
 
 
 @register_model
-class SubspaceLDS(GaitModel):
+class SubspaceLDS(InputDrivenModel):
     """Linear dynamical system identified by stochastic subspace identification (CVA weights).
 
     Parameters
@@ -263,21 +263,6 @@ class SubspaceLDS(GaitModel):
         return out
 
     # ------------------------------------------------------------------ fitted views
-    @property
-    def B_(self) -> np.ndarray:
-        self._check_fitted()
-        return self.input_.mixing_
-
-    @property
-    def sources_(self) -> np.ndarray:
-        self._check_fitted()
-        return self.input_.sources(self.residuals_)
-
-    @property
-    def densities_(self) -> list:
-        self._check_fitted()
-        return self.input_.densities_
-
     def simulate(
         self,
         n_frames: int,

@@ -26,6 +26,13 @@ SYMMETRY_MAX_RMS_DEG = 6.0
 _CONTRA = {0: 2, 1: 3, 2: 0, 3: 1}  # limb index -> contralateral limb index
 
 
+def _runs(lost: np.ndarray):
+    """``(start, stop)`` of each run of consecutive frames that are not lost."""
+    ok = np.concatenate([[0], (~np.asarray(lost, dtype=bool)).astype(np.int8), [0]])
+    edges = np.flatnonzero(np.diff(ok))
+    return zip(edges[::2].tolist(), edges[1::2].tolist())
+
+
 def _lag(angles: np.ndarray, ok: np.ndarray) -> int | None:
     """Frames between the left and right hip curves (half a stride), by least squares over lags 4..60."""
     left, right = angles[:, 2], angles[:, 6]
@@ -105,20 +112,13 @@ def _spline_fill(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> li
     """Bridge the frames where a limb was hidden by a natural cubic spline through its tracked frames.
 
     Works run by run (a run = consecutive frames not lost); hidden frames before the first or after the
-    last tracked frame of a run keep their held value. Returns the number of frames filled per limb.
+    last tracked frame of a run are left as they are (the tracker then reports them unknown).
+    Returns the number of frames filled per limb.
     """
     from scipy.interpolate import CubicSpline
 
     counts = [0] * len(LIMBS)
-    n = len(lost)
-    t = 0
-    while t < n:
-        if lost[t]:
-            t += 1
-            continue
-        e = t
-        while e < n and not lost[e]:
-            e += 1
+    for t, e in _runs(lost):
         idx = np.arange(t, e)
         for i, (j1, j2, _) in enumerate(LIMBS):
             hid = frozen[t:e, i]
@@ -134,7 +134,6 @@ def _spline_fill(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> li
                 else:
                     angles[inner, j] = np.interp(inner, x, angles[x, j])
             counts[i] += len(inner)
-        t = e
     return counts
 
 
@@ -149,25 +148,16 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
         Per frame and limb (:data:`LIMBS` order), whether the limb was hidden or misfit.
     lost : ndarray of bool, shape (n_frames,)
     """
-    n = len(lost)
     ok = ~lost & ~frozen[:, 1] & ~frozen[:, 3]
     lag = _lag(angles, ok) if np.sum(ok) >= 40 else None
     done = np.zeros_like(frozen)
     counts = np.zeros(len(LIMBS), dtype=int)
     if lag is not None:
-        t = 0
-        while t < n:
-            if lost[t]:
-                t += 1
-                continue
-            e = t
-            while e < n and not lost[e]:
-                e += 1
+        for t, e in _runs(lost):
             for i in range(len(LIMBS)):
                 if np.any(frozen[t:e, i]):
                     got = _symmetric(angles, frozen, i, t, e, lag)
                     done[t:e, i] = got
                     counts[i] += int(np.sum(got))
-            t = e
     spline = _spline_fill(angles, frozen & ~done, lost)
     return [int(a + b) for a, b in zip(counts, spline)]

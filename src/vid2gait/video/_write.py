@@ -12,6 +12,7 @@ from types import TracebackType
 import numpy as np
 
 from ..errors import InputShapeError, Vid2GaitError
+from ..series import atomic_replace_dir
 
 __all__ = ["VideoWriter", "VideoWriteError", "write_video"]
 
@@ -131,13 +132,7 @@ class VideoWriter:
         if self._writer is not None:
             self._writer.release()
         if self.frame_folder:
-            if self.path.exists():
-                trash = self.path.with_name(f".{self.path.name}.old{os.getpid()}")
-                os.replace(self.path, trash)
-                os.replace(self._tmp, self.path)
-                shutil.rmtree(trash, ignore_errors=True)
-            else:
-                os.replace(self._tmp, self.path)
+            atomic_replace_dir(self._tmp, self.path)
         else:
             if not self._tmp.exists() or self._tmp.stat().st_size == 0:
                 self._tmp.unlink(missing_ok=True)
