@@ -180,6 +180,25 @@ def synth_keypoints(
     return np.asarray(kp, dtype=float)
 
 
+def synth_inputs(
+    who: str,
+    original_frames: object,
+    track_result: TrackResult,
+    synth: Mapping[str, AngleSeries],
+    *,
+    root: str,
+    skeleton: Skeleton | None,
+) -> tuple[list[np.ndarray] | np.ndarray, int, dict[str, np.ndarray]]:
+    """The frames, the common frame count and the stick-figure keypoints of each synthesized series."""
+    frames = frames_of(original_frames)
+    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])
+    if n == 0:
+        raise InputShapeError(f"{who} needs at least one frame; got 0")
+    skp = {k: synth_keypoints(s, track_result, root=root, n_frames=n, skeleton=skeleton)
+           for k, s in synth.items()}
+    return frames, n, skp
+
+
 def synth_panels(
     frames: np.ndarray | list[np.ndarray],
     track_result: TrackResult,
@@ -250,12 +269,8 @@ def write_synth_overlay(
     """
     if not synth:
         raise ValueError("write_synth_overlay needs at least one synthesized series; got none")
-    frames = frames_of(original_frames)
-    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])
-    if n == 0:
-        raise InputShapeError("write_synth_overlay needs at least one frame; got 0")
-    skp = {k: synth_keypoints(s, track_result, root=root, n_frames=n, skeleton=skeleton)
-           for k, s in synth.items()}
+    frames, n, skp = synth_inputs("write_synth_overlay", original_frames, track_result, synth,
+                                  root=root, skeleton=skeleton)
     rate = _fps(original_frames, fps, track_result.angles.fps)
     first = as_bgr(frames[0])
     h, w = first.shape[:2]

@@ -11,6 +11,7 @@ import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,6 +32,25 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _finish_grid(fig: Any, axes: Any, n_used: int, *, xlabel: str | None = None,
+                 ylabel: str | None = None, legend_ncol: int = 0, title: str | None = None) -> None:
+    """Hide the unused panels of a grid, label the outer axes, add one figure legend and the title."""
+    for ax in axes.ravel()[n_used:]:
+        ax.set_visible(False)
+    if xlabel:
+        for ax in axes[-1]:
+            ax.set_xlabel(xlabel, fontsize=8)
+    if ylabel:
+        for ax in axes[:, 0]:
+            ax.set_ylabel(ylabel, fontsize=8)
+    if legend_ncol:
+        handles, labs = axes.ravel()[0].get_legend_handles_labels()
+        if handles:
+            fig.legend(handles, labs, loc="upper right", ncol=legend_ncol, fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
 
 
 def _save(fig: object, path: str | os.PathLike[str], dpi: int) -> Path:
@@ -143,17 +163,8 @@ def plot_angles(
         ax.set_title(name.replace("_", " "), fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
-    for ax in axes.ravel()[len(names):]:
-        ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("time (s)", fontsize=8)
-    for ax in axes[:, 0]:
-        ax.set_ylabel("deg", fontsize=8)
-    if labels is not None:
-        handles, labs = axes.ravel()[0].get_legend_handles_labels()
-        fig.legend(handles, labs, loc="upper right", ncol=len(ss), fontsize=8, frameon=False)
-    if title:
-        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    _finish_grid(fig, axes, len(names), xlabel="time (s)", ylabel="deg",
+                 legend_ncol=len(ss) if labels is not None else 0, title=title)
     _adjust(fig, top=0.6 if (title or labels) else 0.35)
     return _save(fig, path, dpi)
 
@@ -218,13 +229,7 @@ def plot_histograms(
         z = (x - x.mean()) / sd
         k = float(np.mean(z**4) - 3.0) if np.ptp(x) > 0 else 0.0
         ax.text(0.98, 0.95, f"excess kurt {k:+.2f}", ha="right", va="top", transform=ax.transAxes, fontsize=7)
-    for ax in axes.ravel()[n:]:
-        ax.set_visible(False)
-    handles, labs = axes.ravel()[0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labs, loc="upper right", ncol=2, fontsize=8, frameon=False)
-    if title:
-        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    _finish_grid(fig, axes, n, legend_ncol=2, title=title)
     _adjust(fig, left=0.45, hspace=0.45, wspace=0.25)
     return _save(fig, path, dpi)
 
@@ -279,17 +284,8 @@ def plot_spectra(
         ax.set_title(name.replace("_", " "), fontsize=9, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
-    for ax in axes.ravel()[len(names):]:
-        ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("frequency (Hz)", fontsize=8)
-    for ax in axes[:, 0]:
-        ax.set_ylabel("deg² / Hz", fontsize=8)
-    handles, labs = axes.ravel()[0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
-    if title:
-        fig.suptitle(title, fontsize=10, x=0.01, ha="left")
+    _finish_grid(fig, axes, len(names), xlabel="frequency (Hz)", ylabel="deg² / Hz",
+                 legend_ncol=len(series), title=title)
     _adjust(fig)
     return _save(fig, path, dpi)
 

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ..body import Skeleton
     from ..track import TrackResult
 from ._draw import as_bgr, draw_label, draw_skeleton
-from ._overlay import frames_of, synth_keypoints, synth_panels
+from ._overlay import frames_of, synth_inputs, synth_panels
 
 __all__ = ["write_synth_strip", "write_tracked_strip", "write_png"]
 
@@ -100,12 +100,8 @@ def write_synth_strip(
     -------
     Path
     """
-    frames = frames_of(original_frames)
-    n = min([len(frames), track_result.n_frames] + [s.n_frames for s in synth.values()])
-    if n == 0:
-        raise InputShapeError("write_synth_strip needs at least one frame; got 0")
-    skp = {k: synth_keypoints(s, track_result, root=root, n_frames=n, skeleton=skeleton)
-           for k, s in synth.items()}
+    frames, n, skp = synth_inputs("write_synth_strip", original_frames, track_result, synth,
+                                  root=root, skeleton=skeleton)
     kp = np.asarray(track_result.keypoints, dtype=float)
     h, w = as_bgr(frames[0]).shape[:2]
     cw = _cell_width(kp, h, w)
