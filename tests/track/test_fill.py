@@ -1,10 +1,11 @@
-"""Bridging hidden limbs: gait symmetry, then spline."""
+"""Bridging hidden limbs: gait phase, gait symmetry, then spline."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from vid2gait.track._fill import fill_hidden
+from vid2gait.track._fill import fill_hidden, gait_phase
 
 
 def _gait(n=150, period=34.0):
@@ -26,7 +27,7 @@ def test_symmetry_fills_a_long_gap():
     frozen[40:60, 0] = True  # left arm hidden for 20 frames (0.6 of a stride)
     angles[40:60, 0:2] = angles[39, 0:2]  # held while hidden
     counts = fill_hidden(angles, frozen, np.zeros(150, dtype=bool))
-    assert counts == [20, 0, 0, 0]
+    assert counts == [21, 0, 0, 0]  # the 20 hidden frames and the re-acquired frame after them
     # exact symmetry: the contralateral arm half a period away reproduces it to 0.5 deg
     assert np.max(np.abs(np.degrees(angles - truth))) < 0.5
 
@@ -46,3 +47,72 @@ def test_spline_when_sides_differ_and_lost_frames_untouched():
     # a 4-frame gap in a smooth curve: the spline is within 1 deg
     assert np.max(np.abs(np.degrees(angles[70:74, 0] - truth[70:74, 0]))) < 1.0
     assert np.isnan(angles[:10]).all()
+
+
+def _synthetic_run(seed):
+    synthetic = pytest.importorskip("vid2gait.synthetic")
+    series = synthetic.gait_angles("run", 150, rng=seed)
+    return series.values.copy(), 2 * np.pi * series.meta["phase"]
+
+
+def _hold(angles, frozen):
+    """The tracker's view: a hidden limb keeps its last angles."""
+    for t in range(1, len(angles)):
+        for i, (j1, j2) in enumerate(((0, 1), (2, 3), (4, 5), (6, 7))):
+            if frozen[t, i]:
+                angles[t, [j1, j2]] = angles[t - 1, [j1, j2]]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_gait_phase_from_the_legs(seed):
+    angles, truth = _synthetic_run(seed)
+    phase = gait_phase(angles[:, [2, 3, 6, 7]])
+    assert phase is not None
+    err = phase - truth
+    err -= err.mean()
+    # stride rate varying by 4 %, leg amplitudes by 6 %: measured 0.008-0.013 rad RMS on the tracked runs
+    assert np.sqrt(np.mean(err ** 2)) < 0.03
+
+
+def test_gait_phase_rejects_a_non_gait():
+    rng = np.random.default_rng(0)
+    legs = np.cumsum(0.02 * rng.standard_normal((150, 4)), axis=0)  # random walk, no stride
+    assert gait_phase(legs) is None
+    assert gait_phase(np.zeros((150, 4))) is None
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_phase_bridge_of_a_run_arm_hidden_in_every_stride(seed):
+    angles, _ = _synthetic_run(seed)
+    truth = angles.copy()
+    n = len(angles)
+    # hide the left arm over its backward swing (shoulder below -5 deg), as behind the trunk
+    frozen = np.zeros((n, 4), dtype=bool)
+    frozen[:, 0] = np.degrees(truth[:, 0]) < -5.0
+    frozen[:3, 0] = frozen[-3:, 0] = False
+    hid = frozen[:, 0].copy()
+    assert 0.4 < hid.mean() < 0.55
+    _hold(angles, frozen)
+    fill_hidden(angles, frozen, np.zeros(n, dtype=bool))
+    err = np.degrees(angles[:, 0:2] - truth[:, 0:2])
+    # amplitude and offset vary by 6 % and 1 deg from stride to stride (independently per joint), which
+    # no bridge sees in the hidden frames: measured 1.05-1.33 / 0.41-0.94 deg RMS there (shoulder /
+    # elbow; the contralateral arm shifted by a fixed lag: 2.7-5.8 / 1.1-1.3), 0.7-0.9 over all frames
+    assert np.all(np.sqrt(np.mean(err[hid] ** 2, axis=0)) < 1.5)
+    assert np.all(np.sqrt(np.mean(err ** 2, axis=0)) <= 1.0)  # issue 3's target, over all frames
+
+
+def test_short_stretch_between_gaps_that_disagrees_is_bridged():
+    angles, _ = _synthetic_run(3)
+    truth = angles.copy()
+    n = len(angles)
+    frozen = np.zeros((n, 4), dtype=bool)
+    frozen[:, 0] = np.degrees(truth[:, 0]) < -5.0
+    frozen[:3, 0] = frozen[-3:, 0] = False
+    gaps = np.flatnonzero(np.diff(frozen[:, 0].astype(int)) == 1) + 1  # gap starts
+    s = int(gaps[2])
+    frozen[s + 3:s + 5, 0] = False  # a 2-frame tracked stretch inside a gap, its elbow 6 deg off
+    angles[s + 3:s + 5, 1] += np.radians(6.0)
+    _hold(angles, frozen)
+    fill_hidden(angles, frozen, np.zeros(n, dtype=bool))
+    assert np.all(np.abs(np.degrees(angles[s + 3:s + 5, 1] - truth[s + 3:s + 5, 1])) < 1.5)
