@@ -206,17 +206,41 @@ def _tracked_errors(gait):
 @pytest.mark.parametrize("gait", ["walk", "run"])
 def test_tracking_from_auto_init(gait):
     err = _tracked_errors(gait)
-    # Measured: walk 1.2 deg (keypoint init 0.06), run 1.2 deg (0.14). The tracker keeps the init's
-    # small pose error (about 0.5-2 deg per joint) as a bias; 3 deg bounds it.
+    # Measured: walk 0.056 deg (keypoint init 0.060), run 0.17 deg (0.14). Without the init's
+    # self-calibration (refine_init=False) the tracker keeps the silhouette fit's pose error (about
+    # 0.5-2 deg per joint) as a bias: 1.2 deg for both. 3 deg bounds it either way.
     assert err["auto"] <= 3.0, err
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 3 target not met: with keypoint init the tracker is within "
-                   "~0.1 deg, and the silhouette fit's 1-2 deg pose error persists through tracking")
 def test_tracking_from_auto_init_within_1_5x_of_keypoint_init():
+    # The issue's target. Measured: 0.056 deg against 0.060 from the truth keypoints of frame 0 (ratio
+    # 0.93; 1.2 deg, ratio 20, before the self-calibration of the initial pose).
     err = _tracked_errors("walk")
     assert err["auto"] <= 1.5 * err["keypoints"], err
+
+
+@pytest.mark.slow
+def test_refine_init_option_and_info():
+    from vid2gait.track import track_video
+
+    video = synthetic.render_gait("walk", 40, rng=5)
+    res = track_video(video.frames, fps=video.fps)
+    passes = res.info["init_refinement"]
+    assert res.info["init"] == "auto" and 1 <= len(passes) <= 4
+    assert passes[0]["rms_px_after"] < passes[0]["rms_px_before"]
+    f = res.info["init_frame"]
+    err = np.degrees(res.angles.values[f] - video.truth.values[f])
+    raw = track_video(video.frames, fps=video.fps, refine_init=False)
+    assert "init_refinement" not in raw.info
+    err_raw = np.degrees(raw.angles.values[f] - video.truth.values[f])
+    seen = [j for j, k in enumerate(JOINT_NAMES) if not k.startswith(("left_shoulder", "left_elbow"))]
+    # Measured at the initialisation frame, the six joints other than the far arm: up to 4.2 deg off
+    # unrefined, within 0.08 deg after 4 passes.
+    assert np.abs(err_raw[seen]).max() > 1.0
+    assert np.abs(err[seen]).max() < 0.3, np.round(err, 2)
+    keyed = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
+    assert "init_refinement" not in keyed.info  # only an automatic initialisation is refined
 
 
 def test_walking_in_place_on_a_plain_background():

@@ -56,6 +56,40 @@ def _auto_init(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
     return Keypoints(kp.points * factor, frame=kp.frame + offset, facing=kp.facing)
 
 
+def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_size: tuple[int, int],
+                      options: dict) -> tuple[Keypoints, list[dict]]:
+    """Self-calibrated automatic-initialisation keypoints (working pixels) and each pass's summary.
+
+    Each pass tracks about 1.5 s of video from the initialisation frame (:func:`track_video` on that
+    part of the clip, no re-acquisition; a hidden limb's frames place it but do not inform its
+    correction) and fits one correction to its silhouettes
+    (:func:`vid2gait.track._calibrate.refine_auto_init`). A failed fit keeps the keypoints as they are.
+    """
+    from ._calibrate import Silhouettes, TrackPass, refine_auto_init
+
+    def track(points: Keypoints, last: int) -> TrackPass:
+        part = frames[:min(last, len(frames) - 1) + 1]
+        given = Keypoints(points.points / factor, frame=points.frame, facing=points.facing)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TrackingWarning)  # a lost pass is measured by its fit
+            res = track_video(part, init=given, reacquire=False, refine_init=False, **options)
+        root = np.array(res.angles.root, dtype=float)  # the tracker always reports the root
+        root[:, [0, 1, 3]] *= factor
+        known = np.ones(res.angles.values.shape, dtype=bool)
+        for (j1, j2, _), name in zip(LIMBS, res.info["hidden_ranges"]):
+            for a, b in res.info["hidden_ranges"][name]:
+                known[a:b + 1, [j1, j2]] = False
+        return (Skeleton.from_dict(res.info["skeleton"]), res.angles.values, known, root,
+                math.radians(res.info["yaw_deg"]), str(res.angles.facing))
+
+    window = max(int(round(1.5 * float(options["fps"]))), 20)
+    try:
+        return refine_auto_init(kp, Silhouettes(frames, working_size), track, window=window)
+    except (ValueError, TrackingError) as exc:
+        logger.info("automatic initialisation not refined: %s", exc)
+        return kp, [{"failed": str(exc)}]
+
+
 def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, frozen: np.ndarray,
                      lost: np.ndarray) -> list[int]:
     """NaN for the frames where a limb was hidden (or misfit) and not bridged between tracked frames.
@@ -95,7 +129,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 progress: Callable[[int, int], None] | None = None, fps: float | None = None,
                 flow_init: bool = False, estimate_yaw: bool = False,
                 lost_threshold: float = 0.35, reacquire: bool = True,
-                fill_hidden: bool = True) -> TrackResult:
+                fill_hidden: bool = True, refine_init: bool = True) -> TrackResult:
     """Track the joint angles of one walking or running person through a clip.
 
     Parameters
@@ -132,6 +166,15 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         in ``info["hidden_frames"]``). Hidden frames that are not bridged (no tracked frame of the
         limb on one side, or ``fill_hidden=False``) are reported unknown: NaN angles for the limb and
         NaN for its distal keypoints (counts in ``info["unobserved_frames"]``), never a held guess.
+    refine_init : bool, default True
+        With automatic initialisation only: self-calibrate the initial pose before tracking the clip
+        (:mod:`vid2gait.track._calibrate`). A silhouette fit of one frame leaves the pose ~1-2 deg
+        off, and the tracker keeps that error; so a short pass (about 1.5 s of video from the
+        initialisation frame) is tracked, one correction of the pelvis, lean, scale and joint angles is
+        fitted to the silhouettes of ~23 of its frames (the capsules' outline on the foreground's
+        boundary), and the initial pose moves by it; up to 4 passes, until the correction is negligible.
+        Costs about 1-2 s per pass at 320x240 (``timing["init_seconds"]``); each pass's fit is in
+        ``info["init_refinement"]``.
 
     Returns
     -------
@@ -171,9 +214,15 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     h, w = grey[0].shape
     kp = _resolve_init(init, clip, factor)
     init_method = "keypoints"
+    refinement: list[dict] | None = None
     if kp is None:
         kp = _auto_init(clip.frames, factor)
         init_method = "auto"
+        if refine_init:
+            pass_options = {"working_height": working_height, "pyramid_levels": pyramid_levels,
+                            "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
+                            "lost_threshold": lost_threshold}
+            kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
     t_init = time.perf_counter()
     angles = np.full((n, len(JOINT_NAMES)), np.nan)
     root = np.full((n, 4), np.nan)
@@ -276,6 +325,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     tracked = max(n - start, 1)
     series = AngleSeries(values=angles, fps=clip.fps, joint_names=JOINT_NAMES, confidence=conf, root=root,
                          facing=facing)
+    info: dict  # JSON-able; the refinement's passes are added below
     info = {"source": clip.source, "init": init_method, "init_frame": int(start), "reinit": n_reinit,
             "skeleton": skeleton.to_dict() if skeleton is not None else None,
             "yaw_deg": float(math.degrees(yaw)), "working_height": working_height,
@@ -288,6 +338,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
                               for i, (j1, j2, _) in enumerate(LIMBS)},
             "version": _version()}
+    if refinement is not None:
+        info["init_refinement"] = refinement
     track_s = time.perf_counter() - t_init
     stages["other"] = max(track_s - sum(v for k, v in stages.items() if "part of" not in k), 0.0)
     timing = {"seconds": seconds, "fps": tracked / max(seconds, 1e-9),

@@ -1,0 +1,470 @@
+"""Self-calibration of an automatic initialisation over many tracked frames.
+
+The tracker registers every frame to the initialisation frame's appearance, so it keeps whatever error
+the initial pose has (per joint, nearly a constant offset) while following the relative motion
+accurately. This module estimates that error from the clip itself: one correction, shared by all frames
+(root offset, trunk lean, scale, the eight joint-angle offsets and the silhouette's edge pad), is fitted
+so that the skeleton's capsules, posed at every sampled frame's tracked pose plus the correction, have
+their outline on the foreground silhouette's boundary. A single frame leaves much of the body
+ambiguous (limbs in front of the trunk, the far limbs hidden); over many frames each limb leaves the
+trunk's outline in some of them, which pins its offset.
+
+Private helper of :func:`vid2gait.track.track_video` (``refine_init``).
+
+Convention
+----------
+Pixels are the tracker's working pixels (the input's times ``factor``), pixel centres at integer
+coordinates. The silhouette boundary is sampled at the midpoints between 4-neighbour pixels of which
+one is foreground and the other not; its distance to the model's outline (the union of the capsules,
+radii grown by the fitted ``pad``) is the residual, in pixels.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ..body import Pose, Skeleton
+from ..body._skeleton import root_rotation
+from ..keypoints import Keypoints
+from . import _silhouette as sil_mod
+
+__all__ = ["Calibration", "Silhouettes", "calibrate_init", "refine_auto_init"]
+
+logger = logging.getLogger(__name__)
+
+_N_BACKGROUND = 25  # frames of the background model (as the automatic initialisation)
+_NOISY_THRESHOLD = 20.0  # above this foreground threshold the frames are blurred first (as _autoinit)
+_MAX_POINTS = 600  # boundary points kept per frame
+_N_FRAMES = 23  # frames fitted per calibration
+_MAX_PASSES = 4  # tracking-and-calibration passes at most
+_SMALL_ANGLE, _SMALL_SHIFT = math.radians(0.1), 0.05  # a correction under these ends the passes
+_START_PAD = 0.4  # px: a threshold of ~10 % of the contrast keeps ~0.4 px of an anti-aliased edge
+_HUBER = 0.5  # pixels: boundary points further from the model's outline are down-weighted
+#: Parameters of the correction: root offset (px), lean (rad), log scale, 8 joint offsets (rad), pad (px).
+PARAM_NAMES = ("dx", "dy", "lean", "log_scale", *(f"d_{i}" for i in range(8)), "pad",
+               *(f"slope_{i}" for i in range(8)))
+_N_PARAMS = len(PARAM_NAMES)
+_PRIOR_INDEX = np.r_[4:12, 13:21]
+#: Prior deviations of the joint offsets (radians) and slopes: 1 deg and 0.1.
+_PRIOR_SIGMA = np.r_[[math.radians(1.0)] * 8, [0.1] * 8]
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The fitted correction of an automatic initialisation (see :func:`calibrate_init`).
+
+    Attributes
+    ----------
+    pose : Pose
+        The corrected pose of the initialisation frame (working pixels).
+    correction : ndarray of shape (13,)
+        ``PARAM_NAMES`` values: pelvis offset (px), lean (rad), log scale, joint offsets (rad), edge pad
+        (px).
+    frames : list of int
+        The frames fitted.
+    n_points : int
+        Silhouette boundary points used, all frames together.
+    rms_before, rms_after : float
+        Robust RMS distance (px) of the boundary points to the model's outline before and after.
+    seconds : float
+        Wall time of the calibration.
+    """
+
+    pose: Pose
+    correction: np.ndarray
+    frames: list[int]
+    n_points: int
+    rms_before: float
+    rms_after: float
+    seconds: float
+    extra: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """JSON-able summary (degrees for the angles, a ratio for the scale)."""
+        c = self.correction
+        return {"frames": len(self.frames), "points": self.n_points,
+                "offset_px": [round(float(c[0]), 3), round(float(c[1]), 3)],
+                "lean_deg": round(math.degrees(c[2]), 3), "scale_ratio": round(math.exp(c[3]), 5),
+                "joint_offsets_deg": [round(math.degrees(v), 3) for v in c[4:12]],
+                "edge_pad_px": round(float(c[12]), 3),
+                "rms_px_before": round(self.rms_before, 3), "rms_px_after": round(self.rms_after, 3),
+                "seconds": round(self.seconds, 3)}
+
+
+def _working_colour(frames: np.ndarray, idx: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Frames ``idx`` as float32 ``(k, h, w, c)`` (0-255) at the working ``size`` (width, height)."""
+    out = []
+    for i in idx:
+        f = np.asarray(frames[i])
+        if f.ndim == 3 and f.shape[2] == 1:
+            f = f[:, :, 0]
+        f = (f[:, :, :3] if f.ndim == 3 else f).astype(np.float32)
+        if (f.shape[1], f.shape[0]) != size:
+            f = cv2.resize(f, size, interpolation=cv2.INTER_AREA)
+        out.append(f if f.ndim == 3 else f[:, :, None])
+    arr = np.stack(out)
+    if arr.dtype.kind == "f" and float(arr.max()) <= 1.0:
+        arr = arr * 255.0  # images in [0, 1]
+    return arr
+
+
+def _boundary_points(mask: np.ndarray) -> np.ndarray:
+    """Midpoints ``(n, 2)`` (x, y) between 4-neighbour pixels of which exactly one is in ``mask``."""
+    m = mask.astype(np.int8)
+    ys, xs = np.nonzero(m[:, 1:] != m[:, :-1])
+    h_pts = np.stack([xs + 0.5, ys.astype(float)], 1)
+    ys, xs = np.nonzero(m[1:] != m[:-1])
+    v_pts = np.stack([xs.astype(float), ys + 0.5], 1)
+    return np.concatenate([h_pts, v_pts])
+
+
+class Silhouettes:
+    """Foreground masks of a clip at the tracker's working resolution, against a background model.
+
+    The background is the per-pixel mode of 25 frames spread over the clip and the threshold the
+    noise-adaptive one of the automatic initialisation (:mod:`._silhouette`); noisy clips are blurred
+    first. Masks are computed on demand and kept.
+
+    Parameters
+    ----------
+    frames : ndarray of shape (n_frames, H, W[, 3])
+        The clip (input pixels).
+    working_size : (width, height)
+        The tracker's working frame size.
+    """
+
+    def __init__(self, frames: np.ndarray, working_size: tuple[int, int]) -> None:
+        self.frames = frames
+        self.size = (int(working_size[0]), int(working_size[1]))
+        n = len(frames)
+        idx = np.unique(np.linspace(0, n - 1, min(n, _N_BACKGROUND)).round().astype(int))
+        work = _working_colour(frames, idx, self.size)
+        bg = sil_mod.background(work)
+        thr = sil_mod.threshold(np.stack([sil_mod.difference(f, bg) for f in work])[:, ::4, ::4],
+                                work.shape[-1])
+        self.noisy = thr > _NOISY_THRESHOLD
+        if self.noisy:
+            work = sil_mod.denoise(work)
+            bg = sil_mod.background(work)
+            thr = sil_mod.threshold(np.stack([sil_mod.difference(f, bg) for f in work])[:, ::4, ::4],
+                                    work.shape[-1])
+        self.background = bg
+        self.threshold = float(thr)
+        self._masks: dict[int, np.ndarray] = {}
+
+    def mask(self, k: int) -> np.ndarray:
+        """Cleaned foreground mask (h, w) of frame ``k``."""
+        if k not in self._masks:
+            img = _working_colour(self.frames, np.array([k]), self.size)
+            if self.noisy:
+                img = sil_mod.denoise(img)
+            self._masks[k] = sil_mod.clean(sil_mod.difference(img[0], self.background) > self.threshold)
+        return self._masks[k]
+
+
+class _Model:
+    """The skeleton posed at tracked poses plus one shared correction; capsule outlines in pixels."""
+
+    def __init__(self, skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, facing: str, yaw: float,
+                 ref: int):
+        self.skeleton = skeleton
+        self.angles = angles
+        self.ref = angles[ref].copy()
+        self.root = root
+        self.facing = facing
+        self.yaw = yaw
+        self.cy = math.cos(yaw)
+
+    def pose(self, k: int, q: np.ndarray) -> Pose:
+        r = self.root[k]
+        lean0 = math.atan2(math.tan(r[2]), self.cy) if abs(self.cy) > 1e-9 else float(r[2])
+        return Pose(position=r[:2] + q[:2], scale=float(r[3] * math.exp(q[3])),
+                    rotation=root_rotation(lean0 + q[2], facing=self.facing, yaw=self.yaw),
+                    angles=self.angles[k] + q[4:12] + q[13:21] * (self.angles[k] - self.ref),
+                    facing=self.facing, yaw=self.yaw)
+
+    def capsules(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Capsule axis ends ``(n_seg, 2, 2)`` and radii ``(n_seg,)`` in pixels (radii with the pad)."""
+        pose = self.pose(k, q)
+        sk = self.skeleton
+        G = sk.segment_poses(pose)
+        ends = np.einsum("kij,kej->kei", G[:, :3, :3], sk.capsule_ends) + G[:, None, :3, 3]
+        s = float(pose.scale)
+        return ends[:, :, :2] * s + np.asarray(pose.position, float), sk.capsule_radii * s + q[12]
+
+
+def _nearest(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray):
+    """Signed distance of ``pts`` to the union of capsules, the nearest capsule, its axis parameter
+    and the unit normal (point minus closest axis point)."""
+    a = ends[:, 0, None, :]
+    d = ends[:, 1, None, :] - a
+    dd = np.maximum((d * d).sum(-1), 1e-12)
+    t = np.clip(((pts[None] - a) * d).sum(-1) / dd, 0.0, 1.0)
+    diff = pts[None] - (a + t[..., None] * d)
+    dist = np.sqrt((diff * diff).sum(-1))
+    sd = dist - radii[:, None]
+    k = np.argmin(sd, axis=0)
+    cols = np.arange(pts.shape[0])
+    nrm = diff[k, cols] / np.maximum(dist[k, cols], 1e-9)[:, None]
+    return sd[k, cols], k, t[k, cols], nrm
+
+
+def calibrate_init(
+    silhouettes: Silhouettes,
+    skeleton: Skeleton,
+    angles: np.ndarray,
+    root: np.ndarray,
+    *,
+    facing: str,
+    yaw: float,
+    init_frame: int,
+    known: np.ndarray | None = None,
+    n_frames: int = _N_FRAMES,
+    max_iter: int = 8,
+) -> Calibration:
+    """Fit one correction of the tracked poses to the silhouettes of ``n_frames`` frames.
+
+    The correction is a pelvis offset, a trunk-lean offset and a scale factor shared by all frames, and
+    per joint an offset plus a slope in the joint's tracked change from the initialisation frame (the
+    tracker's error with a wrong skeleton grows with the angle travelled), and the pad of the
+    silhouette's edge over the capsules' radii. Gauss-Newton on the boundary points' distances, with
+    Huber weights.
+
+    Parameters
+    ----------
+    silhouettes : Silhouettes
+        The clip's foreground masks.
+    skeleton : Skeleton
+        The tracker's skeleton.
+    angles : ndarray of shape (n, 8)
+        Tracked joint angles (radians); NaN where unknown (interpolated from the joint's other frames).
+    root : ndarray of shape (n, 4)
+        Tracked ``[x_px, y_px, trunk, scale]`` in working pixels (NaN where lost; those frames are not
+        fitted).
+    facing : {'left', 'right'}
+    yaw : float
+        The tracker's yaw (radians).
+    init_frame : int
+        The initialisation frame (always fitted; the returned pose is its corrected pose).
+    known : ndarray of bool, shape (n, 8), optional
+        Which angles were measured (default: the finite ones); the others (a hidden limb's held or
+        bridged values) place the limb but do not inform its correction.
+    n_frames : int
+        Frames fitted, spread evenly over the tracked frames.
+    max_iter : int, default 8
+        Gauss-Newton iterations at most.
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    ValueError
+        If no frame shows a silhouette boundary near the tracked figure.
+    """
+    t0 = time.perf_counter()
+    angles = np.asarray(angles, float)
+    known = np.isfinite(angles) if known is None else np.asarray(known, bool) & np.isfinite(angles)
+    angles = _interpolate_gaps(angles)
+    root = np.asarray(root, float)
+    ok = np.isfinite(root).all(axis=1) & np.isfinite(angles).all(axis=1)
+    ok[:init_frame] = False
+    if not ok[init_frame]:
+        raise ValueError(f"the initialisation frame {init_frame} has no tracked pose")
+    tracked = np.flatnonzero(ok)
+    pick = np.unique(np.r_[init_frame, tracked[np.linspace(0, len(tracked) - 1, min(n_frames, len(tracked)))
+                                             .round().astype(int)]])
+    model = _Model(skeleton, np.nan_to_num(angles), np.nan_to_num(root), facing, yaw, init_frame)
+    q0 = np.zeros(_N_PARAMS)
+    q0[12] = _START_PAD
+    h, w = silhouettes.background.shape[:2]
+    points, frames_used = [], []
+    for k in pick:
+        ends, radii = model.capsules(int(k), q0)
+        margin = 3.0 + 0.5 * float(radii.max())
+        x0 = int(max(np.floor(ends[..., 0].min() - margin), 0))
+        y0 = int(max(np.floor(ends[..., 1].min() - margin), 0))
+        x1 = int(min(np.ceil(ends[..., 0].max() + margin), w))
+        y1 = int(min(np.ceil(ends[..., 1].max() + margin), h))
+        if x1 - x0 < 4 or y1 - y0 < 4:
+            continue
+        found = sil_mod.blobs(silhouettes.mask(int(k))[y0:y1, x0:x1], min_area=20)
+        blob = sil_mod.pick(found, near=np.asarray(model.pose(int(k), q0).position) - [x0, y0])
+        if blob is None:
+            continue
+        pts = _boundary_points(blob.mask)
+        # drop points on the box's edge (the silhouette may go on beyond it) and far from the model
+        inner = ((pts[:, 0] > 0.5) & (pts[:, 0] < x1 - x0 - 1.5) & (pts[:, 1] > 0.5)
+                 & (pts[:, 1] < y1 - y0 - 1.5))
+        pts = pts[inner] + [x0, y0]
+        sd, *_ = _nearest(ends, radii, pts)
+        pts = pts[np.abs(sd) < margin]
+        if len(pts) > _MAX_POINTS:
+            pts = pts[np.linspace(0, len(pts) - 1, _MAX_POINTS).round().astype(int)]
+        if len(pts) >= 20:
+            points.append(pts)
+            frames_used.append(int(k))
+    if not points:
+        raise ValueError("no silhouette boundary found near the tracked figure in any calibration frame")
+    h_fd = 1e-6
+    n_fd = 12  # root and joint offsets by finite differences of the capsule ends; the rest analytic
+    rel = [model.angles[k] - model.ref for k in frames_used]
+    # A hidden limb's angles are a guess: in those frames the limb neither informs its own correction nor,
+    # through the boundary points nearest to it, any other.
+    seen = [known[k].astype(float) for k in frames_used]
+    guessed = [_segments_of_joints(skeleton, ~known[k]) for k in frames_used]
+
+    def evaluate(q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        res_l, jac_l = [], []
+        for k, pts, dth, vis, off in zip(frames_used, points, rel, seen, guessed):
+            ends, radii = model.capsules(k, q)
+            sd, seg, t, nrm = _nearest(ends, radii, pts)
+            if off.any():
+                sd = np.where(off[seg], 0.0, sd)
+            res_l.append(sd)
+            if not with_jac:
+                continue
+            J = np.empty((len(pts), _N_PARAMS))
+            for j in range(n_fd):
+                qj = q.copy()
+                qj[j] += h_fd
+                e2, r2 = model.capsules(k, qj)
+                de = (e2 - ends)[seg] / h_fd  # (n, 2, 2)
+                dr = (r2 - radii)[seg] / h_fd
+                dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
+                J[:, j] = -(nrm * dc).sum(1) - dr
+            J[:, 12] = -1.0
+            J[:, 4:12] *= vis[None, :]
+            if off.any():
+                J[off[seg]] = 0.0
+            J[:, 13:21] = J[:, 4:12] * dth[None, :]
+            jac_l.append(J)
+        return np.concatenate(res_l), (np.concatenate(jac_l) if with_jac else None)
+
+    x_scale = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8]
+    q = q0.copy()
+    r0, _ = evaluate(q, False)
+    n_iter = 0
+    while n_iter < max_iter:
+        n_iter += 1
+        r, J = evaluate(q, True)
+        assert J is not None
+        wts = np.minimum(1.0, _HUBER / np.maximum(np.abs(r), 1e-12))
+        Js = J * x_scale[None, :]
+        A = (Js * wts[:, None]).T @ Js
+        g = (Js * wts[:, None]).T @ r
+        # weak priors on the joint offsets and slopes: a joint the silhouettes do not show stays put
+        A[_PRIOR_INDEX, _PRIOR_INDEX] += (x_scale[_PRIOR_INDEX] / _PRIOR_SIGMA) ** 2
+        g[_PRIOR_INDEX] += x_scale[_PRIOR_INDEX] * q[_PRIOR_INDEX] / _PRIOR_SIGMA**2
+        A[np.diag_indices_from(A)] += 1e-6 * np.trace(A) / len(A) + 1e-9
+        step = -np.linalg.solve(A, g) * x_scale
+        q = q + step
+        if np.all(np.abs(step) < 1e-3 * x_scale):
+            break
+    r_end, _ = evaluate(q, False)
+    cal = Calibration(pose=model.pose(init_frame, q), correction=q, frames=frames_used,
+                      n_points=int(sum(len(p) for p in points)), rms_before=_robust_rms(r0),
+                      rms_after=_robust_rms(r_end), seconds=time.perf_counter() - t0,
+                      extra={"iterations": n_iter, "threshold": silhouettes.threshold})
+    logger.debug("init calibration: %s", cal.summary())
+    return cal
+
+
+def _segments_of_joints(skeleton: Skeleton, joints: np.ndarray) -> np.ndarray:
+    """Boolean (n_segments,): the segments moved by any of the flagged ``joints`` (8,)."""
+    chain = skeleton.chain
+    out = np.zeros(len(chain.parents), dtype=bool)
+    for k in range(len(out)):
+        j, p = chain.joints[k], chain.parents[k]
+        out[k] = (j >= 0 and bool(joints[j])) or (p >= 0 and out[p])
+    return out
+
+
+def _robust_rms(r: np.ndarray) -> float:
+    """RMS with each residual capped at 2 px (outliers count as 2 px)."""
+    return float(np.sqrt(np.mean(np.minimum(r * r, 4.0))))
+
+
+def _interpolate_gaps(angles: np.ndarray) -> np.ndarray:
+    """Each joint's NaN frames linearly interpolated (held at the ends) from its known frames."""
+    out = angles.copy()
+    t = np.arange(len(out))
+    for j in range(out.shape[1]):
+        known = np.isfinite(out[:, j])
+        if known.any() and not known.all():
+            out[~known, j] = np.interp(t[~known], t[known], out[known, j])
+    return out
+
+
+#: What one tracking pass returns to :func:`refine_auto_init`: the skeleton, the joint angles (n, 8),
+#: which of them were measured (n, 8), the root (n, 4, working pixels), the yaw (radians), the facing.
+TrackPass = tuple[Skeleton, np.ndarray, np.ndarray, np.ndarray, float, str]
+
+
+def refine_auto_init(
+    kp: Keypoints,
+    silhouettes: Silhouettes,
+    track: Callable[[Keypoints, int], TrackPass],
+    *,
+    window: int,
+    max_passes: int = _MAX_PASSES,
+) -> tuple[Keypoints, list[dict]]:
+    """Refine automatic-initialisation keypoints by alternating short tracking passes and calibration.
+
+    Each pass tracks ``window`` frames from the initialisation frame with the current keypoints, fits
+    the correction (:func:`calibrate_init`) and moves the keypoints to the corrected pose. Passes stop
+    when the correction is negligible (under 0.05 deg per joint and 0.05 px), after ``max_passes``, or
+    when the tracked poses fit the silhouettes worse than in the pass before (the previous keypoints are
+    then kept).
+
+    Parameters
+    ----------
+    kp : Keypoints
+        The automatic initialisation (working pixels).
+    silhouettes : Silhouettes
+    track : callable(keypoints, last_frame) -> TrackPass
+        Tracks frames ``kp.frame .. last_frame`` from ``keypoints`` (working pixels).
+    window : int
+        Frames tracked per pass (about one and a half strides).
+    max_passes : int
+        Passes at most.
+
+    Returns
+    -------
+    keypoints : Keypoints
+        The refined keypoints (working pixels).
+    passes : list of dict
+        :meth:`Calibration.summary` of every pass.
+    """
+    passes: list[dict] = []
+    best_rms = math.inf
+    previous = kp
+    for _ in range(max_passes):
+        t0 = time.perf_counter()
+        skeleton, angles, known, root, yaw, facing = track(kp, kp.frame + window)
+        t_track = time.perf_counter() - t0
+        cal = calibrate_init(silhouettes, skeleton, angles, root, facing=facing, yaw=yaw, init_frame=kp.frame,
+                             known=known)
+        summary = cal.summary() | {"track_seconds": round(t_track, 3)}
+        if cal.rms_before > best_rms + 0.005:  # the last correction made the tracking worse: undo it
+            summary["kept"] = False
+            passes.append(summary)
+            kp = previous
+            break
+        best_rms = cal.rms_before
+        previous = kp
+        kp = Keypoints(skeleton.keypoints_at(cal.pose), frame=kp.frame, facing=kp.facing)
+        summary["kept"] = True
+        passes.append(summary)
+        c = cal.correction
+        if np.abs(c[4:12]).max() < _SMALL_ANGLE and np.abs(c[:2]).max() < _SMALL_SHIFT:
+            break
+    return kp, passes

@@ -1,0 +1,120 @@
+"""Self-calibration of the initial pose over many frames (``vid2gait.track._calibrate``) against the
+renderer's ground truth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vid2gait.body import Pose, Skeleton, root_rotation
+from vid2gait.conventions import JOINT_NAMES
+from vid2gait.keypoints import Keypoints
+from vid2gait.track._calibrate import Silhouettes, calibrate_init, refine_auto_init
+
+synthetic = pytest.importorskip("vid2gait.synthetic")
+
+_INIT = 5
+
+
+@pytest.fixture(scope="module")
+def walk():
+    video = synthetic.render_gait("walk", 60, rng=7)
+    return video, Silhouettes(video.frames, video.frame_size)
+
+
+def _seen(video):
+    far = "left" if video.facing == "right" else "right"
+    return [j for j, k in enumerate(JOINT_NAMES) if not k.startswith((f"{far}_shoulder", f"{far}_elbow"))]
+
+
+def _errors(cal, video):
+    f = cal.frames[0] if cal.frames[0] == _INIT else _INIT
+    ang = np.degrees(cal.pose.angles - video.truth.values[f])
+    root = cal.pose.root_row() - video.truth.root[f]
+    return ang, root
+
+
+def test_truth_needs_no_correction(walk):
+    video, sil = walk
+    tr = video.truth
+    cal = calibrate_init(sil, Skeleton(), tr.values, tr.root, facing=tr.facing, yaw=0.0, init_frame=_INIT)
+    ang, root = _errors(cal, video)
+    # The model is the renderer's figure, so at the true poses the boundary fits to the quantisation
+    # noise (measured RMS 0.25 px) and the fitted correction is near zero: the six joints other than the
+    # far arm measured within 0.12 deg (the elbow; the others 0.06), the pelvis 0.003 px, the scale 0.02 %.
+    assert cal.rms_after < 0.3
+    assert np.abs(ang[_seen(video)]).max() < 0.2, np.round(ang, 3)
+    assert np.abs(root[:2]).max() < 0.05 and abs(root[3] / tr.root[_INIT, 3]) < 1e-3, root
+    assert len(cal.frames) == 23 and cal.frames[0] == _INIT
+
+
+def test_recovers_a_constant_pose_error(walk):
+    video, sil = walk
+    tr = video.truth
+    rng = np.random.default_rng(3)
+    offsets = np.radians(rng.uniform(-2.0, 2.0, 8))
+    root = tr.root + [0.6, -0.5, math.radians(0.5), 0.0]
+    root[:, 3] *= 1.012  # the automatic initialisation's scale was measured 1.2 % off
+    cal = calibrate_init(sil, Skeleton(), tr.values + offsets, root, facing=tr.facing, yaw=0.0,
+                         init_frame=_INIT)
+    ang, err = _errors(cal, video)
+    # From errors of up to 2 deg per joint, 0.6 px and 1.2 % of scale (boundary RMS 0.96 px): measured
+    # back within 0.15 deg on the six joints other than the far arm (the elbow; the others 0.08), the
+    # pelvis within 0.01 px and the scale 0.03 % (RMS 0.25 px).
+    assert cal.rms_before > 0.8 and cal.rms_after < 0.3
+    assert np.abs(ang[_seen(video)]).max() < 0.25, np.round(ang, 3)
+    assert np.abs(err[:2]).max() < 0.1 and abs(err[3] / tr.root[_INIT, 3]) < 1e-3, err
+    summary = cal.summary()
+    assert summary["frames"] == len(cal.frames) and summary["points"] == cal.n_points > 5000
+
+
+def test_hidden_angles_do_not_inform_the_correction(walk):
+    video, sil = walk
+    tr = video.truth
+    angles = tr.values.copy()
+    known = np.ones(angles.shape, bool)
+    j = JOINT_NAMES.index("left_elbow")
+    angles[:, j] += math.radians(3.0)
+    known[:, j] = False
+    cal = calibrate_init(sil, Skeleton(), angles, tr.root, facing=tr.facing, yaw=0.0, init_frame=_INIT,
+                         known=known)
+    assert cal.correction[4 + j] == pytest.approx(0.0, abs=1e-9)  # kept as tracked
+
+
+def test_refinement_passes_stop_when_the_correction_is_small(walk):
+    video, sil = walk
+    tr = video.truth
+    calls = []
+
+    def track(kp, last):  # a perfect tracker of a pose that starts 1 deg off at every joint
+        calls.append((kp.frame, last))
+        skeleton, pose = Skeleton.from_keypoints(kp)
+        delta = pose.angles - tr.values[kp.frame]
+        n = min(last, video.n_frames - 1) + 1
+        root = tr.root[:n].copy()
+        root[:, :2] += pose.position - tr.root[kp.frame, :2]
+        return (skeleton, tr.values[:n] + delta, np.ones((n, 8), bool), root, 0.0, tr.facing)
+
+    r = tr.root[_INIT]
+    start = Skeleton().keypoints_at(Pose(position=r[:2], scale=float(r[3]),
+                                         rotation=root_rotation(float(r[2]), facing=tr.facing),
+                                         angles=tr.values[_INIT] + math.radians(1.0), facing=tr.facing))
+    kp, passes = refine_auto_init(Keypoints(start, frame=_INIT, facing=tr.facing), sil, track, window=40)
+    assert calls[0] == (_INIT, _INIT + 40)
+    assert 1 <= len(passes) <= 4 and all(p["kept"] for p in passes)
+    assert max(abs(v) for v in passes[-1]["joint_offsets_deg"]) < 0.1  # the stopping rule
+    err = np.linalg.norm(kp.points - video.keypoints[_INIT], axis=1)
+    # measured: 2 passes, every keypoint within 0.035 px of the truth (1 deg is ~0.8 px at the ankle)
+    assert np.median(err) < 0.1 and err.max() < 0.2, np.round(err, 3)
+
+
+def test_no_silhouette_is_an_error():
+    video = synthetic.render_gait("walk", 20, rng=8)
+    tr = video.truth
+    sil = Silhouettes(video.frames, video.frame_size)
+    far = tr.root.copy()
+    far[:, 0] += 1000.0  # the tracked figure is nowhere near the person
+    with pytest.raises(ValueError, match="no silhouette boundary found near the tracked figure"):
+        calibrate_init(sil, Skeleton(), tr.values, far, facing=tr.facing, yaw=0.0, init_frame=0)
