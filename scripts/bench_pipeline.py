@@ -4,9 +4,14 @@ Renders synthetic walks (vid2gait.synthetic.render_gait, textured limbs, with ke
 640x480, runs :func:`vid2gait.pipeline.run_folder` on each folder serially and with ``jobs=2``, and
 prints a table (and optionally writes JSON). Run from the repository root::
 
-    .venv/bin/python scripts/bench_pipeline.py [--seconds 4] [--clips 2] [--json out.json]
+    .venv/bin/python scripts/bench_pipeline.py [--seconds 4] [--clips 2] [--models ...] [--webm]
+        [--repeats 1] [--json out.json]
 
-"Faster than real time" means a ratio below 1 (seconds of processing per second of video).
+"Faster than real time" means a ratio below 1 (seconds of processing per second of video). The stages
+are seconds per second of video spent by the process running the video; with a spare core (serial runs
+on 2 cores) the figures are drawn by a background process meanwhile: ``plots`` is then the time spent
+waiting for them, ``plots (background)`` the background's own drawing time. With ``--repeats N`` each
+run is repeated N times (interleaved) and the fastest is kept, as timings on a shared machine are noisy.
 """
 
 from __future__ import annotations
@@ -37,11 +42,11 @@ def _make_folder(root: Path, size: tuple[int, int], n_clips: int, seconds: float
     return videos, init
 
 
-def _run(videos: Path, init: Path, out: Path, jobs: int, models: list[str]) -> dict:
+def _run(videos: Path, init: Path, out: Path, jobs: int, models: list[str], webm: bool) -> dict:
     from vid2gait.pipeline import run_folder
 
     t0 = time.perf_counter()
-    batch = run_folder(videos, out, init_dir=init, jobs=jobs, models=models, overwrite=True)
+    batch = run_folder(videos, out, init_dir=init, jobs=jobs, models=models, overwrite=True, webm=webm)
     wall = time.perf_counter() - t0
     video_s = sum(v.duration_s or 0.0 for v in batch.videos)
     stages: dict[str, float] = {}
@@ -58,22 +63,35 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=4.0, help="length of each clip (s)")
     parser.add_argument("--clips", type=int, default=2, help="clips per frame size")
-    parser.add_argument("--models", nargs="+", default=["ar-ica", "lds"])
+    parser.add_argument("--models", nargs="+", default=None,
+                        help="model kinds (default: the pipeline's, ar-ica ar-gauss lds)")
     parser.add_argument("--sizes", nargs="+", default=["320x240", "640x480"])
+    parser.add_argument("--webm", action="store_true", help="also write the WebM copies of the overlays")
+    parser.add_argument("--repeats", type=int, default=1, help="runs of each configuration; fastest kept")
     parser.add_argument("--json", help="also write the results here")
     args = parser.parse_args(argv)
+    if args.models is None:
+        from vid2gait._pipeline_video import DEFAULT_MODELS
+
+        args.models = list(DEFAULT_MODELS)
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_pipeline_") as tmp:
         for size_s in args.sizes:
             w, h = (int(v) for v in size_s.split("x"))
             root = Path(tmp) / size_s
             videos, init = _make_folder(root, (w, h), args.clips, args.seconds)
-            serial = _run(videos, init, root / "out1", 1, args.models)
-            par = _run(videos, init, root / "out2", 2, args.models)
+            serial = par = None
+            for _ in range(max(1, args.repeats)):
+                s1 = _run(videos, init, root / "out1", 1, args.models, args.webm)
+                p2 = _run(videos, init, root / "out2", 2, args.models, args.webm)
+                serial = s1 if serial is None or s1["wall_s"] < serial["wall_s"] else serial
+                par = p2 if par is None or p2["wall_s"] < par["wall_s"] else par
+            assert serial is not None and par is not None
             rows.append({"size": size_s, "serial": serial, "jobs2": par,
                          "speedup_jobs2": serial["wall_s"] / par["wall_s"]})
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}; {args.clips} clips of "
-          f"{args.seconds:g} s per size; models {' '.join(args.models)}")
+          f"{args.seconds:g} s per size; models {' '.join(args.models)}"
+          f"{'; with WebM copies' if args.webm else ''}; fastest of {max(1, args.repeats)}")
     print(f"{'size':>8} {'s per s of video (jobs 1)':>26} {'(jobs 2)':>9} {'speed-up jobs 2':>16}   "
           "stages (jobs 1)")
     for r in rows:

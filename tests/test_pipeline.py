@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
+import sys
+import textwrap
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -214,6 +217,13 @@ def test_parallel_equals_serial(serial, folder):
             sa = AngleSeries.from_csv(serial.out_dir / v.name / "synth" / f"{kind}.csv")
             sb = AngleSeries.from_csv(out / v.name / "synth" / f"{kind}.csv")
             np.testing.assert_allclose(sb.values, sa.values, atol=1e-6)
+        # the serial run draws its figures in the background process (2 cores), the workers inline:
+        # the same PNG files, byte for byte
+        done = serial.out_dir / v.name
+        figures = sorted(p.relative_to(done) for p in done.rglob("*.png"))
+        assert len(figures) >= 8
+        for rel in figures:
+            assert (out / v.name / rel).read_bytes() == (done / rel).read_bytes(), rel
         assert {v2.name: v2.seed for v2 in batch.videos} == {v2.name: v2.seed for v2 in serial.videos}
 
 
@@ -251,10 +261,17 @@ def test_resume_after_crash_and_overwrite(folder, tmp_path):
     assert not list(out.glob(".*"))
 
     res = process_video(videos / f"{first}.mp4", out / first, init=tmp_path / f"{first}.json",
-                        models=("ar-gauss",), overwrite=True, rng=batch.videos[0].seed)
+                        models=("ar-gauss",), overwrite=True, rng=batch.videos[0].seed, webm=True)
     assert not res.resumed and (out / first / "result.json").stat().st_mtime_ns != stamp
     # same seed, same outputs
     assert res.scores == batch.videos[0].scores
+    # with webm: browser-playable copies of both overlays, played by the report
+    from vid2gait.video import read_video
+
+    html = (out / first / "report.html").read_text()
+    for name in ("tracked", "synth_overlay"):
+        assert read_video(out / first / f"{name}.webm").n_frames == res.n_frames
+        assert f'<video controls loop muted preload="metadata" src="{name}.webm"' in html
 
 
 def test_fail_fast_skips_the_rest(folder, tmp_path):
@@ -314,3 +331,49 @@ def test_unobserved_joints_stay_empty_and_out_of_the_models(tmp_path, monkeypatc
     model = json.loads((out / "models" / "ar-gauss" / "model.json").read_text())
     assert "left_shoulder" not in json.dumps(model["state"])
     assert "not observed" in (out / "report.html").read_text()
+
+
+_UNGUARDED = """
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from vid2gait._pipeline_video import _Plotter, shutdown_plotter
+from vid2gait.series import AngleSeries
+
+out = Path({out!r})
+with open(out / "runs.txt", "a") as f:  # top level, no __main__ guard: once per interpreter running it
+    f.write("ran\\n")
+t = np.arange(60) / 30.0
+s = AngleSeries(0.3 * np.column_stack([np.sin(2 * np.pi * t + k) for k in range(8)]), 30.0)
+
+
+def jobs(folder):  # U+E000 (private use) is in no font: drawing this title warns
+    return [("plot_angles", (s, out / folder / "angles.png"), {{"title": "walk \\ue000"}})]
+
+
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    bg = _Plotter(True)
+    bg.submit(jobs("bg"))
+    bg.wait()
+_Plotter(False).submit(jobs("inline"))
+shutdown_plotter()
+print("background:", bg.background, bg.seconds_drawing > 0)
+print("warnings:", [str(w.message) for w in caught])
+"""
+
+
+def test_background_figures_equal_inline_from_an_unguarded_script(tmp_path):
+    script = tmp_path / "unguarded.py"
+    script.write_text(textwrap.dedent(_UNGUARDED.format(out=str(tmp_path))))
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                         cwd=tmp_path, check=False)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "background: True True" in res.stdout  # drawn by the background process
+    # the spawned plot process did not run the caller's script again
+    assert (tmp_path / "runs.txt").read_text() == "ran\n"
+    assert (tmp_path / "bg" / "angles.png").read_bytes() == (tmp_path / "inline" / "angles.png").read_bytes()
+    # a warning raised while drawing in the background is raised again in the caller
+    assert re.search(r"warnings: \[.*Glyph 57344.*missing from font", res.stdout), res.stdout

@@ -14,6 +14,7 @@ import logging
 import multiprocessing
 import os
 import shutil
+import sys
 import time
 import zlib
 from collections.abc import Callable, Sequence
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ._pipeline_results import BatchResult, VideoResult
-from ._pipeline_video import DEFAULT_MODELS, process_video
+from ._pipeline_video import DEFAULT_MODELS, process_video, shutdown_plotter, spare_core
 from .series import atomic_write_text
 
 __all__ = ["run_folder", "find_videos", "video_seed", "versions", "VIDEO_SUFFIXES"]
@@ -139,7 +140,8 @@ def _one(task: dict[str, Any], progress: VideoProgress | None = None) -> dict[st
     try:
         res = process_video(task["path"], task["out"], init=task["init"], models=task["models"],
                             n_synth=task["n_synth"], rng=task["seed"], overwrite=task["overwrite"],
-                            progress=cb, index_link="../index.html")
+                            progress=cb, index_link="../index.html",
+                            background_plots=task["background_plots"], webm=task["webm"])
         return res.to_dict()
     except (KeyboardInterrupt, SystemExit, MemoryError):
         raise
@@ -177,7 +179,8 @@ def _drain(queue: Any, callback: VideoProgress | None) -> None:
 
 
 def _init_worker(threads: int) -> None:
-    """Spawned worker: share the cores among the workers (torch and OpenCV threads)."""
+    """Spawned worker: share the cores among the workers (OpenCV threads; torch's only where something
+    already imported it: importing torch costs seconds per worker and the pipeline does not use it)."""
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
     try:
         import cv2
@@ -185,12 +188,9 @@ def _init_worker(threads: int) -> None:
         cv2.setNumThreads(threads)
     except ImportError:  # pragma: no cover
         pass
-    try:
-        import torch
-
+    torch = sys.modules.get("torch")
+    if torch is not None:  # pragma: no cover - the pipeline never imports torch
         torch.set_num_threads(threads)
-    except ImportError:  # pragma: no cover
-        pass
 
 
 def _write_summary(out: Path, records: dict[str, dict[str, Any]], order: list[str], ignored: list[Path],
@@ -226,6 +226,7 @@ def run_folder(
     rng: int = 0,
     progress: BatchProgress | None = None,
     video_progress: VideoProgress | None = None,
+    webm: bool = False,
 ) -> BatchResult:
     """Process every video of a folder: per-video outputs, ``summary.json`` and ``index.html``.
 
@@ -256,6 +257,14 @@ def run_folder(
     video_progress : callable(name, stage, done, total), optional
         Per-video progress (see :func:`process_video`); from worker processes it arrives through a
         queue, throttled to every 5th step, and is called in this process.
+    webm : bool
+        Also write WebM copies of the overlay videos, which the reports play in the browser (see
+        :func:`process_video`; off by default, VP8 encoding is slow).
+
+    Notes
+    -----
+    Where a core is spare (``jobs`` videos at once leave one: 2 cores for ``jobs=1``), each video's
+    figures are drawn by one background process while the video goes on; the files are the same.
 
     Returns
     -------
@@ -289,9 +298,11 @@ def run_folder(
     names = _names(inputs)
     arguments = {"video_dir": str(src), "out_dir": str(out), "init_dir": None if init_dir is None else
                  str(init_dir), "jobs": jobs, "overwrite": overwrite, "fail_fast": fail_fast,
-                 "models": list(models), "n_synth": n_synth, "seed": int(rng)}
+                 "models": list(models), "n_synth": n_synth, "seed": int(rng), "webm": bool(webm)}
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     tasks: list[dict[str, Any]] = []
+    # figures in a background process only where the videos at once leave a core for it
+    background = spare_core(min(jobs, max(1, len(inputs))))
     for p, name in zip(inputs, names):
         init = None
         if init_dir is not None and (Path(init_dir) / f"{name}.json").is_file():
@@ -300,7 +311,7 @@ def run_folder(
             init = str(Path(init_dir) / f"{p.stem}.json")
         tasks.append({"name": name, "path": str(p), "out": str(out / name), "init": init,
                       "models": list(models), "n_synth": n_synth, "seed": video_seed(rng, name),
-                      "overwrite": overwrite})
+                      "overwrite": overwrite, "background_plots": background, "webm": bool(webm)})
     records: dict[str, dict[str, Any]] = {}
     _write_summary(out, records, names, ignored, arguments, started, None)
     if progress is not None:
@@ -314,12 +325,15 @@ def run_folder(
 
     failed = False
     if jobs == 1 or len(tasks) <= 1:
-        for t in tasks:
-            if failed and fail_fast:
-                break
-            rec = _one(t, video_progress)
-            finish(rec)
-            failed = failed or rec["status"] == "failed"
+        try:
+            for t in tasks:
+                if failed and fail_fast:
+                    break
+                rec = _one(t, video_progress)
+                finish(rec)
+                failed = failed or rec["status"] == "failed"
+        finally:
+            shutdown_plotter()
     else:
         ctx = multiprocessing.get_context("spawn")
         threads = max(1, (os.cpu_count() or 1) // jobs)

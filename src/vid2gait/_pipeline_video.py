@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import contextlib
 import json
 import logging
+import multiprocessing
 import os
 import shutil
+import sys
+import threading
 import time
+import types
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +25,7 @@ from ._pipeline_results import VideoResult
 from .errors import SequenceTooShortError, Vid2GaitError
 from .series import AngleSeries, atomic_replace_dir, atomic_write_text
 
-__all__ = ["process_video", "RESULT_FILE", "is_done"]
+__all__ = ["process_video", "RESULT_FILE", "is_done", "spare_core", "shutdown_plotter"]
 
 logger = logging.getLogger(__name__)
 
@@ -92,12 +98,17 @@ def _track_summary(track: Any, video: Any, seconds: float) -> dict[str, Any]:
     return {k: v for k, v in out.items() if v is not None}
 
 
+#: Trees of the fidelity classifier in the pipeline: its AUCs equal those of 100 trees within their spread
+#: over fold seeds (``fidelity_auc``'s notes), at a third of the cost.
+FIDELITY_TREES = 30
+
+
 def _fidelity(original: AngleSeries, synth: AngleSeries, rng: int) -> dict[str, Any] | None:
     try:
         from .evaluate import fidelity_auc  # type: ignore[attr-defined]
     except ImportError:
         return None
-    auc = fidelity_auc(original, synth, rng=rng)
+    auc = fidelity_auc(original, synth, rng=rng, n_trees=FIDELITY_TREES)
     if isinstance(auc, Mapping):
         return dict(auc)
     return {"auc": float(auc)}
@@ -109,6 +120,140 @@ def _with_constants(s: AngleSeries, const: Mapping[str, float], names: Sequence[
         return s
     cols = [np.full(s.n_frames, const[j]) if j in const else s.column(j) for j in names]
     return s.with_values(np.column_stack(cols), joint_names=tuple(names))
+
+
+# ---- figures, drawn inline or by one background process ------------------------------------------------
+
+#: One figure: the name of a :mod:`vid2gait.render` function, its positional and keyword arguments.
+PlotJob = tuple[str, tuple[Any, ...], dict[str, Any]]
+
+
+def _draw(jobs: Sequence[PlotJob]) -> tuple[list[tuple[type[Warning], str]], float]:
+    """Draw ``jobs``; return the warnings they raised and the seconds taken (in the plot process)."""
+    from . import render
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for name, args, kwargs in jobs:
+            getattr(render, name)(*args, **kwargs)
+    return [(w.category, str(w.message)) for w in caught], time.perf_counter() - t0
+
+
+def _warm_plot_process() -> None:
+    """Initializer of the plot process: import what drawing needs while the parent tracks."""
+    from matplotlib.backends import backend_agg  # noqa: F401
+    from matplotlib.figure import Figure
+
+    from . import render  # noqa: F401
+
+    Figure()
+
+
+_POOL: cf.ProcessPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _without_main_module() -> Iterator[None]:
+    """Hide ``__main__`` while the plot process starts, so that the spawned interpreter does not re-run
+    the caller's script (an unguarded script calling :func:`process_video` would otherwise run again in
+    the child); the plot process needs nothing from it."""
+    main = sys.modules.get("__main__")
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        if main is not None:
+            sys.modules["__main__"] = main
+
+
+def _plot_pool() -> cf.ProcessPoolExecutor:
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                          initializer=_warm_plot_process)
+            with _without_main_module():  # the first submit starts the process
+                pool.submit(int)
+            _POOL = pool
+        return _POOL
+
+
+def shutdown_plotter() -> None:
+    """Stop the background plot process, if one was started (a later video starts a new one)."""
+    global _POOL
+    with _POOL_LOCK:
+        pool, _POOL = _POOL, None
+    if pool is not None:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def spare_core(jobs: int = 1) -> bool:
+    """True when this process may use one more core than ``jobs`` videos at once need (2+ cores each)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        cores = os.cpu_count() or 1
+    return cores >= 2 * max(1, int(jobs))
+
+
+class _Plotter:
+    """Draws the figures of one video inline, or in the background process while the video goes on.
+
+    Both give the same files: the same functions on the same data. Warnings raised in the background are
+    raised again here when the figures are collected (so they become notes of the report); a background
+    process that died is replaced by drawing its figures inline.
+    """
+
+    def __init__(self, background: bool) -> None:
+        self.background = background
+        self.seconds_waited = 0.0
+        self.seconds_drawing = 0.0
+        self._pending: list[tuple[cf.Future[Any] | None, list[PlotJob]]] = []
+
+    def submit(self, jobs: list[PlotJob]) -> None:
+        if not self.background:
+            t0 = time.perf_counter()
+            _draw(jobs)  # warnings go straight to the caller's recorder
+            self.seconds_waited += time.perf_counter() - t0
+            return
+        try:
+            fut: cf.Future[Any] | None = _plot_pool().submit(_draw, jobs)
+        except (RuntimeError, OSError, cf.BrokenExecutor) as exc:  # cannot start a process here
+            logger.info("figures drawn inline: no background plot process (%s)", exc)
+            shutdown_plotter()
+            self.background = False
+            self.submit(jobs)
+            return
+        self._pending.append((fut, jobs))
+
+    def wait(self) -> None:
+        """Block until every submitted figure is written; re-raise the background's warnings."""
+        t0 = time.perf_counter()
+        pending, self._pending = self._pending, []
+        for fut, jobs in pending:
+            assert fut is not None
+            try:
+                caught, seconds = fut.result()
+            except cf.BrokenExecutor as exc:
+                logger.warning("the background plot process stopped (%s); drawing its figures here", exc)
+                shutdown_plotter()
+                caught, seconds = _draw(jobs)
+            self.seconds_drawing += seconds
+            for category, message in caught:
+                warnings.warn(message, category, stacklevel=2)
+        self.seconds_waited += time.perf_counter() - t0
+
+    def abandon(self) -> None:
+        """On failure: drop queued figures and wait (briefly) for one being drawn into the folder."""
+        for fut, _ in self._pending:
+            if fut is not None:
+                fut.cancel()
+        running = [f for f, _ in self._pending if f is not None and not f.cancelled()]
+        if running:
+            cf.wait(running, timeout=30)
+        self._pending = []
 
 
 def _stride(series: AngleSeries) -> float | None:
@@ -131,12 +276,15 @@ def process_video(
     overwrite: bool = False,
     progress: Progress | None = None,
     index_link: str | None = None,
+    background_plots: bool | None = None,
+    webm: bool = False,
 ) -> VideoResult:
     """Track one video, fit gait models, synthesize gaits, and write every output of DESIGN.md.
 
     Outputs in ``out_dir``: ``angles.csv``, ``track.json``, ``tracked.mp4``, ``models/<kind>/``,
     ``scores.json``, ``synth/<kind>.csv`` and ``synth/<kind>.bvh``, ``synth_overlay.mp4`` (original |
-    Gaussian | non-Gaussian), ``synth_strip.png``, ``plots/*.png``, ``report.html`` and, last,
+    Gaussian | non-Gaussian), with ``webm`` also ``tracked.webm`` and ``synth_overlay.webm``,
+    ``synth_strip.png``, ``plots/*.png``, ``report.html`` and, last,
     ``result.json``. The folder is built under a temporary name next to ``out_dir`` and renamed into
     place when complete, so a crash never leaves a half-finished ``out_dir``.
 
@@ -163,6 +311,14 @@ def process_video(
         report.
     index_link : str, optional
         Relative link from the report to a batch ``index.html``.
+    background_plots : bool, optional
+        Draw the figures in a background process (one, started once and kept for later videos; see
+        :func:`shutdown_plotter`) while this one measures fidelity and encodes the synthesis overlay.
+        The files are the same either way. Default: where a core is spare (:func:`spare_core`).
+    webm : bool
+        Also write ``tracked.webm`` and ``synth_overlay.webm`` (VP8), which browsers play, and show them
+        in the report. Off by default: VP8 encoding costs about as much as the rest of the rendering
+        (about 0.3 s per second of 320x240 video, 0.5 s at 640x480, on one core).
 
     Returns
     -------
@@ -196,8 +352,10 @@ def process_video(
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True)
     try:
+        background = spare_core() if background_plots is None else bool(background_plots)
         result = _build(path, tmp, out.name, init=init, models=list(models), n_synth=n_synth, seed=seed,
-                        progress=progress, index_link=index_link)
+                        progress=progress, index_link=index_link, background_plots=background,
+                        webm=bool(webm))
         result.save(tmp / RESULT_FILE)
         atomic_replace_dir(tmp, out)
     except BaseException:
@@ -224,13 +382,28 @@ def _warning_notes(caught: list[warnings.WarningMessage]) -> list[str]:
 
 def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMessage], init: object,
            models: list[str], n_synth: int | None, seed: int, progress: Progress | None,
-           index_link: str | None) -> VideoResult:
+           index_link: str | None, background_plots: bool, webm: bool) -> VideoResult:
+    plotter = _Plotter(background_plots)
+    try:
+        return _steps_plotted(path, tmp, name, plotter, caught=caught, init=init, models=models,
+                              n_synth=n_synth, seed=seed, progress=progress, index_link=index_link, webm=webm)
+    except BaseException:
+        plotter.abandon()
+        raise
+
+
+def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
+                   caught: list[warnings.WarningMessage], init: object, models: list[str],
+                   n_synth: int | None, seed: int, progress: Progress | None, index_link: str | None,
+                   webm: bool) -> VideoResult:
     from . import render
     from .keypoints import Keypoints, read_keypoints
     from .track import track_video  # type: ignore[attr-defined]
     from .video import read_video
 
     t_all = time.perf_counter()
+    if plotter.background:
+        _plot_pool()  # starts (once) the plot process, which imports matplotlib while this one tracks
     stages: dict[str, float] = {}
     notes: list[str] = []
     t0 = time.perf_counter()
@@ -249,9 +422,12 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
                         progress=None if progress is None else (lambda d, t: _stage(progress, "track", d, t)))
     stages["track"] = time.perf_counter() - t0
     track.save(tmp)
+    _stage(progress, "plots", 0, 3)
+    plotter.submit([("plot_angles", (track.angles, tmp / "plots" / "angles.png"),
+                     {"title": f"{name}: tracked angles"})])
 
     t0 = time.perf_counter()
-    render.write_tracked_overlay(video, track, tmp / "tracked.mp4",
+    render.write_tracked_overlay(video, track, tmp / "tracked.mp4", webm=webm,
                                  progress=None if progress is None else
                                  (lambda d, t: _stage(progress, "overlay", d, t)))
     render.write_tracked_strip(video, track, tmp / "plots" / "tracked_strip.png")
@@ -296,7 +472,7 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
     from .mocap import write_bvh  # type: ignore[attr-defined]
     from .models import make_model  # type: ignore[attr-defined]
 
-    t_synth = t_fid = 0.0
+    t_synth = 0.0
     for i, kind in enumerate(models):
         _stage(progress, "models", i, len(models))
         try:  # one model that cannot be fitted or simulated is noted; the others go on
@@ -322,70 +498,55 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
         if hasattr(model, "summary"):
             structure[kind] = {k: v for k, v in model.summary().items()
                                if not isinstance(v, list | tuple | dict)}
-        t1 = time.perf_counter()
-        try:
-            fid = _fidelity(series, sim.select(series.joint_names), sim_seeds[kind])
-        except (Vid2GaitError, ValueError) as exc:
-            notes.append(f"fidelity of {kind} not measured: {exc}")
-            fid = None
-        t_fid += time.perf_counter() - t1
-        if fid is not None:
-            fidelity[kind] = fid
     _stage(progress, "models", len(models), len(models))
     if not fitted:
         raise Vid2GaitError(f"no gait model could be fitted to '{path}': " +
                             "; ".join(f"{k}: {v}" for k, v in errors.items()))
-    from .models._base import _jsonable
+    t_models = time.perf_counter() - t0 - t_synth
 
-    atomic_write_text(tmp / "scores.json",
-                      json.dumps(_jsonable({"scores": scores, "models": structure, "fidelity": fidelity,
-                                            "fitted_on": {"start_frame": series.start_frame,
-                                                          "n_frames": series.n_frames}}), indent=1) + "\n")
-    stages["models"] = time.perf_counter() - t0 - t_synth - t_fid
-    stages["fidelity"] = t_fid
-
-    # ---- synthesis overlay
-    t0 = time.perf_counter() - t_synth
+    # ---- figures of the fitted models and syntheses: drawn (in the background where a core is spare)
+    # while the fidelity is measured and the synthesis overlay is encoded
     g, ng = overlay_pair(fitted)
     panels = {}
     if g is not None:
         panels[f"Gaussian ({g})"] = synth[g]
     if ng is not None:
         panels[f"non-Gaussian ({ng})"] = synth[ng]
-    render.write_synth_overlay(video, track, panels, tmp / "synth_overlay.mp4",
+    stride = _stride(series)
+    _stage(progress, "plots", 1, 3)
+    plotter.submit(_model_plots(name, tmp, series, panels, fitted, stride))
+
+    t0 = time.perf_counter()
+    for kind, sim in synth.items():
+        try:
+            fid = _fidelity(series, sim.select(series.joint_names), sim_seeds[kind])
+        except (Vid2GaitError, ValueError) as exc:
+            notes.append(f"fidelity of {kind} not measured: {exc}")
+            fid = None
+        if fid is not None:
+            fidelity[kind] = fid
+    from .models._base import _jsonable
+
+    atomic_write_text(tmp / "scores.json",
+                      json.dumps(_jsonable({"scores": scores, "models": structure, "fidelity": fidelity,
+                                            "fitted_on": {"start_frame": series.start_frame,
+                                                          "n_frames": series.n_frames}}), indent=1) + "\n")
+    stages["models"] = t_models
+    stages["fidelity"] = time.perf_counter() - t0
+
+    # ---- synthesis overlay
+    t0 = time.perf_counter() - t_synth
+    render.write_synth_overlay(video, track, panels, tmp / "synth_overlay.mp4", webm=webm,
                                progress=None if progress is None else
                                (lambda d, t: _stage(progress, "synth", d, t)))
     render.write_synth_strip(video, track, panels, tmp / "synth_strip.png")
     stages["synth"] = time.perf_counter() - t0
 
-    # ---- plots
-    t0 = time.perf_counter()
-    stride = _stride(series)
-    _stage(progress, "plots", 0, 4)
-    render.plot_angles(track.angles, tmp / "plots" / "angles.png", title=f"{name}: tracked angles")
-    labels = ["tracked"] + list(panels)
-    observed = {k: v.select(series.joint_names) for k, v in panels.items()}  # plots: observed joints
-    render.plot_angles([series, *observed.values()], tmp / "plots" / "original_vs_synth.png", labels=labels,
-                       title=f"{name}: tracked vs synthesized", max_seconds=series.n_frames / series.fps)
-    _stage(progress, "plots", 1, 4)
-    for kind, model in fitted.items():
-        src = getattr(model, "sources_", None)
-        dens = getattr(model, "densities_", None)
-        if src is None:
-            continue
-        src = np.asarray(src)
-        samples = {f"source {j + 1}": src[:, j] for j in range(src.shape[1])}
-        pdfs = ({f"source {j + 1}": d.pdf for j, d in enumerate(dens)}
-                if dens is not None and all(hasattr(d, "pdf") for d in dens) else None)
-        render.plot_histograms(samples, tmp / "plots" / f"sources_{kind}.png", densities=pdfs,
-                               title=f"{name}: {kind} input sources, with fitted densities")
-    _stage(progress, "plots", 2, 4)
-    render.plot_spectra({"tracked": series, **observed}, tmp / "plots" / "spectra.png", stride_hz=stride,
-                        title=f"{name}: power spectra")
-    render.plot_cyclograms({"tracked": series, **observed}, tmp / "plots" / "cyclograms.png",
-                           title=f"{name}: hip-knee cyclograms")
-    _stage(progress, "plots", 4, 4)
-    stages["plots"] = time.perf_counter() - t0
+    plotter.wait()
+    _stage(progress, "plots", 3, 3)
+    stages["plots"] = plotter.seconds_waited  # time this process spent on figures (drawing or waiting)
+    if plotter.background:
+        stages["plots (background)"] = plotter.seconds_drawing
 
     t0 = time.perf_counter()
     _stage(progress, "report", 0, 1)
@@ -403,3 +564,32 @@ def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMes
         seconds=time.perf_counter() - t_all, stage_seconds=stages,
         scores={k: flatten_scores(v) for k, v in scores.items()}, fidelity=fidelity, notes=notes,
     )
+
+
+def _model_plots(name: str, tmp: Path, series: AngleSeries, panels: dict[str, AngleSeries],
+                 fitted: dict[str, Any], stride: float | None) -> list[PlotJob]:
+    """The figures of the tracked series against the syntheses, and of each model's input sources."""
+    plots = tmp / "plots"
+    labels = ["tracked"] + list(panels)
+    observed = {k: v.select(series.joint_names) for k, v in panels.items()}  # plots: observed joints
+    jobs: list[PlotJob] = [
+        ("plot_angles", ([series, *observed.values()], plots / "original_vs_synth.png"),
+         {"labels": labels, "title": f"{name}: tracked vs synthesized",
+          "max_seconds": series.n_frames / series.fps}),
+    ]
+    for kind, model in fitted.items():
+        src = getattr(model, "sources_", None)
+        dens = getattr(model, "densities_", None)
+        if src is None:
+            continue
+        src = np.asarray(src)
+        samples = {f"source {j + 1}": src[:, j] for j in range(src.shape[1])}
+        pdfs = ({f"source {j + 1}": d.pdf for j, d in enumerate(dens)}
+                if dens is not None and all(hasattr(d, "pdf") for d in dens) else None)
+        jobs.append(("plot_histograms", (samples, plots / f"sources_{kind}.png"),
+                     {"densities": pdfs, "title": f"{name}: {kind} input sources, with fitted densities"}))
+    jobs.append(("plot_spectra", ({"tracked": series, **observed}, plots / "spectra.png"),
+                 {"stride_hz": stride, "title": f"{name}: power spectra"}))
+    jobs.append(("plot_cyclograms", ({"tracked": series, **observed}, plots / "cyclograms.png"),
+                 {"title": f"{name}: hip-knee cyclograms"}))
+    return jobs

@@ -81,6 +81,17 @@ def test_fidelity_auc_separates_walks_from_runs():
         fidelity_auc(walk_angles(80, rng=0), walk, rng=0)
     with pytest.raises(InputShapeError, match="same joints and fps"):
         fidelity_auc(walk, walk.select(["left_hip", "left_knee"]), rng=0)
+    with pytest.raises(ValueError, match="n_trees >= 1; got 0"):
+        fidelity_auc(walk, walk, n_trees=0)
+
+
+def test_fidelity_auc_with_fewer_trees():
+    # the pipeline's 30 trees: walks and runs still told apart, two walks of one gait not (the AUC of
+    # 100 trees on these: 1.0 and 0.55 on average over 3 fold seeds; 30 trees: 1.0 and 0.55, measured)
+    walk = walk_angles(360, rng=1)
+    assert fidelity_auc(walk, run_angles(360, rng=3), rng=0, n_trees=30) > 0.95
+    same = [fidelity_auc(walk, walk_angles(360, rng=2), rng=s, n_trees=30) for s in range(3)]
+    assert 0.3 < float(np.mean(same)) < 0.8
 
 
 def test_compare_gaits_bundle():

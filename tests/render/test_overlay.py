@@ -10,6 +10,7 @@ from vid2gait.conventions import KEYPOINT_NAMES
 from vid2gait.render import (
     SIDE_COLORS,
     synth_keypoints,
+    webm_path,
     write_synth_overlay,
     write_synth_strip,
     write_tracked_overlay,
@@ -37,6 +38,24 @@ def test_tracked_overlay_draws_the_track(fake_track, tmp_path):
     lost = video.frames[21].astype(int)
     assert np.abs(lost[mid[1], mid[0]] - 60).max() < 25
     assert (lost[5:20, 110:, 2] > 150).sum() > 50
+
+
+def test_webm_copy_has_the_same_frames(fake_track, tmp_path):
+    frames, track, _ = fake_track
+    path = write_tracked_overlay(frames, track, tmp_path / "tracked.mp4", webm=True)
+    assert webm_path(path) == tmp_path / "tracked.webm"
+    mp4, web = read_video(path), read_video(tmp_path / "tracked.webm")
+    assert web.n_frames == mp4.n_frames == 40 and web.frame_size == mp4.frame_size
+    # two lossy codecs of the same drawing: within a few grey levels of each other on average
+    assert np.abs(web.frames.astype(int) - mp4.frames.astype(int)).mean() < 4
+    # a failure half-way leaves neither file
+    def stop(done, total):
+        if done == 5:
+            raise RuntimeError("stopped at frame 5")
+
+    with pytest.raises(RuntimeError, match="frame 5"):
+        write_tracked_overlay(frames, track, tmp_path / "bad.mp4", webm=True, progress=stop)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tracked.mp4", "tracked.webm"]
 
 
 def test_synth_keypoints_follow_the_tracked_root(fake_track):

@@ -18,6 +18,7 @@ from vid2gait.render import (
     plot_spectra,
     write_index,
     write_report,
+    write_synth_overlay,
     write_synth_strip,
 )
 from vid2gait.series import AngleSeries
@@ -49,6 +50,8 @@ def report_dir(tmp_path_factory, fake_track):
     plot_spectra({"tracked": g, "Gaussian": ng}, out / "plots" / "spectra.png", stride_hz=1.0)
     plot_cyclograms({"tracked": g, "Gaussian": ng}, out / "plots" / "cyclograms.png")
     write_synth_strip(frames, track, {"Gaussian": g, "non-Gaussian": ng}, out / "synth_strip.png")
+    # the synthesis overlay with its WebM copy (which the page plays); the tracked overlay not written
+    write_synth_overlay(frames, track, {"Gaussian": g}, out / "synth_overlay.mp4", webm=True)
     track.save(out)
     (out / "synth").mkdir()
     g.to_csv(out / "synth" / "lds.csv")
@@ -100,6 +103,28 @@ def test_report_content_and_links(report_dir):
     assert "tracked.mp4" not in links  # not written here, so not linked
 
 
+def test_report_plays_the_webm_copy(report_dir):
+    from html.parser import HTMLParser
+
+    class Videos(HTMLParser):
+        def __init__(self) -> None:
+            super().__init__()
+            self.videos: list[dict[str, str | None]] = []
+
+        def handle_starttag(self, tag, attrs):
+            if tag == "video":
+                self.videos.append(dict(attrs))
+
+    html = (report_dir / "report.html").read_text()
+    parser = Videos()
+    parser.feed(html)
+    # one <video> (the synthesis overlay has a WebM copy), playing that copy; the mp4 stays linked
+    assert [v["src"] for v in parser.videos] == ["synth_overlay.webm"]
+    assert "controls" in parser.videos[0]
+    assert (report_dir / "synth_overlay.webm").stat().st_size > 0
+    assert 'href="synth_overlay.mp4"' in html
+
+
 def test_index_lists_every_video(report_dir):
     html = (report_dir.parent / "index.html").read_text()
     assert 'href="clip/report.html"' in html and 'src="clip/plots/angles.png"' in html
@@ -140,6 +165,8 @@ def test_pages_render_in_chromium_with_images_loaded(report_dir, tmp_path, page)
     assert m, f"no probe output from chromium (rc {res.returncode}): {res.stderr[-500:]}"
     images = json.loads(m.group(1).replace("&quot;", '"'))
     assert len(images) >= (5 if "report" in page else 1)
+    if "report" in page:  # the overlay's WebM copy is in the rendered page as a <video>
+        assert re.search(r'<video[^>]*src="synth_overlay\.webm"', res.stdout), res.stdout[-2000:]
     assert all(width > 0 for _, width in images), images  # every image decoded
     shot = tmp_path / "shot.png"
     _chromium(["--window-size=1200,900", f"--screenshot={shot}", path.as_uri()], tmp_path / "profile2")

@@ -30,11 +30,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--models", nargs="+", metavar="KIND", help="model kinds (default: ar-ica ar-gauss lds)")
     p.add_argument("--n-synth", type=int, metavar="FRAMES", help="frames synthesized per model")
     p.add_argument("--seed", type=int, dest="rng", metavar="S", help="base random seed (default 0)")
+    p.add_argument("--webm", action="store_true",
+                   help="also write WebM copies of tracked.mp4 and synth_overlay.mp4, which report.html "
+                   "plays in the browser (VP8 encoding: about 0.3 s more per second of video)")
     p.set_defaults(func=_main)
     return p
 
 
-_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng")
+_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm")
 
 
 def _main(args: argparse.Namespace) -> int:

@@ -57,11 +57,12 @@ def fidelity_auc(
     window_s: float = 1.0,
     n_splits: int = 5,
     rng: np.random.Generator | int | None = None,
+    n_trees: int = 100,
 ) -> float:
     """Cross-validated ROC AUC of a classifier telling real from synthesized windows (0.5: indistinguishable).
 
     Both are cut into windows of ``window_s`` seconds (hop a quarter window) described by
-    :func:`window_features`; a random forest (100 trees, balanced class weights) is scored by
+    :func:`window_features`; a random forest (``n_trees`` trees, balanced class weights) is scored by
     stratified grouped K-fold, where a group is a contiguous block of one series, so overlapping windows
     never sit on both sides of a split. The AUC is computed on the pooled out-of-fold probabilities.
 
@@ -74,6 +75,10 @@ def fidelity_auc(
         Folds (fewer when there are fewer groups of either class).
     rng : int, numpy.random.Generator or None
         Seeds the forest and the fold assignment.
+    n_trees : int, default 100
+        Trees of the forest. Its cost is about proportional (sklearn spends ~1 ms per tree even on a
+        handful of windows); 30 trees give the same AUCs as 100 within the spread over fold seeds
+        (measured on 4-s tracked clips and 12- and 30-s synthetic walks).
 
     Returns
     -------
@@ -91,6 +96,8 @@ def fidelity_auc(
     from sklearn.metrics import roc_auc_score
     from sklearn.model_selection import StratifiedGroupKFold
 
+    if int(n_trees) < 1:
+        raise ValueError(f"fidelity_auc needs n_trees >= 1; got {n_trees}")
     real_l, synth_l = _as_list(real), _as_list(synth)
     ref = real_l[0]
     for s in real_l + synth_l:
@@ -118,7 +125,7 @@ def fidelity_auc(
     for train, test in cv.split(x, y, groups):
         if np.unique(y[train]).size < 2:
             continue
-        clf = RandomForestClassifier(n_estimators=100, min_samples_leaf=2, class_weight="balanced",
+        clf = RandomForestClassifier(n_estimators=int(n_trees), min_samples_leaf=2, class_weight="balanced",
                                      random_state=seed, n_jobs=1)
         clf.fit(x[train], y[train])
         prob[test] = clf.predict_proba(x[test])[:, 1]

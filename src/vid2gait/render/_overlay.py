@@ -7,9 +7,10 @@ synthesized stick figures posed by the tracked :class:`vid2gait.body.Skeleton` a
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -25,7 +26,7 @@ if TYPE_CHECKING:
     from ..track import TrackResult
 from ._draw import as_bgr, blank_panel, draw_confidence_bar, draw_label, draw_skeleton
 
-__all__ = ["write_tracked_overlay", "write_synth_overlay", "synth_keypoints", "frames_of"]
+__all__ = ["write_tracked_overlay", "write_synth_overlay", "synth_keypoints", "frames_of", "webm_path"]
 
 logger = logging.getLogger(__name__)
 
@@ -47,6 +48,29 @@ def frames_of(video: object) -> np.ndarray | list[np.ndarray]:
     raise InputShapeError(f"expected video frames (an array or a sequence of frames); got {type(video)!r}")
 
 
+def webm_path(path: str | os.PathLike[str]) -> Path:
+    """The browser-playable copy of an overlay video: the same name with the suffix ``.webm``."""
+    return Path(path).with_suffix(".webm")
+
+
+class _Writers:
+    """The mp4 (MPEG-4 part 2, ``mp4v``) and, when asked, a VP8 WebM copy (which browsers play) of the
+    same frames; each file appears only when every frame was written (``VideoWriter``)."""
+
+    def __init__(self, stack: contextlib.ExitStack, path: str | os.PathLike[str], fps: float,
+                 size: tuple[int, int], webm: bool) -> None:
+        from ..video import VideoWriter
+
+        self.writers: Sequence[VideoWriter] = [stack.enter_context(VideoWriter(path, fps, size))]
+        if webm:
+            self.writers = [*self.writers,
+                            stack.enter_context(VideoWriter(webm_path(path), fps, size, fourcc="VP80"))]
+
+    def write(self, frame: np.ndarray) -> None:
+        for w in self.writers:
+            w.write(frame)
+
+
 def _fps(video: object, fps: float | None, fallback: float) -> float:
     if fps is not None:
         return float(fps)
@@ -61,6 +85,7 @@ def write_tracked_overlay(
     *,
     fps: float | None = None,
     progress: Progress | None = None,
+    webm: bool = False,
 ) -> Path:
     """Write ``tracked.mp4``: the fitted skeleton over every frame, with a confidence bar or ``LOST``.
 
@@ -76,6 +101,9 @@ def write_tracked_overlay(
         Frame rate; default the video's, else the track's.
     progress : callable(done, total), optional
         Called after each frame.
+    webm : bool
+        Also write the same frames as VP8 WebM next to ``path`` (:func:`webm_path`), for browsers; VP8
+        encodes several times slower than ``mp4v``.
 
     Returns
     -------
@@ -94,9 +122,8 @@ def write_tracked_overlay(
     near = track_result.angles.facing  # facing right -> right side near
     rate = _fps(video_frames, fps, track_result.angles.fps)
     first = as_bgr(frames[0])
-    from ..video import VideoWriter
-
-    with VideoWriter(path, rate, (first.shape[1], first.shape[0])) as out:
+    with contextlib.ExitStack() as stack:
+        out = _Writers(stack, path, rate, (first.shape[1], first.shape[0]), webm)
         for i in range(n):
             img = draw_skeleton(frames[i], kp[i], confidence=None if lost[i] else conf[i], near_side=near)
             draw_confidence_bar(img, conf[i], lost=bool(lost[i]))
@@ -237,6 +264,7 @@ def write_synth_overlay(
     skeleton: Skeleton | None = None,
     progress: Progress | None = None,
     max_height: int | None = 360,
+    webm: bool = False,
 ) -> Path:
     """Write ``synth_overlay.mp4``: original | each synthesized gait, side by side (paper figs 1-2).
 
@@ -261,6 +289,8 @@ def write_synth_overlay(
     max_height : int or None, default 360
         Taller inputs are drawn at this panel height (the side-by-side video of three 1080-row panels
         would be slow to encode and too wide to watch); None keeps the input size.
+    webm : bool
+        Also write the same frames as VP8 WebM next to ``path`` (:func:`webm_path`), for browsers.
 
     Returns
     -------
@@ -283,9 +313,8 @@ def write_synth_overlay(
         track_result = replace(track_result, keypoints=np.asarray(track_result.keypoints, dtype=float) * f)
         skp = {k: v * f for k, v in skp.items()}
         w, h = size
-    from ..video import VideoWriter
-
-    with VideoWriter(path, rate, (w * (1 + len(synth)), h)) as out:
+    with contextlib.ExitStack() as stack:
+        out = _Writers(stack, path, rate, (w * (1 + len(synth)), h), webm)
         for i in range(n):
             out.write(np.concatenate(synth_panels(frames, track_result, skp, i), axis=1))
             if progress is not None:

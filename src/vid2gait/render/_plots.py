@@ -1,6 +1,8 @@
 """Matplotlib figures of gaits: angles over time, original vs synthesized, histograms, spectra.
 
-matplotlib is imported inside the functions (Agg backend), so ``import vid2gait.render`` stays light.
+matplotlib is imported inside the functions, so ``import vid2gait.render`` stays light; figures are
+:class:`matplotlib.figure.Figure` objects drawn by Agg, outside pyplot (no global state, safe in any
+process).
 Every function writes one PNG atomically and returns its path. Angles are plotted in degrees.
 """
 
@@ -25,13 +27,45 @@ logger = logging.getLogger(__name__)
 _COLORS = ("#222222", "#3b6fd6", "#cc3d3d", "#2e9650", "#9450aa", "#d68a1e", "#1aa3a3", "#777777")
 
 
-def _pyplot():
-    import matplotlib
+def _figure(width: float, height: float) -> Any:
+    """A new matplotlib Figure drawn by Agg, outside pyplot (no global figure state, nothing to close)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    return fig
 
-    return plt
+
+def _style(ax: Any, *, x_bins: int = 6, y_bins: int = 4, labelsize: float = 8) -> None:
+    """Few ticks on each axis (every tick is several artists to lay out and draw), grid, small labels."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(x_bins))
+    if ax.get_yscale() == "linear":
+        ax.yaxis.set_major_locator(MaxNLocator(y_bins))
+    ax.grid(alpha=0.3)
+    ax.tick_params(labelsize=labelsize)
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789",
+                             "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_of_ten(v: float, _pos: object = None) -> str:
+    """Tick label of a log axis as plain text, ``10\u207b\u00b3`` (mathtext labels cost a parse each)."""
+    if not (v > 0 and math.isfinite(v)):
+        return ""
+    e = round(math.log10(v))
+    if abs(v / 10.0**e - 1) > 1e-6:
+        return f"{v:g}"
+    return "10" + str(e).translate(_SUPERSCRIPT)
+
+
+def _title(ax: Any, text: str, fontsize: float) -> None:
+    """A panel title at the top left; its height fixed (``y=1``), which spares matplotlib placing it
+    by the axis' tick-label extents at every draw (a tenth of a second per figure)."""
+    ax.set_title(text, fontsize=fontsize, loc="left", y=1.0)
 
 
 def _finish_grid(fig: Any, axes: Any, n_used: int, *, xlabel: str | None = None,
@@ -53,16 +87,15 @@ def _finish_grid(fig: Any, axes: Any, n_used: int, *, xlabel: str | None = None,
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
 
 
-def _save(fig: object, path: str | os.PathLike[str], dpi: int) -> Path:
-    plt = _pyplot()
+def _save(fig: Any, path: str | os.PathLike[str], dpi: int) -> Path:
+    """Write ``fig`` as a PNG, atomically; fast zlib level (the plots are small; size grows ~10 %)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
     try:
-        fig.savefig(tmp, dpi=dpi)  # type: ignore[attr-defined]
+        fig.savefig(tmp, dpi=dpi, format="png", pil_kwargs={"compress_level": 1})
         os.replace(tmp, path)
     finally:
-        plt.close(fig)
         tmp.unlink(missing_ok=True)
     return path
 
@@ -135,7 +168,6 @@ def plot_angles(
     -------
     Path
     """
-    plt = _pyplot()
     ss = [series] if isinstance(series, AngleSeries) else list(series)
     if not ss:
         raise ValueError("plot_angles needs at least one series; got none")
@@ -143,7 +175,8 @@ def plot_angles(
         raise ValueError(f"plot_angles got {len(ss)} series but {len(labels)} labels")
     names = _panel_order(_joint_order(ss))
     rows, cols = _grid(len(names))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 1.9 * rows + 0.6), sharex=True, squeeze=False)
+    fig = _figure(5.2 * cols, 1.9 * rows + 0.6)
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
     for ax, name in zip(axes.ravel(), names):
         for k, s in enumerate(ss):
             if name not in s.joint_names:
@@ -160,9 +193,8 @@ def plot_angles(
                 ax.fill_between(t, 0, 1, where=c <= 0, color="0.6", alpha=0.35, transform=tr, lw=0)
                 ax.fill_between(t, 0, 1, where=(c > 0) & (c < 0.5), color="orange", alpha=0.2,
                                 transform=tr, lw=0)
-        ax.set_title(name.replace("_", " "), fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
-        ax.tick_params(labelsize=8)
+        _title(ax, name.replace("_", " "), 9)
+        _style(ax)
     _finish_grid(fig, axes, len(names), xlabel="time (s)", ylabel="deg",
                  legend_ncol=len(ss) if labels is not None else 0, title=title)
     _adjust(fig, top=0.6 if (title or labels) else 0.35)
@@ -203,22 +235,26 @@ def plot_histograms(
     -------
     Path
     """
-    plt = _pyplot()
     if not samples:
         raise ValueError("plot_histograms needs at least one sample array; got none")
     n = len(samples)
     cols = min(4, n)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows + 0.5), squeeze=False)
+    fig = _figure(3.2 * cols, 2.4 * rows + 0.5)
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (name, x) in zip(axes.ravel(), samples.items()):
         x = np.asarray(x, dtype=float).ravel()
         x = x[np.isfinite(x)]
-        ax.set_title(name, fontsize=8, loc="left")
-        ax.tick_params(labelsize=7)
+        _title(ax, name, 8)
+        _style(ax, x_bins=5, labelsize=7)
+        ax.grid(False)
         if x.size < 2:
             ax.text(0.5, 0.5, "too few samples", ha="center", transform=ax.transAxes, fontsize=8)
             continue
-        ax.hist(x, bins=bins, density=True, color="0.75", edgecolor="0.55", lw=0.4)
+        # the histogram as two step artists (filled, outlined), not one rectangle per bin
+        dens, edges = np.histogram(x, bins=bins, density=True)
+        ax.stairs(dens, edges, fill=True, color="0.78", lw=0)
+        ax.stairs(dens, edges, color="0.5", lw=0.6)
         grid = np.linspace(x.min() - 0.1 * np.ptp(x), x.max() + 0.1 * np.ptp(x), 300)
         sd = float(x.std()) or 1.0
         ax.plot(grid, _gauss_pdf(grid, float(x.mean()), sd), color="#3b6fd6", lw=1.1, ls="--",
@@ -261,13 +297,15 @@ def plot_spectra(
     -------
     Path
     """
-    plt = _pyplot()
     if not series:
         raise ValueError("plot_spectra needs at least one series; got none")
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
     ss = list(series.values())
     names = _panel_order(_joint_order(ss))
     rows, cols = _grid(len(names))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 1.9 * rows + 0.6), sharex=True, squeeze=False)
+    fig = _figure(5.2 * cols, 1.9 * rows + 0.6)
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
     for ax, name in zip(axes.ravel(), names):
         for k, (lab, s) in enumerate(series.items()):
             if name not in s.joint_names:
@@ -278,12 +316,14 @@ def plot_spectra(
             f, p = _welch(y, s.fps)
             ax.plot(f[1:], np.maximum(p[1:], 1e-8), color=_COLORS[k % len(_COLORS)], lw=1.1, label=lab)
         ax.set_yscale("log")
+        ax.yaxis.set_major_locator(LogLocator(numticks=5))
+        ax.yaxis.set_major_formatter(FuncFormatter(_power_of_ten))  # plain text: no mathtext parsing
+        ax.yaxis.set_minor_locator(NullLocator())  # minor ticks of a log axis: many artists, no labels
         if stride_hz:
             for h in (1, 2, 3):
                 ax.axvline(h * stride_hz, color="0.5", ls=":", lw=0.8)
-        ax.set_title(name.replace("_", " "), fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
-        ax.tick_params(labelsize=8)
+        _title(ax, name.replace("_", " "), 9)
+        _style(ax)
     _finish_grid(fig, axes, len(names), xlabel="frequency (Hz)", ylabel="deg² / Hz",
                  legend_ncol=len(series), title=title)
     _adjust(fig)
@@ -298,10 +338,10 @@ def plot_cyclograms(
     dpi: int = 90,
 ) -> Path:
     """Hip-knee cyclograms (knee against hip angle, degrees), left and right side, series overlaid."""
-    plt = _pyplot()
     if not series:
         raise ValueError("plot_cyclograms needs at least one series; got none")
-    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.6), squeeze=False)
+    fig = _figure(8.4, 3.6)
+    axes = fig.subplots(1, 2, squeeze=False)
     for ax, side in zip(axes[0], ("left", "right")):
         for k, (lab, s) in enumerate(series.items()):
             hip, knee = f"{side}_hip", f"{side}_knee"
@@ -309,11 +349,10 @@ def plot_cyclograms(
                 continue
             ax.plot(np.degrees(s.column(hip)), np.degrees(s.column(knee)), color=_COLORS[k % len(_COLORS)],
                     lw=0.9, alpha=0.85, label=lab)
-        ax.set_title(f"{side} hip vs knee", fontsize=9, loc="left")
+        _title(ax, f"{side} hip vs knee", 9)
         ax.set_xlabel("hip (deg)", fontsize=8)
         ax.set_ylabel("knee (deg)", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.tick_params(labelsize=8)
+        _style(ax, x_bins=5, y_bins=5)
     handles, labs = axes[0, 0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)

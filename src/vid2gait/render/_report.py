@@ -28,7 +28,7 @@ h1{font-size:1.5em;margin-bottom:4px}h2{font-size:1.15em;margin-top:28px;border-
 table{border-collapse:collapse;margin:8px 0;font-size:.92em}
 td,th{border:1px solid #ddd;padding:4px 9px;text-align:left}th{background:#f0f0f0}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
-figure{margin:12px 0}figure img{max-width:100%;border:1px solid #ddd;background:#fff}
+figure{margin:12px 0}figure img,figure video{max-width:100%;border:1px solid #ddd;background:#fff}
 figcaption{font-size:.88em;color:#555}.ok{color:#17803d}.failed{color:#b3261e}.skipped{color:#8a6d00}
 .muted{color:#777;font-size:.88em}img.thumb{max-width:260px;border:1px solid #ddd}
 ul.files{columns:2;font-size:.92em}div.wide{overflow-x:auto}
@@ -128,7 +128,9 @@ def write_report(
     images : sequence of (caption, relative path), optional
         Figures to show; default every ``*.png`` under ``plots/`` (and ``synth_strip.png`` first).
     videos : sequence of (caption, relative path), optional
-        Videos to link; default ``tracked.mp4`` and ``synth_overlay.mp4`` where present.
+        Videos to link; default ``tracked.mp4`` and ``synth_overlay.mp4`` where present. A video with a
+        WebM copy next to it (same name, ``.webm``) is shown in the page by a ``<video>`` element
+        playing that copy (browsers do not play the ``mp4v`` codec of the mp4 files).
     files : sequence of str, optional
         Other files to link; default angles.csv, track.json, the synthesized CSV/BVH and the models.
     notes : sequence of str
@@ -181,10 +183,8 @@ def write_report(
             summary["stride period (s)"] = 1.0 / float(stride_hz)
     parts.append(_kv_table(summary) if summary else '<p class="muted">no track summary</p>')
     if vids:
-        parts.append("<h2>Videos</h2><ul>")
-        parts += [f'<li><a href="{_href(r)}">{_e(c)}</a> <span class="muted">({_e(r)}, MPEG-4)</span></li>'
-                  for c, r in vids]
-        parts.append("</ul>")
+        parts.append("<h2>Videos</h2>")
+        parts += _video_parts(out, vids)
     if scores:
         parts.append("<h2>Model scores</h2>")
         parts.append('<div class="wide">' + _nested_table(scores, corner="model") + "</div>")
@@ -209,6 +209,25 @@ def write_report(
     path = out / "report.html"
     atomic_write_text(path, "\n".join(parts))
     return path
+
+
+def _video_parts(out: Path, vids: Sequence[tuple[str, str]]) -> list[str]:
+    """A ``<video>`` for each video with a WebM copy; a list of links to the others."""
+    parts: list[str] = []
+    links: list[str] = []
+    for c, r in vids:
+        web = Path(r).with_suffix(".webm").as_posix()
+        if Path(r).suffix.lower() != ".webm" and (out / web).is_file():
+            parts.append(f'<figure><video controls loop muted preload="metadata" src="{_href(web)}" '
+                         f'title="{_e(c)}"></video><figcaption>{_e(c)} <span class="muted">'
+                         f'(<a href="{_href(web)}">{_e(web)}</a>, WebM; <a href="{_href(r)}">{_e(r)}</a>, '
+                         "MPEG-4)</span></figcaption></figure>")
+        else:
+            links.append(f'<li><a href="{_href(r)}">{_e(c)}</a> <span class="muted">({_e(r)}, '
+                         f'{"WebM" if Path(r).suffix.lower() == ".webm" else "MPEG-4"})</span></li>')
+    if links:
+        parts += ["<ul>", *links, "</ul>"]
+    return parts
 
 
 def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object]) -> Path:
