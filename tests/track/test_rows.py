@@ -6,6 +6,7 @@ import numpy as np
 
 from vid2gait.body import Camera, Skeleton, exp, render_support
 from vid2gait.body._skeleton import Pose
+from vid2gait.body._support import rasterise
 from vid2gait.track._points import make_points, sample, visible
 from vid2gait.track._rows import (
     PointSet,
@@ -13,6 +14,7 @@ from vid2gait.track._rows import (
     design_rows,
     eroded_labels,
     lookup_visible,
+    normal_equations,
     photometric_design,
     sample_xy,
 )
@@ -71,3 +73,44 @@ def test_design_rows_is_the_transposed_design():
     img = rng.uniform(0, 255, size=(40, 50, 3)).astype(np.float32)
     x, y = rng.uniform(-2, 52, 300), rng.uniform(-2, 42, 300)
     np.testing.assert_allclose(sample_xy(img, x, y), sample(img, np.c_[x, y]).T, atol=1e-4)
+
+
+def test_normal_equations_match_the_full_design():
+    rng, sk, g, angles, pts = _setup(3)
+    kin = PointSet(sk.chain, pts.segments, pts.rest)
+    G = sk.chain.segment_poses(g, angles)
+    PT = kin.camera_points_T(G)
+    axes, wq = axes_terms(sk.chain, G)
+    active = np.array([0, 1, 2, 5, 6, 7, 8, 9, 12, 13])  # two joints frozen, as for a hidden limb
+    for frac in (0.6, 0.02):  # above and below the size where the per-run sums take over
+        idx = np.flatnonzero(rng.random(kin.n) < frac)
+        ix, iy, we = rng.normal(size=(3, len(idx)))
+        w = rng.uniform(0.0, 1.0, len(idx))
+        A = design_rows(PT[:, idx], kin.maskT[:, idx], ix, iy, 30.0, axes, wq)
+        H, gv = normal_equations(kin, PT, idx, ix, iy, 30.0, axes, wq, w, we, active)
+        # the same sums in another order: agreement to float64 round-off
+        H_ref = ((A * w) @ A.T)[np.ix_(active, active)]
+        np.testing.assert_allclose(H, H_ref, rtol=0, atol=1e-11 * np.abs(H_ref).max())
+        g_ref = (A @ we)[active]
+        np.testing.assert_allclose(gv, g_ref, rtol=0, atol=1e-11 * np.abs(g_ref).max())
+
+
+def test_eroded_labels_on_the_box_keep_every_lookup():
+    rng, sk, g, angles, pts = _setup(4)
+    for position in ((160.0, 110.0), (20.0, 30.0), (330.0, 120.0)):  # inside, over an edge, mostly out
+        pose = Pose(position=np.array(position), scale=45.0, rotation=g[:3, :3], angles=angles)
+        lab, depth, box = rasterise(sk, pose, (240, 320))
+        full = render_support(sk, pose, (240, 320), with_points=False)
+        np.testing.assert_array_equal(lab, full.labels)
+        x0, y0, x1, y1 = box
+        np.testing.assert_array_equal(depth, full.depth[y0:y1, x0:x1])
+        outside = np.ones(lab.shape, dtype=bool)
+        outside[y0:y1, x0:x1] = False
+        assert np.all(lab[outside] == -1) and np.all(np.isinf(full.depth[outside]))
+        for step in (1, 2):  # the full map and a pyramid level's subsampled one
+            sub = lab[::step, ::step]
+            b = tuple(-(-v // step) for v in box)
+            a, r = eroded_labels(sub), eroded_labels(sub, b)
+            # a lookup compares with a segment index (>= 0): the two maps agree wherever one is >= 0
+            np.testing.assert_array_equal(np.where(a >= 0, a, -1), np.where(r >= 0, r, -1))
+    assert (lab >= 0).sum() > 100  # the last pose still has part of the figure in view

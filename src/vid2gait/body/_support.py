@@ -62,16 +62,45 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
     H, W = (int(v) for v in shape)
     if H <= 0 or W <= 0:
         raise InputShapeError(f"support map shape must be positive (H, W); got {shape!r}")
+    s = float(pose.scale) * level_scale
+    c = np.asarray(pose.position, dtype=float) * level_scale
+    labels, sub_depth, box = rasterise(skeleton, pose, (H, W), level_scale=level_scale)
+    depth = np.full((H, W), np.inf, dtype=np.float32)
+    x0, y0, x1, y1 = box
+    depth[y0:y1, x0:x1] = sub_depth
+    if with_points:
+        yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+        sx = np.float32(s)
+        pts = np.stack([(xx - np.float32(c[0])) / sx, (yy - np.float32(c[1])) / sx, depth], axis=-1)
+        pts[labels < 0] = np.nan
+    else:
+        pts = np.empty((0, 0, 3), dtype=np.float32)
+    return SupportMap(labels=labels, depth=depth, points=pts, level_scale=level_scale)
+
+
+def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.0
+              ) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int, int]]:
+    """The labels of :func:`render_support` (int16, (H, W)), with the depth only on the box that holds
+    the figure: ``depth`` (float32) is ``[y0:y1, x0:x1]`` of the full map for ``box = (x0, y0, x1, y1)``;
+    every pixel outside the box is background (an empty box when no capsule is in view)."""
+    H, W = (int(v) for v in shape)
     G = skeleton.segment_poses(pose)
     s = float(pose.scale) * level_scale
     c = np.asarray(pose.position, dtype=float) * level_scale
     ends = np.einsum("kij,kej->kei", G[:, :3, :3], skeleton.capsule_ends) + G[:, None, :3, 3]
     labels = np.full((H, W), -1, dtype=np.int16)
-    depth = np.full((H, W), np.inf, dtype=np.float32)
     ends2 = ends[:, :, :2] * s + c
     radii = np.asarray(skeleton.capsule_radii, dtype=float)
     lo = np.floor(ends2.min(axis=1) - (radii * s)[:, None]).astype(int)
     hi = np.ceil(ends2.max(axis=1) + (radii * s)[:, None]).astype(int) + 1
+    np.maximum(lo, 0, out=lo)
+    np.minimum(hi, (W, H), out=hi)
+    inside = np.flatnonzero(np.all(hi > lo, axis=1))
+    if len(inside) == 0:
+        return labels, np.empty((0, 0), dtype=np.float32), (0, 0, 0, 0)
+    bx0, by0 = (int(v) for v in lo[inside].min(axis=0))
+    bx1, by1 = (int(v) for v in hi[inside].max(axis=0))
+    depth = np.full((by1 - by0, bx1 - bx0), np.inf, dtype=np.float32)
     # per-capsule scalars in one go (float32, as the pixel grids)
     a_all = ends2[:, 0].astype(np.float32)
     ab_all = (ends2[:, 1] - ends2[:, 0]).astype(np.float32)
@@ -83,13 +112,11 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
     inv_s2 = np.float32(1.0 / (s * s))
     xs = np.arange(W, dtype=np.float32)
     ys = np.arange(H, dtype=np.float32)[:, None]
-    lo = np.maximum(lo, 0).tolist()
-    hi = hi.tolist()
-    for k in range(len(ends)):
-        x0, y0 = lo[k]
-        x1, y1 = min(hi[k][0], W), min(hi[k][1], H)
-        if x0 >= x1 or y0 >= y1:
-            continue
+    lo_l = lo.tolist()
+    hi_l = hi.tolist()
+    for k in inside.tolist():
+        x0, y0 = lo_l[k]
+        x1, y1 = hi_l[k]
         ab0, ab1 = ab_all[k]
         L2 = L2_all[k]
         px = xs[x0:x1] - a_all[k, 0]  # (w,)
@@ -114,16 +141,9 @@ def render_support(skeleton, pose, shape: tuple[int, int], *, level_scale: float
         z = t * zAB[k]
         z += zA[k]
         z -= q
-        sub_d = depth[y0:y1, x0:x1]
+        sub_d = depth[y0 - by0:y1 - by0, x0 - bx0:x1 - bx0]
         win = z < sub_d
         win &= d2 < rsq[k]
         np.copyto(sub_d, z, where=win)
         np.copyto(labels[y0:y1, x0:x1], np.int16(k), where=win)
-    if with_points:
-        yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
-        sx = np.float32(s)
-        pts = np.stack([(xx - np.float32(c[0])) / sx, (yy - np.float32(c[1])) / sx, depth], axis=-1)
-        pts[labels < 0] = np.nan
-    else:
-        pts = np.empty((0, 0, 3), dtype=np.float32)
-    return SupportMap(labels=labels, depth=depth, points=pts, level_scale=level_scale)
+    return labels, depth, (bx0, by0, bx1, by1)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", "axes_terms",
-           "design_rows", "sample_xy", "visible_xy"]
+           "design_rows", "normal_equations", "sample_xy", "visible_xy"]
 
 
 class PointSet:
@@ -44,6 +44,17 @@ class PointSet:
         self.chain = chain
         self._P = np.empty((self.n, 3))
         self._PT = np.empty((3, self.n))
+        # runs of consecutive points that the same joints move (segments rigid with their parent, such as
+        # a foot on its shank, join the run): the normal equations sum each run's 6 x 6 root moments
+        seg_mask = chain.chain_mask.astype(float)
+        runs: list[list[int]] = []  # [first point, segment mask row]
+        for k, a, _ in self.blocks:
+            if runs and np.array_equal(seg_mask[runs[-1][1]], seg_mask[k]):
+                continue
+            runs.append([a, k])
+        self.run_starts = np.array([a for a, _ in runs] + [self.n], dtype=np.int64)
+        self.run_mask = np.array([seg_mask[k] for _, k in runs]).reshape(len(runs), chain.n_joints)
+        self._active: dict[bytes, tuple] = {}  # per active-parameter set: fixed parts of the run maps
 
     def camera_points(self, G: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Camera-frame points (n, 3) for segment poses ``G`` (n_segments, 4, 4)."""
@@ -111,18 +122,37 @@ def photometric_design(P: np.ndarray, mask: np.ndarray, Ix: np.ndarray, Iy: np.n
     return A
 
 
-def eroded_labels(labels: np.ndarray) -> np.ndarray:
+def eroded_labels(labels: np.ndarray, box: tuple[int, int, int, int] | None = None) -> np.ndarray:
     """Labels kept only where the four 4-neighbours carry the same label (else -3; -3 on the frame).
 
     ``lookup_visible`` on this map equals :func:`vid2gait.track._points.visible` with ``ring=1``.
+    ``box = (x0, y0, x1, y1)``: every label outside ``[y0:y1, x0:x1]`` is background (-1); the map is
+    then eroded on the box (and a one-pixel rim) only and is -3 elsewhere, which no lookup of a
+    segment tells apart from the background.
     """
     import cv2
 
     lab = np.ascontiguousarray(labels, dtype=np.int16)
-    lo = cv2.erode(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
-    hi = cv2.dilate(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
-    out = lab.copy()
-    out[lo != hi] = -3
+    H, W = lab.shape
+    if box is None:
+        x0, y0, x1, y1 = 0, 0, W, H
+    else:
+        x0, y0 = max(box[0] - 1, 0), max(box[1] - 1, 0)
+        x1, y1 = min(box[2] + 1, W), min(box[3] + 1, H)
+    if box is not None and (x0 > 0 or y0 > 0 or x1 < W or y1 < H):
+        out = np.full((H, W), -3, dtype=np.int16)
+        if x1 <= x0 or y1 <= y0:
+            return out
+        sub = lab[y0:y1, x0:x1]
+        lo = cv2.erode(sub, _CROSS, borderType=cv2.BORDER_REPLICATE)
+        hi = cv2.dilate(sub, _CROSS, borderType=cv2.BORDER_REPLICATE)
+        o = out[y0:y1, x0:x1]
+        np.copyto(o, sub, where=lo == hi)
+    else:
+        lo = cv2.erode(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
+        hi = cv2.dilate(lab, _CROSS, borderType=cv2.BORDER_REPLICATE)
+        out = lab.copy()
+        out[lo != hi] = -3
     out[0, :] = out[-1, :] = -3  # a neighbour outside the image never matches
     out[:, 0] = out[:, -1] = -3
     return out
@@ -165,6 +195,71 @@ def design_rows(PT: np.ndarray, maskT: np.ndarray, Ix: np.ndarray, Iy: np.ndarra
     J *= maskT
     A *= s
     return A
+
+
+def normal_equations(kin: PointSet, PT: np.ndarray, idx: np.ndarray, Ix: np.ndarray, Iy: np.ndarray, s: float,
+                     axes: np.ndarray, wq: np.ndarray, w: np.ndarray, we: np.ndarray,
+                     active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(H, g)`` on the active parameters: ``sum_i w_i a_i a_i^T`` and ``sum_i we_i a_i`` over the rows
+    ``a_i`` of :func:`design_rows` at the points ``idx`` (sorted indices into ``kin``).
+
+    A joint's column is a fixed combination of the six root columns, ``J_j = B_j . r`` with
+    ``B_j = (-wq_j0, -wq_j1, 0, w_j)``, on the points it moves; the points that the same joints move
+    are consecutive (:attr:`PointSet.run_starts`). So each run ``k`` needs only its 6 x 6 moment
+    ``M_k = sum w r r^T`` of the root rows ``r``, and ``H = sum_k T_k M_k T_k^T`` with
+    ``T_k = [I; mask_k B]`` (14 x 6): the same sums as the full (14, n) design, without forming it.
+    """
+    m = len(idx)
+    if m < _RUNS_MIN_POINTS:  # few points: the full design costs less than the per-run bookkeeping
+        A = design_rows(PT[:, idx], kin.maskT[:, idx], Ix, Iy, s, axes, wq)
+        return ((A * w) @ A.T)[np.ix_(active, active)], (A @ we)[active]
+    X, Y, Z = PT[0, idx], PT[1, idx], PT[2, idx]
+    r = np.empty((6, m))
+    np.multiply(Ix, s, out=r[0])
+    np.multiply(Iy, s, out=r[1])
+    np.multiply(r[0], X, out=r[2])
+    r[2] += r[1] * Y
+    np.multiply(Z, r[1], out=r[3])
+    np.negative(r[3], out=r[3])
+    np.multiply(Z, r[0], out=r[4])
+    np.multiply(X, r[1], out=r[5])
+    r[5] -= Y * r[0]
+    rT = np.ascontiguousarray(r.T)  # (m, 6): each run's rows contiguous (fast small products)
+    rwT = rT * w[:, None]
+    bounds = np.searchsorted(idx, kin.run_starts).tolist()
+    n_run = len(bounds) - 1
+    M = np.empty((n_run, 6, 6))
+    v = np.empty((n_run, 6))
+    for k in range(n_run):
+        a, b = bounds[k], bounds[k + 1]
+        np.dot(rwT[a:b].T, rT[a:b], out=M[k])
+        np.dot(we[a:b], rT[a:b], out=v[k])
+    # T_k restricted to the active parameters: fixed rows for the root, mask_k B for the joints
+    key = active.tobytes()
+    hit = kin._active.get(key)
+    if hit is None:
+        na = len(active)
+        root = active[active < 6]
+        T0 = np.zeros((n_run, na, 6))
+        T0[:, np.arange(len(root)), root] = 1.0
+        hit = kin._active[key] = (T0, len(root), active[len(root):] - 6,
+                                  np.ascontiguousarray(kin.run_mask[:, active[len(root):] - 6, None]))
+    T0, n_root, joints, mask = hit
+    B = np.empty((len(joints), 6))
+    np.negative(wq[joints, :2], out=B[:, :2])
+    B[:, 2] = 0.0
+    B[:, 3:] = axes[joints]
+    Ta = T0.copy()
+    np.multiply(mask, B, out=Ta[:, n_root:, :])
+    TM = Ta @ M  # (runs, n_active, 6)
+    Tf = Ta.transpose(1, 0, 2).reshape(len(active), -1)
+    H = TM.transpose(1, 0, 2).reshape(len(active), -1) @ Tf.T
+    g = Tf @ v.reshape(-1)
+    return H, g
+
+
+#: below this many points :func:`normal_equations` forms the full design (measured faster)
+_RUNS_MIN_POINTS = 450
 
 
 def sample_xy(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -132,43 +132,28 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         kz = [(R[0, 2] * s) * Pz + off[0], (R[1, 2] * s) * Pz + off[1]]
         dc = c2[:2] - c1[:2]
 
-        def score(a1: np.ndarray, a2: np.ndarray, n1=n1, T=T, sgn2=sgn2, occ_lut=occ_lut, c1=c1, dc=dc,
-                  K=K, kz=kz, dxp=dxp, dyp=dyp, dxd=dxd, dyd=dyd):
+        occ = occ_lut[lab_flat]  # per pixel: a nearer segment of another limb or the trunk covers it
+        Tp, Td = T[:n1], T[n1:]
+
+        def score(a1: np.ndarray, a2: np.ndarray, sgn2=sgn2, occ=occ, c1=c1, dc=dc, K=K, kz=kz, dxp=dxp,
+                  dyp=dyp, dxd=dxd, dyd=dyd, Tp=Tp, Td=Td, n1=n1):
             # distal points turn about the knee/elbow (z in the rest frame), then all about the proximal
             # joint: rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) +
             # rot(a1)(c2 - c1) + c1; with the root rotation and the camera that is per candidate row an
-            # affine map of the fixed offsets (dx, dy): u = p dx + q dy + r (+ the z term)
-            m = len(a1)
+            # affine map of the fixed offsets (dx, dy): u = p dx + q dy + r (+ the z term). The proximal
+            # points depend on a1 only: they are scored once per distinct a1 (the grids repeat each a1
+            # over all the a2 offsets), and the per-candidate sums add the two blocks.
+            ua1, inv = np.unique(a1, return_inverse=True)
+            cu, su = np.cos(ua1), np.sin(ua1)
+            sp, np_, gp = _block_terms(img, occ, lab_w, tau, K, kz, n1, 0, cu, su, c1[0], c1[1], dxp, dyp, Tp)
             b = a1 + sgn2 * a2
             ca, sa, cb, sb = np.cos(a1), np.sin(a1), np.cos(b), np.sin(b)
             ox = ca * dc[0] - sa * dc[1] + c1[0]  # distal block's offset: rot(a1)(c2 - c1) + c1
             oy = sa * dc[0] + ca * dc[1] + c1[1]
-            u = np.empty((m, len(T)))
-            v = np.empty((m, len(T)))
-            for out, k, z in ((u, K[0], kz[0]), (v, K[1], kz[1])):
-                for sl, c_, s_, o_x, o_y, dx, dy in ((slice(0, n1), ca, sa, c1[0], c1[1], dxp, dyp),
-                                                     (slice(n1, None), cb, sb, ox, oy, dxd, dyd)):
-                    blk = out[:, sl]
-                    np.multiply((k[0] * c_ + k[1] * s_)[:, None], dx, out=blk)
-                    blk += (k[1] * c_ - k[0] * s_)[:, None] * dy
-                    blk += np.asarray(k[0] * o_x + k[1] * o_y).reshape(-1, 1)
-                out += z
-            vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
-            inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
-            e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
-            # nearest pixel, clamped, as one flat index (in place; ufuncs: np.clip is slower)
-            xf, yf = np.rint(u), np.rint(v)
-            np.maximum(xf, 0, out=xf)
-            np.minimum(xf, W - 1, out=xf)
-            np.maximum(yf, 0, out=yf)
-            np.minimum(yf, H - 1, out=yf)
-            yf *= lab_w
-            yf += xf
-            seen = inside & ~occ_lut[lab_flat[yf.astype(np.intp)]]  # label -1 indexes the last (False) entry
-            n_seen = np.sum(seen, axis=1)
-            fit = np.sum(np.where(seen, e2, 0.0), axis=1) / np.maximum(n_seen, 1)
-            good = np.sum(seen & (e2 < 0.25 * tau * tau), axis=1)
-            return fit, n_seen / seen.shape[1], n_seen, good
+            sd, nd, gd = _block_terms(img, occ, lab_w, tau, K, kz, len(Td), n1, cb, sb, ox, oy, dxd, dyd, Td)
+            n_seen = np_[inv] + nd
+            fit = (sp[inv] + sd) / np.maximum(n_seen, 1)
+            return fit, n_seen / (n1 + len(Td)), n_seen, gp[inv] + gd
 
         if wide is not None and wide[len(gains)]:
             g1, g2 = _WIDE["leg" if len(names) == 3 else "arm"]
@@ -204,6 +189,42 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             angles[j1], angles[j2] = a1[ib], a2[ib]
         gains.append(ratio)
     return angles, gains
+
+
+def _block_terms(img: np.ndarray, occ: np.ndarray, lab_w: int, tau: float, K: np.ndarray, kz: list, n: int,
+                 first: int, c_: np.ndarray, s_: np.ndarray, o_x, o_y, dx: np.ndarray, dy: np.ndarray,
+                 T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One block of a limb's points (``n`` points from ``first`` in the limb's order) on ``len(c_)``
+    candidate rows: per row the sum of the truncated squared residuals over the points that are seen
+    (inside the image, not behind a nearer segment of another part: ``occ`` per flat pixel), their
+    number and the number within ``tau / 2``."""
+    H, W = img.shape
+    rows = len(c_)
+    if n == 0:
+        return np.zeros(rows), np.zeros(rows, dtype=np.intp), np.zeros(rows, dtype=np.intp)
+    uv = []
+    for k, z in ((K[0], kz[0]), (K[1], kz[1])):
+        blk = np.multiply((k[0] * c_ + k[1] * s_)[:, None], dx)
+        blk += (k[1] * c_ - k[0] * s_)[:, None] * dy
+        blk += np.asarray(k[0] * o_x + k[1] * o_y).reshape(-1, 1)
+        blk += z[first:first + n]
+        uv.append(blk)
+    u, v = uv
+    vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
+    inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
+    e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
+    # nearest pixel, clamped, as one flat index (in place; ufuncs: np.clip is slower)
+    xf, yf = np.rint(u), np.rint(v)
+    np.maximum(xf, 0, out=xf)
+    np.minimum(xf, W - 1, out=xf)
+    np.maximum(yf, 0, out=yf)
+    np.minimum(yf, H - 1, out=yf)
+    yf *= lab_w
+    yf += xf
+    seen = inside & ~occ[yf.astype(np.intp)]
+    e2 *= seen
+    good = np.sum(seen & (e2 < 0.25 * tau * tau), axis=1)
+    return np.sum(e2, axis=1), np.sum(seen, axis=1), good
 
 
 _GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))

@@ -10,9 +10,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..body import Pose, Skeleton, render_support
+from ..body import Pose, Skeleton
+from ..body._support import rasterise
 from ._points import Pyramid, make_points, sample
-from ._rows import PointSet, axes_terms, design_rows, eroded_labels, lookup_visible, sample_xy, visible_xy
+from ._rows import (
+    PointSet,
+    axes_terms,
+    eroded_labels,
+    lookup_visible,
+    normal_equations,
+    sample_xy,
+    visible_xy,
+)
 from ._search import LIMBS, limb_search, limb_support
 from ._solver import Prior, abs_median, apply_update, flow_rows, solve_rows, tukey
 
@@ -81,6 +90,7 @@ class TrackState:
         self._proj_cache: dict[bytes, np.ndarray] = {}
         self._label_cache: dict[bytes, np.ndarray] = {}
         self._eroded_cache: dict[bytes, np.ndarray] = {}
+        self._box_cache: dict[bytes, tuple] = {}  # the box of each support map that holds the figure
         self._rendered: dict[bytes, np.ndarray] = {}  # level-0 projections of the poses rendered last
         self.map_hits = [0, 0]  # support maps (reused from a nearby pose, rendered)
         self.stage_s: defaultdict[str, float] = defaultdict(float)  # seconds spent per stage of fit
@@ -90,7 +100,7 @@ class TrackState:
         return (np.asarray(pose.position, dtype=float).tobytes() + pose.rotation.tobytes()
                 + pose.angles.tobytes() + float(pose.scale).hex().encode() + bytes([level]))
 
-    def _remember(self, cache: dict, key: bytes, value: np.ndarray) -> np.ndarray:
+    def _remember(self, cache: dict, key: bytes, value):
         if len(cache) >= 6:
             cache.pop(next(iter(cache)))
         cache[key] = value
@@ -115,11 +125,15 @@ class TrackState:
         if level > 0:  # pyrDown keeps every other pixel centre: subsample the full-resolution map
             step = 2 ** level
             lab = self.labels(pose, 0)[::step, ::step]
+            b = self._box_cache[key[:-1] + bytes([0])]
+            box = (-(-b[0] // step), -(-b[1] // step), -(-b[2] // step), -(-b[3] // step))
         else:
             t0 = time.perf_counter()
-            lab = render_support(self.sk, pose, self.shape, with_points=False).labels
-            self._remember(self._rendered, key, self.project(pose, 0))
+            lab, _, box = rasterise(self.sk, pose, self.shape)
+            if self.opts.map_reuse_px > 0:  # (the projections that map reuse compares)
+                self._remember(self._rendered, key, self.project(pose, 0))
             self.stage_s["maps (part of the above)"] += time.perf_counter() - t0
+        self._remember(self._box_cache, key, box)
         return self._remember(self._label_cache, key, lab)
 
     def eroded(self, pose: Pose, level: int = 0) -> np.ndarray:
@@ -129,7 +143,7 @@ class TrackState:
         if hit is None:
             lab = self.labels(pose, level)
             t0 = time.perf_counter()
-            hit = self._remember(self._eroded_cache, key, eroded_labels(lab))
+            hit = self._remember(self._eroded_cache, key, eroded_labels(lab, self._box_cache[key]))
             self.stage_s["maps (part of the above)"] += time.perf_counter() - t0
         return hit
 
@@ -222,7 +236,6 @@ class TrackState:
             prev, prev_ok = self.prev[level][sel], self.prev_valid[sel]
             any_ref = key_ok | prev_ok
             img = pyr.levels[level]
-            ix = np.ix_(active, active)
             for _ in range(n_it):
                 G = chain.segment_poses(pose.root, pose.angles)
                 PT = kin.camera_points_T(G)
@@ -242,9 +255,8 @@ class TrackState:
                 wk = (o.key_weight / scale ** 2) * tukey(ek, c) * mk
                 wp = (o.prev_weight / scale ** 2) * tukey(ep, c) * mp
                 axes, wq = axes_terms(chain, G)
-                A = design_rows(PT[:, idx], kin.maskT[:, idx], smp[1], smp[2], s, axes, wq)
-                H = ((A * (wk + wp)) @ A.T)[ix]
-                g = (A @ (wk * ek + wp * ep))[active]
+                H, g = normal_equations(kin, PT, idx, smp[1], smp[2], s, axes, wq, wk + wp, wk * ek + wp * ep,
+                                        active)
                 d = solve_rows(H, g, prior, pose, active)
                 pose = apply_update(pose, d)
                 if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:
