@@ -74,9 +74,12 @@ def test_textured_side_view_far_arm(gait):
     far = [0, 1] if video.facing == "right" else [4, 5]
     assert np.isfinite(res.angles.values[:, far]).mean() >= 0.95
     # issue 3: <= 1 deg. Measured (shoulder / elbow, all frames reported): walk 0.41 / 0.24, run 0.98 /
-    # 0.69 (hidden in 40 % of the run's frames; the bridge misses the stride-to-stride amplitude change of
-    # the hidden swing). Other seeds, not tested: walk rng=3 0.81 / 1.24, run rng=3 0.49 / 0.47, rng=5
-    # 0.63 / 0.64
+    # 0.69 (hidden in 40 % of the run's frames; most of the error is one long gap whose swing changed
+    # amplitude from the strides around it, which no bridge sees). Other seeds, not tested: walk rng=3
+    # 0.81 / 1.24, rng=8 0.47 / 0.34; run rng=3 0.49 / 0.47, rng=5 0.63 / 0.64, rng=8 0.59 / 0.39,
+    # rng=10 1.57 / 1.38 (hidden 1.5 strides at the start); where the arm is hidden from frame 1 and never
+    # re-acquired (walk rng=2, 4, 5; run rng=4, 6, 7, 9) it is reported in 1 % of the frames and fails
+    # the 95 % rule
     assert max(arm.values()) <= 1.0, arm
 
 

@@ -210,14 +210,15 @@ def _gaps(hid: np.ndarray):
 
 
 def _phase_joint(y: np.ndarray, template: np.ndarray, hid: np.ndarray, window: int,
-                 max_end: int = 0) -> np.ndarray | None:
+                 max_end: int = 0, only: tuple[int, int] | None = None) -> np.ndarray | None:
     """Bridge one joint's gaps (``hid``) from its template in phase; None if the map does not fit.
 
     Per gap, an affine map ``a + b * template`` is fitted on the tracked frames within ``window`` frames
     on both sides (``b`` within ``_SLOPE``; the clip's own slope where one side has fewer than 3 tracked
     frames), then corrected linearly to meet the tracked values next to the gap. A gap at an end (no
     tracked frame on one side) of at most ``max_end`` frames follows the template with the clip's slope
-    from the tracked frame next to it; longer ones are left. Returns the bridged copy of ``y``.
+    from the tracked frame next to it; longer ones are left. ``only=(start, stop)``: bridge only the
+    gaps within those frames. Returns the bridged copy of ``y``.
     """
     n = len(y)
     idx = np.arange(n)
@@ -227,6 +228,8 @@ def _phase_joint(y: np.ndarray, template: np.ndarray, hid: np.ndarray, window: i
         return None
     out = y.copy()
     for s, e in _gaps(hid):
+        if only is not None and not only[0] <= s < e <= only[1]:
+            continue
         left = ~hid & (idx >= s - window) & (idx < s)
         right = ~hid & (idx >= e) & (idx < e + window)
         near = left | right
@@ -300,7 +303,7 @@ def _edge_stretches(y: np.ndarray, template: np.ndarray, hid: np.ndarray, period
             continue
         merged = hid.copy()
         merged[e0:s1] = True
-        bridge = _phase_joint(y, template, merged, window)
+        bridge = _phase_joint(y, template, merged, window, only=(s0, e1))
         if bridge is None:
             continue
         if math.degrees(float(np.sqrt(np.mean((bridge[e0:s1] - y[e0:s1]) ** 2)))) > EDGE_MAX_RMS_DEG:
