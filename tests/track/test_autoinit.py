@@ -206,7 +206,7 @@ def _tracked_errors(gait):
 @pytest.mark.parametrize("gait", ["walk", "run"])
 def test_tracking_from_auto_init(gait):
     err = _tracked_errors(gait)
-    # Measured: walk 0.056 deg (keypoint init 0.060), run 0.17 deg (0.14). Without the init's
+    # Measured: walk 0.061 deg (keypoint init 0.060), run 0.17 deg (0.12). Without the init's
     # self-calibration (refine_init=False) the tracker keeps the silhouette fit's pose error (about
     # 0.5-2 deg per joint) as a bias: 1.2 deg for both. 3 deg bounds it either way.
     assert err["auto"] <= 3.0, err
@@ -214,8 +214,8 @@ def test_tracking_from_auto_init(gait):
 
 @pytest.mark.slow
 def test_tracking_from_auto_init_within_1_5x_of_keypoint_init():
-    # The target. Measured: 0.056 deg against 0.060 from the truth keypoints of frame 0 (ratio
-    # 0.93; 1.2 deg, ratio 20, before the self-calibration of the initial pose).
+    # The target. Measured: 0.061 deg against 0.060 from the truth keypoints of frame 0 (ratio
+    # 1.02; 1.2 deg, ratio 20, before the self-calibration of the initial pose).
     err = _tracked_errors("walk")
     assert err["auto"] <= 1.5 * err["keypoints"], err
 
@@ -241,6 +241,24 @@ def test_refine_init_option_and_info():
     assert np.abs(err[seen]).max() < 0.3, np.round(err, 2)
     keyed = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
     assert "init_refinement" not in keyed.info  # only an automatic initialisation is refined
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("yaw", "facing", "seed"), [(30.0, "right", 7), (-30.0, "left", 8)])
+def test_tracking_oblique_view_from_auto_init(yaw, facing, seed):
+    from vid2gait.track import track_video
+
+    video = synthetic.render_gait("walk", 90, rng=seed, yaw_deg=yaw, facing=facing)
+    far = "left" if facing == "right" else "right"
+    seen = [j for j, k in enumerate(JOINT_NAMES) if not k.startswith((f"{far}_shoulder", f"{far}_elbow"))]
+    res = track_video(video.frames, fps=video.fps)
+    err = np.degrees(res.angles.values[30:, seen] - video.truth.values[30:, seen])
+    rmse = np.sqrt(np.nanmean(err**2, axis=0))
+    # The silhouette fit is a side view (yaw 0: ~12 deg RMS here unrefined); the self-calibration
+    # passes recover the yaw. Measured: yaw 30.44 / -29.97 deg, RMSE after frame 30 mean 0.42 / 0.18
+    # deg, worst joint 0.60 / 0.36 (the oblique-view bound, with keypoint init, is 4 deg).
+    assert res.info["yaw_deg"] == pytest.approx(yaw, abs=1.5)
+    assert rmse.max() <= 4.0 and rmse.mean() <= 1.0, np.round(rmse, 2)
 
 
 def test_walking_in_place_on_a_plain_background():

@@ -17,7 +17,8 @@ Steps (each in a private helper module):
 5. near/far assignment of the legs and arms from occlusion order and shading (:mod:`._sides`); the near
    side is the person's right when facing right (``docs/conventions.md``).
 
-Limits: the model is a side view (yaw 30 deg gives ~0.1 unit median error, ~12 deg RMS); walking in place
+Limits: the model is a side view (yaw 30 deg gives ~0.1 unit median error, ~12 deg RMS; ``track_video``'s
+``refine_init`` then recovers the yaw and the pose over many frames, :mod:`._calibrate`); walking in place
 works on plain backgrounds only; grey frames are fitted as well as colour ones but left/right is often
 mirrored there (the far limbs and the trunk are about as bright); a forced ``frame`` with the legs
 crossing fits less well than the default choice.

@@ -3,11 +3,14 @@
 The tracker registers every frame to the initialisation frame's appearance, so it keeps whatever error
 the initial pose has (per joint, nearly a constant offset) while following the relative motion
 accurately. This module estimates that error from the clip itself: one correction, shared by all frames
-(root offset, trunk lean, scale, the eight joint-angle offsets and the silhouette's edge pad), is fitted
-so that the skeleton's capsules, posed at every sampled frame's tracked pose plus the correction, have
-their outline on the foreground silhouette's boundary. A single frame leaves much of the body
-ambiguous (limbs in front of the trunk, the far limbs hidden); over many frames each limb leaves the
-trunk's outline in some of them, which pins its offset.
+(root offset, trunk lean, scale, yaw, the eight joint-angle offsets with a slope each, and the
+silhouette's edge pad), is fitted so that the skeleton's capsules, posed at every sampled frame's
+tracked pose plus the correction, have their outline on the foreground silhouette's boundary. A single
+frame leaves much of the body ambiguous (limbs in front of the trunk, the far limbs hidden); over many
+frames each limb leaves the trunk's outline in some of them, which pins its offset. In an oblique view
+the yaw shows in the foreshortened stride and in the lateral offset of the near and far hips and
+shoulders: the side-view silhouette fit starts at yaw 0 and the passes recover it (30 deg measured back
+within 1 deg).
 
 Private helper of :func:`vid2gait.track.track_video` (``refine_init``).
 
@@ -47,9 +50,10 @@ _MAX_PASSES = 4  # tracking-and-calibration passes at most
 _SMALL_ANGLE, _SMALL_SHIFT = math.radians(0.1), 0.05  # a correction under these ends the passes
 _START_PAD = 0.4  # px: a threshold of ~10 % of the contrast keeps ~0.4 px of an anti-aliased edge
 _HUBER = 0.5  # pixels: boundary points further from the model's outline are down-weighted
-#: Parameters of the correction: root offset (px), lean (rad), log scale, 8 joint offsets (rad), pad (px).
+#: Parameters of the correction: root offset (px), lean (rad), log scale, 8 joint offsets (rad), pad (px),
+#: 8 joint slopes (per radian of the joint's tracked change from the initialisation frame), yaw (rad).
 PARAM_NAMES = ("dx", "dy", "lean", "log_scale", *(f"d_{i}" for i in range(8)), "pad",
-               *(f"slope_{i}" for i in range(8)))
+               *(f"slope_{i}" for i in range(8)), "yaw")
 _N_PARAMS = len(PARAM_NAMES)
 _PRIOR_INDEX = np.r_[4:12, 13:21]
 #: Prior deviations of the joint offsets (radians) and slopes: 1 deg and 0.1.
@@ -64,9 +68,9 @@ class Calibration:
     ----------
     pose : Pose
         The corrected pose of the initialisation frame (working pixels).
-    correction : ndarray of shape (13,)
+    correction : ndarray of shape (22,)
         ``PARAM_NAMES`` values: pelvis offset (px), lean (rad), log scale, joint offsets (rad), edge pad
-        (px).
+        (px), joint slopes, yaw (rad).
     frames : list of int
         The frames fitted.
     n_points : int
@@ -93,7 +97,7 @@ class Calibration:
                 "offset_px": [round(float(c[0]), 3), round(float(c[1]), 3)],
                 "lean_deg": round(math.degrees(c[2]), 3), "scale_ratio": round(math.exp(c[3]), 5),
                 "joint_offsets_deg": [round(math.degrees(v), 3) for v in c[4:12]],
-                "edge_pad_px": round(float(c[12]), 3),
+                "edge_pad_px": round(float(c[12]), 3), "yaw_deg": round(math.degrees(c[21]), 3),
                 "rms_px_before": round(self.rms_before, 3), "rms_px_after": round(self.rms_after, 3),
                 "seconds": round(self.seconds, 3)}
 
@@ -186,9 +190,9 @@ class _Model:
         r = self.root[k]
         lean0 = math.atan2(math.tan(r[2]), self.cy) if abs(self.cy) > 1e-9 else float(r[2])
         return Pose(position=r[:2] + q[:2], scale=float(r[3] * math.exp(q[3])),
-                    rotation=root_rotation(lean0 + q[2], facing=self.facing, yaw=self.yaw),
+                    rotation=root_rotation(lean0 + q[2], facing=self.facing, yaw=self.yaw + q[21]),
                     angles=self.angles[k] + q[4:12] + q[13:21] * (self.angles[k] - self.ref),
-                    facing=self.facing, yaw=self.yaw)
+                    facing=self.facing, yaw=self.yaw + q[21])
 
     def capsules(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Capsule axis ends ``(n_seg, 2, 2)`` and radii ``(n_seg,)`` in pixels (radii with the pad)."""
@@ -231,11 +235,11 @@ def calibrate_init(
 ) -> Calibration:
     """Fit one correction of the tracked poses to the silhouettes of ``n_frames`` frames.
 
-    The correction is a pelvis offset, a trunk-lean offset and a scale factor shared by all frames, and
-    per joint an offset plus a slope in the joint's tracked change from the initialisation frame (the
-    tracker's error with a wrong skeleton grows with the angle travelled), and the pad of the
+    The correction is a pelvis offset, a trunk-lean offset, a scale factor and a yaw offset shared by
+    all frames, per joint an offset plus a slope in the joint's tracked change from the initialisation
+    frame (the tracker's error with a wrong skeleton grows with the angle travelled), and the pad of the
     silhouette's edge over the capsules' radii. Gauss-Newton on the boundary points' distances, with
-    Huber weights.
+    Huber weights (0.5 px) and weak priors on the joint offsets (1 deg) and slopes (0.1).
 
     Parameters
     ----------
@@ -315,7 +319,7 @@ def calibrate_init(
     if not points:
         raise ValueError("no silhouette boundary found near the tracked figure in any calibration frame")
     h_fd = 1e-6
-    n_fd = 12  # root and joint offsets by finite differences of the capsule ends; the rest analytic
+    fd_params = list(range(12)) + [21]  # by finite differences of the capsule ends; the rest analytic
     rel = [model.angles[k] - model.ref for k in frames_used]
     # A hidden limb's angles are a guess: in those frames the limb neither informs its own correction nor,
     # through the boundary points nearest to it, any other.
@@ -333,7 +337,7 @@ def calibrate_init(
             if not with_jac:
                 continue
             J = np.empty((len(pts), _N_PARAMS))
-            for j in range(n_fd):
+            for j in fd_params:
                 qj = q.copy()
                 qj[j] += h_fd
                 e2, r2 = model.capsules(k, qj)
@@ -349,7 +353,7 @@ def calibrate_init(
             jac_l.append(J)
         return np.concatenate(res_l), (np.concatenate(jac_l) if with_jac else None)
 
-    x_scale = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8]
+    x_scale = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02]
     q = q0.copy()
     r0, _ = evaluate(q, False)
     n_iter = 0
@@ -454,7 +458,7 @@ def refine_auto_init(
         cal = calibrate_init(silhouettes, skeleton, angles, root, facing=facing, yaw=yaw, init_frame=kp.frame,
                              known=known)
         summary = cal.summary() | {"track_seconds": round(t_track, 3)}
-        if cal.rms_before > best_rms + 0.005:  # the last correction made the tracking worse: undo it
+        if cal.rms_before > 1.2 * best_rms:  # the last correction made the tracking clearly worse: undo it
             summary["kept"] = False
             passes.append(summary)
             kp = previous

@@ -170,9 +170,11 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         With automatic initialisation only: self-calibrate the initial pose before tracking the clip
         (:mod:`vid2gait.track._calibrate`). A silhouette fit of one frame leaves the pose ~1-2 deg
         off, and the tracker keeps that error; so a short pass (about 1.5 s of video from the
-        initialisation frame) is tracked, one correction of the pelvis, lean, scale and joint angles is
-        fitted to the silhouettes of ~23 of its frames (the capsules' outline on the foreground's
-        boundary), and the initial pose moves by it; up to 4 passes, until the correction is negligible.
+        initialisation frame) is tracked, one correction of the pelvis, lean, scale, yaw and joint
+        angles is fitted to the silhouettes of ~23 of its frames (the capsules' outline on the
+        foreground's boundary), and the initial pose moves by it; up to 4 passes, until the correction
+        is negligible. This also recovers the yaw of an oblique view, which the side-view silhouette
+        fit cannot see.
         Costs about 1-2 s per pass at 320x240 (``timing["init_seconds"]``); each pass's fit is in
         ``info["init_refinement"]``.
 
