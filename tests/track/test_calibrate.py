@@ -118,3 +118,26 @@ def test_no_silhouette_is_an_error():
     far[:, 0] += 1000.0  # the tracked figure is nowhere near the person
     with pytest.raises(ValueError, match="no silhouette boundary found near the tracked figure"):
         calibrate_init(sil, Skeleton(), tr.values, far, facing=tr.facing, yaw=0.0, init_frame=0)
+    short = tr.root.copy()
+    short[3:] = np.nan  # tracked for 3 frames only
+    with pytest.raises(ValueError, match=r"found in 3 calibration frame\(s\); at least 5 are needed"):
+        calibrate_init(sil, Skeleton(), tr.values, short, facing=tr.facing, yaw=0.0, init_frame=0)
+
+
+def test_short_clip_tracks_without_refinement():
+    from vid2gait.track import track_video
+
+    video = synthetic.render_gait("walk", 4, rng=9)
+    res = track_video(video.frames, fps=video.fps)  # too few frames to calibrate: the fit is kept as is
+    assert res.info["init"] == "auto" and "failed" in res.info["init_refinement"][0]
+
+
+def test_silhouettes_of_grey_and_unit_range_frames(walk):
+    video, sil = walk
+    unit = Silhouettes(video.frames.astype(np.float32) / 255.0, video.frame_size)
+    assert unit.threshold == pytest.approx(sil.threshold)
+    assert (unit.mask(10) != sil.mask(10)).sum() <= 2  # the same silhouette (rounding at the threshold)
+    grey = Silhouettes(video.frames.mean(axis=-1).round().astype(np.uint8), video.frame_size)
+    m, g = sil.mask(10), grey.mask(10)
+    # grey loses the parts as bright as the background (measured IoU 0.80 with the colour silhouette)
+    assert g.shape == m.shape and (g & m).sum() / (g | m).sum() > 0.7

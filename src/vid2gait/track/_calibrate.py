@@ -46,6 +46,7 @@ _N_BACKGROUND = 25  # frames of the background model (as the automatic initialis
 _NOISY_THRESHOLD = 20.0  # above this foreground threshold the frames are blurred first (as _autoinit)
 _MAX_POINTS = 600  # boundary points kept per frame
 _N_FRAMES = 23  # frames fitted per calibration
+_MIN_FRAMES = 5  # fewer usable frames: no calibration
 _MAX_PASSES = 4  # tracking-and-calibration passes at most
 _SMALL_ANGLE, _SMALL_SHIFT = math.radians(0.1), 0.05  # a correction under these ends the passes
 _START_PAD = 0.4  # px: a threshold of ~10 % of the contrast keeps ~0.4 px of an anti-aliased edge
@@ -102,8 +103,8 @@ class Calibration:
                 "seconds": round(self.seconds, 3)}
 
 
-def _working_colour(frames: np.ndarray, idx: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Frames ``idx`` as float32 ``(k, h, w, c)`` (0-255) at the working ``size`` (width, height)."""
+def _working_colour(frames: np.ndarray, idx: np.ndarray, size: tuple[int, int], gain: float) -> np.ndarray:
+    """Frames ``idx`` as float32 ``(k, h, w, c)`` times ``gain`` at the working ``size`` (width, height)."""
     out = []
     for i in idx:
         f = np.asarray(frames[i])
@@ -114,9 +115,7 @@ def _working_colour(frames: np.ndarray, idx: np.ndarray, size: tuple[int, int]) 
             f = cv2.resize(f, size, interpolation=cv2.INTER_AREA)
         out.append(f if f.ndim == 3 else f[:, :, None])
     arr = np.stack(out)
-    if arr.dtype.kind == "f" and float(arr.max()) <= 1.0:
-        arr = arr * 255.0  # images in [0, 1]
-    return arr
+    return arr * np.float32(gain) if gain != 1.0 else arr
 
 
 def _boundary_points(mask: np.ndarray) -> np.ndarray:
@@ -149,7 +148,9 @@ class Silhouettes:
         self.size = (int(working_size[0]), int(working_size[1]))
         n = len(frames)
         idx = np.unique(np.linspace(0, n - 1, min(n, _N_BACKGROUND)).round().astype(int))
-        work = _working_colour(frames, idx, self.size)
+        unit = np.asarray(frames[:1]).dtype.kind == "f" and float(np.nanmax(np.asarray(frames)[idx])) <= 1.0
+        self.gain = 255.0 if unit else 1.0  # float images in [0, 1] are scaled to 0-255
+        work = _working_colour(frames, idx, self.size, self.gain)
         bg = sil_mod.background(work)
         thr = sil_mod.threshold(np.stack([sil_mod.difference(f, bg) for f in work])[:, ::4, ::4],
                                 work.shape[-1])
@@ -166,7 +167,7 @@ class Silhouettes:
     def mask(self, k: int) -> np.ndarray:
         """Cleaned foreground mask (h, w) of frame ``k``."""
         if k not in self._masks:
-            img = _working_colour(self.frames, np.array([k]), self.size)
+            img = _working_colour(self.frames, np.array([k]), self.size, self.gain)
             if self.noisy:
                 img = sil_mod.denoise(img)
             self._masks[k] = sil_mod.clean(sil_mod.difference(img[0], self.background) > self.threshold)
@@ -318,6 +319,9 @@ def calibrate_init(
             frames_used.append(int(k))
     if not points:
         raise ValueError("no silhouette boundary found near the tracked figure in any calibration frame")
+    if len(points) < _MIN_FRAMES:
+        raise ValueError(f"the silhouette boundary was found in {len(points)} calibration frame(s); at least "
+                         f"{_MIN_FRAMES} are needed to separate the pose error from the motion")
     h_fd = 1e-6
     fd_params = list(range(12)) + [21]  # by finite differences of the capsule ends; the rest analytic
     rel = [model.angles[k] - model.ref for k in frames_used]
