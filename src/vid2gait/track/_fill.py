@@ -42,7 +42,8 @@ SYMMETRY_MAX_RMS_DEG = 6.0
 #: them for the stretch to be kept as measured (the bridge itself is within ~0.5 deg of the truth there).
 EDGE_MAX_RMS_DEG = 1.5
 #: Largest RMS residual of the legs' periodic template, relative to their RMS swing, for the motion to be
-#: taken as a gait (measured 0.03-0.06 in the synthetic walks and runs, whose strides vary by 4-6 %).
+#: taken as a gait (measured 0.06-0.13 on the tracked synthetic walks and runs, whose strides vary by
+#: 4-6 %).
 _PHASE_MAX_RESIDUAL = 0.25
 _LEG_HARMONICS = 4  # harmonics of the leg templates (phase) and of the contralateral templates (bridge)
 _ARM_HARMONICS = 7
@@ -161,7 +162,8 @@ def gait_phase(legs: np.ndarray) -> np.ndarray | None:
     fundamental) starts it; three passes then fit one periodic template per leg joint, the right side
     half a cycle after the left (so the phase keeps the gait's half-cycle symmetry), move each frame's
     phase to the best fit of its four leg angles to the templates and smooth the phase in time
-    (the stride rate drifts slowly). Measured on the synthetic runs: 0.01 rad RMS phase error.
+    (the stride rate drifts slowly). Measured on the tracked synthetic runs: 0.008-0.016 rad RMS
+    phase error (walks 0.03-0.05).
 
     Parameters
     ----------
