@@ -163,13 +163,7 @@ _CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
 
 def lookup_visible(eroded: np.ndarray, uv: np.ndarray, segments: np.ndarray) -> np.ndarray:
     """Whether each point (uv (n, 2), pixels) lands on its own segment in the eroded label map."""
-    H, W = eroded.shape
-    x = np.rint(uv[:, 0])
-    y = np.rint(uv[:, 1])
-    inside = (x >= 0) & (x < W) & (y >= 0) & (y < H)
-    xi = np.where(inside, x, 0).astype(np.intp)
-    yi = np.where(inside, y, 0).astype(np.intp)
-    return inside & (eroded[yi, xi] == segments)
+    return visible_xy(eroded, uv[:, 0], uv[:, 1], segments)
 
 
 def design_rows(PT: np.ndarray, maskT: np.ndarray, Ix: np.ndarray, Iy: np.ndarray, s: float,
@@ -285,11 +279,19 @@ def sample_xy(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def visible_xy(eroded: np.ndarray, x: np.ndarray, y: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """:func:`lookup_visible` with the coordinates as two arrays (n,)."""
+    """:func:`lookup_visible` with the coordinates as two arrays (n,).
+
+    The map's frame border is -3 (:func:`eroded_labels`), so a point outside the image (or at a
+    non-finite position) is clamped onto the border and fails like a point on it: one gather, no
+    separate inside test.
+    """
     H, W = eroded.shape
     xr = np.rint(x)
     yr = np.rint(y)
-    inside = (xr >= 0) & (xr < W) & (yr >= 0) & (yr < H)
-    xi = np.where(inside, xr, 0).astype(np.intp)
-    yi = np.where(inside, yr, 0).astype(np.intp)
-    return inside & (eroded[yi, xi] == segments)
+    np.fmax(xr, 0.0, out=xr)  # (ufuncs: np.clip has more call overhead; fmax/fmin also map NaN in)
+    np.fmin(xr, W - 1, out=xr)
+    np.fmax(yr, 0.0, out=yr)
+    np.fmin(yr, H - 1, out=yr)
+    yr *= W
+    yr += xr
+    return eroded.reshape(-1)[yr.astype(np.intp)] == segments

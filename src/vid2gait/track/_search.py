@@ -116,8 +116,9 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         if n0 >= 15 and good0 >= keep_inliers * n0:
             gains.append(1.0)  # the prediction already fits: no search
             continue
-        prox = sel_level_key(track, level) & (segs == ks[0])
-        dist = sel_level_key(track, level) & np.isin(segs, ks[1:])
+        sel = sel_level_key(track, level)
+        _, on_prox, on_dist = track.limb_points[len(gains)]
+        prox, dist = sel & on_prox, sel & on_dist
         Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
         T = np.concatenate([track.key[level][prox], track.key[level][dist]])
 

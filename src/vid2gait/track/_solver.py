@@ -26,45 +26,56 @@ JOINT_LIMITS_DEG = np.array([[-100, 160], [-15, 170], [-80, 130], [-20, 170]] * 
 def apply_update(pose: Pose, d: np.ndarray) -> Pose:
     """The pose moved by the update ``d`` (14,)."""
     s = float(pose.scale)
-    pos = np.asarray(pose.position, dtype=float) + s * d[:2]
+    d0, d1, d2, w0, w1, w2 = d[:6].tolist()  # (scalars: a Gauss-Newton step moves one pose)
+    p0, p1 = np.asarray(pose.position, dtype=float).tolist()
+    pos = np.array([p0 + s * d0, p1 + s * d1])
     R = pose.rotation
-    w = d[3:6]
-    if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:
-        R = _rodrigues(w) @ R
-    return Pose(position=pos, scale=s * math.exp(float(d[2])), rotation=R, angles=pose.angles + d[6:],
+    if w0 != 0.0 or w1 != 0.0 or w2 != 0.0:
+        R = _rodrigues(np.array([w0, w1, w2])) @ R
+    return Pose(position=pos, scale=s * math.exp(d2), rotation=R, angles=pose.angles + d[6:],
                 facing=pose.facing, yaw=pose.yaw)
 
 
 def _rodrigues(w: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of the rotation vector ``w`` (3,)."""
-    t = math.sqrt(float(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
+    """Rotation matrix (3, 3) of the rotation vector ``w`` (3,): ``I + a K + b K^2`` with ``K`` the
+    cross-product matrix of ``w`` and ``K^2 = w w^T - |w|^2 I``."""
+    x, y, z = (float(v) for v in w)
+    t2 = x * x + y * y + z * z
+    t = math.sqrt(t2)
     if t < 1e-4:  # series: sin t / t, (1 - cos t) / t^2
         a, b = 1.0 - t * t / 6.0, 0.5 - t * t / 24.0
     else:
         a, b = math.sin(t) / t, (1.0 - math.cos(t)) / (t * t)
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + a * K + b * (K @ K)
+    bx, by, bz = b * x, b * y, b * z
+    return np.array([[1.0 + bx * x - b * t2, bx * y - a * z, bx * z + a * y],
+                     [bx * y + a * z, 1.0 + by * y - b * t2, by * z - a * x],
+                     [bx * z - a * y, by * z + a * x, 1.0 + bz * z - b * t2]])
 
 
 def _log_small(R: np.ndarray) -> np.ndarray:
     """Rotation vector of ``R`` (3, 3); closed form away from pi (the tracker's relative rotations)."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
     if c < -0.9:
         return _log_rotation(R)
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin(t) * axis
-    s = math.sqrt(float(v @ v))
+    v0, v1, v2 = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)  # sin(t) * axis
+    s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     t = math.atan2(s, min(c, 1.0))
-    return v * (1.0 + t * t / 6.0 if t < 1e-4 else t / math.sin(t))
+    f = 1.0 + t * t / 6.0 if t < 1e-4 else t / math.sin(t)
+    return np.array([v0 * f, v1 * f, v2 * f])
 
 
 def pose_difference(a: Pose, b: Pose) -> np.ndarray:
     """The update ``d`` (14,) with ``apply_update(b, d) ~= a``."""
-    d = np.zeros(14)
-    d[:2] = (np.asarray(a.position) - np.asarray(b.position)) / float(b.scale)
-    d[2] = math.log(float(a.scale) / float(b.scale))
+    d = np.empty(14)
+    sb = float(b.scale)
+    pa = np.asarray(a.position, dtype=float).tolist()
+    pb = np.asarray(b.position, dtype=float).tolist()
+    d[0] = (pa[0] - pb[0]) / sb
+    d[1] = (pa[1] - pb[1]) / sb
+    d[2] = math.log(float(a.scale) / sb)
     d[3:6] = _log_small(a.rotation @ b.rotation.T)
-    d[6:] = a.angles - b.angles
+    np.subtract(a.angles, b.angles, out=d[6:])
     return d
 
 
@@ -85,6 +96,7 @@ class Prior:
         self.lam = 1.0 / np.asarray(sigma, dtype=float) ** 2
         self.limit_lam = 1.0 / limit_sigma ** 2
         self.limits = np.radians(JOINT_LIMITS_DEG)
+        self._lo, self._hi = self.limits[:, 0].copy(), self.limits[:, 1].copy()
 
     def diagonal_terms(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         """``(h, g)`` (14,) each: the prior's (diagonal) Hessian and gradient at ``pose``."""
@@ -92,8 +104,9 @@ class Prior:
         h = self.lam.copy()
         g = self.lam * dev
         th = pose.angles
-        lo, hi = self.limits[:, 0], self.limits[:, 1]
-        out = np.where(th < lo, th - lo, np.where(th > hi, th - hi, 0.0))
+        # below the lower limit th - lo < 0, above the upper th - hi > 0, else 0 (both terms vanish)
+        out = np.minimum(th - self._lo, 0.0)
+        out += np.maximum(th - self._hi, 0.0)
         if out.any():
             h[6:] += self.limit_lam * (out != 0)
             g[6:] += self.limit_lam * out
@@ -144,7 +157,7 @@ def solve_rows(H_data: np.ndarray, g_data: np.ndarray, prior: Prior | None, pose
         g += gp[active]
     H.flat[::len(H) + 1] *= 1.0 + 1e-6
     ok, x = cv2.solve(H, -g.reshape(-1, 1), flags=cv2.DECOMP_CHOLESKY)  # H: symmetric, positive
-    if not ok or not np.all(np.isfinite(x)):
+    if not ok or not math.isfinite(float(x.sum())):  # (a NaN or inf entry makes the sum one)
         x = -np.linalg.lstsq(H, g, rcond=None)[0]
     d = np.zeros(14)
     d[active] = x.ravel()

@@ -93,6 +93,12 @@ class TrackState:
         self._box_cache: dict[bytes, tuple] = {}  # the box of each support map that holds the figure
         self._rendered: dict[bytes, np.ndarray] = {}  # level-0 projections of the poses rendered last
         self.map_hits = [0, 0]  # support maps (reused from a nearby pose, rendered)
+        # per limb (LIMBS order): its points, and those of its proximal segment and of the rest
+        segs = self.pts.segments
+        self.limb_points = []
+        for _, _, names in LIMBS:
+            ks = [skeleton.segment_names.index(nm) for nm in names]
+            self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
         self.stage_s: defaultdict[str, float] = defaultdict(float)  # seconds spent per stage of fit
 
     @staticmethod
@@ -270,9 +276,8 @@ class TrackState:
         uv = self.project(pose, 0)
         tau2 = (4.0 * max(self.noise, 5.0)) ** 2
         out = np.full(len(LIMBS), np.inf)
-        for i, (_, _, names) in enumerate(LIMBS):
-            ks = [self.sk.segment_names.index(nm) for nm in names]
-            limb = np.isin(self.pts.segments, ks) & self.key_valid
+        for i, (in_limb, _, _) in enumerate(self.limb_points):
+            limb = in_limb & self.key_valid
             m = vis & limb
             if np.sum(limb) >= 10:
                 e = sample(pyr.grey[0], uv[m]) - self.key[0][m]
