@@ -213,6 +213,8 @@ class _Plotter:
         self._pending: list[tuple[cf.Future[Any] | None, list[PlotJob]]] = []
 
     def submit(self, jobs: list[PlotJob]) -> None:
+        if not jobs:
+            return
         if not self.background:
             t0 = time.perf_counter()
             _draw(jobs)  # warnings go straight to the caller's recorder
@@ -435,6 +437,7 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
 
     # ---- models: fit on the longest run of fully tracked frames
     t0 = time.perf_counter()
+    plotted0 = plotter.seconds_waited  # figures drawn inline meanwhile are counted as plots, not models
     # joints the tracker could not observe in most tracked frames (a limb hidden behind the body for the
     # whole clip has NaN angles there) are left out of the models and stay empty in the syntheses
     tracked = track.angles.values[~np.asarray(track.lost, dtype=bool)]
@@ -498,11 +501,12 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
         if hasattr(model, "summary"):
             structure[kind] = {k: v for k, v in model.summary().items()
                                if not isinstance(v, list | tuple | dict)}
+        plotter.submit(_source_plots(name, tmp, kind, model))  # drawn while the next model is fitted
     _stage(progress, "models", len(models), len(models))
     if not fitted:
         raise Vid2GaitError(f"no gait model could be fitted to '{path}': " +
                             "; ".join(f"{k}: {v}" for k, v in errors.items()))
-    t_models = time.perf_counter() - t0 - t_synth
+    t_models = time.perf_counter() - t0 - t_synth - (plotter.seconds_waited - plotted0)
 
     # ---- figures of the fitted models and syntheses: drawn (in the background where a core is spare)
     # while the fidelity is measured and the synthesis overlay is encoded
@@ -514,7 +518,7 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
         panels[f"non-Gaussian ({ng})"] = synth[ng]
     stride = _stride(series)
     _stage(progress, "plots", 1, 3)
-    plotter.submit(_model_plots(name, tmp, series, panels, fitted, stride))
+    plotter.submit(_synth_plots(name, tmp, series, panels, stride))
 
     t0 = time.perf_counter()
     for kind, sim in synth.items():
@@ -566,9 +570,23 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
     )
 
 
-def _model_plots(name: str, tmp: Path, series: AngleSeries, panels: dict[str, AngleSeries],
-                 fitted: dict[str, Any], stride: float | None) -> list[PlotJob]:
-    """The figures of the tracked series against the syntheses, and of each model's input sources."""
+def _source_plots(name: str, tmp: Path, kind: str, model: Any) -> list[PlotJob]:
+    """The histogram of a fitted model's input sources with their fitted densities (none without)."""
+    src = getattr(model, "sources_", None)
+    dens = getattr(model, "densities_", None)
+    if src is None:
+        return []
+    src = np.asarray(src)
+    samples = {f"source {j + 1}": src[:, j] for j in range(src.shape[1])}
+    pdfs = ({f"source {j + 1}": d.pdf for j, d in enumerate(dens)}
+            if dens is not None and all(hasattr(d, "pdf") for d in dens) else None)
+    return [("plot_histograms", (samples, tmp / "plots" / f"sources_{kind}.png"),
+             {"densities": pdfs, "title": f"{name}: {kind} input sources, with fitted densities"})]
+
+
+def _synth_plots(name: str, tmp: Path, series: AngleSeries, panels: dict[str, AngleSeries],
+                 stride: float | None) -> list[PlotJob]:
+    """The figures of the tracked series against the syntheses (angles, spectra, cyclograms)."""
     plots = tmp / "plots"
     labels = ["tracked"] + list(panels)
     observed = {k: v.select(series.joint_names) for k, v in panels.items()}  # plots: observed joints
@@ -577,17 +595,6 @@ def _model_plots(name: str, tmp: Path, series: AngleSeries, panels: dict[str, An
          {"labels": labels, "title": f"{name}: tracked vs synthesized",
           "max_seconds": series.n_frames / series.fps}),
     ]
-    for kind, model in fitted.items():
-        src = getattr(model, "sources_", None)
-        dens = getattr(model, "densities_", None)
-        if src is None:
-            continue
-        src = np.asarray(src)
-        samples = {f"source {j + 1}": src[:, j] for j in range(src.shape[1])}
-        pdfs = ({f"source {j + 1}": d.pdf for j, d in enumerate(dens)}
-                if dens is not None and all(hasattr(d, "pdf") for d in dens) else None)
-        jobs.append(("plot_histograms", (samples, plots / f"sources_{kind}.png"),
-                     {"densities": pdfs, "title": f"{name}: {kind} input sources, with fitted densities"}))
     jobs.append(("plot_spectra", ({"tracked": series, **observed}, plots / "spectra.png"),
                  {"stride_hz": stride, "title": f"{name}: power spectra"}))
     jobs.append(("plot_cyclograms", ({"tracked": series, **observed}, plots / "cyclograms.png"),

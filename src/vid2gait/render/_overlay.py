@@ -226,6 +226,17 @@ def synth_inputs(
     return frames, n, skp
 
 
+def synth_background(track_result: TrackResult, width: int, height: int) -> np.ndarray:
+    """The background of a stick-figure panel: neutral, with a faint ground line under the tracked feet."""
+    kp = np.asarray(track_result.keypoints, dtype=float)
+    p = blank_panel(width, height)
+    feet = kp[:, [8, 14], 1]
+    if np.isfinite(feet).any():
+        g = int(min(height - 2, round(float(np.nanmax(feet)) + 3)))
+        cv2.line(p, (0, g), (width - 1, g), (178, 186, 190), 1, cv2.LINE_AA)
+    return p
+
+
 def synth_panels(
     frames: np.ndarray | list[np.ndarray],
     track_result: TrackResult,
@@ -233,22 +244,24 @@ def synth_panels(
     i: int,
     *,
     labels: bool = True,
+    background: np.ndarray | None = None,
 ) -> list[np.ndarray]:
-    """The panels of frame ``i``: original with the tracked skeleton, then one stick figure per entry."""
+    """The panels of frame ``i``: original with the tracked skeleton, then one stick figure per entry.
+
+    ``background`` (:func:`synth_background` of the frame size) is computed when not given; a caller
+    drawing many frames passes it once.
+    """
     near = track_result.angles.facing
     kp = np.asarray(track_result.keypoints, dtype=float)
     lost = np.asarray(track_result.lost, dtype=bool)
     orig = draw_skeleton(frames[i], kp[i], near_side=near)
     h, w = orig.shape[:2]
+    if background is None or background.shape[:2] != (h, w):
+        background = synth_background(track_result, w, h)
     panels = [draw_label(orig, "original (tracked)" + (" LOST" if lost[i] else "")) if labels else orig]
     for k, (name, skp) in enumerate(synth_kp.items()):
         c = _SYNTH_COLORS[k % len(_SYNTH_COLORS)]
-        p = blank_panel(w, h)
-        ground = np.nanmax(kp[:, [8, 14], 1]) if np.isfinite(kp[:, [8, 14], 1]).any() else None
-        if ground is not None and np.isfinite(ground):
-            g = int(min(h - 2, round(ground + 3)))
-            cv2.line(p, (0, g), (w - 1, g), (178, 186, 190), 1, cv2.LINE_AA)
-        p = draw_skeleton(p, skp[i], color=c, near_side=near)
+        p = draw_skeleton(background, skp[i], color=c, near_side=near)  # draws on a copy
         panels.append(draw_label(p, f"{name} synthesis") if labels else p)
     return panels
 
@@ -315,8 +328,10 @@ def write_synth_overlay(
         w, h = size
     with contextlib.ExitStack() as stack:
         out = _Writers(stack, path, rate, (w * (1 + len(synth)), h), webm)
+        background = synth_background(track_result, w, h)
         for i in range(n):
-            out.write(np.concatenate(synth_panels(frames, track_result, skp, i), axis=1))
+            panels = synth_panels(frames, track_result, skp, i, background=background)
+            out.write(np.concatenate(panels, axis=1))
             if progress is not None:
                 progress(i + 1, n)
     return Path(path)
