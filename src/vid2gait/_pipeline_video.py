@@ -319,8 +319,9 @@ def process_video(
         The files are the same either way. Default: where a core is spare (:func:`spare_core`).
     webm : bool
         Also write ``tracked.webm`` and ``synth_overlay.webm`` (VP8), which browsers play, and show them
-        in the report. Off by default: VP8 encoding costs about as much as the rest of the rendering
-        (about 0.3 s per second of 320x240 video, 0.5 s at 640x480, on one core).
+        in the report. Off by default: VP8 encodes 6-7 times slower than the mp4 files' ``mp4v``
+        (measured: +0.7 s per second of 320x240 video on a busy 2-core machine, where the whole video
+        took about 3 s per second).
 
     Returns
     -------

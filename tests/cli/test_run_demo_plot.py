@@ -36,7 +36,7 @@ def ran(clip, tmp_path_factory):
     shutil.copy(clip / "keypoints.json", init / "run.json")
     (videos / "zz_broken.mp4").write_bytes(b"\x00" * 100)
     code = main(["-q", "run", str(videos), "-o", str(tmp / "out"), "--init-dir", str(init), "--models",
-                 "ar-gauss", "--seed", "3", "--n-synth", "45"])
+                 "ar-gauss", "--seed", "3", "--n-synth", "45", "--webm"])
     return code, tmp
 
 
@@ -50,6 +50,12 @@ def test_run_records_the_bad_video_and_exits_1(ran, capsys):
     from vid2gait import AngleSeries
 
     assert AngleSeries.from_csv(tmp / "out" / "run" / "synth" / "ar-gauss.csv").n_frames == 45
+    # --webm: the browser-playable copies of both overlays, played by the report
+    assert doc["arguments"]["webm"] is True
+    html = (tmp / "out" / "run" / "report.html").read_text()
+    for name in ("tracked", "synth_overlay"):
+        assert (tmp / "out" / "run" / f"{name}.webm").stat().st_size > 0
+        assert f'src="{name}.webm"' in html
 
 
 def test_run_again_resumes_and_prints_the_index(ran, capsys):

@@ -32,7 +32,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--seed", type=int, dest="rng", metavar="S", help="base random seed (default 0)")
     p.add_argument("--webm", action="store_true",
                    help="also write WebM copies of tracked.mp4 and synth_overlay.mp4, which report.html "
-                   "plays in the browser (VP8 encoding: about 0.3 s more per second of video)")
+                   "plays in the browser (slow: VP8 encodes 6-7x slower than the mp4 files)")
     p.set_defaults(func=_main)
     return p
 

@@ -103,7 +103,7 @@ def write_tracked_overlay(
         Called after each frame.
     webm : bool
         Also write the same frames as VP8 WebM next to ``path`` (:func:`webm_path`), for browsers; VP8
-        encodes several times slower than ``mp4v``.
+        encodes 6-7 times slower than ``mp4v``.
 
     Returns
     -------
