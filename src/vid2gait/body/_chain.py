@@ -146,6 +146,9 @@ class KinematicChain:
         K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
         K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
         self._K, self._K2 = K, K @ K
+        self._E0 = np.zeros((n_j, 4, 4))
+        self._E0[:, 3, 3] = 1.0
+        self._I3 = np.eye(3)
         self._q = np.cross(w, self.twists[:, :3])  # the point on each axis nearest the origin
         self._order = [(k, self.parents[k], self.joints[k]) for k in range(n_seg)]
 
@@ -198,16 +201,13 @@ class KinematicChain:
 
     def _revolute_exp(self, a: np.ndarray) -> np.ndarray:
         """``exp(xi_j a_j)`` (n_joints, 4, 4) for unit-axis joints: ``[[R, (I - R) q], [0, 1]]``."""
-        E = np.zeros((len(a), 4, 4))
+        E = self._E0.copy()  # zeros, with the homogeneous 1
         R = E[:, :3, :3]
-        R += self._K * np.sin(a)[:, None, None]
+        np.multiply(self._K, np.sin(a)[:, None, None], out=R)
         R += self._K2 * (1.0 - np.cos(a))[:, None, None]
         # (I - R) q with R = I + sin K + (1 - cos) K^2
         E[:, :3, 3] = -np.einsum("jab,jb->ja", R, self._q)
-        R[:, 0, 0] += 1.0
-        R[:, 1, 1] += 1.0
-        R[:, 2, 2] += 1.0
-        E[:, 3, 3] = 1.0
+        R += self._I3
         return E
 
     def points(self, root: np.ndarray, angles: np.ndarray, segments: np.ndarray,

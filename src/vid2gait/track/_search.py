@@ -95,8 +95,8 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     uv0 = track.project(pose, level)[cand]
     e20 = np.minimum((sample(img, uv0) - track.key[level][cand]) ** 2, tau * tau)
     inside0 = (uv0[:, 0] >= 0) & (uv0[:, 0] < W - 1) & (uv0[:, 1] >= 0) & (uv0[:, 1] < H - 1)
-    lab0 = labels[np.clip(np.rint(uv0[:, 1]).astype(np.int64), 0, H - 1),
-                  np.clip(np.rint(uv0[:, 0]).astype(np.int64), 0, W - 1)]
+    lab0 = labels[np.minimum(np.maximum(np.rint(uv0[:, 1]).astype(np.int64), 0), H - 1),
+                  np.minimum(np.maximum(np.rint(uv0[:, 0]).astype(np.int64), 0), W - 1)]
     seg0 = segs[cand]
     for (j1, j2, names), (ks, c1, c2, sgn2, in_limb) in zip(LIMBS, _statics(sk)):
         lm = in_limb[seg0]
@@ -157,8 +157,7 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             return fit, n_seen / (n1 + len(Td)), n_seen, gp[inv] + gd
 
         if wide is not None and wide[len(gains)]:
-            g1, g2 = _WIDE["leg" if len(names) == 3 else "arm"]
-            A1, A2 = (np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
+            A1, A2 = _WIDE_GRID["leg" if len(names) == 3 else "arm"]
             T1, T2 = A1 - angles[j1], A2 - angles[j2]
             pen = 0.0
             a1, a2 = angles[j1] + T1, angles[j2] + T2
@@ -229,6 +228,8 @@ def _block_terms(img: np.ndarray, occ: np.ndarray, lab_w: int, tau: float, K: np
 
 
 _GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
+_WIDE_GRID = {kind: tuple(np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
+              for kind, (g1, g2) in _WIDE.items()}
 _GRID_COARSE = tuple(a.ravel() for a in np.meshgrid(_OFF1[::2], _OFF2[::2], indexing="ij"))
 _STEP = float(_OFF1[1] - _OFF1[0])
 _STEP_RING = tuple(a.ravel() for a in np.meshgrid([-_STEP, 0.0, _STEP], [-_STEP, 0.0, _STEP], indexing="ij"))
