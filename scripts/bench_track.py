@@ -2,7 +2,8 @@
 per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames, and where the time goes.
 
 Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]``
-(prints two tables; figures for docs/benchmarks.md). Frames are rendered stick-figure walks
+(prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
+legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
 timed. Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
 the load average is printed with it). Frames larger than the working height (240) are tracked at 240
@@ -37,16 +38,17 @@ def _dis_seconds_per_frame(frames: np.ndarray) -> float:
     return best
 
 
-def _main_rmse(res, video) -> float:
-    """Largest per-joint RMSE (degrees) over the legs and the near arm (the far arm is hidden half of
-    each stride and reported by the accuracy tests separately)."""
+def _rmse_split(res, video) -> tuple[float, float]:
+    """Largest per-joint RMSE (degrees) over the legs and the near arm, and over the far arm (hidden half
+    of each stride and bridged; the accuracy tests report it separately)."""
     from vid2gait.conventions import JOINT_NAMES
 
     far = "left" if video.facing == "right" else "right"
     err = np.degrees(res.angles.values - video.truth.values)
     rmse = np.sqrt(np.nanmean(err ** 2, axis=0))
-    return float(max(r for r, name in zip(rmse, JOINT_NAMES) if not name.startswith(far + "_shoulder")
-                     and not name.startswith(far + "_elbow")))
+    is_far = [name.startswith((far + "_shoulder", far + "_elbow")) for name in JOINT_NAMES]
+    return (float(max(r for r, f in zip(rmse, is_far) if not f)),
+            float(max(r for r, f in zip(rmse, is_far) if f)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,16 +78,16 @@ def main(argv: list[str] | None = None) -> int:
                     best = res
         fps = best.timing["track_fps"]
         dis = _dis_seconds_per_frame(video.frames)
-        rows.append((size, video.n_frames, fps, dis, _main_rmse(best, video)))
+        rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video)))
         stages.append((size, best.timing.get("stages_ms", {})))
     load = os.getloadavg()
     print(f"{args.gait}, {args.frames} frames, best of {args.repeat}; cv2 threads {cv2.getNumThreads()}; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
-          f"{'max RMSE':>9}")
-    for size, n, fps, dis, err in rows:
+          f"{'max RMSE':>9} {'far arm':>8}")
+    for size, n, fps, dis, err, err_far in rows:
         print(f"{size[0]:>5}x{size[1]:<4} {n:>6} {fps:>10.1f} {1000 / fps:>9.2f} {1000 * dis:>7.2f} "
-              f"{1 / fps / dis:>6.1f} {err:>9.2f}")
+              f"{1 / fps / dis:>6.1f} {err:>9.2f} {err_far:>8.2f}")
     print("\nper-stage split, ms per frame (fastest run)")
     names = list(dict.fromkeys(k for _, st in stages for k in st))
     print(f"{'size':>10} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
