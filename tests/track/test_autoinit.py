@@ -255,8 +255,8 @@ def test_tracking_oblique_view_from_auto_init(yaw, facing, seed):
     err = np.degrees(res.angles.values[30:, seen] - video.truth.values[30:, seen])
     rmse = np.sqrt(np.nanmean(err**2, axis=0))
     # The silhouette fit is a side view (yaw 0: ~12 deg RMS here unrefined); the self-calibration
-    # passes recover the yaw. Measured: yaw 30.44 / -29.97 deg, RMSE after frame 30 mean 0.42 / 0.18
-    # deg, worst joint 0.60 / 0.36 (the oblique-view bound, with keypoint init, is 4 deg).
+    # passes recover the yaw. Measured: yaw 30.46 / -29.94 deg, RMSE after frame 30 mean 0.43 / 0.18
+    # deg, worst joint 0.58 / 0.36 (the oblique-view bound, with keypoint init, is 4 deg).
     assert res.info["yaw_deg"] == pytest.approx(yaw, abs=1.5)
     assert rmse.max() <= 4.0 and rmse.mean() <= 1.0, np.round(rmse, 2)
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..body import Pose, Skeleton
 from ..body._skeleton import root_rotation
+from ..conventions import JOINT_NAMES
 from ..keypoints import Keypoints
 from . import _silhouette as sil_mod
 
@@ -47,6 +48,8 @@ _NOISY_THRESHOLD = 20.0  # above this foreground threshold the frames are blurre
 _MAX_POINTS = 600  # boundary points kept per frame
 _N_FRAMES = 23  # frames fitted per calibration
 _MIN_FRAMES = 5  # fewer usable frames: no calibration
+_MIN_KNOWN = 0.4  # an arm measured in fewer of the fitted frames than this fraction keeps its angles
+_ARM_JOINTS = np.array([name.split("_")[1] in ("shoulder", "elbow") for name in JOINT_NAMES])
 _MAX_PASSES = 4  # tracking-and-calibration passes at most
 _SMALL_ANGLE, _SMALL_SHIFT = math.radians(0.1), 0.05  # a correction under these ends the passes
 _START_PAD = 0.4  # px: a threshold of ~10 % of the contrast keeps ~0.4 px of an anti-aliased edge
@@ -76,6 +79,8 @@ class Calibration:
         The frames fitted.
     n_points : int
         Silhouette boundary points used, all frames together.
+    fixed : list of int
+        Arm joints (``JOINT_NAMES`` indices) measured in too few frames to be corrected.
     rms_before, rms_after : float
         Robust RMS distance (px) of the boundary points to the model's outline before and after.
     seconds : float
@@ -86,6 +91,7 @@ class Calibration:
     correction: np.ndarray
     frames: list[int]
     n_points: int
+    fixed: list[int]
     rms_before: float
     rms_after: float
     seconds: float
@@ -94,7 +100,7 @@ class Calibration:
     def summary(self) -> dict:
         """JSON-able summary (degrees for the angles, a ratio for the scale)."""
         c = self.correction
-        return {"frames": len(self.frames), "points": self.n_points,
+        return {"frames": len(self.frames), "points": self.n_points, "fixed_joints": self.fixed,
                 "offset_px": [round(float(c[0]), 3), round(float(c[1]), 3)],
                 "lean_deg": round(math.degrees(c[2]), 3), "scale_ratio": round(math.exp(c[3]), 5),
                 "joint_offsets_deg": [round(math.degrees(v), 3) for v in c[4:12]],
@@ -326,7 +332,12 @@ def calibrate_init(
     fd_params = list(range(12)) + [21]  # by finite differences of the capsule ends; the rest analytic
     rel = [model.angles[k] - model.ref for k in frames_used]
     # A hidden limb's angles are a guess: in those frames the limb neither informs its own correction nor,
-    # through the boundary points nearest to it, any other.
+    # through the boundary points nearest to it, any other. An arm measured in too few of the frames (a
+    # far arm, behind the trunk most of the stride) is left as tracked: its few frames disagree (measured
+    # up to 15 deg). A leg is hidden only where the legs cross; one flagged in most frames is misfit by
+    # the start pose, which is what the correction mends.
+    rare = (known[frames_used].sum(axis=0) < max(_MIN_FRAMES, _MIN_KNOWN * len(frames_used))) & _ARM_JOINTS
+    known = known & ~rare[None, :]
     seen = [known[k].astype(float) for k in frames_used]
     guessed = [_segments_of_joints(skeleton, ~known[k]) for k in frames_used]
 
@@ -379,7 +390,8 @@ def calibrate_init(
             break
     r_end, _ = evaluate(q, False)
     cal = Calibration(pose=model.pose(init_frame, q), correction=q, frames=frames_used,
-                      n_points=int(sum(len(p) for p in points)), rms_before=_robust_rms(r0),
+                      n_points=int(sum(len(p) for p in points)), fixed=[int(j) for j in np.flatnonzero(rare)],
+                      rms_before=_robust_rms(r0),
                       rms_after=_robust_rms(r_end), seconds=time.perf_counter() - t0,
                       extra={"iterations": n_iter, "threshold": silhouettes.threshold})
     logger.debug("init calibration: %s", cal.summary())
