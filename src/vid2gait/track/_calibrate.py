@@ -192,6 +192,8 @@ class _Model:
         self.facing = facing
         self.yaw = yaw
         self.cy = math.cos(yaw)
+        #: (n_seg, 8): whether each joint moves each segment
+        self.moved = np.stack([_segments_of_joints(skeleton, np.arange(8) == j) for j in range(8)], axis=1)
 
     def pose(self, k: int, q: np.ndarray) -> Pose:
         r = self.root[k]
@@ -203,12 +205,23 @@ class _Model:
 
     def capsules(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Capsule axis ends ``(n_seg, 2, 2)`` and radii ``(n_seg,)`` in pixels (radii with the pad)."""
+        ends, radii, _ = self.capsules_3d(k, q)
+        return ends, radii
+
+    def capsules_3d(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`capsules` and the image velocity ``(8, n_seg, 2, 2)`` of the ends per joint angle."""
         pose = self.pose(k, q)
         sk = self.skeleton
         G = sk.segment_poses(pose)
         ends = np.einsum("kij,kej->kei", G[:, :3, :3], sk.capsule_ends) + G[:, None, :3, 3]
         s = float(pose.scale)
-        return ends[:, :, :2] * s + np.asarray(pose.position, float), sk.capsule_radii * s + q[12]
+        axes, centres = sk.chain.current_axes(pose.root, pose.angles)
+        rel = ends[None] - centres[:, None, None, :]  # (8, n_seg, 2, 3)
+        w = axes[:, None, None, :]
+        vel = np.stack([w[..., 1] * rel[..., 2] - w[..., 2] * rel[..., 1],
+                        w[..., 2] * rel[..., 0] - w[..., 0] * rel[..., 2]], axis=-1)  # (w x rel)[:2]
+        vel *= s * self.moved.T[:, :, None, None]
+        return ends[:, :, :2] * s + np.asarray(pose.position, float), sk.capsule_radii * s + q[12], vel
 
 
 def _nearest(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray):
@@ -329,7 +342,7 @@ def calibrate_init(
         raise ValueError(f"the silhouette boundary was found in {len(points)} calibration frame(s); at least "
                          f"{_MIN_FRAMES} are needed to separate the pose error from the motion")
     h_fd = 1e-6
-    fd_params = list(range(12)) + [21]  # by finite differences of the capsule ends; the rest analytic
+    fd_params = (2, 21)  # lean and yaw by finite differences of the capsule ends; the rest analytic
     rel = [model.angles[k] - model.ref for k in frames_used]
     # A hidden limb's angles are a guess: in those frames the limb neither informs its own correction nor,
     # through the boundary points nearest to it, any other. An arm measured in too few of the frames (a
@@ -344,7 +357,10 @@ def calibrate_init(
     def evaluate(q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
         res_l, jac_l = [], []
         for k, pts, dth, vis, off in zip(frames_used, points, rel, seen, guessed):
-            ends, radii = model.capsules(k, q)
+            if not with_jac:
+                ends, radii = model.capsules(k, q)
+            else:
+                ends, radii, vel = model.capsules_3d(k, q)
             sd, seg, t, nrm = _nearest(ends, radii, pts)
             if off.any():
                 sd = np.where(off[seg], 0.0, sd)
@@ -352,6 +368,14 @@ def calibrate_init(
             if not with_jac:
                 continue
             J = np.empty((len(pts), _N_PARAMS))
+            J[:, 0], J[:, 1] = -nrm[:, 0], -nrm[:, 1]  # the pelvis offset moves every end by one pixel
+            pos = np.asarray(model.pose(k, q).position)
+            de = ends[seg] - pos  # d ends / d log scale; d radii / d log scale = radii - pad
+            dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
+            J[:, 3] = -(nrm * dc).sum(1) - (radii[seg] - q[12])
+            vs = vel[:, seg]  # (8, n, 2, 2)
+            dc8 = (1 - t)[None, :, None] * vs[:, :, 0] + t[None, :, None] * vs[:, :, 1]
+            J[:, 4:12] = -(nrm[None] * dc8).sum(-1).T
             for j in fd_params:
                 qj = q.copy()
                 qj[j] += h_fd
