@@ -10,12 +10,25 @@ tried in this order:
   frames on both sides of each gap (amplitude and offset drift from stride to stride), and corrected to
   meet the tracked values at both ends of the gap; used when the legs fit their template (the motion
   is a gait), the limb is tracked in at least a quarter of the run, the contralateral limb over every
-  phase of the stride, and the map fits the limb's tracked frames to within ``SYMMETRY_MAX_RMS_DEG``.
-  A gap at an end of the run of at most half a stride follows the template from the tracked side;
+  phase of the stride, and the map fits the limb's tracked frames to within ``SYMMETRY_MAX_RMS_DEG``;
 * gait symmetry: the contralateral limb shifted by the left/right lag (a whole number of frames,
-  measured on the hips) with one affine map, corrected at both ends of each gap the same way (also at
-  the ends of a run);
-* otherwise a natural cubic spline through the limb's tracked frames.
+  measured on the hips) with one affine map, corrected at both ends of each gap the same way, where the
+  limb is tracked in at least a quarter of the run;
+* otherwise a natural cubic spline through the limb's tracked frames, over gaps at most twice as long
+  as the windows it was validated on.
+
+Every bridge is validated before it is used (:func:`_holdout_error`): tracked frames of the limb are
+hidden from it, stretch by stretch, and it must predict them to within ``BRIDGE_MAX_RMS_DEG``; the first
+bridge that does is used for the limb in that run, and where none does, the hidden frames stay unknown
+(the tracker reports them NaN) rather than guessed, except gaps of at most ``_SHORT_GAP`` frames,
+interpolated by the spline (a leg misfit for a frame at a crossing: ~1 deg). Gaps at an end of a run
+(no tracked frame on one side) are never bridged: extrapolated, they were measured 4-9 deg off on mocap
+walks. On mocap walks
+and runs rendered as stick figures (``scripts/bench_track_mocap.py``, 14 clips where the far arm is
+reported) the unvalidated bridges put the far arm at a median 6.9 deg RMSE, 8 clips above 3 deg (spline
+and symmetry maps over gaps of half to one stride, asymmetric real arm swings); validated, 1.2 deg, 2
+above 3 (an elbow bridged by the symmetry map, 3.4 deg; 4 measured frames, 3.8 deg), and the synthetic
+runs and walks keep 97-100 % of their frames at the same errors.
 
 With the gait phase, the first tracked frame after a gap (the re-acquired fit, measured the least
 accurate: 1-3 deg at the far elbow against 0.1-0.2 two frames later) is bridged too; and a tracked
@@ -28,16 +41,24 @@ shoulder, within 0.5 deg, is kept).
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
 from ._search import LIMBS
 
-__all__ = ["fill_hidden", "gait_phase", "SYMMETRY_MAX_RMS_DEG", "EDGE_MAX_RMS_DEG"]
+__all__ = ["fill_hidden", "gait_phase", "SYMMETRY_MAX_RMS_DEG", "EDGE_MAX_RMS_DEG", "BRIDGE_MAX_RMS_DEG"]
 
 #: Largest RMS error (degrees) of the symmetry map on tracked frames for it to be used (a spline over a
 #: half-stride gap is worse than that).
 SYMMETRY_MAX_RMS_DEG = 6.0
+#: Largest validated RMS error (degrees) of a bridge, on tracked frames of the limb held out from it
+#: (:func:`_holdout_error`), for it to be used; a limb that no bridge meets stays unknown.
+BRIDGE_MAX_RMS_DEG = 2.0
+_MIN_HELD_OUT = 8  # held-out frames the validation needs
+_GAP_PER_WINDOW = 2.0  # a bridged gap is at most this many times the longest window validated
+_SHORT_GAP = 2  # frames: a gap this short is interpolated by the spline even where no bridge is validated
+_HOLD_KEEP = 2  # tracked frames kept at each end of a stretch that loses a window
 #: Largest RMS difference (degrees) between a short tracked stretch between two gaps and the bridge over
 #: them for the stretch to be kept as measured (the bridge itself is within ~0.5 deg of the truth there).
 EDGE_MAX_RMS_DEG = 1.5
@@ -50,7 +71,6 @@ _ARM_HARMONICS = 7
 _SLOPE = (0.8, 1.25)  # range of a gap's map slope (stride-to-stride amplitude changes are ~6 %)
 _WINDOW = 0.55  # strides of tracked frames each side of a gap that fit its map
 _EDGE_FRACTION = 0.25  # strides: the longest tracked stretch between gaps that is checked
-_END_FRACTION = 0.5  # strides: the longest gap at an end of a run that is bridged by the phase
 _CONTRA = {0: 2, 1: 3, 2: 0, 3: 1}  # limb index -> contralateral limb index
 
 
@@ -123,7 +143,9 @@ def _symmetric(angles, frozen, i, t, e, lag) -> np.ndarray:
     pred = np.full((len(idx), 2), np.nan)
     for _, p, ok in reversed(cands):  # the better direction written last wins
         pred[ok] = p[ok]
-    inner = hid & np.isfinite(pred[:, 0])  # edges too: the map needs no tracked frame beyond them
+    first, last = tracked[0], tracked[-1]
+    inner = hid & np.isfinite(pred[:, 0])  # between tracked frames: no extrapolation at the run's ends
+    inner[:first] = inner[last + 1:] = False
     if not np.any(inner):
         return filled
     for k, jo in enumerate(j_own):  # meet the tracked values at both ends of each gap
@@ -212,7 +234,7 @@ def _gaps(hid: np.ndarray):
 
 
 def _phase_joint(y: np.ndarray, template: np.ndarray, hid: np.ndarray, window: int,
-                 max_end: int = 0, only: tuple[int, int] | None = None) -> np.ndarray | None:
+                 only: tuple[int, int] | None = None) -> np.ndarray | None:
     """Bridge one joint's gaps (``hid``) from its template in phase; None if the map does not fit.
 
     Per gap, an affine map ``a + b * template`` is fitted on the tracked frames within ``window`` frames
@@ -235,10 +257,7 @@ def _phase_joint(y: np.ndarray, template: np.ndarray, hid: np.ndarray, window: i
         left = ~hid & (idx >= s - window) & (idx < s)
         right = ~hid & (idx >= e) & (idx < e + window)
         near = left | right
-        if s == 0 or e == n:  # an end of the run: the clip's map, offset to the tracked side's values
-            if e - s <= max_end and np.sum(near) >= 3:
-                side = s - 1 if s > 0 else e
-                out[s:e] = y[side] + coef[1] * (template[s:e] - template[side])
+        if s == 0 or e == n:  # an end of the run: left (an extrapolation, measured 4-9 deg off on mocap)
             continue
         b = float(coef[1])
         if np.sum(left) >= 3 and np.sum(right) >= 3:
@@ -249,16 +268,12 @@ def _phase_joint(y: np.ndarray, template: np.ndarray, hid: np.ndarray, window: i
     return out
 
 
-def _phase_fill(angles: np.ndarray, frozen: np.ndarray, t: int, e: int) -> np.ndarray | None:
-    """Bridge the hidden frames of run [t, e) by the gait phase; return the (n, 8) mask of joints filled.
-
-    None when the legs give no gait phase. Limbs whose contralateral limb is hidden too often, or whose
-    map does not fit, are left (mask false) for the other estimates.
-    """
-    n = e - t
-    legs = angles[t:e][:, [2, 3, 6, 7]].copy()
-    for k, i in enumerate((1, 1, 3, 3)):  # the legs' own hidden frames: linear, only for the phase
-        hid = frozen[t:e, i]
+def _run_phase(angles: np.ndarray, frozen: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Gait phase of one run (its legs' own hidden frames interpolated linearly) and the stride, frames."""
+    n = len(angles)
+    legs = angles[:, [2, 3, 6, 7]].copy()
+    for k, i in enumerate((1, 1, 3, 3)):
+        hid = frozen[:, i]
         if np.all(hid):
             return None
         if np.any(hid):
@@ -266,33 +281,105 @@ def _phase_fill(angles: np.ndarray, frozen: np.ndarray, t: int, e: int) -> np.nd
     phase = gait_phase(legs)
     if phase is None:
         return None
-    period = 2 * np.pi * (n - 1) / (phase[-1] - phase[0])
-    filled = np.zeros((n, angles.shape[1]), dtype=bool)
-    for i, (j1, j2, _) in enumerate(LIMBS):
-        hid0 = frozen[t:e, i].copy()
-        hid0[1:] |= hid0[:-1]  # the first frame after a gap is the re-acquired fit, the least accurate
-        chid = frozen[t:e, _CONTRA[i]]
-        bins = np.floor((phase[~chid] % (2 * np.pi)) / (2 * np.pi) * 12).astype(int)
-        if (not np.any(frozen[t:e, i]) or np.sum(~hid0) < max(10, n // 4) or len(np.unique(bins)) < 12
-                or np.sum(~chid) < 4 * _ARM_HARMONICS):
-            continue  # the contralateral template needs every phase of the stride
-        outs = []
-        for jo, jc in zip((j1, j2), LIMBS[_CONTRA[i]][:2]):
-            coef = np.linalg.lstsq(_fourier(phase[~chid] + np.pi, _ARM_HARMONICS), angles[t:e][~chid, jc],
-                                   rcond=None)[0]
-            template = _fourier(phase, _ARM_HARMONICS) @ coef
-            y = angles[t:e, jo]
-            hid = _edge_stretches(y, template, hid0, period) if jo == j2 else hid0
-            out = _phase_joint(y, template, hid, max(int(round(_WINDOW * period)), 4),
-                               max_end=int(_END_FRACTION * period))
-            if out is None:
-                break
-            outs.append((jo, out, hid & (out != y)))
-        if len(outs) == 2:
-            for jo, out, done in outs:
-                angles[t:e, jo] = out
-                filled[:, jo] = done
-    return filled
+    return phase, 2 * np.pi * (n - 1) / (phase[-1] - phase[0])
+
+
+def _phase_limb(angles: np.ndarray, frozen: np.ndarray, i: int, phase: np.ndarray,
+                period: float) -> np.ndarray | None:
+    """Limb ``i`` of one run bridged by the gait phase: its two joints' columns, shape (n, 2), or None.
+
+    None when the limb is tracked in under a quarter of the run, its contralateral limb does not cover
+    every phase of the stride, or a joint's map does not fit.
+    """
+    n = len(angles)
+    j1, j2, _ = LIMBS[i]
+    hid0 = frozen[:, i].copy()
+    hid0[1:] |= hid0[:-1]  # the first frame after a gap is the re-acquired fit, the least accurate
+    chid = frozen[:, _CONTRA[i]]
+    bins = np.floor((phase[~chid] % (2 * np.pi)) / (2 * np.pi) * 12).astype(int)
+    if (np.sum(~hid0) < max(10, n // 4) or len(np.unique(bins)) < 12
+            or np.sum(~chid) < 4 * _ARM_HARMONICS):
+        return None  # the contralateral template needs every phase of the stride
+    out = np.empty((n, 2))
+    for k, (jo, jc) in enumerate(zip((j1, j2), LIMBS[_CONTRA[i]][:2])):
+        coef = np.linalg.lstsq(_fourier(phase[~chid] + np.pi, _ARM_HARMONICS), angles[~chid, jc],
+                               rcond=None)[0]
+        template = _fourier(phase, _ARM_HARMONICS) @ coef
+        y = angles[:, jo]
+        hid = _edge_stretches(y, template, hid0, period) if jo == j2 else hid0
+        got = _phase_joint(y, template, hid, max(int(round(_WINDOW * period)), 4))
+        if got is None:
+            return None
+        out[:, k] = got
+    return out
+
+
+def _symmetric_limb(angles: np.ndarray, frozen: np.ndarray, i: int, lag: int) -> np.ndarray | None:
+    """Limb ``i`` of one run bridged by gait symmetry (:func:`_symmetric`): shape (n, 2), or None."""
+    if np.sum(~frozen[:, i]) < max(10, len(angles) // 4):
+        return None  # as for the phase: a limb mostly hidden gives too few frames to fit the map
+    work = angles.copy()
+    if not np.any(_symmetric(work, frozen, i, 0, len(work), lag)):
+        return None
+    return work[:, list(LIMBS[i][:2])]
+
+
+def _spline_limb(angles: np.ndarray, frozen: np.ndarray, i: int) -> np.ndarray | None:
+    """Limb ``i`` of one run bridged by a natural cubic spline through its tracked frames (the hidden
+    frames before the first and after the last tracked frame are left): shape (n, 2), or None."""
+    from scipy.interpolate import CubicSpline
+
+    hid = frozen[:, i]
+    idx = np.arange(len(angles))
+    x = idx[~hid]
+    if len(x) < 2:
+        return None
+    inner = idx[hid & (idx > x[0]) & (idx < x[-1])]
+    if len(inner) == 0:
+        return None
+    out = angles[:, list(LIMBS[i][:2])].copy()
+    for k in range(2):
+        if len(x) >= 3:
+            out[inner, k] = CubicSpline(x, out[x, k], bc_type="natural")(inner)
+        else:
+            out[inner, k] = np.interp(inner, x, out[x, k])
+    return out
+
+
+def _holdout_error(bridge, angles: np.ndarray, frozen: np.ndarray, i: int) -> tuple[np.ndarray, int, int]:
+    """Validated error of a bridge of limb ``i``: its RMS error per joint (degrees) on tracked frames
+    hidden from it, the number of such frames and the longest window held out.
+
+    Each tracked stretch of the limb in turn loses a centred window as long as the run's longest gap
+    (keeping at least one tracked frame at each end of the stretch), held as the tracker holds a hidden
+    limb; the bridge is run with it hidden too and compared, on the frames of the window it bridged,
+    with the tracked values there.
+    """
+    j = list(LIMBS[i][:2])
+    hid = frozen[:, i]
+    longest = max((e - s for s, e in _gaps(hid)), default=0)
+    errs, widest = [], 0
+    for s, e in _runs(hid):  # the tracked stretches
+        m = min(longest, e - s - 2 * _HOLD_KEEP)
+        if m < 1:
+            continue
+        a = s + (e - s - m) // 2
+        b = a + m
+        fr = frozen.copy()
+        fr[a:b, i] = True
+        work = angles.copy()
+        work[a:b][:, j] = angles[a - 1, j]
+        got = bridge(work, fr)
+        if got is None:
+            continue
+        done = np.any(got[a:b] != work[a:b][:, j], axis=1)
+        if np.any(done):
+            errs.append(got[a:b][done] - angles[a:b][:, j][done])
+            widest = max(widest, m)
+    if not errs:
+        return np.full(2, np.inf), 0, 0
+    err = np.concatenate(errs)
+    return np.degrees(np.sqrt(np.mean(err ** 2, axis=0))), len(err), widest
 
 
 def _edge_stretches(y: np.ndarray, template: np.ndarray, hid: np.ndarray, period: float) -> np.ndarray:
@@ -313,35 +400,6 @@ def _edge_stretches(y: np.ndarray, template: np.ndarray, hid: np.ndarray, period
     return out
 
 
-def _spline_fill(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> list[int]:
-    """Bridge the frames where a limb was hidden by a natural cubic spline through its tracked frames.
-
-    Works run by run (a run = consecutive frames not lost); hidden frames before the first or after the
-    last tracked frame of a run are left as they are (the tracker then reports them unknown).
-    Returns the number of frames filled per limb.
-    """
-    from scipy.interpolate import CubicSpline
-
-    counts = [0] * len(LIMBS)
-    for t, e in _runs(lost):
-        idx = np.arange(t, e)
-        for i, (j1, j2, _) in enumerate(LIMBS):
-            hid = frozen[t:e, i]
-            if not np.any(hid) or np.sum(~hid) < 2:
-                continue
-            x = idx[~hid]
-            inner = idx[hid & (idx > x[0]) & (idx < x[-1])]
-            if len(inner) == 0:
-                continue
-            for j in (j1, j2):
-                if len(x) >= 3:
-                    angles[inner, j] = CubicSpline(x, angles[x, j], bc_type="natural")(inner)
-                else:
-                    angles[inner, j] = np.interp(inner, x, angles[x, j])
-            counts[i] += len(inner)
-    return counts
-
-
 def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> list[int]:
     """Bridge hidden-limb frames in place (module docstring); return frames filled per limb.
 
@@ -357,27 +415,48 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
     -------
     list of int
         Per limb, the frames where at least one of its joints was bridged (hidden frames, and short
-        tracked stretches between them that were bridged as well).
+        tracked stretches between them that were bridged as well). Frames of a limb that no trusted
+        bridge reaches keep their values (the tracker reports them unknown).
     """
-    counts = np.zeros(len(LIMBS), dtype=int)
-    rest = frozen.copy()  # limbs and frames still to bridge
-    for t, e in _runs(lost):
-        got = _phase_fill(angles, frozen, t, e)
-        if got is None:
-            continue
-        for i, (j1, j2, _) in enumerate(LIMBS):
-            if np.any(got[:, j1]) or np.any(got[:, j2]):
-                counts[i] += int(np.sum(got[:, j1] | got[:, j2]))
-                rest[t:e, i] = False
+    counts = [0] * len(LIMBS)
     ok = ~lost & ~frozen[:, 1] & ~frozen[:, 3]
     lag = _lag(angles, ok) if np.sum(ok) >= 40 else None
-    done = np.zeros_like(rest)
-    if lag is not None:
-        for t, e in _runs(lost):
-            for i in range(len(LIMBS)):
-                if np.any(rest[t:e, i]):
-                    got_sym = _symmetric(angles, frozen, i, t, e, lag)
-                    done[t:e, i] = got_sym & rest[t:e, i]
-                    counts[i] += int(np.sum(done[t:e, i]))
-    spline = _spline_fill(angles, rest & ~done, lost)
-    return [int(a + b) for a, b in zip(counts, spline)]
+    for t, e in _runs(lost):
+        ang, fr = angles[t:e], frozen[t:e]
+        if not np.any(fr):
+            continue
+        gait = _run_phase(ang, fr)
+        for i, (j1, j2, _) in enumerate(LIMBS):
+            if not np.any(fr[:, i]):
+                continue
+            bridges = []  # each: (angles, frozen) of the run -> the limb's two columns, or None
+            if gait is not None:
+                bridges.append(partial(_phase_limb, i=i, phase=gait[0], period=gait[1]))
+            if lag is not None:
+                bridges.append(partial(_symmetric_limb, i=i, lag=lag))
+            bridges.append(partial(_spline_limb, i=i))
+            for k, bridge in enumerate(bridges):
+                spline = k == len(bridges) - 1
+                got = bridge(ang, fr)
+                if got is None:
+                    continue
+                rms, n_held, widest = _holdout_error(bridge, ang, fr, i)
+                if n_held < _MIN_HELD_OUT or np.max(rms) > BRIDGE_MAX_RMS_DEG:
+                    continue
+                for s, g in _gaps(fr[:, i]) if spline else ():  # longer gaps than validated: left
+                    if g - s > _GAP_PER_WINDOW * widest:
+                        got[s:g + 1] = ang[s:g + 1][:, [j1, j2]]
+                changed = np.any(got != ang[:, [j1, j2]], axis=1)
+                ang[:, j1], ang[:, j2] = got[:, 0], got[:, 1]
+                counts[i] += int(np.sum(changed))
+                break
+            else:  # no bridge validated: only the shortest gaps, interpolated between tracked frames
+                got = _spline_limb(ang, fr, i)
+                if got is not None:
+                    for s, g in _gaps(fr[:, i]):
+                        if g - s > _SHORT_GAP:
+                            got[s:g] = ang[s:g][:, [j1, j2]]
+                    changed = np.any(got != ang[:, [j1, j2]], axis=1)
+                    ang[:, j1], ang[:, j2] = got[:, 0], got[:, 1]
+                    counts[i] += int(np.sum(changed))
+    return counts
