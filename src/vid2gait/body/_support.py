@@ -101,44 +101,50 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
     bx0, by0 = (int(v) for v in lo[inside].min(axis=0))
     bx1, by1 = (int(v) for v in hi[inside].max(axis=0))
     depth = np.full((by1 - by0, bx1 - bx0), np.inf, dtype=np.float32)
-    # per-capsule scalars in one go (float32, as the pixel grids)
+    # per-capsule scalars in one go (float32, as the pixel grids), then as Python floats: each is a float32
+    # value, which an operation with a float32 array takes as such (the same arithmetic as float32
+    # scalars, without their overhead)
     a_all = ends2[:, 0].astype(np.float32)
     ab_all = (ends2[:, 1] - ends2[:, 0]).astype(np.float32)
     L2_all = (ab_all * ab_all).sum(axis=1)
-    zA = ends[:, 0, 2].astype(np.float32)
-    zAB = (ends[:, 1, 2] - ends[:, 0, 2]).astype(np.float32)
-    r3sq = (radii * radii).astype(np.float32)
-    rsq = ((radii * s) ** 2).astype(np.float32)
+    long_ = L2_all > 1e-12
+    inv_all = np.zeros_like(L2_all)
+    inv_all[long_] = np.float32(1.0) / L2_all[long_]
+    c_all = ab_all * inv_all[:, None]
+    zA = ends[:, 0, 2].astype(np.float32).tolist()
+    zAB = (ends[:, 1, 2] - ends[:, 0, 2]).astype(np.float32).tolist()
+    r3sq = (radii * radii).astype(np.float32).tolist()
+    rsq = ((radii * s) ** 2).astype(np.float32).tolist()
     inv_s2 = np.float32(1.0 / (s * s))
     xs = np.arange(W, dtype=np.float32)
     ys = np.arange(H, dtype=np.float32)[:, None]
-    lo_l = lo.tolist()
-    hi_l = hi.tolist()
+    lo_l, hi_l = lo.tolist(), hi.tolist()
+    a_l, ab_l, c_l, long_l = a_all.tolist(), ab_all.tolist(), c_all.tolist(), long_.tolist()
     for k in inside.tolist():
         x0, y0 = lo_l[k]
         x1, y1 = hi_l[k]
-        ab0, ab1 = ab_all[k]
-        L2 = L2_all[k]
-        px = xs[x0:x1] - a_all[k, 0]  # (w,)
-        py = ys[y0:y1] - a_all[k, 1]  # (h, 1)
-        if L2 > 1e-12:
-            inv = np.float32(1.0) / L2
-            t = px * (ab0 * inv) + py * (ab1 * inv)
+        px = xs[x0:x1] - a_l[k][0]  # (w,)
+        py = ys[y0:y1] - a_l[k][1]  # (h, 1)
+        if long_l[k]:
+            ab0, ab1 = ab_l[k]
+            t = px * c_l[k][0] + py * c_l[k][1]
             np.maximum(t, 0.0, out=t)  # (ufuncs: np.clip has more call overhead)
             np.minimum(t, 1.0, out=t)
-            dx = px - t * ab0
-            dy = py - t * ab1
-        else:
+            dx = t * ab0
+            np.subtract(px, dx, out=dx)
+            dy = t * ab1
+            np.subtract(py, dy, out=dy)
+        else:  # a disc (the head)
             t = np.zeros((y1 - y0, x1 - x0), dtype=np.float32)  # type: ignore[assignment]
             dx, dy = px + t, py + t  # type: ignore[assignment]
-        d2 = dx * dx
-        d2 += dy * dy
+        d2 = np.multiply(dx, dx, out=dx)
+        d2 += np.multiply(dy, dy, out=dy)
         # front surface of the capsule, then the depth test on the window (pixels off the capsule lose)
         q = d2 * inv_s2
         np.subtract(r3sq[k], q, out=q)
         np.maximum(q, 0.0, out=q)
         np.sqrt(q, out=q)
-        z = t * zAB[k]
+        z = np.multiply(t, zAB[k], out=t)
         z += zA[k]
         z -= q
         sub_d = depth[y0 - by0:y1 - by0, x0 - bx0:x1 - bx0]

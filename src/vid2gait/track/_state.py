@@ -238,31 +238,38 @@ class TrackState:
             kin = self.kin_level[level]
             sel = self.level_idx[level]
             eroded = self.eroded_near(pose, level)  # once per level
-            key, key_ok = self.key[level][sel], self.key_valid[sel]
-            prev, prev_ok = self.prev[level][sel], self.prev_valid[sel]
-            any_ref = key_ok | prev_ok
+            # the points with a reference intensity (keyframe or previous frame), both references as
+            # the rows of one array (the residuals and their weights in one pass each)
+            ref = np.flatnonzero(self.key_valid[sel] | self.prev_valid[sel])
+            refs = np.stack([self.key[level][sel][ref], self.prev[level][sel][ref]])
+            ref_ok = np.stack([self.key_valid[sel][ref], self.prev_valid[sel][ref]])
+            ref_seg = kin.segments[ref]
+            fac = np.empty((2, 1), dtype=np.float32)  # (the weights are float32, as the residuals)
             img = pyr.levels[level]
             for _ in range(n_it):
                 G = chain.segment_poses(pose.root, pose.angles)
                 PT = kin.camera_points_T(G)
                 s = float(pose.scale) * f
-                x = PT[0] * s + float(pose.position[0]) * f
-                y = PT[1] * s + float(pose.position[1]) * f
-                idx = np.flatnonzero(visible_xy(eroded, x, y, kin.segments) & any_ref)
-                if len(idx) < 3 * n_act:
+                PR = PT[:, ref]
+                x = PR[0] * s + float(pose.position[0]) * f
+                y = PR[1] * s + float(pose.position[1]) * f
+                on = np.flatnonzero(visible_xy(eroded, x, y, ref_seg))
+                if len(on) < 3 * n_act:
                     break
-                smp = sample_xy(img, x[idx], y[idx])
-                mk, mp = key_ok[idx], prev_ok[idx]
-                ek = smp[0] - key[idx]
-                ep = smp[0] - prev[idx]
+                idx = ref[on]
+                smp = sample_xy(img, x[on], y[on])
+                ok = ref_ok[:, on]
+                E = smp[0] - refs[:, on]  # (2, m): keyframe and previous-frame residuals
                 # robust scale from the current residuals (wide while misaligned, the noise once converged)
-                scale = max(self.noise, 1.4826 * float(abs_median(np.concatenate([ek[mk], ep[mp]]))))
+                scale = max(self.noise, 1.4826 * float(abs_median(E[ok])))
                 c = 4.685 * scale
-                wk = (o.key_weight / scale ** 2) * tukey(ek, c) * mk
-                wp = (o.prev_weight / scale ** 2) * tukey(ep, c) * mp
+                Wt = tukey(E, c)
+                fac[0, 0], fac[1, 0] = o.key_weight / scale ** 2, o.prev_weight / scale ** 2
+                Wt *= fac
+                Wt *= ok
                 axes, wq = axes_terms(chain, G)
-                H, g = normal_equations(kin, PT, idx, smp[1], smp[2], s, axes, wq, wk + wp, wk * ek + wp * ep,
-                                        active)
+                H, g = normal_equations(kin, PT, idx, smp[1], smp[2], s, axes, wq, Wt[0] + Wt[1],
+                                        Wt[0] * E[0] + Wt[1] * E[1], active)
                 d = solve_rows(H, g, prior, pose, active)
                 pose = apply_update(pose, d)
                 if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:
