@@ -206,7 +206,7 @@ def _tracked_errors(gait):
 @pytest.mark.parametrize("gait", ["walk", "run"])
 def test_tracking_from_auto_init(gait):
     err = _tracked_errors(gait)
-    # Measured: walk 0.061 deg (keypoint init 0.060), run 0.17 deg (0.12). Without the init's
+    # Measured: walk 0.061 deg (keypoint init 0.060), run 0.14 deg (0.12). Without the init's
     # self-calibration (refine_init=False) the tracker keeps the silhouette fit's pose error (about
     # 0.5-2 deg per joint) as a bias: 1.2 deg for both. 3 deg bounds it either way.
     assert err["auto"] <= 3.0, err

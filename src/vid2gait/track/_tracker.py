@@ -175,8 +175,11 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         foreground's boundary), and the initial pose moves by it; up to 4 passes, until the correction
         is negligible. This also recovers the yaw of an oblique view, which the side-view silhouette
         fit cannot see.
-        Costs about 1-2 s per pass at 320x240 (``timing["init_seconds"]``); each pass's fit is in
-        ``info["init_refinement"]``.
+        Costs about 0.7-1 s per pass at 320x240 on 2 cores, whatever the clip's length (measured on a
+        150-frame walk: 3 passes, 3.1 s -> 5.3 s in all; ``timing["init_seconds"]``); each pass's fit
+        is in ``info["init_refinement"]``. Measured on 16 rendered clips (side views, clutter, noise,
+        same shade, 640x480, yaw 30 deg): the RMSE after frame 30 falls from 0.3-7.7 deg to 0.06-0.65,
+        within 1.0-1.6x of the keypoint initialisation.
 
     Returns
     -------
