@@ -39,8 +39,9 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
 
     Parameters
     ----------
-    track : _Track
-        Holds the skeleton, template points and keyframe intensities.
+    track : TrackState
+        Holds the skeleton, template points (with each limb's point masks, ``limb_points``) and
+        keyframe intensities.
     pyr : Pyramid
         The current frame.
     pose : Pose
