@@ -116,3 +116,36 @@ def test_short_stretch_between_gaps_that_disagrees_is_bridged():
     _hold(angles, frozen)
     fill_hidden(angles, frozen, np.zeros(n, dtype=bool))
     assert np.all(np.abs(np.degrees(angles[s + 3:s + 5, 1] - truth[s + 3:s + 5, 1])) < 1.5)
+
+
+def test_unvalidated_gap_is_left_and_reacquired_frame_flagged():
+    rng = np.random.default_rng(1)
+    truth = _gait()
+    truth[:, 4:6] = np.cumsum(0.03 * rng.standard_normal((150, 2)), axis=0)  # right arm: no gait, jittery
+    truth[:, 0:2] = np.cumsum(0.03 * rng.standard_normal((150, 2)), axis=0)  # left arm: a random walk
+    angles = truth.copy()
+    frozen = np.zeros((150, 4), dtype=bool)
+    frozen[60:80, 0] = True  # 20 frames: no bridge predicts a random walk that far
+    angles[60:80, 0:2] = angles[59, 0:2]
+    held = angles.copy()
+    fill_hidden(angles, frozen, np.zeros(150, dtype=bool))
+    # the gap keeps the held values (the tracker reports it unknown), and the re-acquired frame after
+    # it is flagged as well
+    assert np.array_equal(angles[60:80, 0:2], held[60:80, 0:2])
+    assert frozen[60:81, 0].all() and not frozen[81:, 0].any() and not frozen[:60, 0].any()
+
+
+def test_gap_at_the_end_of_a_run_is_not_extrapolated():
+    angles, _ = _synthetic_run(2)
+    n = len(angles)
+    frozen = np.zeros((n, 4), dtype=bool)
+    frozen[:, 0] = np.degrees(angles[:, 0]) < -5.0
+    frozen[:3, 0] = False
+    frozen[-9:-5, 0] = False
+    frozen[-5:, 0] = True  # the run ends hidden for 5 frames (a quarter of a stride)
+    _hold(angles, frozen)
+    held = angles.copy()
+    fill_hidden(angles, frozen, np.zeros(n, dtype=bool))
+    # unbridged: before, it followed the template from the tracked side
+    assert np.array_equal(angles[-5:, 0:2], held[-5:, 0:2])
+    assert not np.array_equal(angles[:-5, 0:2], held[:-5, 0:2])  # the inner gaps are bridged

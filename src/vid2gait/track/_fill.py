@@ -23,12 +23,14 @@ bridge that does is used for the limb in that run, and where none does, the hidd
 (the tracker reports them NaN) rather than guessed, except gaps of at most ``_SHORT_GAP`` frames,
 interpolated by the spline (a leg misfit for a frame at a crossing: ~1 deg). Gaps at an end of a run
 (no tracked frame on one side) are never bridged: extrapolated, they were measured 4-9 deg off on mocap
-walks. On mocap walks
-and runs rendered as stick figures (``scripts/bench_track_mocap.py``, 14 clips where the far arm is
-reported) the unvalidated bridges put the far arm at a median 6.9 deg RMSE, 8 clips above 3 deg (spline
-and symmetry maps over gaps of half to one stride, asymmetric real arm swings); validated, 1.2 deg, 2
-above 3 (an elbow bridged by the symmetry map, 3.4 deg; 4 measured frames, 3.8 deg), and the synthetic
-runs and walks keep 97-100 % of their frames at the same errors.
+walks. Next to a gap left unknown, the re-acquired frame and a tracked stretch of at most
+``_SHORT_STRETCH`` frames between two such gaps are flagged unknown too (:func:`_flag_reacquired`).
+
+On mocap walks and runs rendered as stick figures (``scripts/bench_track_mocap.py``, 14 clips where the
+far arm is reported) the unvalidated bridges put the far arm at a median 6.9 deg RMSE, 8 clips above
+3 deg (splines and symmetry maps over gaps of half to one stride, asymmetric real arm swings); validated,
+13 clips, median 1.2 deg, 1 above 3 (an elbow bridged by the symmetry map, 3.4 deg); the synthetic runs
+and walks keep 97-100 % of their frames at the same errors.
 
 With the gait phase, the first tracked frame after a gap (the re-acquired fit, measured the least
 accurate: 1-3 deg at the far elbow against 0.1-0.2 two frames later) is bridged too; and a tracked
@@ -58,6 +60,7 @@ BRIDGE_MAX_RMS_DEG = 2.0
 _MIN_HELD_OUT = 8  # held-out frames the validation needs
 _GAP_PER_WINDOW = 2.0  # a bridged gap is at most this many times the longest window validated
 _SHORT_GAP = 2  # frames: a gap this short is interpolated by the spline even where no bridge is validated
+_SHORT_STRETCH = 2  # frames: a tracked stretch this short between two gaps left unknown is flagged
 _HOLD_KEEP = 2  # tracked frames kept at each end of a stretch that loses a window
 #: Largest RMS difference (degrees) between a short tracked stretch between two gaps and the bridge over
 #: them for the stretch to be kept as measured (the bridge itself is within ~0.5 deg of the truth there).
@@ -408,7 +411,9 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
     angles : ndarray of shape (n_frames, 8)
         Radians; modified in place.
     frozen : ndarray of bool, shape (n_frames, 4)
-        Per frame and limb (:data:`LIMBS` order), whether the limb was hidden or misfit.
+        Per frame and limb (:data:`LIMBS` order), whether the limb was hidden or misfit. Updated in
+        place: measured frames next to a gap left unknown that are not to be trusted
+        (:func:`_flag_reacquired`) are flagged too.
     lost : ndarray of bool, shape (n_frames,)
 
     Returns
@@ -435,6 +440,7 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
             if lag is not None:
                 bridges.append(partial(_symmetric_limb, i=i, lag=lag))
             bridges.append(partial(_spline_limb, i=i))
+            before = ang[:, [j1, j2]].copy()
             for k, bridge in enumerate(bridges):
                 spline = k == len(bridges) - 1
                 got = bridge(ang, fr)
@@ -459,4 +465,23 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
                     changed = np.any(got != ang[:, [j1, j2]], axis=1)
                     ang[:, j1], ang[:, j2] = got[:, 0], got[:, 1]
                     counts[i] += int(np.sum(changed))
+            _flag_reacquired(fr[:, i], np.any(ang[:, [j1, j2]] != before, axis=1))
     return counts
+
+
+def _flag_reacquired(hid: np.ndarray, bridged: np.ndarray) -> None:
+    """Flag (in ``hid``, in place) the measured frames next to a gap left unknown that are not to be
+    trusted: the first tracked frame after it (the re-acquired fit), and a tracked stretch of at most
+    ``_SHORT_STRETCH`` frames between two such gaps (a limb glimpsed at the body's edge; measured 2-6 deg
+    off on a mocap run). Their values are left as they are, so the tracker reports them unknown too."""
+    unknown = hid & ~bridged
+    n = len(hid)
+    gaps = [(s, e) for s, e in _gaps(unknown) if e - s > _SHORT_GAP]
+    for k, (s, e) in enumerate(gaps):
+        if s == 0 and e == n:
+            continue
+        nxt = gaps[k + 1][0] if k + 1 < len(gaps) else None
+        if nxt is not None and 0 < nxt - e <= _SHORT_STRETCH and not np.any(bridged[e:nxt]):
+            hid[e:nxt] = True
+        elif e < n and not hid[e] and not bridged[e]:
+            hid[e] = True
