@@ -70,6 +70,21 @@ def test_recovers_a_constant_pose_error(walk):
     assert summary["frames"] == len(cal.frames) and summary["points"] == cal.n_points > 5000
 
 
+@pytest.mark.parametrize("thickness", [1.3, 0.8])
+def test_limb_thickness_is_fitted(thickness):
+    # People are not built like the default skeleton: a figure drawn with every radius but the head's
+    # scaled. Measured: thickness 1.306 / 0.807, the six joints other than the far arm within 0.30 /
+    # 0.09 deg (a thick upper arm covers more of the trunk), the pelvis within 0.03 px.
+    video = synthetic.render_gait("walk", 60, rng=7, limb_thickness=thickness)
+    tr = video.truth
+    sil = Silhouettes(video.frames, video.frame_size)
+    cal = calibrate_init(sil, Skeleton(), tr.values, tr.root, facing=tr.facing, yaw=0.0, init_frame=_INIT)
+    ang, root = _errors(cal, video)
+    assert cal.summary()["thickness_ratio"] == pytest.approx(thickness, abs=0.03)
+    assert np.abs(ang[_seen(video)]).max() < 0.5, np.round(ang, 3)
+    assert np.abs(root[:2]).max() < 0.1, root
+
+
 def test_hidden_angles_do_not_inform_the_correction(walk):
     video, sil = walk
     tr = video.truth

@@ -3,14 +3,14 @@
 The tracker registers every frame to the initialisation frame's appearance, so it keeps whatever error
 the initial pose has (per joint, nearly a constant offset) while following the relative motion
 accurately. This module estimates that error from the clip itself: one correction, shared by all frames
-(root offset, trunk lean, scale, yaw, the eight joint-angle offsets with a slope each, and the
-silhouette's edge pad), is fitted so that the skeleton's capsules, posed at every sampled frame's
-tracked pose plus the correction, have their outline on the foreground silhouette's boundary. A single
-frame leaves much of the body ambiguous (limbs in front of the trunk, the far limbs hidden); over many
-frames each limb leaves the trunk's outline in some of them, which pins its offset. In an oblique view
-the yaw shows in the foreshortened stride and in the lateral offset of the near and far hips and
-shoulders: the side-view silhouette fit starts at yaw 0 and the passes recover it (30 deg measured back
-within 1 deg).
+(root offset, trunk lean, scale, yaw, the eight joint-angle offsets with a slope each, the body's
+thickness and the silhouette's edge pad), is fitted so that the skeleton's capsules, posed at every
+sampled frame's tracked pose plus the correction, have their outline on the foreground silhouette's
+boundary. A single frame leaves much of the body ambiguous (limbs in front of the trunk, the far limbs
+hidden); over many frames each limb leaves the trunk's outline in some of them, which pins its offset.
+In an oblique view the yaw shows in the foreshortened stride and in the lateral offset of the near and
+far hips and shoulders: the side-view silhouette fit starts at yaw 0 and the passes recover it (30 deg
+measured back within 1 deg).
 
 Private helper of :func:`vid2gait.track.track_video` (``refine_init``).
 
@@ -55,9 +55,10 @@ _SMALL_ANGLE, _SMALL_SHIFT = math.radians(0.1), 0.05  # a correction under these
 _START_PAD = 0.4  # px: a threshold of ~10 % of the contrast keeps ~0.4 px of an anti-aliased edge
 _HUBER = 0.5  # pixels: boundary points further from the model's outline are down-weighted
 #: Parameters of the correction: root offset (px), lean (rad), log scale, 8 joint offsets (rad), pad (px),
-#: 8 joint slopes (per radian of the joint's tracked change from the initialisation frame), yaw (rad).
+#: 8 joint slopes (per radian of the joint's tracked change from the initialisation frame), yaw (rad), and
+#: the log of a factor on every radius but the head's (people are not built like the default skeleton).
 PARAM_NAMES = ("dx", "dy", "lean", "log_scale", *(f"d_{i}" for i in range(8)), "pad",
-               *(f"slope_{i}" for i in range(8)), "yaw")
+               *(f"slope_{i}" for i in range(8)), "yaw", "log_thickness")
 _N_PARAMS = len(PARAM_NAMES)
 _PRIOR_INDEX = np.r_[4:12, 13:21]
 #: Prior deviations of the joint offsets (radians) and slopes: 1 deg and 0.1.
@@ -72,9 +73,9 @@ class Calibration:
     ----------
     pose : Pose
         The corrected pose of the initialisation frame (working pixels).
-    correction : ndarray of shape (22,)
+    correction : ndarray of shape (23,)
         ``PARAM_NAMES`` values: pelvis offset (px), lean (rad), log scale, joint offsets (rad), edge pad
-        (px), joint slopes, yaw (rad).
+        (px), joint slopes, yaw (rad), log thickness.
     frames : list of int
         The frames fitted.
     n_points : int
@@ -105,6 +106,7 @@ class Calibration:
                 "lean_deg": round(math.degrees(c[2]), 3), "scale_ratio": round(math.exp(c[3]), 5),
                 "joint_offsets_deg": [round(math.degrees(v), 3) for v in c[4:12]],
                 "edge_pad_px": round(float(c[12]), 3), "yaw_deg": round(math.degrees(c[21]), 3),
+                "thickness_ratio": round(math.exp(c[22]), 4),
                 "rms_px_before": round(self.rms_before, 3), "rms_px_after": round(self.rms_after, 3),
                 "seconds": round(self.seconds, 3)}
 
@@ -192,6 +194,8 @@ class _Model:
         self.facing = facing
         self.yaw = yaw
         self.cy = math.cos(yaw)
+        #: (n_seg,): the segments whose radii the thickness factor scales (all but the head)
+        self.body = np.array([name != "head" for name in skeleton.segment_names])
         #: (n_seg, 8): whether each joint moves each segment
         self.moved = np.stack([_segments_of_joints(skeleton, np.arange(8) == j) for j in range(8)], axis=1)
 
@@ -221,7 +225,8 @@ class _Model:
         vel = np.stack([w[..., 1] * rel[..., 2] - w[..., 2] * rel[..., 1],
                         w[..., 2] * rel[..., 0] - w[..., 0] * rel[..., 2]], axis=-1)  # (w x rel)[:2]
         vel *= s * self.moved.T[:, :, None, None]
-        return ends[:, :, :2] * s + np.asarray(pose.position, float), sk.capsule_radii * s + q[12], vel
+        radii = sk.capsule_radii * s * np.where(self.body, math.exp(q[22]), 1.0) + q[12]
+        return ends[:, :, :2] * s + np.asarray(pose.position, float), radii, vel
 
 
 def _nearest(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray):
@@ -257,8 +262,9 @@ def calibrate_init(
 
     The correction is a pelvis offset, a trunk-lean offset, a scale factor and a yaw offset shared by
     all frames, per joint an offset plus a slope in the joint's tracked change from the initialisation
-    frame (the tracker's error with a wrong skeleton grows with the angle travelled), and the pad of the
-    silhouette's edge over the capsules' radii. Gauss-Newton on the boundary points' distances, with
+    frame (the tracker's error with a wrong skeleton grows with the angle travelled), the pad of the
+    silhouette's edge over the capsules' radii and a factor on the radii (all but the head's; only the
+    fit uses it, the tracker's skeleton keeps its radii). Gauss-Newton on the boundary points' distances, with
     Huber weights (0.5 px) and weak priors on the joint offsets (1 deg) and slopes (0.1).
 
     Parameters
@@ -373,6 +379,7 @@ def calibrate_init(
             de = ends[seg] - pos  # d ends / d log scale; d radii / d log scale = radii - pad
             dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
             J[:, 3] = -(nrm * dc).sum(1) - (radii[seg] - q[12])
+            J[:, 22] = -(radii[seg] - q[12]) * model.body[seg]
             vs = vel[:, seg]  # (8, n, 2, 2)
             dc8 = (1 - t)[None, :, None] * vs[:, :, 0] + t[None, :, None] * vs[:, :, 1]
             J[:, 4:12] = -(nrm[None] * dc8).sum(-1).T
@@ -392,7 +399,7 @@ def calibrate_init(
             jac_l.append(J)
         return np.concatenate(res_l), (np.concatenate(jac_l) if with_jac else None)
 
-    x_scale = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02]
+    x_scale = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02, 0.05]
     q = q0.copy()
     r0, _ = evaluate(q, False)
     n_iter = 0
