@@ -51,7 +51,8 @@ _MIN_FRAMES = 5  # fewer usable frames: no calibration
 _MIN_KNOWN = 0.4  # an arm measured in fewer of the fitted frames than this fraction keeps its angles
 _ARM_JOINTS = np.array([name.split("_")[1] in ("shoulder", "elbow") for name in JOINT_NAMES])
 _MAX_PASSES = 4  # tracking-and-calibration passes at most
-_SMALL_ANGLE, _SMALL_SHIFT = math.radians(0.1), 0.05  # a correction under these ends the passes
+# a correction under these ends the passes: joint angles, yaw (radians), pelvis offset (px)
+_SMALL_ANGLE, _SMALL_YAW, _SMALL_SHIFT = math.radians(0.1), math.radians(0.5), 0.05
 _START_PAD = 0.4  # px: a threshold of ~10 % of the contrast keeps ~0.4 px of an anti-aliased edge
 _HUBER = 0.5  # pixels: boundary points further from the model's outline are down-weighted
 #: Parameters of the correction: root offset (px), lean (rad), log scale, 8 joint offsets (rad), pad (px),
@@ -264,8 +265,8 @@ def calibrate_init(
     all frames, per joint an offset plus a slope in the joint's tracked change from the initialisation
     frame (the tracker's error with a wrong skeleton grows with the angle travelled), the pad of the
     silhouette's edge over the capsules' radii and a factor on the radii (all but the head's; only the
-    fit uses it, the tracker's skeleton keeps its radii). Gauss-Newton on the boundary points' distances, with
-    Huber weights (0.5 px) and weak priors on the joint offsets (1 deg) and slopes (0.1).
+    fit uses it, the tracker's skeleton keeps its radii). Gauss-Newton on the boundary points'
+    distances, with Huber weights (0.5 px) and weak priors on the joint offsets (1 deg) and slopes (0.1).
 
     Parameters
     ----------
@@ -298,7 +299,8 @@ def calibrate_init(
     Raises
     ------
     ValueError
-        If no frame shows a silhouette boundary near the tracked figure.
+        If the initialisation frame has no tracked pose, or fewer than 5 frames show a silhouette
+        boundary near the tracked figure.
     """
     t0 = time.perf_counter()
     angles = np.asarray(angles, float)
@@ -472,9 +474,9 @@ def refine_auto_init(
 
     Each pass tracks ``window`` frames from the initialisation frame with the current keypoints, fits
     the correction (:func:`calibrate_init`) and moves the keypoints to the corrected pose. Passes stop
-    when the correction is negligible (under 0.05 deg per joint and 0.05 px), after ``max_passes``, or
-    when the tracked poses fit the silhouettes worse than in the pass before (the previous keypoints are
-    then kept).
+    when the correction is negligible (under 0.1 deg per joint, 0.5 deg of yaw and 0.05 px), after
+    ``max_passes``, or when the tracked poses fit the silhouettes clearly worse (robust RMS up by 20 %)
+    than in the pass before (the previous keypoints are then kept).
 
     Parameters
     ----------
@@ -516,6 +518,7 @@ def refine_auto_init(
         summary["kept"] = True
         passes.append(summary)
         c = cal.correction
-        if np.abs(c[4:12]).max() < _SMALL_ANGLE and np.abs(c[:2]).max() < _SMALL_SHIFT:
+        if (np.abs(c[4:12]).max() < _SMALL_ANGLE and abs(c[21]) < _SMALL_YAW
+                and np.abs(c[:2]).max() < _SMALL_SHIFT):
             break
     return kp, passes
