@@ -358,10 +358,13 @@ with warnings.catch_warnings(record=True) as caught:
     bg = _Plotter(True)
     bg.submit(jobs("bg"))
     bg.wait()
-_Plotter(False).submit(jobs("inline"))
+with warnings.catch_warnings(record=True) as caught_inline:
+    warnings.simplefilter("always")
+    _Plotter(False).submit(jobs("inline"))
 shutdown_plotter()
 print("background:", bg.background, bg.seconds_drawing > 0)
 print("warnings:", [str(w.message) for w in caught])
+print("inline warnings:", [str(w.message) for w in caught_inline])
 """
 
 
@@ -375,5 +378,6 @@ def test_background_figures_equal_inline_from_an_unguarded_script(tmp_path):
     # the spawned plot process did not run the caller's script again
     assert (tmp_path / "runs.txt").read_text() == "ran\n"
     assert (tmp_path / "bg" / "angles.png").read_bytes() == (tmp_path / "inline" / "angles.png").read_bytes()
-    # a warning raised while drawing in the background is raised again in the caller
-    assert re.search(r"warnings: \[.*Glyph 57344.*missing from font", res.stdout), res.stdout
+    # a warning raised while drawing (in the background or inline) is raised in the caller
+    assert re.search(r"^warnings: \[.*Glyph 57344.*missing from font", res.stdout, re.M), res.stdout
+    assert re.search(r"^inline warnings: \[.*Glyph 57344.*missing from font", res.stdout, re.M), res.stdout

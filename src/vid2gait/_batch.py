@@ -14,7 +14,6 @@ import logging
 import multiprocessing
 import os
 import shutil
-import sys
 import time
 import zlib
 from collections.abc import Callable, Sequence
@@ -179,8 +178,8 @@ def _drain(queue: Any, callback: VideoProgress | None) -> None:
 
 
 def _init_worker(threads: int) -> None:
-    """Spawned worker: share the cores among the workers (OpenCV threads; torch's only where something
-    already imported it: importing torch costs seconds per worker and the pipeline does not use it)."""
+    """Spawned worker: share the cores among the workers (OpenMP and OpenCV threads). torch is not
+    imported: the pipeline does not use it, and importing it cost each worker seconds."""
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
     try:
         import cv2
@@ -188,9 +187,6 @@ def _init_worker(threads: int) -> None:
         cv2.setNumThreads(threads)
     except ImportError:  # pragma: no cover
         pass
-    torch = sys.modules.get("torch")
-    if torch is not None:  # pragma: no cover - the pipeline never imports torch
-        torch.set_num_threads(threads)
 
 
 def _write_summary(out: Path, records: dict[str, dict[str, Any]], order: list[str], ignored: list[Path],

@@ -207,21 +207,29 @@ class _Plotter:
     """
 
     def __init__(self, background: bool) -> None:
-        self.background = background
+        # a daemonic process (a multiprocessing.Pool worker) may not start processes of its own
+        self.background = background and not multiprocessing.current_process().daemon
         self.seconds_waited = 0.0
         self.seconds_drawing = 0.0
-        self._pending: list[tuple[cf.Future[Any] | None, list[PlotJob]]] = []
+        self._pending: list[tuple[cf.Future[Any], list[PlotJob]]] = []
+
+    @staticmethod
+    def _warn(caught: list[tuple[type[Warning], str]]) -> None:
+        for category, message in caught:
+            warnings.warn(message, category, stacklevel=3)
 
     def submit(self, jobs: list[PlotJob]) -> None:
+        """Draw ``jobs`` now (inline) or queue them to the background process."""
         if not jobs:
             return
         if not self.background:
             t0 = time.perf_counter()
-            _draw(jobs)  # warnings go straight to the caller's recorder
+            caught, _ = _draw(jobs)
+            self._warn(caught)
             self.seconds_waited += time.perf_counter() - t0
             return
         try:
-            fut: cf.Future[Any] | None = _plot_pool().submit(_draw, jobs)
+            fut = _plot_pool().submit(_draw, jobs)
         except (RuntimeError, OSError, cf.BrokenExecutor) as exc:  # cannot start a process here
             logger.info("figures drawn inline: no background plot process (%s)", exc)
             shutdown_plotter()
@@ -235,7 +243,6 @@ class _Plotter:
         t0 = time.perf_counter()
         pending, self._pending = self._pending, []
         for fut, jobs in pending:
-            assert fut is not None
             try:
                 caught, seconds = fut.result()
             except cf.BrokenExecutor as exc:
@@ -243,16 +250,14 @@ class _Plotter:
                 shutdown_plotter()
                 caught, seconds = _draw(jobs)
             self.seconds_drawing += seconds
-            for category, message in caught:
-                warnings.warn(message, category, stacklevel=2)
+            self._warn(caught)
         self.seconds_waited += time.perf_counter() - t0
 
     def abandon(self) -> None:
         """On failure: drop queued figures and wait (briefly) for one being drawn into the folder."""
         for fut, _ in self._pending:
-            if fut is not None:
-                fut.cancel()
-        running = [f for f, _ in self._pending if f is not None and not f.cancelled()]
+            fut.cancel()
+        running = [f for f, _ in self._pending if not f.cancelled()]
         if running:
             cf.wait(running, timeout=30)
         self._pending = []

@@ -18,7 +18,7 @@ from __future__ import annotations
 from ._batch import find_videos, run_folder, versions, video_seed
 from ._demo_data import make_demo_folder, run_demo
 from ._pipeline_results import BatchResult, VideoResult
-from ._pipeline_video import is_done, process_video
+from ._pipeline_video import is_done, process_video, shutdown_plotter
 
 __all__ = ["process_video", "run_folder", "VideoResult", "BatchResult", "find_videos", "video_seed",
-           "versions", "is_done", "make_demo_folder", "run_demo"]
+           "versions", "is_done", "make_demo_folder", "run_demo", "shutdown_plotter"]
