@@ -206,7 +206,7 @@ def _tracked_errors(gait):
 @pytest.mark.parametrize("gait", ["walk", "run"])
 def test_tracking_from_auto_init(gait):
     err = _tracked_errors(gait)
-    # Measured: walk 0.061 deg (keypoint init 0.060), run 0.14 deg (0.12). Without the init's
+    # Measured: walk 0.064 deg (keypoint init 0.060), run 0.17 deg (0.12). Without the init's
     # self-calibration (refine_init=False) the tracker keeps the silhouette fit's pose error (about
     # 0.5-2 deg per joint) as a bias: 1.2 deg for both. 3 deg bounds it either way.
     assert err["auto"] <= 3.0, err
@@ -214,8 +214,8 @@ def test_tracking_from_auto_init(gait):
 
 @pytest.mark.slow
 def test_tracking_from_auto_init_within_1_5x_of_keypoint_init():
-    # The target. Measured: 0.061 deg against 0.060 from the truth keypoints of frame 0 (ratio
-    # 1.02; 1.2 deg, ratio 20, before the self-calibration of the initial pose).
+    # The target. Measured: 0.064 deg against 0.060 from the truth keypoints of frame 0 (ratio
+    # 1.07; 1.2 deg, ratio 20, before the self-calibration of the initial pose).
     err = _tracked_errors("walk")
     assert err["auto"] <= 1.5 * err["keypoints"], err
 
