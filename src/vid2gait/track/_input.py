@@ -77,18 +77,22 @@ def load_clip(video_or_frames, *, fps: float | None = None) -> Clip:
 
 
 def working_frames(clip: Clip, working_height: int) -> tuple[list[np.ndarray], float]:
-    """Grey float32 frames, resized (area averaging) when taller than ``working_height``.
+    """Grey uint8 frames at ``working_height`` rows.
+
+    Taller frames are reduced (area averaging). Shorter ones are enlarged (bicubic): at 120 rows a
+    thigh is ~20 px, too few pixels and too thin a pyramid for the fit (far leg of a 160x120 walk:
+    hip/knee 9.7/22 deg RMSE at its own size, 0.36/0.53 deg enlarged to 240 rows).
 
     Returns
     -------
-    frames : list of ndarray of float32, shape (h, w)
+    frames : list of ndarray of uint8, shape (h, w)
     factor : float
-        Working pixels per input pixel (<= 1).
+        Working pixels per input pixel.
     """
     import cv2
 
     H = clip.frames.shape[1]
-    factor = min(1.0, float(working_height) / H)
+    factor = float(working_height) / H
     W = clip.frames.shape[2]
     size = (max(int(round(W * factor)), 1), max(int(round(H * factor)), 1))
     out = []
@@ -100,9 +104,8 @@ def working_frames(clip: Clip, working_height: int) -> tuple[list[np.ndarray], f
             g = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
         else:
             g = f.astype(np.uint8, copy=False)
-        if factor < 1.0:
-            g = cv2.resize(g, size, interpolation=cv2.INTER_AREA)
+        if size[1] != H:
+            g = cv2.resize(g, size, interpolation=cv2.INTER_AREA if size[1] < H else cv2.INTER_CUBIC)
         out.append(g)
-    if factor < 1.0:
-        factor = size[1] / H
+    factor = size[1] / H
     return out, factor
