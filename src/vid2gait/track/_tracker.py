@@ -141,8 +141,9 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         forward from that frame and earlier frames are reported lost. ``None``: automatic
         initialisation (``vid2gait.track._autoinit.auto_init``).
     working_height : int, default 240
-        Frames taller than this are tracked at this height (angles do not depend on it; keypoints and
-        root positions are reported in input pixels).
+        Frames are tracked at this height: taller ones reduced, shorter ones enlarged (small limbs
+        have too few pixels for the fit). Angles do not depend on it; keypoints and root positions are
+        reported in input pixels.
     pyramid_levels : int, default 2
         Levels of the coarse-to-fine Gaussian pyramid.
     progress : callable(done, total), optional
@@ -160,12 +161,14 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         After a loss, re-initialise automatically when ``_autoinit`` is available.
     fill_hidden : bool, default True
         A limb hidden behind the body (under 25 % of its surface visible) or misfit keeps its angles
-        while hidden; with ``fill_hidden`` those frames are then bridged from the contralateral limb half
-        a stride away (gait symmetry, when it fits the tracked frames) or by a cubic spline through the
-        limb's tracked frames (:mod:`vid2gait.track._fill`; ranges in ``info["hidden_ranges"]``, counts
-        in ``info["hidden_frames"]``). Hidden frames that are not bridged (no tracked frame of the
-        limb on one side, or ``fill_hidden=False``) are reported unknown: NaN angles for the limb and
-        NaN for its distal keypoints (counts in ``info["unobserved_frames"]``), never a held guess.
+        while hidden; with ``fill_hidden`` gaps between tracked frames are then bridged from the
+        contralateral limb's periodic template in the stride phase read off the legs (else the
+        contralateral limb half a stride away, else a cubic spline), each bridge validated on held-out
+        tracked frames of the limb first (:mod:`vid2gait.track._fill`; ranges in
+        ``info["hidden_ranges"]``, counts in ``info["hidden_frames"]``). Hidden frames that are not
+        bridged (at an end of the clip, no validated bridge, or ``fill_hidden=False``) are reported
+        unknown: NaN angles for the limb and NaN for its distal keypoints (counts in
+        ``info["unobserved_frames"]``), never a held guess.
     refine_init : bool, default True
         With automatic initialisation only: self-calibrate the initial pose before tracking the clip
         (:mod:`vid2gait.track._calibrate`). A silhouette fit of one frame leaves the pose ~1-2 deg
