@@ -41,3 +41,17 @@ def test_track_no_overlay(tmp_path):
             "--no-overlay"]
     assert main(argv) == 0
     assert (out / "video" / "angles.csv").is_file() and not (out / "video" / "tracked.mp4").exists()
+
+
+def test_track_refine_init_flag(tmp_path):
+    # automatic initialisation: self-calibrated by default (its passes recorded), not with the flag off
+    video = synthetic.render_gait("walk", 45, rng=5, size=(160, 120))
+    clip = video.save(tmp_path / "w")
+    infos = {}
+    for flag in ("--refine-init", "--no-refine-init"):
+        out = tmp_path / flag
+        assert main(["-q", "track", str(clip / "video.mp4"), "-o", str(out), "--no-overlay", flag]) == 0
+        infos[flag] = json.loads((out / "video" / "track.json").read_text())["info"]
+    assert infos["--refine-init"]["init"] == infos["--no-refine-init"]["init"] == "auto"
+    assert len(infos["--refine-init"]["init_refinement"]) >= 1
+    assert "init_refinement" not in infos["--no-refine-init"]

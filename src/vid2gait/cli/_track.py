@@ -30,6 +30,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="write tracked.mp4 (default on)")
     p.add_argument("--working-height", type=int, default=None, metavar="PX",
                    help="track at this frame height (default: the API's)")
+    p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
+                   help="without --init: self-calibrate the automatic initial pose over the first "
+                        "~1.5 s (default on; ~2-3 s per clip)")
     p.set_defaults(func=_run)
     return p
 
@@ -73,7 +76,7 @@ def _run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     failed = 0
-    kwargs = {}
+    kwargs = {"refine_init": args.refine_init}
     if args.working_height is not None:
         kwargs["working_height"] = args.working_height
     for video_path in args.videos:
