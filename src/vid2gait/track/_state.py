@@ -45,7 +45,12 @@ class TrackOptions:
     search_coarse_to_fine: bool = False
     step_tol: float = 5e-4  # radians: stop a level when no joint moves more
     alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
-    easy_iterations: tuple[int, ...] | None = (3, 0)  # when every limb fits at the prediction
+    # Gauss-Newton steps per level when every limb fits at the prediction (None: as `iterations`).
+    # Skipping the coarse level there, (3, 0), lagged fast knee extensions at the end of a real swing
+    # by up to 9 deg: on mocap walks and runs rendered as stick figures (scripts/bench_track_mocap.py,
+    # 34 clips) legs + near arm median 0.88 deg, 14 clips above 1; (3, 2): 0.51, 7 clips (None: 0.50,
+    # 7). Synthetic clips unchanged (the side-view walk's far arm 0.41 -> 0.40 deg).
+    easy_iterations: tuple[int, ...] | None = (3, 2)
     freeze_support: float = 0.25
     key_weight: float = 1.0
     prev_weight: float = 0.5
