@@ -175,3 +175,13 @@ def test_pages_render_in_chromium_with_images_loaded(report_dir, tmp_path, page)
     img = cv2.imread(str(shot))
     # not a blank page: the figures give many distinct grey levels and a spread of intensities
     assert img is not None and img.std() > 10 and len(np.unique(img[..., 0])) > 50
+
+
+def test_plot_angles_with_an_unobserved_joint(tmp_path):
+    # a far arm hidden all clip (NaN but for the init frame) gets a "not observed" panel, no warning
+    # (warnings are errors in this suite) and the other panels as usual
+    values = walk_angles(60)
+    values[1:, 0] = np.nan
+    out = plot_angles(AngleSeries(values, 30.0), tmp_path / "a.png", title="hidden arm")
+    w, h = _png_size(out)
+    assert w > 400 and h > 300

@@ -178,6 +178,7 @@ def plot_angles(
     fig = _figure(5.2 * cols, 1.9 * rows + 0.6)
     axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
     for ax, name in zip(axes.ravel(), names):
+        n_finite = 0
         for k, s in enumerate(ss):
             if name not in s.joint_names:
                 continue
@@ -185,6 +186,7 @@ def plot_angles(
             if max_seconds is not None:
                 keep = t - t[0] <= max_seconds
                 t, y = t[keep], y[keep]
+            n_finite += int(np.sum(np.isfinite(y)))
             lab = labels[k] if labels is not None else None
             ax.plot(t, y, color=_COLORS[k % len(_COLORS)], lw=1.3 if k == 0 else 1.1, label=lab)
             if s.confidence is not None and len(t):
@@ -195,6 +197,10 @@ def plot_angles(
                                 transform=tr, lw=0)
         _title(ax, name.replace("_", " "), 9)
         _style(ax)
+        if n_finite < 2:  # e.g. a far arm behind the trunk all clip: say so instead of empty axes
+            ax.set_yticks([])
+            ax.text(0.5, 0.5, "not observed", transform=ax.transAxes, ha="center", va="center",
+                    fontsize=9, color="0.4")
     _finish_grid(fig, axes, len(names), xlabel="time (s)", ylabel="deg",
                  legend_ncol=len(ss) if labels is not None else 0, title=title)
     _adjust(fig, top=0.6 if (title or labels) else 0.35)
