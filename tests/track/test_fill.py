@@ -149,3 +149,18 @@ def test_gap_at_the_end_of_a_run_is_not_extrapolated():
     # unbridged: before, it followed the template from the tracked side
     assert np.array_equal(angles[-5:, 0:2], held[-5:, 0:2])
     assert not np.array_equal(angles[:-5, 0:2], held[:-5, 0:2])  # the inner gaps are bridged
+
+
+def test_glimpse_between_two_gaps_is_absorbed():
+    # a tracked stretch of <= 2 frames between two gaps is flagged hidden (the gaps are bridged as one);
+    # 3 frames stay tracked. (Measured: a run from automatic initialisation had one such frame 46 deg
+    # off, and the far shoulder around it 18-39 deg off; absorbed, the arm is 2.4 deg RMSE over the clip.)
+    from vid2gait.track._fill import _absorb_glimpses
+
+    hid = np.zeros(30, dtype=bool)
+    hid[5:10] = hid[11:13] = True  # one tracked frame (10) between two gaps
+    hid[20:23] = hid[26:28] = True  # three tracked frames (23-25) between two gaps
+    _absorb_glimpses(hid)
+    assert hid[5:13].all()
+    assert not hid[23:26].any() and hid[20:23].all() and hid[26:28].all()
+    assert not hid[:5].any() and not hid[13:20].any()

@@ -30,7 +30,9 @@ first bridge that applies.
 On mocap walks and runs rendered as stick figures (``scripts/bench_track_mocap.py``, 14 clips where the
 far arm is reported) the unvalidated bridges put the far arm at a median 6.9 deg RMSE, 8 clips above
 3 deg (splines and symmetry maps over gaps of half to one stride, asymmetric real arm swings); validated,
-13 clips, median 1.2 deg, 1 above 3 (an elbow bridged by the symmetry map, 3.4 deg); the synthetic runs
+13 clips, median 1.2 deg, 1 above 3 (an elbow bridged by the symmetry map, 3.4 deg); with glimpses of
+1-2 tracked frames between gaps absorbed into them (:func:`_absorb_glimpses`), median 0.6 deg, none
+above 3; the synthetic runs
 and walks keep 97-100 % of their frames at the same errors.
 
 With the gait phase, the first tracked frame after a gap (the re-acquired fit, measured the least
@@ -460,6 +462,8 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
             if lag is not None:
                 bridges.append(partial(_symmetric_limb, i=i, lag=lag))
             bridges.append(partial(_spline_limb, i=i))
+            if i in VALIDATED_LIMBS:
+                _absorb_glimpses(fr[:, i])
             before = ang[:, [j1, j2]].copy()
             for k, bridge in enumerate(bridges):
                 spline = k == len(bridges) - 1
@@ -492,6 +496,17 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
             if i in VALIDATED_LIMBS:
                 _flag_reacquired(fr[:, i], np.any(ang[:, [j1, j2]] != before, axis=1))
     return counts
+
+
+def _absorb_glimpses(hid: np.ndarray) -> None:
+    """Flag (in ``hid``, in place) each tracked stretch of at most ``_SHORT_STRETCH`` frames between two
+    gaps: an arm glimpsed at the body's edge for a frame or two is fitted from few points, and a bridge
+    that meets its value carries the misfit into both gaps (a run from automatic initialisation: one
+    such frame 46 deg off, the bridge around it 18-39 deg). The gaps around it are bridged as one."""
+    gaps = list(_gaps(hid))
+    for (_, e0), (s1, _) in zip(gaps[:-1], gaps[1:]):
+        if s1 - e0 <= _SHORT_STRETCH:
+            hid[e0:s1] = True
 
 
 def _flag_reacquired(hid: np.ndarray, bridged: np.ndarray) -> None:
