@@ -16,6 +16,7 @@ from pathlib import Path
 from urllib.parse import quote
 
 from ..series import atomic_write_text
+from ._overlay import webm_path
 
 __all__ = ["write_report", "write_index"]
 
@@ -216,7 +217,7 @@ def _video_parts(out: Path, vids: Sequence[tuple[str, str]]) -> list[str]:
     parts: list[str] = []
     links: list[str] = []
     for c, r in vids:
-        web = Path(r).with_suffix(".webm").as_posix()
+        web = webm_path(r).as_posix()
         if Path(r).suffix.lower() != ".webm" and (out / web).is_file():
             parts.append(f'<figure><video controls loop muted preload="metadata" src="{_href(web)}" '
                          f'title="{_e(c)}"></video><figcaption>{_e(c)} <span class="muted">'

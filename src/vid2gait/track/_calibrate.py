@@ -198,7 +198,7 @@ class _Model:
         #: (n_seg,): the segments whose radii the thickness factor scales (all but the head)
         self.body = np.array([name != "head" for name in skeleton.segment_names])
         #: (n_seg, 8): whether each joint moves each segment
-        self.moved = np.stack([_segments_of_joints(skeleton, np.arange(8) == j) for j in range(8)], axis=1)
+        self.moved = skeleton.chain.chain_mask
 
     def pose(self, k: int, q: np.ndarray) -> Pose:
         r = self.root[k]
@@ -433,12 +433,7 @@ def calibrate_init(
 
 def _segments_of_joints(skeleton: Skeleton, joints: np.ndarray) -> np.ndarray:
     """Boolean (n_segments,): the segments moved by any of the flagged ``joints`` (8,)."""
-    chain = skeleton.chain
-    out = np.zeros(len(chain.parents), dtype=bool)
-    for k in range(len(out)):
-        j, p = chain.joints[k], chain.parents[k]
-        out[k] = (j >= 0 and bool(joints[j])) or (p >= 0 and out[p])
-    return out
+    return np.any(skeleton.chain.chain_mask[:, np.asarray(joints, dtype=bool)], axis=1)
 
 
 def _robust_rms(r: np.ndarray) -> float:

@@ -22,9 +22,10 @@ tracked frames of the limb are hidden from it, stretch by stretch, and it must p
 ``BRIDGE_MAX_RMS_DEG``; the first bridge that does is used for the limb in that run, and where none
 does, the hidden frames stay unknown (the tracker reports them NaN) rather than guessed, except gaps of
 at most ``_SHORT_GAP`` frames, interpolated by the spline. Gaps at an end of a run (no tracked frame on
-one side) are never bridged: extrapolated, they were measured 4-9 deg off on mocap walks. Next to an
-arm's gap left unknown, the re-acquired frame and a tracked stretch of at most ``_SHORT_STRETCH``
-frames between two such gaps are flagged unknown too (:func:`_flag_reacquired`). The legs take the
+one side) are never bridged: extrapolated, they were measured 4-9 deg off on mocap walks. A tracked
+stretch of at most ``_SHORT_STRETCH`` frames between two gaps of an arm is made part of them first
+(:func:`_absorb_glimpses`), and next to a gap left unknown the re-acquired frame is flagged unknown too
+(:func:`_flag_reacquired`). The legs take the
 first bridge that applies.
 
 On mocap walks and runs rendered as stick figures (``scripts/bench_track_mocap.py``, 14 clips where the
@@ -71,7 +72,7 @@ VALIDATED_LIMBS = (0, 2)
 _MIN_HELD_OUT = 8  # held-out frames the validation needs
 _GAP_PER_WINDOW = 2.0  # a bridged gap is at most this many times the longest window validated
 _SHORT_GAP = 2  # frames: a gap this short is interpolated by the spline even where no bridge is validated
-_SHORT_STRETCH = 2  # frames: a tracked stretch this short between two gaps left unknown is flagged
+_SHORT_STRETCH = 2  # frames: a tracked stretch this short between two gaps is bridged with them
 _MAX_FOLDS = 12  # tracked stretches held out, at most, per bridge and limb
 _HOLD_KEEP = 2  # tracked frames kept at each end of a stretch that loses a window
 #: Largest RMS difference (degrees) between a short tracked stretch between two gaps and the bridge over
@@ -510,18 +511,12 @@ def _absorb_glimpses(hid: np.ndarray) -> None:
 
 
 def _flag_reacquired(hid: np.ndarray, bridged: np.ndarray) -> None:
-    """Flag (in ``hid``, in place) the measured frames next to a gap left unknown that are not to be
-    trusted: the first tracked frame after it (the re-acquired fit), and a tracked stretch of at most
-    ``_SHORT_STRETCH`` frames between two such gaps (a limb glimpsed at the body's edge; measured 2-6 deg
-    off on a mocap run). Their values are left as they are, so the tracker reports them unknown too."""
+    """Flag (in ``hid``, in place) the first tracked frame after each gap left unknown (the re-acquired
+    fit, not to be trusted); its values are left as they are, so the tracker reports it unknown too.
+    (A tracked stretch of at most ``_SHORT_STRETCH`` frames between two gaps was already made part of
+    them by :func:`_absorb_glimpses`.)"""
     unknown = hid & ~bridged
     n = len(hid)
-    gaps = [(s, e) for s, e in _gaps(unknown) if e - s > _SHORT_GAP]
-    for k, (s, e) in enumerate(gaps):
-        if s == 0 and e == n:
-            continue
-        nxt = gaps[k + 1][0] if k + 1 < len(gaps) else None
-        if nxt is not None and 0 < nxt - e <= _SHORT_STRETCH and not np.any(bridged[e:nxt]):
-            hid[e:nxt] = True
-        elif e < n and not hid[e] and not bridged[e]:
+    for s, e in _gaps(unknown):
+        if e - s > _SHORT_GAP and e < n and not hid[e] and not bridged[e]:
             hid[e] = True
