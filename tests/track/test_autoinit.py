@@ -259,6 +259,44 @@ def test_tracking_oblique_view_from_auto_init(yaw, facing, seed):
     # deg, worst joint 0.58 / 0.36 (the issue's oblique-view bound, with keypoint init, is 4 deg).
     assert res.info["yaw_deg"] == pytest.approx(yaw, abs=1.5)
     assert rmse.max() <= 4.0 and rmse.mean() <= 1.0, np.round(rmse, 2)
+    # The far arm: right where reported, else unknown. Measured: seed 7 never reported after the
+    # initialisation frame (hidden there, so no appearance is learned for it); seed 8 reported in 27 %
+    # of the frames, 1.2 / 2.5 deg (shoulder / elbow).
+    reported, far_rmse = _far_arm_after_init(res, video)
+    assert reported >= {7: 0.0, 8: 0.2}[seed], reported
+    assert far_rmse.max() <= 3.0, (reported, np.round(far_rmse, 2))
+
+
+def _far_arm_after_init(res, video):
+    """Fraction of the frames after the initialisation frame with far-arm angles, and their RMSE (deg;
+    zeros where never reported). The initialisation frame itself is left out: the tracker reports the
+    initial pose there even where the arm is hidden (its angles the fit's guess)."""
+    far = "left" if video.facing == "right" else "right"
+    cols = [JOINT_NAMES.index(f"{far}_shoulder"), JOINT_NAMES.index(f"{far}_elbow")]
+    rows = slice(res.info["init_frame"] + 1, None)
+    est = res.angles.values[rows][:, cols]
+    seen = np.isfinite(est[:, 0])
+    if not seen.any():
+        return 0.0, np.zeros(2)
+    err = np.degrees(est[seen] - video.truth.values[rows][:, cols][seen])
+    return float(seen.mean()), np.sqrt(np.mean(err**2, axis=0))
+
+
+@pytest.mark.slow
+def test_oblique_far_arm_right_or_unknown():
+    from vid2gait.track import track_video
+
+    # A walk at yaw 30 deg whose far arm is behind the trunk at the initialisation frame (9): the
+    # side-view silhouette fit drew it over the background behind the trunk (22 / 20 deg off), the
+    # calibration cannot correct an arm seen in few of its frames, and the tracker, having learned its
+    # appearance there, followed that template where the arm came out: 10.1 / 6.6 deg (shoulder / elbow)
+    # in 54 % of the frames. Moved out of sight at the initialisation (nothing in the silhouette shows
+    # it), it is learned nowhere and reported unknown: measured in 0 % of the frames after frame 9.
+    video = synthetic.render_gait("walk", 150, rng=1, yaw_deg=30.0)
+    res = track_video(video.frames, fps=video.fps)
+    reported, far_rmse = _far_arm_after_init(res, video)
+    assert res.info["yaw_deg"] == pytest.approx(30.0, abs=1.0)
+    assert far_rmse.max() <= 3.0, (reported, np.round(far_rmse, 2))
 
 
 def test_walking_in_place_on_a_plain_background():

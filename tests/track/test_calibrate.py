@@ -11,7 +11,7 @@ import pytest
 from vid2gait.body import Pose, Skeleton, root_rotation
 from vid2gait.conventions import JOINT_NAMES
 from vid2gait.keypoints import Keypoints
-from vid2gait.track._calibrate import Silhouettes, calibrate_init, refine_auto_init
+from vid2gait.track._calibrate import Silhouettes, calibrate_init, place_unseen_arms, refine_auto_init
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
 
@@ -123,6 +123,43 @@ def test_refinement_passes_stop_when_the_correction_is_small(walk):
     err = np.linalg.norm(kp.points - video.keypoints[_INIT], axis=1)
     # measured: 2 passes, every keypoint within 0.035 px of the truth (1 deg is ~0.8 px at the ankle)
     assert np.median(err) < 0.1 and err.max() < 0.2, np.round(err, 3)
+
+
+def _pose_with_far_arm(video, frame, far_deg=None):
+    skeleton, pose = Skeleton.from_keypoints(video.keypoints_at(frame))
+    if far_deg is not None:
+        angles = pose.angles.copy()
+        angles[:2] = np.radians(far_deg)  # the far arm of a figure facing right: left shoulder, elbow
+        pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                    facing=pose.facing, yaw=pose.yaw)
+    return skeleton, pose
+
+
+@pytest.mark.parametrize(("yaw", "frame", "far_deg", "moved"), [
+    (30.0, 9, None, False),  # the truth: the far arm behind the trunk, where the silhouette has room for it
+    (30.0, 9, (2.9, 32.5), True),  # where the side-view fit put it: over the background behind the trunk
+    (0.0, 9, None, False),  # side view: the far arm shows behind the trunk, as at the truth
+    (0.0, 9, (-14.3, 17.2), False),  # 5 deg off at both joints: visible, left to the tracker
+])
+def test_unseen_arm_drawn_over_the_background_is_hidden(yaw, frame, far_deg, moved):
+    video = synthetic.render_gait("walk", 150, rng=1, yaw_deg=yaw)
+    assert video.facing == "right"
+    sil = Silhouettes(video.frames, video.frame_size)
+    skeleton, pose = _pose_with_far_arm(video, frame, far_deg)
+    out, report = place_unseen_arms(sil, skeleton, pose, frame, [0])
+    assert len(report) == 1 and report[0]["shoulder"] == "left_shoulder"
+    rep = report[0]
+    # Measured (ties of the 5-degree grid within 1 % of the arm's 654 px; excess of the given pose over
+    # the best, px): yaw 30 truth 37 ties, excess 1; the fit's pose 37 ties, excess 210, moved to
+    # (-15, 30) deg, whose excess is 1; side view truth 1 tie, excess 1; 5 deg off 1 tie, excess 163.
+    assert rep["moved"] is moved, rep
+    assert (out is not pose) is moved
+    if not moved:
+        return
+    assert rep["ties"] >= 20 and rep["excess_px"] > 0.2 * rep["area_px"]
+    again = place_unseen_arms(sil, skeleton, out, frame, [0])[1][0]
+    assert not again["moved"] and again["excess_px"] <= 0.01 * again["area_px"], again  # a best pose
+    assert np.array_equal(out.angles[2:], pose.angles[2:])  # only the arm moved
 
 
 def test_no_silhouette_is_an_error():

@@ -39,7 +39,7 @@ from ..conventions import JOINT_NAMES
 from ..keypoints import Keypoints
 from . import _silhouette as sil_mod
 
-__all__ = ["Calibration", "Silhouettes", "calibrate_init", "refine_auto_init"]
+__all__ = ["Calibration", "Silhouettes", "calibrate_init", "place_unseen_arms", "refine_auto_init"]
 
 logger = logging.getLogger(__name__)
 
@@ -64,6 +64,13 @@ _N_PARAMS = len(PARAM_NAMES)
 _PRIOR_INDEX = np.r_[4:12, 13:21]
 #: Prior deviations of the joint offsets (radians) and slopes: 1 deg and 0.1.
 _PRIOR_SIGMA = np.r_[[math.radians(1.0)] * 8, [0.1] * 8]
+#: Grid of an arm's (shoulder, elbow) poses scored against the initialisation frame's silhouette
+#: (:func:`place_unseen_arms`), radians.
+_ARM_GRID = np.radians([(s, e) for s in np.arange(-70.0, 70.1, 5.0) for e in np.arange(0.0, 130.1, 5.0)])
+_TIE = 0.01  # poses within this fraction of the arm's area (px) of the best explain the silhouette as well
+_MIN_TIES = 20  # grid poses (5 x 5 deg each) that tie: the silhouette cannot place the arm (it is hidden)
+_OVERHANG = 0.1  # the fitted arm explains the silhouette worse than the best by this fraction of its area
+_ARMS = ((0, 1, ("left_upper_arm", "left_forearm")), (4, 5, ("right_upper_arm", "right_forearm")))
 
 
 @dataclass(frozen=True)
@@ -431,6 +438,129 @@ def calibrate_init(
     return cal
 
 
+def _draw_capsules(ends: np.ndarray, radii: np.ndarray, shape: tuple[int, int], origin: np.ndarray
+                   ) -> np.ndarray:
+    """Boolean mask ``shape`` of the capsules (pixel ends ``(k, 2, 2)`` and radii ``(k,)``) drawn from
+    ``origin`` (x, y)."""
+    canvas = np.zeros(shape, np.uint8)
+    pts = np.round((ends - origin) * 16).astype(np.int64)
+    for (a, b), r in zip(pts, radii):
+        th = max(1, int(round(2 * float(r))))
+        cv2.line(canvas, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
+    return canvas.astype(bool)
+
+
+def place_unseen_arms(
+    silhouettes: Silhouettes,
+    skeleton: Skeleton,
+    pose: Pose,
+    frame: int,
+    arms: list[int],
+    *,
+    thickness: float = 1.0,
+    pad: float = _START_PAD,
+) -> tuple[Pose, list[dict]]:
+    """Move an arm that the silhouette shows hidden, but the fit drew over the background, out of sight.
+
+    The calibration cannot correct an arm seen in few of its frames (a far arm behind the trunk most of
+    the stride), so such an arm keeps the silhouette fit's pose of the initialisation frame, which a
+    side-view fit of an oblique view can place well off (a 150-frame walk at yaw 30 deg: 22 / 20 deg,
+    the arm drawn over the background behind the trunk). The tracker takes the arm's appearance from
+    that frame and follows the wrong template wherever the arm shows later (measured 9-10 deg off in 54
+    % of the frames). Here each arm's (shoulder, elbow) poses on a 5-degree grid are scored by the
+    pixels where the skeleton's capsules (the calibrated thickness and edge pad) and the silhouette
+    disagree. When the poses that explain the silhouette as well as the best one (within 1 % of the
+    arm's area) cover a wide region (at least 20 grid poses: the arm can be anywhere behind the trunk)
+    and the fitted pose explains it worse by a tenth of the arm's area or more (it sticks out where
+    there is no foreground), the arm is moved to the tie nearest their mean: hidden, so that the
+    tracker learns no appearance for it and reports it unknown until it is seen. A visible arm (few
+    ties) is left as fitted: this coarse score places it less accurately (measured 2-5 deg) than the
+    fit.
+
+    Parameters
+    ----------
+    silhouettes : Silhouettes
+    skeleton : Skeleton
+    pose : Pose
+        The calibrated pose of the initialisation frame (working pixels).
+    frame : int
+        The initialisation frame.
+    arms : list of int
+        ``JOINT_NAMES`` index of each arm's shoulder to consider (the calibration's fixed arms).
+    thickness : float, default 1
+        Factor on every radius but the head's (the calibration's ``thickness_ratio``).
+    pad : float
+        Edge pad of the silhouette over the radii, pixels (the calibration's ``edge_pad_px``).
+
+    Returns
+    -------
+    pose : Pose
+        ``pose`` with the arms moved (the same object when none is).
+    report : list of dict
+        Per arm considered: its shoulder's name, the ties, the excess (pixels), the arm's area (pixels),
+        whether it was moved and the angles before and after (degrees).
+    """
+    names = skeleton.segment_names
+    body = np.array([nm != "head" for nm in names])
+    mask = silhouettes.mask(int(frame))
+    blob = sil_mod.pick(sil_mod.blobs(mask, min_area=20), near=np.asarray(pose.position, float))
+    if blob is None:
+        return pose, []
+
+    def capsules(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                 facing=pose.facing, yaw=pose.yaw)
+        G = skeleton.segment_poses(p)
+        ends = np.einsum("kij,kej->kei", G[:, :3, :3], skeleton.capsule_ends) + G[:, None, :3, 3]
+        s = float(pose.scale)
+        radii = skeleton.capsule_radii * s * np.where(body, thickness, 1.0) + pad
+        return ends[:, :, :2] * s + np.asarray(pose.position, float), radii
+
+    ends, radii = capsules(pose.angles)
+    h, w = mask.shape
+    report: list[dict] = []
+    angles = pose.angles.copy()
+    for j1, j2, segs in _ARMS:
+        if j1 not in arms:
+            continue
+        ks = [names.index(nm) for nm in segs]
+        m = float(sum(np.linalg.norm(ends[k, 1] - ends[k, 0]) + radii[k] for k in ks)) + 3.0  # its reach
+        x0, y0 = int(max(np.floor(ends[..., 0].min() - m), 0)), int(max(np.floor(ends[..., 1].min() - m), 0))
+        x1, y1 = int(min(np.ceil(ends[..., 0].max() + m), w)), int(min(np.ceil(ends[..., 1].max() + m), h))
+        shape, origin = (y1 - y0, x1 - x0), np.array([x0, y0], float)
+        target = blob.mask[y0:y1, x0:x1]
+        others = [k for k in range(len(names)) if k not in ks]
+        rest = _draw_capsules(ends[others], radii[others], shape, origin)
+
+        def cost(a: np.ndarray, ks: list[int] = ks, rest: np.ndarray = rest, target: np.ndarray = target,
+                 shape: tuple[int, int] = shape, origin: np.ndarray = origin) -> int:
+            e, r = capsules(a)
+            return int(np.count_nonzero((rest | _draw_capsules(e[ks], r[ks], shape, origin)) ^ target))
+
+        costs = np.empty(len(_ARM_GRID))
+        for g, (u, v) in enumerate(_ARM_GRID):
+            a = angles.copy()
+            a[j1], a[j2] = u, v
+            costs[g] = cost(a)
+        now = cost(angles)
+        best = min(float(costs.min()), float(now))
+        area = float(sum(2 * radii[k] * np.linalg.norm(ends[k, 1] - ends[k, 0]) + math.pi * radii[k] ** 2
+                         for k in ks))
+        ties = _ARM_GRID[costs <= best + _TIE * area]
+        moved = len(ties) >= _MIN_TIES and now - best >= _OVERHANG * area
+        before = np.degrees(angles[[j1, j2]])
+        if moved:
+            angles[j1], angles[j2] = ties[np.argmin(np.abs(ties - ties.mean(axis=0)).sum(axis=1))]
+        report.append({"shoulder": JOINT_NAMES[j1], "ties": int(len(ties)), "excess_px": round(now - best, 1),
+                       "area_px": round(area, 1), "moved": bool(moved),
+                       "before_deg": [round(float(v), 2) for v in before],
+                       "after_deg": [round(float(v), 2) for v in np.degrees(angles[[j1, j2]])]})
+    if not any(r["moved"] for r in report):
+        return pose, report
+    return Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                facing=pose.facing, yaw=pose.yaw), report
+
+
 def _segments_of_joints(skeleton: Skeleton, joints: np.ndarray) -> np.ndarray:
     """Boolean (n_segments,): the segments moved by any of the flagged ``joints`` (8,)."""
     return np.any(skeleton.chain.chain_mask[:, np.asarray(joints, dtype=bool)], axis=1)
@@ -471,7 +601,9 @@ def refine_auto_init(
     the correction (:func:`calibrate_init`) and moves the keypoints to the corrected pose. Passes stop
     when the correction is negligible (under 0.1 deg per joint, 0.5 deg of yaw and 0.05 px), after
     ``max_passes``, or when the tracked poses fit the silhouettes clearly worse (robust RMS up by 20 %)
-    than in the pass before (the previous keypoints are then kept).
+    than in the pass before (the previous keypoints are then kept). An arm the last kept pass left
+    uncorrected (seen in too few frames) that the initialisation frame's silhouette shows hidden is
+    then moved out of sight (:func:`place_unseen_arms`; its report in that pass's ``"unseen_arms"``).
 
     Parameters
     ----------
@@ -516,4 +648,12 @@ def refine_auto_init(
         if (np.abs(c[4:12]).max() < _SMALL_ANGLE and abs(c[21]) < _SMALL_YAW
                 and np.abs(c[:2]).max() < _SMALL_SHIFT):
             break
+    kept = [p for p in passes if p["kept"]]
+    if kept and kept[-1]["fixed_joints"]:  # arms the calibration could not correct: hidden at the start?
+        skeleton, pose = Skeleton.from_keypoints(kp)
+        moved, report = place_unseen_arms(silhouettes, skeleton, pose, kp.frame, kept[-1]["fixed_joints"],
+                                          thickness=kept[-1]["thickness_ratio"], pad=kept[-1]["edge_pad_px"])
+        kept[-1]["unseen_arms"] = report
+        if moved is not pose:
+            kp = Keypoints(skeleton.keypoints_at(moved), frame=kp.frame, facing=kp.facing)
     return kp, passes
