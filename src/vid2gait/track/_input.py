@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,7 +11,23 @@ import numpy as np
 
 from ..errors import InputShapeError, SequenceTooShortError
 
-__all__ = ["Clip", "load_clip", "working_frames"]
+logger = logging.getLogger(__name__)
+
+__all__ = ["Clip", "load_clip", "working_frames", "brightness_gains"]
+
+# Brightness gains (:func:`brightness_gains`). Frames are compared at 60 rows (area averaging: noise,
+# blocking and a pixel or two of camera shake average out). Measured on 150-frame rendered walks and
+# runs (plain, textured and cluttered backgrounds, noise 8, 640x480): the median pixel ratio to frame 0
+# is exactly 1 for constant lighting, within 0.4 % of the true gain under a 30 % ramp or +-10 % flicker;
+# at least 71 % of the pixels agree with it within 2 % (19 % with shake, noise 3 and mp4 on a textured
+# background, still within 0.4 %). Where fewer than 10 % agree (a panning camera), the gain is fitted
+# to the grey-level histograms' quantiles instead, which do not depend on where things are but which
+# the moving person reshapes (up to 2 % on clutter). A gain within 1 % of 1 is not applied.
+_GAIN_ROWS = 60
+_GAIN_AGREE = 0.02
+_GAIN_MIN_AGREEING = 0.10
+_QUANTILES = np.linspace(0.05, 0.95, 19)
+_GAIN_DEADBAND = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,8 +43,20 @@ class Clip:
         return int(self.frames.shape[2]), int(self.frames.shape[1])
 
 
-def load_clip(video_or_frames, *, fps: float | None = None) -> Clip:
+def load_clip(video_or_frames, *, fps: float | None = None, photometric: bool = True) -> Clip:
     """Normalise the tracker's input.
+
+    With ``photometric``, each frame is scaled by its :func:`brightness_gains` gain (rounded and
+    saturated; the input is not modified), so that a global change of lighting (camera auto exposure,
+    clouds, flickering lamps) does not break the tracker's brightness constancy against its keyframe,
+    which holds the intensities of the frame where each point was first seen, nor the background model
+    of automatic initialisation. Measured on 150-frame 320x240 walks / runs tracked from keypoints, legs
+    and near arm, largest joint RMSE (deg; 0.12 / 0.40 with constant lighting): brightness rising 30 %
+    over the clip 52.7 / 49.7 (lost) -> 0.33 / 2.09 (what is left is the bright limb texture clipped at
+    white late in the clip); falling 30 % 5.0 / 2.2 -> 0.11 / 0.39; +-10 % flicker per frame
+    1.8 / 1.5 -> 0.13 / 0.30 (``scripts/bench_track_robustness.py``). A clip of constant lighting is
+    left as it is (every gain exactly 1 on the rendered test clips, the committed fixtures and their mp4
+    and JPEG round trips).
 
     Parameters
     ----------
@@ -36,6 +65,8 @@ def load_clip(video_or_frames, *, fps: float | None = None) -> Clip:
         of frames.
     fps : float, optional
         Frame rate for arrays (default 30).
+    photometric : bool, default True
+        Match every frame's global brightness to the first frame's.
 
     Raises
     ------
@@ -73,7 +104,92 @@ def load_clip(video_or_frames, *, fps: float | None = None) -> Clip:
     if frames.shape[1] < 16 or frames.shape[2] < 16:
         raise InputShapeError(
             f"frames must be at least 16x16 pixels; got {frames.shape[2]}x{frames.shape[1]}")
+    if photometric:
+        frames = _match_brightness(frames)
     return Clip(frames=frames, fps=rate, source=source)
+
+
+def _match_brightness(frames: np.ndarray) -> np.ndarray:
+    import cv2
+
+    gains = brightness_gains(frames)
+    changed = np.flatnonzero(gains != 1.0)
+    if len(changed) == 0:
+        return frames
+    out = np.array(frames, dtype=np.uint8, copy=True)
+    for t in changed:
+        out[t] = cv2.convertScaleAbs(out[t], alpha=float(gains[t])).reshape(out[t].shape)
+    logger.info("brightness matched to frame 0 in %d of %d frames (gains %.3f to %.3f)",
+                len(changed), len(out), float(gains.min()), float(gains.max()))
+    return out
+
+
+def _quantiles(grey: np.ndarray) -> np.ndarray:
+    import cv2
+
+    hist = cv2.calcHist([grey], [0], None, [256], [0, 256]).ravel()
+    cdf = np.r_[0.0, np.cumsum(hist, dtype=float) / max(float(hist.sum()), 1.0)]
+    return np.interp(_QUANTILES, cdf, np.arange(257.0))  # grey level with sub-level interpolation
+
+
+def _reduced_grey(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    import cv2
+
+    f = frame[:, :, 0] if frame.ndim == 3 and frame.shape[2] == 1 else frame
+    f = np.ascontiguousarray(f).astype(np.uint8, copy=False)
+    if (f.shape[1], f.shape[0]) != size:
+        f = cv2.resize(f, size, interpolation=cv2.INTER_AREA)
+    if f.ndim == 3:
+        f = cv2.cvtColor(np.ascontiguousarray(f[:, :, :3]), cv2.COLOR_BGR2GRAY)
+    return f
+
+
+def _histogram_gain(ref: np.ndarray, grey: np.ndarray) -> float:
+    qr, q = _quantiles(ref), _quantiles(grey)
+    ok = (qr > 5) & (qr < 250) & (q > 5) & (q < 250)
+    den = float(np.sum(q[ok] ** 2))
+    return float(np.sum(qr[ok] * q[ok])) / den if np.sum(ok) >= 3 and den > 0 else 1.0
+
+
+def brightness_gains(frames) -> np.ndarray:
+    """Per frame, the global brightness gain that matches it to the first frame.
+
+    Both frames are reduced to 60 rows, in grey; the gain of frame ``t`` is the median ratio ``ref / frame``
+    over the pixels that are neither near black nor near white (within 8 levels), which the static
+    background dominates. When fewer than 10 % of those pixels agree with that median within 2 % (the
+    camera moves), it is instead the least-squares fit ``q_ref = a q_t`` over 19 quantiles (5 % to 95 %)
+    of the two frames' grey-level histograms. Gains within 1 % of 1 are returned as exactly 1.
+
+    Parameters
+    ----------
+    frames : ndarray of uint8, shape (n_frames, h, w[, 3]), or a list of such frames
+        BGR or grey.
+
+    Returns
+    -------
+    ndarray of shape (n_frames,)
+        Multiply frame ``t`` by ``gains[t]`` to give it the first frame's brightness (1 for frame 0).
+    """
+    h, w = frames[0].shape[:2]
+    f = min(1.0, _GAIN_ROWS / h)
+    size = (max(int(round(w * f)), 1), max(int(round(h * f)), 1))
+    ref_grey = _reduced_grey(frames[0], size)
+    ref = ref_grey.astype(np.float32)
+    ref_ok = (ref > 8) & (ref < 247)
+    gains = np.ones(len(frames))
+    for t in range(1, len(frames)):
+        grey = _reduced_grey(frames[t], size)
+        small = grey.astype(np.float32)
+        ok = ref_ok & (small > 8) & (small < 247)
+        a = 1.0
+        if np.sum(ok) >= 10:
+            ratio = ref[ok] / small[ok]
+            a = float(np.median(ratio))
+            if np.mean(np.abs(ratio - a) < _GAIN_AGREE * a) < _GAIN_MIN_AGREEING:
+                a = _histogram_gain(ref_grey, grey)
+        if abs(a - 1.0) > _GAIN_DEADBAND:
+            gains[t] = a
+    return gains
 
 
 def working_frames(clip: Clip, working_height: int) -> tuple[list[np.ndarray], float]:
