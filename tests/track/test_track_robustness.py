@@ -1,0 +1,140 @@
+"""The tracker on "other renderings" (issue 3): the stick figures degraded the way real footage is.
+
+Codec round trips, lighting that changes through the clip, a textured background, motion blur and thin
+limbs; tracked from the keypoints of frame 0, RMSE per joint in degrees over the legs and the near arm
+(the far arm is hidden half of each stride; test_track_accuracy.py covers it). The issue states no bound
+for these clips: where the degradation is mild (codecs, lighting, background) the bound is its 1 degree
+for the clean textured side view, where it blurs or thins the limbs its 3 degrees for noisy, blurred
+clips. ``scripts/bench_track_robustness.py`` measures the whole table, including the cases that fail
+(flat-coloured limbs, a person half the frame's height, interlacing, camera shake).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from vid2gait.conventions import JOINT_NAMES
+from vid2gait.keypoints import Keypoints
+from vid2gait.track import track_video
+from vid2gait.track._input import brightness_gains, load_clip
+
+synthetic = pytest.importorskip("vid2gait.synthetic")
+
+
+def _main_rmse(estimate: np.ndarray, truth: np.ndarray, facing: str) -> dict[str, float]:
+    far = "left" if facing == "right" else "right"
+    rmse = np.sqrt(np.nanmean(np.degrees(estimate - truth) ** 2, axis=0))
+    arm = (far + "_shoulder", far + "_elbow")
+    return {n: float(r) for n, r in zip(JOINT_NAMES, rmse) if not n.startswith(arm)}
+
+
+def _track(frames, keypoints0, facing, fps=30.0):
+    kp = Keypoints(points=keypoints0, frame=0, facing=facing)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=UserWarning)  # a lost frame is measured, not raised
+        return track_video(frames, init=kp, fps=fps)
+
+
+def _scaled(frames: np.ndarray, gain: np.ndarray) -> np.ndarray:
+    out = frames.astype(np.float32) * gain.astype(np.float32)[:, None, None, None]
+    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+def test_brightness_gains_recover_known_gains():
+    video = synthetic.render_gait("walk", 30, rng=3, background="texture")
+    # constant lighting: every gain exactly 1, and the tracker's input is the clip itself
+    assert np.all(brightness_gains(video.frames) == 1.0)
+    assert load_clip(video.frames).frames is video.frames
+    gain = 1.0 + np.random.default_rng(4).uniform(-0.2, 0.2, 30)
+    gain[0] = 1.0
+    est = brightness_gains(_scaled(video.frames, gain))
+    big = np.abs(gain - 1.0) > 0.02  # (gains within 1 % of 1 are left alone)
+    # measured: within 0.13 % of 1 / gain
+    np.testing.assert_allclose(est[big], 1.0 / gain[big], rtol=0.005)
+    # the matched frames have the unscaled frames' mean brightness within 1.5 % (the 1 % deadband and
+    # rounding; measured 0.9 %, 1.3 grey levels)
+    matched = load_clip(_scaled(video.frames, gain)).frames.reshape(30, -1).mean(axis=1)
+    np.testing.assert_allclose(matched, video.frames.reshape(30, -1).mean(axis=1), rtol=0.015)
+
+
+def test_mp4_round_trip(tmp_path):
+    from vid2gait.video import read_video, write_video
+
+    video = synthetic.render_gait("walk", 150, rng=1)
+    path = tmp_path / "walk.mp4"
+    write_video(path, video.frames, fps=video.fps)  # mp4v at OpenCV's default bit rate (PSNR ~35 dB)
+    back = read_video(path)
+    assert back.frames.shape == video.frames.shape
+    res = _track(back, video.keypoints[0], video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    assert not res.lost.any()
+    # measured: largest 0.29 (left knee; 0.12 before the codec); run 0.43
+    assert max(main.values()) <= 1.0, main
+
+
+def test_brightness_ramp():
+    video = synthetic.render_gait("walk", 150, rng=1)
+    frames = _scaled(video.frames, 1.0 + 0.3 * np.arange(150) / 149)  # 30 % brighter by the end
+    res = _track(frames, video.keypoints[0], video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    assert not res.lost.any()
+    # measured: largest 0.33 (right elbow); without brightness matching the track was lost (52.7)
+    assert max(main.values()) <= 1.0, main
+
+
+def test_brightness_flicker_run():
+    video = synthetic.render_gait("run", 150, rng=1)
+    gain = 1.0 + np.random.default_rng(101).uniform(-0.1, 0.1, 150)  # +-10 % per frame
+    gain[0] = 1.0
+    res = _track(_scaled(video.frames, gain), video.keypoints[0], video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    assert not res.lost.any()
+    # measured: largest 0.30 (left knee; 0.40 with constant lighting); without matching 1.46
+    assert max(main.values()) <= 1.0, main
+
+
+@pytest.mark.slow
+def test_jpeg_blocking():
+    import cv2
+
+    video = synthetic.render_gait("walk", 150, rng=1)
+    frames = np.stack([cv2.imdecode(cv2.imencode(".jpg", f, [cv2.IMWRITE_JPEG_QUALITY, 30])[1],
+                                    cv2.IMREAD_COLOR) for f in video.frames])
+    res = _track(frames, video.keypoints[0], video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    # measured: largest 0.35 (right knee); run 0.24
+    assert max(main.values()) <= 1.0, main
+
+
+@pytest.mark.slow
+def test_textured_background_run():
+    video = synthetic.render_gait("run", 150, rng=1, background="texture")
+    res = _track(video.frames, video.keypoints[0], video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    # measured: largest 0.57 (left knee); walk 0.17
+    assert max(main.values()) <= 1.0, main
+
+
+@pytest.mark.slow
+def test_motion_blur_walk():
+    # a shutter open the whole frame: three renderings at 90 fps averaged; truth their mean
+    video = synthetic.render_gait("walk", 450, fps=90.0, rng=1)
+    frames = video.frames.reshape(150, 3, *video.frames.shape[1:]).astype(np.float32).mean(axis=1)
+    frames = np.clip(frames + 0.5, 0, 255).astype(np.uint8)
+    truth = video.truth.values.reshape(150, 3, -1).mean(axis=1)
+    res = _track(frames, video.keypoints[1], video.facing)
+    main = _main_rmse(res.angles.values, truth, video.facing)
+    # measured: largest 0.75 (right knee); the run's faster swing 3.4 (not tested)
+    assert max(main.values()) <= 3.0, main
+
+
+@pytest.mark.slow
+def test_thin_limbs():
+    video = synthetic.render_gait("walk", 150, rng=1, limb_thickness=0.6)
+    res = _track(video.frames, video.keypoints[0], video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    # measured: largest 0.88 (right elbow); run 1.11
+    assert max(main.values()) <= 3.0, main
