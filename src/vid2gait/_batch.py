@@ -24,7 +24,14 @@ from typing import Any
 import numpy as np
 
 from ._pipeline_results import BatchResult, VideoResult
-from ._pipeline_video import DEFAULT_MODELS, process_video, shutdown_plotter, spare_core
+from ._pipeline_video import (
+    DEFAULT_MODELS,
+    PendingVideo,
+    process_video,
+    shutdown_plotter,
+    spare_core,
+    start_video,
+)
 from .series import atomic_write_text
 
 __all__ = ["run_folder", "find_videos", "video_seed", "versions", "VIDEO_SUFFIXES"]
@@ -131,24 +138,101 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {msg}"
 
 
+def _failed(task: dict[str, Any], exc: BaseException, seconds: float) -> dict[str, Any]:
+    logger.error("'%s' failed: %s", task["path"], _reason(exc))
+    logger.debug("traceback of '%s'", task["path"], exc_info=True)
+    return VideoResult(name=task["name"], source=str(task["path"]), status="failed", reason=_reason(exc),
+                       seed=task["seed"], seconds=seconds).to_dict()
+
+
+def _video_kwargs(task: dict[str, Any], progress: VideoProgress | None) -> dict[str, Any]:
+    name = task["name"]
+    cb = None if progress is None else (lambda stage, d, n: progress(name, stage, d, n))
+    return {"init": task["init"], "models": task["models"], "n_synth": task["n_synth"], "rng": task["seed"],
+            "overwrite": task["overwrite"], "progress": cb, "index_link": "../index.html",
+            "background_plots": task["background_plots"], "webm": task["webm"]}
+
+
 def _one(task: dict[str, Any], progress: VideoProgress | None = None) -> dict[str, Any]:
     """Process one input; never raises for a bad video (the failure is returned as a record)."""
-    name = task["name"]
     t0 = time.perf_counter()
-    cb = None if progress is None else (lambda stage, d, n: progress(name, stage, d, n))
     try:
-        res = process_video(task["path"], task["out"], init=task["init"], models=task["models"],
-                            n_synth=task["n_synth"], rng=task["seed"], overwrite=task["overwrite"],
-                            progress=cb, index_link="../index.html",
-                            background_plots=task["background_plots"], webm=task["webm"])
-        return res.to_dict()
+        return process_video(task["path"], task["out"], **_video_kwargs(task, progress)).to_dict()
     except (KeyboardInterrupt, SystemExit, MemoryError):
         raise
     except Exception as exc:  # noqa: BLE001 - any failure of one video is recorded, the batch goes on
-        logger.error("'%s' failed: %s", task["path"], _reason(exc))
-        logger.debug("traceback of '%s'", task["path"], exc_info=True)
-        return VideoResult(name=name, source=str(task["path"]), status="failed", reason=_reason(exc),
-                           seed=task["seed"], seconds=time.perf_counter() - t0).to_dict()
+        return _failed(task, exc, time.perf_counter() - t0)
+
+
+def _start(task: dict[str, Any], progress: VideoProgress | None, overlap: bool,
+           poll: Callable[[], None]) -> dict[str, Any] | PendingVideo:
+    """Start one input in this process: its record when it is done (or failed), else the pending video."""
+    t0 = time.perf_counter()
+    try:
+        started = start_video(task["path"], task["out"], **_video_kwargs(task, progress), overlap=overlap,
+                              poll=poll)
+    except (KeyboardInterrupt, SystemExit, MemoryError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of one video is recorded, the batch goes on
+        return _failed(task, exc, time.perf_counter() - t0)
+    return started if isinstance(started, PendingVideo) else started.to_dict()
+
+
+def _finish(task: dict[str, Any], pending: PendingVideo) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    try:
+        return pending.finish().to_dict()
+    except (KeyboardInterrupt, SystemExit, MemoryError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure of one video is recorded, the batch goes on
+        return _failed(task, exc, time.perf_counter() - t0)
+
+
+def _serial(tasks: list[dict[str, Any]], finish: Callable[[dict[str, Any]], None], fail_fast: bool,
+            video_progress: VideoProgress | None) -> None:
+    """The videos one after the other in this process; each video's figures (and fidelity) are drawn by
+    the background plot process while the next one is tracked. A video is finished (report, record) as
+    soon as its figures are done, at the latest before the batch ends."""
+    pending: list[tuple[dict[str, Any], PendingVideo]] = []
+    state = {"failed": False, "settling": False}
+
+    def settle(block: bool) -> None:
+        if state["settling"]:  # a finish polls no one
+            return
+        state["settling"] = True
+        try:
+            while pending and (block or pending[0][1].ready()):
+                t, p = pending.pop(0)
+                rec = _finish(t, p)
+                finish(rec)
+                state["failed"] = state["failed"] or rec["status"] == "failed"
+        finally:
+            state["settling"] = False
+
+    try:
+        for i, t in enumerate(tasks):
+            if state["failed"] and fail_fast:
+                break
+            started = _start(t, video_progress, i + 1 < len(tasks), lambda: settle(False))
+            if isinstance(started, PendingVideo):
+                pending.append((t, started))
+                if not started.plotter.background:
+                    settle(True)
+            else:
+                finish(started)
+                state["failed"] = state["failed"] or started["status"] == "failed"
+        settle(True)
+    except BaseException:
+        # interrupted (or killed, as far as Python sees it): the videos whose own work is done are
+        # finished (their figures are being drawn); the video under way is not (it is redone next time)
+        try:
+            settle(True)
+        finally:
+            for _, p in pending:
+                p.abandon()
+        raise
+    finally:
+        shutdown_plotter()
 
 
 class _QueueProgress:
@@ -321,15 +405,7 @@ def run_folder(
 
     failed = False
     if jobs == 1 or len(tasks) <= 1:
-        try:
-            for t in tasks:
-                if failed and fail_fast:
-                    break
-                rec = _one(t, video_progress)
-                finish(rec)
-                failed = failed or rec["status"] == "failed"
-        finally:
-            shutdown_plotter()
+        _serial(tasks, finish, fail_fast, video_progress)
     else:
         ctx = multiprocessing.get_context("spawn")
         threads = max(1, (os.cpu_count() or 1) // jobs)

@@ -25,7 +25,8 @@ from ._pipeline_results import VideoResult
 from .errors import SequenceTooShortError, Vid2GaitError
 from .series import AngleSeries, atomic_replace_dir, atomic_write_text
 
-__all__ = ["process_video", "RESULT_FILE", "is_done", "spare_core", "shutdown_plotter"]
+__all__ = ["process_video", "start_video", "PendingVideo", "RESULT_FILE", "is_done", "spare_core",
+           "shutdown_plotter"]
 
 logger = logging.getLogger(__name__)
 
@@ -122,22 +123,45 @@ def _with_constants(s: AngleSeries, const: Mapping[str, float], names: Sequence[
     return s.with_values(np.column_stack(cols), joint_names=tuple(names))
 
 
-# ---- figures, drawn inline or by one background process ------------------------------------------------
+# ---- figures (and the fidelity), computed inline or by one background process ----------------------
 
-#: One figure: the name of a :mod:`vid2gait.render` function, its positional and keyword arguments.
+#: One job: the name of a :mod:`vid2gait.render` function (or of :data:`_TASKS`), its positional and
+#: keyword arguments.
 PlotJob = tuple[str, tuple[Any, ...], dict[str, Any]]
 
+#: What one submission gave: the warnings it raised, the seconds it took (where it ran), its return values.
+JobsDone = tuple[list[tuple[type[Warning], str]], float, list[Any]]
 
-def _draw(jobs: Sequence[PlotJob]) -> tuple[list[tuple[type[Warning], str]], float]:
-    """Draw ``jobs``; return the warnings they raised and the seconds taken (in the plot process)."""
+
+def _fidelities(series: AngleSeries, synth: dict[str, AngleSeries],
+                seeds: dict[str, int]) -> dict[str, tuple[dict[str, Any] | None, str | None]]:
+    """Fidelity of each synthesis against the tracked ``series``: kind to (result or None, note or None)."""
+    out: dict[str, tuple[dict[str, Any] | None, str | None]] = {}
+    for kind, sim in synth.items():
+        try:
+            out[kind] = (_fidelity(series, sim.select(series.joint_names), seeds[kind]), None)
+        except (Vid2GaitError, ValueError) as exc:
+            out[kind] = (None, f"fidelity of {kind} not measured: {exc}")
+    return out
+
+
+#: Jobs that are not figures.
+_TASKS: dict[str, Callable[..., Any]] = {"fidelities": _fidelities}
+
+
+def _draw(jobs: Sequence[PlotJob]) -> JobsDone:
+    """Run ``jobs``; return the warnings they raised, the seconds taken (in the process that ran them) and
+    what each returned."""
     from . import render
 
     t0 = time.perf_counter()
+    results = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for name, args, kwargs in jobs:
-            getattr(render, name)(*args, **kwargs)
-    return [(w.category, str(w.message)) for w in caught], time.perf_counter() - t0
+            fn = _TASKS[name] if name in _TASKS else getattr(render, name)
+            results.append(fn(*args, **kwargs))
+    return [(w.category, str(w.message)) for w in caught], time.perf_counter() - t0, results
 
 
 def _warm_plot_process() -> None:
@@ -199,68 +223,97 @@ def spare_core(jobs: int = 1) -> bool:
 
 
 class _Plotter:
-    """Draws the figures of one video inline, or in the background process while the video goes on.
+    """Runs the figure jobs of one video inline, or in the background process while the video goes on.
 
-    Both give the same files: the same functions on the same data. Warnings raised in the background are
-    raised again here when the figures are collected (so they become notes of the report); a background
-    process that died is replaced by drawing its figures inline.
+    Both give the same files: the same functions on the same data. Warnings raised while drawing are
+    raised again here (inline: at once; background: when the figures are collected by :meth:`wait`),
+    or, with ``collect``, kept in :attr:`caught` in the order the jobs were submitted (the same whether
+    they ran inline or in the background). A background process that died is replaced by running its
+    jobs inline.
     """
 
-    def __init__(self, background: bool) -> None:
+    def __init__(self, background: bool, *, collect: bool = False) -> None:
         # a daemonic process (a multiprocessing.Pool worker) may not start processes of its own
         self.background = background and not multiprocessing.current_process().daemon
+        self.collect = collect
         self.seconds_waited = 0.0
         self.seconds_drawing = 0.0
-        self._pending: list[tuple[cf.Future[Any], list[PlotJob]]] = []
+        self.caught: list[tuple[type[Warning], str]] = []
+        self._slots: list[tuple[cf.Future[Any] | None, list[PlotJob], JobsDone | None]] = []
+        self._collected = 0
 
     @staticmethod
     def _warn(caught: list[tuple[type[Warning], str]]) -> None:
         for category, message in caught:
             warnings.warn(message, category, stacklevel=3)
 
-    def submit(self, jobs: list[PlotJob]) -> None:
-        """Draw ``jobs`` now (inline) or queue them to the background process."""
-        if not jobs:
-            return
-        if not self.background:
-            t0 = time.perf_counter()
-            caught, _ = _draw(jobs)
-            self._warn(caught)
+    def submit(self, jobs: list[PlotJob], *, inline: bool = False) -> int:
+        """Run ``jobs`` now (inline, or ``inline=True``) or queue them to the background process.
+
+        Returns the submission's number, for :meth:`results`.
+        """
+        if jobs and self.background and not inline:
+            try:
+                fut = _plot_pool().submit(_draw, jobs)
+            except (RuntimeError, OSError, cf.BrokenExecutor) as exc:  # cannot start a process here
+                logger.info("figures drawn inline: no background plot process (%s)", exc)
+                shutdown_plotter()
+                self.background = False
+            else:
+                self._slots.append((fut, jobs, None))
+                return len(self._slots) - 1
+        t0 = time.perf_counter()
+        done = _draw(jobs) if jobs else ([], 0.0, [])
+        if not inline:  # figures drawn here instead of in the background (``inline`` work is the caller's)
             self.seconds_waited += time.perf_counter() - t0
-            return
-        try:
-            fut = _plot_pool().submit(_draw, jobs)
-        except (RuntimeError, OSError, cf.BrokenExecutor) as exc:  # cannot start a process here
-            logger.info("figures drawn inline: no background plot process (%s)", exc)
-            shutdown_plotter()
-            self.background = False
-            self.submit(jobs)
-            return
-        self._pending.append((fut, jobs))
+        self._slots.append((None, jobs, done))
+        if not self.collect:
+            self._warn(done[0])
+        return len(self._slots) - 1
+
+    def ready(self) -> bool:
+        """True when every job submitted so far has run (:meth:`wait` would not block)."""
+        return all(fut is None or fut.done() for fut, _, _ in self._slots)
 
     def wait(self) -> None:
-        """Block until every submitted figure is written; re-raise the background's warnings."""
+        """Block until every submitted job has run; re-raise (or collect) their warnings."""
         t0 = time.perf_counter()
-        pending, self._pending = self._pending, []
-        for fut, jobs in pending:
-            try:
-                caught, seconds = fut.result()
-            except cf.BrokenExecutor as exc:
-                logger.warning("the background plot process stopped (%s); drawing its figures here", exc)
-                shutdown_plotter()
-                caught, seconds = _draw(jobs)
-            self.seconds_drawing += seconds
-            self._warn(caught)
+        for i in range(self._collected, len(self._slots)):
+            fut, jobs, done = self._slots[i]
+            if done is None:
+                assert fut is not None
+                try:
+                    done = fut.result()
+                except cf.BrokenExecutor as exc:
+                    logger.warning("the background plot process stopped (%s); drawing its figures here", exc)
+                    shutdown_plotter()
+                    done = _draw(jobs)
+                self.seconds_drawing += done[1]
+                self._slots[i] = (fut, jobs, done)
+                if not self.collect:
+                    self._warn(done[0])
+            if self.collect:
+                self.caught += done[0]
+        self._collected = len(self._slots)
         self.seconds_waited += time.perf_counter() - t0
 
+    def results(self, slot: int) -> list[Any]:
+        """What the jobs of submission ``slot`` returned (after :meth:`wait`)."""
+        done = self._slots[slot][2]
+        if done is None:
+            raise RuntimeError(f"submission {slot} has not been collected; call wait() first")
+        return done[2]
+
     def abandon(self) -> None:
-        """On failure: drop queued figures and wait (briefly) for one being drawn into the folder."""
-        for fut, _ in self._pending:
+        """On failure: drop queued jobs and wait (briefly) for one being drawn into the folder."""
+        futs = [f for f, _, d in self._slots if f is not None and d is None]
+        for fut in futs:
             fut.cancel()
-        running = [f for f, _ in self._pending if not f.cancelled()]
+        running = [f for f in futs if not f.cancelled()]
         if running:
             cf.wait(running, timeout=30)
-        self._pending = []
+        self._slots = []
+        self._collected = 0
 
 
 def _stride(series: AngleSeries) -> float | None:
@@ -342,6 +395,50 @@ def process_video(
     Vid2GaitError
         Other failures (tracking could not start, no model could be fitted ...).
     """
+    started = start_video(path, out_dir, init=init, models=models, n_synth=n_synth, rng=rng,
+                          overwrite=overwrite, progress=progress, index_link=index_link,
+                          background_plots=background_plots, webm=webm)
+    return started if isinstance(started, VideoResult) else started.finish()
+
+
+def start_video(
+    path: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    init: object = None,
+    models: Sequence[str] = DEFAULT_MODELS,
+    n_synth: int | None = None,
+    rng: int = 0,
+    overwrite: bool = False,
+    progress: Progress | None = None,
+    index_link: str | None = None,
+    background_plots: bool | None = None,
+    webm: bool = False,
+    overlap: bool = False,
+    poll: Callable[[], None] | None = None,
+) -> VideoResult | PendingVideo:
+    """The work of :func:`process_video` that needs this process; the rest is left to a background one.
+
+    Tracks, fits, synthesizes and writes the overlays, and queues the figures (and, with ``overlap``,
+    the fidelity) to the background plot process. The video is finished (report, ``result.json``, its
+    folder renamed into place) by :meth:`PendingVideo.finish`, which a batch calls once the next video
+    has started, so that one video's figures are drawn while the next one is tracked. Parameters as
+    :func:`process_video`, and:
+
+    Parameters
+    ----------
+    overlap : bool
+        The caller has more work for this process before it finishes this video: the fidelity is
+        measured in the background too (else here, while the figures are drawn).
+    poll : callable, optional
+        Called now and then (between stages, every 10 tracked frames): a batch finishes there the
+        earlier videos whose figures are done.
+
+    Returns
+    -------
+    VideoResult or PendingVideo
+        A :class:`VideoResult` (``resumed=True``) when finished outputs were found and kept.
+    """
     path, out = Path(path), Path(out_dir)
     if not models:
         raise ValueError("process_video needs at least one model kind; got none")
@@ -361,54 +458,129 @@ def process_video(
     tmp.mkdir(parents=True)
     try:
         background = spare_core() if background_plots is None else bool(background_plots)
-        result = _build(path, tmp, out.name, init=init, models=list(models), n_synth=n_synth, seed=seed,
-                        progress=progress, index_link=index_link, background_plots=background,
-                        webm=bool(webm))
-        result.save(tmp / RESULT_FILE)
-        atomic_replace_dir(tmp, out)
+        plotter = _Plotter(background, collect=True)
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                pending = _steps(path, tmp, out, plotter, init=init, models=list(models), n_synth=n_synth,
+                                 seed=seed, progress=progress, index_link=index_link, webm=bool(webm),
+                                 overlap=bool(overlap) and plotter.background, poll=poll)
+            pending.caught = [(w.category, str(w.message)) for w in caught]
+        except BaseException:
+            plotter.abandon()
+            raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return result
+    return pending
 
 
-def _build(path: Path, tmp: Path, name: str, **kw: Any) -> VideoResult:
-    """Run the steps with warnings recorded (and logged), so that they become notes of the report."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        return _steps(path, tmp, name, caught=caught, **kw)
-
-
-def _warning_notes(caught: list[warnings.WarningMessage]) -> list[str]:
+def _warning_notes(caught: Sequence[tuple[type[Warning], str]]) -> list[str]:
     seen: dict[str, None] = {}
-    for w in caught:
-        seen.setdefault(f"{w.category.__name__}: {w.message}", None)
+    for category, message in caught:
+        seen.setdefault(f"{category.__name__}: {message}", None)
     for msg in seen:
         logger.warning("%s", msg)
     return list(seen)
 
 
-def _steps(path: Path, tmp: Path, name: str, *, caught: list[warnings.WarningMessage], init: object,
-           models: list[str], n_synth: int | None, seed: int, progress: Progress | None,
-           index_link: str | None, background_plots: bool, webm: bool) -> VideoResult:
-    plotter = _Plotter(background_plots)
-    try:
-        return _steps_plotted(path, tmp, name, plotter, caught=caught, init=init, models=models,
-                              n_synth=n_synth, seed=seed, progress=progress, index_link=index_link, webm=webm)
-    except BaseException:
-        plotter.abandon()
-        raise
+class PendingVideo:
+    """A video whose work in this process is done; its figures may still be drawn in the background.
+
+    Holds only what the report needs (no frames). :meth:`finish` waits for the figures, writes
+    ``scores.json``, ``report.html`` and ``result.json`` and renames the folder into place; until then
+    the video is not done (a run killed meanwhile redoes it).
+    """
+
+    def __init__(self, *, tmp: Path, out: Path, plotter: _Plotter, progress: Progress | None,
+                 fidelity_slot: int, fidelity_inline_s: float | None, report: dict[str, Any],
+                 scores_doc: dict[str, Any], result: dict[str, Any], stages: dict[str, float],
+                 notes: list[str], seconds: float) -> None:
+        self.tmp, self.out, self.plotter, self.progress = tmp, out, plotter, progress
+        self.fidelity_slot, self.fidelity_inline_s = fidelity_slot, fidelity_inline_s
+        self.report, self.scores_doc, self.result = report, scores_doc, result
+        self.stages, self.notes, self.seconds = stages, notes, seconds
+        self.caught: list[tuple[type[Warning], str]] = []  # warnings of this process's steps, in order
+
+    @property
+    def name(self) -> str:
+        return self.out.name
+
+    def ready(self) -> bool:
+        """True when the background has drawn everything (:meth:`finish` would not wait)."""
+        return self.plotter.ready()
+
+    def abandon(self) -> None:
+        """Give the video up: drop its queued figures and its temporary folder."""
+        self.plotter.abandon()
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def finish(self) -> VideoResult:
+        """Wait for the figures, write the report and ``result.json``, rename the folder into place."""
+        t0 = time.perf_counter()
+        try:
+            # warnings raised from here on are not this video's steps' (nor those of a video this may
+            # be called in the middle of): recorded, logged, kept out of every report
+            with warnings.catch_warnings(record=True) as late:
+                warnings.simplefilter("always")
+                result = self._finish(t0)
+            for w in late:
+                logger.info("'%s' report: %s: %s", self.name, w.category.__name__, w.message)
+            atomic_replace_dir(self.tmp, self.out)
+        except BaseException:
+            self.abandon()
+            raise
+        return result
+
+    def _finish(self, t0: float) -> VideoResult:
+        from . import render
+        from .models._base import _jsonable
+
+        plotter, stages, notes, tmp = self.plotter, self.stages, list(self.notes), self.tmp
+        plotter.wait()
+        fidelity: dict[str, Any] = {}
+        for kind, (fid, note) in plotter.results(self.fidelity_slot)[0].items():
+            if note is not None:
+                notes.append(note)
+            if fid is not None:
+                fidelity[kind] = fid
+        doc = self.scores_doc
+        doc = {"scores": doc["scores"], "models": doc["models"], "fidelity": fidelity,
+               "fitted_on": doc["fitted_on"]}
+        atomic_write_text(tmp / "scores.json", json.dumps(_jsonable(doc), indent=1) + "\n")
+        _stage(self.progress, "plots", 3, 3)
+        stages["plots"] = plotter.seconds_waited  # time this process spent on figures (drawing or waiting)
+        if plotter.background:
+            stages["plots (background)"] = plotter.seconds_drawing
+        if self.fidelity_inline_s is not None:
+            stages["fidelity"] = self.fidelity_inline_s
+        else:  # measured in the background meanwhile (its seconds are part of "plots (background)")
+            stages["fidelity"] = 0.0
+        t1 = time.perf_counter()
+        _stage(self.progress, "report", 0, 1)
+        notes += _warning_notes(self.caught + plotter.caught)
+        render.write_report(tmp, title=self.name, notes=notes, fidelity=fidelity or None, **self.report)
+        stages["report"] = time.perf_counter() - t1
+        _stage(self.progress, "report", 1, 1)
+        result = VideoResult(**self.result, seconds=self.seconds + time.perf_counter() - t0,
+                             stage_seconds=stages, fidelity=fidelity, notes=notes)
+        result.save(tmp / RESULT_FILE)
+        return result
 
 
-def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
-                   caught: list[warnings.WarningMessage], init: object, models: list[str],
-                   n_synth: int | None, seed: int, progress: Progress | None, index_link: str | None,
-                   webm: bool) -> VideoResult:
+def _steps(path: Path, tmp: Path, out: Path, plotter: _Plotter, *, init: object, models: list[str],
+           n_synth: int | None, seed: int, progress: Progress | None, index_link: str | None,
+           webm: bool, overlap: bool, poll: Callable[[], None] | None) -> PendingVideo:
     from . import render
     from .keypoints import Keypoints, read_keypoints
     from .track import track_video  # type: ignore[attr-defined]
     from .video import read_video
 
+    def _poll() -> None:
+        if poll is not None:
+            poll()
+
+    name = out.name
     t_all = time.perf_counter()
     if plotter.background:
         _plot_pool()  # starts (once) the plot process, which imports matplotlib while this one tracks
@@ -424,15 +596,22 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
     w, h = video.frame_size
     if init is not None and not isinstance(init, Keypoints):
         init = read_keypoints(init, frame_size=(w, h))  # type: ignore[arg-type]
+    _poll()
+
+    def track_progress(done: int, total: int) -> None:
+        _stage(progress, "track", done, total)
+        if done % 10 == 0:
+            _poll()
 
     t0 = time.perf_counter()
     track = track_video(video, init=init,
-                        progress=None if progress is None else (lambda d, t: _stage(progress, "track", d, t)))
+                        progress=None if progress is None and poll is None else track_progress)
     stages["track"] = time.perf_counter() - t0
     track.save(tmp)
     _stage(progress, "plots", 0, 3)
     plotter.submit([("plot_angles", (track.angles, tmp / "plots" / "angles.png"),
                      {"title": f"{name}: tracked angles"})])
+    _poll()
 
     t0 = time.perf_counter()
     render.write_tracked_overlay(video, track, tmp / "tracked.mp4", webm=webm,
@@ -440,6 +619,7 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
                                  (lambda d, t: _stage(progress, "overlay", d, t)))
     render.write_tracked_strip(video, track, tmp / "plots" / "tracked_strip.png")
     stages["overlay"] = time.perf_counter() - t0
+    _poll()
 
     # ---- models: fit on the longest run of fully tracked frames
     t0 = time.perf_counter()
@@ -475,7 +655,6 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
     scores: dict[str, Any] = {}
     structure: dict[str, Any] = {}
     synth: dict[str, AngleSeries] = {}
-    fidelity: dict[str, Any] = {}
     errors: dict[str, str] = {}
     n_out = track.n_frames if n_synth is None else int(n_synth)
     from .mocap import write_bvh  # type: ignore[attr-defined]
@@ -508,14 +687,15 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
             structure[kind] = {k: v for k, v in model.summary().items()
                                if not isinstance(v, list | tuple | dict)}
         plotter.submit(_source_plots(name, tmp, kind, model))  # drawn while the next model is fitted
+        _poll()
     _stage(progress, "models", len(models), len(models))
     if not fitted:
         raise Vid2GaitError(f"no gait model could be fitted to '{path}': " +
                             "; ".join(f"{k}: {v}" for k, v in errors.items()))
-    t_models = time.perf_counter() - t0 - t_synth - (plotter.seconds_waited - plotted0)
+    stages["models"] = time.perf_counter() - t0 - t_synth - (plotter.seconds_waited - plotted0)
 
-    # ---- figures of the fitted models and syntheses: drawn (in the background where a core is spare)
-    # while the fidelity is measured and the synthesis overlay is encoded
+    # ---- figures of the fitted models and syntheses, and the fidelity: in the background where a core
+    # is spare, while the synthesis overlay is encoded (and, with overlap, the next video is tracked)
     g, ng = overlay_pair(fitted)
     panels = {}
     if g is not None:
@@ -525,24 +705,10 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
     stride = _stride(series)
     _stage(progress, "plots", 1, 3)
     plotter.submit(_synth_plots(name, tmp, series, panels, stride))
-
     t0 = time.perf_counter()
-    for kind, sim in synth.items():
-        try:
-            fid = _fidelity(series, sim.select(series.joint_names), sim_seeds[kind])
-        except (Vid2GaitError, ValueError) as exc:
-            notes.append(f"fidelity of {kind} not measured: {exc}")
-            fid = None
-        if fid is not None:
-            fidelity[kind] = fid
-    from .models._base import _jsonable
-
-    atomic_write_text(tmp / "scores.json",
-                      json.dumps(_jsonable({"scores": scores, "models": structure, "fidelity": fidelity,
-                                            "fitted_on": {"start_frame": series.start_frame,
-                                                          "n_frames": series.n_frames}}), indent=1) + "\n")
-    stages["models"] = t_models
-    stages["fidelity"] = time.perf_counter() - t0
+    fidelity_slot = plotter.submit([("fidelities", (series, synth, {k: sim_seeds[k] for k in synth}), {})],
+                                   inline=not overlap)
+    fidelity_inline_s = None if overlap else time.perf_counter() - t0
 
     # ---- synthesis overlay
     t0 = time.perf_counter() - t_synth
@@ -551,29 +717,22 @@ def _steps_plotted(path: Path, tmp: Path, name: str, plotter: _Plotter, *,
                                (lambda d, t: _stage(progress, "synth", d, t)))
     render.write_synth_strip(video, track, panels, tmp / "synth_strip.png")
     stages["synth"] = time.perf_counter() - t0
+    _poll()
 
-    plotter.wait()
-    _stage(progress, "plots", 3, 3)
-    stages["plots"] = plotter.seconds_waited  # time this process spent on figures (drawing or waiting)
-    if plotter.background:
-        stages["plots (background)"] = plotter.seconds_drawing
-
-    t0 = time.perf_counter()
-    _stage(progress, "report", 0, 1)
-    summary = _track_summary(track, video, stages["track"])
-    notes += _warning_notes(caught)
-    render.write_report(tmp, title=name, track_summary=summary,
-                        scores={k: flatten_scores(v) for k, v in scores.items()}, model_summary=structure,
-                        fidelity=fidelity or None, stride_hz=stride, notes=notes, index_link=index_link)
-    stages["report"] = time.perf_counter() - t0
-    _stage(progress, "report", 1, 1)
-    return VideoResult(
-        name=name, source=str(path), status="ok", output=name, seed=seed, n_frames=track.n_frames,
-        fps=float(video.fps), frame_size=(w, h), duration_s=track.n_frames / float(video.fps),
-        lost_fraction=float(np.mean(track.lost)) if track.n_frames else None, stride_hz=stride,
-        seconds=time.perf_counter() - t_all, stage_seconds=stages,
-        scores={k: flatten_scores(v) for k, v in scores.items()}, fidelity=fidelity, notes=notes,
-    )
+    scores_flat = {k: flatten_scores(v) for k, v in scores.items()}
+    return PendingVideo(
+        tmp=tmp, out=out, plotter=plotter, progress=progress, fidelity_slot=fidelity_slot,
+        fidelity_inline_s=fidelity_inline_s,
+        report={"track_summary": _track_summary(track, video, stages["track"]), "scores": scores_flat,
+                "model_summary": structure, "stride_hz": stride, "index_link": index_link},
+        scores_doc={"scores": scores, "models": structure,
+                    "fitted_on": {"start_frame": series.start_frame, "n_frames": series.n_frames}},
+        result={"name": name, "source": str(path), "status": "ok", "output": name, "seed": seed,
+                "n_frames": track.n_frames, "fps": float(video.fps), "frame_size": (w, h),
+                "duration_s": track.n_frames / float(video.fps),
+                "lost_fraction": float(np.mean(track.lost)) if track.n_frames else None,
+                "stride_hz": stride, "scores": scores_flat},
+        stages=stages, notes=notes, seconds=time.perf_counter() - t_all)
 
 
 def _source_plots(name: str, tmp: Path, kind: str, model: Any) -> list[PlotJob]:
