@@ -164,3 +164,26 @@ def test_glimpse_between_two_gaps_is_absorbed():
     assert hid[5:13].all()
     assert not hid[23:26].any() and hid[20:23].all() and hid[26:28].all()
     assert not hid[:5].any() and not hid[13:20].any()
+
+
+def test_short_stretch_between_unknown_gaps_is_flagged():
+    # Two gaps left unknown with three tracked frames between them: the first is flagged as re-acquired,
+    # and the two left between unknown gaps are flagged too (a cluttered, noisy walk's far arm there was
+    # 10 / 23 deg off; its far arm where reported 3.9 / 7.6 deg -> 0.45 / 0.96). Four tracked frames
+    # leave three after the re-acquired one: kept. Bridged gaps do not count as unknown.
+    from vid2gait.track._fill import _flag_reacquired
+
+    hid = np.zeros(60, dtype=bool)
+    hid[5:15] = hid[18:28] = True  # 3 tracked frames (15-17) between two unknown gaps
+    hid[35:45] = hid[49:55] = True  # 4 tracked frames (45-48)
+    bridged = np.zeros(60, dtype=bool)
+    _flag_reacquired(hid, bridged)
+    assert hid[5:28].all()
+    assert hid[45] and not hid[46:49].any()
+    assert hid[28] and not hid[29:35].any() and hid[55] and not hid[56:].any()
+    hid = np.zeros(60, dtype=bool)
+    hid[5:15] = hid[18:28] = True
+    bridged = hid.copy()
+    bridged[5:15] = False  # the first gap unknown, the second bridged
+    _flag_reacquired(hid, bridged)
+    assert hid[15] and not hid[16:18].any()

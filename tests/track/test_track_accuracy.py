@@ -105,9 +105,17 @@ def test_result_metadata_and_round_trip(tmp_path):
 @pytest.mark.slow
 def test_clutter_noise_blur():
     video = _render("walk", background="clutter", noise_sigma=8.0, blur_sigma=1.5)
-    main, _ = _split(_rmse(_track(video), video), video)
+    res = _track(video)
+    main, arm = _split(_rmse(res, video), video)
     # issue 3: cluttered background, noise 8 grey levels, blur: <= 3 degrees
     assert max(main.values()) <= 3.0, main
+    # The far arm: right where reported, else unknown. The tracker re-acquires it poorly here (hidden or
+    # misfit in 131 of 149 frames: too few tracked frames to validate a bridge), so it is mostly unknown.
+    # Measured: reported in 8 % of the frames, 0.45 / 0.96 deg (shoulder / elbow); before the short
+    # stretches between unknown gaps were flagged, 9 %, 3.9 / 7.6 deg.
+    far = [0, 1] if video.facing == "right" else [4, 5]
+    assert np.isfinite(res.angles.values[:, far]).mean() >= 0.05
+    assert max(arm.values()) <= 3.0, arm
 
 
 @pytest.mark.slow

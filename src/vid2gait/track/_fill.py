@@ -513,10 +513,17 @@ def _absorb_glimpses(hid: np.ndarray) -> None:
 def _flag_reacquired(hid: np.ndarray, bridged: np.ndarray) -> None:
     """Flag (in ``hid``, in place) the first tracked frame after each gap left unknown (the re-acquired
     fit, not to be trusted); its values are left as they are, so the tracker reports it unknown too.
-    (A tracked stretch of at most ``_SHORT_STRETCH`` frames between two gaps was already made part of
-    them by :func:`_absorb_glimpses`.)"""
+    A tracked stretch of at most ``_SHORT_STRETCH`` frames left between two gaps that stay unknown is
+    flagged too: a 3-frame stretch between two unknown gaps of a cluttered, noisy walk's far arm (its
+    first frame flagged as re-acquired) was 10 / 23 deg off (shoulder / elbow). (Such a stretch between
+    two gaps was already made part of them by :func:`_absorb_glimpses`; this one is left by the flag.)"""
     unknown = hid & ~bridged
     n = len(hid)
     for s, e in _gaps(unknown):
         if e - s > _SHORT_GAP and e < n and not hid[e] and not bridged[e]:
             hid[e] = True
+    unknown = hid & ~bridged
+    gaps = list(_gaps(unknown))
+    for (_, e0), (s1, _) in zip(gaps[:-1], gaps[1:]):
+        if s1 - e0 <= _SHORT_STRETCH and not np.any(hid[e0:s1] | bridged[e0:s1]):
+            hid[e0:s1] = True
