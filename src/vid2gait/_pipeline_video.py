@@ -275,13 +275,23 @@ class _Plotter:
         """True when every job submitted so far has run (:meth:`wait` would not block)."""
         return all(fut is None or fut.done() for fut, _, _ in self._slots)
 
-    def wait(self) -> None:
-        """Block until every submitted job has run; re-raise (or collect) their warnings."""
+    def wait(self, *, steal: bool = False) -> None:
+        """Block until every submitted job has run; re-raise (or collect) their warnings.
+
+        With ``steal``, submissions the background process has not started yet are taken back and run
+        here meanwhile (latest first), so that both processes draw the last figures.
+        """
         t0 = time.perf_counter()
+        while steal:  # one at a time: the background meanwhile takes the next from the front
+            open_ = [i for i in range(self._collected, len(self._slots)) if self._slots[i][2] is None]
+            fut, jobs, _ = self._slots[open_[-1]] if open_ else (None, [], None)
+            if fut is None or not fut.cancel():  # nothing left, or the background has it already
+                break
+            self._slots[open_[-1]] = (fut, jobs, _draw(jobs))
         for i in range(self._collected, len(self._slots)):
             fut, jobs, done = self._slots[i]
             if done is None:
-                assert fut is not None
+                assert fut is not None and not fut.cancelled()
                 try:
                     done = fut.result()
                 except cf.BrokenExecutor as exc:
@@ -292,6 +302,8 @@ class _Plotter:
                 self._slots[i] = (fut, jobs, done)
                 if not self.collect:
                     self._warn(done[0])
+            elif fut is not None and fut.cancelled() and not self.collect:  # taken back (steal)
+                self._warn(done[0])
             if self.collect:
                 self.caught += done[0]
         self._collected = len(self._slots)
@@ -537,7 +549,7 @@ class PendingVideo:
         from .models._base import _jsonable
 
         plotter, stages, notes, tmp = self.plotter, self.stages, list(self.notes), self.tmp
-        plotter.wait()
+        plotter.wait(steal=True)
         fidelity: dict[str, Any] = {}
         for kind, (fid, note) in plotter.results(self.fidelity_slot)[0].items():
             if note is not None:
@@ -686,7 +698,8 @@ def _steps(path: Path, tmp: Path, out: Path, plotter: _Plotter, *, init: object,
         if hasattr(model, "summary"):
             structure[kind] = {k: v for k, v in model.summary().items()
                                if not isinstance(v, list | tuple | dict)}
-        plotter.submit(_source_plots(name, tmp, kind, model))  # drawn while the next model is fitted
+        for job in _source_plots(name, tmp, kind, model):  # drawn while the next model is fitted
+            plotter.submit([job])
         _poll()
     _stage(progress, "models", len(models), len(models))
     if not fitted:
@@ -704,7 +717,8 @@ def _steps(path: Path, tmp: Path, out: Path, plotter: _Plotter, *, init: object,
         panels[f"non-Gaussian ({ng})"] = synth[ng]
     stride = _stride(series)
     _stage(progress, "plots", 1, 3)
-    plotter.submit(_synth_plots(name, tmp, series, panels, stride))
+    for job in _synth_plots(name, tmp, series, panels, stride):  # one by one: the last may be taken back
+        plotter.submit([job])
     t0 = time.perf_counter()
     fidelity_slot = plotter.submit([("fidelities", (series, synth, {k: sim_seeds[k] for k in synth}), {})],
                                    inline=not overlap)
