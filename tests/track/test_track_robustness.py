@@ -81,7 +81,7 @@ def test_brightness_ramp():
     res = _track(frames, video.keypoints[0], video.facing)
     main = _main_rmse(res.angles.values, video.truth.values, video.facing)
     assert not res.lost.any()
-    # measured: largest 0.33 (right elbow); without brightness matching the track was lost (52.7)
+    # measured: largest 0.32 (right elbow); without brightness matching the track was lost (52.7)
     assert max(main.values()) <= 1.0, main
 
 
@@ -92,7 +92,7 @@ def test_brightness_flicker_run():
     res = _track(_scaled(video.frames, gain), video.keypoints[0], video.facing)
     main = _main_rmse(res.angles.values, video.truth.values, video.facing)
     assert not res.lost.any()
-    # measured: largest 0.30 (left knee; 0.40 with constant lighting); without matching 1.46
+    # measured: largest 0.43 (right elbow; 0.40 with constant lighting); without matching 1.46
     assert max(main.values()) <= 1.0, main
 
 

@@ -52,9 +52,9 @@ def load_clip(video_or_frames, *, fps: float | None = None, photometric: bool = 
     which holds the intensities of the frame where each point was first seen, nor the background model
     of automatic initialisation. Measured on 150-frame 320x240 walks / runs tracked from keypoints, legs
     and near arm, largest joint RMSE (deg; 0.12 / 0.40 with constant lighting): brightness rising 30 %
-    over the clip 52.7 / 49.7 (lost) -> 0.33 / 2.09 (what is left is the bright limb texture clipped at
+    over the clip 52.7 / 49.7 (lost) -> 0.32 / 0.97 (what is left is the bright limb texture clipped at
     white late in the clip); falling 30 % 5.0 / 2.2 -> 0.11 / 0.39; +-10 % flicker per frame
-    1.8 / 1.5 -> 0.13 / 0.30 (``scripts/bench_track_robustness.py``). A clip of constant lighting is
+    1.8 / 1.5 -> 0.12 / 0.43 (``scripts/bench_track_robustness.py``). A clip of constant lighting is
     left as it is (every gain exactly 1 on the rendered test clips, the committed fixtures and their mp4
     and JPEG round trips).
 
