@@ -1,11 +1,14 @@
 """Benchmark of the tracker: frames per second at 320x240, 640x480 and 1280x720, the ratio of its
 per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames, and where the time goes.
 
-Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]``
+Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]
+[--no-prefetch]``
 (prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
 legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
-timed. Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
+timed. ``--no-prefetch`` builds each frame's pyramid in the tracking thread (as before 2026-12-16; the
+default builds the next frame's on a worker thread, which pays only where a core is free).
+Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
 the load average is printed with it). Frames larger than the working height (240) are tracked at 240
 rows, so the larger sizes differ by the reading and resizing of the frames; the DIS flow runs on the
 input frames.
@@ -62,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per size; the fastest is reported")
     ap.add_argument("--threads", type=int, default=None, help="cv2.setNumThreads (default: OpenCV's)")
     ap.add_argument("--gait", default="walk", choices=("walk", "run"))
+    ap.add_argument("--no-prefetch", action="store_true", help="no pyramid prefetch thread")
     args = ap.parse_args(argv)
+    if args.no_prefetch:
+        os.environ["VID2GAIT_NO_PREFETCH"] = "1"
     if args.threads is not None:
         cv2.setNumThreads(args.threads)
     rows, stages = [], []
@@ -82,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         stages.append((size, best.timing.get("stages_ms", {})))
     load = os.getloadavg()
     print(f"{args.gait}, {args.frames} frames, best of {args.repeat}; cv2 threads {cv2.getNumThreads()}; "
+          f"pyramid prefetch {'off' if args.no_prefetch else 'on'}; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
           f"{'max RMSE':>9} {'far arm':>8}")

@@ -101,9 +101,8 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
     bx0, by0 = (int(v) for v in lo[inside].min(axis=0))
     bx1, by1 = (int(v) for v in hi[inside].max(axis=0))
     depth = np.full((by1 - by0, bx1 - bx0), np.inf, dtype=np.float32)
-    # per-capsule scalars in one go (float32, as the pixel grids), then as Python floats: each is a float32
-    # value, which an operation with a float32 array takes as such (the same arithmetic as float32
-    # scalars, without their overhead)
+    # per-capsule scalars in one go, as NumPy float32 scalars (the pixel grids are float32; an operation
+    # takes a Python float holding a float32 value to the same arithmetic, with more call overhead)
     a_all = ends2[:, 0].astype(np.float32)
     ab_all = (ends2[:, 1] - ends2[:, 0]).astype(np.float32)
     L2_all = (ab_all * ab_all).sum(axis=1)
@@ -111,25 +110,26 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
     inv_all = np.zeros_like(L2_all)
     inv_all[long_] = np.float32(1.0) / L2_all[long_]
     c_all = ab_all * inv_all[:, None]
-    zA = ends[:, 0, 2].astype(np.float32).tolist()
-    zAB = (ends[:, 1, 2] - ends[:, 0, 2]).astype(np.float32).tolist()
-    r3sq = (radii * radii).astype(np.float32).tolist()
-    rsq = ((radii * s) ** 2).astype(np.float32).tolist()
+    zA = list(ends[:, 0, 2].astype(np.float32))
+    zAB = list((ends[:, 1, 2] - ends[:, 0, 2]).astype(np.float32))
+    r3sq = list((radii * radii).astype(np.float32))
+    rsq = list(((radii * s) ** 2).astype(np.float32))
     inv_s2 = np.float32(1.0 / (s * s))
     xs = np.arange(W, dtype=np.float32)
     ys = np.arange(H, dtype=np.float32)[:, None]
     lo_l, hi_l = lo.tolist(), hi.tolist()
-    a_l, ab_l, c_l, long_l = a_all.tolist(), ab_all.tolist(), c_all.tolist(), long_.tolist()
+    a0, a1, ab0_l, ab1_l = list(a_all[:, 0]), list(a_all[:, 1]), list(ab_all[:, 0]), list(ab_all[:, 1])
+    c0_l, c1_l, long_l = list(c_all[:, 0]), list(c_all[:, 1]), long_.tolist()
     for k in inside.tolist():
         x0, y0 = lo_l[k]
         x1, y1 = hi_l[k]
-        px = xs[x0:x1] - a_l[k][0]  # (w,)
-        py = ys[y0:y1] - a_l[k][1]  # (h, 1)
+        px = xs[x0:x1] - a0[k]  # (w,)
+        py = ys[y0:y1] - a1[k]  # (h, 1)
         if long_l[k]:
-            ab0, ab1 = ab_l[k]
-            t = px * c_l[k][0] + py * c_l[k][1]
-            np.maximum(t, 0.0, out=t)  # (ufuncs: np.clip has more call overhead)
-            np.minimum(t, 1.0, out=t)
+            ab0, ab1 = ab0_l[k], ab1_l[k]
+            t = px * c0_l[k] + py * c1_l[k]
+            np.maximum(t, _ZERO, out=t)  # (ufuncs: np.clip has more call overhead)
+            np.minimum(t, _ONE, out=t)
             dx = t * ab0
             np.subtract(px, dx, out=dx)
             dy = t * ab1
@@ -142,7 +142,7 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
         # front surface of the capsule, then the depth test on the window (pixels off the capsule lose)
         q = d2 * inv_s2
         np.subtract(r3sq[k], q, out=q)
-        np.maximum(q, 0.0, out=q)
+        np.maximum(q, _ZERO, out=q)
         np.sqrt(q, out=q)
         z = np.multiply(t, zAB[k], out=t)
         z += zA[k]
@@ -151,5 +151,10 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
         win = z < sub_d
         win &= d2 < rsq[k]
         np.copyto(sub_d, z, where=win)
-        np.copyto(labels[y0:y1, x0:x1], np.int16(k), where=win)
+        np.copyto(labels[y0:y1, x0:x1], _LABELS[k] if k < len(_LABELS) else np.int16(k), where=win)
     return labels, depth, (bx0, by0, bx1, by1)
+
+
+#: segment labels as 0-d int16 arrays (``np.copyto`` broadcasts them with less overhead than scalars)
+_LABELS = [np.array(k, dtype=np.int16) for k in range(64)]
+_ZERO, _ONE = np.array(0.0, dtype=np.float32), np.array(1.0, dtype=np.float32)  # (the same, as above)

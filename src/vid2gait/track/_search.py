@@ -87,7 +87,6 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     T1n, T2n = _GRID
     if labels is None:
         labels = render_support(sk, pose, (H, W), level_scale=f, with_points=False).labels
-    lab_flat, lab_w = np.ascontiguousarray(labels).reshape(-1), labels.shape[1]
     G = sk.segment_poses(pose)
     mid = np.einsum("kij,kj->ki", G[:, :3, :3], sk.capsule_ends.mean(axis=1)) + G[:, :3, 3]
     depth = mid[:, 2]
@@ -134,10 +133,12 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         kz = [(R[0, 2] * s) * Pz + off[0], (R[1, 2] * s) * Pz + off[1]]
         dc = c2[:2] - c1[:2]
 
-        occ = occ_lut[lab_flat]  # per pixel: a nearer segment of another limb or the trunk covers it
+        # per pixel, 1 where no nearer segment of another limb or the trunk covers it (an image: the
+        # candidates' nearest-pixel lookups are one OpenCV remap)
+        free = (~occ_lut).view(np.uint8)[labels]
         Tp, Td = T[:n1], T[n1:]
 
-        def score(a1: np.ndarray, a2: np.ndarray, sgn2=sgn2, occ=occ, c1=c1, dc=dc, K=K, kz=kz, dxp=dxp,
+        def score(a1: np.ndarray, a2: np.ndarray, sgn2=sgn2, free=free, c1=c1, dc=dc, K=K, kz=kz, dxp=dxp,
                   dyp=dyp, dxd=dxd, dyd=dyd, Tp=Tp, Td=Td, n1=n1):
             # distal points turn about the knee/elbow (z in the rest frame), then all about the proximal
             # joint: rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) +
@@ -147,12 +148,12 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             # over all the a2 offsets), and the per-candidate sums add the two blocks.
             ua1, inv = np.unique(a1, return_inverse=True)
             cu, su = np.cos(ua1), np.sin(ua1)
-            sp, np_, gp = _block_terms(img, occ, lab_w, tau, K, kz, n1, 0, cu, su, c1[0], c1[1], dxp, dyp, Tp)
+            sp, np_, gp = _block_terms(img, free, tau, K, kz, n1, 0, cu, su, c1[0], c1[1], dxp, dyp, Tp)
             b = a1 + sgn2 * a2
             ca, sa, cb, sb = np.cos(a1), np.sin(a1), np.cos(b), np.sin(b)
             ox = ca * dc[0] - sa * dc[1] + c1[0]  # distal block's offset: rot(a1)(c2 - c1) + c1
             oy = sa * dc[0] + ca * dc[1] + c1[1]
-            sd, nd, gd = _block_terms(img, occ, lab_w, tau, K, kz, len(Td), n1, cb, sb, ox, oy, dxd, dyd, Td)
+            sd, nd, gd = _block_terms(img, free, tau, K, kz, len(Td), n1, cb, sb, ox, oy, dxd, dyd, Td)
             n_seen = np_[inv] + nd
             fit = (sp[inv] + sd) / np.maximum(n_seen, 1)
             return fit, n_seen / (n1 + len(Td)), n_seen, gp[inv] + gd
@@ -192,13 +193,15 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     return angles, gains
 
 
-def _block_terms(img: np.ndarray, occ: np.ndarray, lab_w: int, tau: float, K: np.ndarray, kz: list, n: int,
+def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, kz: list, n: int,
                  first: int, c_: np.ndarray, s_: np.ndarray, o_x, o_y, dx: np.ndarray, dy: np.ndarray,
                  T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One block of a limb's points (``n`` points from ``first`` in the limb's order) on ``len(c_)``
     candidate rows: per row the sum of the truncated squared residuals over the points that are seen
-    (inside the image, not behind a nearer segment of another part: ``occ`` per flat pixel), their
-    number and the number within ``tau / 2``."""
+    (inside the image, not behind a nearer segment of another part: ``free`` (H, W) uint8 is 0 where
+    one covers the pixel), their number and the number within ``tau / 2``."""
+    import cv2
+
     H, W = img.shape
     rows = len(c_)
     if n == 0:
@@ -211,21 +214,27 @@ def _block_terms(img: np.ndarray, occ: np.ndarray, lab_w: int, tau: float, K: np
         blk += z[first:first + n]
         uv.append(blk)
     u, v = uv
-    vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
     inside = (u >= 0) & (u < W - 1) & (v >= 0) & (v < H - 1)
+    if n < _REMAP_COLS:
+        # the (rows, n) positions as the remap maps: bilinear intensities (as sample_xy) and the
+        # nearest pixel of ``free``, clamped to the frame (rounding half to even, as np.rint)
+        mx, my = u.astype(np.float32), v.astype(np.float32)
+        vals = cv2.remap(img, mx, my, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        near = cv2.remap(free, mx, my, interpolation=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE)
+        seen = inside
+        seen &= near.view(bool)
+    else:
+        vals = sample_xy(img, u.ravel(), v.ravel()).reshape(u.shape)
+        xi = np.clip(np.rint(u), 0, W - 1).astype(np.intp)
+        yi = np.clip(np.rint(v), 0, H - 1).astype(np.intp)
+        seen = inside & free[yi, xi].view(bool)
     e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
-    # nearest pixel, clamped, as one flat index (in place; ufuncs: np.clip is slower)
-    xf, yf = np.rint(u), np.rint(v)
-    np.maximum(xf, 0, out=xf)
-    np.minimum(xf, W - 1, out=xf)
-    np.maximum(yf, 0, out=yf)
-    np.minimum(yf, H - 1, out=yf)
-    yf *= lab_w
-    yf += xf
-    seen = inside & ~occ[yf.astype(np.intp)]
     e2 *= seen
-    good = np.sum(seen & (e2 < 0.25 * tau * tau), axis=1)
-    return np.sum(e2, axis=1), np.sum(seen, axis=1), good
+    good = np.count_nonzero(seen & (e2 < 0.25 * tau * tau), axis=1)
+    return np.sum(e2, axis=1), np.count_nonzero(seen, axis=1), good
+
+
+_REMAP_COLS = 4096  # remap maps must stay under SHRT_MAX columns
 
 
 _GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
@@ -265,13 +274,13 @@ def sel_level_key(track, level: int) -> np.ndarray:
 def limb_support(track, visible: np.ndarray) -> np.ndarray:
     """Fraction of each limb's template points visible, per limb (4,)."""
     n_seg = track.sk.chain.n_segments
-    n_all = np.bincount(track.pts.segments, minlength=n_seg)
-    n_vis = np.bincount(track.pts.segments[visible], minlength=n_seg)
-    out = np.zeros(len(LIMBS))
-    for i, (ks, *_) in enumerate(_statics(track.sk)):
-        tot = int(n_all[ks].sum())
-        out[i] = float(n_vis[ks].sum()) / tot if tot else 0.0
-    return out
+    n_all = track.segment_points.tolist()
+    n_vis = np.bincount(track.pts.segments[visible], minlength=n_seg).tolist()
+    out = []
+    for ks in track.limb_segments:
+        tot = sum(n_all[k] for k in ks)
+        out.append(sum(n_vis[k] for k in ks) / tot if tot else 0.0)
+    return np.array(out)
 
 
 

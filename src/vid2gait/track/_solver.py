@@ -151,11 +151,12 @@ def solve_rows(H_data: np.ndarray, g_data: np.ndarray, prior: Prior | None, pose
     import cv2
 
     H, g = H_data.copy(), g_data.copy()
+    diag = H.reshape(-1)[::len(H) + 1]  # (a view: H is a fresh contiguous copy)
     if prior is not None:
         hp, gp = prior.diagonal_terms(pose)
-        H.flat[::len(H) + 1] += hp[active]
+        diag += hp[active]
         g += gp[active]
-    H.flat[::len(H) + 1] *= 1.0 + 1e-6
+    diag *= 1.0 + 1e-6
     ok, x = cv2.solve(H, -g.reshape(-1, 1), flags=cv2.DECOMP_CHOLESKY)  # H: symmetric, positive
     if not ok or not math.isfinite(float(x.sum())):  # (a NaN or inf entry makes the sum one)
         x = -np.linalg.lstsq(H, g, rcond=None)[0]

@@ -63,6 +63,10 @@ class TrackOptions:
     # the hidden far arm of a cluttered walk drifts with it (7.7 -> 12-19 deg RMSE)
     map_reuse_px: float = 0.0
     alt_min_move: float = math.radians(4.5)  # a search move this large (either joint) is double-checked
+    # build the next frame's pyramid on a worker thread while the current frame is fitted (the same
+    # values; it pays where a core is free, ~0.4 ms per frame at 320x240; the environment variable
+    # VID2GAIT_NO_PREFETCH turns it off for comparisons)
+    prefetch: bool = True
 
 
 
@@ -101,9 +105,10 @@ class TrackState:
         # per limb (LIMBS order): its points, and those of its proximal segment and of the rest
         segs = self.pts.segments
         self.limb_points = []
-        for _, _, names in LIMBS:
-            ks = [skeleton.segment_names.index(nm) for nm in names]
+        self.limb_segments = [[skeleton.segment_names.index(nm) for nm in names] for _, _, names in LIMBS]
+        for ks in self.limb_segments:
             self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
+        self.segment_points = np.bincount(segs, minlength=skeleton.chain.n_segments)  # points per segment
         self.stage_s: defaultdict[str, float] = defaultdict(float)  # seconds spent per stage of fit
 
     @staticmethod
@@ -125,8 +130,11 @@ class TrackState:
         key0 = key[:-1]
         uv = self._cam_cache.get(key0)
         if uv is None:
-            P = self.kin_all.camera_points(self.sk.chain.segment_poses(pose.root, pose.angles))
-            uv = self._remember(self._cam_cache, key0, P[:, :2] * pose.scale + np.asarray(pose.position))
+            # rows X, Y (the same values as the (n, 3) points; a (2, n) expression is cheaper); the (n, 2)
+            # result is its transpose (a view in column order)
+            PT = self.kin_all.camera_points_T(self.sk.chain.segment_poses(pose.root, pose.angles))
+            pos = np.asarray(pose.position, dtype=float)
+            uv = self._remember(self._cam_cache, key0, (PT[:2] * float(pose.scale) + pos[:, None]).T)
         return self._remember(self._proj_cache, key, uv * f if level else uv)
 
     def labels(self, pose: Pose, level: int = 0) -> np.ndarray:
@@ -200,17 +208,16 @@ class TrackState:
         seg = self.pts.segments
         chk, inl = diag["checked"], diag["inlier"]
         n_seg = self.sk.chain.n_segments
-        n_chk = np.bincount(seg[chk], minlength=n_seg)
-        n_inl = np.bincount(seg[chk & inl], minlength=n_seg)
-        ok = (n_chk >= 15) & (n_inl >= 0.85 * n_chk)
-        for _, _, names in LIMBS:
-            ks = [self.sk.segment_names.index(nm) for nm in names]
-            c, i = n_chk[ks].sum(), n_inl[ks].sum()
+        n_chk = np.bincount(seg[chk], minlength=n_seg).tolist()
+        n_inl = np.bincount(seg[chk & inl], minlength=n_seg).tolist()
+        ok = [c >= 15 and i >= 0.85 * c for c, i in zip(n_chk, n_inl)]
+        for ks in self.limb_segments:
+            c, i = sum(n_chk[k] for k in ks), sum(n_inl[k] for k in ks)
             limb_ok = c >= 30 and i >= 0.9 * c
             for k in ks:
                 if n_chk[k] < 15:
                     ok[k] = limb_ok
-        return ok[seg]
+        return np.array(ok)[seg]
 
     def fill_key(self, pyr: Pyramid, pose: Pose, vis: np.ndarray, trusted: np.ndarray | None = None) -> int:
         new = vis & ~self.key_valid
@@ -255,7 +262,7 @@ class TrackState:
                 G = chain.segment_poses(pose.root, pose.angles)
                 PT = kin.camera_points_T(G)
                 s = float(pose.scale) * f
-                PR = PT[:, ref]
+                PR = PT[:2, ref]  # (normal_equations gathers its own X, Y, Z)
                 x = PR[0] * s + float(pose.position[0]) * f
                 y = PR[1] * s + float(pose.position[1]) * f
                 on = np.flatnonzero(visible_xy(eroded, x, y, ref_seg))
@@ -360,16 +367,12 @@ class TrackState:
             diag.update(rms=math.nan, mad=math.nan, inliers=0.0)
         diag["visible"] = vis
         diag["support"] = float(np.mean(vis))
-        bad = np.zeros(len(LIMBS), dtype=bool)
         n_seg = self.sk.chain.n_segments
-        n_chk = np.bincount(self.pts.segments[diag["checked"]], minlength=n_seg)
-        n_inl = np.bincount(self.pts.segments[diag["checked"] & diag["inlier"]], minlength=n_seg)
-        for i, (_, _, names) in enumerate(LIMBS):
-            for nm in names:  # a limb is bad when one of its segments mostly misfits the keyframe
-                k = self.sk.segment_names.index(nm)
-                if n_chk[k] >= 8 and n_inl[k] < 0.5 * n_chk[k]:
-                    bad[i] = True
-        diag["limb_bad"] = bad
+        n_chk = np.bincount(self.pts.segments[diag["checked"]], minlength=n_seg).tolist()
+        n_inl = np.bincount(self.pts.segments[diag["checked"] & diag["inlier"]], minlength=n_seg).tolist()
+        # a limb is bad when one of its segments mostly misfits the keyframe
+        diag["limb_bad"] = np.array([any(n_chk[k] >= 8 and n_inl[k] < 0.5 * n_chk[k] for k in ks)
+                                     for ks in self.limb_segments])
         t4 = clock()
         st = self.stage_s
         st["search"] += t1 - t0

@@ -7,7 +7,8 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
@@ -110,6 +111,43 @@ def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, fro
             keyp[m, KEYPOINT_NAMES.index(f"{side}_{name}")] = np.nan
         counts.append(int(m.sum()))
     return counts
+
+
+#: prior standard deviations of the frame-to-frame update around the prediction (Prior's units)
+_PRIOR_SIGMA = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
+
+
+class _Pyramids:
+    """The frames' pyramids, the next frame's built on a worker thread while the current one is fitted.
+
+    OpenCV releases the GIL, so on two cores the pyramid (blur, reduction, gradients: ~0.4 ms of the
+    ~8 ms per frame at 320x240) overlaps the fit. Two sets of buffers alternate: the pyramid of the
+    frame before the current one is done with (its intensities were sampled) when the next is started.
+    """
+
+    def __init__(self, grey: Sequence[np.ndarray], levels: int, *, threaded: bool = True) -> None:
+        self.grey, self.levels = grey, levels
+        self._pool = (ThreadPoolExecutor(max_workers=1, thread_name_prefix="vid2gait-pyramid")
+                      if threaded else None)
+        self._next: tuple[int, Future] | None = None
+
+    def get(self, u: int, done: Pyramid | None) -> Pyramid:
+        """The pyramid of frame ``u``; ``done`` (a pyramid no longer used, or None) lends its buffers to
+        the next frame's, which is started before this returns (it must not be used afterwards)."""
+        if self._next is not None and self._next[0] == u:
+            pyr = self._next[1].result()
+        else:
+            if self._next is not None:  # (a frame skipped by a re-initialisation: let it finish)
+                self._next[1].result()
+            pyr, done = Pyramid(self.grey[u], self.levels, reuse=done), None
+        self._next = None
+        if u + 1 < len(self.grey) and self._pool is not None:
+            self._next = (u + 1, self._pool.submit(Pyramid, self.grey[u + 1], self.levels, reuse=done))
+        return pyr
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
 
 
 def _extrapolate(prev: Pose, prev2: Pose | None, *, frozen: np.ndarray | None = None,
@@ -248,13 +286,15 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     # on 2 cores; the same values): set for the tracking loop, restored after it
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
+    pyramids = _Pyramids(grey, opts.pyramid_levels,
+                         threaded=opts.prefetch and not os.environ.get("VID2GAIT_NO_PREFETCH"))
     try:
         t = start
         while t < n:
             skeleton, pose = Skeleton.from_keypoints(kp)
             yaw, facing = pose.yaw, pose.facing
             tr = TrackState(skeleton, pose, (h, w), opts)
-            pyr = Pyramid(grey[t], opts.pyramid_levels)
+            pyr = pyramids.get(t, None)
             vis = tr.visibility(pose)
             tr.fill_key(pyr, pose, vis)
             tr.set_prev(pyr, pose, vis)
@@ -268,12 +308,12 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 progress(t + 1, n)
             for u in range(t + 1, n):
                 tp = time.perf_counter()
-                # the last frame's pyramid is done with (its intensities are sampled): reuse its buffers
-                pyr_u = pyr = Pyramid(grey[u], opts.pyramid_levels, reuse=pyr)
+                # the pyramid of frame u - 1 is done with (its intensities are sampled): its buffers go to
+                # frame u + 1's, built while frame u is fitted (the time here: waiting for frame u's)
+                pyr_u = pyr = pyramids.get(u, pyr)
                 stages["pyramid"] += time.perf_counter() - tp
                 pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
-                sig = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
-                prior = Prior(pred, sig)
+                prior = Prior(pred, _PRIOR_SIGMA)
                 start_pose = pred
                 if dis is not None:
                     flow = dis.calc(grey[u - 1], grey[u], None)
@@ -320,6 +360,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             n_reinit += 1
             t = kp.frame
     finally:
+        pyramids.close()
         cv2.setNumThreads(n_threads)
     held = angles.copy()
     n_hidden = _fill_hidden(angles, frozen, lost) if fill_hidden else [0, 0, 0, 0]
