@@ -2,8 +2,8 @@
 the project's clean stick-figure renderings in the ways real footage does (issue 3: "It will also be
 measured on videos that are not in the repository").
 
-Usage: ``python scripts/bench_track_robustness.py [--cases NAME,...] [--gaits walk,run]
-[--inits keypoints,auto] [--frames N] [--seed S] [--list]``
+Usage: ``python scripts/bench_track_robustness.py [--cases NAME,...] [--auto-cases NAME,...|all]
+[--gaits walk,run] [--inits keypoints,auto] [--frames N] [--seed S] [--list]``
 
 Each case renders a walk and a run (``vid2gait.synthetic.render_gait``, 150 frames, 320x240 unless the
 case changes the size) and degrades the frames: codec round trips (mp4v through ``vid2gait.video``,
@@ -12,7 +12,9 @@ person facing left, brightness flicker and a slow brightness ramp, camera shake,
 shutter: three renderings at 90 fps averaged), interlaced fields (60 fields per second), a smaller
 person in a larger frame, and all of the footage-like degradations at once. Every clip is tracked from
 the keypoints of frame 0 (``init=video.keypoints_at(0)``) and from automatic initialisation
-(``init=None``).
+(``init=None``; 3-4 times the cost, so by default only for the cases of ``--auto-cases``). Measured on
+2 shared cores (load 2-3): 151 s for all the keypoint rows, ~45 s per case for its automatic rows
+(~4.5 min for the default six; ``--auto-cases all`` ~13 min).
 
 Printed per row: the largest per-joint RMSE over the legs and the near arm ("main", degrees) and its
 joint, the far arm's largest RMSE and the share of frames where it is reported (measured or bridged;
@@ -38,6 +40,7 @@ import numpy as np
 
 _GAITS = ("walk", "run")
 _INITS = ("keypoints", "auto")
+_AUTO_CASES = ("baseline", "plain_texture", "mp4", "ramp", "smaller", "footage")
 
 
 @dataclass(frozen=True)
@@ -75,30 +78,37 @@ def _photometric(frames: np.ndarray, gain: np.ndarray) -> np.ndarray:
 # --- the cases -----------------------------------------------------------------------------------------
 
 def baseline(gait, n, seed):
+    """The clean textured side view (issue 3's first row)."""
     return _render(gait, n, seed)
 
 
 def plain_texture(gait, n, seed):
+    """Flat-coloured limbs (a darker rim only), as plain clothes."""
     return _render(gait, n, seed, texture="plain")
 
 
 def thin_limbs(gait, n, seed):
+    """Limbs 0.6 times as thick as the tracker's default skeleton."""
     return _render(gait, n, seed, limb_thickness=0.6)
 
 
 def thick_limbs(gait, n, seed):
+    """Limbs 1.6 times as thick as the tracker's default skeleton."""
     return _render(gait, n, seed, limb_thickness=1.6)
 
 
 def textured_background(gait, n, seed):
+    """A static smooth random texture behind the person."""
     return _render(gait, n, seed, background="texture")
 
 
 def treadmill(gait, n, seed):
+    """The pelvis stays at one image column."""
     return _render(gait, n, seed, in_place=True)
 
 
 def facing_left(gait, n, seed):
+    """Walking to the left (the left side near the camera)."""
     return _render(gait, n, seed, facing="left")
 
 
@@ -115,6 +125,7 @@ def _mp4_round_trip(frames: np.ndarray, fps: float) -> np.ndarray:
 
 
 def mp4(gait, n, seed):
+    """Written as mp4v and read back with vid2gait.video (PSNR ~35 dB at 320x240)."""
     c = _render(gait, n, seed)
     return Clip(_mp4_round_trip(c.frames, c.fps), c.keypoints0, c.truth, c.facing, c.fps)
 
@@ -170,10 +181,12 @@ def _shake(c: Clip, seed: int, amplitude: float, integer: bool) -> Clip:
 
 
 def shake_int(gait, n, seed):
+    """Camera shake: every frame translated by a random whole number of pixels within +-2."""
     return _shake(_render(gait, n, seed), seed, 2.0, integer=True)
 
 
 def shake_subpixel(gait, n, seed):
+    """Camera shake: every frame translated by a random subpixel amount within +-1.5 px."""
     return _shake(_render(gait, n, seed), seed, 1.5, integer=False)
 
 
@@ -263,6 +276,8 @@ def measure(clip: Clip, init: str, **track_options) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default=",".join(CASES), help="comma-separated case names (default: all)")
+    ap.add_argument("--auto-cases", default=",".join(_AUTO_CASES),
+                    help="the cases also tracked from automatic initialisation ('all': every case)")
     ap.add_argument("--gaits", default=",".join(_GAITS))
     ap.add_argument("--inits", default=",".join(_INITS))
     ap.add_argument("--frames", type=int, default=150)
@@ -277,7 +292,10 @@ def main(argv: list[str] | None = None) -> int:
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     gaits = [g.strip() for g in args.gaits.split(",") if g.strip()]
     inits = [i.strip() for i in args.inits.split(",") if i.strip()]
-    for name, pool, what in ((cases, CASES, "case"), (gaits, _GAITS, "gait"), (inits, _INITS, "init")):
+    auto_cases = list(CASES) if args.auto_cases == "all" else [
+        c.strip() for c in args.auto_cases.split(",") if c.strip()]
+    for name, pool, what in ((cases, CASES, "case"), (auto_cases, CASES, "case"), (gaits, _GAITS, "gait"),
+                             (inits, _INITS, "init")):
         bad = [x for x in name if x not in pool]
         if bad:
             ap.error(f"unknown {what} {bad}; choose from {list(pool)}")
@@ -290,6 +308,8 @@ def main(argv: list[str] | None = None) -> int:
         for gait in gaits:
             clip = CASES[case](gait, args.frames, args.seed)
             for init in inits:
+                if init == "auto" and case not in auto_cases:
+                    continue
                 m = measure(clip, init)
                 print(f"{case:>20} {gait:>4} {init:>9} {m['main']:>6.2f} {m['main_joint']:>15} "
                       f"{m['far']:>7.2f} {100 * m['far_reported']:>5.0f} {m['lost']:>4d} {m['fps']:>6.1f}",
