@@ -162,6 +162,32 @@ def test_unseen_arm_drawn_over_the_background_is_hidden(yaw, frame, far_deg, mov
     assert np.array_equal(out.angles[2:], pose.angles[2:])  # only the arm moved
 
 
+@pytest.mark.parametrize(("far_deg", "moved"),
+                         [(None, False), ((-25.3, 15.3), False), ((-30.43, 20.68), True)])
+def test_visible_arm_the_silhouette_contradicts_is_hidden(far_deg, moved):
+    # A walk at yaw -30 facing left: the far (right) arm shows behind the trunk at frame 1 (truth -20.3 /
+    # 10.3 deg); the automatic fit put it at (-30.4, 20.7). Measured excess over the best grid pose
+    # (area 647 px, one tie): truth 2 px; 5 deg off at both joints 184 px (0.28 of the area: kept,
+    # the grid places it no better); the fit's pose 427 px (0.66: contradicted), moved to the grid
+    # pose that shows least of it, (5, 0) deg, 1 % of it outside the rest of the body.
+    video = synthetic.render_gait("walk", 90, rng=8, yaw_deg=-30.0, facing="left", background="texture")
+    sil = Silhouettes(video.frames, video.frame_size)
+    skeleton, pose = Skeleton.from_keypoints(video.keypoints_at(1))
+    if far_deg is not None:
+        angles = pose.angles.copy()
+        angles[4:6] = np.radians(far_deg)
+        pose = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                    facing=pose.facing, yaw=pose.yaw)
+    out, (rep,) = place_unseen_arms(sil, skeleton, pose, 1, [4])
+    assert rep["shoulder"] == "right_shoulder" and rep["ties"] < 20
+    assert rep["moved"] is moved, rep
+    if moved:
+        again = place_unseen_arms(sil, skeleton, out, 1, [4])[1][0]
+        assert not again["moved"] and again["showing"] <= 0.15, again  # out of sight: nothing learned
+        kept = [0, 1, 2, 3, 6, 7]  # only the arm moved
+        assert np.array_equal(out.angles[kept], pose.angles[kept])
+
+
 def test_no_silhouette_is_an_error():
     video = synthetic.render_gait("walk", 20, rng=8)
     tr = video.truth

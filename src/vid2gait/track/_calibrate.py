@@ -70,6 +70,11 @@ _ARM_GRID = np.radians([(s, e) for s in np.arange(-70.0, 70.1, 5.0) for e in np.
 _TIE = 0.01  # poses within this fraction of the arm's area (px) of the best explain the silhouette as well
 _MIN_TIES = 20  # grid poses (5 x 5 deg each) that tie: the silhouette cannot place the arm (it is hidden)
 _OVERHANG = 0.1  # the fitted arm explains the silhouette worse than the best by this fraction of its area
+#: The fitted arm explains the silhouette worse than the best grid pose by this fraction of its area: the
+#: fit is contradicted (measured 0.52-0.72 on four oblique walks whose far arm was fitted 8-15 / 10-25 deg
+#: off; at most 0.25 with a side view's arm 5 deg off).
+_CONTRADICTED = 0.4
+_HIDDEN_SHOWING = 0.15  # at most this fraction of the arm outside the rest of the body: hidden
 _ARMS = ((0, 1, ("left_upper_arm", "left_forearm")), (4, 5, ("right_upper_arm", "right_forearm")))
 
 
@@ -474,8 +479,12 @@ def place_unseen_arms(
     and the fitted pose explains it worse by a tenth of the arm's area or more (it sticks out where
     there is no foreground), the arm is moved to the tie nearest their mean: hidden, so that the
     tracker learns no appearance for it and reports it unknown until it is seen. A visible arm (few
-    ties) is left as fitted: this coarse score places it less accurately (measured 2-5 deg) than the
-    fit.
+    ties) is left as fitted, this coarse score placing it less accurately (measured 2-8 deg) than the
+    fit, unless the silhouette contradicts the fit (it explains it worse than the best grid pose by
+    0.4 of the arm's area or more: measured 0.52-0.72 on four oblique walks whose far arm was fitted
+    8-15 / 10-25 deg off, at most 0.25 for a side view's arm 5 deg off): then it is moved to the grid
+    pose that shows least of it (at most 15 % outside the rest of the body), learned nowhere rather
+    than from a wrong pose (those walks reported it 8-14 / 8-23 deg off in their first 2-4 frames).
 
     Parameters
     ----------
@@ -532,27 +541,43 @@ def place_unseen_arms(
         others = [k for k in range(len(names)) if k not in ks]
         rest = _draw_capsules(ends[others], radii[others], shape, origin)
 
-        def cost(a: np.ndarray, ks: list[int] = ks, rest: np.ndarray = rest, target: np.ndarray = target,
-                 shape: tuple[int, int] = shape, origin: np.ndarray = origin) -> int:
+        def score(a: np.ndarray, ks: list[int] = ks, rest: np.ndarray = rest, target: np.ndarray = target,
+                  shape: tuple[int, int] = shape, origin: np.ndarray = origin) -> tuple[int, float]:
+            """Pixels where the model and the silhouette disagree; the arm's fraction outside the rest."""
             e, r = capsules(a)
-            return int(np.count_nonzero((rest | _draw_capsules(e[ks], r[ks], shape, origin)) ^ target))
+            arm = _draw_capsules(e[ks], r[ks], shape, origin)
+            showing = np.count_nonzero(arm & ~rest) / max(np.count_nonzero(arm), 1)
+            return int(np.count_nonzero((rest | arm) ^ target)), float(showing)
 
-        costs = np.empty(len(_ARM_GRID))
+        scores = np.empty((len(_ARM_GRID), 2))
         for g, (u, v) in enumerate(_ARM_GRID):
             a = angles.copy()
             a[j1], a[j2] = u, v
-            costs[g] = cost(a)
-        now = cost(angles)
+            scores[g] = score(a)
+        now, shows = score(angles)
+        costs = scores[:, 0]
         best = min(float(costs.min()), float(now))
         area = float(sum(2 * radii[k] * np.linalg.norm(ends[k, 1] - ends[k, 0]) + math.pi * radii[k] ** 2
                          for k in ks))
-        ties = _ARM_GRID[costs <= best + _TIE * area]
-        moved = len(ties) >= _MIN_TIES and now - best >= _OVERHANG * area
+        tie = costs <= best + _TIE * area
+        ties = _ARM_GRID[tie]
+        hideable = ties if len(ties) >= _MIN_TIES else np.zeros((0, 2))
+        if not len(hideable) and now - best >= _CONTRADICTED * area:
+            # the silhouette contradicts the fit, and this coarse score cannot place the arm well enough
+            # (measured 2-8 deg off): hidden, the arm is learned nowhere rather than from a wrong pose
+            least = scores[:, 1] <= scores[:, 1].min() + 0.02
+            if scores[:, 1].min() <= _HIDDEN_SHOWING:
+                hideable = _ARM_GRID[least][np.argsort(costs[least])[:1]]
         before = np.degrees(angles[[j1, j2]])
-        if moved:
-            angles[j1], angles[j2] = ties[np.argmin(np.abs(ties - ties.mean(axis=0)).sum(axis=1))]
+        moved = False
+        if len(hideable) and now - best >= _OVERHANG * area:
+            target = hideable[np.argmin(np.abs(hideable - hideable.mean(axis=0)).sum(axis=1))]
+            moved = not np.allclose(target, angles[[j1, j2]])
+            angles[j1], angles[j2] = target
         report.append({"shoulder": JOINT_NAMES[j1], "ties": int(len(ties)), "excess_px": round(now - best, 1),
-                       "area_px": round(area, 1), "moved": bool(moved),
+                       "area_px": round(area, 1), "showing": round(shows, 3),
+                       "least_showing_tie": round(float(scores[tie, 1].min()) if tie.any() else 1.0, 3),
+                       "moved": bool(moved),
                        "before_deg": [round(float(v), 2) for v in before],
                        "after_deg": [round(float(v), 2) for v in np.degrees(angles[[j1, j2]])]})
     if not any(r["moved"] for r in report):
