@@ -6,8 +6,8 @@ Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [
 (prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
 legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
-timed. ``--no-prefetch`` builds each frame's pyramid in the tracking thread (as before 2026-12-16; the
-default builds the next frame's on a worker thread, which pays only where a core is free).
+timed. By default the tracker builds the next frame's pyramid on a worker thread when the load average
+leaves a core free (``TrackOptions.prefetch``; printed); ``--no-prefetch`` never does.
 Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
 the load average is printed with it). Frames larger than the working height (240) are tracked at 240
 rows, so the larger sizes differ by the reading and resizing of the frames; the DIS flow runs on the
@@ -72,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads is not None:
         cv2.setNumThreads(args.threads)
     rows, stages = [], []
+    used: set[bool] = set()  # whether the fastest runs built pyramids ahead (by default: a core free)
     for size in _SIZES:
         video = render_gait(args.gait, args.frames, rng=1, size=size)
         with warnings.catch_warnings():
@@ -86,9 +87,11 @@ def main(argv: list[str] | None = None) -> int:
         dis = _dis_seconds_per_frame(video.frames)
         rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video)))
         stages.append((size, best.timing.get("stages_ms", {})))
+        used.add(bool(best.timing.get("pyramid_prefetch", False)))
+    prefetch = "on" if used == {True} else "off" if used == {False} else "mixed"
     load = os.getloadavg()
     print(f"{args.gait}, {args.frames} frames, best of {args.repeat}; cv2 threads {cv2.getNumThreads()}; "
-          f"pyramid prefetch {'off' if args.no_prefetch else 'on'}; "
+          f"pyramid prefetch {prefetch}; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
           f"{'max RMSE':>9} {'far arm':>8}")

@@ -29,7 +29,11 @@ def test_prefetched_pyramids_equal_serial_ones():
 
 def test_track_angles_equal_with_and_without_prefetch(monkeypatch):
     video = render_gait("run", 20, rng=1)
+    monkeypatch.setattr(_tracker, "_prefetch", lambda option: True)  # (by default: only when a core is free)
     on = _tracker.track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
+    assert on.timing["pyramid_prefetch"]
+    monkeypatch.undo()
     monkeypatch.setenv("VID2GAIT_NO_PREFETCH", "1")
     off = _tracker.track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
+    assert not off.timing["pyramid_prefetch"]
     np.testing.assert_array_equal(on.angles.values, off.angles.values)

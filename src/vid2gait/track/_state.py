@@ -64,9 +64,11 @@ class TrackOptions:
     map_reuse_px: float = 0.0
     alt_min_move: float = math.radians(4.5)  # a search move this large (either joint) is double-checked
     # build the next frame's pyramid on a worker thread while the current frame is fitted (the same
-    # values; it pays where a core is free, ~0.4 ms per frame at 320x240; the environment variable
-    # VID2GAIT_NO_PREFETCH turns it off for comparisons)
-    prefetch: bool = True
+    # values). It pays only where a core is free (~0.4 ms per frame at 320x240); on a loaded machine
+    # the worker competes with the fit (measured at load 5-7 on 2 cores: 12.0 -> 14.9 ms per frame on
+    # the run). None: when the 1-minute load average leaves a core free (below cores - 0.5); the
+    # environment variable VID2GAIT_NO_PREFETCH turns it off.
+    prefetch: bool | None = None
 
 
 

@@ -117,6 +117,23 @@ def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, fro
 _PRIOR_SIGMA = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
 
 
+def _prefetch(option: bool | None) -> bool:
+    """Whether to build pyramids ahead on a worker thread (:attr:`TrackOptions.prefetch`)."""
+    if os.environ.get("VID2GAIT_NO_PREFETCH"):
+        return False
+    if option is not None:
+        return option
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on every platform)
+        cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return cores >= 2
+    return load < cores - 0.5
+
+
 class _Pyramids:
     """The frames' pyramids, the next frame's built on a worker thread while the current one is fitted.
 
@@ -126,7 +143,7 @@ class _Pyramids:
     """
 
     def __init__(self, grey: Sequence[np.ndarray], levels: int, *, threaded: bool = True) -> None:
-        self.grey, self.levels = grey, levels
+        self.grey, self.levels, self.threaded = grey, levels, threaded
         self._pool = (ThreadPoolExecutor(max_workers=1, thread_name_prefix="vid2gait-pyramid")
                       if threaded else None)
         self._next: tuple[int, Future] | None = None
@@ -286,8 +303,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     # on 2 cores; the same values): set for the tracking loop, restored after it
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
-    pyramids = _Pyramids(grey, opts.pyramid_levels,
-                         threaded=opts.prefetch and not os.environ.get("VID2GAIT_NO_PREFETCH"))
+    pyramids = _Pyramids(grey, opts.pyramid_levels, threaded=_prefetch(opts.prefetch))
     try:
         t = start
         while t < n:
@@ -393,7 +409,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     stages["other"] = max(track_s - sum(v for k, v in stages.items() if "part of" not in k), 0.0)
     timing = {"seconds": seconds, "fps": tracked / max(seconds, 1e-9),
               "init_seconds": t_init - t0, "track_fps": tracked / max(track_s, 1e-9),
-              "stages_ms": {k: 1000.0 * v / tracked for k, v in stages.items()}}
+              "stages_ms": {k: 1000.0 * v / tracked for k, v in stages.items()},
+              "pyramid_prefetch": pyramids.threaded}
     return TrackResult(angles=series, keypoints=keyp, residuals=resid, lost=lost,
                        frame_size=clip.frame_size, timing=timing, info=info)
 
