@@ -381,3 +381,46 @@ def test_background_figures_equal_inline_from_an_unguarded_script(tmp_path):
     # a warning raised while drawing (in the background or inline) is raised in the caller
     assert re.search(r"^warnings: \[.*Glyph 57344.*missing from font", res.stdout, re.M), res.stdout
     assert re.search(r"^inline warnings: \[.*Glyph 57344.*missing from font", res.stdout, re.M), res.stdout
+
+
+_CHILD = """
+import multiprocessing
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def child(out):
+    from vid2gait._pipeline_video import _Plotter
+    from vid2gait.series import AngleSeries
+
+    t = np.arange(60) / 30.0
+    s = AngleSeries(0.3 * np.column_stack([np.sin(2 * np.pi * t + k) for k in range(8)]), 30.0)
+    plotter = _Plotter(True)
+    plotter.submit([("plot_angles", (s, Path(out) / "angles.png"), {{}})])
+    plotter.wait()
+    print("child background:", plotter.background, flush=True)
+
+
+if __name__ == "__main__":
+    p = multiprocessing.get_context("spawn").Process(target=child, args=({out!r},))
+    p.start()
+    p.join(timeout=60)
+    print("child exit code:", p.exitcode, "alive:", p.is_alive(), flush=True)
+    if p.is_alive():
+        p.kill()
+"""
+
+
+def test_a_child_process_with_a_plot_process_exits(tmp_path):
+    """A (non-daemonic) child that used the background plot process exits: the plot process is stopped
+    before the child's exit waits for its children (it used to wait for ever)."""
+    script = tmp_path / "child.py"
+    script.write_text(textwrap.dedent(_CHILD.format(out=str(tmp_path))))
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                         cwd=tmp_path, check=False)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "child background: True" in res.stdout, res.stdout + res.stderr[-3000:]
+    assert "child exit code: 0 alive: False" in res.stdout, res.stdout + res.stderr[-3000:]
+    assert (tmp_path / "angles.png").is_file()

@@ -7,6 +7,7 @@ import contextlib
 import json
 import logging
 import multiprocessing
+import multiprocessing.util
 import os
 import shutil
 import sys
@@ -200,6 +201,9 @@ def _plot_pool() -> cf.ProcessPoolExecutor:
                                           initializer=_warm_plot_process)
             with _without_main_module():  # the first submit starts the process
                 pool.submit(int)
+            # in a multiprocessing child, stop it before the child's exit joins its children (which
+            # would wait for ever on a live pool's process)
+            multiprocessing.util.Finalize(None, shutdown_plotter, exitpriority=10)
             _POOL = pool
         return _POOL
 
