@@ -424,3 +424,50 @@ def test_a_child_process_with_a_plot_process_exits(tmp_path):
     assert "child background: True" in res.stdout, res.stdout + res.stderr[-3000:]
     assert "child exit code: 0 alive: False" in res.stdout, res.stdout + res.stderr[-3000:]
     assert (tmp_path / "angles.png").is_file()
+
+
+_KILLED = """
+import time
+from pathlib import Path
+
+import numpy as np
+
+from vid2gait._pipeline_video import _Plotter
+from vid2gait.series import AngleSeries
+
+if __name__ == "__main__":
+    t = np.arange(60) / 30.0
+    s = AngleSeries(0.3 * np.column_stack([np.sin(2 * np.pi * t + k) for k in range(8)]), 30.0)
+    plotter = _Plotter(True)
+    plotter.submit([("plot_angles", (s, Path({out!r}) / "angles.png"), {{}})])
+    plotter.wait()
+    print("background:", plotter.background, flush=True)
+    time.sleep(300)
+"""
+
+
+def test_a_killed_process_leaves_no_plot_process(tmp_path):
+    """The background plot process ends within seconds of its parent being killed (it used to live on,
+    holding the parent's pipes)."""
+    import time
+
+    script = tmp_path / "killed.py"
+    script.write_text(textwrap.dedent(_KILLED.format(out=str(tmp_path))))
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            text=True, cwd=tmp_path)
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().strip() == "background: True"
+        pids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        children = [Path(f"/proc/{pid}") for pid in pids]
+        workers = [c for c in children if c.exists() and b"spawn_main" in (c / "cmdline").read_bytes()]
+        assert workers, "no plot process was started"
+    finally:
+        proc.kill()
+        proc.wait()
+        if proc.stdout is not None:
+            proc.stdout.close()
+    deadline = time.monotonic() + 20.0
+    while any(w.exists() for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(w.exists() for w in workers), [str(w) for w in workers if w.exists()]

@@ -165,8 +165,16 @@ def _draw(jobs: Sequence[PlotJob]) -> JobsDone:
     return [(w.category, str(w.message)) for w in caught], time.perf_counter() - t0, results
 
 
+def _exit_with_parent(parent: int) -> None:
+    """Watch the parent process; end this one when it is gone (a killed run leaves no plot process)."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(0)
+
+
 def _warm_plot_process() -> None:
     """Initializer of the plot process: import what drawing needs while the parent tracks."""
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     from matplotlib.backends import backend_agg  # noqa: F401
     from matplotlib.figure import Figure
 
@@ -202,8 +210,10 @@ def _plot_pool() -> cf.ProcessPoolExecutor:
             with _without_main_module():  # the first submit starts the process
                 pool.submit(int)
             # in a multiprocessing child, stop it before the child's exit joins its children (which
-            # would wait for ever on a live pool's process)
-            multiprocessing.util.Finalize(None, shutdown_plotter, exitpriority=10)
+            # would wait for ever on a live pool's process), and before the pool's own queues are
+            # closed by their exit finalizers (priority 10: a sentinel put after that never arrives,
+            # and the shutdown waits for ever on a worker blocked reading its queue)
+            multiprocessing.util.Finalize(None, shutdown_plotter, exitpriority=100)
             _POOL = pool
         return _POOL
 

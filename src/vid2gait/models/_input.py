@@ -108,7 +108,7 @@ class ICAInput(GaussianInput):
         self.mixing_ = np.ascontiguousarray(res.mixing)
         # zero-mean input, as GaussianInput: the residuals' sample mean is an artifact of the fit (no
         # intercept, ridge, burn-in) and a mode near eigenvalue 1 would integrate it into a drift
-        self.mean_ = np.zeros(res.mean.shape)
+        self.mean_ = np.zeros(res.mean.shape[0])
         self.sources_ = np.ascontiguousarray(res.sources)
         self.method_ = res.method
         if self.density == "histogram":

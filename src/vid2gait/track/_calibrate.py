@@ -546,7 +546,7 @@ def place_unseen_arms(
             """Pixels where the model and the silhouette disagree; the arm's fraction outside the rest."""
             e, r = capsules(a)
             arm = _draw_capsules(e[ks], r[ks], shape, origin)
-            showing = np.count_nonzero(arm & ~rest) / max(np.count_nonzero(arm), 1)
+            showing = np.count_nonzero(arm & ~rest) / max(int(np.count_nonzero(arm)), 1)
             return int(np.count_nonzero((rest | arm) ^ target)), float(showing)
 
         scores = np.empty((len(_ARM_GRID), 2))
