@@ -259,21 +259,21 @@ def test_tracking_oblique_view_from_auto_init(yaw, facing, seed):
     # deg, worst joint 0.58 / 0.36 (the issue's oblique-view bound, with keypoint init, is 4 deg).
     assert res.info["yaw_deg"] == pytest.approx(yaw, abs=1.5)
     assert rmse.max() <= 4.0 and rmse.mean() <= 1.0, np.round(rmse, 2)
-    # The far arm: right where reported, else unknown. Measured: seed 7 never reported after the
-    # initialisation frame (hidden there, so no appearance is learned for it); seed 8 reported in 27 %
-    # of the frames, 1.2 / 2.5 deg (shoulder / elbow).
+    # The far arm: right where reported, else unknown. Measured: seed 7 never reported from the
+    # initialisation frame on (hidden there, so no appearance is learned for it, and its guessed pose
+    # there is unknown too); seed 8 reported in 27 % of the frames, 1.2 / 2.5 deg (shoulder / elbow).
     reported, far_rmse = _far_arm_after_init(res, video)
     assert reported >= {7: 0.0, 8: 0.2}[seed], reported
     assert far_rmse.max() <= 3.0, (reported, np.round(far_rmse, 2))
 
 
 def _far_arm_after_init(res, video):
-    """Fraction of the frames after the initialisation frame with far-arm angles, and their RMSE (deg;
-    zeros where never reported). The initialisation frame itself is left out: the tracker reports the
-    initial pose there even where the arm is hidden (its angles the fit's guess)."""
+    """Fraction of the frames from the initialisation frame on with far-arm angles, and their RMSE (deg;
+    zeros where never reported). The initialisation frame counts too: an automatic fit's arm that is
+    hidden there (placed by guess) is reported unknown."""
     far = "left" if video.facing == "right" else "right"
     cols = [JOINT_NAMES.index(f"{far}_shoulder"), JOINT_NAMES.index(f"{far}_elbow")]
-    rows = slice(res.info["init_frame"] + 1, None)
+    rows = slice(res.info["init_frame"], None)
     est = res.angles.values[rows][:, cols]
     seen = np.isfinite(est[:, 0])
     if not seen.any():
@@ -291,7 +291,7 @@ def test_oblique_far_arm_right_or_unknown():
     # calibration cannot correct an arm seen in few of its frames, and the tracker, having learned its
     # appearance there, followed that template where the arm came out: 10.1 / 6.6 deg (shoulder / elbow)
     # in 54 % of the frames. Moved out of sight at the initialisation (nothing in the silhouette shows
-    # it), it is learned nowhere and reported unknown: measured in 0 % of the frames after frame 9.
+    # it), it is learned nowhere and reported unknown: measured in 0 % of the frames from frame 9 on.
     video = synthetic.render_gait("walk", 150, rng=1, yaw_deg=30.0)
     res = track_video(video.frames, fps=video.fps)
     reported, far_rmse = _far_arm_after_init(res, video)

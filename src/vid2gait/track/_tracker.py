@@ -318,6 +318,9 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             prev, prev2 = pose, None
             hidden = limb_support(tr, vis) < opts.freeze_support
             hidden_before = hidden
+            if init_method == "auto" or t != start:
+                # an automatic fit's limb hidden at its frame was placed by guess (nothing shows it)
+                frozen[t] = hidden
             low = 0
             lost_at = None
             if progress is not None:
