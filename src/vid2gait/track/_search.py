@@ -230,8 +230,11 @@ def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, k
         seen = inside & free[yi, xi].view(bool)
     e2 = np.minimum((vals - T[None, :]) ** 2, tau * tau)
     e2 *= seen
-    good = np.count_nonzero(seen & (e2 < 0.25 * tau * tau), axis=1)
-    return np.sum(e2, axis=1), np.count_nonzero(seen, axis=1), good
+    # per-row counts as a float32 product with ones (exact below 2**24; several times faster for rows
+    # this short than a boolean sum along them)
+    ones = np.ones(n, dtype=np.float32)
+    good = (seen & (e2 < 0.25 * tau * tau)).astype(np.float32) @ ones
+    return np.sum(e2, axis=1), (seen.astype(np.float32) @ ones).astype(np.intp), good.astype(np.intp)
 
 
 _REMAP_COLS = 4096  # remap maps must stay under SHRT_MAX columns
