@@ -37,15 +37,44 @@ def _figure(width: float, height: float) -> Any:
     return fig
 
 
-def _style(ax: Any, *, x_bins: int = 6, y_bins: int = 4, labelsize: float = 8) -> None:
-    """Few ticks on each axis (every tick is several artists to lay out and draw), grid, small labels."""
-    from matplotlib.ticker import MaxNLocator
-
-    ax.xaxis.set_major_locator(MaxNLocator(x_bins))
-    if ax.get_yscale() == "linear":
-        ax.yaxis.set_major_locator(MaxNLocator(y_bins))
-    ax.grid(alpha=0.3)
+def _style(ax: Any, *, labelsize: float = 8) -> None:
+    """Small tick labels."""
     ax.tick_params(labelsize=labelsize)
+
+
+def _inside(ticks: Sequence[float] | np.ndarray, lo: float, hi: float) -> list[float]:
+    eps = 1e-9 * (hi - lo)
+    return [float(t) for t in ticks if lo - eps <= t <= hi + eps]
+
+
+def _fix_ticks(ax: Any, *, x_bins: int = 6, y_bins: int = 4, grid: bool = True) -> None:
+    """Freeze the autoscaled limits and tick each axis at exactly the ticks in view, few of them.
+
+    Call after the data are plotted. Every tick is five artists made at the first draw, and a
+    locator's ticks beyond the limits are made too (then not drawn): a :class:`FixedLocator` of
+    MaxNLocator's ticks inside the limits makes the same visible ticks and no others. The grid is one
+    line artist per panel instead of one per tick (``y_bins=0``: no y ticks).
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FixedLocator, LogLocator, MaxNLocator
+
+    x0, x1 = ax.get_xlim()  # autoscales now, once
+    y0, y1 = ax.get_ylim()
+    ax.set_autoscale_on(False)
+    xt = _inside(MaxNLocator(x_bins).tick_values(x0, x1), x0, x1)
+    if ax.get_yscale() == "log":
+        yt = _inside(LogLocator(numticks=5).tick_values(y0, y1), y0, y1)
+    else:
+        yt = _inside(MaxNLocator(y_bins).tick_values(y0, y1), y0, y1) if y_bins else []
+    ax.xaxis.set_major_locator(FixedLocator(xt))
+    ax.yaxis.set_major_locator(FixedLocator(yt))
+    if not ax.xaxis.get_tick_params()["labelbottom"]:  # a shared x axis above the bottom row: its
+        ax.tick_params(axis="x", bottom=False)  # grid shows where the ticks are; no tick artists at all
+    if grid:  # one path of NaN-separated segments, below the data like matplotlib's grid
+        nan = float("nan")
+        gx = [v for t in xt for v in (t, t, nan)] + [v for _ in yt for v in (x0, x1, nan)]
+        gy = [v for _ in xt for v in (y0, y1, nan)] + [v for t in yt for v in (t, t, nan)]
+        ax.add_artist(Line2D(gx, gy, color="#b0b0b0", alpha=0.3, lw=0.8, zorder=1.5))
 
 
 _SUPERSCRIPT = str.maketrans("-0123456789",
@@ -71,10 +100,14 @@ def _title(ax: Any, text: str, fontsize: float) -> None:
 def _finish_grid(fig: Any, axes: Any, n_used: int, *, xlabel: str | None = None,
                  ylabel: str | None = None, legend_ncol: int = 0, title: str | None = None) -> None:
     """Hide the unused panels of a grid, label the outer axes, add one figure legend and the title."""
-    for ax in axes.ravel()[n_used:]:
+    bottom = list(axes[-1])
+    for i, ax in enumerate(axes.ravel()[n_used:], n_used):
         ax.set_visible(False)
+        if i >= axes.size - axes.shape[1] and axes.shape[0] > 1:  # an empty bottom panel: the one
+            bottom[i % axes.shape[1]] = above = axes[-2, i % axes.shape[1]]  # above it shows the x axis
+            above.xaxis.set_tick_params(labelbottom=True)
     if xlabel:
-        for ax in axes[-1]:
+        for ax in bottom:
             ax.set_xlabel(xlabel, fontsize=8)
     if ylabel:
         for ax in axes[:, 0]:
@@ -177,6 +210,7 @@ def plot_angles(
     rows, cols = _grid(len(names))
     fig = _figure(5.2 * cols, 1.9 * rows + 0.6)
     axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
+    observed = []
     for ax, name in zip(axes.ravel(), names):
         n_finite = 0
         for k, s in enumerate(ss):
@@ -191,20 +225,34 @@ def plot_angles(
             ax.plot(t, y, color=_COLORS[k % len(_COLORS)], lw=1.3 if k == 0 else 1.1, label=lab)
             if s.confidence is not None and len(t):
                 c = s.confidence[: len(t)]
-                tr = ax.get_xaxis_transform()
-                ax.fill_between(t, 0, 1, where=c <= 0, color="0.6", alpha=0.35, transform=tr, lw=0)
-                ax.fill_between(t, 0, 1, where=(c > 0) & (c < 0.5), color="orange", alpha=0.2,
-                                transform=tr, lw=0)
+                _shade(ax, t, c <= 0, color="0.6", alpha=0.35)
+                _shade(ax, t, (c > 0) & (c < 0.5), color="orange", alpha=0.2)
         _title(ax, name.replace("_", " "), 9)
         _style(ax)
+        observed.append(n_finite >= 2)
         if n_finite < 2:  # e.g. a far arm behind the trunk all clip: say so instead of empty axes
-            ax.set_yticks([])
             ax.text(0.5, 0.5, "not observed", transform=ax.transAxes, ha="center", va="center",
                     fontsize=9, color="0.4")
     _finish_grid(fig, axes, len(names), xlabel="time (s)", ylabel="deg",
                  legend_ncol=len(ss) if labels is not None else 0, title=title)
+    for ax, seen in zip(axes.ravel(), observed):  # after all panels: the x limits are shared
+        _fix_ticks(ax, y_bins=4 if seen else 0)
     _adjust(fig, top=0.6 if (title or labels) else 0.35)
     return _save(fig, path, dpi)
+
+
+def _shade(ax: Any, t: np.ndarray, where: np.ndarray, **kw: Any) -> None:
+    """Full-height bands over the runs of ``where``, from a run's first to its last time, as
+    ``fill_between(t, 0, 1, where=where)`` draws them, but one collection of rectangles (none when no
+    frame is marked) and no data limits to update: the bands lie within the curves' time range."""
+    from matplotlib.collections import PolyCollection
+
+    w = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(where, dtype=np.int8), [0]])))
+    if not w.size:
+        return
+    boxes = [[(t[a], 0.0), (t[b - 1], 0.0), (t[b - 1], 1.0), (t[a], 1.0)] for a, b in zip(w[::2], w[1::2])]
+    ax.add_collection(PolyCollection(boxes, transform=ax.get_xaxis_transform(), lw=0, **kw),
+                      autolim=False)
 
 
 def _gauss_pdf(x: np.ndarray, mu: float, sd: float) -> np.ndarray:
@@ -252,10 +300,10 @@ def plot_histograms(
         x = np.asarray(x, dtype=float).ravel()
         x = x[np.isfinite(x)]
         _title(ax, name, 8)
-        _style(ax, x_bins=5, labelsize=7)
-        ax.grid(False)
+        _style(ax, labelsize=7)
         if x.size < 2:
             ax.text(0.5, 0.5, "too few samples", ha="center", transform=ax.transAxes, fontsize=8)
+            _fix_ticks(ax, x_bins=5, grid=False)
             continue
         # the histogram as two step artists (filled, outlined), not one rectangle per bin
         dens, edges = np.histogram(x, bins=bins, density=True)
@@ -271,6 +319,7 @@ def plot_histograms(
         z = (x - x.mean()) / sd
         k = float(np.mean(z**4) - 3.0) if np.ptp(x) > 0 else 0.0
         ax.text(0.98, 0.95, f"excess kurt {k:+.2f}", ha="right", va="top", transform=ax.transAxes, fontsize=7)
+        _fix_ticks(ax, x_bins=5, grid=False)
     _finish_grid(fig, axes, n, legend_ncol=2, title=title)
     _adjust(fig, left=0.45, hspace=0.45, wspace=0.25)
     return _save(fig, path, dpi)
@@ -305,7 +354,7 @@ def plot_spectra(
     """
     if not series:
         raise ValueError("plot_spectra needs at least one series; got none")
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
     ss = list(series.values())
     names = _panel_order(_joint_order(ss))
@@ -322,7 +371,6 @@ def plot_spectra(
             f, p = _welch(y, s.fps)
             ax.plot(f[1:], np.maximum(p[1:], 1e-8), color=_COLORS[k % len(_COLORS)], lw=1.1, label=lab)
         ax.set_yscale("log")
-        ax.yaxis.set_major_locator(LogLocator(numticks=5))
         ax.yaxis.set_major_formatter(FuncFormatter(_power_of_ten))  # plain text: no mathtext parsing
         ax.yaxis.set_minor_locator(NullLocator())  # minor ticks of a log axis: many artists, no labels
         if stride_hz:
@@ -332,6 +380,8 @@ def plot_spectra(
         _style(ax)
     _finish_grid(fig, axes, len(names), xlabel="frequency (Hz)", ylabel="deg² / Hz",
                  legend_ncol=len(series), title=title)
+    for ax in axes.ravel()[: len(names)]:  # after all panels: the x limits are shared
+        _fix_ticks(ax)
     _adjust(fig)
     return _save(fig, path, dpi)
 
@@ -358,7 +408,8 @@ def plot_cyclograms(
         _title(ax, f"{side} hip vs knee", 9)
         ax.set_xlabel("hip (deg)", fontsize=8)
         ax.set_ylabel("knee (deg)", fontsize=8)
-        _style(ax, x_bins=5, y_bins=5)
+        _style(ax)
+        _fix_ticks(ax, x_bins=5, y_bins=5)
     handles, labs = axes[0, 0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labs, loc="upper right", ncol=len(series), fontsize=8, frameon=False)
