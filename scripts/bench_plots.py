@@ -7,6 +7,8 @@ of 120 samples with fitted density callables; spectra and cyclograms of 3 series
 
 ``--compare OLD.py`` loads another version of the module from a file (as ``vid2gait.render``'s sibling)
 and times both, interleaved run by run, so the two see the same machine load.
+``--cold`` empties the module's kept figure skeletons (``_SKELETONS``) before every call, timing the first
+call of each layout in a process (default: the kept ones, as in a plot process after its first video).
 ``--out DIR`` keeps the PNGs (``<version>_<figure>.png``) to look at.
 
 Run: ``.venv/bin/python scripts/bench_plots.py [--repeats 7] [--compare /tmp/_plots_old.py] [--out DIR]``.
@@ -88,6 +90,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--compare", help="another version of _plots.py to time against this one")
     ap.add_argument("--out", help="folder to keep the PNGs in")
+    ap.add_argument("--cold", action="store_true", help="no kept figures: every call builds its own")
     args = ap.parse_args()
     versions: dict[str, ModuleType] = {}
     if args.compare:
@@ -102,11 +105,14 @@ def main() -> None:
     for _ in range(args.repeats):
         for f, (fn, a, kw) in figs.items():
             for v, mod in versions.items():
+                if args.cold:
+                    getattr(mod, "_SKELETONS", {}).clear()
                 t0 = time.process_time()
                 getattr(mod, fn)(*a, out / f"{v}_{f}.png", **kw)
                 best[v, f] = min(best[v, f], time.process_time() - t0)
     names = list(versions)
-    print(f"process time, min of {args.repeats}, ms" + (f"; PNGs in {out}" if args.out else ""))
+    print(f"process time, min of {args.repeats}, ms" + (", cold (no kept figures)" if args.cold else "")
+          + (f"; PNGs in {out}" if args.out else ""))
     print(f"{'figure':<14}" + "".join(f"{v:>10}" for v in names) + ("    new/old" if len(names) > 1 else ""))
     for f in figs:
         row = f"{f:<14}" + "".join(f"{1e3 * best[v, f]:10.0f}" for v in names)

@@ -99,3 +99,65 @@ def test_fixed_ticks_are_the_locators_ticks_in_view():
     assert ax.get_ylim() == (lo, hi)  # limits frozen: nothing added later rescales the panel
     assert all(ax.get_xlim()[0] <= t <= ax.get_xlim()[1] for t in ax.get_xticks())
     assert len(ax.get_xticks()) >= 4
+
+
+def _alone_and_after(tmp_path, first, then) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels of ``then`` drawn on a fresh figure, and right after ``first`` (on ``first``'s kept one)."""
+    _plots._SKELETONS.clear()
+    alone = _pixels(then(tmp_path / "alone.png"))
+    _plots._SKELETONS.clear()
+    first(tmp_path / "first.png")
+    assert _plots._SKELETONS  # the second call reuses the first one's figure
+    after = _pixels(then(tmp_path / "after.png"))
+    return alone, after
+
+
+@pytest.mark.parametrize("case", ["angles", "histograms", "spectra", "cyclograms"])
+def test_a_kept_figure_draws_as_a_fresh_one(tmp_path, case):
+    """Figures are kept between calls; the one after a different call has no trace of it."""
+    three = _three()
+    b = _series(lost=slice(10, 70), confidence=True, seed=5)
+    v = b.values.copy()
+    v[:, 3] = np.nan  # an unobserved panel (no y ticks, a note) in the first call only
+    b = b.with_values(v)
+    rng = np.random.default_rng(4)
+    if case == "angles":
+        def first(p):
+            return plot_angles([b, three["tracked"]], p, labels=["b", "t"], title="first", max_seconds=3.0)
+
+        def then(p):
+            return plot_angles(three["Gaussian (ar)"], p)
+    elif case == "histograms":
+        def first(p):
+            return plot_histograms({f"s{j}": 10 * rng.normal(size=300) for j in range(7)} | {"x": [1.0]}, p,
+                                   densities={"s1": lambda x: np.exp(-np.abs(x))}, title="first")
+
+        def then(p):
+            return plot_histograms({f"t{j}": np.random.default_rng(j).laplace(size=120) for j in range(8)}, p)
+    elif case == "spectra":
+        def first(p):
+            return plot_spectra({"b": b, **three}, p, stride_hz=0.7, title="first")
+
+        def then(p):
+            return plot_spectra({"g": three["Gaussian (ar)"]}, p)
+    else:
+        def first(p):
+            return plot_cyclograms({"b": b, **three}, p, title="first")
+
+        def then(p):
+            return plot_cyclograms({"g": three["Gaussian (ar)"]}, p)
+    alone, after = _alone_and_after(tmp_path, first, then)
+    assert alone.shape == after.shape
+    assert np.array_equal(alone, after)
+
+
+def test_a_failed_call_keeps_no_figure(tmp_path):
+    _plots._SKELETONS.clear()
+
+    def bad(x):
+        raise RuntimeError("density failed")
+
+    with pytest.raises(RuntimeError, match="density failed"):
+        plot_histograms({"a": np.arange(10.0)}, tmp_path / "h.png", densities={"a": bad})
+    assert not _plots._SKELETONS
+    assert not (tmp_path / "h.png").exists()

@@ -37,6 +37,43 @@ def _figure(width: float, height: float) -> Any:
     return fig
 
 
+# Figure skeletons (a figure and its axes) by layout, kept between calls in this process: making the
+# axes of an 8-panel figure and, at its first draw, their tick artists is about half of drawing it
+# (angles, 3 series: 191 ms fresh, 100 ms on a kept skeleton). Taken out while in use, so two threads
+# never share one, and put back only after a successful save (an error leaves none half-filled).
+_SKELETONS: dict[tuple[Any, ...], tuple[Any, Any]] = {}
+_MAX_SKELETONS = 8
+
+
+def _skeleton(key: tuple[Any, ...], width: float, height: float, rows: int, cols: int, *,
+              sharex: bool = False) -> tuple[Any, Any]:
+    """A figure of ``rows x cols`` panels, kept from an earlier call with the same ``key`` (which fixes
+    the size and which panels are used) with its data, texts, labels and legends removed, or new."""
+    kept = _SKELETONS.pop(key, None)
+    if kept is None:
+        fig = _figure(width, height)
+        return fig, fig.subplots(rows, cols, sharex=sharex, squeeze=False)
+    fig, axes = kept
+    for a in [*fig.legends, *fig.texts]:  # the suptitle too (its removal resets Figure._suptitle)
+        a.remove()
+    for ax in axes.ravel():
+        for a in [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.artists, *ax.images]:
+            a.remove()
+        ax.relim()  # no artists left: empty data limits, as a new axes has
+        ax.set_autoscale_on(True)
+        ax.set_visible(True)
+        ax.set_title("", loc="left")
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    return fig, axes
+
+
+def _keep(key: tuple[Any, ...], fig: Any, axes: Any) -> None:
+    if len(_SKELETONS) >= _MAX_SKELETONS:
+        _SKELETONS.pop(next(iter(_SKELETONS)), None)
+    _SKELETONS[key] = (fig, axes)
+
+
 def _style(ax: Any, *, labelsize: float = 8) -> None:
     """Small tick labels."""
     ax.tick_params(labelsize=labelsize)
@@ -208,8 +245,8 @@ def plot_angles(
         raise ValueError(f"plot_angles got {len(ss)} series but {len(labels)} labels")
     names = _panel_order(_joint_order(ss))
     rows, cols = _grid(len(names))
-    fig = _figure(5.2 * cols, 1.9 * rows + 0.6)
-    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
+    key = ("angles", rows, cols, len(names))
+    fig, axes = _skeleton(key, 5.2 * cols, 1.9 * rows + 0.6, rows, cols, sharex=True)
     observed = []
     for ax, name in zip(axes.ravel(), names):
         n_finite = 0
@@ -238,7 +275,9 @@ def plot_angles(
     for ax, seen in zip(axes.ravel(), observed):  # after all panels: the x limits are shared
         _fix_ticks(ax, y_bins=4 if seen else 0)
     _adjust(fig, top=0.6 if (title or labels) else 0.35)
-    return _save(fig, path, dpi)
+    out = _save(fig, path, dpi)
+    _keep(key, fig, axes)
+    return out
 
 
 def _shade(ax: Any, t: np.ndarray, where: np.ndarray, **kw: Any) -> None:
@@ -294,8 +333,8 @@ def plot_histograms(
     n = len(samples)
     cols = min(4, n)
     rows = math.ceil(n / cols)
-    fig = _figure(3.2 * cols, 2.4 * rows + 0.5)
-    axes = fig.subplots(rows, cols, squeeze=False)
+    key = ("histograms", rows, cols, n)
+    fig, axes = _skeleton(key, 3.2 * cols, 2.4 * rows + 0.5, rows, cols)
     for ax, (name, x) in zip(axes.ravel(), samples.items()):
         x = np.asarray(x, dtype=float).ravel()
         x = x[np.isfinite(x)]
@@ -322,7 +361,9 @@ def plot_histograms(
         _fix_ticks(ax, x_bins=5, grid=False)
     _finish_grid(fig, axes, n, legend_ncol=2, title=title)
     _adjust(fig, left=0.45, hspace=0.45, wspace=0.25)
-    return _save(fig, path, dpi)
+    out = _save(fig, path, dpi)
+    _keep(key, fig, axes)
+    return out
 
 
 def plot_spectra(
@@ -359,8 +400,8 @@ def plot_spectra(
     ss = list(series.values())
     names = _panel_order(_joint_order(ss))
     rows, cols = _grid(len(names))
-    fig = _figure(5.2 * cols, 1.9 * rows + 0.6)
-    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
+    key = ("spectra", rows, cols, len(names))
+    fig, axes = _skeleton(key, 5.2 * cols, 1.9 * rows + 0.6, rows, cols, sharex=True)
     for ax, name in zip(axes.ravel(), names):
         for k, (lab, s) in enumerate(series.items()):
             if name not in s.joint_names:
@@ -383,7 +424,9 @@ def plot_spectra(
     for ax in axes.ravel()[: len(names)]:  # after all panels: the x limits are shared
         _fix_ticks(ax)
     _adjust(fig)
-    return _save(fig, path, dpi)
+    out = _save(fig, path, dpi)
+    _keep(key, fig, axes)
+    return out
 
 
 def plot_cyclograms(
@@ -396,8 +439,8 @@ def plot_cyclograms(
     """Hip-knee cyclograms (knee against hip angle, degrees), left and right side, series overlaid."""
     if not series:
         raise ValueError("plot_cyclograms needs at least one series; got none")
-    fig = _figure(8.4, 3.6)
-    axes = fig.subplots(1, 2, squeeze=False)
+    key = ("cyclograms",)
+    fig, axes = _skeleton(key, 8.4, 3.6, 1, 2)
     for ax, side in zip(axes[0], ("left", "right")):
         for k, (lab, s) in enumerate(series.items()):
             hip, knee = f"{side}_hip", f"{side}_knee"
@@ -416,7 +459,9 @@ def plot_cyclograms(
     if title:
         fig.suptitle(title, fontsize=10, x=0.01, ha="left")
     _adjust(fig, wspace=0.3)
-    return _save(fig, path, dpi)
+    out = _save(fig, path, dpi)
+    _keep(key, fig, axes)
+    return out
 
 
 def _welch(y: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
