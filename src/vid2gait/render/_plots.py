@@ -1,8 +1,9 @@
 """Matplotlib figures of gaits: angles over time, original vs synthesized, histograms, spectra.
 
 matplotlib is imported inside the functions, so ``import vid2gait.render`` stays light; figures are
-:class:`matplotlib.figure.Figure` objects drawn by Agg, outside pyplot (no global state, safe in any
-process).
+:class:`matplotlib.figure.Figure` objects drawn by Agg, outside pyplot (no pyplot state, safe in any
+process). Each process keeps a few emptied figures by layout (``_SKELETONS``) for the next call of the
+same layout; a kept figure draws pixel-identical to a fresh one.
 Every function writes one PNG atomically and returns its path. Angles are plotted in degrees.
 """
 
