@@ -6,7 +6,7 @@ limbs; tracked from the keypoints of frame 0, RMSE per joint in degrees over the
 for these clips: where the degradation is mild (codecs, lighting, background) the bound is its 1 degree
 for the clean textured side view, where it blurs or thins the limbs its 3 degrees for noisy, blurred
 clips. ``scripts/bench_track_robustness.py`` measures the whole table, including the cases that fail
-(flat-coloured limbs, a person half the frame's height, interlacing, camera shake).
+(a person half the frame's height, interlacing, camera shake, thick limbs on the run).
 """
 
 from __future__ import annotations
@@ -138,3 +138,41 @@ def test_thin_limbs():
     main = _main_rmse(res.angles.values, video.truth.values, video.facing)
     # measured: largest 0.88 (right elbow); run 1.11
     assert max(main.values()) <= 3.0, main
+
+
+@pytest.mark.slow
+def test_plain_coloured_limbs_run():
+    # Flat orange near limbs are grey 151 on the grey-150 background: invisible in luminance (the near
+    # leg was lost, hip 80.6 deg RMSE at confidence 0.9). Their edges show 3 times as strongly in the
+    # blue channel, which is tracked instead. Measured: largest 1.22 deg (left knee); walk 0.85.
+    video = synthetic.render_gait("run", 150, rng=1, texture="plain")
+    res = _track(video.frames, video.keypoints[0], video.facing)
+    assert res.info["grey"]["projection"] == "blue", res.info["grey"]
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    assert max(main.values()) <= 3.0, main
+
+
+def test_textured_limbs_keep_luminance():
+    # where luminance shows every segment's edges (textured clothes), it is what is tracked: the
+    # best colour channel scores 1.06 / 1.18 times luminance (walk / run), under the margin of 2
+    from vid2gait.body import Skeleton
+    from vid2gait.body._support import rasterise
+    from vid2gait.track._colour import choose_projection, edge_scores
+
+    for gait in ("walk", "run"):
+        video = synthetic.render_gait(gait, 2, rng=1)
+        skeleton, pose = Skeleton.from_keypoints(Keypoints(points=video.keypoints[0], facing=video.facing))
+        labels, _, _ = rasterise(skeleton, pose, video.frames.shape[1:3])
+        scores = edge_scores(video.frames[0], labels)
+        assert set(scores) == {"luminance", "blue", "green", "red"}
+        assert max(scores.values()) < 1.5 * scores["luminance"], scores
+        assert choose_projection(scores) == "luminance"
+    # plain limbs: blue
+    video = synthetic.render_gait("walk", 2, rng=1, texture="plain")
+    skeleton, pose = Skeleton.from_keypoints(Keypoints(points=video.keypoints[0], facing=video.facing))
+    labels, _, _ = rasterise(skeleton, pose, video.frames.shape[1:3])
+    scores = edge_scores(video.frames[0], labels)
+    assert choose_projection(scores) == "blue" and scores["blue"] >= 2.5 * scores["luminance"], scores
+    # a grey clip (all channels equal) has nothing to choose
+    grey = np.repeat(video.frames[0].mean(axis=2, keepdims=True).astype(np.uint8), 3, axis=2)
+    assert choose_projection(edge_scores(grey, labels)) == "luminance"

@@ -91,6 +91,32 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
         return kp, [{"failed": str(exc)}]
 
 
+def _grey_to_track(clip, grey: list[np.ndarray], kp: Keypoints, size: tuple[int, int]
+                   ) -> tuple[list[np.ndarray], dict]:
+    """The grey frames to track: luminance (``grey``), or the colour channel that shows the body's
+    edges best at the initialisation pose (:mod:`vid2gait.track._colour`); and what was chosen."""
+    import cv2
+
+    from ..body._support import rasterise
+    from ._colour import choose_projection, edge_scores, project_frames
+
+    frames = clip.frames
+    if frames.ndim != 4 or frames.shape[3] < 3:
+        return grey, {"projection": "luminance", "edge_scores": {}}
+    f = np.ascontiguousarray(frames[kp.frame][:, :, :3])
+    if (f.shape[1], f.shape[0]) != size:
+        f = cv2.resize(f, size, interpolation=cv2.INTER_AREA if size[1] < f.shape[0] else cv2.INTER_CUBIC)
+    skeleton, pose = Skeleton.from_keypoints(kp)
+    labels, _, _ = rasterise(skeleton, pose, (size[1], size[0]))
+    scores = edge_scores(f, labels)
+    name = choose_projection(scores)
+    if name != "luminance":
+        logger.info("tracking the %s channel (weakest body segment's edges %.0f vs %.0f in luminance)",
+                    name, scores[name], scores["luminance"])
+        grey = project_frames(frames, name, size)
+    return grey, {"projection": name, "edge_scores": {k: round(v, 1) for k, v in scores.items()}}
+
+
 def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, frozen: np.ndarray,
                      lost: np.ndarray) -> list[int]:
     """NaN for the frames where a limb was hidden (or misfit) and not bridged between tracked frames.
@@ -286,6 +312,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                             "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
                             "lost_threshold": lost_threshold}
             kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
+    grey, grey_info = _grey_to_track(clip, grey, kp, (w, h))
     t_init = time.perf_counter()
     angles = np.full((n, len(JOINT_NAMES)), np.nan)
     root = np.full((n, 4), np.nan)
@@ -405,7 +432,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                                   for c, (j1, j2, _) in zip(unobserved, LIMBS)},
             "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
                               for i, (j1, j2, _) in enumerate(LIMBS)},
-            "version": _version()}
+            "grey": grey_info, "version": _version()}
     if refinement is not None:
         info["init_refinement"] = refinement
     track_s = time.perf_counter() - t_init

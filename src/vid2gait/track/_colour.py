@@ -1,0 +1,98 @@
+"""Which grey image to track: luminance, or the colour channel where the body's edges show most.
+
+The tracker fits brightness constancy in one grey image. Luminance serves textured clothes, but a
+limb of plain colour whose luminance equals the background's is invisible in it: the renderer's plain
+orange near limbs are grey 151 on a grey-150 background, and a plain-clothes run lost its near leg
+(hip 80.6 deg RMSE, confidence still 0.9). The body's pixels at the initialisation pose tell which
+image shows them: per segment, the RMS gradient (Sobel of the image blurred by sigma 1) over the
+segment and 2 px around it (its edges); the weakest segment's value is the image's score. Luminance
+is kept unless one colour channel scores ``_GAIN`` (2) times as high.
+
+Measured (keypoint init, 150 frames at 320x240, ``scripts/bench_track_robustness.py`` cases; worst
+joint of the legs and near arm, deg, walk / run): on plain limbs the blue channel scores 2.8-3.0 times
+luminance (70 vs 23-25) and tracking it takes the error from 3.59 / 80.6 to 0.85 / 1.22 deg. Elsewhere
+the best channel scores 1.05-1.85 times luminance and luminance is kept: a channel that shows the
+edges better can still lose what tells the near limbs from the far ones (orange and brown: grey 151
+and 102, blue 58 and 45). At a margin of 1.5 the thick-limb clips (red, 1.60-1.65 times) went from
+0.88 / 17.1 to 1.86 / 68.6 deg, the thin-limb run (blue, 1.65) from 1.11 to 21.4, the half-size run
+(red, 1.61) from 2.94 to 85.6; the plain-limb "footage" walk (blue, 1.85) gained a little, 3.11 -> 2.68.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["PROJECTIONS", "edge_scores", "choose_projection", "project_frames"]
+
+#: Candidate grey images, as (B, G, R) weights: OpenCV's luminance (``COLOR_BGR2GRAY``), then each channel.
+PROJECTIONS: dict[str, tuple[float, float, float]] = {
+    "luminance": (0.114, 0.587, 0.299),
+    "blue": (1.0, 0.0, 0.0),
+    "green": (0.0, 1.0, 0.0),
+    "red": (0.0, 0.0, 1.0),
+}
+_GAIN = 2.0  # a channel must score this many times luminance's to replace it
+_MIN_PIXELS = 30  # segments smaller than this in the frame are not scored
+
+
+def edge_scores(frame: np.ndarray, labels: np.ndarray) -> dict[str, float]:
+    """Per candidate image, the weakest body segment's RMS gradient (grey levels per pixel).
+
+    Parameters
+    ----------
+    frame : ndarray of uint8, shape (H, W, 3)
+        BGR frame at the working resolution.
+    labels : ndarray of int, shape (H, W)
+        Support map at the same size: segment index per pixel, -1 for background.
+
+    Returns
+    -------
+    dict
+        :data:`PROJECTIONS` name -> score; empty when no segment has enough pixels.
+    """
+    import cv2
+
+    ids = [int(k) for k in np.unique(labels[labels >= 0]) if np.count_nonzero(labels == k) >= _MIN_PIXELS]
+    if not ids:
+        return {}
+    kernel = np.ones((5, 5), np.uint8)
+    masks = [cv2.dilate((labels == k).astype(np.uint8), kernel).astype(bool) for k in ids]
+    bgr = np.ascontiguousarray(frame[:, :, :3]).astype(np.float32)
+    scores = {}
+    for name, w in PROJECTIONS.items():
+        g = cv2.GaussianBlur(bgr @ np.asarray(w, dtype=np.float32), (0, 0), 1.0)
+        e = cv2.Sobel(g, cv2.CV_32F, 1, 0) ** 2 + cv2.Sobel(g, cv2.CV_32F, 0, 1) ** 2
+        scores[name] = float(min(np.sqrt(np.mean(e[m])) for m in masks))
+    return scores
+
+
+def choose_projection(scores: dict[str, float]) -> str:
+    """``"luminance"``, or the best-scoring channel where it scores :data:`_GAIN` times as high."""
+    if not scores:
+        return "luminance"
+    best = max(scores, key=lambda k: scores[k])
+    if scores[best] >= _GAIN * scores["luminance"]:
+        return best
+    return "luminance"
+
+
+def project_frames(frames: np.ndarray, name: str, size: tuple[int, int]) -> list[np.ndarray]:
+    """BGR frames (n, H, W, 3) as the grey image ``name`` of :data:`PROJECTIONS`, at ``size`` (w, h).
+
+    Reduced by area averaging, enlarged bicubically, as :func:`vid2gait.track._input.working_frames`.
+    """
+    import cv2
+
+    channel = {"blue": 0, "green": 1, "red": 2}[name]
+    H = frames.shape[1]
+    out = []
+    for f in frames:
+        g = np.ascontiguousarray(f[:, :, channel])
+        if size[1] != H:
+            g = cv2.resize(g, size, interpolation=cv2.INTER_AREA if size[1] < H else cv2.INTER_CUBIC)
+        out.append(g)
+    return out
