@@ -181,6 +181,32 @@ def _warm_plot_process() -> None:
     from . import render  # noqa: F401
 
     Figure()
+    _warm_layouts()
+
+
+def _warm_layouts() -> None:
+    """Draw the pipeline's usual figure layouts once, to a throwaway folder: the plot process keeps
+    their emptied figures (``render._plots``), so even the first video's figures reuse them (per video,
+    1260 -> 944 ms of drawing, process time). This runs while the parent tracks the first video."""
+    import tempfile
+
+    from . import render
+    from .conventions import JOINT_NAMES
+
+    t = np.arange(60) / 30.0
+    values = np.column_stack([0.3 * np.sin(2 * np.pi * t + k) for k in range(len(JOINT_NAMES))])
+    series = AngleSeries(values, 30.0, joint_names=JOINT_NAMES)
+    sources = {f"source {j + 1}": values[:, j] for j in range(len(JOINT_NAMES))}
+    try:
+        with tempfile.TemporaryDirectory(prefix="vid2gait-warm-") as d, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out = Path(d)
+            render.plot_angles([series, series, series], out / "a.png", labels=["a", "b", "c"])
+            render.plot_histograms(sources, out / "h.png")
+            render.plot_spectra({"a": series, "b": series, "c": series}, out / "s.png")
+            render.plot_cyclograms({"a": series, "b": series, "c": series}, out / "c.png")
+    except Exception as exc:  # noqa: BLE001 - a warm-up only: the real figures report their own errors
+        logger.debug("plot warm-up failed: %s", exc)
 
 
 _POOL: cf.ProcessPoolExecutor | None = None
