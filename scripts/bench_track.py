@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'size':>10} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
     for size, st in stages:
         print(f"{size[0]:>5}x{size[1]:<4} " + " ".join(f"{st.get(k, 0.0):>8.2f}" for k in names))
-    print("(maps: support-map rendering and erosion, already counted inside search/refine/check/final)")
+    print("(maps: support-map rendering and erosion, already counted inside align/search/refine/check/final)")
     return 0
 
 

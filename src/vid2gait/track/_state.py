@@ -69,6 +69,18 @@ class TrackOptions:
     # the run). None: when the 1-minute load average leaves a core free (below cores - 0.5); the
     # environment variable VID2GAIT_NO_PREFETCH turns it off.
     prefetch: bool | None = None
+    # Gauss-Newton steps per level (finest first) on the root alone before the limb search, kept where
+    # they move the pelvis more than ``root_align_px`` (working px): a camera shake or a jerky root puts
+    # the constant-velocity prediction pixels off, and the limb search then bends the limbs to make up
+    # for it. Measured (scripts/bench_track_robustness.py cases, keypoint init, 150 frames, worst joint
+    # of legs and near arm, deg): seeds 2-4 of the baseline, motion-blur, whole-pixel-shake and
+    # textured-background walks and runs, median 2.15 -> 0.50, above 3 deg in 10 -> 4 of 24 clips (shake
+    # runs 25-52 -> 1.7-6.6, baseline runs 3.2 / 3.6 -> 1.6 / 1.2); seed 1: shake 3.40 / 6.11 -> 0.16 /
+    # 1.30, subpixel shake 1.46 / 4.70 -> 0.32 / 0.66, the motion-blurred run 3.42 -> 10.4 (the one clip
+    # made clearly worse). Kept at any move: baseline run 0.40 -> 0.87; on the trunk's points alone:
+    # worse on most clips.
+    root_align: tuple[int, ...] = (0, 2)
+    root_align_px: float = 1.0
 
 
 
@@ -314,6 +326,11 @@ class TrackState:
         moved = jumped = np.zeros(len(LIMBS), dtype=bool)
         clock = time.perf_counter
         t0 = clock()
+        if o.root_align:
+            aligned = self._refine(pyr, pose, prior, self.active[self.active < 6], iterations=o.root_align)
+            if float(np.max(np.abs(aligned.position - pose.position))) > o.root_align_px:
+                pose = aligned
+        ta = clock()
         if o.search:
             lev = min(o.search_level, o.pyramid_levels - 1)
             new, gains = limb_search(self, pyr, pose, lev, tau=max(4.0 * self.noise, 20.0), wide=wide,
@@ -377,7 +394,8 @@ class TrackState:
                                      for ks in self.limb_segments])
         t4 = clock()
         st = self.stage_s
-        st["search"] += t1 - t0
+        st["align"] += ta - t0
+        st["search"] += t1 - ta
         st["refine"] += t2 - t1
         st["check"] += t3 - t2
         st["final"] += t4 - t3
