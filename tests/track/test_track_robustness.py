@@ -176,3 +176,29 @@ def test_textured_limbs_keep_luminance():
     # a grey clip (all channels equal) has nothing to choose
     grey = np.repeat(video.frames[0].mean(axis=2, keepdims=True).astype(np.uint8), 3, axis=2)
     assert choose_projection(edge_scores(grey, labels)) == "luminance"
+
+
+def _shaken(frames: np.ndarray, keypoints0: np.ndarray, seed: int, amplitude: float):
+    """Every frame translated by a random whole number of pixels within +-amplitude (frame 0 too)."""
+    import cv2
+
+    d = np.round(np.random.default_rng(seed).uniform(-amplitude, amplitude, (len(frames), 2)))
+    h, w = frames.shape[1:3]
+    out = np.empty_like(frames)
+    for i, f in enumerate(frames):
+        M = np.array([[1.0, 0.0, d[i, 0]], [0.0, 1.0, d[i, 1]]])
+        out[i] = cv2.warpAffine(f, M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out, keypoints0 + d[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("gait", "seed", "bound"), [("walk", 2, 1.0), ("run", 3, 3.0)])
+def test_camera_shake(gait, seed, bound):
+    # The camera jumps by up to 2 px every frame: the constant-velocity prediction of the root is off
+    # by as much, and the limb search bent the limbs to make up for it (walk 2.0, run 25.1 deg). The
+    # root aligned alone before the search: measured 0.16 / 1.69 deg.
+    video = synthetic.render_gait(gait, 150, rng=seed)
+    frames, kp0 = _shaken(video.frames, video.keypoints[0], seed + 200, 2.0)
+    res = _track(frames, kp0, video.facing)
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    assert max(main.values()) <= bound, main
