@@ -119,3 +119,19 @@ def test_unknown_joint_blanks_only_the_keypoints_below_it():
     root_nan = root.copy()
     root_nan[0, 0] = np.nan
     assert np.isnan(sk.pose_keypoints(ang, root_nan, facing="right")).all()
+
+
+def test_thickened_scales_every_radius_but_the_head():
+    from vid2gait.body import Skeleton
+
+    sk = Skeleton()
+    thick = sk.thickened(1.6)
+    head = list(sk.segment_names).index("head")
+    ratio = thick.capsule_radii / sk.capsule_radii
+    np.testing.assert_allclose(np.delete(ratio, head), 1.6)
+    assert ratio[head] == 1.0
+    np.testing.assert_array_equal(thick.capsule_ends, sk.capsule_ends)  # lengths unchanged
+    again = Skeleton.from_dict(thick.to_dict())  # the thickness travels with the description
+    np.testing.assert_allclose(again.capsule_radii, thick.capsule_radii)
+    with pytest.raises(ValueError, match="positive"):
+        sk.thickened(-1.0)

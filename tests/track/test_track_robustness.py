@@ -26,9 +26,10 @@ synthetic = pytest.importorskip("vid2gait.synthetic")
 
 def _main_rmse(estimate: np.ndarray, truth: np.ndarray, facing: str) -> dict[str, float]:
     far = "left" if facing == "right" else "right"
-    rmse = np.sqrt(np.nanmean(np.degrees(estimate - truth) ** 2, axis=0))
     arm = (far + "_shoulder", far + "_elbow")
-    return {n: float(r) for n, r in zip(JOINT_NAMES, rmse) if not n.startswith(arm)}
+    cols = [j for j, n in enumerate(JOINT_NAMES) if not n.startswith(arm)]
+    rmse = np.sqrt(np.nanmean(np.degrees(estimate[:, cols] - truth[:, cols]) ** 2, axis=0))
+    return {JOINT_NAMES[j]: float(r) for j, r in zip(cols, rmse)}
 
 
 def _track(frames, keypoints0, facing, fps=30.0):
@@ -202,3 +203,30 @@ def test_camera_shake(gait, seed, bound):
     res = _track(frames, kp0, video.facing)
     main = _main_rmse(res.angles.values, video.truth.values, video.facing)
     assert max(main.values()) <= bound, main
+
+
+@pytest.mark.slow
+def test_thick_limbs_run_measured_thickness():
+    # Limbs 1.6 times as thick as the default skeleton's: tracked with the default radii the run's
+    # legs misfit (12.7 deg, keypoint init); the automatic initialisation's calibration measures the
+    # thickness (1.607) and the tracker uses it. Measured: worst joint after frame 30 0.61 deg (3.78
+    # at the default thickness); from keypoints with thickness=1.6 given, 0.58.
+    video = synthetic.render_gait("run", 150, rng=1, limb_thickness=1.6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=UserWarning)
+        res = track_video(video.frames, fps=video.fps)
+    assert res.info["thickness"] == pytest.approx(1.6, abs=0.05)
+    main = _main_rmse(res.angles.values[30:], video.truth.values[30:], video.facing)
+    assert max(main.values()) <= 1.5, main
+    kp = Keypoints(points=video.keypoints[0], frame=0, facing=video.facing)
+    given = track_video(video.frames, init=kp, fps=video.fps, thickness=1.6)
+    assert given.info["thickness"] == 1.6
+    main = _main_rmse(given.angles.values, video.truth.values, video.facing)
+    assert max(main.values()) <= 1.0, main
+
+
+def test_thickness_is_validated():
+    video = synthetic.render_gait("walk", 3, rng=1)
+    kp = Keypoints(points=video.keypoints[0], frame=0, facing=video.facing)
+    with pytest.raises(ValueError, match="thickness"):
+        track_video(video.frames, init=kp, thickness=0.0)

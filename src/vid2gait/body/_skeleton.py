@@ -32,6 +32,9 @@ DEFAULT_GEOMETRY: dict[str, float] = {
     "r_forearm": 0.075,
 }
 
+#: The radii of every segment but the head (:meth:`Skeleton.thickened`).
+_BODY_RADII = ("r_trunk", "r_thigh", "r_shank", "r_foot", "r_upper_arm", "r_forearm")
+
 SEGMENT_NAMES: tuple[str, ...] = (
     "trunk", "head",
     "left_upper_arm", "left_forearm", "left_thigh", "left_shank", "left_foot",
@@ -195,6 +198,17 @@ class Skeleton:
         self.keypoint_rest = np.array([pts[n] for n in KEYPOINT_NAMES])
 
     # ------------------------------------------------------------------ serialisation
+    def thickened(self, factor: float) -> Skeleton:
+        """This skeleton with every capsule radius but the head's multiplied by ``factor`` (people are not
+        built like the default skeleton: the automatic initialisation's calibration measures it)."""
+        factor = float(factor)
+        if not (math.isfinite(factor) and factor > 0):
+            raise ValueError(f"thickness factor must be positive and finite; got {factor!r}")
+        geo = dict(self.geometry)
+        for k in _BODY_RADII:
+            geo[k] *= factor
+        return type(self)(geo)
+
     def to_dict(self) -> dict:
         """JSON-able description (``{"kind": "gait-skeleton", "version": 1, "geometry": {...}}``)."""
         return {"kind": "gait-skeleton", "version": 1, "geometry": dict(self.geometry)}

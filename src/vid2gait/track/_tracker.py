@@ -91,7 +91,7 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
         return kp, [{"failed": str(exc)}]
 
 
-def _grey_to_track(clip, grey: list[np.ndarray], kp: Keypoints, size: tuple[int, int]
+def _grey_to_track(clip, grey: list[np.ndarray], kp: Keypoints, size: tuple[int, int], thickness: float
                    ) -> tuple[list[np.ndarray], dict]:
     """The grey frames to track: luminance (``grey``), or the colour channel that shows the body's
     edges best at the initialisation pose (:mod:`vid2gait.track._colour`); and what was chosen."""
@@ -107,7 +107,7 @@ def _grey_to_track(clip, grey: list[np.ndarray], kp: Keypoints, size: tuple[int,
     if (f.shape[1], f.shape[0]) != size:
         f = cv2.resize(f, size, interpolation=cv2.INTER_AREA if size[1] < f.shape[0] else cv2.INTER_CUBIC)
     skeleton, pose = Skeleton.from_keypoints(kp)
-    labels, _, _ = rasterise(skeleton, pose, (size[1], size[0]))
+    labels, _, _ = rasterise(skeleton.thickened(thickness), pose, (size[1], size[0]))
     scores = edge_scores(f, labels)
     name = choose_projection(scores)
     if name != "luminance":
@@ -138,6 +138,9 @@ def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, fro
         counts.append(int(m.sum()))
     return counts
 
+
+#: a measured thickness below this factor is not applied (:func:`track_video`'s ``thickness``)
+_THICKER = 1.15
 
 #: prior standard deviations of the frame-to-frame update around the prediction (Prior's units)
 _PRIOR_SIGMA = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
@@ -210,7 +213,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 progress: Callable[[int, int], None] | None = None, fps: float | None = None,
                 flow_init: bool = False, estimate_yaw: bool = False,
                 lost_threshold: float = 0.35, reacquire: bool = True,
-                fill_hidden: bool = True, refine_init: bool = True) -> TrackResult:
+                fill_hidden: bool = True, refine_init: bool = True,
+                thickness: float | None = None) -> TrackResult:
     """Track the joint angles of one walking or running person through a clip.
 
     Parameters
@@ -264,6 +268,17 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         is in ``info["init_refinement"]``. Measured on 16 rendered clips (side views, clutter, noise,
         same shade, 640x480, yaw 30 deg): the RMSE after frame 30 falls from 0.3-7.7 deg to 0.06-0.65,
         within 1.0-1.6x of the keypoint initialisation.
+    thickness : float or None
+        Factor on every capsule radius of the skeleton but the head's: how much thicker the person's
+        limbs and trunk are than the default skeleton's (``Skeleton.thickened``). ``None``: the one
+        the automatic initialisation's calibration measured (its last kept pass; within 1 % on
+        rendered clips of 0.6, 1.0 and 1.6) where it is at least 1.15, else 1. A skeleton thinner
+        than the person misfits fast limbs: a run with limbs 1.6 times as thick, tracked at 1, 12.7
+        deg RMSE worst joint (keypoint init), at 1.6 0.58 deg; from automatic initialisation walk /
+        run 0.96 / 3.78 -> 0.26 / 0.61 deg. Thinner measures are not applied: at 0.61 a thin-limbed
+        walk went 1.23 -> 1.61 deg, and at 1.01 a run 0.39 -> 0.62 (the default skeleton inside a
+        thinner limb is tracked well); one much too thick is worse still (limbs 0.6 times as thick
+        tracked at 1.6: 91 deg).
 
     Returns
     -------
@@ -291,6 +306,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     import cv2
 
     t0 = time.perf_counter()
+    if thickness is not None and not (math.isfinite(thickness) and 0.2 <= thickness <= 5.0):
+        raise ValueError(f"thickness must be a factor between 0.2 and 5; got {thickness!r}")
     if working_height < 32:
         raise ValueError(f"working_height must be at least 32 pixels; got {working_height}")
     if pyramid_levels < 1:
@@ -312,7 +329,13 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                             "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
                             "lost_threshold": lost_threshold}
             kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
-    grey, grey_info = _grey_to_track(clip, grey, kp, (w, h))
+    if thickness is None:
+        # the calibration's measure of the body's thickness (the last kept pass) where it is clearly
+        # thicker than the default skeleton, else the default's (see the docstring)
+        kept = [p for p in refinement or [] if p.get("kept")]
+        measured = float(kept[-1]["thickness_ratio"]) if kept else 1.0
+        thickness = measured if measured >= _THICKER else 1.0
+    grey, grey_info = _grey_to_track(clip, grey, kp, (w, h), thickness)
     t_init = time.perf_counter()
     angles = np.full((n, len(JOINT_NAMES)), np.nan)
     root = np.full((n, 4), np.nan)
@@ -335,6 +358,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         t = start
         while t < n:
             skeleton, pose = Skeleton.from_keypoints(kp)
+            if thickness != 1.0:
+                skeleton = skeleton.thickened(thickness)
             yaw, facing = pose.yaw, pose.facing
             tr = TrackState(skeleton, pose, (h, w), opts)
             pyr = pyramids.get(t, None)
@@ -432,7 +457,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                                   for c, (j1, j2, _) in zip(unobserved, LIMBS)},
             "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
                               for i, (j1, j2, _) in enumerate(LIMBS)},
-            "grey": grey_info, "version": _version()}
+            "grey": grey_info, "thickness": thickness, "version": _version()}
     if refinement is not None:
         info["init_refinement"] = refinement
     track_s = time.perf_counter() - t_init
