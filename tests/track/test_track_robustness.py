@@ -210,7 +210,7 @@ def test_thick_limbs_run_measured_thickness():
     # Limbs 1.6 times as thick as the default skeleton's: tracked with the default radii the run's
     # legs misfit (12.7 deg, keypoint init); the automatic initialisation's calibration measures the
     # thickness (1.607) and the tracker uses it. Measured: worst joint after frame 30 0.61 deg (3.78
-    # at the default thickness); from keypoints with thickness=1.6 given, 0.58.
+    # at the default thickness).
     video = synthetic.render_gait("run", 150, rng=1, limb_thickness=1.6)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", category=UserWarning)
@@ -218,15 +218,32 @@ def test_thick_limbs_run_measured_thickness():
     assert res.info["thickness"] == pytest.approx(1.6, abs=0.05)
     main = _main_rmse(res.angles.values[30:], video.truth.values[30:], video.facing)
     assert max(main.values()) <= 1.5, main
+    # from keypoints, the thickness fitted to the initialisation frame's silhouette: measured 1.64,
+    # worst joint 0.41 deg
     kp = Keypoints(points=video.keypoints[0], frame=0, facing=video.facing)
-    given = track_video(video.frames, init=kp, fps=video.fps, thickness=1.6)
-    assert given.info["thickness"] == 1.6
-    main = _main_rmse(given.angles.values, video.truth.values, video.facing)
+    keyed = track_video(video.frames, init=kp, fps=video.fps)
+    assert keyed.info["thickness"] == pytest.approx(1.6, abs=0.1), keyed.info.get("thickness_fit")
+    main = _main_rmse(keyed.angles.values, video.truth.values, video.facing)
     assert max(main.values()) <= 1.0, main
 
 
-def test_thickness_is_validated():
+@pytest.mark.parametrize(("thickness", "low", "high"),
+                         [(0.6, 0.55, 0.75), (1.0, 0.95, 1.15), (1.6, 1.5, 1.75)])
+def test_thickness_fitted_to_a_silhouette(thickness, low, high):
+    # measured: 0.673, 1.051, 1.641 (the silhouette keeps the anti-aliased rim: ~5 % wide)
+    from vid2gait.body import Skeleton
+    from vid2gait.track._calibrate import Silhouettes, measure_thickness
+
+    video = synthetic.render_gait("walk", 40, rng=1, limb_thickness=thickness)
+    skeleton, pose = Skeleton.from_keypoints(Keypoints(points=video.keypoints[0], facing=video.facing))
+    h, w = video.frames.shape[1:3]
+    factor, report = measure_thickness(Silhouettes(video.frames, (w, h)), skeleton, pose, 0)
+    assert factor is not None and low <= factor <= high, report
+
+
+def test_thickness_given_and_validated():
     video = synthetic.render_gait("walk", 3, rng=1)
     kp = Keypoints(points=video.keypoints[0], frame=0, facing=video.facing)
+    assert track_video(video.frames, init=kp, thickness=1.2).info["thickness"] == 1.2
     with pytest.raises(ValueError, match="thickness"):
         track_video(video.frames, init=kp, thickness=0.0)

@@ -682,3 +682,44 @@ def refine_auto_init(
         if moved is not pose:
             kp = Keypoints(skeleton.keypoints_at(moved), frame=kp.frame, facing=kp.facing)
     return kp, passes
+
+
+_THICKNESS_GRID = np.exp(np.linspace(math.log(0.5), math.log(2.0), 29))  # factors tried (5 % steps)
+_THICKNESS_MAX_MISFIT = 0.25  # the best fit may disagree with the silhouette on this share of it
+
+
+def measure_thickness(silhouettes: Silhouettes, skeleton: Skeleton, pose: Pose, frame: int
+                      ) -> tuple[float | None, dict]:
+    """The factor on every capsule radius but the head's that best fits one frame's silhouette.
+
+    The skeleton at ``pose`` (working pixels) is rendered (:func:`vid2gait.body._support.rasterise`,
+    the tracker's support maps) with each factor of a 5 % grid from 0.5 to 2 and compared with the
+    foreground blob nearest the pelvis: the factor with the fewest pixels where the two disagree.
+    ``None`` where there is no blob or where even the best factor leaves more than a quarter of the
+    silhouette's area in disagreement (the silhouette is not the person's: shadows, a background
+    model that holds the person, clutter).
+
+    Returns
+    -------
+    factor : float or None
+    report : dict
+        The factor, the disagreement at it and at 1 (pixels), and the silhouette's area.
+    """
+    from ..body._support import rasterise
+
+    mask = silhouettes.mask(int(frame))
+    blob = sil_mod.pick(sil_mod.blobs(mask, min_area=20), near=np.asarray(pose.position, float))
+    if blob is None:
+        return None, {"failed": "no foreground blob near the pelvis"}
+    target = blob.mask
+    misfit = np.array([np.count_nonzero((rasterise(skeleton.thickened(f), pose, target.shape)[0] >= 0)
+                                        ^ target) for f in _THICKNESS_GRID])
+    best = int(np.argmin(misfit))
+    area = int(np.count_nonzero(target))
+    at_one = int(misfit[int(np.argmin(np.abs(_THICKNESS_GRID - 1.0)))])
+    report: dict = {"factor": round(float(_THICKNESS_GRID[best]), 4), "misfit_px": int(misfit[best]),
+                    "misfit_at_1_px": at_one, "silhouette_px": area}
+    if area == 0 or misfit[best] > _THICKNESS_MAX_MISFIT * area:
+        report["failed"] = "the silhouette does not fit the skeleton"
+        return None, report
+    return float(_THICKNESS_GRID[best]), report

@@ -73,7 +73,8 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
         given = Keypoints(points.points / factor, frame=points.frame, facing=points.facing)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", TrackingWarning)  # a lost pass is measured by its fit
-            res = track_video(part, init=given, reacquire=False, refine_init=False, **options)
+            # the default thickness: the calibration measures the body's against it
+            res = track_video(part, init=given, reacquire=False, refine_init=False, thickness=1.0, **options)
         root = np.array(res.angles.root, dtype=float)  # the tracker always reports the root
         root[:, [0, 1, 3]] *= factor
         known = np.ones(res.angles.values.shape, dtype=bool)
@@ -89,6 +90,19 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
     except (ValueError, TrackingError) as exc:
         logger.info("automatic initialisation not refined: %s", exc)
         return kp, [{"failed": str(exc)}]
+
+
+def _measured_thickness(frames: np.ndarray, kp: Keypoints, size: tuple[int, int]) -> tuple[float, dict]:
+    """The body's thickness factor fitted to the initialisation frame's silhouette (1 where none fits;
+    :func:`vid2gait.track._calibrate.measure_thickness`)."""
+    from ._calibrate import Silhouettes, measure_thickness
+
+    try:
+        skeleton, pose = Skeleton.from_keypoints(kp)
+        factor, report = measure_thickness(Silhouettes(frames, size), skeleton, pose, kp.frame)
+    except (ValueError, TrackingError) as exc:
+        return 1.0, {"failed": str(exc)}
+    return (1.0 if factor is None else factor), report
 
 
 def _grey_to_track(clip, grey: list[np.ndarray], kp: Keypoints, size: tuple[int, int], thickness: float
@@ -140,7 +154,7 @@ def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, fro
 
 
 #: a measured thickness below this factor is not applied (:func:`track_video`'s ``thickness``)
-_THICKER = 1.15
+_THICKER = 1.3
 
 #: prior standard deviations of the frame-to-frame update around the prediction (Prior's units)
 _PRIOR_SIGMA = np.r_[0.3, 0.3, 0.05, 0.1, 0.1, 0.3, np.full(8, math.radians(20.0))]
@@ -272,13 +286,16 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         Factor on every capsule radius of the skeleton but the head's: how much thicker the person's
         limbs and trunk are than the default skeleton's (``Skeleton.thickened``). ``None``: the one
         the automatic initialisation's calibration measured (its last kept pass; within 1 % on
-        rendered clips of 0.6, 1.0 and 1.6) where it is at least 1.15, else 1. A skeleton thinner
+        rendered clips of 0.6, 1.0 and 1.6), or with keypoints the one that fits the initialisation
+        frame's silhouette (``_calibrate.measure_thickness``: 1.64, 1.05, 0.67 there; blur and a
+        small figure widen the silhouette, 1.16 for a motion-blurred run and a 120-px walker of
+        thickness 1), where it is at least 1.3, else 1. A skeleton thinner
         than the person misfits fast limbs: a run with limbs 1.6 times as thick, tracked at 1, 12.7
-        deg RMSE worst joint (keypoint init), at 1.6 0.58 deg; from automatic initialisation walk /
-        run 0.96 / 3.78 -> 0.26 / 0.61 deg. Thinner measures are not applied: at 0.61 a thin-limbed
-        walk went 1.23 -> 1.61 deg, and at 1.01 a run 0.39 -> 0.62 (the default skeleton inside a
-        thinner limb is tracked well); one much too thick is worse still (limbs 0.6 times as thick
-        tracked at 1.6: 91 deg).
+        deg RMSE worst joint (keypoint init), at the measured 1.64 0.41 deg (walk 0.88 -> 0.16); from
+        automatic initialisation walk / run 0.96 / 3.78 -> 0.26 / 0.61 deg. Smaller measures are not
+        applied: at 0.61 a thin-limbed walk went 1.23 -> 1.61 deg, at 1.01 a run 0.39 -> 0.62, at
+        1.16 the 120-px walk 2.3 -> 47 (the default skeleton inside a thinner limb is tracked well);
+        one much too thick is worse still (limbs 0.6 times as thick tracked at 1.6: 91 deg).
 
     Returns
     -------
@@ -329,11 +346,15 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                             "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
                             "lost_threshold": lost_threshold}
             kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
+    thickness_report: dict | None = None
     if thickness is None:
-        # the calibration's measure of the body's thickness (the last kept pass) where it is clearly
-        # thicker than the default skeleton, else the default's (see the docstring)
+        # the calibration's measure of the body's thickness (the last kept pass), or the init frame's
+        # silhouette's, where it is clearly thicker than the default skeleton (see the docstring)
         kept = [p for p in refinement or [] if p.get("kept")]
-        measured = float(kept[-1]["thickness_ratio"]) if kept else 1.0
+        if kept:
+            measured = float(kept[-1]["thickness_ratio"])
+        else:
+            measured, thickness_report = _measured_thickness(clip.frames, kp, (w, h))
         thickness = measured if measured >= _THICKER else 1.0
     grey, grey_info = _grey_to_track(clip, grey, kp, (w, h), thickness)
     t_init = time.perf_counter()
@@ -458,6 +479,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             "hidden_ranges": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": _ranges(frozen[:, i])
                               for i, (j1, j2, _) in enumerate(LIMBS)},
             "grey": grey_info, "thickness": thickness, "version": _version()}
+    if thickness_report is not None:
+        info["thickness_fit"] = thickness_report
     if refinement is not None:
         info["init_refinement"] = refinement
     track_s = time.perf_counter() - t_init
