@@ -41,6 +41,11 @@ def test_track_no_overlay(tmp_path):
             "--no-overlay"]
     assert main(argv) == 0
     assert (out / "video" / "angles.csv").is_file() and not (out / "video" / "tracked.mp4").exists()
+    # --thickness goes to the tracker
+    argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "t"), "--init",
+            str(clip / "keypoints.json"), "--no-overlay", "--thickness", "1.4"]
+    assert main(argv) == 0
+    assert json.loads((tmp_path / "t" / "video" / "track.json").read_text())["info"]["thickness"] == 1.4
 
 
 def test_track_refine_init_flag(tmp_path):

@@ -33,6 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
                    help="without --init: self-calibrate the automatic initial pose over the first "
                         "~1.5 s (default on; ~2-3 s per clip)")
+    p.add_argument("--thickness", type=float, default=None, metavar="FACTOR",
+                   help="the person's limbs and trunk this many times as thick as the default skeleton's "
+                        "(default: measured at the initialisation)")
     p.set_defaults(func=_run)
     return p
 
@@ -79,6 +82,8 @@ def _run(args: argparse.Namespace) -> int:
     kwargs = {"refine_init": args.refine_init}
     if args.working_height is not None:
         kwargs["working_height"] = args.working_height
+    if args.thickness is not None:
+        kwargs["thickness"] = args.thickness
     for video_path in args.videos:
         src = Path(video_path)
         stem = src.stem if src.is_file() else src.name
