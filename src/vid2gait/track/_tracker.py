@@ -100,7 +100,8 @@ def _measured_thickness(frames: np.ndarray, kp: Keypoints, size: tuple[int, int]
     try:
         skeleton, pose = Skeleton.from_keypoints(kp)
         factor, report = measure_thickness(Silhouettes(frames, size), skeleton, pose, kp.frame)
-    except (ValueError, TrackingError) as exc:
+    except Exception as exc:  # noqa: BLE001 - a best-effort measure: the default thickness serves
+        logger.info("body thickness not measured: %s", exc)
         return 1.0, {"failed": str(exc)}
     return (1.0 if factor is None else factor), report
 
