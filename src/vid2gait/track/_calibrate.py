@@ -194,6 +194,10 @@ class Silhouettes:
             self._masks[k] = sil_mod.clean(sil_mod.difference(img[0], self.background) > self.threshold)
         return self._masks[k]
 
+    def person(self, k: int, near: np.ndarray) -> sil_mod.Blob | None:
+        """The foreground blob of frame ``k`` nearest ``near`` (x, y: the pelvis), or None."""
+        return sil_mod.pick(sil_mod.blobs(self.mask(k), min_area=20), near=np.asarray(near, float))
+
 
 class _Model:
     """The skeleton posed at tracked poses plus one shared correction; capsule outlines in pixels."""
@@ -511,8 +515,7 @@ def place_unseen_arms(
     """
     names = skeleton.segment_names
     body = np.array([nm != "head" for nm in names])
-    mask = silhouettes.mask(int(frame))
-    blob = sil_mod.pick(sil_mod.blobs(mask, min_area=20), near=np.asarray(pose.position, float))
+    blob = silhouettes.person(int(frame), pose.position)
     if blob is None:
         return pose, []
 
@@ -526,7 +529,7 @@ def place_unseen_arms(
         return ends[:, :, :2] * s + np.asarray(pose.position, float), radii
 
     ends, radii = capsules(pose.angles)
-    h, w = mask.shape
+    h, w = blob.mask.shape
     report: list[dict] = []
     angles = pose.angles.copy()
     for j1, j2, segs in _ARMS:
@@ -707,8 +710,7 @@ def measure_thickness(silhouettes: Silhouettes, skeleton: Skeleton, pose: Pose, 
     """
     from ..body._support import rasterise
 
-    mask = silhouettes.mask(int(frame))
-    blob = sil_mod.pick(sil_mod.blobs(mask, min_area=20), near=np.asarray(pose.position, float))
+    blob = silhouettes.person(int(frame), pose.position)
     if blob is None:
         return None, {"failed": "no foreground blob near the pelvis"}
     target = blob.mask

@@ -26,7 +26,7 @@ import numpy as np
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["PROJECTIONS", "edge_scores", "choose_projection", "project_frames"]
+__all__ = ["PROJECTIONS", "CHANNELS", "edge_scores", "choose_projection"]
 
 #: Candidate grey images, as (B, G, R) weights: OpenCV's luminance (``COLOR_BGR2GRAY``), then each channel.
 PROJECTIONS: dict[str, tuple[float, float, float]] = {
@@ -35,6 +35,8 @@ PROJECTIONS: dict[str, tuple[float, float, float]] = {
     "green": (0.0, 1.0, 0.0),
     "red": (0.0, 0.0, 1.0),
 }
+#: The BGR index of each single-channel candidate.
+CHANNELS: dict[str, int] = {"blue": 0, "green": 1, "red": 2}
 _GAIN = 2.0  # a channel must score this many times luminance's to replace it
 _MIN_PIXELS = 30  # segments smaller than this in the frame are not scored
 
@@ -78,21 +80,3 @@ def choose_projection(scores: dict[str, float]) -> str:
     if scores[best] >= _GAIN * scores["luminance"]:
         return best
     return "luminance"
-
-
-def project_frames(frames: np.ndarray, name: str, size: tuple[int, int]) -> list[np.ndarray]:
-    """BGR frames (n, H, W, 3) as the grey image ``name`` of :data:`PROJECTIONS`, at ``size`` (w, h).
-
-    Reduced by area averaging, enlarged bicubically, as :func:`vid2gait.track._input.working_frames`.
-    """
-    import cv2
-
-    channel = {"blue": 0, "green": 1, "red": 2}[name]
-    H = frames.shape[1]
-    out = []
-    for f in frames:
-        g = np.ascontiguousarray(f[:, :, channel])
-        if size[1] != H:
-            g = cv2.resize(g, size, interpolation=cv2.INTER_AREA if size[1] < H else cv2.INTER_CUBIC)
-        out.append(g)
-    return out

@@ -103,6 +103,7 @@ class TrackState:
         self.prev_valid = np.zeros(n, dtype=bool)
         act = list(_ROOT_ACTIVE) + ([4] if opts.estimate_yaw else []) + list(range(6, 14))
         self.active = np.array(sorted(act))
+        self.root_active = self.active[self.active < 6]  # the root's parameters (root_align)
         self.noise = 4.0
         self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
         self.level_idx = [np.flatnonzero(sel) for sel in self.level_sel]
@@ -327,7 +328,7 @@ class TrackState:
         clock = time.perf_counter
         t0 = clock()
         if o.root_align:
-            aligned = self._refine(pyr, pose, prior, self.active[self.active < 6], iterations=o.root_align)
+            aligned = self._refine(pyr, pose, prior, self.root_active, iterations=o.root_align)
             if float(np.max(np.abs(aligned.position - pose.position))) > o.root_align_px:
                 pose = aligned
         ta = clock()

@@ -18,7 +18,7 @@ from ..errors import InputShapeError, TrackingError, TrackingWarning
 from ..keypoints import Keypoints, read_keypoints
 from ..series import AngleSeries
 from ._fill import fill_hidden as _fill_hidden
-from ._input import load_clip, working_frames
+from ._input import Clip, load_clip, working_frames
 from ._points import Pyramid
 from ._result import TrackResult
 from ._search import LIMBS, limb_support
@@ -92,43 +92,44 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
         return kp, [{"failed": str(exc)}]
 
 
-def _measured_thickness(frames: np.ndarray, kp: Keypoints, size: tuple[int, int]) -> tuple[float, dict]:
+def _measured_thickness(frames: np.ndarray, skeleton: Skeleton, pose: Pose, frame: int,
+                        size: tuple[int, int]) -> tuple[float, dict]:
     """The body's thickness factor fitted to the initialisation frame's silhouette (1 where none fits;
     :func:`vid2gait.track._calibrate.measure_thickness`)."""
     from ._calibrate import Silhouettes, measure_thickness
 
     try:
-        skeleton, pose = Skeleton.from_keypoints(kp)
-        factor, report = measure_thickness(Silhouettes(frames, size), skeleton, pose, kp.frame)
+        factor, report = measure_thickness(Silhouettes(frames, size), skeleton, pose, frame)
     except Exception as exc:  # noqa: BLE001 - a best-effort measure: the default thickness serves
         logger.info("body thickness not measured: %s", exc)
         return 1.0, {"failed": str(exc)}
     return (1.0 if factor is None else factor), report
 
 
-def _grey_to_track(clip, grey: list[np.ndarray], kp: Keypoints, size: tuple[int, int], thickness: float
-                   ) -> tuple[list[np.ndarray], dict]:
+def _grey_to_track(clip: Clip, grey: list[np.ndarray], working_height: int, skeleton: Skeleton, pose: Pose,
+                   frame: int) -> tuple[list[np.ndarray], dict]:
     """The grey frames to track: luminance (``grey``), or the colour channel that shows the body's
     edges best at the initialisation pose (:mod:`vid2gait.track._colour`); and what was chosen."""
     import cv2
 
     from ..body._support import rasterise
-    from ._colour import choose_projection, edge_scores, project_frames
+    from ._colour import CHANNELS, choose_projection, edge_scores
 
     frames = clip.frames
     if frames.ndim != 4 or frames.shape[3] < 3:
         return grey, {"projection": "luminance", "edge_scores": {}}
-    f = np.ascontiguousarray(frames[kp.frame][:, :, :3])
-    if (f.shape[1], f.shape[0]) != size:
-        f = cv2.resize(f, size, interpolation=cv2.INTER_AREA if size[1] < f.shape[0] else cv2.INTER_CUBIC)
-    skeleton, pose = Skeleton.from_keypoints(kp)
-    labels, _, _ = rasterise(skeleton.thickened(thickness), pose, (size[1], size[0]))
+    h, w = grey[0].shape
+    f = np.ascontiguousarray(frames[frame][:, :, :3])
+    if f.shape[:2] != (h, w):
+        f = cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA if h < f.shape[0] else cv2.INTER_CUBIC)
+    labels, _, _ = rasterise(skeleton, pose, (h, w))
     scores = edge_scores(f, labels)
     name = choose_projection(scores)
     if name != "luminance":
         logger.info("tracking the %s channel (weakest body segment's edges %.0f vs %.0f in luminance)",
                     name, scores[name], scores["luminance"])
-        grey = project_frames(frames, name, size)
+        channel = Clip(np.ascontiguousarray(frames[..., CHANNELS[name]]), clip.fps, clip.source)
+        grey, _ = working_frames(channel, working_height)
     return grey, {"projection": name, "edge_scores": {k: round(v, 1) for k, v in scores.items()}}
 
 
@@ -347,6 +348,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                             "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
                             "lost_threshold": lost_threshold}
             kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
+    skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness_report: dict | None = None
     if thickness is None:
         # the calibration's measure of the body's thickness (the last kept pass), or the init frame's
@@ -355,9 +357,10 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         if kept:
             measured = float(kept[-1]["thickness_ratio"])
         else:
-            measured, thickness_report = _measured_thickness(clip.frames, kp, (w, h))
+            measured, thickness_report = _measured_thickness(clip.frames, skeleton0, pose0, kp.frame, (w, h))
         thickness = measured if measured >= _THICKER else 1.0
-    grey, grey_info = _grey_to_track(clip, grey, kp, (w, h), thickness)
+    grey, grey_info = _grey_to_track(clip, grey, working_height, skeleton0.thickened(thickness), pose0,
+                                     kp.frame)
     t_init = time.perf_counter()
     angles = np.full((n, len(JOINT_NAMES)), np.nan)
     root = np.full((n, 4), np.nan)
