@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", "axes_terms",
-           "design_rows", "normal_equations", "sample_xy", "visible_xy"]
+           "design_rows", "normal_equations", "compose_normal_equations", "photometric_moments_jit",
+           "sample_xy", "visible_xy"]
 
 
 class PointSet:
@@ -55,6 +56,7 @@ class PointSet:
         self.run_starts = np.array([a for a, _ in runs] + [self.n], dtype=np.int64)
         self.run_mask = np.array([seg_mask[k] for _, k in runs]).reshape(len(runs), chain.n_joints)
         self._active: dict[bytes, tuple] = {}  # per active-parameter set: fixed parts of the run maps
+        self.run_of = (np.searchsorted(self.run_starts, np.arange(self.n), side="right") - 1).astype(np.int64)
 
     def camera_points(self, G: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Camera-frame points (n, 3) for segment poses ``G`` (n_segments, 4, 4)."""
@@ -228,6 +230,14 @@ def normal_equations(kin: PointSet, PT: np.ndarray, idx: np.ndarray, Ix: np.ndar
         a, b = bounds[k], bounds[k + 1]
         np.dot(rwT[a:b].T, rT[a:b], out=M[k])
         np.dot(we[a:b], rT[a:b], out=v[k])
+    return compose_normal_equations(kin, M, v, axes, wq, active)
+
+
+def compose_normal_equations(kin: PointSet, M: np.ndarray, v: np.ndarray, axes: np.ndarray, wq: np.ndarray,
+                             active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(H, g)`` on the active parameters from each run's root moments ``M`` (n_runs, 6, 6) and ``v``
+    (n_runs, 6): ``H = sum_k T_k M_k T_k^T``, ``g = sum_k T_k v_k`` (:func:`normal_equations`)."""
+    n_run = len(M)
     # T_k restricted to the active parameters: fixed rows for the root, mask_k B for the joints
     key = active.tobytes()
     hit = kin._active.get(key)
@@ -295,3 +305,115 @@ def visible_xy(eroded: np.ndarray, x: np.ndarray, y: np.ndarray, segments: np.nd
     yr *= W
     yr += xr
     return eroded.reshape(-1)[yr.astype(np.intp)] == segments
+
+
+def photometric_moments_jit(G, rest_h, segments, run_of, ref, refs, ref_ok, eroded, img, s, ox, oy, noise,
+                            key_weight, prev_weight, M, v):  # pragma: no cover - compiled (vid2gait._jit)
+    """One Gauss-Newton step's data terms, fused, point by point (compiled by Numba): what
+    :meth:`vid2gait.track._state.TrackState._refine` computes in NumPy from :meth:`PointSet.camera_points_T`
+    to :func:`normal_equations`, up to the moments that :func:`compose_normal_equations` takes.
+
+    For the points ``ref`` (indices into the level's point set; ``rest_h`` (n, 4), ``segments`` and
+    ``run_of`` per point): camera-frame points from segment poses ``G``, image position ``X s + ox``,
+    ``Y s + oy``; kept where :func:`visible_xy` keeps them on ``eroded``; bilinear samples (I, I_x, I_y)
+    of ``img`` (H, W, 3) with the border replicated; residuals against the keyframe and previous-frame
+    references ``refs`` (2, m0), valid where ``ref_ok``; robust scale ``max(noise, 1.4826 median |e|)``
+    and Tukey weights at 4.685 scales, times ``key_weight`` / ``prev_weight`` over the scale squared; the run
+    moments of the root rows are
+    added into ``M`` (n_run, 6, 6) and ``v`` (n_run, 6) (zeroed here). Returns the number of points kept.
+    """
+    H, W = eroded.shape
+    m0 = ref.shape[0]
+    keep = np.empty(m0, dtype=np.int64)
+    X_ = np.empty(m0)
+    Y_ = np.empty(m0)
+    Z_ = np.empty(m0)
+    smp = np.empty((m0, 3), dtype=np.float32)
+    ab = np.empty(2 * m0, dtype=np.float32)
+    m = 0
+    n_ab = 0
+    for j in range(m0):
+        i = ref[j]
+        k = segments[i]
+        r0, r1, r2 = rest_h[i, 0], rest_h[i, 1], rest_h[i, 2]
+        X = G[k, 0, 0] * r0 + G[k, 0, 1] * r1 + G[k, 0, 2] * r2 + G[k, 0, 3]
+        Y = G[k, 1, 0] * r0 + G[k, 1, 1] * r1 + G[k, 1, 2] * r2 + G[k, 1, 3]
+        x = X * s + ox
+        y = Y * s + oy
+        if not (np.isfinite(x) and np.isfinite(y)):
+            continue
+        xr = min(max(np.rint(x), 0.0), W - 1.0)
+        yr = min(max(np.rint(y), 0.0), H - 1.0)
+        if eroded[int(yr), int(xr)] != k:
+            continue
+        Z = G[k, 2, 0] * r0 + G[k, 2, 1] * r1 + G[k, 2, 2] * r2 + G[k, 2, 3]
+        xf = np.float32(x)
+        yf = np.float32(y)
+        fx0 = np.floor(xf)
+        fy0 = np.floor(yf)
+        ax = xf - fx0
+        ay = yf - fy0
+        bx = np.float32(1.0) - ax
+        by = np.float32(1.0) - ay
+        ix0 = int(fx0)
+        iy0 = int(fy0)
+        ix1 = min(max(ix0 + 1, 0), W - 1)
+        iy1 = min(max(iy0 + 1, 0), H - 1)
+        ix0 = min(max(ix0, 0), W - 1)
+        iy0 = min(max(iy0, 0), H - 1)
+        for c in range(3):
+            smp[m, c] = (by * (bx * img[iy0, ix0, c] + ax * img[iy0, ix1, c])
+                         + ay * (bx * img[iy1, ix0, c] + ax * img[iy1, ix1, c]))
+        e0 = smp[m, 0] - refs[0, j]
+        e1 = smp[m, 0] - refs[1, j]
+        if ref_ok[0, j]:
+            ab[n_ab] = abs(e0)
+            n_ab += 1
+        if ref_ok[1, j]:
+            ab[n_ab] = abs(e1)
+            n_ab += 1
+        keep[m] = j
+        X_[m] = X
+        Y_[m] = Y
+        Z_[m] = Z
+        m += 1
+    M[:] = 0.0
+    v[:] = 0.0
+    if m == 0:
+        return 0
+    med = np.median(ab[:n_ab]) if n_ab else np.float32(np.nan)
+    scale = noise
+    if med * 1.4826 > scale:  # (a NaN median leaves the noise)
+        scale = 1.4826 * med
+    c = np.float32(4.685 * scale)
+    fac0 = np.float32(key_weight / scale ** 2)
+    fac1 = np.float32(prev_weight / scale ** 2)
+    one = np.float32(1.0)
+    for q in range(m):
+        j = keep[q]
+        i = ref[j]
+        e0 = smp[q, 0] - refs[0, j]
+        e1 = smp[q, 0] - refs[1, j]
+        u0 = min(abs(e0) / c, one)
+        u1 = min(abs(e1) / c, one)
+        w0 = (one - u0 * u0) ** 2 * fac0 if ref_ok[0, j] else np.float32(0.0)
+        w1 = (one - u1 * u1) ** 2 * fac1 if ref_ok[1, j] else np.float32(0.0)
+        w = w0 + w1
+        we = w0 * e0 + w1 * e1
+        if w == 0.0 and we == 0.0:
+            continue
+        X, Y, Z = X_[q], Y_[q], Z_[q]
+        a0 = smp[q, 1] * s
+        a1 = smp[q, 2] * s
+        rr = (a0, a1, a0 * X + a1 * Y, -Z * a1, Z * a0, X * a1 - Y * a0)
+        k = run_of[i]
+        for p in range(6):
+            wp = w * rr[p]
+            v[k, p] += we * rr[p]
+            for r in range(p, 6):
+                M[k, p, r] += wp * rr[r]
+    for k in range(M.shape[0]):
+        for p in range(6):
+            for r in range(p):
+                M[k, p, r] = M[k, r, p]
+    return m

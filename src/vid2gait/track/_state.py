@@ -10,15 +10,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import compiled
 from ..body import Pose, Skeleton
 from ..body._support import rasterise
 from ._points import Pyramid, make_points, sample
 from ._rows import (
     PointSet,
     axes_terms,
+    compose_normal_equations,
     eroded_labels,
     lookup_visible,
     normal_equations,
+    photometric_moments_jit,
     sample_xy,
     visible_xy,
 )
@@ -110,6 +113,9 @@ class TrackState:
         chain = skeleton.chain
         self.kin_all = PointSet(chain, self.pts.segments, self.pts.rest)
         self.kin_level = [PointSet(chain, self.pts.segments[i], self.pts.rest[i]) for i in self.level_idx]
+        # per level, the run moments that the compiled Gauss-Newton step fills (M, v)
+        self.moments = [(np.zeros((len(k.run_starts) - 1, 6, 6)), np.zeros((len(k.run_starts) - 1, 6)))
+                        for k in self.kin_level]
         self._cam_cache: dict[bytes, np.ndarray] = {}
         self._proj_cache: dict[bytes, np.ndarray] = {}
         self._label_cache: dict[bytes, np.ndarray] = {}
@@ -257,6 +263,7 @@ class TrackState:
         its = o.iterations if iterations is None else iterations
         chain = self.sk.chain
         n_act = len(active)
+        kernel = compiled(photometric_moments_jit)
         for level in reversed(range(o.pyramid_levels)):
             n_it = its[min(level, len(its) - 1)]
             if n_it <= 0:
@@ -271,37 +278,58 @@ class TrackState:
             refs = np.stack([self.key[level][sel][ref], self.prev[level][sel][ref]])
             ref_ok = np.stack([self.key_valid[sel][ref], self.prev_valid[sel][ref]])
             ref_seg = kin.segments[ref]
-            fac = np.empty((2, 1), dtype=np.float32)  # (the weights are float32, as the residuals)
             img = pyr.levels[level]
             for _ in range(n_it):
                 G = chain.segment_poses(pose.root, pose.angles)
-                PT = kin.camera_points_T(G)
                 s = float(pose.scale) * f
-                PR = PT[:2, ref]  # (normal_equations gathers its own X, Y, Z)
-                x = PR[0] * s + float(pose.position[0]) * f
-                y = PR[1] * s + float(pose.position[1]) * f
-                on = np.flatnonzero(visible_xy(eroded, x, y, ref_seg))
-                if len(on) < 3 * n_act:
-                    break
-                idx = ref[on]
-                smp = sample_xy(img, x[on], y[on])
-                ok = ref_ok[:, on]
-                E = smp[0] - refs[:, on]  # (2, m): keyframe and previous-frame residuals
-                # robust scale from the current residuals (wide while misaligned, the noise once converged)
-                scale = max(self.noise, 1.4826 * float(abs_median(E[ok])))
-                c = 4.685 * scale
-                Wt = tukey(E, c)
-                fac[0, 0], fac[1, 0] = o.key_weight / scale ** 2, o.prev_weight / scale ** 2
-                Wt *= fac
-                Wt *= ok
-                axes, wq = axes_terms(chain, G)
-                H, g = normal_equations(kin, PT, idx, smp[1], smp[2], s, axes, wq, Wt[0] + Wt[1],
-                                        Wt[0] * E[0] + Wt[1] * E[1], active)
+                if kernel is not None:  # the same terms, fused (compiled)
+                    M, v = self.moments[level]
+                    n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, s,
+                                  float(pose.position[0]) * f, float(pose.position[1]) * f, float(self.noise),
+                                  o.key_weight, o.prev_weight, M, v)
+                    if n_on < 3 * n_act:
+                        break
+                    axes, wq = axes_terms(chain, G)
+                    H, g = compose_normal_equations(kin, M, v, axes, wq, active)
+                else:
+                    terms = self._data_terms(kin, G, s, pose, f, ref, refs, ref_ok, ref_seg, eroded, img,
+                                             active)
+                    if terms is None:
+                        break
+                    H, g = terms
                 d = solve_rows(H, g, prior, pose, active)
                 pose = apply_update(pose, d)
                 if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < 0.05:
                     break
         return pose
+
+    def _data_terms(self, kin: PointSet, G: np.ndarray, s: float, pose: Pose, f: float, ref: np.ndarray,
+                    refs: np.ndarray, ref_ok: np.ndarray, ref_seg: np.ndarray, eroded: np.ndarray,
+                    img: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The data part ``(H, g)`` of one Gauss-Newton step of :meth:`_refine` in NumPy
+        (:func:`._rows.photometric_moments_jit` is the compiled equivalent); None when fewer than three
+        points per active parameter are visible."""
+        o = self.opts
+        PT = kin.camera_points_T(G)
+        PR = PT[:2, ref]  # (normal_equations gathers its own X, Y, Z)
+        x = PR[0] * s + float(pose.position[0]) * f
+        y = PR[1] * s + float(pose.position[1]) * f
+        on = np.flatnonzero(visible_xy(eroded, x, y, ref_seg))
+        if len(on) < 3 * len(active):
+            return None
+        idx = ref[on]
+        smp = sample_xy(img, x[on], y[on])
+        ok = ref_ok[:, on]
+        E = smp[0] - refs[:, on]  # (2, m): keyframe and previous-frame residuals
+        # robust scale from the current residuals (wide while misaligned, the noise once converged)
+        scale = max(self.noise, 1.4826 * float(abs_median(E[ok])))
+        Wt = tukey(E, 4.685 * scale)
+        fac = np.array([[o.key_weight / scale ** 2], [o.prev_weight / scale ** 2]], dtype=np.float32)
+        Wt *= fac  # (the weights are float32, as the residuals)
+        Wt *= ok
+        axes, wq = axes_terms(self.sk.chain, G)
+        return normal_equations(kin, PT, idx, smp[1], smp[2], s, axes, wq, Wt[0] + Wt[1],
+                                Wt[0] * E[0] + Wt[1] * E[1], active)
 
     def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
         """Per limb, mean truncated squared keyframe residual at level 0 over its keyframe points, a hidden
