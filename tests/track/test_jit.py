@@ -12,26 +12,33 @@ import pytest
 from vid2gait import _jit
 from vid2gait.body import Skeleton
 from vid2gait.body._skeleton import Pose
-from vid2gait.body._support import _draw_capsules_jit, rasterise
+from vid2gait.body._support import _rasterise_jit, rasterise
 from vid2gait.synthetic import render_gait
 from vid2gait.track._points import Pyramid
-from vid2gait.track._rows import axes_terms, compose_normal_equations, photometric_moments_jit
+from vid2gait.track._rows import (
+    _erode_jit,
+    axes_terms,
+    compose_normal_equations,
+    eroded_labels,
+    photometric_moments_jit,
+)
 from vid2gait.track._state import TrackOptions, TrackState
 
 pytest.importorskip("numba")
 
 
-def _numpy_rasterise(monkeypatch, sk, pose, shape):
-    monkeypatch.setitem(_jit._COMPILED, _draw_capsules_jit, None)  # the NumPy path
+def _numpy(monkeypatch, fn, loop, *args):
+    """``fn(*args)`` with the compiled ``loop`` turned off (the NumPy path)."""
+    monkeypatch.setitem(_jit._COMPILED, loop, None)
     try:
-        return rasterise(sk, pose, shape)
+        return fn(*args)
     finally:
         monkeypatch.undo()
 
 
 @pytest.mark.parametrize("gait, yaw", [("walk", 0.0), ("run", 0.0), ("walk", 30.0)])
 def test_compiled_rasteriser_draws_the_numpy_maps_bit_for_bit(monkeypatch, gait, yaw):
-    assert _jit.compiled(_draw_capsules_jit) is not None
+    assert _jit.compiled(_rasterise_jit) is not None
     video = render_gait(gait, 40, rng=3, size=(320, 240), yaw_deg=yaw)
     n_pix = 0
     for t in range(0, 40, 3):
@@ -40,11 +47,15 @@ def test_compiled_rasteriser_draws_the_numpy_maps_bit_for_bit(monkeypatch, gait,
             p = Pose(position=pose.position + [shift, 0.0], scale=pose.scale, rotation=pose.rotation,
                      angles=pose.angles, facing=pose.facing, yaw=pose.yaw)
             a = rasterise(sk, p, (240, 320))
-            b = _numpy_rasterise(monkeypatch, sk, p, (240, 320))
+            b = _numpy(monkeypatch, rasterise, _rasterise_jit, sk, p, (240, 320))
             assert a[2] == b[2]
             np.testing.assert_array_equal(a[0], b[0])
             np.testing.assert_array_equal(a[1], b[1])
             n_pix += int(np.sum(a[0] >= 0))
+            # the eroded map, on the box, on a box that reaches the frame's edge, on the whole map
+            for box in (a[2], (0, a[2][1], a[2][2], 240), None):
+                np.testing.assert_array_equal(
+                    eroded_labels(a[0], box), _numpy(monkeypatch, eroded_labels, _erode_jit, a[0], box))
     assert n_pix > 20000  # the maps compared hold the figure (about 3000 px each)
 
 
@@ -104,15 +115,39 @@ def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level):
 
 
 def test_tracked_angles_do_not_depend_on_compilation(monkeypatch):
-    from vid2gait.track import track_video
+    from vid2gait.track import _search, track_video
 
     video = render_gait("run", 40, rng=1, size=(320, 240))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         a = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
         monkeypatch.setitem(_jit._COMPILED, photometric_moments_jit, None)
-        monkeypatch.setitem(_jit._COMPILED, _draw_capsules_jit, None)
+        monkeypatch.setitem(_jit._COMPILED, _rasterise_jit, None)
+        monkeypatch.setitem(_jit._COMPILED, _erode_jit, None)
+        monkeypatch.setitem(_jit._COMPILED, _search._block_terms_jit, None)
         b = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
     diff = np.nanmax(np.abs(a.angles.values - b.angles.values))
     assert np.array_equal(np.isnan(a.angles.values), np.isnan(b.angles.values))
     assert diff < math.radians(0.01)  # (measured 5e-5 deg over 150 frames of a run)
+
+
+def test_compiled_limb_search_scores_match_numpy(monkeypatch):
+    from vid2gait.track import _search
+
+    rng = np.random.default_rng(0)
+    img = rng.uniform(0, 255, (120, 160)).astype(np.float32)
+    free = (rng.uniform(size=(120, 160)) > 0.2).astype(np.uint8)
+    K = np.array([[38.0, 3.0], [-2.5, 37.0]])
+    n, rows = 150, 60
+    dx, dy = rng.normal(0, 0.4, n), rng.normal(0, 0.1, n)
+    kz = [rng.normal(80, 1, n + 20), rng.normal(60, 1, n + 20)]
+    a = rng.uniform(-1, 1, rows)
+    T = rng.uniform(0, 255, n).astype(np.float32)
+    args = (img, free, 30.0, K, kz, n, 20, np.cos(a), np.sin(a), rng.normal(0, 0.05, rows),
+            rng.normal(0.5, 0.05, rows), dx, dy, T)
+    got = _search._block_terms(*args)
+    want = _numpy(monkeypatch, _search._block_terms, _search._block_terms_jit, *args)
+    assert np.sum(want[1]) > 0.5 * n * rows  # most points seen (in the frame, on free pixels)
+    np.testing.assert_array_equal(got[1], want[1])
+    np.testing.assert_array_equal(got[2], want[2])
+    np.testing.assert_allclose(got[0], want[0], rtol=1e-4)

@@ -89,9 +89,14 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
     s = float(pose.scale) * level_scale
     c = np.asarray(pose.position, dtype=float) * level_scale
     ends = np.einsum("kij,kej->kei", G[:, :3, :3], skeleton.capsule_ends) + G[:, None, :3, 3]
+    radii = np.asarray(skeleton.capsule_radii, dtype=float)
+    kernel = compiled(_rasterise_jit)
+    if kernel is not None:
+        labels = np.empty((H, W), dtype=np.int16)
+        depth_box, box = kernel(ends, radii, s, float(c[0]), float(c[1]), labels)
+        return labels, depth_box, box
     labels = np.full((H, W), -1, dtype=np.int16)
     ends2 = ends[:, :, :2] * s + c
-    radii = np.asarray(skeleton.capsule_radii, dtype=float)
     lo = np.floor(ends2.min(axis=1) - (radii * s)[:, None]).astype(int)
     hi = np.ceil(ends2.max(axis=1) + (radii * s)[:, None]).astype(int) + 1
     np.maximum(lo, 0, out=lo)
@@ -119,11 +124,7 @@ def rasterise(skeleton, pose, shape: tuple[int, int], *, level_scale: float = 1.
     params[:, 8] = (radii * radii).astype(np.float32)
     params[:, 9] = ((radii * s) ** 2).astype(np.float32)
     inv_s2 = np.float32(1.0 / (s * s))
-    kernel = compiled(_draw_capsules_jit)
-    if kernel is not None:
-        kernel(labels, depth, bx0, by0, lo, hi, inside, params, long_, inv_s2)
-    else:
-        _draw_capsules(labels, depth, bx0, by0, lo, hi, inside, params, long_, inv_s2)
+    _draw_capsules(labels, depth, bx0, by0, lo, hi, inside, params, long_, inv_s2)
     return labels, depth, (bx0, by0, bx1, by1)
 
 
@@ -133,7 +134,7 @@ def _draw_capsules(labels: np.ndarray, depth: np.ndarray, bx0: int, by0: int, lo
     nearest front surface per pixel centre: NumPy, capsule by capsule over its bounding window.
 
     ``params`` (n, 10) float32 per capsule: end A (x, y, px), A to B (x, y), (A to B) / |A to B|^2, Z at A,
-    Z from A to B, radius^2 (scene units), radius^2 (px). :func:`_draw_capsules_jit` is the same
+    Z from A to B, radius^2 (scene units), radius^2 (px). :func:`_rasterise_jit` is the same
     arithmetic, pixel by pixel (the same maps, bit for bit).
     """
     H, W = labels.shape
@@ -177,23 +178,55 @@ def _draw_capsules(labels: np.ndarray, depth: np.ndarray, bx0: int, by0: int, lo
         np.copyto(labels[y0:y1, x0:x1], _LABELS[k] if k < len(_LABELS) else np.int16(k), where=win)
 
 
-def _draw_capsules_jit(labels, depth, bx0, by0, lo, hi, inside, params, long_, inv_s2):  # pragma: no cover
-    """:func:`_draw_capsules` pixel by pixel, compiled by Numba (about 20 times faster at 320x240; the
-    same float32 operations in the same order, so the same maps bit for bit; tested)."""
+def _rasterise_jit(ends, radii, s, cx, cy, labels):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`rasterise` from the capsules' camera-frame ends (n, 2, 3), compiled by Numba: the same
+    windows, float32 parameters and arithmetic as the NumPy path, pixel by pixel (the same maps bit for
+    bit; tested). Fills ``labels`` (H, W); returns the depth on the box and the box."""
+    H, W = labels.shape
+    labels[:] = -1
+    n = ends.shape[0]
+    lo = np.empty((n, 2), dtype=np.int64)
+    hi = np.empty((n, 2), dtype=np.int64)
+    inside = np.zeros(n, dtype=np.bool_)
+    bx0, by0, bx1, by1 = W, H, 0, 0
+    for k in range(n):
+        rs = radii[k] * s
+        for d in range(2):
+            e0 = ends[k, 0, d] * s + (cx if d == 0 else cy)
+            e1 = ends[k, 1, d] * s + (cx if d == 0 else cy)
+            lo[k, d] = max(int(np.floor(min(e0, e1) - rs)), 0)
+            hi[k, d] = min(int(np.ceil(max(e0, e1) + rs)) + 1, W if d == 0 else H)
+        if hi[k, 0] > lo[k, 0] and hi[k, 1] > lo[k, 1]:
+            inside[k] = True
+            bx0, by0 = min(bx0, lo[k, 0]), min(by0, lo[k, 1])
+            bx1, by1 = max(bx1, hi[k, 0]), max(by1, hi[k, 1])
+    if bx1 <= bx0:
+        return np.empty((0, 0), dtype=np.float32), (0, 0, 0, 0)
+    depth = np.full((by1 - by0, bx1 - bx0), np.inf, dtype=np.float32)
     zero = np.float32(0.0)
     one = np.float32(1.0)
-    for i in range(inside.shape[0]):
-        k = inside[i]
-        a0, a1 = params[k, 0], params[k, 1]
-        ab0, ab1 = params[k, 2], params[k, 3]
-        c0, c1 = params[k, 4], params[k, 5]
-        zA, zAB, r3sq, rsq = params[k, 6], params[k, 7], params[k, 8], params[k, 9]
+    inv_s2 = np.float32(1.0 / (s * s))
+    for k in range(n):
+        if not inside[k]:
+            continue
+        ax, ay = ends[k, 0, 0] * s + cx, ends[k, 0, 1] * s + cy
+        a0, a1 = np.float32(ax), np.float32(ay)
+        ab0 = np.float32(ends[k, 1, 0] * s + cx - ax)
+        ab1 = np.float32(ends[k, 1, 1] * s + cy - ay)
+        L2 = ab0 * ab0 + ab1 * ab1
+        long_ = L2 > 1e-12
+        inv = one / L2 if long_ else zero
+        c0, c1 = ab0 * inv, ab1 * inv
+        zA = np.float32(ends[k, 0, 2])
+        zAB = np.float32(ends[k, 1, 2] - ends[k, 0, 2])
+        r3sq = np.float32(radii[k] * radii[k])
+        rsq = np.float32((radii[k] * s) ** 2)
         lab = np.int16(k)
         for y in range(lo[k, 1], hi[k, 1]):
             py = np.float32(y) - a1
             for x in range(lo[k, 0], hi[k, 0]):
                 px = np.float32(x) - a0
-                if long_[k]:
+                if long_:
                     t = px * c0 + py * c1
                     t = max(t, zero)
                     t = min(t, one)
@@ -212,6 +245,7 @@ def _draw_capsules_jit(labels, depth, bx0, by0, lo, hi, inside, params, long_, i
                 if z < depth[y - by0, x - bx0]:
                     depth[y - by0, x - bx0] = z
                     labels[y, x] = lab
+    return depth, (bx0, by0, bx1, by1)
 
 
 #: segment labels as 0-d int16 arrays (``np.copyto`` broadcasts them with less overhead than scalars)

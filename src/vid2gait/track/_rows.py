@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import compiled
+
 __all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", "axes_terms",
            "design_rows", "normal_equations", "compose_normal_equations", "photometric_moments_jit",
            "sample_xy", "visible_xy"]
@@ -141,6 +143,11 @@ def eroded_labels(labels: np.ndarray, box: tuple[int, int, int, int] | None = No
     else:
         x0, y0 = max(box[0] - 1, 0), max(box[1] - 1, 0)
         x1, y1 = min(box[2] + 1, W), min(box[3] + 1, H)
+    kernel = compiled(_erode_jit)
+    if kernel is not None:
+        out = np.empty((H, W), dtype=np.int16)
+        kernel(lab, x0, y0, x1, y1, out)
+        return out
     if box is not None and (x0 > 0 or y0 > 0 or x1 < W or y1 < H):
         out = np.full((H, W), -3, dtype=np.int16)
         if x1 <= x0 or y1 <= y0:
@@ -161,6 +168,23 @@ def eroded_labels(labels: np.ndarray, box: tuple[int, int, int, int] | None = No
 
 
 _CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
+
+
+def _erode_jit(lab, x0, y0, x1, y1, out):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`eroded_labels` on the window ``[y0:y1, x0:x1]`` (its neighbours replicated at the window's
+    edges, as OpenCV's erosion and dilation there), -3 elsewhere and on the frame; compiled by Numba."""
+    H, W = lab.shape
+    out[:] = -3
+    if x1 <= x0 or y1 <= y0:
+        return
+    for y in range(max(y0, 1), min(y1, H - 1)):
+        ym = max(y - 1, y0)
+        yp = min(y + 1, y1 - 1)
+        for x in range(max(x0, 1), min(x1, W - 1)):
+            v = lab[y, x]
+            if (lab[ym, x] == v and lab[yp, x] == v and lab[y, max(x - 1, x0)] == v
+                    and lab[y, min(x + 1, x1 - 1)] == v):
+                out[y, x] = v
 
 
 def lookup_visible(eroded: np.ndarray, uv: np.ndarray, segments: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import compiled
 from ..body import render_support
 from ._points import sample
 from ._rows import sample_xy
@@ -206,6 +207,13 @@ def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, k
     rows = len(c_)
     if n == 0:
         return np.zeros(rows), np.zeros(rows, dtype=np.intp), np.zeros(rows, dtype=np.intp)
+    kernel = compiled(_block_terms_jit)
+    if kernel is not None:
+        ox = np.broadcast_to(np.asarray(o_x, dtype=float), (rows,))
+        oy = np.broadcast_to(np.asarray(o_y, dtype=float), (rows,))
+        return kernel(img, free, float(tau), float(K[0, 0]), float(K[0, 1]), float(K[1, 0]), float(K[1, 1]),
+                      kz[0][first:first + n], kz[1][first:first + n], np.asarray(c_, dtype=float),
+                      np.asarray(s_, dtype=float), ox, oy, dx, dy, T)
     uv = []
     for k, z in ((K[0], kz[0]), (K[1], kz[1])):
         blk = np.multiply((k[0] * c_ + k[1] * s_)[:, None], dx)
@@ -238,6 +246,57 @@ def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, k
 
 
 _REMAP_COLS = 4096  # remap maps must stay under SHRT_MAX columns
+
+
+def _block_terms_jit(img, free, tau, k00, k01, k10, k11, kz0, kz1, c_, s_, o_x, o_y, dx, dy,
+                     T):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`_block_terms` point by point, compiled by Numba (``kz0``, ``kz1``: the block's z terms;
+    ``o_x``, ``o_y`` one per row). Bilinear samples with the border replicated; the nearest pixel
+    rounded half to even, as OpenCV's remap."""
+    H, W = img.shape
+    rows = c_.shape[0]
+    n = dx.shape[0]
+    sums = np.zeros(rows)
+    n_seen = np.zeros(rows, dtype=np.intp)
+    n_good = np.zeros(rows, dtype=np.intp)
+    tau2 = np.float32(tau * tau)
+    quarter = np.float32(0.25) * tau2
+    one = np.float32(1.0)
+    for r in range(rows):
+        c, sn = c_[r], s_[r]
+        pu, qu = k00 * c + k01 * sn, k01 * c - k00 * sn
+        pv, qv = k10 * c + k11 * sn, k11 * c - k10 * sn
+        ou, ov = k00 * o_x[r] + k01 * o_y[r], k10 * o_x[r] + k11 * o_y[r]
+        acc = 0.0
+        ns = 0
+        ng = 0
+        for i in range(n):
+            u = pu * dx[i] + qu * dy[i] + ou + kz0[i]
+            v = pv * dx[i] + qv * dy[i] + ov + kz1[i]
+            if not (u >= 0.0 and u < W - 1 and v >= 0.0 and v < H - 1):
+                continue
+            uf = np.float32(u)
+            vf = np.float32(v)
+            if free[int(np.rint(vf)), int(np.rint(uf))] == 0:
+                continue
+            x0 = int(np.floor(uf))
+            y0 = int(np.floor(vf))
+            ax = uf - np.float32(x0)
+            ay = vf - np.float32(y0)
+            x1 = min(x0 + 1, W - 1)
+            y1 = min(y0 + 1, H - 1)
+            val = ((one - ay) * ((one - ax) * img[y0, x0] + ax * img[y0, x1])
+                   + ay * ((one - ax) * img[y1, x0] + ax * img[y1, x1]))
+            e = val - T[i]
+            e2 = min(e * e, tau2)
+            acc += e2
+            ns += 1
+            if e2 < quarter:
+                ng += 1
+        sums[r] = acc
+        n_seen[r] = ns
+        n_good[r] = ng
+    return sums, n_seen, n_good
 
 
 _GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
