@@ -151,3 +151,32 @@ def test_compiled_limb_search_scores_match_numpy(monkeypatch):
     np.testing.assert_array_equal(got[1], want[1])
     np.testing.assert_array_equal(got[2], want[2])
     np.testing.assert_allclose(got[0], want[0], rtol=1e-4)
+
+
+def test_compiled_forward_kinematics_and_composition_match_numpy(monkeypatch):
+    from vid2gait.body._chain import _revolute_poses_jit
+    from vid2gait.track._rows import axes_cache, normal_from_moments_jit
+
+    rng = np.random.default_rng(4)
+    tr, _, pose = _state_at("run", 2, 0.5)
+    chain = tr.sk.chain
+    for trial in range(5):
+        angles = pose.angles + rng.normal(0, 0.3, size=pose.angles.shape)
+        chain._cache.clear()
+        G = chain.segment_poses(pose.root, angles)
+        chain._cache.clear()
+        G0 = _numpy(monkeypatch, chain.segment_poses, _revolute_poses_jit, pose.root, angles)
+        chain._cache.clear()
+        np.testing.assert_allclose(G, G0, rtol=0, atol=1e-12)
+        kin = tr.kin_level[trial % 2]
+        n_run = len(kin.run_starts) - 1
+        A = rng.normal(size=(n_run, 6, 8))
+        M = A @ A.transpose(0, 2, 1)  # symmetric, positive moments
+        v = rng.normal(size=(n_run, 6))
+        active = tr.active if trial < 3 else tr.active[tr.active != 9]  # a frozen joint too
+        axes, wq = axes_terms(chain, G)
+        H0, g0 = compose_normal_equations(kin, M, v, axes, wq, active)
+        H1, g1 = np.empty_like(H0), np.empty_like(g0)
+        _jit.compiled(normal_from_moments_jit)(G, *axes_cache(chain), kin.run_mask, active, M, v, H1, g1)
+        np.testing.assert_allclose(H1, H0, rtol=1e-10, atol=1e-10 * np.abs(H0).max())
+        np.testing.assert_allclose(g1, g0, rtol=1e-10, atol=1e-10 * np.abs(g0).max())

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._jit import compiled
 from ..errors import InputShapeError
 from ._twist import exp
 
@@ -151,6 +152,8 @@ class KinematicChain:
         self._I3 = np.eye(3)
         self._q = np.cross(w, self.twists[:, :3])  # the point on each axis nearest the origin
         self._order = [(k, self.parents[k], self.joints[k]) for k in range(n_seg)]
+        self._parents_arr = np.array(self.parents, dtype=np.int64)
+        self._joints_arr = np.array(self.joints, dtype=np.int64)
 
     @property
     def n_segments(self) -> int:
@@ -186,8 +189,15 @@ class KinematicChain:
         hit = self._cache.get(key)
         if hit is not None:
             return hit.copy()
-        E = self._revolute_exp(a) if self._revolute else exp(self.twists, a)
         out = np.empty((self.n_segments, 4, 4))
+        kernel = compiled(_revolute_poses_jit) if self._revolute else None
+        if kernel is not None:
+            kernel(root, a, self._K, self._K2, self._q, self._parents_arr, self._joints_arr, out)
+            if len(self._cache) >= 8:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = out.copy()
+            return out
+        E = self._revolute_exp(a) if self._revolute else exp(self.twists, a)
         for k, p, j in self._order:
             base = root if p < 0 else out[p]
             if j >= 0:
@@ -307,3 +317,30 @@ class KinematicChain:
         jac = s * J[:, :2, :]
         jac[:, :, 2] = s * P[:, :2]  # d(s X)/d sigma = s X
         return camera.project(P), jac
+
+
+def _revolute_poses_jit(root, a, K, K2, q, parents, joints, out):  # pragma: no cover - compiled
+    """:meth:`KinematicChain.segment_poses` for unit-axis joints, compiled by Numba (vid2gait._jit):
+    Rodrigues' formula per joint, then the product down the tree, into ``out`` (n_segments, 4, 4)."""
+    E = np.zeros((4, 4))
+    for k in range(parents.shape[0]):
+        p, j = parents[k], joints[k]
+        if j < 0:
+            for r in range(4):
+                for c in range(4):
+                    out[k, r, c] = root[r, c] if p < 0 else out[p, r, c]
+            continue
+        sj, cj = np.sin(a[j]), 1.0 - np.cos(a[j])
+        for r in range(3):
+            for c in range(3):
+                E[r, c] = K[j, r, c] * sj + K2[j, r, c] * cj
+        for r in range(3):
+            E[r, 3] = -(E[r, 0] * q[j, 0] + E[r, 1] * q[j, 1] + E[r, 2] * q[j, 2])
+            E[r, r] += 1.0
+        E[3, 3] = 1.0
+        for r in range(4):
+            for c in range(4):
+                acc = 0.0
+                for m in range(4):
+                    acc += (root[r, m] if p < 0 else out[p, r, m]) * E[m, c]
+                out[k, r, c] = acc

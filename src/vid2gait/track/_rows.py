@@ -15,6 +15,7 @@ from .._jit import compiled
 
 __all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", "axes_terms",
            "design_rows", "normal_equations", "compose_normal_equations", "photometric_moments_jit",
+           "normal_from_moments_jit", "axes_cache",
            "sample_xy", "visible_xy"]
 
 
@@ -78,12 +79,7 @@ class PointSet:
 
 def axes_terms(chain, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Current joint axes ``w'`` (n_joints, 3) and ``w' x q'`` (n_joints, 3) from segment poses ``G``."""
-    c = _AXES.get(id(chain))
-    if c is None or c[0] is not chain:
-        tw = chain.twists
-        segs = np.array([chain._joint_segment[j] for j in range(chain.n_joints)])
-        c = _AXES[id(chain)] = (chain, segs, tw[:, 3:].copy(), np.cross(tw[:, 3:], tw[:, :3]))
-    _, segs, w0, q0 = c
+    segs, w0, q0 = axes_cache(chain)
     Gs = G[segs]
     R = Gs[:, :3, :3]
     axes = np.einsum("jab,jb->ja", R, w0)
@@ -284,6 +280,63 @@ def compose_normal_equations(kin: PointSet, M: np.ndarray, v: np.ndarray, axes: 
     H = TM.transpose(1, 0, 2).reshape(len(active), -1) @ Tf.T
     g = Tf @ v.reshape(-1)
     return H, g
+
+
+def normal_from_moments_jit(G, joint_segs, w0, q0, run_mask, active, M, v, H, g):  # pragma: no cover
+    """:func:`axes_terms` then :func:`compose_normal_equations` in one loop, compiled by Numba
+    (vid2gait._jit): ``H`` (n_active, n_active) and ``g`` (n_active,) from the run moments ``M``, ``v``
+    at segment poses ``G``; ``joint_segs``, ``w0``, ``q0`` as :func:`axes_terms` caches them."""
+    nj = joint_segs.shape[0]
+    B = np.zeros((nj, 6))
+    for j in range(nj):
+        k = joint_segs[j]
+        ax = np.empty(3)
+        qq = np.empty(3)
+        for r in range(3):
+            ax[r] = G[k, r, 0] * w0[j, 0] + G[k, r, 1] * w0[j, 1] + G[k, r, 2] * w0[j, 2]
+            qq[r] = G[k, r, 0] * q0[j, 0] + G[k, r, 1] * q0[j, 1] + G[k, r, 2] * q0[j, 2] + G[k, r, 3]
+        B[j, 0] = -(ax[1] * qq[2] - ax[2] * qq[1])
+        B[j, 1] = -(ax[2] * qq[0] - ax[0] * qq[2])
+        B[j, 3], B[j, 4], B[j, 5] = ax[0], ax[1], ax[2]
+    na = active.shape[0]
+    H[:] = 0.0
+    g[:] = 0.0
+    T = np.zeros((na, 6))
+    TM = np.empty((na, 6))
+    for k in range(M.shape[0]):
+        for a in range(na):
+            p = active[a]
+            for c in range(6):
+                T[a, c] = (1.0 if c == p else 0.0) if p < 6 else run_mask[k, p - 6] * B[p - 6, c]
+        for a in range(na):
+            for c in range(6):
+                acc = 0.0
+                for d in range(6):
+                    acc += T[a, d] * M[k, d, c]
+                TM[a, c] = acc
+            acc = 0.0
+            for d in range(6):
+                acc += T[a, d] * v[k, d]
+            g[a] += acc
+        for a in range(na):
+            for b in range(a, na):
+                acc = 0.0
+                for c in range(6):
+                    acc += TM[a, c] * T[b, c]
+                H[a, b] += acc
+    for a in range(na):
+        for b in range(a):
+            H[a, b] = H[b, a]
+
+
+def axes_cache(chain) -> tuple:
+    """The chain's ``(joint segments, w0, q0)`` that :func:`axes_terms` uses (cached per chain)."""
+    c = _AXES.get(id(chain))
+    if c is None or c[0] is not chain:
+        tw = chain.twists
+        segs = np.array([chain._joint_segment[j] for j in range(chain.n_joints)], dtype=np.int64)
+        c = _AXES[id(chain)] = (chain, segs, tw[:, 3:].copy(), np.cross(tw[:, 3:], tw[:, :3]))
+    return c[1:]
 
 
 #: below this many points :func:`normal_equations` forms the full design (measured faster)

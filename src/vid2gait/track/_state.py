@@ -16,11 +16,13 @@ from ..body._support import rasterise
 from ._points import Pyramid, make_points, sample
 from ._rows import (
     PointSet,
+    axes_cache,
     axes_terms,
     compose_normal_equations,
     eroded_labels,
     lookup_visible,
     normal_equations,
+    normal_from_moments_jit,
     photometric_moments_jit,
     sample_xy,
     visible_xy,
@@ -264,6 +266,7 @@ class TrackState:
         chain = self.sk.chain
         n_act = len(active)
         kernel = compiled(photometric_moments_jit)
+        compose = compiled(normal_from_moments_jit)
         for level in reversed(range(o.pyramid_levels)):
             n_it = its[min(level, len(its) - 1)]
             if n_it <= 0:
@@ -289,8 +292,12 @@ class TrackState:
                                   o.key_weight, o.prev_weight, M, v)
                     if n_on < 3 * n_act:
                         break
-                    axes, wq = axes_terms(chain, G)
-                    H, g = compose_normal_equations(kin, M, v, axes, wq, active)
+                    if compose is not None:
+                        H, g = np.empty((n_act, n_act)), np.empty(n_act)
+                        compose(G, *axes_cache(chain), kin.run_mask, active, M, v, H, g)
+                    else:
+                        axes, wq = axes_terms(chain, G)
+                        H, g = compose_normal_equations(kin, M, v, axes, wq, active)
                 else:
                     terms = self._data_terms(kin, G, s, pose, f, ref, refs, ref_ok, ref_seg, eroded, img,
                                              active)
