@@ -180,3 +180,18 @@ def test_compiled_forward_kinematics_and_composition_match_numpy(monkeypatch):
         _jit.compiled(normal_from_moments_jit)(G, *axes_cache(chain), kin.run_mask, active, M, v, H1, g1)
         np.testing.assert_allclose(H1, H0, rtol=1e-10, atol=1e-10 * np.abs(H0).max())
         np.testing.assert_allclose(g1, g0, rtol=1e-10, atol=1e-10 * np.abs(g0).max())
+
+
+def test_compiled_visibility_lookup_matches_numpy(monkeypatch):
+    from vid2gait.track._rows import _visible_jit, visible_xy
+
+    rng = np.random.default_rng(5)
+    eroded = rng.integers(-3, 4, size=(60, 80)).astype(np.int16)
+    x, y = rng.uniform(-10, 90, 3000), rng.uniform(-10, 70, 3000)
+    x[:5] = [np.nan, np.inf, -np.inf, 79.5, -0.5]
+    y[5:10] = [np.nan, np.inf, -np.inf, 59.5, 0.5]
+    seg = rng.integers(-3, 4, size=3000)
+    want = _numpy(monkeypatch, visible_xy, _visible_jit, eroded, x, y, seg)
+    got = visible_xy(eroded, x, y, seg)
+    assert 300 < want.sum() < 2700
+    np.testing.assert_array_equal(got, want)

@@ -372,6 +372,9 @@ def visible_xy(eroded: np.ndarray, x: np.ndarray, y: np.ndarray, segments: np.nd
     non-finite position) is clamped onto the border and fails like a point on it: one gather, no
     separate inside test.
     """
+    kernel = compiled(_visible_jit)
+    if kernel is not None:
+        return kernel(eroded, x, y, segments)
     H, W = eroded.shape
     xr = np.rint(x)
     yr = np.rint(y)
@@ -494,3 +497,16 @@ def photometric_moments_jit(G, rest_h, segments, run_of, ref, refs, ref_ok, erod
             for r in range(p):
                 M[k, p, r] = M[k, r, p]
     return m
+
+
+def _visible_jit(eroded, x, y, segments):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`visible_xy` point by point, compiled by Numba (NaN clamps to 0, as ``np.fmax``)."""
+    H, W = eroded.shape
+    out = np.empty(x.shape[0], dtype=np.bool_)
+    for i in range(x.shape[0]):
+        xr = np.rint(x[i])
+        yr = np.rint(y[i])
+        xr = 0.0 if not xr >= 0.0 else min(xr, W - 1.0)
+        yr = 0.0 if not yr >= 0.0 else min(yr, H - 1.0)
+        out[i] = eroded[int(yr), int(xr)] == segments[i]
+    return out
