@@ -46,6 +46,13 @@ def test_track_no_overlay(tmp_path):
             str(clip / "keypoints.json"), "--no-overlay", "--thickness", "1.4"]
     assert main(argv) == 0
     assert json.loads((tmp_path / "t" / "video" / "track.json").read_text())["info"]["thickness"] == 1.4
+    # --min-person-height too: asking for a person taller than it is tracks taller frames (at most
+    # twice the input's 120 rows)
+    argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "m"), "--init",
+            str(clip / "keypoints.json"), "--no-overlay", "--working-height", "100",
+            "--min-person-height", "1000"]
+    assert main(argv) == 0
+    assert json.loads((tmp_path / "m" / "video" / "track.json").read_text())["info"]["working_height"] == 240
 
 
 def test_track_refine_init_flag(tmp_path):

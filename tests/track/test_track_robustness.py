@@ -6,7 +6,7 @@ limbs; tracked from the keypoints of frame 0, RMSE per joint in degrees over the
 for these clips: where the degradation is mild (codecs, lighting, background) the bound is its 1 degree
 for the clean textured side view, where it blurs or thins the limbs its 3 degrees for noisy, blurred
 clips. ``scripts/bench_track_robustness.py`` measures the whole table, including the cases that fail
-(a person half the frame's height, interlacing, camera shake, thick limbs on the run).
+(interlacing, motion-blurred runs, the "footage" mix).
 """
 
 from __future__ import annotations
@@ -247,3 +247,40 @@ def test_thickness_given_and_validated():
     assert track_video(video.frames, init=kp, thickness=1.2).info["thickness"] == 1.2
     with pytest.raises(ValueError, match="thickness"):
         track_video(video.frames, init=kp, thickness=0.0)
+
+
+def _smaller(video) -> tuple[np.ndarray, np.ndarray]:
+    """The clip in the middle of a frame twice as wide and tall (the person half as tall a share of it),
+    and its frame-0 keypoints there."""
+    n, h, w = video.frames.shape[:3]
+    out = np.empty((n, 2 * h, 2 * w, 3), dtype=np.uint8)
+    out[:] = video.frames[:, :1, :1]  # the plain background's grey
+    out[:, h // 2:h // 2 + h, w // 2:w // 2 + w] = video.frames
+    return out, video.keypoints[0] + [w // 2, h // 2]
+
+
+def test_small_person_is_tracked_taller():
+    video = synthetic.render_gait("run", 150, rng=1)
+    frames, kp0 = _smaller(video)
+    res = _track(frames, kp0, video.facing)
+    # the person, 160 px of 480 rows, would be 80 px tall at 240 rows: tracked at 420
+    assert res.info["person_height_px"] == pytest.approx(160, abs=5)
+    assert 400 <= res.info["working_height"] <= 440
+    main = _main_rmse(res.angles.values, video.truth.values, video.facing)
+    # measured 0.28 (at 240 rows: 6.17); over seeds 1-4, walk and run, 0.13-0.82 at 420 rows
+    assert max(main.values()) <= 1.0, main
+
+
+def test_working_height_rule():
+    from vid2gait.track._tracker import _working_height
+
+    assert _working_height(240, 480, 320.0, 140.0) == 240  # 160 px at 240 rows: as asked
+    assert _working_height(240, 480, 160.0, 140.0) == 420
+    assert _working_height(240, 1080, 60.0, 140.0) == 720  # at most 720 rows
+    assert _working_height(240, 240, 50.0, 140.0) == 480  # at most twice the input
+    assert _working_height(240, 480, 160.0, 0.0) == 240  # 0: never
+    assert _working_height(240, 480, float("nan"), 140.0) == 240
+    video = synthetic.render_gait("walk", 3, rng=1)
+    kp = Keypoints(points=video.keypoints[0], frame=0, facing=video.facing)
+    with pytest.raises(ValueError, match="min_person_height"):
+        track_video(video.frames, init=kp, min_person_height=-1.0)

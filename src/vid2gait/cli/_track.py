@@ -30,6 +30,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="write tracked.mp4 (default on)")
     p.add_argument("--working-height", type=int, default=None, metavar="PX",
                    help="track at this frame height (default: the API's)")
+    p.add_argument("--min-person-height", type=float, default=None, metavar="PX",
+                   help="track taller frames where the person would be shorter than this (default: the "
+                        "API's, 140; 0: never)")
     p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
                    help="without --init: self-calibrate the automatic initial pose over the first "
                         "~1.5 s (default on; ~2-3 s per clip)")
@@ -82,6 +85,8 @@ def _run(args: argparse.Namespace) -> int:
     kwargs = {"refine_init": args.refine_init}
     if args.working_height is not None:
         kwargs["working_height"] = args.working_height
+    if args.min_person_height is not None:
+        kwargs["min_person_height"] = args.min_person_height
     if args.thickness is not None:
         kwargs["thickness"] = args.thickness
     for video_path in args.videos:

@@ -47,6 +47,28 @@ def _resolve_init(init, clip, factor: float) -> Keypoints | None:
     return Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
 
 
+def _person_height(kp: Keypoints) -> float:
+    """The vertical extent of the keypoints (their pixels; NaN when fewer than two are known)."""
+    y = kp.points[:, 1]
+    y = y[np.isfinite(y)]
+    return float(y.max() - y.min()) if len(y) >= 2 else math.nan
+
+
+#: the tallest working frame that a small person makes the tracker use (rows; see min_person_height)
+_MAX_WORKING_HEIGHT = 720
+
+
+def _working_height(base: int, rows: int, person_px: float, min_person: float) -> int:
+    """``base``, or the rows at which a person ``person_px`` tall (input pixels, ``rows`` high frames)
+    is ``min_person`` tall, up to ``2 * rows`` and :data:`_MAX_WORKING_HEIGHT` (never below ``base``)."""
+    if min_person <= 0 or not math.isfinite(person_px) or person_px <= 0:
+        return base
+    if person_px * base / rows >= min_person:
+        return base
+    need = math.ceil(rows * min_person / person_px)
+    return int(max(base, min(need, 2 * rows, _MAX_WORKING_HEIGHT)))
+
+
 def _auto_init(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
     try:
         from ._autoinit import auto_init
@@ -230,7 +252,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 flow_init: bool = False, estimate_yaw: bool = False,
                 lost_threshold: float = 0.35, reacquire: bool = True,
                 fill_hidden: bool = True, refine_init: bool = True,
-                thickness: float | None = None) -> TrackResult:
+                thickness: float | None = None, min_person_height: float = 140.0) -> TrackResult:
     """Track the joint angles of one walking or running person through a clip.
 
     Parameters
@@ -242,9 +264,17 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         forward from that frame and earlier frames are reported lost. ``None``: automatic
         initialisation (``vid2gait.track._autoinit.auto_init``).
     working_height : int, default 240
-        Frames are tracked at this height: taller ones reduced, shorter ones enlarged (small limbs
-        have too few pixels for the fit). Angles do not depend on it; keypoints and root positions are
-        reported in input pixels.
+        Frames are tracked at this height (or taller, see ``min_person_height``): taller ones reduced,
+        shorter ones enlarged (small limbs have too few pixels for the fit). Angles do not depend on it;
+        keypoints and root positions are reported in input pixels.
+    min_person_height : float, default 140
+        Where the person (the vertical extent of the initialisation keypoints) would be shorter than
+        this many pixels at ``working_height``, the frames are tracked taller, so that the person is
+        this tall, up to twice the input height and at most 720 rows (0: never). A person half as
+        tall a share of the frame as in a 320x240 rendering (160 px of 640x480), tracked at 240 rows
+        (80 px): 2.1-8.9 deg RMSE worst joint over seeds 1-4, walk and run; at 420 rows (140 px)
+        0.13-0.82 (``info["working_height"]``, ``info["person_height_px"]``). The clips of the
+        accuracy tests show the person 157-168 px tall at 240 rows and are tracked at 240.
     pyramid_levels : int, default 2
         Levels of the coarse-to-fine Gaussian pyramid.
     progress : callable(done, total), optional
@@ -331,23 +361,30 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         raise ValueError(f"working_height must be at least 32 pixels; got {working_height}")
     if pyramid_levels < 1:
         raise ValueError(f"pyramid_levels must be at least 1; got {pyramid_levels}")
+    if not (math.isfinite(min_person_height) and min_person_height >= 0):
+        raise ValueError(
+            f"min_person_height must be a non-negative number of pixels; got {min_person_height!r}")
     clip = load_clip(video_or_frames, fps=fps)
+    kp = _resolve_init(init, clip, 1.0)
+    init_method = "keypoints"
+    if kp is None:
+        kp = _auto_init(clip.frames, 1.0)
+        init_method = "auto"
+    person_px = _person_height(kp)
+    working_height = _working_height(working_height, clip.frames.shape[1], person_px, min_person_height)
     opts = TrackOptions(working_height=working_height, pyramid_levels=pyramid_levels, flow_init=flow_init,
                         estimate_yaw=estimate_yaw, lost_threshold=lost_threshold)
     grey, factor = working_frames(clip, working_height)
     n = len(grey)
     h, w = grey[0].shape
-    kp = _resolve_init(init, clip, factor)
-    init_method = "keypoints"
+    kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
     refinement: list[dict] | None = None
-    if kp is None:
-        kp = _auto_init(clip.frames, factor)
-        init_method = "auto"
-        if refine_init:
-            pass_options = {"working_height": working_height, "pyramid_levels": pyramid_levels,
-                            "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
-                            "lost_threshold": lost_threshold}
-            kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
+    if init_method == "auto" and refine_init:
+        # the passes track at this working height (min_person_height=0: as it is)
+        pass_options = {"working_height": working_height, "pyramid_levels": pyramid_levels,
+                        "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
+                        "lost_threshold": lost_threshold, "min_person_height": 0.0}
+        kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness_report: dict | None = None
     if thickness is None:
@@ -474,6 +511,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     info = {"source": clip.source, "init": init_method, "init_frame": int(start), "reinit": n_reinit,
             "skeleton": skeleton.to_dict() if skeleton is not None else None,
             "yaw_deg": float(math.degrees(yaw)), "working_height": working_height,
+            "person_height_px": round(person_px, 1) if math.isfinite(person_px) else None,
             "working_factor": factor, "pyramid_levels": pyramid_levels, "flow_init": flow_init,
             "hidden_frames": {f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}": int(c)
                               for c, (j1, j2, _) in zip(n_hidden, LIMBS)},
