@@ -173,14 +173,19 @@ def _erode_jit(lab, x0, y0, x1, y1, out):  # pragma: no cover - compiled (vid2ga
     out[:] = -3
     if x1 <= x0 or y1 <= y0:
         return
+    xs, xe = max(x0, 1), min(x1, W - 1)  # the frame's border stays -3
     for y in range(max(y0, 1), min(y1, H - 1)):
-        ym = max(y - 1, y0)
-        yp = min(y + 1, y1 - 1)
-        for x in range(max(x0, 1), min(x1, W - 1)):
-            v = lab[y, x]
-            if (lab[ym, x] == v and lab[yp, x] == v and lab[y, max(x - 1, x0)] == v
-                    and lab[y, min(x + 1, x1 - 1)] == v):
-                out[y, x] = v
+        row, up, dn, orow = lab[y], lab[max(y - 1, y0)], lab[min(y + 1, y1 - 1)], out[y]
+        for x in (xs, xe - 1):  # the window's edge columns: the neighbour outside is the pixel itself
+            if xs <= x < xe:
+                v = row[x]
+                if (up[x] == v and dn[x] == v and row[max(x - 1, x0)] == v
+                        and row[min(x + 1, x1 - 1)] == v):
+                    orow[x] = v
+        for x in range(xs + 1, xe - 1):
+            v = row[x]
+            same = (up[x] == v) & (dn[x] == v) & (row[x - 1] == v) & (row[x + 1] == v)
+            orow[x] = v if same else np.int16(-3)
 
 
 def lookup_visible(eroded: np.ndarray, uv: np.ndarray, segments: np.ndarray) -> np.ndarray:
