@@ -1,0 +1,340 @@
+"""Per-limb misfit check of a tracked clip against its foreground silhouettes (static camera).
+
+The articulated tracker registers every frame to the initialisation frame's appearance; when it drifts
+(motion blur, interlacing, flat limbs, codec noise) it seldom knows. The silhouette is an independent
+witness: a limb posed where the person is not leaves its rendered capsules over the background, and
+the person's true limb, where the model does not put it, leaves foreground uncovered. This module
+rebuilds the tracked pose of every frame from a :class:`TrackResult`, renders the skeleton's capsules
+(:func:`vid2gait.body._support.rasterise`, nearest surface per pixel) and compares each limb with the
+foreground mask of a background model over the clip (:class:`._calibrate.Silhouettes`).
+
+Per frame and limb (``_search.LIMBS`` order: left arm, left leg, right arm, right leg) two scores:
+
+* ``on_foreground``: the share of the limb's visible *core* pixels (the capsules at half their radius,
+  so that a body thinner than the skeleton does not count) that lie within 1 px of the foreground;
+* ``uncovered``: foreground pixels that the model (grown by 2 px) leaves uncovered, opened with a disc
+  of a third of the shank's radius (thin rims of a thicker body go) and given to the nearest limb or to
+  the trunk and head, over the limb's capsule area.
+
+A limb is a misfit where ``on_foreground`` is below :data:`ON_FOREGROUND_MIN` or ``uncovered`` above
+:data:`UNCOVERED_MAX`, in at least two of three consecutive frames. Limbs with under a quarter of their
+area visible (behind the body), unknown angles (NaN) or lost frames get no decision.
+
+The check applies only where the background model explains the clip: it declares itself not
+applicable (and decides nothing) when the foreground is mostly far from the model (a moving camera
+over a textured scene, heavy noise), when the trunk, the tracker's most reliable part, is mostly off
+the foreground (a treadmill whose person stands in the background model), or when most frames'
+foreground is several times the model's area.
+
+Private helper of :func:`vid2gait.track.track_video`.
+
+Convention
+----------
+Everything is computed at the tracker's working resolution (``info["working_factor"]`` times the
+input's pixels), pixel centres at integer coordinates.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ..body import Pose, Skeleton
+from ..body._skeleton import root_rotation
+from ..body._support import rasterise
+from . import _silhouette as sil_mod
+from ._calibrate import Silhouettes, _working_colour
+from ._result import TrackResult
+from ._search import LIMBS
+
+__all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "limb_misfit"]
+
+#: A limb whose visible core pixels lie on the foreground less than this share is a misfit.
+ON_FOREGROUND_MIN = 0.9
+#: A limb with more uncovered foreground next to it than this share of its capsule area is a misfit.
+UNCOVERED_MAX = 0.25
+_CORE = 0.5  # the core pixels: capsules at this fraction of their radius
+_FG_TOLERANCE = 1  # px: a core pixel this close to the foreground is on it
+_COVER_GROW = 2  # px: the model grown by this covers the foreground
+_MIN_VISIBLE = 0.25  # a limb with less of its area visible is hidden: no decision
+_MIN_CORE_PX = 12  # fewer visible core pixels: no on-foreground decision
+# applicability (medians over the checked frames)
+_MAX_FAR = 0.3  # share of the foreground farther than half the person's height from the model
+_MIN_TRUNK = 0.95  # share of the trunk's core pixels on the foreground
+_MAX_AREA_RATIO = 3.0  # foreground area near the person over the model's area
+_TEXTURED = 2.0  # grey levels per px: a background whose median gradient is above this can show motion
+_MAX_SHIFT = 1.0  # px: median shift of the frames against a textured background model
+_MIN_RESPONSE = 0.3  # phase-correlation peak: below it the frames do not register to the background
+_N_SHIFT_FRAMES = 25
+
+
+@dataclass(frozen=True, eq=False)
+class SilhouetteCheck:
+    """Result of :func:`limb_misfit` (limbs in ``_search.LIMBS`` order: left arm, left leg, right arm,
+    right leg).
+
+    Attributes
+    ----------
+    applies : bool
+        Whether the background model explains the clip well enough to judge the track; where False,
+        ``misfit`` is all False and the scores are informative only.
+    reason : str
+        Why the check does not apply ('' where it does).
+    on_foreground : ndarray of shape (n_frames, 4)
+        Share of the limb's visible core pixels on the foreground; NaN where not judged (lost frame,
+        unknown angles, hidden limb, too few pixels).
+    uncovered : ndarray of shape (n_frames, 4)
+        Uncovered foreground given to the limb over its capsule area (pixels / pixels); NaN where not
+        judged.
+    visible : ndarray of shape (n_frames, 4)
+        Share of the limb's capsule area visible in the rendering (the rest behind the body); NaN where
+        not rendered.
+    misfit : ndarray of bool, shape (n_frames, 4)
+        The limb does not fit the silhouette (False wherever not judged or the check does not apply).
+    stats : dict
+        Clip statistics behind ``applies`` (medians over the frames) and the masks' ``noisy`` flag.
+    seconds : float
+        Wall time.
+    """
+
+    applies: bool
+    reason: str
+    on_foreground: np.ndarray
+    uncovered: np.ndarray
+    visible: np.ndarray
+    misfit: np.ndarray
+    stats: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def joint_misfit(self) -> np.ndarray:
+        """Boolean (n_frames, 8): ``misfit`` spread to both joints of each limb (``JOINT_NAMES`` order)."""
+        out = np.zeros((len(self.misfit), 8), dtype=bool)
+        for i, (j1, j2, _) in enumerate(LIMBS):
+            out[:, j1] = out[:, j2] = self.misfit[:, i]
+        return out
+
+
+def _poses(result: TrackResult, factor: float) -> tuple[Skeleton, list[Pose | None], np.ndarray]:
+    """The tracked skeleton, each frame's pose in working pixels (None where lost) and the known-angle
+    mask (n, 8)."""
+    info = result.info
+    skeleton = Skeleton.from_dict(info["skeleton"]).thickened(float(info.get("thickness", 1.0) or 1.0))
+    yaw = math.radians(float(info.get("yaw_deg", 0.0)))
+    facing = str(result.angles.facing or "right")
+    cy = math.cos(yaw)
+    values = np.asarray(result.angles.values, dtype=float)
+    root = np.asarray(result.angles.root, dtype=float).copy()
+    root[:, [0, 1, 3]] *= factor
+    known = np.isfinite(values)
+    poses: list[Pose | None] = []
+    for k in range(len(values)):
+        r = root[k]
+        if result.lost[k] or not np.all(np.isfinite(r)) or r[3] <= 0:
+            poses.append(None)
+            continue
+        lean = math.atan2(math.tan(r[2]), cy) if abs(cy) > 1e-9 else float(r[2])
+        poses.append(Pose(position=r[:2].copy(), scale=float(r[3]),
+                          rotation=root_rotation(lean, facing=facing, yaw=yaw),
+                          angles=np.where(known[k], values[k], 0.0), facing=facing, yaw=yaw))
+    return skeleton, poses, known
+
+
+def _with_radii(skeleton: Skeleton, radii: np.ndarray) -> Skeleton:
+    """A shallow copy of ``skeleton`` drawing ``radii`` (0: the segment is not drawn)."""
+    out = copy.copy(skeleton)
+    out.capsule_radii = radii
+    return out
+
+
+def _mask(sil: Silhouettes, k: int) -> np.ndarray:
+    """``sil.mask(k)`` (the same pixels), with the channel maximum taken without a strided reduction."""
+    img = _working_colour(sil.frames, np.array([k]), sil.size, sil.gain)
+    if sil.noisy:
+        img = sil_mod.denoise(img)
+    d = np.abs(img[0] - sil.background)
+    diff = d[..., 0] if d.shape[-1] == 1 else np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
+    return sil_mod.clean(diff > sil.threshold)
+
+
+def _camera_motion(sil: Silhouettes) -> dict:
+    """How the frames sit on the background model: its median gradient (grey levels per px) and, where it
+    is textured, the median shift (px) and phase-correlation peak of 25 frames spread over the clip
+    against it (a static camera: ~0 px and a peak near 1; a plain background cannot show either)."""
+    bg = sil.background.mean(axis=-1).astype(np.float32)
+    gx, gy = cv2.Sobel(bg, cv2.CV_32F, 1, 0), cv2.Sobel(bg, cv2.CV_32F, 0, 1)
+    texture = float(np.median(np.hypot(gx, gy))) / 8.0  # the Sobel kernel's gain
+    out = {"background_gradient": round(texture, 3), "shift_px": math.nan, "registration": math.nan}
+    if texture <= _TEXTURED:
+        return out
+    window = cv2.createHanningWindow((bg.shape[1], bg.shape[0]), cv2.CV_32F)
+    n = len(sil.frames)
+    found = []
+    for k in np.unique(np.linspace(0, n - 1, min(n, _N_SHIFT_FRAMES)).round().astype(int)):
+        img = _working_colour(sil.frames, np.array([k]), sil.size, sil.gain)[0].mean(axis=-1)
+        (dx, dy), peak = cv2.phaseCorrelate(bg, img.astype(np.float32), window)
+        found.append((math.hypot(dx, dy), peak))
+    shift, peak = np.median(np.array(found), axis=0)
+    out["shift_px"], out["registration"] = round(float(shift), 3), round(float(peak), 3)
+    return out
+
+
+def _two_of_three(flags: np.ndarray) -> np.ndarray:
+    """Frames flagged in at least two of the three frames centred on them (per column)."""
+    f = flags.astype(np.int8)
+    s = f.copy()
+    s[1:] += f[:-1]
+    s[:-1] += f[1:]
+    return flags & (s >= 2)
+
+
+def limb_misfit(frames: np.ndarray, result: TrackResult, *,
+                silhouettes: Silhouettes | None = None) -> SilhouetteCheck:
+    """Judge every tracked limb of every frame against the clip's foreground silhouettes.
+
+    Parameters
+    ----------
+    frames : ndarray of shape (n_frames, H, W[, 3])
+        The clip the result was tracked on (input pixels).
+    result : TrackResult
+        The tracker's result (``info["skeleton"]``, ``"thickness"``, ``"yaw_deg"``,
+        ``"working_factor"``; the angles' ``root`` and ``facing``).
+    silhouettes : Silhouettes, optional
+        The clip's masks at the working size, where already built.
+
+    Returns
+    -------
+    SilhouetteCheck
+    """
+    t0 = time.perf_counter()
+    n = result.n_frames
+    n_limbs = len(LIMBS)
+    on_fg = np.full((n, n_limbs), np.nan)
+    uncov = np.full((n, n_limbs), np.nan)
+    visible = np.full((n, n_limbs), np.nan)
+    none = np.zeros((n, n_limbs), dtype=bool)
+    if result.info.get("skeleton") is None or len(frames) != n:
+        return SilhouetteCheck(False, "no tracked skeleton" if len(frames) == n else "frames do not match",
+                               on_fg, uncov, visible, none, {}, time.perf_counter() - t0)
+    factor = float(result.info.get("working_factor", 1.0))
+    H, W = np.asarray(frames[0]).shape[:2]
+    size = (max(int(round(W * factor)), 1), max(int(round(H * factor)), 1))
+    sil = silhouettes if silhouettes is not None else Silhouettes(frames, size)
+    skeleton, poses, known = _poses(result, factor)
+    names = list(skeleton.segment_names)
+    limb_segs = [np.array([names.index(nm) for nm in segs]) for _, _, segs in LIMBS]
+    trunk = names.index("trunk")
+    # segment -> class: 0..3 the limbs, 4 the trunk and head
+    seg_class = np.full(len(names) + 1, -1, dtype=np.int16)  # index -1 (background) -> -1
+    seg_class[:len(names)] = n_limbs
+    for i, ks in enumerate(limb_segs):
+        seg_class[ks] = i
+    ends3 = skeleton.capsule_ends
+    lengths = np.linalg.norm(ends3[:, 1] - ends3[:, 0], axis=1)
+    radii = np.asarray(skeleton.capsule_radii, dtype=float)
+    area_unit = 2.0 * radii * lengths + math.pi * radii ** 2  # capsule areas at scale 1
+    shank = names.index("left_shank")
+    far_share = np.full(n, np.nan)
+    trunk_on = np.full(n, np.nan)
+    area_ratio = np.full(n, np.nan)
+    grow_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _COVER_GROW + 1,) * 2)
+    tol_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _FG_TOLERANCE + 1,) * 2)
+    for k, pose in enumerate(poses):
+        if pose is None:
+            continue
+        unknown_limb = [not known[k, [j1, j2]].all() for j1, j2, _ in LIMBS]
+        drawn = radii.copy()
+        for i, ks in enumerate(limb_segs):
+            if unknown_limb[i]:
+                drawn[ks] = 0.0
+        full, _, fbox = rasterise(_with_radii(skeleton, drawn), pose, (size[1], size[0]))
+        core, _, _ = rasterise(_with_radii(skeleton, drawn * _CORE), pose, (size[1], size[0]))
+        whole = _mask(sil, k)
+        s = float(pose.scale)
+        reach = 0.5 * float(lengths[trunk] + lengths[names.index("left_thigh")]
+                            + lengths[shank]) * s  # about half the person's height
+        fg_area = int(np.count_nonzero(whole))
+        if fbox[2] <= fbox[0] or fbox[3] <= fbox[1]:
+            continue
+        # everything on the box of the figure grown by the reach: the foreground outside it is far
+        g = int(math.ceil(reach)) + 1
+        x0, y0 = max(fbox[0] - g, 0), max(fbox[1] - g, 0)
+        x1, y1 = min(fbox[2] + g, size[0]), min(fbox[3] + g, size[1])
+        mask, full, core = whole[y0:y1, x0:x1], full[y0:y1, x0:x1], core[y0:y1, x0:x1]
+        model = full >= 0
+        near_fg = cv2.dilate(mask.astype(np.uint8), tol_k).astype(bool)
+        # clip statistics: foreground far from the model, the trunk on the foreground, the areas
+        dist = cv2.distanceTransform((~model).astype(np.uint8), cv2.DIST_L2, 3)
+        near = mask & (dist <= reach)
+        n_near = int(np.count_nonzero(near))
+        if fg_area:
+            far_share[k] = (fg_area - n_near) / fg_area
+        model_area = int(np.count_nonzero(model))
+        if model_area:
+            area_ratio[k] = n_near / model_area
+        tc = core == trunk
+        if np.count_nonzero(tc) >= _MIN_CORE_PX:
+            trunk_on[k] = float(np.count_nonzero(tc & near_fg)) / np.count_nonzero(tc)
+        # the uncovered foreground, opened, given to the nearest class
+        covered = cv2.dilate(model.astype(np.uint8), grow_k).astype(bool)
+        open_r = max(int(round(radii[shank] * s / 3.0)), 1)
+        ok = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * open_r + 1,) * 2)
+        loose = cv2.morphologyEx((near & ~covered).astype(np.uint8), cv2.MORPH_OPEN, ok).astype(bool)
+        cls_map = seg_class[full]
+        counts = np.zeros(n_limbs + 1, dtype=int)
+        if loose.any():
+            ys, xs = np.nonzero(loose)
+            # nearest class: distance to each class's pixels
+            best = np.full(len(xs), np.inf)
+            owner = np.full(len(xs), -1)
+            for c in range(n_limbs + 1):
+                cm = cls_map == c
+                if not cm.any():
+                    continue
+                dc = cv2.distanceTransform((~cm).astype(np.uint8), cv2.DIST_L2, 3)[ys, xs]
+                closer = dc < best
+                best[closer], owner[closer] = dc[closer], c
+            counts = np.bincount(owner[owner >= 0], minlength=n_limbs + 1)
+        core_cls = seg_class[core]
+        for i, ks in enumerate(limb_segs):
+            if unknown_limb[i]:
+                continue
+            limb_area = float(area_unit[ks].sum()) * s * s
+            vis = np.count_nonzero(cls_map == i)
+            visible[k, i] = min(vis / max(limb_area, 1.0), 1.0)
+            if visible[k, i] < _MIN_VISIBLE:
+                continue
+            uncov[k, i] = counts[i] / max(limb_area, 1.0)
+            lc = core_cls == i
+            n_core = int(np.count_nonzero(lc))
+            if n_core >= _MIN_CORE_PX:
+                on_fg[k, i] = float(np.count_nonzero(lc & near_fg)) / n_core
+    with np.errstate(all="ignore"):
+        stats = {"far_share": float(np.nanmedian(far_share)) if np.isfinite(far_share).any() else math.nan,
+                 "trunk_on_foreground": float(np.nanmedian(trunk_on)) if np.isfinite(trunk_on).any()
+                 else math.nan,
+                 "area_ratio": float(np.nanmedian(area_ratio)) if np.isfinite(area_ratio).any() else math.nan,
+                 "noisy": bool(sil.noisy), "threshold": round(float(sil.threshold), 2)}
+    stats |= _camera_motion(sil)
+    reason = ""
+    if not np.isfinite(stats["far_share"]):
+        reason = "no tracked frame"
+    elif stats["registration"] < _MIN_RESPONSE:
+        reason = f"the frames do not register to the background (peak {stats['registration']:.2f})"
+    elif stats["shift_px"] > _MAX_SHIFT:
+        reason = f"the camera moves (median {stats['shift_px']:.1f} px against the background)"
+    elif stats["far_share"] > _MAX_FAR:
+        reason = f"foreground mostly far from the person ({stats['far_share']:.2f} of it)"
+    elif not stats["trunk_on_foreground"] >= _MIN_TRUNK:
+        reason = f"the trunk is off the foreground ({stats['trunk_on_foreground']:.2f} on it)"
+    elif stats["area_ratio"] > _MAX_AREA_RATIO:
+        reason = f"foreground {stats['area_ratio']:.1f} times the model's area"
+    applies = reason == ""
+    with np.errstate(invalid="ignore"):
+        raw = (on_fg < ON_FOREGROUND_MIN) | (uncov > UNCOVERED_MAX)
+    misfit = _two_of_three(raw) if applies else none
+    return SilhouetteCheck(applies, reason, on_fg, uncov, visible, misfit, stats, time.perf_counter() - t0)
