@@ -57,7 +57,7 @@ def _shaken(frames: np.ndarray, seed: int, amplitude: float, integer: bool) -> n
 def test_detects_interlaced_clips(gait):
     frames, _, _, _ = _interlaced(gait, 60, 1)
     detected, score = detect_interlaced(frames)
-    # measured 2.05 / 2.37 (walk / run; 150 frames, seeds 1-4: 1.91-2.04; progressive clips at most 0.68)
+    # measured 2.05 / 2.37 (walk / run; 150 frames, seeds 1-4: 1.91-2.04; progressive clips at most 0.71)
     assert detected and score > 1.6, score
 
 
@@ -85,8 +85,8 @@ def _progressive(case: str, tmp_path) -> np.ndarray:
                                   "noise_8"])
 def test_progressive_clips_are_not_interlaced(case, tmp_path):
     detected, score = detect_interlaced(_progressive(case, tmp_path))
-    # measured 0.34-0.61 on every progressive case of the bench (walk and run, seeds 1-4; mp4 0.60-0.61,
-    # footage 0.48-0.51); here baseline, textured, shake and blur 0.39, footage 0.68, noise 0.63
+    # measured 0.34-0.71 on every progressive case of the bench (walk and run, seeds 1-4; mp4 0.60-0.61,
+    # footage 0.63-0.71); here baseline, textured, shake and blur 0.39, footage 0.68, noise 0.63
     assert not detected and score < 0.9, score
 
 

@@ -46,13 +46,16 @@ def detect_interlaced(frames: np.ndarray) -> tuple[bool, float]:
     """Whether a clip is interlaced, and the combing score that decided it.
 
     Interlacing shows where things move. In the moving pixels of up to 32 evenly spaced frames (those
-    whose grey level differs by more than 20 from the next frame's; every other column), the energy of
-    the row-alternating pattern ``|I[y] - (I[y-1] + I[y+1]) / 2|`` is compared with the same measure two
-    rows apart, ``|I[y] - (I[y-2] + I[y+2]) / 2|``, within one field. Across a moving edge of an
-    interlaced frame the first is the gap between the two fields' images and the second is small; in a
-    progressive frame the edge is smooth on the scale of a row, and the first is at most about half the
-    second (white noise makes them equal). The score is the ratio of their sums; above 1 the clip is
-    interlaced.
+    whose grey level differs from the next frame's by more than 20, or 5 times the difference's noise
+    where that is more; about 160 columns of each), the energy of the row-alternating pattern
+    ``|I[y] - (I[y-1] + I[y+1]) / 2|`` is compared with the same measure two rows apart,
+    ``|I[y] - (I[y-2] + I[y+2]) / 2|``, within one field. Across a moving edge of an interlaced frame the
+    first is the gap between the two fields' images and the second is small; in a progressive frame the
+    edge is smooth on the scale of a row, and the first is at most about half the second (white noise
+    makes them equal). The score is the ratio of their sums; above 1.2 the clip is interlaced. Measured
+    on every case of ``scripts/bench_track_robustness.py`` (walk and run, seeds 1-4): progressive clips
+    0.34-0.71 (mp4 0.60-0.61, the footage mix 0.63-0.71), interlaced ones 1.91-2.04 (an interlaced run
+    through noise, a textured background and mp4v 1.48). About 40 ms for a 320x240 clip.
 
     Parameters
     ----------
@@ -62,7 +65,7 @@ def detect_interlaced(frames: np.ndarray) -> tuple[bool, float]:
     Returns
     -------
     interlaced : bool
-        Whether the score is above 1.
+        Whether the score is above 1.2.
     score : float
         The ratio of the one-row to the two-row comb energy in moving pixels; NaN where fewer than 200
         pixels move (a static clip, or fewer than 2 frames: never interlaced).
