@@ -33,6 +33,10 @@ def test_track_writes_outputs_and_skips_a_bad_video(tmp_path):
     assert np.sqrt(np.nanmean(err[:, [2, 3, 6, 7]] ** 2)) < 3.0
 
 
+def doc_frames(out) -> int:
+    return json.loads((out / "video" / "track.json").read_text())["n_frames"]
+
+
 def test_track_no_overlay(tmp_path):
     video = synthetic.render_gait("walk", 6, rng=4, size=(160, 120))
     clip = video.save(tmp_path / "w")
@@ -50,9 +54,11 @@ def test_track_no_overlay(tmp_path):
     # twice the input's 120 rows)
     argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "m"), "--init",
             str(clip / "keypoints.json"), "--no-overlay", "--working-height", "100",
-            "--min-person-height", "1000"]
+            "--min-person-height", "1000", "--deinterlace"]
     assert main(argv) == 0
-    assert json.loads((tmp_path / "m" / "video" / "track.json").read_text())["info"]["working_height"] == 240
+    info = json.loads((tmp_path / "m" / "video" / "track.json").read_text())["info"]
+    assert info["working_height"] == 240
+    assert info["interlaced"]["fields"] == 2 * doc_frames(tmp_path / "m")  # --deinterlace: forced
 
 
 def test_track_refine_init_flag(tmp_path):

@@ -233,7 +233,7 @@ def test_interlaced_run_tracked_on_fields():
     kp = Keypoints(kp0, frame=0, facing=facing)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # a lost frame is measured, not raised
-        res = track_interlaced(frames, 30.0, kp, track_video)
+        res = track_video(frames, init=kp, fps=30.0)  # detected, tracked by track_interlaced
     assert res.n_frames == 150 and res.angles.fps == 30.0 and res.frame_size == (320, 240)
     assert res.info["interlaced"]["fields"] == 300 and res.info["interlaced"]["detected"]
     assert not res.lost.any()
@@ -241,3 +241,18 @@ def test_interlaced_run_tracked_on_fields():
     # measured 0.41 deg (left knee; the plain tracker on the frames 12.2, on the fields from the keypoints
     # as given, init_phase=0, 4.9; the progressive run 0.28)
     assert rmse <= 1.0, rmse
+
+
+def test_track_video_deinterlace_switch():
+    frames, _, kp0, facing = _interlaced("walk", 20, 2)
+    kp = Keypoints(kp0, frame=0, facing=facing)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        plain = track_video(frames, init=kp, fps=30.0, deinterlace=False)
+        forced = track_video(frames, init=kp, fps=30.0, deinterlace=True)
+    assert "interlaced" not in plain.info
+    assert forced.info["interlaced"]["fields"] == 40 and forced.n_frames == 20
+    # a progressive clip is not deinterlaced by default
+    video = synthetic.render_gait("walk", 20, rng=2)
+    res = track_video(video.frames, init=video.keypoints_at(0), fps=30.0)
+    assert "interlaced" not in res.info

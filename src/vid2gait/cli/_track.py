@@ -33,6 +33,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--min-person-height", type=float, default=None, metavar="PX",
                    help="track taller frames where the person would be shorter than this (default: the "
                         "API's, 140; 0: never)")
+    p.add_argument("--deinterlace", action=argparse.BooleanOptionalAction, default=None,
+                   help="track interlaced video field by field (default: where detected)")
     p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
                    help="without --init: self-calibrate the automatic initial pose over the first "
                         "~1.5 s (default on; ~2-3 s per clip)")
@@ -89,6 +91,8 @@ def _run(args: argparse.Namespace) -> int:
         kwargs["min_person_height"] = args.min_person_height
     if args.thickness is not None:
         kwargs["thickness"] = args.thickness
+    if args.deinterlace is not None:
+        kwargs["deinterlace"] = args.deinterlace
     for video_path in args.videos:
         src = Path(video_path)
         stem = src.stem if src.is_file() else src.name

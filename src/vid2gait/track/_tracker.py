@@ -252,7 +252,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 flow_init: bool = False, estimate_yaw: bool = False,
                 lost_threshold: float = 0.35, reacquire: bool = True,
                 fill_hidden: bool = True, refine_init: bool = True,
-                thickness: float | None = None, min_person_height: float = 140.0) -> TrackResult:
+                thickness: float | None = None, min_person_height: float = 140.0,
+                deinterlace: bool | None = None) -> TrackResult:
     """Track the joint angles of one walking or running person through a clip.
 
     Parameters
@@ -314,6 +315,14 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         is in ``info["init_refinement"]``. Measured on 16 rendered clips (side views, clutter, noise,
         same shade, 640x480, yaw 30 deg): the RMSE after frame 30 falls from 0.3-7.7 deg to 0.06-0.65,
         within 1.0-1.6x of the keypoint initialisation.
+    deinterlace : bool or None
+        Interlaced video (each frame's even and odd rows from two fields 1/60 s apart; combing on
+        everything that moves) is tracked field by field at twice the frame rate and reported per frame,
+        each frame the mean of its two fields (:mod:`vid2gait.track._interlace`; ``info["interlaced"]``).
+        None: where detected (the one-row to two-row comb energy of moving pixels above 1.2; 0.34-0.71
+        on every progressive case of ``scripts/bench_track_robustness.py``, 1.9-2.0 interlaced); True:
+        always; False: never. An interlaced run from keypoints 4.4-13.0 deg RMSE worst joint tracked as
+        frames, 0.35-0.73 as fields (seeds 1-4); it costs twice the frames.
     thickness : float or None
         Factor on every capsule radius of the skeleton but the head's: how much thicker the person's
         limbs and trunk are than the default skeleton's (``Skeleton.thickened``). ``None``: the one
@@ -366,6 +375,20 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             f"min_person_height must be a non-negative number of pixels; got {min_person_height!r}")
     clip = load_clip(video_or_frames, fps=fps)
     kp = _resolve_init(init, clip, 1.0)
+    if deinterlace is not False:
+        from ._interlace import detect_interlaced, track_interlaced
+
+        found, score = (True, math.nan) if deinterlace else detect_interlaced(clip.frames)
+        if found:
+            logger.info("interlaced video (combing score %.2f): tracking its fields", score)
+            res = track_interlaced(
+                clip.frames, clip.fps, kp, track_video, score=score, working_height=working_height,
+                pyramid_levels=pyramid_levels, progress=progress, flow_init=flow_init,
+                estimate_yaw=estimate_yaw, lost_threshold=lost_threshold, reacquire=reacquire,
+                fill_hidden=fill_hidden, refine_init=refine_init, thickness=thickness,
+                min_person_height=min_person_height, deinterlace=False)
+            res.info["source"] = clip.source
+            return res
     init_method = "keypoints"
     if kp is None:
         kp = _auto_init(clip.frames, 1.0)
@@ -383,7 +406,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         # the passes track at this working height (min_person_height=0: as it is)
         pass_options = {"working_height": working_height, "pyramid_levels": pyramid_levels,
                         "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
-                        "lost_threshold": lost_threshold, "min_person_height": 0.0}
+                        "lost_threshold": lost_threshold, "min_person_height": 0.0, "deinterlace": False}
         kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness_report: dict | None = None
