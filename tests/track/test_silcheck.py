@@ -42,7 +42,7 @@ def test_clean_track_is_not_flagged(clean):
     assert check.applies, check.reason
     assert check.misfit.shape == check.on_foreground.shape == (res.n_frames, 4)
     judged = np.isfinite(check.on_foreground)
-    assert judged.mean() > 0.5  # measured 0.7-0.75 (the far arm is often hidden)
+    assert judged.mean() > 0.6  # measured 0.82 / 0.91 (walk / run; the far arm is often hidden)
     assert check.misfit.mean() <= 0.01  # measured 0 (walk and run, seed 3)
     # the good limbs' rendered core lies on the foreground
     assert np.nanmedian(check.on_foreground) >= 0.99  # measured 1.0
@@ -57,7 +57,7 @@ def test_corrupted_knee_is_flagged_there_only(clean, joint, limb):
     bad = replace(res, angles=replace(res.angles, values=values))
     check = limb_misfit(v.frames, bad)
     assert check.applies
-    assert check.misfit[40:61, limb].mean() >= 0.75  # measured 0.90-1.0 (walk / run)
+    assert check.misfit[40:61, limb].mean() >= 0.75  # measured 1.0 near, 0.90 / 1.0 far (walk / run)
     outside = np.ones(res.n_frames, dtype=bool)
     outside[39:62] = False  # the two-of-three rule may reach one frame beyond the range
     assert not check.misfit[outside].any()  # measured: none
@@ -123,7 +123,7 @@ def test_motion_blurred_run_failures_are_caught():
     err = _limb_errors(res.angles.values, truth)
     bad, good = err > 10.0, err <= 3.0
     assert bad.sum() >= 40  # measured 80 limb-frames more than 10 deg off (the left leg mostly)
-    assert (check.misfit & bad).sum() / bad.sum() >= 0.55  # measured 0.71
+    assert (check.misfit & bad).sum() / bad.sum() >= 0.55  # measured 0.72
     assert (check.misfit & good).sum() / good.sum() <= 0.01  # measured 0.002
 
 

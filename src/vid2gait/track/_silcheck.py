@@ -21,12 +21,17 @@ A limb is a misfit where ``on_foreground`` is below :data:`ON_FOREGROUND_MIN` or
 area visible (behind the body), unknown angles (NaN) or lost frames get no decision.
 
 The check applies only where the background model explains the clip: it declares itself not
-applicable (and decides nothing) when the foreground is mostly far from the model (a moving camera
-over a textured scene, heavy noise), when the trunk, the tracker's most reliable part, is mostly off
-the foreground (a treadmill whose person stands in the background model), or when most frames'
-foreground is several times the model's area.
+applicable (and decides nothing) when the frames of a textured background do not register to its model
+at zero shift (phase correlation: a shaking or panning camera, a scrolling backdrop), when the
+foreground is mostly far from the model (clutter, heavy noise), when the trunk, the tracker's most
+reliable part, is partly off the foreground (a treadmill: the person standing in the background
+model), or when the foreground near the person is several times the model's area.
 
-Private helper of :func:`vid2gait.track.track_video`.
+Private helper of :func:`vid2gait.track.track_video`. Measured on the robustness bench (seeds 1-4,
+walk and run, keypoint init): at most 0.3 % of the good limb-frames (both joints within 3 deg) flagged
+on the clean cases, ~70 % of the bad ones (a joint more than 10 deg off) caught on motion_blur run,
+interlaced run, footage and plain_texture; the misses are mostly the far arm and far leg over the body.
+About 3 ms per 320x240 frame (the masks included).
 
 Convention
 ----------
@@ -54,10 +59,16 @@ from ._search import LIMBS
 
 __all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "limb_misfit"]
 
-#: A limb whose visible core pixels lie on the foreground less than this share is a misfit.
-ON_FOREGROUND_MIN = 0.9
-#: A limb with more uncovered foreground next to it than this share of its capsule area is a misfit.
-UNCOVERED_MAX = 0.25
+#: A limb whose visible core pixels lie on the foreground less than this share is a misfit. Calibrated on
+#: the robustness bench (seeds 1-4, walk and run, keypoint init; limb-frames with both joints within 3 deg
+#: "good", with a joint more than 10 deg off "bad"): the good limb-frames' 0.5 % quantile is 0.86 on the
+#: clean cases, 0.97 on the hard ones, the bad ones' median 0.8; with the two-of-three rule 0.92 and
+#: :data:`UNCOVERED_MAX` 0.2 flag at most 0.26 % of a clean case's good limb-frames (thin limbs) and 72 %
+#: of the bad ones of the hard cases (0.90 / 0.25: 0.18 % and 69 %; 0.96 / 0.2: 0.35 % and 76 %).
+ON_FOREGROUND_MIN = 0.92
+#: A limb with more uncovered foreground next to it than this share of its capsule area is a misfit (good
+#: limb-frames: 99 % quantile 0.15-0.21; bad ones: 75 % quantile 0.22).
+UNCOVERED_MAX = 0.2
 _CORE = 0.5  # the core pixels: capsules at this fraction of their radius
 _FG_TOLERANCE = 1  # px: a core pixel this close to the foreground is on it
 _COVER_GROW = 2  # px: the model grown by this covers the foreground
@@ -65,11 +76,13 @@ _MIN_VISIBLE = 0.25  # a limb with less of its area visible is hidden: no decisi
 _MIN_CORE_PX = 12  # fewer visible core pixels: no on-foreground decision
 # applicability (medians over the checked frames)
 _MAX_FAR = 0.3  # share of the foreground farther than half the person's height from the model
-_MIN_TRUNK = 0.95  # share of the trunk's core pixels on the foreground
+_MIN_TRUNK = 0.95  # share of the trunk's core pixels on the foreground (1.0 but on the treadmill: 0.78-0.87)
 _MAX_AREA_RATIO = 3.0  # foreground area near the person over the model's area
 _TEXTURED = 2.0  # grey levels per px: a background whose median gradient is above this can show motion
-_MAX_SHIFT = 1.0  # px: median shift of the frames against a textured background model
+_MAX_SHIFT = 1.0  # px: median shift of the frames against a textured background model (static: 0.04;
+#                  the bench's footage, +-1 px shake: 0.76; +-2 px: 1.45; +-3 px: 1.9-2.0)
 _MIN_RESPONSE = 0.3  # phase-correlation peak: below it the frames do not register to the background
+#                     (static textured: 0.78-0.84; scrolling by up to 38 px: 0.04)
 _N_SHIFT_FRAMES = 25
 
 
