@@ -17,9 +17,11 @@ the keypoints of frame 0 (``init=video.keypoints_at(0)``) and from automatic ini
 (~4.5 min for the default six; ``--auto-cases all`` ~13 min).
 
 Printed per row: the largest per-joint RMSE over the legs and the near arm ("main", degrees) and its
-joint, the far arm's largest RMSE and the share of frames where it is reported (measured or bridged;
-NaN where unknown), the frames reported lost after the initialisation, and the tracking rate (frames
-per second, initialisation included; the machine is shared, so rates are indicative). For automatic
+joint, the share of the legs' and near arm's angles reported ("main %": the rest unknown, lost or
+blanked by the silhouette check), the far arm's largest RMSE and the share of frames where it is
+reported (measured or bridged; NaN where unknown), the frames reported lost after the initialisation,
+and the tracking rate (frames per second, initialisation included; the machine is shared, so rates
+are indicative). Errors count only where angles are reported, so read them with "main %". For automatic
 initialisation the errors count from frame 30, as issue 3's table does. Nothing is asserted here:
 ``tests/track/test_track_robustness.py`` holds the tested cases.
 """
@@ -268,6 +270,7 @@ def measure(clip: Clip, init: str, **track_options) -> dict:
         "main": float(main[worst]), "main_joint": JOINT_NAMES[worst],
         "far": float(np.nanmax(rmse[is_far])) if np.isfinite(rmse[is_far]).any() else math.nan,
         "far_reported": float(np.isfinite(est[:, is_far]).all(axis=1).mean()),
+        "main_reported": float(np.isfinite(est[:, ~is_far]).mean()),
         "lost": int(res.lost[start:].sum()), "fps": len(clip.frames) / seconds,
         "rmse": dict(zip(JOINT_NAMES, rmse.tolist())), "result": res,
     }
@@ -302,8 +305,8 @@ def main(argv: list[str] | None = None) -> int:
     t_all = time.perf_counter()
     load = os.getloadavg()
     print(f"{args.frames} frames, seed {args.seed}; load average {load[0]:.2f} on {os.cpu_count()} cores")
-    print(f"{'case':>20} {'gait':>4} {'init':>9} {'main':>6} {'(joint)':>15} {'far arm':>7} {'far %':>5} "
-          f"{'lost':>4} {'fps':>6}")
+    print(f"{'case':>20} {'gait':>4} {'init':>9} {'main':>6} {'(joint)':>15} {'main %':>6} {'far arm':>7} "
+          f"{'far %':>5} {'lost':>4} {'fps':>6}")
     for case in cases:
         for gait in gaits:
             clip = CASES[case](gait, args.frames, args.seed)
@@ -312,8 +315,8 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 m = measure(clip, init)
                 print(f"{case:>20} {gait:>4} {init:>9} {m['main']:>6.2f} {m['main_joint']:>15} "
-                      f"{m['far']:>7.2f} {100 * m['far_reported']:>5.0f} {m['lost']:>4d} {m['fps']:>6.1f}",
-                      flush=True)
+                      f"{100 * m['main_reported']:>6.1f} {m['far']:>7.2f} {100 * m['far_reported']:>5.0f} "
+                      f"{m['lost']:>4d} {m['fps']:>6.1f}", flush=True)
     print(f"(total {time.perf_counter() - t_all:.0f} s; degrees RMSE, auto init from frame 30)")
     return 0
 

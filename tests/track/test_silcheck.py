@@ -17,10 +17,12 @@ from vid2gait.track._search import LIMBS
 from vid2gait.track._silcheck import SilhouetteCheck, _two_of_three, limb_misfit
 
 
-def _track(frames: np.ndarray, keypoints: np.ndarray, facing: str, fps: float):
+def _track(frames: np.ndarray, keypoints: np.ndarray, facing: str, fps: float, check: bool = False):
+    """The tracker's result, without its own silhouette check unless ``check`` (the raw track to judge)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return track_video(frames, init=Keypoints(points=keypoints, frame=0, facing=facing), fps=fps)
+        return track_video(frames, init=Keypoints(points=keypoints, frame=0, facing=facing), fps=fps,
+                           silhouette_check=check)
 
 
 @pytest.fixture(scope="module", params=["walk", "run"])
@@ -125,6 +127,13 @@ def test_motion_blurred_run_failures_are_caught():
     assert bad.sum() >= 40  # measured 80 limb-frames more than 10 deg off (the left leg mostly)
     assert (check.misfit & bad).sum() / bad.sum() >= 0.55  # measured 0.72
     assert (check.misfit & good).sum() / good.sum() <= 0.01  # measured 0.002
+    # track_video does the same by default: those limbs are reported unknown (NaN), the rest kept
+    checked = _track(frames, v.keypoints[1], v.facing, 30.0, check=True)
+    info = checked.info["silhouette_check"]
+    assert info["applies"] and sum(info["misfit_frames"].values()) == int(check.misfit.sum())
+    joints = check.joint_misfit() & np.isfinite(res.angles.values)
+    assert np.isnan(checked.angles.values[joints]).all()
+    np.testing.assert_array_equal(checked.angles.values[~joints], res.angles.values[~joints])
 
 
 def test_two_of_three():

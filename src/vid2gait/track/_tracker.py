@@ -9,6 +9,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from ._result import TrackResult
 from ._search import LIMBS, limb_support
 from ._solver import Prior, apply_update, pose_difference
 from ._state import TrackOptions, TrackState
+
+if TYPE_CHECKING:
+    from ._calibrate import Silhouettes
 
 __all__ = ["track_video", "TrackOptions"]
 
@@ -79,8 +83,8 @@ def _auto_init(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
     return Keypoints(kp.points * factor, frame=kp.frame + offset, facing=kp.facing)
 
 
-def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_size: tuple[int, int],
-                      options: dict) -> tuple[Keypoints, list[dict]]:
+def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float,
+                      silhouettes: Callable[[], Silhouettes], options: dict) -> tuple[Keypoints, list[dict]]:
     """Self-calibrated automatic-initialisation keypoints (working pixels) and each pass's summary.
 
     Each pass tracks about 1.5 s of video from the initialisation frame (:func:`track_video` on that
@@ -88,7 +92,7 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
     correction) and fits one correction to its silhouettes
     (:func:`vid2gait.track._calibrate.refine_auto_init`). A failed fit keeps the keypoints as they are.
     """
-    from ._calibrate import Silhouettes, TrackPass, refine_auto_init
+    from ._calibrate import TrackPass, refine_auto_init
 
     def track(points: Keypoints, last: int) -> TrackPass:
         part = frames[:min(last, len(frames) - 1) + 1]
@@ -108,20 +112,20 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float, working_
 
     window = max(int(round(1.5 * float(options["fps"]))), 20)
     try:
-        return refine_auto_init(kp, Silhouettes(frames, working_size), track, window=window)
+        return refine_auto_init(kp, silhouettes(), track, window=window)
     except (ValueError, TrackingError) as exc:
         logger.info("automatic initialisation not refined: %s", exc)
         return kp, [{"failed": str(exc)}]
 
 
-def _measured_thickness(frames: np.ndarray, skeleton: Skeleton, pose: Pose, frame: int,
-                        size: tuple[int, int]) -> tuple[float, dict]:
+def _measured_thickness(silhouettes: Callable[[], Silhouettes], skeleton: Skeleton, pose: Pose,
+                        frame: int) -> tuple[float, dict]:
     """The body's thickness factor fitted to the initialisation frame's silhouette (1 where none fits;
     :func:`vid2gait.track._calibrate.measure_thickness`)."""
-    from ._calibrate import Silhouettes, measure_thickness
+    from ._calibrate import measure_thickness
 
     try:
-        factor, report = measure_thickness(Silhouettes(frames, size), skeleton, pose, frame)
+        factor, report = measure_thickness(silhouettes(), skeleton, pose, frame)
     except Exception as exc:  # noqa: BLE001 - a best-effort measure: the default thickness serves
         logger.info("body thickness not measured: %s", exc)
         return 1.0, {"failed": str(exc)}
@@ -253,7 +257,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 lost_threshold: float = 0.35, reacquire: bool = True,
                 fill_hidden: bool = True, refine_init: bool = True,
                 thickness: float | None = None, min_person_height: float = 140.0,
-                deinterlace: bool | None = None) -> TrackResult:
+                deinterlace: bool | None = None, silhouette_check: bool = True) -> TrackResult:
     """Track the joint angles of one walking or running person through a clip.
 
     Parameters
@@ -323,6 +327,18 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         on every progressive case of ``scripts/bench_track_robustness.py``, 1.9-2.0 interlaced); True:
         always; False: never. An interlaced run from keypoints 4.4-13.0 deg RMSE worst joint tracked as
         frames, 0.35-0.73 as fields (seeds 1-4); it costs twice the frames.
+    silhouette_check : bool, default True
+        After tracking, judge every limb of every frame against the clip's foreground silhouettes (a
+        background model over the clip; :mod:`vid2gait.track._silcheck`): a limb whose capsules lie off
+        the foreground, or that leaves the person's foreground uncovered, in two of three frames, is
+        reported unknown there (NaN angles and distal keypoints; counts in
+        ``info["silhouette_check"]["misfit_frames"]``). Only where the background model explains the
+        clip (a static camera; not a treadmill, a shaking camera on a textured background, clutter);
+        ``info["silhouette_check"]["applies"]`` and ``"reason"`` say. Measured on the robustness bench
+        (seeds 1-4, walk and run): at most 0.3 % of the limb-frames within 3 deg blanked on the clean
+        cases, about 70 % of those more than 10 deg off caught on motion-blurred, interlaced, plain-limb
+        and "footage" runs (misses: mostly the far limbs over the body). About 2-3 ms per 320x240 frame
+        (``timing["check_seconds"]``; not in ``track_fps``).
     thickness : float or None
         Factor on every capsule radius of the skeleton but the head's: how much thicker the person's
         limbs and trunk are than the default skeleton's (``Skeleton.thickened``). ``None``: the one
@@ -386,7 +402,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 pyramid_levels=pyramid_levels, progress=progress, flow_init=flow_init,
                 estimate_yaw=estimate_yaw, lost_threshold=lost_threshold, reacquire=reacquire,
                 fill_hidden=fill_hidden, refine_init=refine_init, thickness=thickness,
-                min_person_height=min_person_height, deinterlace=False)
+                min_person_height=min_person_height, deinterlace=False, silhouette_check=silhouette_check)
             res.info["source"] = clip.source
             return res
     init_method = "keypoints"
@@ -401,13 +417,24 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     n = len(grey)
     h, w = grey[0].shape
     kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
+    built: list[Silhouettes] = []
+
+    def silhouettes() -> Silhouettes:
+        """The clip's foreground masks at the working size (built once: calibration, thickness, check)."""
+        if not built:
+            from ._calibrate import Silhouettes
+
+            built.append(Silhouettes(clip.frames, (w, h)))
+        return built[0]
+
     refinement: list[dict] | None = None
     if init_method == "auto" and refine_init:
         # the passes track at this working height (min_person_height=0: as it is)
         pass_options = {"working_height": working_height, "pyramid_levels": pyramid_levels,
                         "fps": clip.fps, "flow_init": flow_init, "estimate_yaw": estimate_yaw,
-                        "lost_threshold": lost_threshold, "min_person_height": 0.0, "deinterlace": False}
-        kp, refinement = _refine_auto_init(clip.frames, kp, factor, (w, h), pass_options)
+                        "lost_threshold": lost_threshold, "min_person_height": 0.0, "deinterlace": False,
+                        "silhouette_check": False}
+        kp, refinement = _refine_auto_init(clip.frames, kp, factor, silhouettes, pass_options)
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness_report: dict | None = None
     if thickness is None:
@@ -417,7 +444,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
         if kept:
             measured = float(kept[-1]["thickness_ratio"])
         else:
-            measured, thickness_report = _measured_thickness(clip.frames, skeleton0, pose0, kp.frame, (w, h))
+            measured, thickness_report = _measured_thickness(silhouettes, skeleton0, pose0, kp.frame)
         thickness = measured if measured >= _THICKER else 1.0
     grey, grey_info = _grey_to_track(clip, grey, working_height, skeleton0.thickened(thickness), pose0,
                                      kp.frame)
@@ -554,8 +581,60 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
               "init_seconds": t_init - t0, "track_fps": tracked / max(track_s, 1e-9),
               "stages_ms": {k: 1000.0 * v / tracked for k, v in stages.items()},
               "pyramid_prefetch": pyramids.threaded}
-    return TrackResult(angles=series, keypoints=keyp, residuals=resid, lost=lost,
-                       frame_size=clip.frame_size, timing=timing, info=info)
+    result = TrackResult(angles=series, keypoints=keyp, residuals=resid, lost=lost,
+                         frame_size=clip.frame_size, timing=timing, info=info)
+    if silhouette_check:
+        t_check = time.perf_counter()
+        result = _check_silhouettes(result, clip.frames, silhouettes)
+        seconds = time.perf_counter() - t0
+        timing.update(check_seconds=time.perf_counter() - t_check, seconds=seconds,
+                      fps=tracked / max(seconds, 1e-9))
+    return result
+
+
+def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Callable[[], Silhouettes]
+                       ) -> TrackResult:
+    """``result`` with the limbs that the clip's silhouettes show misfit (:func:`._silcheck.limb_misfit`)
+    reported unknown: NaN angles and distal keypoints; what was checked in ``info["silhouette_check"]``."""
+    from dataclasses import replace
+
+    from ._silcheck import limb_misfit
+
+    try:
+        chk = limb_misfit(frames, result, silhouettes=silhouettes())
+    except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it
+        logger.info("silhouette check failed: %s", exc)
+        result.info["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
+        return result
+    names = [f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}" for j1, j2, _ in LIMBS]
+    counts: dict[str, int] = {}
+    if chk.applies:
+        values = np.array(result.angles.values)
+        keypoints = np.array(result.keypoints)
+        for i, (j1, j2, _) in enumerate(LIMBS):
+            m = chk.misfit[:, i] & np.isfinite(values[:, j1])
+            values[m, j1] = values[m, j2] = np.nan
+            side, part = JOINT_NAMES[j1].split("_")
+            distal = ("elbow", "wrist") if part == "shoulder" else ("knee", "ankle")
+            for name in distal:
+                keypoints[m, KEYPOINT_NAMES.index(f"{side}_{name}")] = np.nan
+            counts[names[i]] = int(m.sum())
+        if any(counts.values()):
+            logger.info("silhouette check: limbs reported unknown where they misfit (%s)", counts)
+            result = replace(result, angles=replace(result.angles, values=values), keypoints=keypoints)
+    result.info["silhouette_check"] = {
+        "applies": bool(chk.applies), "reason": chk.reason, "misfit_frames": counts,
+        "stats": {k: _json_scalar(v) for k, v in chk.stats.items()}, "seconds": round(chk.seconds, 3)}
+    return result
+
+
+def _json_scalar(v):
+    """A JSON-able value: NumPy scalars as Python ones, floats rounded (NaN as None)."""
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float):
+        return round(v, 4) if math.isfinite(v) else None
+    return v
 
 
 def _ranges(mask: np.ndarray) -> list[list[int]]:
