@@ -54,11 +54,14 @@ def test_track_no_overlay(tmp_path):
     # twice the input's 120 rows)
     argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "m"), "--init",
             str(clip / "keypoints.json"), "--no-overlay", "--working-height", "100",
-            "--min-person-height", "1000", "--deinterlace"]
+            "--min-person-height", "1000", "--deinterlace", "--no-silhouette-check"]
     assert main(argv) == 0
     info = json.loads((tmp_path / "m" / "video" / "track.json").read_text())["info"]
     assert info["working_height"] == 240
     assert info["interlaced"]["fields"] == 2 * doc_frames(tmp_path / "m")  # --deinterlace: forced
+    # the silhouette check: on by default, off with --no-silhouette-check
+    assert "silhouette_check" not in info
+    assert "silhouette_check" in json.loads((out / "video" / "track.json").read_text())["info"]
 
 
 def test_track_refine_init_flag(tmp_path):

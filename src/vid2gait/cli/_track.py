@@ -35,6 +35,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                         "API's, 140; 0: never)")
     p.add_argument("--deinterlace", action=argparse.BooleanOptionalAction, default=None,
                    help="track interlaced video field by field (default: where detected)")
+    p.add_argument("--silhouette-check", action=argparse.BooleanOptionalAction, default=True,
+                   help="report limbs that misfit the clip's foreground silhouettes as unknown (default "
+                        "on; static cameras only)")
     p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
                    help="without --init: self-calibrate the automatic initial pose over the first "
                         "~1.5 s (default on; ~2-3 s per clip)")
@@ -84,7 +87,7 @@ def _run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     failed = 0
-    kwargs = {"refine_init": args.refine_init}
+    kwargs = {"refine_init": args.refine_init, "silhouette_check": args.silhouette_check}
     if args.working_height is not None:
         kwargs["working_height"] = args.working_height
     if args.min_person_height is not None:
