@@ -6,7 +6,9 @@ Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [
 (prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
 legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
-timed. By default the tracker builds the next frame's pyramid on a worker thread when the load average
+timed. "track fps" is the tracking loop; the silhouette check that follows it (``track_video``'s
+``silhouette_check``, on by default) is printed apart ("silcheck ms" per frame) and with it ("fps w/
+check"). By default the tracker builds the next frame's pyramid on a worker thread when the load average
 leaves a core free (``TrackOptions.prefetch``; printed); ``--no-prefetch`` never does.
 Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
 the load average is printed with it). Frames larger than the working height (240) are tracked at 240
@@ -84,8 +86,9 @@ def main(argv: list[str] | None = None) -> int:
                 if best is None or res.timing["track_fps"] > best.timing["track_fps"]:
                     best = res
         fps = best.timing["track_fps"]
+        check_ms = 1000.0 * best.timing.get("check_seconds", 0.0) / max(video.n_frames - 1, 1)
         dis = _dis_seconds_per_frame(video.frames)
-        rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video)))
+        rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video), check_ms))
         stages.append((size, best.timing.get("stages_ms", {})))
         used.add(bool(best.timing.get("pyramid_prefetch", False)))
     prefetch = "on" if used == {True} else "off" if used == {False} else "mixed"
@@ -94,10 +97,11 @@ def main(argv: list[str] | None = None) -> int:
           f"pyramid prefetch {prefetch}; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
-          f"{'max RMSE':>9} {'far arm':>8}")
-    for size, n, fps, dis, err, err_far in rows:
+          f"{'max RMSE':>9} {'far arm':>8} {'silcheck ms':>11} {'fps w/ silcheck':>15}")
+    for size, n, fps, dis, err, err_far, check_ms in rows:
         print(f"{size[0]:>5}x{size[1]:<4} {n:>6} {fps:>10.1f} {1000 / fps:>9.2f} {1000 * dis:>7.2f} "
-              f"{1 / fps / dis:>6.1f} {err:>9.2f} {err_far:>8.2f}")
+              f"{1 / fps / dis:>6.1f} {err:>9.2f} {err_far:>8.2f} {check_ms:>11.2f} "
+              f"{1000 / (1000 / fps + check_ms):>15.1f}")
     print("\nper-stage split, ms per frame (fastest run)")
     names = list(dict.fromkeys(k for _, st in stages for k in st))
     print(f"{'size':>10} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
