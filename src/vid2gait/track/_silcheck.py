@@ -44,6 +44,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
@@ -164,6 +165,11 @@ def _with_radii(skeleton: Skeleton, radii: np.ndarray) -> Skeleton:
     return out
 
 
+def foreground(sil: Silhouettes, k: int) -> np.ndarray:
+    """Frame ``k``'s foreground mask as :func:`limb_misfit` uses it (``sil.mask(k)``, the same pixels)."""
+    return _mask(sil, k)
+
+
 def _mask(sil: Silhouettes, k: int) -> np.ndarray:
     """``sil.mask(k)`` (the same pixels), with the channel maximum taken without a strided reduction."""
     img = _working_colour(sil.frames, np.array([k]), sil.size, sil.gain)
@@ -206,7 +212,8 @@ def _two_of_three(flags: np.ndarray) -> np.ndarray:
 
 
 def limb_misfit(frames: np.ndarray, result: TrackResult, *,
-                silhouettes: Silhouettes | None = None) -> SilhouetteCheck:
+                silhouettes: Silhouettes | None = None,
+                masks: Callable[[int], np.ndarray] | None = None) -> SilhouetteCheck:
     """Judge every tracked limb of every frame against the clip's foreground silhouettes.
 
     Parameters
@@ -218,6 +225,9 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
         ``"working_factor"``; the angles' ``root`` and ``facing``).
     silhouettes : Silhouettes, optional
         The clip's masks at the working size, where already built.
+    masks : callable, optional
+        ``masks(k)``: frame ``k``'s foreground mask of ``silhouettes`` (:func:`foreground`), where computed
+        ahead (the tracker computes them on a spare core while it tracks).
 
     Returns
     -------
@@ -266,7 +276,7 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
                 drawn[ks] = 0.0
         full, _, fbox = rasterise(_with_radii(skeleton, drawn), pose, (size[1], size[0]))
         core, _, _ = rasterise(_with_radii(skeleton, drawn * _CORE), pose, (size[1], size[0]))
-        whole = _mask(sil, k)
+        whole = masks(k) if masks is not None else _mask(sil, k)
         s = float(pose.scale)
         reach = 0.5 * float(lengths[trunk] + lengths[names.index("left_thigh")]
                             + lengths[shank]) * s  # about half the person's height

@@ -238,6 +238,46 @@ class _Pyramids:
             self._pool.shutdown(wait=True)
 
 
+class _MasksAhead:
+    """The foreground masks of the silhouette check (:func:`._silcheck.foreground`), computed on a worker
+    thread while the clip is tracked (kept as packed bits); a frame not computed ahead is computed when
+    asked for. ``threaded=False``: always when asked for."""
+
+    def __init__(self, silhouettes: Silhouettes, threaded: bool) -> None:
+        self.sil = silhouettes
+        self._pool = (ThreadPoolExecutor(max_workers=1, thread_name_prefix="vid2gait-masks")
+                      if threaded else None)
+        self._jobs: dict[int, Future] = {}
+
+    def ahead(self, k: int) -> None:
+        """Start frame ``k``'s mask (where threaded)."""
+        if self._pool is not None and k not in self._jobs:
+            self._jobs[k] = self._pool.submit(self._packed, k)
+
+    def _packed(self, k: int) -> tuple[np.ndarray, tuple[int, int]]:
+        from ._silcheck import foreground
+
+        m = foreground(self.sil, k)
+        return np.packbits(m, axis=None), m.shape
+
+    def __call__(self, k: int) -> np.ndarray:
+        job = self._jobs.get(k)
+        if job is None:
+            from ._silcheck import foreground
+
+            return foreground(self.sil, k)
+        bits, (h, w) = job.result()
+        return np.unpackbits(bits, count=h * w).reshape(h, w).view(bool)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+
+
+#: masks are computed ahead only where they take less memory than this (packed bits), bytes
+_MASKS_AHEAD_BYTES = 128 * 2 ** 20
+
+
 def _extrapolate(prev: Pose, prev2: Pose | None, *, frozen: np.ndarray | None = None,
                  damping: float = 0.8) -> Pose:
     """Constant-velocity prediction (damped); limbs flagged in ``frozen`` (4,) keep their angles."""
@@ -466,6 +506,14 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     pyramids = _Pyramids(grey, opts.pyramid_levels, threaded=_prefetch(opts.prefetch))
+    masks: _MasksAhead | None = None
+    check_failed = ""
+    if silhouette_check:
+        try:
+            masks = _MasksAhead(silhouettes(), pyramids.threaded and n * h * w / 8 <= _MASKS_AHEAD_BYTES)
+        except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it
+            logger.info("silhouette check not possible: %s", exc)
+            check_failed = f"failed: {exc}"
     try:
         t = start
         while t < n:
@@ -475,6 +523,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
             yaw, facing = pose.yaw, pose.facing
             tr = TrackState(skeleton, pose, (h, w), opts)
             pyr = pyramids.get(t, None)
+            if masks is not None:
+                masks.ahead(t)
             vis = tr.visibility(pose)
             tr.fill_key(pyr, pose, vis)
             tr.set_prev(pyr, pose, vis)
@@ -494,6 +544,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
                 # the pyramid of frame u - 1 is done with (its intensities are sampled): its buffers go to
                 # frame u + 1's, built while frame u is fitted (the time here: waiting for frame u's)
                 pyr_u = pyr = pyramids.get(u, pyr)
+                if masks is not None:
+                    masks.ahead(u)
                 stages["pyramid"] += time.perf_counter() - tp
                 pred = _extrapolate(prev, prev2, frozen=hidden | hidden_before)
                 prior = Prior(pred, _PRIOR_SIGMA)
@@ -545,6 +597,8 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)
+        if masks is not None:
+            masks.close()  # (the masks computed ahead stay available)
     held = angles.copy()
     n_hidden = _fill_hidden(angles, frozen, lost) if fill_hidden else [0, 0, 0, 0]
     unobserved = _blank_unbridged(angles, keyp, held, frozen, lost)
@@ -583,17 +637,19 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
               "pyramid_prefetch": pyramids.threaded}
     result = TrackResult(angles=series, keypoints=keyp, residuals=resid, lost=lost,
                          frame_size=clip.frame_size, timing=timing, info=info)
-    if silhouette_check:
+    if check_failed:
+        info["silhouette_check"] = {"applies": False, "reason": check_failed}
+    if masks is not None:
         t_check = time.perf_counter()
-        result = _check_silhouettes(result, clip.frames, silhouettes)
+        result = _check_silhouettes(result, clip.frames, silhouettes, masks)
         seconds = time.perf_counter() - t0
         timing.update(check_seconds=time.perf_counter() - t_check, seconds=seconds,
                       fps=tracked / max(seconds, 1e-9))
     return result
 
 
-def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Callable[[], Silhouettes]
-                       ) -> TrackResult:
+def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Callable[[], Silhouettes],
+                       masks: Callable[[int], np.ndarray] | None = None) -> TrackResult:
     """``result`` with the limbs that the clip's silhouettes show misfit (:func:`._silcheck.limb_misfit`)
     reported unknown: NaN angles and distal keypoints; what was checked in ``info["silhouette_check"]``."""
     from dataclasses import replace
@@ -601,7 +657,7 @@ def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Cal
     from ._silcheck import limb_misfit
 
     try:
-        chk = limb_misfit(frames, result, silhouettes=silhouettes())
+        chk = limb_misfit(frames, result, silhouettes=silhouettes(), masks=masks)
     except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it
         logger.info("silhouette check failed: %s", exc)
         result.info["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
