@@ -257,9 +257,11 @@ class TrackState:
                 iterations: tuple[int, ...] | None = None) -> Pose:
         """Gauss-Newton on the brightness residuals (keyframe and previous frame), coarse to fine.
 
-        One support map per level (at the level's start pose); the rows of all visible points are built
-        in one batched expression (:func:`._rows.photometric_design`); a level stops early when no joint
-        moves more than ``step_tol`` and the root less than 0.05 px.
+        One support map per level (at the level's start pose); each step's data terms come from one
+        compiled loop over the points (:func:`._rows.photometric_moments_jit` and
+        :func:`._rows.normal_from_moments_jit`; without Numba the batched NumPy expressions of
+        :meth:`_data_terms`, the same terms); a level stops early when no joint moves more than
+        ``step_tol`` and the root less than 0.05 px.
         """
         o = self.opts
         its = o.iterations if iterations is None else iterations
