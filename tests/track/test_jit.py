@@ -195,3 +195,17 @@ def test_compiled_visibility_lookup_matches_numpy(monkeypatch):
     got = visible_xy(eroded, x, y, seg)
     assert 300 < want.sum() < 2700
     np.testing.assert_array_equal(got, want)
+
+
+def test_no_jit_environment_variable_takes_the_numpy_path(monkeypatch):
+    def loop(x):  # pragma: no cover - a loop to compile
+        return x + 1
+
+    monkeypatch.setenv("VID2GAIT_NO_JIT", "1")
+    assert not _jit.enabled() and _jit.compiled(loop) is None
+    monkeypatch.delenv("VID2GAIT_NO_JIT")
+    _jit._COMPILED.pop(loop)
+    assert _jit.enabled()
+    fast = _jit.compiled(loop)
+    assert fast is not None and fast(41) == 42 and _jit.compiled(loop) is fast  # compiled once
+    _jit._COMPILED.pop(loop)
