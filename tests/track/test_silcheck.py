@@ -147,3 +147,29 @@ def test_no_skeleton_decides_nothing(clean):
     info = dict(res.info, skeleton=None)
     check = limb_misfit(v.frames, replace(res, info=info))
     assert not check.applies and not check.misfit.any()
+
+
+def test_shadow_under_the_feet_is_not_a_misfit():
+    # a static camera's scene often has the person's shadow on the ground: foreground no limb covers
+    import cv2
+
+    from vid2gait.conventions import KEYPOINT_NAMES
+
+    v = render_gait("walk", 150, rng=1)
+    frames = v.frames.copy()
+    ankles = [KEYPOINT_NAMES.index("left_ankle"), KEYPOINT_NAMES.index("right_ankle")]
+    ground = int(np.nanmax(v.keypoints[:, ankles, 1])) + 4
+    for t in range(len(frames)):
+        m = np.zeros(frames.shape[1:3], np.uint8)
+        cv2.ellipse(m, (int(v.keypoints[t, ankles, 0].mean()), ground), (35, 5), 0, 0, 360, 1, -1)
+        f = frames[t].astype(np.float32)
+        f[m > 0] *= 0.6
+        frames[t] = f.astype(np.uint8)
+    res = _track(frames, v.keypoints[0], v.facing, v.fps)
+    check = limb_misfit(frames, res)
+    assert check.applies, check.reason
+    err = _limb_errors(res.angles.values, v.truth.values)
+    good = err <= 3.0
+    assert good[:, [1, 3]].sum() > 200  # the legs tracked well where reported (measured 236 leg-frames)
+    # measured 0 flagged (162 of the good leg-frames before the ground and unknown-limb rules)
+    assert (check.misfit & good).sum() <= 0.01 * good.sum()

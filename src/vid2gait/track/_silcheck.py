@@ -14,7 +14,12 @@ Per frame and limb (``_search.LIMBS`` order: left arm, left leg, right arm, righ
   so that a body thinner than the skeleton does not count) that lie within 1 px of the foreground;
 * ``uncovered``: foreground pixels that the model (grown by 2 px) leaves uncovered, opened with a disc
   of a third of the shank's radius (thin rims of a thicker body go) and given to the nearest limb or to
-  the trunk and head, over the limb's capsule area.
+  the trunk and head, over the limb's capsule area; foreground lower than a shank radius above the
+  ground (the bottom of the stance foot, :func:`_ground_row`) does not count: the person's shadow is
+  there; and in a frame where an arm (a leg) is unknown (not drawn), its foreground is uncovered and
+  would be given to its neighbours, so no arm (leg) is judged on this score there (a rendered walk
+  with a shadow under its feet, whose track left a leg unknown in 21 % of its frames, had 162 of 300
+  good leg-frames blanked before these two rules, 0 after).
 
 A limb is a misfit where ``on_foreground`` is below :data:`ON_FOREGROUND_MIN` or ``uncovered`` above
 :data:`UNCOVERED_MAX`, in at least two of three consecutive frames. Limbs with under a quarter of their
@@ -202,6 +207,22 @@ def _camera_motion(sil: Silhouettes) -> dict:
     return out
 
 
+def _ground_row(skeleton: Skeleton, poses: list[Pose | None]) -> float:
+    """The ground's image row (working px): the bottom of the lowest capsule in each frame (a stance
+    foot), its 90th percentile over the frames (NaN without poses). A static camera's ground; the
+    person's shadow lies on it."""
+    radii = np.asarray(skeleton.capsule_radii, dtype=float)
+    lowest = []
+    for pose in poses:
+        if pose is None:
+            continue
+        G = skeleton.segment_poses(pose)
+        y = np.einsum("kj,kej->ke", G[:, 1, :3], skeleton.capsule_ends) + G[:, None, 1, 3]
+        s = float(pose.scale)
+        lowest.append(float(np.max(y * s + (radii * s)[:, None])) + float(pose.position[1]))
+    return float(np.percentile(lowest, 90)) if lowest else math.nan
+
+
 def _two_of_three(flags: np.ndarray) -> np.ndarray:
     """Frames flagged in at least two of the three frames centred on them (per column)."""
     f = flags.astype(np.int8)
@@ -265,6 +286,8 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
     trunk_on = np.full(n, np.nan)
     area_ratio = np.full(n, np.nan)
     grow_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _COVER_GROW + 1,) * 2)
+    ground = _ground_row(skeleton, poses)
+    limb_kind = ["arm" if "upper_arm" in segs[0] else "leg" for _, _, segs in LIMBS]
     tol_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _FG_TOLERANCE + 1,) * 2)
     for k, pose in enumerate(poses):
         if pose is None:
@@ -307,6 +330,10 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
         open_r = max(int(round(radii[shank] * s / 3.0)), 1)
         ok = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * open_r + 1,) * 2)
         loose = cv2.morphologyEx((near & ~covered).astype(np.uint8), cv2.MORPH_OPEN, ok).astype(bool)
+        if math.isfinite(ground):
+            # the ground below the stance feet, less a shank radius: a shadow there is no limb
+            cut = int(math.floor(ground - radii[shank] * s)) - y0
+            loose[max(cut, 0):] = False
         cls_map = seg_class[full]
         counts = np.zeros(n_limbs + 1, dtype=int)
         if loose.any():
@@ -331,7 +358,9 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
             visible[k, i] = min(vis / max(limb_area, 1.0), 1.0)
             if visible[k, i] < _MIN_VISIBLE:
                 continue
-            uncov[k, i] = counts[i] / max(limb_area, 1.0)
+            # an undrawn limb's foreground would be blamed on its neighbours: the other arm, or leg
+            if not any(u for u, kind in zip(unknown_limb, limb_kind) if kind == limb_kind[i]):
+                uncov[k, i] = counts[i] / max(limb_area, 1.0)
             lc = core_cls == i
             n_core = int(np.count_nonzero(lc))
             if n_core >= _MIN_CORE_PX:
