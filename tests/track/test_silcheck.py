@@ -149,27 +149,31 @@ def test_no_skeleton_decides_nothing(clean):
     assert not check.applies and not check.misfit.any()
 
 
-def test_shadow_under_the_feet_is_not_a_misfit():
+def test_shadow_under_the_feet_is_not_a_misfit(monkeypatch):
     # a static camera's scene often has the person's shadow on the ground: foreground no limb covers
     import cv2
 
     from vid2gait.conventions import KEYPOINT_NAMES
+    from vid2gait.track import _silcheck
 
-    v = render_gait("walk", 150, rng=1)
+    v = render_gait("run", 150, rng=1)
     frames = v.frames.copy()
     ankles = [KEYPOINT_NAMES.index("left_ankle"), KEYPOINT_NAMES.index("right_ankle")]
     ground = int(np.nanmax(v.keypoints[:, ankles, 1])) + 4
     for t in range(len(frames)):
         m = np.zeros(frames.shape[1:3], np.uint8)
         cv2.ellipse(m, (int(v.keypoints[t, ankles, 0].mean()), ground), (35, 5), 0, 0, 360, 1, -1)
+        on_ground = (m > 0) & np.all(frames[t] == frames[t][:1, :1], axis=-1)  # the plain background
         f = frames[t].astype(np.float32)
-        f[m > 0] *= 0.6
+        f[on_ground] *= 0.6
         frames[t] = f.astype(np.uint8)
     res = _track(frames, v.keypoints[0], v.facing, v.fps)
-    check = limb_misfit(frames, res)
-    assert check.applies, check.reason
     err = _limb_errors(res.angles.values, v.truth.values)
     good = err <= 3.0
-    assert good[:, [1, 3]].sum() > 200  # the legs tracked well where reported (measured 236 leg-frames)
-    # measured 0 flagged (162 of the good leg-frames before the ground and unknown-limb rules)
-    assert (check.misfit & good).sum() <= 0.01 * good.sum()
+    assert good[:, [1, 3]].mean() > 0.95  # the shadow does not disturb the tracker (legs 0.04-0.28 deg)
+    check = limb_misfit(frames, res)
+    assert check.applies, check.reason
+    assert (check.misfit & good).sum() <= 0.01 * good.sum()  # measured 0
+    # without the ground rule the shadow is uncovered foreground: measured 200 limb-frames flagged
+    monkeypatch.setattr(_silcheck, "_ground_row", lambda *args: math.nan)
+    assert limb_misfit(frames, res).misfit.sum() >= 50

@@ -16,10 +16,9 @@ Per frame and limb (``_search.LIMBS`` order: left arm, left leg, right arm, righ
   of a third of the shank's radius (thin rims of a thicker body go) and given to the nearest limb or to
   the trunk and head, over the limb's capsule area; foreground lower than a shank radius above the
   ground (the bottom of the stance foot, :func:`_ground_row`) does not count: the person's shadow is
-  there; and in a frame where an arm (a leg) is unknown (not drawn), its foreground is uncovered and
-  would be given to its neighbours, so no arm (leg) is judged on this score there (a rendered walk
-  with a shadow under its feet, whose track left a leg unknown in 21 % of its frames, had 162 of 300
-  good leg-frames blanked before these two rules, 0 after).
+  there (a shadow on the ground under a rendered walk and run: 127 and 200 limb-frames flagged without
+  this rule, 0 with it); and in a frame where an arm (a leg) is unknown (not drawn), its foreground is
+  uncovered and would be given to its neighbours, so no arm (leg) is judged on this score there.
 
 A limb is a misfit where ``on_foreground`` is below :data:`ON_FOREGROUND_MIN` or ``uncovered`` above
 :data:`UNCOVERED_MAX`, in at least two of three consecutive frames. Limbs with under a quarter of their
