@@ -10,7 +10,8 @@ case changes the size) and degrades the frames: codec round trips (mp4v through 
 JPEG blocking), flat-coloured limbs, thinner or thicker limbs, a textured background, a treadmill, the
 person facing left, brightness flicker and a slow brightness ramp, camera shake, motion blur (a 1/30 s
 shutter: three renderings at 90 fps averaged), interlaced fields (60 fields per second), a smaller
-person in a larger frame, and all of the footage-like degradations at once. Every clip is tracked from
+person in a larger frame, the person's shadow on the ground, and all of the footage-like degradations at
+once. Every clip is tracked from
 the keypoints of frame 0 (``init=video.keypoints_at(0)``) and from automatic initialisation
 (``init=None``; 3-4 times the cost, so by default only for the cases of ``--auto-cases``). Measured on
 2 shared cores (load 2-3): 151 s for all the keypoint rows, ~45 s per case for its automatic rows
@@ -220,6 +221,28 @@ def smaller(gait, n, seed):
     return Clip(out, c.keypoints0 + [w // 2, h // 2], c.truth, c.facing, c.fps)
 
 
+def shadow(gait, n, seed):
+    """The person's shadow on the ground: an ellipse 70 x 10 px under the feet, following them, the plain
+    background darkened to 60 % there (the person stays lit)."""
+    import cv2
+
+    from vid2gait.conventions import KEYPOINT_NAMES
+    from vid2gait.synthetic import render_gait
+
+    v = render_gait(gait, n, rng=seed)
+    frames = v.frames.copy()
+    ankles = [KEYPOINT_NAMES.index("left_ankle"), KEYPOINT_NAMES.index("right_ankle")]
+    ground = int(np.nanmax(v.keypoints[:, ankles, 1])) + 4
+    for t in range(n):
+        m = np.zeros(frames.shape[1:3], np.uint8)
+        cv2.ellipse(m, (int(v.keypoints[t, ankles, 0].mean()), ground), (35, 5), 0, 0, 360, 1, -1)
+        on_ground = (m > 0) & np.all(frames[t] == frames[t][:1, :1], axis=-1)
+        f = frames[t].astype(np.float32)
+        f[on_ground] *= 0.6
+        frames[t] = f.astype(np.uint8)
+    return Clip(frames, v.keypoints[0].copy(), v.truth.values, v.facing, v.fps)
+
+
 def footage(gait, n, seed):
     """All at once: flat limbs on a textured background, +-5 % flicker, 1 px shake, noise 3, mp4v."""
     c = _render(gait, n, seed, texture="plain", background="texture", noise_sigma=3.0)
@@ -233,7 +256,7 @@ def footage(gait, n, seed):
 CASES: dict[str, Callable[[str, int, int], Clip]] = {
     f.__name__: f for f in (baseline, plain_texture, thin_limbs, thick_limbs, textured_background, treadmill,
                             facing_left, mp4, jpeg_q30, flicker, ramp, ramp_down, shake_int, shake_subpixel,
-                            motion_blur, interlaced, smaller, footage)
+                            motion_blur, interlaced, smaller, shadow, footage)
 }
 
 
