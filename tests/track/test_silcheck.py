@@ -134,6 +134,10 @@ def test_motion_blurred_run_failures_are_caught():
     joints = check.joint_misfit() & np.isfinite(res.angles.values)
     assert np.isnan(checked.angles.values[joints]).all()
     np.testing.assert_array_equal(checked.angles.values[~joints], res.angles.values[~joints])
+    # and each blanked limb takes a quarter off its frame's confidence
+    blanked = (check.misfit & np.isfinite(res.angles.values[:, [a for a, _, _ in LIMBS]])).sum(axis=1)
+    np.testing.assert_allclose(checked.angles.confidence, res.angles.confidence * (1 - 0.25 * blanked))
+    assert blanked.max() >= 1
 
 
 def test_two_of_three():

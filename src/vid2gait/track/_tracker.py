@@ -370,14 +370,15 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     silhouette_check : bool, default True
         After tracking, judge every limb of every frame against the clip's foreground silhouettes (a
         background model over the clip; :mod:`vid2gait.track._silcheck`): a limb whose capsules lie off
-        the foreground, or that leaves the person's foreground uncovered, in two of three frames, is
-        reported unknown there (NaN angles and distal keypoints; counts in
-        ``info["silhouette_check"]["misfit_frames"]``). Only where the background model explains the
-        clip (a static camera; not a treadmill, a shaking camera on a textured background, clutter);
+        the foreground, or that leaves the person's foreground uncovered (the ground under the feet, where
+        the person's shadow falls, excepted), in two of three frames, is reported unknown there (NaN
+        angles and distal keypoints; each such limb takes a quarter off the frame's confidence; counts in
+        ``info["silhouette_check"]["misfit_frames"]``). Only where the background model explains the clip
+        (a static camera; not a treadmill, a shaking camera on a textured background, clutter):
         ``info["silhouette_check"]["applies"]`` and ``"reason"`` say. Measured on the robustness bench
         (seeds 1-4, walk and run): at most 0.3 % of the limb-frames within 3 deg blanked on the clean
         cases, about 70 % of those more than 10 deg off caught on motion-blurred, interlaced, plain-limb
-        and "footage" runs (misses: mostly the far limbs over the body). About 2-3 ms per 320x240 frame
+        and "footage" runs (misses: mostly the far limbs over the body). About 1-2 ms per 320x240 frame
         (``timing["check_seconds"]``; not in ``track_fps``).
     thickness : float or None
         Factor on every capsule radius of the skeleton but the head's: how much thicker the person's
@@ -667,8 +668,10 @@ def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Cal
     if chk.applies:
         values = np.array(result.angles.values)
         keypoints = np.array(result.keypoints)
+        n_blanked = np.zeros(len(values))
         for i, (j1, j2, _) in enumerate(LIMBS):
             m = chk.misfit[:, i] & np.isfinite(values[:, j1])
+            n_blanked += m
             values[m, j1] = values[m, j2] = np.nan
             side, part = JOINT_NAMES[j1].split("_")
             distal = ("elbow", "wrist") if part == "shoulder" else ("knee", "ankle")
@@ -677,7 +680,10 @@ def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Cal
             counts[names[i]] = int(m.sum())
         if any(counts.values()):
             logger.info("silhouette check: limbs reported unknown where they misfit (%s)", counts)
-            result = replace(result, angles=replace(result.angles, values=values), keypoints=keypoints)
+            # each limb reported unknown takes a quarter off the frame's confidence
+            conf = np.asarray(result.confidence, dtype=float) * (1.0 - 0.25 * n_blanked)
+            result = replace(result, angles=replace(result.angles, values=values, confidence=conf),
+                             keypoints=keypoints)
     result.info["silhouette_check"] = {
         "applies": bool(chk.applies), "reason": chk.reason, "misfit_frames": counts,
         "stats": {k: _json_scalar(v) for k, v in chk.stats.items()}, "seconds": round(chk.seconds, 3)}
