@@ -116,6 +116,19 @@ class Pose:
         """``[x_px, y_px, trunk, scale]`` (``ROOT_COLUMNS``)."""
         return np.array([self.position[0], self.position[1], self.trunk_lean, self.scale])
 
+    @classmethod
+    def from_root_row(cls, row: np.ndarray, angles: np.ndarray, *, facing: str, yaw: float = 0.0) -> Pose:
+        """The pose with root ``row`` (``[x_px, y_px, trunk, scale]``, :meth:`root_row`) and ``angles``
+        (radians; a NaN angle is posed at 0); ``trunk`` is the image lean, turned into the 3-D lean
+        that shows it at this ``yaw``."""
+        r = np.asarray(row, dtype=float)
+        cy = math.cos(yaw)
+        lean = math.atan2(math.tan(r[2]), cy) if abs(cy) > 1e-9 else float(r[2])
+        a = np.asarray(angles, dtype=float)
+        return cls(position=r[:2].copy(), scale=float(r[3]),
+                   rotation=root_rotation(lean, facing=facing, yaw=yaw),
+                   angles=np.where(np.isfinite(a), a, 0.0), facing=facing, yaw=yaw)
+
 
 def _distal(joint: str) -> list[int]:
     side, part = joint.split("_")
@@ -255,16 +268,11 @@ class Skeleton:
             raise InputShapeError(
                 f"root must have shape ({len(a)}, 4) [x_px, y_px, trunk, scale]; got {r.shape}")
         out = np.full((len(a), len(KEYPOINT_NAMES), 2), np.nan)
-        cy = math.cos(yaw)
         for t in range(len(a)):
             if not np.all(np.isfinite(r[t])):
                 continue
             unknown = ~np.isfinite(a[t])
-            lean = math.atan2(math.tan(r[t, 2]), cy) if abs(cy) > 1e-9 else r[t, 2]
-            pose = Pose(position=r[t, :2], scale=float(r[t, 3]),
-                        rotation=root_rotation(lean, facing=facing, yaw=yaw),
-                        angles=np.where(unknown, 0.0, a[t]), facing=facing, yaw=yaw)
-            out[t] = self.keypoints_at(pose)
+            out[t] = self.keypoints_at(Pose.from_root_row(r[t], a[t], facing=facing, yaw=yaw))
             for j in np.flatnonzero(unknown):
                 out[t, _DISTAL[JOINT_NAMES[j]]] = np.nan
         return out

@@ -186,13 +186,17 @@ class Silhouettes:
         self._masks: dict[int, np.ndarray] = {}
 
     def mask(self, k: int) -> np.ndarray:
-        """Cleaned foreground mask (h, w) of frame ``k``."""
+        """Cleaned foreground mask (h, w) of frame ``k`` (:meth:`foreground`, kept)."""
         if k not in self._masks:
-            img = _working_colour(self.frames, np.array([k]), self.size, self.gain)
-            if self.noisy:
-                img = sil_mod.denoise(img)
-            self._masks[k] = sil_mod.clean(sil_mod.difference(img[0], self.background) > self.threshold)
+            self._masks[k] = self.foreground(k)
         return self._masks[k]
+
+    def foreground(self, k: int) -> np.ndarray:
+        """:meth:`mask` of frame ``k``, computed anew and not kept (for a pass over every frame)."""
+        img = _working_colour(self.frames, np.array([k]), self.size, self.gain)
+        if self.noisy:
+            img = sil_mod.denoise(img)
+        return sil_mod.clean(sil_mod.difference(img[0], self.background) > self.threshold)
 
     def person(self, k: int, near: np.ndarray) -> sil_mod.Blob | None:
         """The foreground blob of frame ``k`` nearest ``near`` (x, y: the pelvis), or None."""

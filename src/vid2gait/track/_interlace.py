@@ -242,6 +242,7 @@ def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float,
         return kp
     options = {k: v for k, v in kwargs.items() if k != "progress"}
     options["reacquire"] = False
+    options["silhouette_check"] = False  # (two fields: a pilot's keypoints, not a track to report)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TrackingWarning)
         pilot = track(part, init=Keypoints(kp.points, frame=0, facing=kp.facing), fps=2.0 * float(fps),

@@ -55,9 +55,7 @@ import cv2
 import numpy as np
 
 from ..body import Pose, Skeleton
-from ..body._skeleton import root_rotation
 from ..body._support import rasterise
-from . import _silhouette as sil_mod
 from ._calibrate import Silhouettes, _working_colour
 from ._result import TrackResult
 from ._search import LIMBS
@@ -144,7 +142,6 @@ def _poses(result: TrackResult, factor: float) -> tuple[Skeleton, list[Pose | No
     skeleton = Skeleton.from_dict(info["skeleton"]).thickened(float(info.get("thickness", 1.0) or 1.0))
     yaw = math.radians(float(info.get("yaw_deg", 0.0)))
     facing = str(result.angles.facing or "right")
-    cy = math.cos(yaw)
     values = np.asarray(result.angles.values, dtype=float)
     root = np.asarray(result.angles.root, dtype=float).copy()
     root[:, [0, 1, 3]] *= factor
@@ -155,10 +152,7 @@ def _poses(result: TrackResult, factor: float) -> tuple[Skeleton, list[Pose | No
         if result.lost[k] or not np.all(np.isfinite(r)) or r[3] <= 0:
             poses.append(None)
             continue
-        lean = math.atan2(math.tan(r[2]), cy) if abs(cy) > 1e-9 else float(r[2])
-        poses.append(Pose(position=r[:2].copy(), scale=float(r[3]),
-                          rotation=root_rotation(lean, facing=facing, yaw=yaw),
-                          angles=np.where(known[k], values[k], 0.0), facing=facing, yaw=yaw))
+        poses.append(Pose.from_root_row(r, values[k], facing=facing, yaw=yaw))
     return skeleton, poses, known
 
 
@@ -167,21 +161,6 @@ def _with_radii(skeleton: Skeleton, radii: np.ndarray) -> Skeleton:
     out = copy.copy(skeleton)
     out.capsule_radii = radii
     return out
-
-
-def foreground(sil: Silhouettes, k: int) -> np.ndarray:
-    """Frame ``k``'s foreground mask as :func:`limb_misfit` uses it (``sil.mask(k)``, the same pixels)."""
-    return _mask(sil, k)
-
-
-def _mask(sil: Silhouettes, k: int) -> np.ndarray:
-    """``sil.mask(k)`` (the same pixels), with the channel maximum taken without a strided reduction."""
-    img = _working_colour(sil.frames, np.array([k]), sil.size, sil.gain)
-    if sil.noisy:
-        img = sil_mod.denoise(img)
-    d = np.abs(img[0] - sil.background)
-    diff = d[..., 0] if d.shape[-1] == 1 else np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
-    return sil_mod.clean(diff > sil.threshold)
 
 
 def _camera_motion(sil: Silhouettes) -> dict:
@@ -246,8 +225,8 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
     silhouettes : Silhouettes, optional
         The clip's masks at the working size, where already built.
     masks : callable, optional
-        ``masks(k)``: frame ``k``'s foreground mask of ``silhouettes`` (:func:`foreground`), where computed
-        ahead (the tracker computes them on a spare core while it tracks).
+        ``masks(k)``: frame ``k``'s foreground mask (:meth:`Silhouettes.foreground`), where computed ahead
+        (the tracker computes them on a spare core while it tracks).
 
     Returns
     -------
@@ -298,7 +277,7 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
                 drawn[ks] = 0.0
         full, _, fbox = rasterise(_with_radii(skeleton, drawn), pose, (size[1], size[0]))
         core, _, _ = rasterise(_with_radii(skeleton, drawn * _CORE), pose, (size[1], size[0]))
-        whole = masks(k) if masks is not None else _mask(sil, k)
+        whole = masks(k) if masks is not None else sil.foreground(k)
         s = float(pose.scale)
         reach = 0.5 * float(lengths[trunk] + lengths[names.index("left_thigh")]
                             + lengths[shank]) * s  # about half the person's height

@@ -115,7 +115,11 @@ def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
 
 def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
     """Largest absolute channel difference ``|frame - bg|``, shape (h, w)."""
-    return np.abs(frame - bg).max(axis=-1)
+    d = np.abs(frame - bg)
+    if d.shape[-1] != 3:
+        return d.max(axis=-1)
+    # (the same values as d.max(axis=-1), without its slow strided reduction over 3 channels)
+    return np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
 
 
 def noise_level(diffs: np.ndarray, n_channels: int) -> float:

@@ -18,7 +18,6 @@ from ._rows import (
     PointSet,
     axes_cache,
     axes_terms,
-    compose_normal_equations,
     eroded_labels,
     lookup_visible,
     normal_equations,
@@ -268,7 +267,7 @@ class TrackState:
         chain = self.sk.chain
         n_act = len(active)
         kernel = compiled(photometric_moments_jit)
-        compose = compiled(normal_from_moments_jit)
+        compose = compiled(normal_from_moments_jit)  # (compiled where the kernel is: both or neither)
         for level in reversed(range(o.pyramid_levels)):
             n_it = its[min(level, len(its) - 1)]
             if n_it <= 0:
@@ -287,19 +286,15 @@ class TrackState:
             for _ in range(n_it):
                 G = chain.segment_poses(pose.root, pose.angles)
                 s = float(pose.scale) * f
-                if kernel is not None:  # the same terms, fused (compiled)
+                if kernel is not None and compose is not None:  # the same terms, fused (compiled)
                     M, v = self.moments[level]
                     n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, s,
                                   float(pose.position[0]) * f, float(pose.position[1]) * f, float(self.noise),
                                   o.key_weight, o.prev_weight, M, v)
                     if n_on < 3 * n_act:
                         break
-                    if compose is not None:
-                        H, g = np.empty((n_act, n_act)), np.empty(n_act)
-                        compose(G, *axes_cache(chain), kin.run_mask, active, M, v, H, g)
-                    else:
-                        axes, wq = axes_terms(chain, G)
-                        H, g = compose_normal_equations(kin, M, v, axes, wq, active)
+                    H, g = np.empty((n_act, n_act)), np.empty(n_act)
+                    compose(G, *axes_cache(chain), kin.run_mask, active, M, v, H, g)
                 else:
                     terms = self._data_terms(kin, G, s, pose, f, ref, refs, ref_ok, ref_seg, eroded, img,
                                              active)

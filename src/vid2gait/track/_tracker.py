@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..body import Pose, Skeleton
+from ..body._skeleton import _DISTAL
 from ..conventions import JOINT_NAMES, KEYPOINT_NAMES
 from ..errors import InputShapeError, TrackingError, TrackingWarning
 from ..keypoints import Keypoints, read_keypoints
@@ -171,14 +172,18 @@ def _blank_unbridged(angles: np.ndarray, keyp: np.ndarray, held: np.ndarray, fro
     counts = []
     for i, (j1, j2, _) in enumerate(LIMBS):
         m = frozen[:, i] & ~lost & (angles[:, j1] == held[:, j1]) & (angles[:, j2] == held[:, j2])
-        angles[m, j1] = np.nan
-        angles[m, j2] = np.nan
-        side, part = JOINT_NAMES[j1].split("_")
-        distal = ("elbow", "wrist") if part == "shoulder" else ("knee", "ankle")
-        for name in distal:
-            keyp[m, KEYPOINT_NAMES.index(f"{side}_{name}")] = np.nan
+        _blank_limb(angles, keyp, m, j1, j2)
         counts.append(int(m.sum()))
     return counts
+
+
+def _blank_limb(angles: np.ndarray, keyp: np.ndarray, m: np.ndarray, j1: int, j2: int) -> None:
+    """Report a limb (joints ``j1`` proximal, ``j2``) unknown in the frames ``m``, in place: NaN angles
+    and NaN keypoints below its proximal joint (elbow and wrist, or knee and ankle)."""
+    angles[m, j1] = np.nan
+    angles[m, j2] = np.nan
+    for k in _DISTAL[JOINT_NAMES[j1]]:
+        keyp[m, k] = np.nan
 
 
 #: a measured thickness below this factor is not applied (:func:`track_video`'s ``thickness``)
@@ -239,9 +244,9 @@ class _Pyramids:
 
 
 class _MasksAhead:
-    """The foreground masks of the silhouette check (:func:`._silcheck.foreground`), computed on a worker
-    thread while the clip is tracked (kept as packed bits); a frame not computed ahead is computed when
-    asked for. ``threaded=False``: always when asked for."""
+    """The foreground masks of the silhouette check (:meth:`._calibrate.Silhouettes.foreground`),
+    computed on a worker thread while the clip is tracked (kept as packed bits); a frame not computed
+    ahead is computed when asked for. ``threaded=False``: always when asked for."""
 
     def __init__(self, silhouettes: Silhouettes, threaded: bool) -> None:
         self.sil = silhouettes
@@ -255,17 +260,13 @@ class _MasksAhead:
             self._jobs[k] = self._pool.submit(self._packed, k)
 
     def _packed(self, k: int) -> tuple[np.ndarray, tuple[int, int]]:
-        from ._silcheck import foreground
-
-        m = foreground(self.sil, k)
+        m = self.sil.foreground(k)
         return np.packbits(m, axis=None), m.shape
 
     def __call__(self, k: int) -> np.ndarray:
         job = self._jobs.get(k)
         if job is None:
-            from ._silcheck import foreground
-
-            return foreground(self.sil, k)
+            return self.sil.foreground(k)
         bits, (h, w) = job.result()
         return np.unpackbits(bits, count=h * w).reshape(h, w).view(bool)
 
@@ -672,11 +673,7 @@ def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Cal
         for i, (j1, j2, _) in enumerate(LIMBS):
             m = chk.misfit[:, i] & np.isfinite(values[:, j1])
             n_blanked += m
-            values[m, j1] = values[m, j2] = np.nan
-            side, part = JOINT_NAMES[j1].split("_")
-            distal = ("elbow", "wrist") if part == "shoulder" else ("knee", "ankle")
-            for name in distal:
-                keypoints[m, KEYPOINT_NAMES.index(f"{side}_{name}")] = np.nan
+            _blank_limb(values, keypoints, m, j1, j2)
             counts[names[i]] = int(m.sum())
         if any(counts.values()):
             logger.info("silhouette check: limbs reported unknown where they misfit (%s)", counts)
