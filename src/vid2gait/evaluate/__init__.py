@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ._fidelity import compare_gaits, fidelity_auc, window_features
 from ._metrics import amari_index, kl_divergence, prediction_error, residual_rms
+from ._plausibility import HUMAN_RANGES_DEG, GaitVerdict, judge_gait
 from ._stats import StrideFrequency, higher_order_stats, stride_frequency
 
 __all__ = [
@@ -17,4 +18,7 @@ __all__ = [
     "fidelity_auc",
     "compare_gaits",
     "window_features",
+    "judge_gait",
+    "GaitVerdict",
+    "HUMAN_RANGES_DEG",
 ]
