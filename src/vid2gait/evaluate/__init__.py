@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ._agreement import KeypointAgreement, image_angles, keypoint_agreement
 from ._fidelity import compare_gaits, fidelity_auc, window_features
 from ._metrics import amari_index, kl_divergence, prediction_error, residual_rms
 from ._plausibility import HUMAN_RANGES_DEG, GaitVerdict, judge_gait
@@ -19,6 +20,9 @@ __all__ = [
     "compare_gaits",
     "window_features",
     "judge_gait",
+    "image_angles",
+    "keypoint_agreement",
+    "KeypointAgreement",
     "GaitVerdict",
     "HUMAN_RANGES_DEG",
 ]
