@@ -58,12 +58,12 @@ def _cases() -> dict[str, tuple[Any, dict]]:
     cases["auto_nocheck_walk_plain_left"] = (_video("walk_plain_left"), {"silhouette_check": False})
     cases["flow_init_walk_textured_side"] = (_video("walk_textured_side"),
                                              {"init": _keypoints("walk_textured_side"), "flow_init": True})
-    cases["estimate_yaw_walk_oblique_noisy"] = (_video("walk_oblique_noisy"),
-                                                {"init": _keypoints("walk_oblique_noisy"), "estimate_yaw": True})
-    cases["nofill_thick_run_textured_side"] = (_video("run_textured_side"),
-                                               {"init": _keypoints("run_textured_side"), "fill_hidden": False,
-                                                "thickness": 1.4})
-    cases["noreacquire_lost_run_clutter"] = (_video("run_clutter"), {"init": _keypoints("run_clutter"),
+    cases["estimate_yaw_walk_oblique_noisy"] = (
+        _video("walk_oblique_noisy"), {"init": _keypoints("walk_oblique_noisy"), "estimate_yaw": True})
+    cases["nofill_thick_run_textured_side"] = (
+        _video("run_textured_side"), {"init": _keypoints("run_textured_side"), "fill_hidden": False,
+                                      "thickness": 1.4})
+    cases["reacquire_lost_run_clutter"] = (_video("run_clutter"), {"init": _keypoints("run_clutter"),
                                                                      "lost_threshold": 0.97})
     cases["reacquire_lost_walk_textured_side"] = (_video("walk_textured_side"),
                                                   {"lost_threshold": 0.97})

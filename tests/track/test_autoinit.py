@@ -13,7 +13,7 @@ import pytest
 
 from vid2gait.conventions import JOINT_NAMES, KEYPOINT_NAMES
 from vid2gait.errors import InputShapeError, SequenceTooShortError, TrackingError
-from vid2gait.track._autoinit import auto_init, fit_auto_init
+from vid2gait.track.init._auto import auto_init, fit_auto_init
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
 

@@ -11,7 +11,7 @@ import pytest
 from vid2gait.body import Pose, Skeleton, root_rotation
 from vid2gait.conventions import JOINT_NAMES
 from vid2gait.keypoints import Keypoints
-from vid2gait.track._calibrate import Silhouettes, calibrate_init, place_unseen_arms, refine_auto_init
+from vid2gait.track.init._calibrate import Silhouettes, calibrate_init, place_unseen_arms, refine_auto_init
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
 

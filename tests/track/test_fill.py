@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vid2gait.track._fill import fill_hidden, gait_phase
+from vid2gait.track.post._fill import fill_hidden, gait_phase
 
 
 def _gait(n=150, period=34.0):
@@ -155,7 +155,7 @@ def test_glimpse_between_two_gaps_is_absorbed():
     # a tracked stretch of <= 2 frames between two gaps is flagged hidden (the gaps are bridged as one);
     # 3 frames stay tracked. (Measured: a run from automatic initialisation had one such frame 46 deg
     # off, and the far shoulder around it 18-39 deg off; absorbed, the arm is 2.4 deg RMSE over the clip.)
-    from vid2gait.track._fill import _absorb_glimpses
+    from vid2gait.track.post._fill import _absorb_glimpses
 
     hid = np.zeros(30, dtype=bool)
     hid[5:10] = hid[11:13] = True  # one tracked frame (10) between two gaps
@@ -171,7 +171,7 @@ def test_short_stretch_between_unknown_gaps_is_flagged():
     # and the two left between unknown gaps are flagged too (a cluttered, noisy walk's far arm there was
     # 10 / 23 deg off; its far arm where reported 3.9 / 7.6 deg -> 0.45 / 0.96). Four tracked frames
     # leave three after the re-acquired one: kept. Bridged gaps do not count as unknown.
-    from vid2gait.track._fill import _flag_reacquired
+    from vid2gait.track.post._fill import _flag_reacquired
 
     hid = np.zeros(60, dtype=bool)
     hid[5:15] = hid[18:28] = True  # 3 tracked frames (15-17) between two unknown gaps

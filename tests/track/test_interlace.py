@@ -18,7 +18,7 @@ from vid2gait.conventions import JOINT_NAMES, KEYPOINT_NAMES
 from vid2gait.keypoints import Keypoints
 from vid2gait.series import AngleSeries
 from vid2gait.track import TrackResult, track_video
-from vid2gait.track._interlace import detect_interlaced, fold_fields, split_fields, track_interlaced
+from vid2gait.track.prepare._interlace import detect_interlaced, fold_fields, split_fields, track_interlaced
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
 

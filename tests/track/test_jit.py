@@ -14,15 +14,15 @@ from vid2gait.body import Skeleton
 from vid2gait.body._skeleton import Pose
 from vid2gait.body._support import _rasterise_jit, rasterise
 from vid2gait.synthetic import render_gait
-from vid2gait.track._points import Pyramid
-from vid2gait.track._rows import (
+from vid2gait.track.frame._points import Pyramid
+from vid2gait.track.frame._rows import (
     _erode_jit,
     axes_terms,
     compose_normal_equations,
     eroded_labels,
     photometric_moments_jit,
 )
-from vid2gait.track._state import TrackOptions, TrackState
+from vid2gait.track.frame._state import TrackOptions, TrackState
 
 pytest.importorskip("numba")
 
@@ -115,7 +115,8 @@ def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level):
 
 
 def test_tracked_angles_do_not_depend_on_compilation(monkeypatch):
-    from vid2gait.track import _search, track_video
+    from vid2gait.track import track_video
+    from vid2gait.track.frame import _search
 
     video = render_gait("run", 40, rng=1, size=(320, 240))
     with warnings.catch_warnings():
@@ -132,7 +133,7 @@ def test_tracked_angles_do_not_depend_on_compilation(monkeypatch):
 
 
 def test_compiled_limb_search_scores_match_numpy(monkeypatch):
-    from vid2gait.track import _search
+    from vid2gait.track.frame import _search
 
     rng = np.random.default_rng(0)
     img = rng.uniform(0, 255, (120, 160)).astype(np.float32)
@@ -155,7 +156,7 @@ def test_compiled_limb_search_scores_match_numpy(monkeypatch):
 
 def test_compiled_forward_kinematics_and_composition_match_numpy(monkeypatch):
     from vid2gait.body._chain import _revolute_poses_jit
-    from vid2gait.track._rows import axes_cache, normal_from_moments_jit
+    from vid2gait.track.frame._rows import axes_cache, normal_from_moments_jit
 
     rng = np.random.default_rng(4)
     tr, _, pose = _state_at("run", 2, 0.5)
@@ -183,7 +184,7 @@ def test_compiled_forward_kinematics_and_composition_match_numpy(monkeypatch):
 
 
 def test_compiled_visibility_lookup_matches_numpy(monkeypatch):
-    from vid2gait.track._rows import _visible_jit, visible_xy
+    from vid2gait.track.frame._rows import _visible_jit, visible_xy
 
     rng = np.random.default_rng(5)
     eroded = rng.integers(-3, 4, size=(60, 80)).astype(np.int16)

@@ -7,8 +7,8 @@ import numpy as np
 from vid2gait.body import Camera, Skeleton, exp, render_support
 from vid2gait.body._skeleton import Pose
 from vid2gait.body._support import rasterise
-from vid2gait.track._points import make_points, sample, visible
-from vid2gait.track._rows import (
+from vid2gait.track.frame._points import make_points, sample, visible
+from vid2gait.track.frame._rows import (
     PointSet,
     axes_terms,
     design_rows,

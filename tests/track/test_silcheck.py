@@ -13,8 +13,8 @@ import pytest
 from vid2gait.keypoints import Keypoints
 from vid2gait.synthetic import render_gait
 from vid2gait.track import track_video
-from vid2gait.track._search import LIMBS
-from vid2gait.track._silcheck import SilhouetteCheck, _two_of_three, limb_misfit
+from vid2gait.track.frame._search import LIMBS
+from vid2gait.track.post._silcheck import SilhouetteCheck, _two_of_three, limb_misfit
 
 
 def _track(frames: np.ndarray, keypoints: np.ndarray, facing: str, fps: float, check: bool = False):
@@ -158,7 +158,7 @@ def test_shadow_under_the_feet_is_not_a_misfit(monkeypatch):
     import cv2
 
     from vid2gait.conventions import KEYPOINT_NAMES
-    from vid2gait.track import _silcheck
+    from vid2gait.track.post import _silcheck
 
     v = render_gait("run", 150, rng=1)
     frames = v.frames.copy()

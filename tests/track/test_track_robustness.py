@@ -19,7 +19,7 @@ import pytest
 from vid2gait.conventions import JOINT_NAMES
 from vid2gait.keypoints import Keypoints
 from vid2gait.track import track_video
-from vid2gait.track._input import brightness_gains, load_clip
+from vid2gait.track.prepare._clip import brightness_gains, load_clip
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
 
@@ -158,7 +158,7 @@ def test_textured_limbs_keep_luminance():
     # best colour channel scores 1.06 / 1.18 times luminance (walk / run), under the margin of 2
     from vid2gait.body import Skeleton
     from vid2gait.body._support import rasterise
-    from vid2gait.track._colour import choose_projection, edge_scores
+    from vid2gait.track.prepare._channel import choose_projection, edge_scores
 
     for gait in ("walk", "run"):
         video = synthetic.render_gait(gait, 2, rng=1)
@@ -232,7 +232,7 @@ def test_thick_limbs_run_measured_thickness():
 def test_thickness_fitted_to_a_silhouette(thickness, low, high):
     # measured: 0.673, 1.051, 1.641 (the silhouette keeps the anti-aliased rim: ~5 % wide)
     from vid2gait.body import Skeleton
-    from vid2gait.track._calibrate import Silhouettes, measure_thickness
+    from vid2gait.track.init._calibrate import Silhouettes, measure_thickness
 
     video = synthetic.render_gait("walk", 40, rng=1, limb_thickness=thickness)
     skeleton, pose = Skeleton.from_keypoints(Keypoints(points=video.keypoints[0], facing=video.facing))

@@ -6,7 +6,7 @@ import numpy as np
 
 from vid2gait.synthetic import render_gait
 from vid2gait.track import _tracker
-from vid2gait.track._points import Pyramid
+from vid2gait.track.frame._points import Pyramid
 
 
 def test_prefetched_pyramids_equal_serial_ones():

@@ -19,16 +19,16 @@ from ..conventions import JOINT_NAMES, KEYPOINT_NAMES
 from ..errors import InputShapeError, TrackingError, TrackingWarning
 from ..keypoints import Keypoints, read_keypoints
 from ..series import AngleSeries
-from ._fill import fill_hidden as _fill_hidden
-from ._input import Clip, load_clip, working_frames
-from ._points import Pyramid
 from ._result import TrackResult
-from ._search import LIMBS, limb_support
-from ._solver import Prior, apply_update, pose_difference
-from ._state import TrackOptions, TrackState
+from .frame._points import Pyramid
+from .frame._search import LIMBS, limb_support
+from .frame._solver import Prior, apply_update, pose_difference
+from .frame._state import TrackOptions, TrackState
+from .post._fill import fill_hidden as _fill_hidden
+from .prepare._clip import Clip, load_clip, working_frames
 
 if TYPE_CHECKING:
-    from ._calibrate import Silhouettes
+    from .init._calibrate import Silhouettes
 
 __all__ = ["track_video", "TrackOptions"]
 
@@ -76,7 +76,7 @@ def _working_height(base: int, rows: int, person_px: float, min_person: float) -
 
 def _auto_init(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
     try:
-        from ._autoinit import auto_init
+        from .init._auto import auto_init
     except ImportError as exc:
         raise TrackingError("no init keypoints given and automatic initialisation is not available "
                             f"({exc}); pass init=KEYPOINTS") from exc
@@ -93,7 +93,7 @@ def _refine_auto_init(frames: np.ndarray, kp: Keypoints, factor: float,
     correction) and fits one correction to its silhouettes
     (:func:`vid2gait.track._calibrate.refine_auto_init`). A failed fit keeps the keypoints as they are.
     """
-    from ._calibrate import TrackPass, refine_auto_init
+    from .init._calibrate import TrackPass, refine_auto_init
 
     def track(points: Keypoints, last: int) -> TrackPass:
         part = frames[:min(last, len(frames) - 1) + 1]
@@ -123,7 +123,7 @@ def _measured_thickness(silhouettes: Callable[[], Silhouettes], skeleton: Skelet
                         frame: int) -> tuple[float, dict]:
     """The body's thickness factor fitted to the initialisation frame's silhouette (1 where none fits;
     :func:`vid2gait.track._calibrate.measure_thickness`)."""
-    from ._calibrate import measure_thickness
+    from .init._calibrate import measure_thickness
 
     try:
         factor, report = measure_thickness(silhouettes(), skeleton, pose, frame)
@@ -140,7 +140,7 @@ def _grey_to_track(clip: Clip, grey: list[np.ndarray], working_height: int, skel
     import cv2
 
     from ..body._support import rasterise
-    from ._colour import CHANNELS, choose_projection, edge_scores
+    from .prepare._channel import CHANNELS, choose_projection, edge_scores
 
     frames = clip.frames
     if frames.ndim != 4 or frames.shape[3] < 3:
@@ -434,7 +434,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     clip = load_clip(video_or_frames, fps=fps)
     kp = _resolve_init(init, clip, 1.0)
     if deinterlace is not False:
-        from ._interlace import detect_interlaced, track_interlaced
+        from .prepare._interlace import detect_interlaced, track_interlaced
 
         found, score = (True, math.nan) if deinterlace else detect_interlaced(clip.frames)
         if found:
@@ -464,7 +464,7 @@ def track_video(video_or_frames, *, init=None, working_height: int = 240, pyrami
     def silhouettes() -> Silhouettes:
         """The clip's foreground masks at the working size (built once: calibration, thickness, check)."""
         if not built:
-            from ._calibrate import Silhouettes
+            from .init._calibrate import Silhouettes
 
             built.append(Silhouettes(clip.frames, (w, h)))
         return built[0]
@@ -656,7 +656,7 @@ def _check_silhouettes(result: TrackResult, frames: np.ndarray, silhouettes: Cal
     reported unknown: NaN angles and distal keypoints; what was checked in ``info["silhouette_check"]``."""
     from dataclasses import replace
 
-    from ._silcheck import limb_misfit
+    from .post._silcheck import limb_misfit
 
     try:
         chk = limb_misfit(frames, result, silhouettes=silhouettes(), masks=masks)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import compiled
+from ..._jit import compiled
 
 __all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", "axes_terms",
            "design_rows", "normal_equations", "compose_normal_equations", "photometric_moments_jit",

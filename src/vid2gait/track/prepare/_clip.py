@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputShapeError, SequenceTooShortError
+from ...errors import InputShapeError, SequenceTooShortError
 
 logger = logging.getLogger(__name__)
 
@@ -77,7 +77,7 @@ def load_clip(video_or_frames, *, fps: float | None = None, photometric: bool = 
     SequenceTooShortError
         If there are fewer than 2 frames.
     """
-    from ..video import Video, read_video
+    from ...video import Video, read_video
 
     source = None
     if isinstance(video_or_frames, str | os.PathLike):

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from ..body import Pose
-from ..body._twist import _log_rotation
+from ...body import Pose
+from ...body._twist import _log_rotation
 
 __all__ = ["apply_update", "pose_difference", "Prior", "solve_rows", "flow_rows",
            "JOINT_LIMITS_DEG"]

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import compiled
-from ..body import render_support
+from ..._jit import compiled
+from ...body import render_support
 from ._points import sample
 from ._rows import sample_xy
 

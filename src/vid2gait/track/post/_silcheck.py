@@ -54,11 +54,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..body import Pose, Skeleton
-from ..body._support import rasterise
-from ._calibrate import Silhouettes, _working_colour
-from ._result import TrackResult
-from ._search import LIMBS
+from ...body import Pose, Skeleton
+from ...body._support import rasterise
+from .._result import TrackResult
+from ..frame._search import LIMBS
+from ..init._calibrate import Silhouettes, _working_colour
 
 __all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "limb_misfit"]
 

@@ -51,7 +51,7 @@ from functools import partial
 
 import numpy as np
 
-from ._search import LIMBS
+from ..frame._search import LIMBS
 
 __all__ = ["fill_hidden", "gait_phase", "SYMMETRY_MAX_RMS_DEG", "EDGE_MAX_RMS_DEG", "BRIDGE_MAX_RMS_DEG",
            "VALIDATED_LIMBS"]

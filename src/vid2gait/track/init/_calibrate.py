@@ -33,11 +33,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..body import Pose, Skeleton
-from ..body._skeleton import root_rotation
-from ..conventions import JOINT_NAMES
-from ..keypoints import Keypoints
-from . import _silhouette as sil_mod
+from ...body import Pose, Skeleton
+from ...body._skeleton import root_rotation
+from ...conventions import JOINT_NAMES
+from ...keypoints import Keypoints
+from ..foreground import _background as sil_mod
 
 __all__ = ["Calibration", "Silhouettes", "calibrate_init", "place_unseen_arms", "refine_auto_init"]
 
@@ -712,7 +712,7 @@ def measure_thickness(silhouettes: Silhouettes, skeleton: Skeleton, pose: Pose, 
     report : dict
         The factor, the disagreement at it and at 1 (pixels), and the silhouette's area.
     """
-    from ..body._support import rasterise
+    from ...body._support import rasterise
 
     blob = silhouettes.person(int(frame), pose.position)
     if blob is None:

@@ -32,12 +32,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..conventions import KEYPOINT_NAMES
-from ..errors import InputShapeError, SequenceTooShortError, TrackingError
-from ..keypoints import Keypoints
+from ...conventions import KEYPOINT_NAMES
+from ...errors import InputShapeError, SequenceTooShortError, TrackingError
+from ...keypoints import Keypoints
+from ..foreground import _background as sil_mod
 from . import _capsules as cap
 from . import _posefit, _sides
-from . import _silhouette as sil_mod
 
 __all__ = ["auto_init", "AutoInit", "fit_auto_init"]
 

@@ -16,9 +16,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import InputShapeError
-from ..keypoints import Keypoints
-from ._result import TrackResult
+from ...errors import InputShapeError
+from ...keypoints import Keypoints
+from .._result import TrackResult
 
 __all__ = ["detect_interlaced", "split_fields", "fold_fields", "track_interlaced"]
 
@@ -235,7 +235,7 @@ def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float,
         return kp
     import warnings
 
-    from ..errors import TrackingWarning
+    from ...errors import TrackingWarning
 
     part = fields[kp.frame:kp.frame + 2]
     if len(part) < 2:

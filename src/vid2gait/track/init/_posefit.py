@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 
 from . import _capsules as cap
-from ._refine import refine
+from ._capsule_fit import refine
 
 logger = logging.getLogger(__name__)
 

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import compiled
-from ..body import Pose, Skeleton
-from ..body._support import rasterise
+from ..._jit import compiled
+from ...body import Pose, Skeleton
+from ...body._support import rasterise
 from ._points import Pyramid, make_points, sample
 from ._rows import (
     PointSet,

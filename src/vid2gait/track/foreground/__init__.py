@@ -1,0 +1,1 @@
+"""foreground: part of the tracker."""

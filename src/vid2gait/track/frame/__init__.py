@@ -1,0 +1,1 @@
+"""frame: part of the tracker."""

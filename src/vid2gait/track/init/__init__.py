@@ -1,0 +1,1 @@
+"""init: part of the tracker."""

@@ -1,0 +1,1 @@
+"""post: part of the tracker."""

@@ -1,0 +1,1 @@
+"""prepare: part of the tracker."""
