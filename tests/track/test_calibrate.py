@@ -11,7 +11,10 @@ import pytest
 from vid2gait.body import Pose, Skeleton, root_rotation
 from vid2gait.conventions import JOINT_NAMES
 from vid2gait.keypoints import Keypoints
-from vid2gait.track.init._calibrate import Silhouettes, calibrate_init, place_unseen_arms, refine_auto_init
+from vid2gait.track.foreground import Silhouettes
+from vid2gait.track.init._calibrate import calibrate_init
+from vid2gait.track.init._passes import TrackPass, refine_auto_init
+from vid2gait.track.init._unseen_arms import place_unseen_arms
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
 
@@ -110,7 +113,7 @@ def test_refinement_passes_stop_when_the_correction_is_small(walk):
         n = min(last, video.n_frames - 1) + 1
         root = tr.root[:n].copy()
         root[:, :2] += pose.position - tr.root[kp.frame, :2]
-        return (skeleton, tr.values[:n] + delta, np.ones((n, 8), bool), root, 0.0, tr.facing)
+        return TrackPass(skeleton, tr.values[:n] + delta, np.ones((n, 8), bool), root, 0.0, tr.facing)
 
     r = tr.root[_INIT]
     start = Skeleton().keypoints_at(Pose(position=r[:2], scale=float(r[3]),

@@ -17,7 +17,7 @@ import pytest
 from vid2gait.conventions import JOINT_NAMES, KEYPOINT_NAMES
 from vid2gait.keypoints import Keypoints
 from vid2gait.series import AngleSeries
-from vid2gait.track import TrackResult, track_video
+from vid2gait.track import PrepareOptions, TrackOptions, TrackResult, track_video
 from vid2gait.track.prepare._interlace import detect_interlaced, fold_fields, split_fields, track_interlaced
 
 synthetic = pytest.importorskip("vid2gait.synthetic")
@@ -202,18 +202,19 @@ def test_track_interlaced_calls_the_tracker_on_fields():
     frames = np.random.default_rng(2).integers(0, 256, (3, 24, 32, 3), dtype=np.uint8)
     calls = []
 
-    def fake_track(fields, *, init, fps, **kwargs):
-        calls.append((fields.shape, init.frame, fps, kwargs))
+    def fake_track(fields, init, fps, options, progress):
+        calls.append((fields.shape, init.frame, fps, options, progress))
         return _field_result()
 
     kp = Keypoints(np.full((len(KEYPOINT_NAMES), 2), 10.0), frame=1, facing="right")
     done = []
-    out = track_interlaced(frames, 30.0, kp, fake_track, init_phase=0.0, score=1.9, working_height=48,
+    opts = TrackOptions(prepare=PrepareOptions(working_height=48))
+    out = track_interlaced(frames, 30.0, kp, fake_track, init_phase=0.0, score=1.9, options=opts,
                            progress=lambda d, t: done.append((d, t)))
     assert len(calls) == 1  # init_phase 0: no pilot
-    shape, field, fps, kwargs = calls[0]
-    assert shape == (6, 24, 32, 3) and field == 2 and fps == 60.0 and kwargs["working_height"] == 48
-    kwargs["progress"](4, 6)  # the fields' progress is reported in frames
+    shape, field, fps, options, progress = calls[0]
+    assert shape == (6, 24, 32, 3) and field == 2 and fps == 60.0 and options is opts
+    progress(4, 6)  # the fields' progress is reported in frames
     assert done == [(2, 3)]
     assert out.n_frames == 3 and out.angles.fps == 30.0
     assert out.info["interlaced"]["fields"] == 6 and out.info["interlaced"]["score"] == 1.9

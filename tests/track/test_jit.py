@@ -14,6 +14,8 @@ from vid2gait.body import Skeleton
 from vid2gait.body._skeleton import Pose
 from vid2gait.body._support import _rasterise_jit, rasterise
 from vid2gait.synthetic import render_gait
+from vid2gait.track import TrackOptions
+from vid2gait.track.frame._gauss_newton import data_terms
 from vid2gait.track.frame._points import Pyramid
 from vid2gait.track.frame._rows import (
     _erode_jit,
@@ -22,7 +24,7 @@ from vid2gait.track.frame._rows import (
     eroded_labels,
     photometric_moments_jit,
 )
-from vid2gait.track.frame._state import TrackOptions, TrackState
+from vid2gait.track.frame._state import TrackState
 
 pytest.importorskip("numba")
 
@@ -96,13 +98,13 @@ def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level):
     G = tr.sk.chain.segment_poses(pose.root, pose.angles)
     s = float(pose.scale) * f
     active = tr.active
-    terms = tr._data_terms(kin, G, s, pose, f, ref, refs, ref_ok, kin.segments[ref], eroded, img, active)
+    terms = data_terms(tr, kin, G, s, pose, f, ref, refs, ref_ok, kin.segments[ref], eroded, img, active)
     assert terms is not None
     H0, g0 = terms
     M, v = tr.moments[level]
     n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, s,
                   float(pose.position[0]) * f, float(pose.position[1]) * f, float(tr.noise),
-                  tr.opts.key_weight, tr.opts.prev_weight, M, v)
+                  tr.fit_opts.key_weight, tr.fit_opts.prev_weight, M, v)
     axes, wq = axes_terms(tr.sk.chain, G)
     H1, g1 = compose_normal_equations(kin, M, v, axes, wq, active)
     assert n_on > 200  # a frame's worth of visible points

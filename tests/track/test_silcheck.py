@@ -13,7 +13,7 @@ import pytest
 from vid2gait.keypoints import Keypoints
 from vid2gait.synthetic import render_gait
 from vid2gait.track import track_video
-from vid2gait.track.frame._search import LIMBS
+from vid2gait.track._shared import LIMBS
 from vid2gait.track.post._silcheck import SilhouetteCheck, _two_of_three, limb_misfit
 
 

@@ -232,7 +232,8 @@ def test_thick_limbs_run_measured_thickness():
 def test_thickness_fitted_to_a_silhouette(thickness, low, high):
     # measured: 0.673, 1.051, 1.641 (the silhouette keeps the anti-aliased rim: ~5 % wide)
     from vid2gait.body import Skeleton
-    from vid2gait.track.init._calibrate import Silhouettes, measure_thickness
+    from vid2gait.track.foreground import Silhouettes
+    from vid2gait.track.init._passes import measure_thickness
 
     video = synthetic.render_gait("walk", 40, rng=1, limb_thickness=thickness)
     skeleton, pose = Skeleton.from_keypoints(Keypoints(points=video.keypoints[0], facing=video.facing))
@@ -272,7 +273,10 @@ def test_small_person_is_tracked_taller():
 
 
 def test_working_height_rule():
-    from vid2gait.track._tracker import _working_height
+    from vid2gait.track.prepare import working_height as _wh
+
+    def _working_height(base, rows, person, minimum):
+        return _wh(base, rows, person, minimum, 720)
 
     assert _working_height(240, 480, 320.0, 140.0) == 240  # 160 px at 240 rows: as asked
     assert _working_height(240, 480, 160.0, 140.0) == 420

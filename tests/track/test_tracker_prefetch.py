@@ -7,13 +7,14 @@ import numpy as np
 from vid2gait.synthetic import render_gait
 from vid2gait.track import _tracker
 from vid2gait.track.frame._points import Pyramid
+from vid2gait.track.run import Pyramids
 
 
 def test_prefetched_pyramids_equal_serial_ones():
     video = render_gait("walk", 6, rng=1)
     grey = [f[..., 1].copy() for f in video.frames]
-    threaded = _tracker._Pyramids(grey, 2, threaded=True)
-    serial = _tracker._Pyramids(grey, 2, threaded=False)
+    threaded = Pyramids(grey, 2, threaded=True)
+    serial = Pyramids(grey, 2, threaded=False)
     a = b = None
     try:
         for u in range(len(grey)):
@@ -29,7 +30,7 @@ def test_prefetched_pyramids_equal_serial_ones():
 
 def test_track_angles_equal_with_and_without_prefetch(monkeypatch):
     video = render_gait("run", 20, rng=1)
-    monkeypatch.setattr(_tracker, "_prefetch", lambda option: True)  # (by default: only when a core is free)
+    monkeypatch.setattr(_tracker, "prefetch_enabled", lambda option: True)  # (by default: only when a core is free)
     on = _tracker.track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
     assert on.timing["pyramid_prefetch"]
     monkeypatch.undo()

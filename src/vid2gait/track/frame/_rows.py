@@ -19,6 +19,12 @@ __all__ = ["PointSet", "eroded_labels", "lookup_visible", "photometric_design", 
            "sample_xy", "visible_xy"]
 
 
+#: Tukey biweight constant (95 % efficiency under Gaussian noise), in robust scales
+TUKEY_C = 4.685
+#: the median absolute deviation of Gaussian noise times this is its standard deviation
+MAD_TO_SIGMA = 1.4826
+
+
 class PointSet:
     """Template points (grouped by segment) with their chain masks, for fast forward kinematics.
 
@@ -468,9 +474,9 @@ def photometric_moments_jit(G, rest_h, segments, run_of, ref, refs, ref_ok, erod
         return 0
     med = np.median(ab[:n_ab]) if n_ab else np.float32(np.nan)
     scale = noise
-    if med * 1.4826 > scale:  # (a NaN median leaves the noise)
-        scale = 1.4826 * med
-    c = np.float32(4.685 * scale)
+    if med * MAD_TO_SIGMA > scale:  # (a NaN median leaves the noise)
+        scale = MAD_TO_SIGMA * med
+    c = np.float32(TUKEY_C * scale)
     fac0 = np.float32(key_weight / scale ** 2)
     fac1 = np.float32(prev_weight / scale ** 2)
     one = np.float32(1.0)

@@ -8,23 +8,32 @@ squared residuals, so occluded points cost a constant), if it beats the predicti
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..._jit import compiled
 from ...body import render_support
+from .._shared import LIMBS
 from ._points import sample
 from ._rows import sample_xy
 
-__all__ = ["LIMBS", "limb_search"]
+if TYPE_CHECKING:
+    from .._options import SearchOptions
 
-#: (proximal joint, distal joint, segment names of the limb) in JOINT_NAMES indices.
-LIMBS: tuple[tuple[int, int, tuple[str, ...]], ...] = (
-    (0, 1, ("left_upper_arm", "left_forearm")),
-    (2, 3, ("left_thigh", "left_shank", "left_foot")),
-    (4, 5, ("right_upper_arm", "right_forearm")),
-    (6, 7, ("right_thigh", "right_shank", "right_foot")),
-)
+__all__ = ["limb_search", "limb_support"]
 
+#: a limb with fewer template points at the level is not searched
+_MIN_LIMB_POINTS = 20
+#: a candidate needs this many of its points seen (and the start this many to be kept unsearched)
+_MIN_SEEN_POINTS = 15
+#: a segment this much nearer (rest-frame units) than the limb's nearest occludes it
+_NEARER = 0.05
+#: a residual within half the truncation (a quarter of tau**2 squared) is a good match
+_GOOD = 0.25
+#: the cost of a candidate's points hidden by nearer segments, per share hidden, in units of tau**2
+_HIDDEN_COST = 0.3
+#: offsets (radians) of the search grid about the prediction: proximal joint, distal joint
 _OFF1 = np.radians(np.arange(-16.0, 16.1, 4.0))
 _OFF2 = np.radians(np.arange(-32.0, 32.1, 4.0))
 #: absolute grids (degrees) for re-acquiring a limb that was hidden: (proximal, distal) per limb kind
@@ -32,10 +41,9 @@ _WIDE = {"arm": (np.arange(-60.0, 70.1, 5.0), np.arange(0.0, 130.1, 6.0)),
          "leg": (np.arange(-40.0, 60.1, 4.0), np.arange(0.0, 120.1, 6.0))}
 
 
-def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8,
-                penalty: float = 0.02, min_seen: float = 0.35, max_fit: float = 0.25,
-                wide: np.ndarray | None = None, keep_inliers: float = 0.7, labels: np.ndarray | None = None,
-                coarse_to_fine: bool = True) -> tuple[np.ndarray, list[float]]:
+def limb_search(track, pyr, pose, level: int, *, tau: float, options: SearchOptions,
+                wide: np.ndarray | None = None, labels: np.ndarray | None = None
+                ) -> tuple[np.ndarray, list[float]]:
     """Best angles per limb on a grid of offsets around ``pose.angles``.
 
     Parameters
@@ -51,23 +59,16 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
         Pyramid level to score at.
     tau : float
         Truncation of the residuals, grey levels.
-    margin : float
-        A candidate replaces the start only if its cost is below ``margin`` times the start's.
-    penalty : float
-        Cost added per radian squared of offset, in units of ``tau**2`` (prefers small moves on ties).
-    min_seen : float
-        The winner must have this fraction of its points clear of nearer segments (and 15 points).
-    max_fit : float
-        ... and a mean truncated squared residual over them below ``max_fit * tau**2`` (a real match).
-    keep_inliers : float
-        A limb whose points at the start pose are this fraction within ``tau / 2`` is not searched.
+    options : SearchOptions
+        ``margin`` (a candidate replaces the start only if its cost is below ``margin`` times the
+        start's), ``penalty`` (cost per radian squared of offset, units of ``tau**2``), ``min_seen`` and
+        ``max_fit`` (the winner's share of points clear of nearer segments, and its mean truncated
+        squared residual over ``tau**2``), ``keep_inliers`` (a limb whose start points are this share
+        within ``tau / 2`` is not searched).
     wide : ndarray of bool, shape (4,), optional
         Limbs to search over the wide absolute grid (re-acquisition after being hidden).
     labels : ndarray (h, w), optional
         Support map at ``pose`` and ``level`` (rendered when not given).
-    coarse_to_fine : bool, default True
-        Score every other grid node first, then the nodes around the best of them (at most 54 of
-        the 153 candidates); otherwise the whole grid.
 
     Returns
     -------
@@ -102,19 +103,19 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
     for (j1, j2, names), (ks, c1, c2, sgn2, in_limb) in zip(LIMBS, _statics(sk)):
         lm = in_limb[seg0]
         n_limb = int(np.count_nonzero(lm))
-        if n_limb < 20:
+        if n_limb < _MIN_LIMB_POINTS:
             gains.append(1.0)
             continue
-        ks_min = depth[ks].min() - 0.05
+        ks_min = depth[ks].min() - _NEARER
         occ_lut = np.zeros(len(depth) + 1, dtype=bool)  # label -1 indexes the last (False) entry
         occ_lut[:-1] = depth < ks_min
         occ_lut[ks] = False
         seen0 = inside0[lm] & ~occ_lut[lab0[lm]]
         e2l = e20[lm]
         n0 = int(np.count_nonzero(seen0))
-        good0 = int(np.count_nonzero(seen0 & (e2l < 0.25 * tau * tau)))
+        good0 = int(np.count_nonzero(seen0 & (e2l < _GOOD * tau * tau)))
         fit0, frac0 = float(np.sum(e2l[seen0])) / max(n0, 1), n0 / n_limb
-        if n0 >= 15 and good0 >= keep_inliers * n0:
+        if n0 >= _MIN_SEEN_POINTS and good0 >= options.keep_inliers * n0:
             gains.append(1.0)  # the prediction already fits: no search
             continue
         sel = sel_level_key(track, level)
@@ -165,30 +166,17 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, margin: float = 0.8
             pen = 0.0
             a1, a2 = angles[j1] + T1, angles[j2] + T2
             fit, frac, n_seen, _ = score(a1, a2)
-        elif coarse_to_fine:
-            # every other node of the grid, then the grid nodes around the best of those
-            pen = penalty
-            T1, T2 = _GRID_COARSE
-            fit, frac, n_seen, _ = score(angles[j1] + T1, angles[j2] + T2)
-            cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
-            ib = int(np.argmin(cost))
-            R1, R2 = T1[ib] + _STEP_RING[0], T2[ib] + _STEP_RING[1]
-            keep = (np.abs(R1) <= _OFF1[-1] + 1e-9) & (np.abs(R2) <= _OFF2[-1] + 1e-9)
-            R1, R2 = R1[keep], R2[keep]
-            fit2, frac2, n2, _ = score(angles[j1] + R1, angles[j2] + R2)
-            T1, T2 = np.r_[T1, R1], np.r_[T2, R2]
-            fit, frac, n_seen = np.r_[fit, fit2], np.r_[frac, frac2], np.r_[n_seen, n2]
-            a1, a2 = angles[j1] + T1, angles[j2] + T2
         else:
             T1, T2 = T1n, T2n
-            pen = penalty
+            pen = options.penalty
             a1, a2 = angles[j1] + T1, angles[j2] + T2
             fit, frac, n_seen, _ = score(a1, a2)
-        cost = fit + tau * tau * (0.3 * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
-        cost0 = fit0 + tau * tau * 0.3 * (1.0 - frac0)
+        cost = fit + tau * tau * (_HIDDEN_COST * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
+        cost0 = fit0 + tau * tau * _HIDDEN_COST * (1.0 - frac0)
         ib = int(np.argmin(cost))
         ratio = float(cost[ib] / max(cost0, 1e-12))
-        if ratio < margin and frac[ib] >= min_seen and n_seen[ib] >= 15 and fit[ib] < max_fit * tau * tau:
+        if (ratio < options.margin and frac[ib] >= options.min_seen and n_seen[ib] >= _MIN_SEEN_POINTS
+                and fit[ib] < options.max_fit * tau * tau):
             angles[j1], angles[j2] = a1[ib], a2[ib]
         gains.append(ratio)
     return angles, gains
@@ -241,7 +229,7 @@ def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, k
     # per-row counts as a float32 product with ones (exact below 2**24; several times faster for rows
     # this short than a boolean sum along them)
     ones = np.ones(n, dtype=np.float32)
-    good = (seen & (e2 < 0.25 * tau * tau)).astype(np.float32) @ ones
+    good = (seen & (e2 < _GOOD * tau * tau)).astype(np.float32) @ ones
     return np.sum(e2, axis=1), (seen.astype(np.float32) @ ones).astype(np.intp), good.astype(np.intp)
 
 
@@ -260,7 +248,7 @@ def _block_terms_jit(img, free, tau, k00, k01, k10, k11, kz0, kz1, c_, s_, o_x, 
     n_seen = np.zeros(rows, dtype=np.intp)
     n_good = np.zeros(rows, dtype=np.intp)
     tau2 = np.float32(tau * tau)
-    quarter = np.float32(0.25) * tau2
+    quarter = np.float32(_GOOD) * tau2
     one = np.float32(1.0)
     for r in range(rows):
         c, sn = c_[r], s_[r]
@@ -302,9 +290,6 @@ def _block_terms_jit(img, free, tau, k00, k01, k10, k11, kz0, kz1, c_, s_, o_x, 
 _GRID = tuple(a.ravel() for a in np.meshgrid(_OFF1, _OFF2, indexing="ij"))
 _WIDE_GRID = {kind: tuple(np.radians(a).ravel() for a in np.meshgrid(g1, g2, indexing="ij"))
               for kind, (g1, g2) in _WIDE.items()}
-_GRID_COARSE = tuple(a.ravel() for a in np.meshgrid(_OFF1[::2], _OFF2[::2], indexing="ij"))
-_STEP = float(_OFF1[1] - _OFF1[0])
-_STEP_RING = tuple(a.ravel() for a in np.meshgrid([-_STEP, 0.0, _STEP], [-_STEP, 0.0, _STEP], indexing="ij"))
 _STATICS: dict[int, tuple] = {}
 
 

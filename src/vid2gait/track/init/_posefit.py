@@ -10,6 +10,7 @@ import logging
 import cv2
 import numpy as np
 
+from .._shared import draw_capsules
 from . import _capsules as cap
 from ._capsule_fit import refine
 
@@ -58,17 +59,6 @@ def _longest_run(row: np.ndarray) -> float | None:
     return 0.5 * (idx[starts[i]] + idx[ends[i]])
 
 
-def _draw(ends: np.ndarray, radii: np.ndarray, shape: tuple[int, int], origin: np.ndarray,
-          step: float) -> np.ndarray:
-    """Rasterise capsules (pixel ends and radii) on a grid of ``shape`` with the given origin and step."""
-    canvas = np.zeros(shape, np.uint8)
-    pts = np.round((ends - origin) / step * 16).astype(np.int64)
-    for (a, b), r in zip(pts, radii):
-        th = max(1, int(round(2 * r / step)))
-        cv2.line(canvas, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
-    return canvas.astype(bool)
-
-
 def _masks(p: np.ndarray, facing: int, chain: str, grid: np.ndarray, shape: tuple[int, int],
            origin: np.ndarray, step: float) -> np.ndarray:
     """Boolean masks ``(len(grid), n_pix)`` of one limb chain over a grid of its two angles."""
@@ -79,7 +69,7 @@ def _masks(p: np.ndarray, facing: int, chain: str, grid: np.ndarray, shape: tupl
     for g, (u, v) in enumerate(grid):
         q[i0[0]], q[i0[1]] = u, v
         ends, radii = cap.segments(q, facing)
-        out[g] = _draw(ends[seg], radii[seg], shape, origin, step).ravel()
+        out[g] = draw_capsules(ends[seg], radii[seg], shape, origin=origin, step=step).ravel()
     return out
 
 
@@ -112,7 +102,7 @@ def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int
     target = sil[yy.ravel(), xx.ravel()]
     p = p.copy()
     ends, radii = cap.segments(p, facing)
-    trunk = _draw(ends[:2], radii[:2], shape, origin, step).ravel()
+    trunk = draw_capsules(ends[:2], radii[:2], shape, origin=origin, step=step).ravel()
     legs = _masks(p, facing, "leg_a", _LEG_GRID, shape, origin, step)
     i, j, iou = _best_pair(legs, trunk, target)
     p[list(cap.LEG_A)], p[list(cap.LEG_B)] = _LEG_GRID[i], _LEG_GRID[j]
@@ -169,12 +159,7 @@ def _box(sil: np.ndarray) -> tuple[int, int, int, int]:
 def _capsule_mask(p: np.ndarray, facing: int, segs: list[int], shape: tuple[int, int], *,
                   shrink: float = 1.0, grow: float = 0.0) -> np.ndarray:
     ends, radii = cap.segments(p, facing)
-    out = np.zeros(shape, np.uint8)
-    for i in segs:
-        a, b = np.round(ends[i] * 16).astype(np.int64)
-        th = max(1, int(round(2 * (radii[i] * shrink + grow))))
-        cv2.line(out, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
-    return out.astype(bool)
+    return draw_capsules(ends[segs], radii[segs] * shrink + grow, shape)
 
 
 #: Chromaticity distance (rgb / (r + g + b)) below which trunk and limbs are taken to share a colour.

@@ -21,9 +21,9 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
+from .._shared import draw_capsules
 from . import _capsules as cap
 
 logger = logging.getLogger(__name__)
@@ -50,12 +50,7 @@ class Sides:
 
 
 def _mask(ends: np.ndarray, radii: np.ndarray, segs: list[int], shape: tuple[int, int]) -> np.ndarray:
-    out = np.zeros(shape, np.uint8)
-    for i in segs:
-        a, b = np.round(ends[i] * 16).astype(np.int64)
-        th = max(1, int(round(2 * radii[i])))
-        cv2.line(out, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
-    return out.astype(bool)
+    return draw_capsules(ends[segs], radii[segs], shape)
 
 
 def _mean(image: np.ndarray, region: np.ndarray) -> np.ndarray | None:

@@ -51,7 +51,7 @@ from functools import partial
 
 import numpy as np
 
-from ..frame._search import LIMBS
+from .._shared import LIMBS, runs
 
 __all__ = ["fill_hidden", "gait_phase", "SYMMETRY_MAX_RMS_DEG", "EDGE_MAX_RMS_DEG", "BRIDGE_MAX_RMS_DEG",
            "VALIDATED_LIMBS"]
@@ -92,9 +92,7 @@ _CONTRA = {0: 2, 1: 3, 2: 0, 3: 1}  # limb index -> contralateral limb index
 
 def _runs(lost: np.ndarray):
     """``(start, stop)`` of each run of consecutive frames that are not lost."""
-    ok = np.concatenate([[0], (~np.asarray(lost, dtype=bool)).astype(np.int8), [0]])
-    edges = np.flatnonzero(np.diff(ok))
-    return zip(edges[::2].tolist(), edges[1::2].tolist())
+    return runs(~np.asarray(lost, dtype=bool))
 
 
 def _lag(angles: np.ndarray, ok: np.ndarray) -> int | None:

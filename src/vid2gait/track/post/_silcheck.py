@@ -57,10 +57,10 @@ import numpy as np
 from ...body import Pose, Skeleton
 from ...body._support import rasterise
 from .._result import TrackResult
-from ..frame._search import LIMBS
-from ..init._calibrate import Silhouettes, _working_colour
+from .._shared import LIMBS
+from ..foreground import Silhouettes, working_colour
 
-__all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "limb_misfit"]
+__all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "TrackedPoses", "limb_misfit"]
 
 #: A limb whose visible core pixels lie on the foreground less than this share is a misfit. Calibrated on
 #: the robustness bench (seeds 1-4, walk and run, keypoint init; limb-frames with both joints within 3 deg
@@ -135,25 +135,44 @@ class SilhouetteCheck:
         return out
 
 
-def _poses(result: TrackResult, factor: float) -> tuple[Skeleton, list[Pose | None], np.ndarray]:
-    """The tracked skeleton, each frame's pose in working pixels (None where lost) and the known-angle
-    mask (n, 8)."""
-    info = result.info
-    skeleton = Skeleton.from_dict(info["skeleton"]).thickened(float(info.get("thickness", 1.0) or 1.0))
-    yaw = math.radians(float(info.get("yaw_deg", 0.0)))
-    facing = str(result.angles.facing or "right")
-    values = np.asarray(result.angles.values, dtype=float)
-    root = np.asarray(result.angles.root, dtype=float).copy()
-    root[:, [0, 1, 3]] *= factor
-    known = np.isfinite(values)
-    poses: list[Pose | None] = []
-    for k in range(len(values)):
-        r = root[k]
-        if result.lost[k] or not np.all(np.isfinite(r)) or r[3] <= 0:
-            poses.append(None)
-            continue
-        poses.append(Pose.from_root_row(r, values[k], facing=facing, yaw=yaw))
-    return skeleton, poses, known
+@dataclass(frozen=True, eq=False)
+class TrackedPoses:
+    """The poses the check judges: the skeleton as drawn, each frame's pose in working pixels (None where
+    lost), the known-angle mask (n, 8) and the working factor (working over input pixels)."""
+
+    skeleton: Skeleton
+    poses: list[Pose | None]
+    known: np.ndarray
+    factor: float
+
+    @classmethod
+    def build(cls, skeleton: Skeleton, values: np.ndarray, root: np.ndarray, lost: np.ndarray, *, facing: str,
+              yaw: float, factor: float) -> TrackedPoses:
+        """From the tracked angles (n, 8) and root (n, 4; input pixels)."""
+        values = np.asarray(values, dtype=float)
+        root = np.asarray(root, dtype=float).copy()
+        root[:, [0, 1, 3]] *= factor
+        poses: list[Pose | None] = []
+        for k in range(len(values)):
+            r = root[k]
+            if lost[k] or not np.all(np.isfinite(r)) or r[3] <= 0:
+                poses.append(None)
+                continue
+            poses.append(Pose.from_root_row(r, values[k], facing=facing, yaw=yaw))
+        return cls(skeleton, poses, np.isfinite(values), float(factor))
+
+    @classmethod
+    def from_result(cls, result: TrackResult) -> TrackedPoses | None:
+        """From a result read back (its ``info``: skeleton, thickness, yaw, working factor); None without
+        a tracked skeleton."""
+        info = result.info
+        if info.get("skeleton") is None:
+            return None
+        skeleton = Skeleton.from_dict(info["skeleton"]).thickened(float(info.get("thickness", 1.0) or 1.0))
+        return cls.build(skeleton, result.angles.values, result.angles.root, result.lost,
+                         facing=str(result.angles.facing or "right"),
+                         yaw=math.radians(float(info.get("yaw_deg", 0.0))),
+                         factor=float(info.get("working_factor", 1.0)))
 
 
 def _with_radii(skeleton: Skeleton, radii: np.ndarray) -> Skeleton:
@@ -177,7 +196,7 @@ def _camera_motion(sil: Silhouettes) -> dict:
     n = len(sil.frames)
     found = []
     for k in np.unique(np.linspace(0, n - 1, min(n, _N_SHIFT_FRAMES)).round().astype(int)):
-        img = _working_colour(sil.frames, np.array([k]), sil.size, sil.gain)[0].mean(axis=-1)
+        img = working_colour(sil.frames, np.array([k]), sil.size, sil.gain)[0].mean(axis=-1)
         (dx, dy), peak = cv2.phaseCorrelate(bg, img.astype(np.float32), window)
         found.append((math.hypot(dx, dy), peak))
     shift, peak = np.median(np.array(found), axis=0)
@@ -210,7 +229,7 @@ def _two_of_three(flags: np.ndarray) -> np.ndarray:
     return flags & (s >= 2)
 
 
-def limb_misfit(frames: np.ndarray, result: TrackResult, *,
+def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
                 silhouettes: Silhouettes | None = None,
                 masks: Callable[[int], np.ndarray] | None = None) -> SilhouetteCheck:
     """Judge every tracked limb of every frame against the clip's foreground silhouettes.
@@ -219,9 +238,9 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
     ----------
     frames : ndarray of shape (n_frames, H, W[, 3])
         The clip the result was tracked on (input pixels).
-    result : TrackResult
-        The tracker's result (``info["skeleton"]``, ``"thickness"``, ``"yaw_deg"``,
-        ``"working_factor"``; the angles' ``root`` and ``facing``).
+    track : TrackedPoses or TrackResult
+        The tracked poses (the tracker passes them), or a result to read them from
+        (:meth:`TrackedPoses.from_result`).
     silhouettes : Silhouettes, optional
         The clip's masks at the working size, where already built.
     masks : callable, optional
@@ -233,20 +252,22 @@ def limb_misfit(frames: np.ndarray, result: TrackResult, *,
     SilhouetteCheck
     """
     t0 = time.perf_counter()
-    n = result.n_frames
+    if isinstance(track, TrackResult):
+        track = TrackedPoses.from_result(track)
+    n = len(frames) if track is None else len(track.poses)
     n_limbs = len(LIMBS)
     on_fg = np.full((n, n_limbs), np.nan)
     uncov = np.full((n, n_limbs), np.nan)
     visible = np.full((n, n_limbs), np.nan)
     none = np.zeros((n, n_limbs), dtype=bool)
-    if result.info.get("skeleton") is None or len(frames) != n:
+    if track is None or len(frames) != n:
         return SilhouetteCheck(False, "no tracked skeleton" if len(frames) == n else "frames do not match",
                                on_fg, uncov, visible, none, {}, time.perf_counter() - t0)
-    factor = float(result.info.get("working_factor", 1.0))
+    factor = track.factor
     H, W = np.asarray(frames[0]).shape[:2]
     size = (max(int(round(W * factor)), 1), max(int(round(H * factor)), 1))
     sil = silhouettes if silhouettes is not None else Silhouettes(frames, size)
-    skeleton, poses, known = _poses(result, factor)
+    skeleton, poses, known = track.skeleton, track.poses, track.known
     names = list(skeleton.segment_names)
     limb_segs = [np.array([names.index(nm) for nm in segs]) for _, _, segs in LIMBS]
     trunk = names.index("trunk")

@@ -24,9 +24,12 @@ import logging
 
 import numpy as np
 
+from ...body import Pose, Skeleton
+from ._clip import Clip, working_frames
+
 logger = logging.getLogger(__name__)
 
-__all__ = ["PROJECTIONS", "CHANNELS", "edge_scores", "choose_projection"]
+__all__ = ["PROJECTIONS", "CHANNELS", "edge_scores", "choose_projection", "channel_to_track"]
 
 #: Candidate grey images, as (B, G, R) weights: OpenCV's luminance (``COLOR_BGR2GRAY``), then each channel.
 PROJECTIONS: dict[str, tuple[float, float, float]] = {
@@ -80,3 +83,29 @@ def choose_projection(scores: dict[str, float]) -> str:
     if scores[best] >= _GAIN * scores["luminance"]:
         return best
     return "luminance"
+
+
+def channel_to_track(clip: Clip, grey: list[np.ndarray], working_height: int, skeleton: Skeleton, pose: Pose,
+                   frame: int) -> tuple[list[np.ndarray], dict]:
+    """The grey frames to track: luminance (``grey``), or the colour channel that shows the body's
+    edges best at the initialisation pose (:func:`edge_scores`); and what was chosen."""
+    import cv2
+
+    from ...body._support import rasterise
+
+    frames = clip.frames
+    if frames.ndim != 4 or frames.shape[3] < 3:
+        return grey, {"projection": "luminance", "edge_scores": {}}
+    h, w = grey[0].shape
+    f = np.ascontiguousarray(frames[frame][:, :, :3])
+    if f.shape[:2] != (h, w):
+        f = cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA if h < f.shape[0] else cv2.INTER_CUBIC)
+    labels, _, _ = rasterise(skeleton, pose, (h, w))
+    scores = edge_scores(f, labels)
+    name = choose_projection(scores)
+    if name != "luminance":
+        logger.info("tracking the %s channel (weakest body segment's edges %.0f vs %.0f in luminance)",
+                    name, scores[name], scores["luminance"])
+        channel = Clip(np.ascontiguousarray(frames[..., CHANNELS[name]]), clip.fps, clip.source)
+        grey, _ = working_frames(channel, working_height)
+    return grey, {"projection": name, "edge_scores": {k: round(v, 1) for k, v in scores.items()}}

@@ -13,12 +13,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import InputShapeError
 from ...keypoints import Keypoints
 from .._result import TrackResult
+
+if TYPE_CHECKING:
+    from .._options import TrackOptions
 
 __all__ = ["detect_interlaced", "split_fields", "fold_fields", "track_interlaced"]
 
@@ -219,34 +223,41 @@ def _flow_motion(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> np.ndarray
     return motion
 
 
-def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float,
-                track: Callable[..., TrackResult], kwargs: dict) -> Keypoints:
+#: the type of the tracker's inner run that :func:`track_interlaced` calls on the fields:
+#: ``track(fields, init, fps, options, progress) -> TrackResult``
+FieldTracker = Callable[[np.ndarray, "Keypoints | None", float, "TrackOptions | None",
+                         "Callable[[int, int], None] | None"], TrackResult]
+
+
+def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float, track: FieldTracker,
+                options: TrackOptions | None) -> Keypoints:
     """Keypoints of a frame's pose ``phase`` fields after its earlier field (field ``kp.frame``), moved
     back to that field: by ``-phase`` times the keypoints' motion to the next field.
 
-    The motion is that of a two-field pilot track from ``kp`` on field ``kp.frame``: keypoints ``d``
-    pixels off their field's pose mis-sample the tracker's appearance template by about ``d``, so the
-    fit keeps them ``d`` off and the pilot's first step measures the motion between the fields without
-    that offset. Where the pilot does not report a keypoint (a limb hidden or misfit in the second
-    field, held by the tracker), its motion is the Lucas-Kanade flow at the point (:func:`_flow_motion`);
-    where neither measures it, it is not moved.
+    The motion is that of a two-field pilot track from ``kp`` on field ``kp.frame`` (no re-acquisition,
+    no silhouette check): keypoints ``d`` pixels off their field's pose mis-sample the tracker's
+    appearance template by about ``d``, so the fit keeps them ``d`` off and the pilot's first step
+    measures the motion between the fields without that offset. Where the pilot does not report a
+    keypoint (a limb hidden or misfit in the second field), its motion is the Lucas-Kanade flow at the
+    point (:func:`_flow_motion`); where neither measures it, it is not moved.
     """
     if phase == 0.0:
         return kp
     import warnings
 
     from ...errors import TrackingWarning
+    from .._options import TrackOptions
 
     part = fields[kp.frame:kp.frame + 2]
     if len(part) < 2:
         return kp
-    options = {k: v for k, v in kwargs.items() if k != "progress"}
-    options["reacquire"] = False
-    options["silhouette_check"] = False  # (two fields: a pilot's keypoints, not a track to report)
+    base = options or TrackOptions()
+    pilot_options = replace(base, loss=replace(base.loss, reacquire=False),
+                            post=replace(base.post, silhouette_check=False))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TrackingWarning)
-        pilot = track(part, init=Keypoints(kp.points, frame=0, facing=kp.facing), fps=2.0 * float(fps),
-                      **options)
+        pilot = track(part, Keypoints(kp.points, frame=0, facing=kp.facing), 2.0 * float(fps), pilot_options,
+                      None)
     motion = pilot.keypoints[1] - pilot.keypoints[0]
     unknown = ~np.isfinite(motion).all(axis=1)
     if unknown.any():
@@ -257,30 +268,22 @@ def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float,
     return Keypoints(points, frame=kp.frame, facing=kp.facing)
 
 
-def track_interlaced(frames: np.ndarray, fps: float, init: Keypoints | None,
-                     track: Callable[..., TrackResult], *, top_first: bool = True, init_phase: float = 0.5,
-                     score: float | None = None, **kwargs) -> TrackResult:
+def track_interlaced(frames: np.ndarray, fps: float, init: Keypoints | None, track: FieldTracker, *,
+                     options: TrackOptions | None = None, progress: Callable[[int, int], None] | None = None,
+                     top_first: bool = True, init_phase: float = 0.5, score: float | None = None) -> TrackResult:
     """Track an interlaced clip on its fields, and report the result per frame.
 
     The 2n fields (:func:`split_fields`) are tracked at ``2 * fps`` with
-    ``track(fields, init=..., fps=2 * fps, **kwargs)``, the keypoints of frame ``k`` given for field
-    ``2 k`` (its earlier field), and the result is folded back to the n frames (:func:`fold_fields`):
-    frames before the initialisation frame are lost, as with a progressive clip. Automatic
-    initialisation (``init=None``) runs on the fields.
+    ``track(fields, init, 2 * fps, options, progress)`` (the tracker's inner run), the keypoints of
+    frame ``k`` given for field ``2 k`` (its earlier field), and the result is folded back to the n
+    frames (:func:`fold_fields`): frames before the initialisation frame are lost, as with a progressive
+    clip. Automatic initialisation (``init=None``) runs on the fields.
 
     The keypoints of an interlaced frame show the pose between its two fields (``init_phase=0.5``):
-    the pose the folded result reports for that frame, the mean of its fields'. Given as they are to
-    the earlier field, they would be half a field's motion off it, and the tracker keeps such an
-    offset through the clip (it samples its appearance template with them): a 150-frame interlaced run
-    tracked to 4.9 deg RMSE worst joint instead of 0.4. So they are moved back by ``init_phase`` times
-    the keypoints' motion between the two fields, measured by a two-field pilot track
-    (:func:`_field_init`).
-
-    Measured on 150-frame interlaced 320x240 renderings (``scripts/bench_track_robustness.py``'s
-    ``interlaced`` case, seeds 1-4), largest joint RMSE of the legs and near arm against the mean of each
-    frame's fields (deg), the plain tracker on the frames -> this: from keypoints, walk 0.31-2.45 ->
-    0.14-0.35, run 4.4-13.0 -> 0.35-0.73; from automatic initialisation (from frame 30) walk 0.25-1.61 ->
-    0.20-0.46, run 1.9-14.9 -> 0.23-0.49. Tracking twice the frames costs about twice the time.
+    the pose the folded result reports for that frame. Given as they are to the earlier field, they
+    would be half a field's motion off it, and the tracker keeps such an offset through the clip; so
+    they are moved back by ``init_phase`` times the keypoints' motion between the two fields, measured
+    by a two-field pilot track (:func:`_field_init`). Measurements: ``docs/tracker.md``.
 
     Parameters
     ----------
@@ -289,10 +292,13 @@ def track_interlaced(frames: np.ndarray, fps: float, init: Keypoints | None,
     fps : float
         Its frame rate (frames, not fields, per second).
     init : Keypoints or None
-        The initial pose at its ``frame`` (input pixels), or None: the tracker's automatic
-        initialisation, on the fields.
+        The initial pose at its ``frame`` (input pixels), or None: automatic initialisation.
     track : callable
-        The tracker, :func:`vid2gait.track.track_video`.
+        ``track(fields, init, fps, options, progress) -> TrackResult``.
+    options : TrackOptions, optional
+        Passed on to ``track``.
+    progress : callable(done, total), optional
+        Called with frames, not fields.
     top_first : bool, default True
         The even rows are the earlier field.
     init_phase : float, default 0.5
@@ -300,8 +306,6 @@ def track_interlaced(frames: np.ndarray, fps: float, init: Keypoints | None,
         later field (keypoints of the whole frame), 0 the earlier field's, 1 the later field's.
     score : float, optional
         The combing score of :func:`detect_interlaced`, for ``info``; None: measured here.
-    **kwargs
-        Passed on to ``track`` (a ``progress`` callback is called with frames, not fields).
 
     Returns
     -------
@@ -320,13 +324,13 @@ def track_interlaced(frames: np.ndarray, fps: float, init: Keypoints | None,
             raise InputShapeError(
                 f"init keypoints are for frame {init.frame} but the clip has {f.shape[0]} frames")
         field_init = Keypoints(init.points, frame=2 * init.frame, facing=init.facing)
-        field_init = _field_init(fields, field_init, init_phase, fps, track, kwargs)
-    progress = kwargs.pop("progress", None)
+        field_init = _field_init(fields, field_init, init_phase, fps, track, options)
+    on_fields = None
     if progress is not None:
-        kwargs["progress"] = lambda done, total: progress((done + 1) // 2, total // 2)
-    res = track(fields, init=field_init, fps=2.0 * float(fps), **kwargs)
+        def on_fields(done: int, total: int) -> None:
+            progress((done + 1) // 2, total // 2)
+    res = track(fields, field_init, 2.0 * float(fps), options, on_fields)
     extra = {"interlaced": {"detected": bool(detected), "score": None if not math.isfinite(score) else
                             round(float(score), 3), "fields": int(fields.shape[0]),
                             "top_first": bool(top_first), "init_field": res.info.get("init_frame")}}
     return fold_fields(res, fps, extra)
-

@@ -1,0 +1,132 @@
+"""`TrackOptions`: every tuning value of the tracker, one small frozen dataclass per stage.
+
+Each field says in one line why it has its value; the measurements behind the values are in
+``docs/tracker.md``. ``track_video``'s keyword arguments override the matching fields.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["TrackOptions", "PrepareOptions", "InitOptions", "FitOptions", "SearchOptions", "LossOptions",
+           "PostOptions"]
+
+
+@dataclass(frozen=True)
+class PrepareOptions:
+    """The frames the tracker works on."""
+
+    working_height: int = 240  # rows tracked (fps vs. pixels per limb; docs/tracker.md)
+    min_person_height: float = 140.0  # px: a smaller person is tracked at more rows (docs/tracker.md)
+    max_working_height: int = 720  # rows: the most a small person makes the tracker use
+    deinterlace: bool | None = None  # None: track fields where combing is detected
+
+
+@dataclass(frozen=True)
+class InitOptions:
+    """The initial pose: automatic initialisation, its calibration and the body's thickness."""
+
+    refine_init: bool = True  # calibrate an automatic initialisation on short tracking passes
+    thickness: float | None = None  # factor on the capsule radii; None: measured
+    thicker: float = 1.3  # a measured thickness below this is not applied (thinner measures hurt)
+    pass_seconds: float = 1.5  # video tracked per calibration pass (about one and a half strides)
+    min_pass_frames: int = 20  # frames per calibration pass at least
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """The Gauss-Newton fit of one frame (Bregler & Malik's twist update) and its prediction."""
+
+    pyramid_levels: int = 2  # coarse-to-fine levels
+    iterations: tuple[int, ...] = (3, 4)  # Gauss-Newton steps per level, finest first
+    # steps per level when every limb fits at the prediction ((3, 0) lagged fast knee extensions)
+    easy_iterations: tuple[int, ...] | None = (3, 2)
+    alt_iterations: tuple[int, ...] = (1, 2)  # for the unsearched hypothesis (a check, not the fit)
+    step_tol: float = 5e-4  # radians: stop a level when no joint moves more
+    root_step_tol_px: float = 0.05  # ... and the root less than this (working px)
+    # steps per level on the root alone before the limb search, kept where they move the pelvis more
+    # than root_align_px (camera shake, a jerky root)
+    root_align: tuple[int, ...] = (0, 2)
+    root_align_px: float = 1.0
+    flow_init: bool = False  # start from the chain's fit to DIS flow (less accurate on thin fast limbs)
+    flow_min_points: int = 50  # fewer previous-frame points: no flow start
+    flow_iterations: int = 2  # Gauss-Newton steps of the chain on the flow
+    estimate_yaw: bool = False  # also track the yaw (otherwise: as fitted at initialisation)
+    key_weight: float = 1.0  # weight of the keyframe residuals
+    prev_weight: float = 0.5  # weight of the previous-frame residuals (drifts; half the keyframe's)
+    max_points: int = 4000  # template points at most (their spacing grows to fit)
+    freeze_support: float = 0.25  # a limb with less of its points visible keeps its angles (hidden)
+    # prior standard deviations of the update around the prediction: root v (x, y, z), w (x, y, z), joints
+    prior_sigma: tuple[float, ...] = (0.3, 0.3, 0.05, 0.1, 0.1, 0.3) + (math.radians(20.0),) * 8
+    damping: float = 0.8  # constant-velocity prediction: this share of the last frame's motion
+    initial_noise: float = 4.0  # grey levels: residual noise assumed until the first frame measures it
+    min_noise: float = 2.0  # grey levels: the measured noise at least (a perfect first fit is luck)
+    inlier_noise: float = 3.0  # a final residual within this many noise levels is an inlier
+    min_inlier_grey: float = 10.0  # ... or within this many grey levels
+    min_checked: int = 10  # fewer keyframe points visible at the fit: no residual measured
+    bad_segment_points: int = 8  # a segment with this many checked points can make its limb bad
+    bad_segment_inliers: float = 0.5  # ... when fewer than this share of them are inliers
+    trusted_segment_points: int = 15  # a segment needs this many checked points to be judged alone
+    trusted_segment_inliers: float = 0.85  # ... and this share of inliers to refresh the keyframe
+    trusted_limb_points: int = 30  # a limb judged as a whole (its segments too small) needs these
+    trusted_limb_inliers: float = 0.9  # ... and this share of inliers
+    # a frame's confidence is its inlier share, lowered where less of the template than this is visible
+    full_support: float = 0.25
+    key_fill_confidence: float = 0.8  # a frame this confident adds its newly seen points to the keyframe
+    cost_tau_noise: float = 4.0  # limb costs truncate residuals at this many noise levels
+    cost_min_noise: float = 5.0  # ... the noise at least this (grey levels)
+    cost_min_points: int = 10  # a limb with fewer keyframe points is not costed
+    cache_size: int = 6  # poses whose projections and support maps are kept (the step reuses ~4)
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """The discrete search over each limb's two joint angles before the continuous fit."""
+
+    enabled: bool = True  # large inter-frame motion (a run's knee: ~25 deg per frame) needs it
+    level: int = 1  # pyramid level scored
+    tau_noise: float = 4.0  # residuals truncated at this many noise levels
+    min_tau: float = 20.0  # ... at least at this many grey levels
+    alt_min_move: float = math.radians(4.5)  # a search move this large (either joint) is double-checked
+    margin: float = 0.8  # a candidate replaces the start only below this share of its cost
+    penalty: float = 0.02  # cost per radian squared of offset (units of tau**2): small moves on ties
+    min_seen: float = 0.35  # the winner's share of points clear of nearer segments at least
+    max_fit: float = 0.25  # ... and its mean truncated squared residual below this times tau**2
+    keep_inliers: float = 0.7  # a limb whose start points are this share within tau / 2 is not searched
+
+
+@dataclass(frozen=True)
+class LossOptions:
+    """When the track is lost, and what happens then."""
+
+    threshold: float = 0.35  # confidence below which a frame counts towards a loss
+    frames: int = 3  # consecutive low-confidence frames that make a loss
+    reacquire: bool = True  # re-initialise automatically after a loss
+
+
+@dataclass(frozen=True)
+class PostOptions:
+    """What is done to the track after the frame loop."""
+
+    fill_hidden: bool = True  # bridge hidden limbs' gaps (validated bridges only)
+    silhouette_check: bool = True  # report limbs that misfit the foreground silhouettes unknown
+    misfit_confidence: float = 0.25  # each limb reported unknown takes this off its frame's confidence
+    masks_ahead_bytes: int = 128 * 2 ** 20  # foreground masks computed ahead only below this (packed)
+
+
+@dataclass(frozen=True)
+class TrackOptions:
+    """All tuning of :func:`vid2gait.track.track_video` (defaults are the tested ones).
+
+    ``prefetch``: build the next frame's pyramid on a worker thread while the current one is fitted
+    (the same values); None: when the load average leaves a core free.
+    """
+
+    prepare: PrepareOptions = field(default_factory=PrepareOptions)
+    init: InitOptions = field(default_factory=InitOptions)
+    fit: FitOptions = field(default_factory=FitOptions)
+    search: SearchOptions = field(default_factory=SearchOptions)
+    loss: LossOptions = field(default_factory=LossOptions)
+    post: PostOptions = field(default_factory=PostOptions)
+    prefetch: bool | None = None

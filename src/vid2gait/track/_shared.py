@@ -1,0 +1,74 @@
+"""What every stage of the tracker shares, one copy each: the four limbs it searches, freezes, bridges
+and checks, their names, runs of a frame mask, JSON scalars, and the capsule drawing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..conventions import JOINT_NAMES
+
+__all__ = ["LIMBS", "limb_names", "runs", "ranges", "json_scalar", "draw_capsules"]
+
+#: (proximal joint, distal joint, segment names of the limb) in JOINT_NAMES indices.
+LIMBS: tuple[tuple[int, int, tuple[str, ...]], ...] = (
+    (0, 1, ("left_upper_arm", "left_forearm")),
+    (2, 3, ("left_thigh", "left_shank", "left_foot")),
+    (4, 5, ("right_upper_arm", "right_forearm")),
+    (6, 7, ("right_thigh", "right_shank", "right_foot")),
+)
+
+#: rounding of the floats that the tracker reports in its info (JSON)
+_JSON_DIGITS = 4
+
+
+def limb_names() -> list[str]:
+    """``"left_shoulder+elbow"`` etc.: the limbs' names in ``info`` (:data:`LIMBS` order)."""
+    return [f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}" for j1, j2, _ in LIMBS]
+
+
+def runs(mask: np.ndarray):
+    """``(start, stop)`` (half-open) of each run of consecutive true frames of ``mask``."""
+    ok = np.concatenate([[0], np.asarray(mask, dtype=bool).astype(np.int8), [0]])
+    edges = np.flatnonzero(np.diff(ok))
+    return zip(edges[::2].tolist(), edges[1::2].tolist())
+
+
+def ranges(mask: np.ndarray) -> list[list[int]]:
+    """``[[first, last], ...]`` frame ranges (inclusive) where ``mask`` is true."""
+    out: list[list[int]] = []
+    for i in np.flatnonzero(mask):
+        if out and out[-1][1] == i - 1:
+            out[-1][1] = int(i)
+        else:
+            out.append([int(i), int(i)])
+    return out
+
+
+def json_scalar(v):
+    """A JSON-able value: NumPy scalars as Python ones, floats rounded (NaN as None)."""
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float):
+        return round(v, _JSON_DIGITS) if math.isfinite(v) else None
+    return v
+
+
+#: capsules are drawn with this many sub-pixel steps per pixel (OpenCV's ``shift`` of 4 bits)
+_SUBPIXEL = 16
+
+
+def draw_capsules(ends: np.ndarray, radii: np.ndarray, shape: tuple[int, int], *,
+                  origin: np.ndarray | float = 0.0, step: float = 1.0) -> np.ndarray:
+    """Boolean mask ``shape`` of capsules (pixel ends ``(k, 2, 2)``, radii ``(k,)``) rasterised on a grid
+    with its first pixel at ``origin`` (x, y) and ``step`` pixels per cell (lines of width twice the
+    radius, at least one cell)."""
+    import cv2
+
+    canvas = np.zeros(shape, np.uint8)
+    pts = np.round((ends - origin) / step * _SUBPIXEL).astype(np.int64)
+    for (a, b), r in zip(pts, radii):
+        th = max(1, int(round(2 * float(r) / step)))
+        cv2.line(canvas, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
+    return canvas.astype(bool)

@@ -1,0 +1,230 @@
+"""The per-frame step of the tracker: predict -> start -> align the root -> search the limbs -> refine by
+Gauss-Newton -> check the search -> assess; one method per stage (docs/tracker.md has the diagram)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...body import Pose
+from .._options import TrackOptions
+from .._shared import LIMBS
+from ._gauss_newton import refine
+from ._points import Pyramid, sample
+from ._rows import MAD_TO_SIGMA
+from ._search import limb_search, limb_support
+from ._solver import Prior, abs_median, apply_update, pose_difference
+from ._state import TrackState
+
+__all__ = ["FrameFit", "FrameStep"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class FrameFit:
+    """One frame's fit: the pose and how well the template matches there.
+
+    ``frozen`` (4,): limbs hidden at the start of the refinement (kept their angles); ``limb_bad`` (4,):
+    limbs with a segment that mostly misfits the keyframe; ``visible``, ``checked``, ``inlier``
+    (n_points,): template points seen at the pose, compared with the keyframe, and within the inlier
+    band; ``rms`` and ``mad`` (grey levels) of the keyframe residuals, ``inliers`` their inlier share,
+    ``support`` the visible share of the template; ``confidence`` in [0, 1]; ``search_gain`` the limb
+    search's cost ratios, ``search_kept`` per limb whether the search's move beat the unsearched start.
+    """
+
+    pose: Pose
+    frozen: np.ndarray
+    limb_bad: np.ndarray
+    visible: np.ndarray
+    checked: np.ndarray
+    inlier: np.ndarray
+    rms: float
+    mad: float
+    inliers: float
+    support: float
+    confidence: float
+    search_gain: list[float] | None = None
+    search_kept: list[bool] | None = None
+
+    @property
+    def hidden(self) -> np.ndarray:
+        """Limbs not measured in this frame (4,): frozen or misfit."""
+        return self.frozen | self.limb_bad
+
+
+@dataclass(frozen=True, eq=False)
+class _Searched:
+    """The limb search's result: the pose, the cost ratios, and per limb whether it moved (at all, and
+    by more than ``SearchOptions.alt_min_move``)."""
+
+    pose: Pose
+    gains: list[float] | None
+    moved: np.ndarray
+    jumped: np.ndarray
+
+
+def _with_angles(pose: Pose, angles: np.ndarray) -> Pose:
+    return Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                facing=pose.facing, yaw=pose.yaw)
+
+
+class FrameStep:
+    """Fits frame after frame of one tracking run (a :class:`TrackState` from one initialisation on).
+
+    Parameters
+    ----------
+    state : TrackState
+        The run's template, keyframe and previous-frame references.
+    options : TrackOptions
+        ``fit`` and ``search`` tuning.
+    flow : cv2.DISOpticalFlow, optional
+        Dense flow for the start (``FitOptions.flow_init``); None: the prediction is the start.
+    """
+
+    def __init__(self, state: TrackState, options: TrackOptions, flow=None) -> None:
+        self.state, self.fit_opts, self.search_opts = state, options.fit, options.search
+        self.flow = flow
+        self.prior_sigma = np.array(options.fit.prior_sigma, dtype=float)
+
+    def __call__(self, pyr: Pyramid, grey_prev: np.ndarray, grey: np.ndarray, prev: Pose, prev2: Pose | None,
+                 hidden: np.ndarray, hidden_before: np.ndarray) -> FrameFit:
+        """Fit frame ``pyr`` (grey image ``grey``; the previous one ``grey_prev``) given the two poses
+        before it and the limbs hidden in them (held by the prediction, searched wide)."""
+        pred = self.predict(prev, prev2, hidden | hidden_before)
+        prior = Prior(pred, self.prior_sigma)
+        start = self.start(grey_prev, grey, prev, pred, prior)
+        st, clock = self.state.stage_s, time.perf_counter
+        t0 = clock()
+        pose = self.align_root(pyr, start, prior)
+        ta = clock()
+        searched = self.search_limbs(pyr, pose, hidden)
+        t1 = clock()
+        frozen, active = self.freeze(searched.pose)
+        pose = self.refine(pyr, searched, prior, active)
+        t2 = clock()
+        pose, kept = self.check_search(pyr, start, pose, prior, active, searched, frozen)
+        t3 = clock()
+        fit = self.assess(pyr, pose, frozen, searched.gains, kept)
+        t4 = clock()
+        for name, a, b in (("align", t0, ta), ("search", ta, t1), ("refine", t1, t2), ("check", t2, t3),
+                           ("final", t3, t4)):
+            st[name] += b - a
+        return fit
+
+    def predict(self, prev: Pose, prev2: Pose | None, hold: np.ndarray | None = None) -> Pose:
+        """Constant-velocity prediction (damped); limbs flagged in ``hold`` (4,) keep their angles."""
+        if prev2 is None:
+            return prev
+        d = self.fit_opts.damping * pose_difference(prev, prev2)
+        if hold is not None:
+            for hide, (j1, j2, _) in zip(hold, LIMBS):
+                if hide:
+                    d[6 + j1] = d[6 + j2] = 0.0
+        return apply_update(prev, d)
+
+    def start(self, grey_prev: np.ndarray, grey: np.ndarray, prev: Pose, pred: Pose, prior: Prior) -> Pose:
+        """Where the fit starts: the prediction, or its fit to the dense flow (``flow_init``)."""
+        if self.flow is None:
+            return pred
+        flow = self.flow.calc(grey_prev, grey, None)
+        return self.state.flow_start(flow, prev, pred, prior)
+
+    def align_root(self, pyr: Pyramid, pose: Pose, prior: Prior) -> Pose:
+        """A few steps on the root alone, kept where they move the pelvis more than ``root_align_px``."""
+        o = self.fit_opts
+        if not o.root_align:
+            return pose
+        aligned = refine(self.state, pyr, pose, prior, self.state.root_active, iterations=o.root_align)
+        return aligned if float(np.max(np.abs(aligned.position - pose.position))) > o.root_align_px else pose
+
+    def search_limbs(self, pyr: Pyramid, pose: Pose, wide: np.ndarray) -> _Searched:
+        """The discrete search over each limb's angles (:func:`._search.limb_search`)."""
+        none = np.zeros(len(LIMBS), dtype=bool)
+        so = self.search_opts
+        if not so.enabled:
+            return _Searched(pose, None, none, none)
+        tr = self.state
+        lev = min(so.level, self.fit_opts.pyramid_levels - 1)
+        new, gains = limb_search(tr, pyr, pose, lev, tau=max(so.tau_noise * tr.noise, so.min_tau), wide=wide,
+                                 options=so, labels=tr.labels(pose, lev))
+        step = np.abs(new - pose.angles)
+        moved = np.array([step[j1] > 0 or step[j2] > 0 for j1, j2, _ in LIMBS])
+        jumped = np.array([max(step[j1], step[j2]) > so.alt_min_move for j1, j2, _ in LIMBS])
+        return _Searched(_with_angles(pose, new), gains, moved, jumped)
+
+    def freeze(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        """The limbs hidden at ``pose`` (they keep their angles: few points near an occluder's edge cannot
+        fix two coupled joints; the search re-acquires them) and the parameters left to refine."""
+        tr = self.state
+        frozen = limb_support(tr, tr.visibility(pose, 0)) < self.fit_opts.freeze_support
+        active = tr.active
+        for hide, (j1, j2, _) in zip(frozen, LIMBS):
+            if hide:
+                active = active[(active != 6 + j1) & (active != 6 + j2)]
+        return frozen, active
+
+    def refine(self, pyr: Pyramid, searched: _Searched, prior: Prior, active: np.ndarray) -> Pose:
+        """Gauss-Newton coarse to fine; fewer coarse steps where every limb fits at the prediction."""
+        easy = self.search_opts.enabled and all(g == 1.0 for g in searched.gains or [0.0])
+        its = self.fit_opts.easy_iterations if easy else None
+        return refine(self.state, pyr, searched.pose, prior, active, iterations=its)
+
+    def check_search(self, pyr: Pyramid, start: Pose, pose: Pose, prior: Prior, active: np.ndarray,
+                     searched: _Searched, frozen: np.ndarray) -> tuple[Pose, list[bool] | None]:
+        """Where the search moved a limb far: refine the unsearched start too and keep, limb by limb,
+        whichever fits the keyframe better (the coarse search can be fooled by a look-alike limb)."""
+        if not np.any(searched.jumped & ~frozen):
+            return pose, None
+        tr = self.state
+        alt = refine(tr, pyr, start, prior, active, iterations=self.fit_opts.alt_iterations)
+        ca, cb = tr.limb_costs(pyr, alt), tr.limb_costs(pyr, pose)
+        angles = pose.angles.copy()
+        moved = searched.moved
+        for i, (j1, j2, _) in enumerate(LIMBS):
+            if moved[i] and ca[i] <= cb[i]:
+                angles[[j1, j2]] = alt.angles[[j1, j2]]
+        kept = [bool(moved[i] and ca[i] > cb[i]) for i in range(len(LIMBS))]
+        return _with_angles(pose, angles), kept
+
+    def assess(self, pyr: Pyramid, pose: Pose, frozen: np.ndarray, gains: list[float] | None,
+               kept: list[bool] | None) -> FrameFit:
+        """The final residuals against the keyframe at level 0: inliers, noise, bad limbs, confidence."""
+        o, tr = self.fit_opts, self.state
+        vis = tr.visibility(pose, 0)  # exact: it picks the previous-frame and keyframe points
+        uv = tr.project(pose, 0)
+        m = vis & tr.key_valid
+        inlier = np.zeros_like(m)
+        rms, mad, inliers = math.nan, math.nan, 0.0
+        if np.sum(m) > o.min_checked:
+            e = sample(pyr.grey[0], uv[m]) - tr.key[0][m]
+            good = np.abs(e) < max(o.inlier_noise * tr.noise, o.min_inlier_grey)
+            inlier[m] = good
+            rms = float(np.sqrt(np.mean(e ** 2)))
+            mad = float(MAD_TO_SIGMA * abs_median(e))
+            inliers = float(np.mean(good))
+        support = float(np.mean(vis))
+        n_seg = tr.sk.chain.n_segments
+        n_chk = np.bincount(tr.pts.segments[m], minlength=n_seg).tolist()
+        n_inl = np.bincount(tr.pts.segments[m & inlier], minlength=n_seg).tolist()
+        # a limb is bad when one of its segments mostly misfits the keyframe
+        bad = np.array([any(n_chk[k] >= o.bad_segment_points and n_inl[k] < o.bad_segment_inliers * n_chk[k]
+                            for k in ks) for ks in tr.limb_segments])
+        confidence = inliers * min(1.0, support / o.full_support)
+        return FrameFit(pose=pose, frozen=frozen, limb_bad=bad, visible=vis, checked=m, inlier=inlier, rms=rms,
+                        mad=mad, inliers=inliers, support=support, confidence=float(confidence),
+                        search_gain=gains, search_kept=kept)
+
+    def learn(self, pyr: Pyramid, fit: FrameFit, *, first: bool) -> None:
+        """After a frame is accepted: the noise (from the run's first fitted frame), the keyframe's new
+        trusted points (a confident frame), the previous-frame references."""
+        o, tr = self.fit_opts, self.state
+        if first and math.isfinite(fit.mad):
+            tr.noise = max(fit.mad, o.min_noise)
+        if fit.confidence > o.key_fill_confidence:
+            tr.fill_key(pyr, fit.pose, fit.visible, tr.trusted(fit.checked, fit.inlier))
+        tr.set_prev(pyr, fit.pose, fit.visible)

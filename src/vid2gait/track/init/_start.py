@@ -1,0 +1,84 @@
+"""The initial pose of a track: given keypoints, or the automatic initialisation and its calibration
+passes, and the body's thickness."""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from ...body import Pose, Skeleton
+from ...errors import InputShapeError, TrackingError
+from ...keypoints import Keypoints, read_keypoints
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..foreground import Silhouettes
+    from ..prepare import Clip
+    from ._passes import TrackPass
+
+__all__ = ["resolve_init", "auto_keypoints", "calibrated_keypoints", "measured_thickness"]
+
+logger = logging.getLogger(__name__)
+
+
+def resolve_init(init: Keypoints | str | os.PathLike | None, clip: Clip) -> Keypoints | None:
+    """The init keypoints (input pixels), read and checked against the clip; None for automatic."""
+    w, h = clip.frame_size
+    if init is None:
+        return None
+    if isinstance(init, str | os.PathLike):
+        kp = read_keypoints(init, frame_size=(w, h))
+    elif isinstance(init, Keypoints):
+        kp = init
+        kp.check_inside(w, h, source="init keypoints")
+    else:
+        raise TypeError(f"init must be Keypoints, a keypoints JSON path or None; got {type(init).__name__}")
+    if not 0 <= kp.frame < clip.frames.shape[0]:
+        raise InputShapeError(
+            f"init keypoints are for frame {kp.frame} but the clip has {clip.frames.shape[0]} frames")
+    return Keypoints(kp.points * 1.0, frame=kp.frame, facing=kp.facing)
+
+
+def auto_keypoints(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
+    """The automatic initialisation on ``frames`` (the clip from frame ``offset`` on), its keypoints
+    times ``factor`` and its frame counted from the clip's start (the seam to restrict it to a region
+    or to frames)."""
+    try:
+        from ._auto import auto_init
+    except ImportError as exc:
+        raise TrackingError("no init keypoints given and automatic initialisation is not available "
+                            f"({exc}); pass init=KEYPOINTS") from exc
+    kp = auto_init(frames)
+    return Keypoints(kp.points * factor, frame=kp.frame + offset, facing=kp.facing)
+
+
+def calibrated_keypoints(kp: Keypoints, silhouettes: Callable[[], Silhouettes],
+                         track: Callable[[Keypoints, int], TrackPass], window: int
+                         ) -> tuple[Keypoints, list[dict]]:
+    """Self-calibrated automatic-initialisation keypoints (working pixels) and each pass's summary
+    (:func:`._passes.refine_auto_init`; ``track``: one pass of the tracker's inner run over ``window``
+    frames). A failed fit keeps the keypoints as they are."""
+    from ._passes import refine_auto_init
+
+    try:
+        return refine_auto_init(kp, silhouettes(), track, window=window)
+    except (ValueError, TrackingError) as exc:
+        logger.info("automatic initialisation not refined: %s", exc)
+        return kp, [{"failed": str(exc)}]
+
+
+def measured_thickness(silhouettes: Callable[[], Silhouettes], skeleton: Skeleton, pose: Pose,
+                       frame: int) -> tuple[float, dict]:
+    """The body's thickness factor fitted to the initialisation frame's silhouette (1 where none fits;
+    :func:`._passes.measure_thickness`)."""
+    from ._passes import measure_thickness
+
+    try:
+        factor, report = measure_thickness(silhouettes(), skeleton, pose, frame)
+    except Exception as exc:  # noqa: BLE001 - a best-effort measure: the default thickness serves
+        logger.info("body thickness not measured: %s", exc)
+        return 1.0, {"failed": str(exc)}
+    return (1.0 if factor is None else factor), report

@@ -1,0 +1,147 @@
+"""The frame loop: initialise a run at a frame, fit frame after frame, and on a loss re-acquire.
+
+Per frame (:class:`..frame.FrameStep`): the pyramid (built ahead), the fit, the store, the loss rule;
+a frame that is not lost teaches the run its noise, keyframe points and previous-frame references.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...body import Pose, Skeleton
+from ...keypoints import Keypoints
+from .._options import TrackOptions
+from ..frame._points import Pyramid
+from ..frame._search import limb_support
+from ..frame._state import TrackState
+from ..frame._step import FrameStep
+from ._ahead import MasksAhead, Pyramids
+from ._buffers import TrackBuffers
+from ._loss import LossRule
+
+__all__ = ["FrameLoop", "RunOutcome"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(eq=False)
+class RunOutcome:
+    """What the frame loop leaves besides the buffers: the last run's skeleton, yaw and facing, the
+    initialisation frame, the number of re-initialisations and the seconds per stage."""
+
+    skeleton: Skeleton | None = None
+    yaw: float = 0.0
+    facing: str | None = None
+    start: int = 0
+    reinit: int = 0
+    stages: dict[str, float] = field(default_factory=lambda: {"pyramid": 0.0})
+
+
+@dataclass(eq=False)
+class FrameLoop:
+    """Tracks ``grey`` (working frames) into ``buffers`` from an initialisation on.
+
+    ``reacquire(t)``: keypoints (working pixels) to restart from at or after frame ``t``, or None (the
+    seam where a detector of the person can take over); ``guessed_start``: the initialisation's hidden
+    limbs were placed by guess (automatic initialisation: they count as hidden at its frame).
+    """
+
+    grey: Sequence[np.ndarray]
+    buffers: TrackBuffers
+    options: TrackOptions
+    factor: float
+    thickness: float
+    loss: LossRule
+    pyramids: Pyramids
+    masks: MasksAhead | None = None
+    reacquire: Callable[[int], Keypoints | None] | None = None
+    guessed_start: bool = False
+    progress: Callable[[int, int], None] | None = None
+    flow: object = None
+
+    def run(self, kp: Keypoints) -> RunOutcome:
+        """Track from ``kp`` (working pixels) to the end of the clip, re-acquiring after each loss."""
+        out = RunOutcome(facing=kp.facing, start=kp.frame)
+        n = len(self.grey)
+        t = kp.frame
+        while t < n:
+            lost_at, u = self._run_from(kp, t, out)
+            if lost_at is None:
+                break
+            self.buffers.forget(lost_at, u)
+            logger.info("track lost at frame %d", lost_at)
+            t = u + 1
+            if self.reacquire is None or t >= n - 1:
+                break
+            found = self.reacquire(t)
+            if found is None:
+                break
+            kp = found
+            out.reinit += 1
+            t = kp.frame
+        return out
+
+    def _start(self, kp: Keypoints, t: int, out: RunOutcome) -> tuple[TrackState, Pose, Pyramid, np.ndarray]:
+        """A new run at frame ``t``: the skeleton and pose of ``kp``, the template and its references."""
+        skeleton, pose = Skeleton.from_keypoints(kp)
+        if self.thickness != 1.0:
+            skeleton = skeleton.thickened(self.thickness)
+        out.skeleton, out.yaw, out.facing = skeleton, pose.yaw, pose.facing
+        h, w = self.grey[0].shape
+        tr = TrackState(skeleton, pose, (h, w), self.options)
+        pyr = self.pyramids.get(t, None)
+        if self.masks is not None:
+            self.masks.ahead(t)
+        vis = tr.visibility(pose)
+        tr.fill_key(pyr, pose, vis)
+        tr.set_prev(pyr, pose, vis)
+        self.buffers.store(t, pose, skeleton, self.factor, 1.0, 0.0)
+        return tr, pose, pyr, vis
+
+    def _run_from(self, kp: Keypoints, t: int, out: RunOutcome) -> tuple[int | None, int]:
+        """One run from frame ``t`` until the end or a loss: (the first lost frame or None, last frame)."""
+        n, buf = len(self.grey), self.buffers
+        tr, prev, pyr, vis = self._start(kp, t, out)
+        step = FrameStep(tr, self.options, self.flow)
+        prev2: Pose | None = None
+        hidden = limb_support(tr, vis) < self.options.fit.freeze_support
+        hidden_before = hidden
+        if self.guessed_start or t != out.start:
+            buf.hidden[t] = hidden  # an automatic fit's limb hidden at its frame was placed by guess
+        self.loss.reset()
+        lost_at, u = None, t
+        self._progress(t + 1, n)
+        for u in range(t + 1, n):
+            tp = time.perf_counter()
+            # the pyramid of frame u - 1 is done with (its intensities are sampled): its buffers go to
+            # frame u + 1's, built while frame u is fitted (the time here: waiting for frame u's)
+            pyr = self.pyramids.get(u, pyr)
+            if self.masks is not None:
+                self.masks.ahead(u)
+            out.stages["pyramid"] += time.perf_counter() - tp
+            fit = step(pyr, self.grey[u - 1], self.grey[u], prev, prev2, hidden, hidden_before)
+            buf.hidden[u] = fit.hidden
+            if logger.isEnabledFor(logging.DEBUG):
+                logger.debug("frame %d: conf %.2f frozen %s bad %s search %s angles %s", u, fit.confidence,
+                             fit.frozen.astype(int), fit.limb_bad.astype(int),
+                             np.round(fit.search_gain or [], 2), np.round(np.degrees(fit.pose.angles), 1))
+            buf.store(u, fit.pose, tr.sk, self.factor, fit.confidence, fit.rms)
+            lost_at = self.loss.lost_from(u, fit.confidence)
+            if lost_at is not None:
+                break
+            step.learn(pyr, fit, first=u == t + 1)
+            hidden_before, hidden = hidden, buf.hidden[u]
+            prev2, prev = prev, fit.pose
+            self._progress(u + 1, n)
+        for k, v in tr.stage_s.items():
+            out.stages[k] = out.stages.get(k, 0.0) + v
+        return lost_at, u
+
+    def _progress(self, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(done, total)
