@@ -30,7 +30,8 @@ def test_prefetched_pyramids_equal_serial_ones():
 
 def test_track_angles_equal_with_and_without_prefetch(monkeypatch):
     video = render_gait("run", 20, rng=1)
-    monkeypatch.setattr(_tracker, "prefetch_enabled", lambda option: True)  # (by default: only when a core is free)
+    # (by default: only when a core is free)
+    monkeypatch.setattr(_tracker, "prefetch_enabled", lambda option: True)
     on = _tracker.track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
     assert on.timing["pyramid_prefetch"]
     monkeypatch.undo()

@@ -47,8 +47,9 @@ class TrackInfo:
     def to_dict(self) -> dict:
         """JSON-able, with the keys of ``track.json``."""
         names = limb_names()
-        info = {"source": self.source, "init": self.init, "init_frame": int(self.init_frame),
-                "reinit": self.reinit, "skeleton": self.skeleton.to_dict() if self.skeleton is not None else None,
+        info: dict = {"source": self.source, "init": self.init, "init_frame": int(self.init_frame),
+                "reinit": self.reinit,
+                "skeleton": self.skeleton.to_dict() if self.skeleton is not None else None,
                 "yaw_deg": float(math.degrees(self.yaw)), "working_height": self.working_height,
                 "person_height_px": round(self.person_height_px, 1) if math.isfinite(self.person_height_px)
                 else None,

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..conventions import JOINT_NAMES
 
-__all__ = ["LIMBS", "limb_names", "runs", "ranges", "json_scalar", "draw_capsules"]
+__all__ = ["LIMBS", "limb_names", "runs", "ranges", "json_scalar", "draw_capsules", "reported_yaw"]
 
 #: (proximal joint, distal joint, segment names of the limb) in JOINT_NAMES indices.
 LIMBS: tuple[tuple[int, int, tuple[str, ...]], ...] = (
@@ -26,6 +26,13 @@ _JSON_DIGITS = 4
 def limb_names() -> list[str]:
     """``"left_shoulder+elbow"`` etc.: the limbs' names in ``info`` (:data:`LIMBS` order)."""
     return [f"{JOINT_NAMES[j1]}+{JOINT_NAMES[j2].split('_')[1]}" for j1, j2, _ in LIMBS]
+
+
+def reported_yaw(yaw: float) -> float:
+    """``yaw`` (radians) as ``info["yaw_deg"]`` gives it back (through degrees): the calibration passes
+    and the silhouette check were measured on this value, which can differ from ``yaw`` in its last
+    bits (and the calibration's result with it)."""
+    return math.radians(float(math.degrees(yaw)))
 
 
 def runs(mask: np.ndarray):

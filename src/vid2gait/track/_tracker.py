@@ -26,11 +26,11 @@ from ..series import AngleSeries
 from ._info import TrackInfo
 from ._options import TrackOptions
 from ._result import TrackResult
-from ._shared import LIMBS
+from ._shared import LIMBS, reported_yaw
 from .init import auto_keypoints, calibrated_keypoints, measured_thickness, resolve_init
 from .post import Tracked, post_stages
 from .prepare import channel_to_track, load_clip, person_height, working_frames, working_height
-from .run import FrameLoop, LowConfidence, MasksAhead, Pyramids, TrackBuffers, prefetch_enabled
+from .run import FrameLoop, LowConfidence, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
 
 if TYPE_CHECKING:
     from .foreground import Silhouettes
@@ -42,7 +42,8 @@ __all__ = ["track_video", "TrackOptions"]
 logger = logging.getLogger(__name__)
 
 #: track_video's keywords and the options field each overrides (stage, field)
-_KEYWORDS = {"working_height": ("prepare", "working_height"), "min_person_height": ("prepare", "min_person_height"),
+_KEYWORDS = {"working_height": ("prepare", "working_height"),
+             "min_person_height": ("prepare", "min_person_height"),
              "deinterlace": ("prepare", "deinterlace"), "pyramid_levels": ("fit", "pyramid_levels"),
              "flow_init": ("fit", "flow_init"), "estimate_yaw": ("fit", "estimate_yaw"),
              "lost_threshold": ("loss", "threshold"), "reacquire": ("loss", "reacquire"),
@@ -52,7 +53,8 @@ _KEYWORDS = {"working_height": ("prepare", "working_height"), "min_person_height
 
 def track_video(video_or_frames, *, init: Keypoints | str | os.PathLike | None = None,
                 options: TrackOptions | None = None, progress: Callable[[int, int], None] | None = None,
-                fps: float | None = None, working_height: int | None = None, pyramid_levels: int | None = None,
+                fps: float | None = None, working_height: int | None = None,
+                pyramid_levels: int | None = None,
                 flow_init: bool | None = None, estimate_yaw: bool | None = None,
                 lost_threshold: float | None = None, reacquire: bool | None = None,
                 fill_hidden: bool | None = None, refine_init: bool | None = None,
@@ -149,7 +151,8 @@ def _merged(options: TrackOptions, given: dict) -> TrackOptions:
 
 
 def _validate(o: TrackOptions) -> None:
-    th, wh, lv, mp = o.init.thickness, o.prepare.working_height, o.fit.pyramid_levels, o.prepare.min_person_height
+    th, wh, lv = o.init.thickness, o.prepare.working_height, o.fit.pyramid_levels
+    mp = o.prepare.min_person_height
     if th is not None and not (math.isfinite(th) and 0.2 <= th <= 5.0):
         raise ValueError(f"thickness must be a factor between 0.2 and 5; got {th!r}")
     if wh < 32:
@@ -253,7 +256,8 @@ def _interlaced(clip: Clip, kp: Keypoints | None, opts: TrackOptions,
     return res
 
 
-def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions) -> Callable[[Keypoints, int], TrackPass]:
+def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions
+                  ) -> Callable[[Keypoints, int], TrackPass]:
     """One calibration pass: the inner run on the clip up to a frame from keypoints (working pixels), at
     this working height, with the default thickness (the calibration measures the body's against it),
     no re-acquisition and no silhouette check; a hidden limb's frames place it but do not inform it."""
@@ -276,15 +280,16 @@ def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions) -> Cal
         root[:, [0, 1, 3]] *= factor
         known = np.ones(res.angles.values.shape, dtype=bool)
         for i, (j1, j2, _) in enumerate(LIMBS):
-            known[np.ix_(info.hidden[:, i], [j1, j2])] = False
-        return TrackPass(info.skeleton, res.angles.values, known, root, info.yaw, str(res.angles.facing))
+            known[np.ix_(info.hidden[:, i], np.array([j1, j2]))] = False
+        return TrackPass(info.skeleton, res.angles.values, known, root, reported_yaw(info.yaw),
+                         str(res.angles.facing))
 
     return track
 
 
 def _track_frames(clip: Clip, grey: list[np.ndarray], kp: Keypoints, factor: float, thickness: float,
                   method: str, silhouettes: Callable[[], Silhouettes], opts: TrackOptions,
-                  progress: Callable[[int, int], None] | None) -> tuple[Tracked, object, bool]:
+                  progress: Callable[[int, int], None] | None) -> tuple[Tracked, RunOutcome, bool]:
     """The frame loop over the working frames (one OpenCV thread: per-frame calls on frames this small
     run faster so), with the pyramids and the check's masks built ahead."""
     import cv2
@@ -295,7 +300,8 @@ def _track_frames(clip: Clip, grey: list[np.ndarray], kp: Keypoints, factor: flo
     masks, report = None, {}
     if opts.post.silhouette_check:
         try:
-            masks = MasksAhead(silhouettes(), pyramids.threaded and n * h * w / 8 <= opts.post.masks_ahead_bytes)
+            ahead = pyramids.threaded and n * h * w / 8 <= opts.post.masks_ahead_bytes
+            masks = MasksAhead(silhouettes(), ahead)
         except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it
             logger.info("silhouette check not possible: %s", exc)
             report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
@@ -312,8 +318,8 @@ def _track_frames(clip: Clip, grey: list[np.ndarray], kp: Keypoints, factor: flo
         cv2.setNumThreads(n_threads)
         if masks is not None:
             masks.close()  # (the masks computed ahead stay available)
-    tracked = Tracked(buffers, clip.frames, outcome.skeleton, thickness, outcome.yaw, outcome.facing or kp.facing,
-                      factor, silhouettes, masks=masks, report=report)
+    tracked = Tracked(buffers, clip.frames, outcome.skeleton, thickness, outcome.yaw,
+                      outcome.facing or kp.facing, factor, silhouettes, masks=masks, report=report)
     return tracked, outcome, pyramids.threaded
 
 
@@ -333,23 +339,25 @@ def _warn_lost(lost: np.ndarray, start: int) -> None:
     n_lost = int(np.sum(lost[start:]))
     if n_lost:
         warnings.warn(TrackingWarning(
-            f"track lost in {n_lost} of {len(lost) - start} frames after the initialisation at frame {start}; "
+            f"track lost in {n_lost} of {len(lost) - start} frames after the initialisation at frame "
+            f"{start}; "
             "those frames are NaN with confidence 0"), stacklevel=4)
 
 
-def _assemble(clip: Clip, tracked: Tracked, outcome, info: TrackInfo, threaded: bool, t0: float,
+def _assemble(clip: Clip, tracked: Tracked, outcome: RunOutcome, info: TrackInfo, threaded: bool, t0: float,
               t_init: float) -> TrackResult:
     """The result: the buffers as an :class:`AngleSeries` and arrays, ``info`` and the timing."""
     b, end = tracked.buffers, time.perf_counter()
     tracked_n = max(len(b.lost) - outcome.start, 1)
     series = AngleSeries(values=b.angles, fps=clip.fps, joint_names=JOINT_NAMES, confidence=b.confidence,
-                         root=b.root, facing=tracked.facing if outcome.skeleton is not None else outcome.facing)
+                         root=b.root, facing=tracked.facing)
     stages = outcome.stages
     track_s = end - t_init - tracked.check_seconds
     stages["other"] = max(track_s - sum(v for k, v in stages.items() if "part of" not in k), 0.0)
     timing = {"seconds": end - t0, "fps": tracked_n / max(end - t0, 1e-9), "init_seconds": t_init - t0,
               "track_fps": tracked_n / max(track_s, 1e-9),
-              "stages_ms": {k: 1000.0 * v / tracked_n for k, v in stages.items()}, "pyramid_prefetch": threaded}
+              "stages_ms": {k: 1000.0 * v / tracked_n for k, v in stages.items()},
+              "pyramid_prefetch": threaded}
     if tracked.masks is not None and "silhouette_check" in tracked.report:
         timing["check_seconds"] = tracked.check_seconds
     return TrackResult(angles=series, keypoints=b.keypoints, residuals=b.residuals, lost=b.lost,

@@ -81,4 +81,5 @@ class Silhouettes:
 
     def person(self, k: int, near: np.ndarray) -> sil_mod.Blob | None:
         """The foreground blob of frame ``k`` nearest ``near`` (x, y: the pelvis), or None."""
-        return sil_mod.pick(sil_mod.blobs(self.mask(k), min_area=_MIN_BLOB_AREA), near=np.asarray(near, float))
+        found = sil_mod.blobs(self.mask(k), min_area=_MIN_BLOB_AREA)
+        return sil_mod.pick(found, near=np.asarray(near, float))

@@ -89,8 +89,8 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
     return pose
 
 
-def data_terms(state: TrackState, kin: PointSet, G: np.ndarray, s: float, pose: Pose, f: float, ref: np.ndarray,
-               refs: np.ndarray, ref_ok: np.ndarray, ref_seg: np.ndarray, eroded: np.ndarray,
+def data_terms(state: TrackState, kin: PointSet, G: np.ndarray, s: float, pose: Pose, f: float,
+               ref: np.ndarray, refs: np.ndarray, ref_ok: np.ndarray, ref_seg: np.ndarray, eroded: np.ndarray,
                img: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The data part ``(H, g)`` of one Gauss-Newton step of :func:`refine` in NumPy
     (:func:`._rows.photometric_moments_jit` is the compiled equivalent); None when fewer than three

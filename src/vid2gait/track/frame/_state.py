@@ -44,8 +44,8 @@ class TrackState(SupportMaps):
         self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
         self.level_idx = [np.flatnonzero(sel) for sel in self.level_sel]
         chain = skeleton.chain
-        super().__init__(skeleton, PointSet(chain, self.pts.segments, self.pts.rest), self.pts.segments, shape,
-                         fit.cache_size)
+        super().__init__(skeleton, PointSet(chain, self.pts.segments, self.pts.rest), self.pts.segments,
+                         shape, fit.cache_size)
         self.kin_level = [PointSet(chain, self.pts.segments[i], self.pts.rest[i]) for i in self.level_idx]
         # per level, the run moments that the compiled Gauss-Newton step fills (M, v)
         self.moments = [(np.zeros((len(k.run_starts) - 1, 6, 6)), np.zeros((len(k.run_starts) - 1, 6)))
@@ -74,7 +74,8 @@ class TrackState(SupportMaps):
         n_seg = self.sk.chain.n_segments
         n_chk = np.bincount(seg[checked], minlength=n_seg).tolist()
         n_inl = np.bincount(seg[checked & inlier], minlength=n_seg).tolist()
-        ok = [c >= o.trusted_segment_points and i >= o.trusted_segment_inliers * c for c, i in zip(n_chk, n_inl)]
+        ok = [c >= o.trusted_segment_points and i >= o.trusted_segment_inliers * c
+              for c, i in zip(n_chk, n_inl)]
         for ks in self.limb_segments:
             c, i = sum(n_chk[k] for k in ks), sum(n_inl[k] for k in ks)
             limb_ok = c >= o.trusted_limb_points and i >= o.trusted_limb_inliers * c

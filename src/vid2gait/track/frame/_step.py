@@ -215,8 +215,8 @@ class FrameStep:
         bad = np.array([any(n_chk[k] >= o.bad_segment_points and n_inl[k] < o.bad_segment_inliers * n_chk[k]
                             for k in ks) for ks in tr.limb_segments])
         confidence = inliers * min(1.0, support / o.full_support)
-        return FrameFit(pose=pose, frozen=frozen, limb_bad=bad, visible=vis, checked=m, inlier=inlier, rms=rms,
-                        mad=mad, inliers=inliers, support=support, confidence=float(confidence),
+        return FrameFit(pose=pose, frozen=frozen, limb_bad=bad, visible=vis, checked=m, inlier=inlier,
+                        rms=rms, mad=mad, inliers=inliers, support=support, confidence=float(confidence),
                         search_gain=gains, search_kept=kept)
 
     def learn(self, pyr: Pyramid, fit: FrameFit, *, first: bool) -> None:

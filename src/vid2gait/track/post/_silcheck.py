@@ -169,7 +169,10 @@ class TrackedPoses:
         if info.get("skeleton") is None:
             return None
         skeleton = Skeleton.from_dict(info["skeleton"]).thickened(float(info.get("thickness", 1.0) or 1.0))
-        return cls.build(skeleton, result.angles.values, result.angles.root, result.lost,
+        root = result.angles.root
+        if root is None:
+            return None
+        return cls.build(skeleton, result.angles.values, root, result.lost,
                          facing=str(result.angles.facing or "right"),
                          yaw=math.radians(float(info.get("yaw_deg", 0.0))),
                          factor=float(info.get("working_factor", 1.0)))

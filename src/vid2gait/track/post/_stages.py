@@ -20,7 +20,7 @@ from ...body import Skeleton
 from ...body._skeleton import _DISTAL
 from ...conventions import JOINT_NAMES
 from .._options import PostOptions
-from .._shared import LIMBS, json_scalar, limb_names
+from .._shared import LIMBS, json_scalar, limb_names, reported_yaw
 from ..run._buffers import TrackBuffers
 from ._fill import fill_hidden
 
@@ -111,8 +111,9 @@ class CheckSilhouettes:
         b = tracked.buffers
         poses = None
         if tracked.skeleton is not None:
-            poses = TrackedPoses.build(tracked.skeleton.thickened(tracked.thickness), b.angles, b.root, b.lost,
-                                       facing=tracked.facing, yaw=tracked.yaw, factor=tracked.factor)
+            drawn = tracked.skeleton.thickened(tracked.thickness)
+            poses = TrackedPoses.build(drawn, b.angles, b.root, b.lost, facing=tracked.facing,
+                                       yaw=reported_yaw(tracked.yaw), factor=tracked.factor)
         try:
             chk = limb_misfit(tracked.frames, poses, silhouettes=tracked.silhouettes(), masks=tracked.masks)
         except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it

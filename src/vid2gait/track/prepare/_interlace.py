@@ -270,7 +270,8 @@ def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float, tra
 
 def track_interlaced(frames: np.ndarray, fps: float, init: Keypoints | None, track: FieldTracker, *,
                      options: TrackOptions | None = None, progress: Callable[[int, int], None] | None = None,
-                     top_first: bool = True, init_phase: float = 0.5, score: float | None = None) -> TrackResult:
+                     top_first: bool = True, init_phase: float = 0.5, score: float | None = None
+                     ) -> TrackResult:
     """Track an interlaced clip on its fields, and report the result per frame.
 
     The 2n fields (:func:`split_fields`) are tracked at ``2 * fps`` with

@@ -22,8 +22,8 @@ _FREE_CORE = 0.5
 
 
 def prefetch_enabled(option: bool | None) -> bool:
-    """Whether to build pyramids ahead on a worker thread (:attr:`TrackOptions.prefetch`; the environment variable
-    ``VID2GAIT_NO_PREFETCH`` turns it off)."""
+    """Whether to build pyramids ahead on a worker thread (:attr:`TrackOptions.prefetch`; the
+    environment variable ``VID2GAIT_NO_PREFETCH`` turns it off)."""
     if os.environ.get("VID2GAIT_NO_PREFETCH"):
         return False
     if option is not None:
@@ -73,9 +73,9 @@ class Pyramids:
 
 
 class MasksAhead:
-    """The foreground masks of the silhouette check (:meth:`vid2gait.track.foreground.Silhouettes.foreground`),
-    computed on a worker thread while the clip is tracked (kept as packed bits); a frame not computed
-    ahead is computed when asked for. ``threaded=False``: always when asked for."""
+    """The foreground masks of the silhouette check (:meth:`.Silhouettes.foreground`), computed on a
+    worker thread while the clip is tracked (kept as packed bits); a frame not computed ahead is
+    computed when asked for. ``threaded=False``: always when asked for."""
 
     def __init__(self, silhouettes: Silhouettes, threaded: bool) -> None:
         self.sil = silhouettes
