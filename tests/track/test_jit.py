@@ -17,13 +17,8 @@ from vid2gait.synthetic import render_gait
 from vid2gait.track import TrackOptions
 from vid2gait.track.frame._gauss_newton import data_terms
 from vid2gait.track.frame._points import Pyramid
-from vid2gait.track.frame._rows import (
-    _erode_jit,
-    axes_terms,
-    compose_normal_equations,
-    eroded_labels,
-    photometric_moments_jit,
-)
+from vid2gait.track.frame._rows import axes_terms, compose_normal_equations, photometric_moments_jit
+from vid2gait.track.frame._sampling import _erode_jit, eroded_labels
 from vid2gait.track.frame._state import TrackState
 
 pytest.importorskip("numba")
@@ -186,7 +181,7 @@ def test_compiled_forward_kinematics_and_composition_match_numpy(monkeypatch):
 
 
 def test_compiled_visibility_lookup_matches_numpy(monkeypatch):
-    from vid2gait.track.frame._rows import _visible_jit, visible_xy
+    from vid2gait.track.frame._sampling import _visible_jit, visible_xy
 
     rng = np.random.default_rng(5)
     eroded = rng.integers(-3, 4, size=(60, 80)).astype(np.int16)

@@ -8,16 +8,8 @@ from vid2gait.body import Camera, Skeleton, exp, render_support
 from vid2gait.body._skeleton import Pose
 from vid2gait.body._support import rasterise
 from vid2gait.track.frame._points import make_points, sample, visible
-from vid2gait.track.frame._rows import (
-    PointSet,
-    axes_terms,
-    design_rows,
-    eroded_labels,
-    lookup_visible,
-    normal_equations,
-    photometric_design,
-    sample_xy,
-)
+from vid2gait.track.frame._rows import PointSet, axes_terms, design_rows, normal_equations, photometric_design
+from vid2gait.track.frame._sampling import eroded_labels, lookup_visible, sample_xy
 
 
 def _setup(seed=0):

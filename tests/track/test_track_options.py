@@ -27,7 +27,8 @@ def _clip(name: str) -> tuple[str, str, AngleSeries]:
 def _worst_near(res, truth: AngleSeries) -> float:
     """Largest per-joint RMSE (deg) over the legs and the near arm (the far arm is hidden half the time)."""
     far = "left" if res.angles.facing == "right" else "right"
-    cols = [j for j, nm in enumerate(truth.joint_names) if not nm.startswith((far + "_shoulder", far + "_elbow"))]
+    far_arm = (far + "_shoulder", far + "_elbow")
+    cols = [j for j, nm in enumerate(truth.joint_names) if not nm.startswith(far_arm)]
     err = np.degrees(res.angles.values[:, cols] - truth.values[:, cols])
     return float(np.sqrt(np.nanmean(err ** 2, axis=0)).max())
 
@@ -82,10 +83,10 @@ def test_keywords_override_options_and_info_keys():
     opts = TrackOptions(fit=FitOptions(pyramid_levels=3))
     res = _track(video, init=kp, options=opts, pyramid_levels=2, silhouette_check=False)
     assert res.info["pyramid_levels"] == 2
-    assert list(res.info) == ["source", "init", "init_frame", "reinit", "skeleton", "yaw_deg", "working_height",
-                              "person_height_px", "working_factor", "pyramid_levels", "flow_init", "hidden_frames",
-                              "hidden_filled", "unobserved_frames", "hidden_ranges", "grey", "thickness", "version",
-                              "thickness_fit"]
+    assert list(res.info) == [
+        "source", "init", "init_frame", "reinit", "skeleton", "yaw_deg", "working_height", "person_height_px",
+        "working_factor", "pyramid_levels", "flow_init", "hidden_frames", "hidden_filled",
+        "unobserved_frames", "hidden_ranges", "grey", "thickness", "version", "thickness_fit"]
     json.dumps(res.info)  # JSON-able
 
 

@@ -20,9 +20,8 @@ from ._rows import (
     normal_equations,
     normal_from_moments_jit,
     photometric_moments_jit,
-    sample_xy,
-    visible_xy,
 )
+from ._sampling import sample_xy, visible_xy
 from ._solver import Prior, abs_median, apply_update, solve_rows, tukey
 
 if TYPE_CHECKING:

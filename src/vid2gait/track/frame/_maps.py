@@ -13,7 +13,8 @@ import numpy as np
 
 from ...body import Pose, Skeleton
 from ...body._support import rasterise
-from ._rows import PointSet, eroded_labels, lookup_visible
+from ._rows import PointSet
+from ._sampling import eroded_labels, lookup_visible
 
 __all__ = ["SupportMaps"]
 

@@ -16,7 +16,7 @@ from ..._jit import compiled
 from ...body import render_support
 from .._shared import LIMBS
 from ._points import sample
-from ._rows import sample_xy
+from ._sampling import sample_xy
 
 if TYPE_CHECKING:
     from .._options import SearchOptions
