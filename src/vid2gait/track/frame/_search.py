@@ -8,6 +8,7 @@ squared residuals, so occluded points cost a constant), if it beats the predicti
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -76,22 +77,40 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, options: SearchOpti
     gains : list of float
         Per limb, the cost ratio best/start (1 when unchanged).
     """
+    start = _start_scores(track, pyr, pose, level, tau, labels)
+    angles = pose.angles.copy()
+    gains = [_search_limb(track, start, i, statics, angles, tau, options, wide is not None and bool(wide[i]))
+             for i, statics in enumerate(_statics(track.sk))]
+    return angles, gains
+
+
+@dataclass(frozen=True, eq=False)
+class _Start:
+    """What every limb's search shares at the start pose: the level's image and support map, the
+    segments' depths, and the keyframe points' squared residuals, pixels and labels there."""
+
+    level: int
+    img: np.ndarray
+    labels: np.ndarray
+    depth: np.ndarray
+    R: np.ndarray
+    s: float
+    off: np.ndarray
+    e20: np.ndarray
+    inside0: np.ndarray
+    lab0: np.ndarray
+    seg0: np.ndarray
+
+
+def _start_scores(track, pyr, pose, level: int, tau: float, labels: np.ndarray | None) -> _Start:
     sk = track.sk
     f = 0.5 ** level
-    angles = pose.angles.copy()
-    R = pose.rotation
-    s = float(pose.scale) * f
-    off = np.asarray(pose.position, dtype=float) * f
     img = pyr.grey[level]
     H, W = img.shape
-    segs = track.pts.segments
-    gains = []
-    T1n, T2n = _GRID
     if labels is None:
         labels = render_support(sk, pose, (H, W), level_scale=f, with_points=False).labels
     G = sk.segment_poses(pose)
     mid = np.einsum("kij,kj->ki", G[:, :3, :3], sk.capsule_ends.mean(axis=1)) + G[:, :3, 3]
-    depth = mid[:, 2]
     # every limb's points at the start pose in one pass (forward kinematics = the search's offset 0)
     cand = np.flatnonzero(track.level_sel[level] & track.key_valid)
     uv0 = track.project(pose, level)[cand]
@@ -99,87 +118,94 @@ def limb_search(track, pyr, pose, level: int, *, tau: float, options: SearchOpti
     inside0 = (uv0[:, 0] >= 0) & (uv0[:, 0] < W - 1) & (uv0[:, 1] >= 0) & (uv0[:, 1] < H - 1)
     lab0 = labels[np.minimum(np.maximum(np.rint(uv0[:, 1]).astype(np.int64), 0), H - 1),
                   np.minimum(np.maximum(np.rint(uv0[:, 0]).astype(np.int64), 0), W - 1)]
-    seg0 = segs[cand]
-    for (j1, j2, names), (ks, c1, c2, sgn2, in_limb) in zip(LIMBS, _statics(sk)):
-        lm = in_limb[seg0]
-        n_limb = int(np.count_nonzero(lm))
-        if n_limb < _MIN_LIMB_POINTS:
-            gains.append(1.0)
-            continue
-        ks_min = depth[ks].min() - _NEARER
-        occ_lut = np.zeros(len(depth) + 1, dtype=bool)  # label -1 indexes the last (False) entry
-        occ_lut[:-1] = depth < ks_min
-        occ_lut[ks] = False
-        seen0 = inside0[lm] & ~occ_lut[lab0[lm]]
-        e2l = e20[lm]
-        n0 = int(np.count_nonzero(seen0))
-        good0 = int(np.count_nonzero(seen0 & (e2l < _GOOD * tau * tau)))
-        fit0, frac0 = float(np.sum(e2l[seen0])) / max(n0, 1), n0 / n_limb
-        if n0 >= _MIN_SEEN_POINTS and good0 >= options.keep_inliers * n0:
-            gains.append(1.0)  # the prediction already fits: no search
-            continue
-        sel = sel_level_key(track, level)
-        _, on_prox, on_dist = track.limb_points[len(gains)]
-        prox, dist = sel & on_prox, sel & on_dist
-        Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
-        T = np.concatenate([track.key[level][prox], track.key[level][dist]])
+    return _Start(level, img, labels, mid[:, 2], pose.rotation, float(pose.scale) * f,
+                  np.asarray(pose.position, dtype=float) * f, e20, inside0, lab0, track.pts.segments[cand])
 
-        Px = np.concatenate([Pp[:, 0], Pd[:, 0]])
-        Py = np.concatenate([Pp[:, 1], Pd[:, 1]])
-        Pz = np.concatenate([Pp[:, 2], Pd[:, 2]])
-        n1 = len(Pp)
 
-        dxp, dyp = Px[:n1] - c1[0], Py[:n1] - c1[1]
-        dxd, dyd = Px[n1:] - c2[0], Py[n1:] - c2[1]
-        K = R[:2, :2] * s
-        kz = [(R[0, 2] * s) * Pz + off[0], (R[1, 2] * s) * Pz + off[1]]
-        dc = c2[:2] - c1[:2]
+def _search_limb(track, st: _Start, i: int, statics: tuple, angles: np.ndarray, tau: float,
+                 options: SearchOptions, wide: bool) -> float:
+    """Search limb ``i``: its best grid candidate replaces its angles (in place) where it clearly beats
+    the start; returns the cost ratio best/start (1 when not searched)."""
+    j1, j2, names = LIMBS[i]
+    ks, c1, c2, sgn2, in_limb = statics
+    lm = in_limb[st.seg0]
+    n_limb = int(np.count_nonzero(lm))
+    if n_limb < _MIN_LIMB_POINTS:
+        return 1.0
+    occ_lut = np.zeros(len(st.depth) + 1, dtype=bool)  # label -1 indexes the last (False) entry
+    occ_lut[:-1] = st.depth < st.depth[ks].min() - _NEARER
+    occ_lut[ks] = False
+    seen0 = st.inside0[lm] & ~occ_lut[st.lab0[lm]]
+    e2l = st.e20[lm]
+    n0 = int(np.count_nonzero(seen0))
+    good0 = int(np.count_nonzero(seen0 & (e2l < _GOOD * tau * tau)))
+    fit0, frac0 = float(np.sum(e2l[seen0])) / max(n0, 1), n0 / n_limb
+    if n0 >= _MIN_SEEN_POINTS and good0 >= options.keep_inliers * n0:
+        return 1.0  # the prediction already fits: no search
+    score = _limb_scorer(track, st, i, statics, occ_lut, tau)
+    if wide:
+        A1, A2 = _WIDE_GRID["leg" if len(names) == 3 else "arm"]
+        T1, T2 = A1 - angles[j1], A2 - angles[j2]
+        pen = 0.0
+    else:
+        T1, T2 = _GRID
+        pen = options.penalty
+    a1, a2 = angles[j1] + T1, angles[j2] + T2
+    fit, frac, n_seen, _ = score(a1, a2)
+    cost = fit + tau * tau * (_HIDDEN_COST * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
+    cost0 = fit0 + tau * tau * _HIDDEN_COST * (1.0 - frac0)
+    ib = int(np.argmin(cost))
+    ratio = float(cost[ib] / max(cost0, 1e-12))
+    if (ratio < options.margin and frac[ib] >= options.min_seen and n_seen[ib] >= _MIN_SEEN_POINTS
+            and fit[ib] < options.max_fit * tau * tau):
+        angles[j1], angles[j2] = a1[ib], a2[ib]
+    return ratio
 
-        # per pixel, 1 where no nearer segment of another limb or the trunk covers it (an image: the
-        # candidates' nearest-pixel lookups are one OpenCV remap)
-        free = (~occ_lut).view(np.uint8)[labels]
-        Tp, Td = T[:n1], T[n1:]
 
-        def score(a1: np.ndarray, a2: np.ndarray, sgn2=sgn2, free=free, c1=c1, dc=dc, K=K, kz=kz, dxp=dxp,
-                  dyp=dyp, dxd=dxd, dyd=dyd, Tp=Tp, Td=Td, n1=n1):
-            # distal points turn about the knee/elbow (z in the rest frame), then all about the proximal
-            # joint: rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) +
-            # rot(a1)(c2 - c1) + c1; with the root rotation and the camera that is per candidate row an
-            # affine map of the fixed offsets (dx, dy): u = p dx + q dy + r (+ the z term). The proximal
-            # points depend on a1 only: they are scored once per distinct a1 (the grids repeat each a1
-            # over all the a2 offsets), and the per-candidate sums add the two blocks.
-            ua1, inv = np.unique(a1, return_inverse=True)
-            cu, su = np.cos(ua1), np.sin(ua1)
-            sp, np_, gp = _block_terms(img, free, tau, K, kz, n1, 0, cu, su, c1[0], c1[1], dxp, dyp, Tp)
-            b = a1 + sgn2 * a2
-            ca, sa, cb, sb = np.cos(a1), np.sin(a1), np.cos(b), np.sin(b)
-            ox = ca * dc[0] - sa * dc[1] + c1[0]  # distal block's offset: rot(a1)(c2 - c1) + c1
-            oy = sa * dc[0] + ca * dc[1] + c1[1]
-            sd, nd, gd = _block_terms(img, free, tau, K, kz, len(Td), n1, cb, sb, ox, oy, dxd, dyd, Td)
-            n_seen = np_[inv] + nd
-            fit = (sp[inv] + sd) / np.maximum(n_seen, 1)
-            return fit, n_seen / (n1 + len(Td)), n_seen, gp[inv] + gd
+def _limb_scorer(track, st: _Start, i: int, statics: tuple, occ_lut: np.ndarray, tau: float):
+    """``score(a1, a2) -> (fit, seen share, n seen, n good)`` per candidate of limb ``i``'s two angles.
 
-        if wide is not None and wide[len(gains)]:
-            A1, A2 = _WIDE_GRID["leg" if len(names) == 3 else "arm"]
-            T1, T2 = A1 - angles[j1], A2 - angles[j2]
-            pen = 0.0
-            a1, a2 = angles[j1] + T1, angles[j2] + T2
-            fit, frac, n_seen, _ = score(a1, a2)
-        else:
-            T1, T2 = T1n, T2n
-            pen = options.penalty
-            a1, a2 = angles[j1] + T1, angles[j2] + T2
-            fit, frac, n_seen, _ = score(a1, a2)
-        cost = fit + tau * tau * (_HIDDEN_COST * (1.0 - frac) + pen * (T1 ** 2 + T2 ** 2))
-        cost0 = fit0 + tau * tau * _HIDDEN_COST * (1.0 - frac0)
-        ib = int(np.argmin(cost))
-        ratio = float(cost[ib] / max(cost0, 1e-12))
-        if (ratio < options.margin and frac[ib] >= options.min_seen and n_seen[ib] >= _MIN_SEEN_POINTS
-                and fit[ib] < options.max_fit * tau * tau):
-            angles[j1], angles[j2] = a1[ib], a2[ib]
-        gains.append(ratio)
-    return angles, gains
+    Distal points turn about the knee/elbow (z in the rest frame), then all about the proximal joint:
+    rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) + rot(a1)(c2 - c1) + c1;
+    with the root rotation and the camera that is per candidate row an affine map of the fixed offsets
+    (dx, dy): u = p dx + q dy + r (+ the z term). The proximal points depend on a1 only: they are scored
+    once per distinct a1 (the grids repeat each a1 over all the a2 offsets).
+    """
+    _, c1, c2, sgn2, _ = statics
+    level, img, R, s, off = st.level, st.img, st.R, st.s, st.off
+    sel = sel_level_key(track, level)
+    _, on_prox, on_dist = track.limb_points[i]
+    prox, dist = sel & on_prox, sel & on_dist
+    Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
+    T = np.concatenate([track.key[level][prox], track.key[level][dist]])
+    Px = np.concatenate([Pp[:, 0], Pd[:, 0]])
+    Py = np.concatenate([Pp[:, 1], Pd[:, 1]])
+    Pz = np.concatenate([Pp[:, 2], Pd[:, 2]])
+    n1 = len(Pp)
+    dxp, dyp = Px[:n1] - c1[0], Py[:n1] - c1[1]
+    dxd, dyd = Px[n1:] - c2[0], Py[n1:] - c2[1]
+    K = R[:2, :2] * s
+    kz = [(R[0, 2] * s) * Pz + off[0], (R[1, 2] * s) * Pz + off[1]]
+    dc = c2[:2] - c1[:2]
+    # per pixel, 1 where no nearer segment of another limb or the trunk covers it (an image: the
+    # candidates' nearest-pixel lookups are one OpenCV remap)
+    free = (~occ_lut).view(np.uint8)[st.labels]
+    Tp, Td = T[:n1], T[n1:]
+
+    def score(a1: np.ndarray, a2: np.ndarray):
+        ua1, inv = np.unique(a1, return_inverse=True)
+        cu, su = np.cos(ua1), np.sin(ua1)
+        sp, np_, gp = _block_terms(img, free, tau, K, kz, n1, 0, cu, su, c1[0], c1[1], dxp, dyp, Tp)
+        b = a1 + sgn2 * a2
+        ca, sa, cb, sb = np.cos(a1), np.sin(a1), np.cos(b), np.sin(b)
+        ox = ca * dc[0] - sa * dc[1] + c1[0]  # distal block's offset: rot(a1)(c2 - c1) + c1
+        oy = sa * dc[0] + ca * dc[1] + c1[1]
+        sd, nd, gd = _block_terms(img, free, tau, K, kz, len(Td), n1, cb, sb, ox, oy, dxd, dyd, Td)
+        n_seen = np_[inv] + nd
+        fit = (sp[inv] + sd) / np.maximum(n_seen, 1)
+        return fit, n_seen / (n1 + len(Td)), n_seen, gp[inv] + gd
+
+    return score
 
 
 def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, kz: list, n: int,

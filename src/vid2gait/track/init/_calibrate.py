@@ -33,9 +33,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...body import Pose, Skeleton
-from ...body._skeleton import root_rotation
 from ...conventions import JOINT_NAMES
 from ..foreground import _background as sil_mod
+from ._corrected import CorrectedPoses, nearest_capsule
 
 if TYPE_CHECKING:
     from ..foreground import Silhouettes
@@ -117,69 +117,6 @@ def _boundary_points(mask: np.ndarray) -> np.ndarray:
     return np.concatenate([h_pts, v_pts])
 
 
-class _Model:
-    """The skeleton posed at tracked poses plus one shared correction; capsule outlines in pixels."""
-
-    def __init__(self, skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, facing: str, yaw: float,
-                 ref: int):
-        self.skeleton = skeleton
-        self.angles = angles
-        self.ref = angles[ref].copy()
-        self.root = root
-        self.facing = facing
-        self.yaw = yaw
-        self.cy = math.cos(yaw)
-        #: (n_seg,): the segments whose radii the thickness factor scales (all but the head)
-        self.body = np.array([name != "head" for name in skeleton.segment_names])
-        #: (n_seg, 8): whether each joint moves each segment
-        self.moved = skeleton.chain.chain_mask
-
-    def pose(self, k: int, q: np.ndarray) -> Pose:
-        r = self.root[k]
-        lean0 = math.atan2(math.tan(r[2]), self.cy) if abs(self.cy) > 1e-9 else float(r[2])
-        return Pose(position=r[:2] + q[:2], scale=float(r[3] * math.exp(q[3])),
-                    rotation=root_rotation(lean0 + q[2], facing=self.facing, yaw=self.yaw + q[21]),
-                    angles=self.angles[k] + q[4:12] + q[13:21] * (self.angles[k] - self.ref),
-                    facing=self.facing, yaw=self.yaw + q[21])
-
-    def capsules(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Capsule axis ends ``(n_seg, 2, 2)`` and radii ``(n_seg,)`` in pixels (radii with the pad)."""
-        ends, radii, _ = self.capsules_3d(k, q)
-        return ends, radii
-
-    def capsules_3d(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`capsules` and the image velocity ``(8, n_seg, 2, 2)`` of the ends per joint angle."""
-        pose = self.pose(k, q)
-        sk = self.skeleton
-        G = sk.segment_poses(pose)
-        ends = np.einsum("kij,kej->kei", G[:, :3, :3], sk.capsule_ends) + G[:, None, :3, 3]
-        s = float(pose.scale)
-        axes, centres = sk.chain.current_axes(pose.root, pose.angles)
-        rel = ends[None] - centres[:, None, None, :]  # (8, n_seg, 2, 3)
-        w = axes[:, None, None, :]
-        vel = np.stack([w[..., 1] * rel[..., 2] - w[..., 2] * rel[..., 1],
-                        w[..., 2] * rel[..., 0] - w[..., 0] * rel[..., 2]], axis=-1)  # (w x rel)[:2]
-        vel *= s * self.moved.T[:, :, None, None]
-        radii = sk.capsule_radii * s * np.where(self.body, math.exp(q[22]), 1.0) + q[12]
-        return ends[:, :, :2] * s + np.asarray(pose.position, float), radii, vel
-
-
-def _nearest(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray):
-    """Signed distance of ``pts`` to the union of capsules, the nearest capsule, its axis parameter
-    and the unit normal (point minus closest axis point)."""
-    a = ends[:, 0, None, :]
-    d = ends[:, 1, None, :] - a
-    dd = np.maximum((d * d).sum(-1), 1e-12)
-    t = np.clip(((pts[None] - a) * d).sum(-1) / dd, 0.0, 1.0)
-    diff = pts[None] - (a + t[..., None] * d)
-    dist = np.sqrt((diff * diff).sum(-1))
-    sd = dist - radii[:, None]
-    k = np.argmin(sd, axis=0)
-    cols = np.arange(pts.shape[0])
-    nrm = diff[k, cols] / np.maximum(dist[k, cols], 1e-9)[:, None]
-    return sd[k, cols], k, t[k, cols], nrm
-
-
 def calibrate_init(
     silhouettes: Silhouettes,
     skeleton: Skeleton,
@@ -195,12 +132,10 @@ def calibrate_init(
 ) -> Calibration:
     """Fit one correction of the tracked poses to the silhouettes of ``n_frames`` frames.
 
-    The correction is a pelvis offset, a trunk-lean offset, a scale factor and a yaw offset shared by
-    all frames, per joint an offset plus a slope in the joint's tracked change from the initialisation
-    frame (the tracker's error with a wrong skeleton grows with the angle travelled), the pad of the
-    silhouette's edge over the capsules' radii and a factor on the radii (all but the head's; only the
-    fit uses it, the tracker's skeleton keeps its radii). Gauss-Newton on the boundary points'
-    distances, with Huber weights (0.5 px) and weak priors on the joint offsets (1 deg) and slopes (0.1).
+    The correction (:data:`PARAM_NAMES`): pelvis offset, lean, scale and yaw offsets shared by all frames,
+    per joint an offset plus a slope in its tracked change from the initialisation frame, the edge pad
+    and a factor on the radii. Gauss-Newton on the boundary points' distances, Huber weights (0.5 px),
+    weak priors on the joint offsets (1 deg) and slopes (0.1).
 
     Parameters
     ----------
@@ -208,23 +143,17 @@ def calibrate_init(
         The clip's foreground masks.
     skeleton : Skeleton
         The tracker's skeleton.
-    angles : ndarray of shape (n, 8)
-        Tracked joint angles (radians); NaN where unknown (interpolated from the joint's other frames).
-    root : ndarray of shape (n, 4)
-        Tracked ``[x_px, y_px, trunk, scale]`` in working pixels (NaN where lost; those frames are not
-        fitted).
-    facing : {'left', 'right'}
-    yaw : float
-        The tracker's yaw (radians).
-    init_frame : int
-        The initialisation frame (always fitted; the returned pose is its corrected pose).
+    angles, root : ndarray of shape (n, 8), (n, 4)
+        Tracked joint angles (radians; NaN where unknown: interpolated) and ``[x_px, y_px, trunk,
+        scale]`` in working pixels (NaN where lost: not fitted).
+    facing, yaw, init_frame : str, float, int
+        The tracker's facing and yaw (radians), and the initialisation frame (always fitted; the
+        returned pose is its corrected pose).
     known : ndarray of bool, shape (n, 8), optional
-        Which angles were measured (default: the finite ones); the others (a hidden limb's held or
-        bridged values) place the limb but do not inform its correction.
-    n_frames : int
-        Frames fitted, spread evenly over the tracked frames.
-    max_iter : int, default 8
-        Gauss-Newton iterations at most.
+        Which angles were measured (default: the finite ones); the others place a limb but do not
+        inform its correction.
+    n_frames, max_iter : int
+        Frames fitted (spread evenly over the tracked frames); Gauss-Newton iterations at most.
 
     Returns
     -------
@@ -241,21 +170,80 @@ def calibrate_init(
     known = np.isfinite(angles) if known is None else np.asarray(known, bool) & np.isfinite(angles)
     angles = _interpolate_gaps(angles)
     root = np.asarray(root, float)
+    pick = _picked_frames(root, angles, init_frame, n_frames)
+    model = CorrectedPoses(skeleton, np.nan_to_num(angles), np.nan_to_num(root), facing, yaw, init_frame)
+    q0 = np.zeros(_N_PARAMS)
+    q0[12] = START_PAD
+    points, frames_used = _boundary_samples(silhouettes, model, pick, q0)
+    rel = [model.angles[k] - model.ref for k in frames_used]
+    rare, seen, guessed = _measured(skeleton, known, frames_used)
+
+    def evaluate(q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        res_l, jac_l = [], []
+        for k, pts, dth, vis, off in zip(frames_used, points, rel, seen, guessed):
+            r, J = _frame_terms(model, k, pts, dth, vis, off, q, with_jac)
+            res_l.append(r)
+            if J is not None:
+                jac_l.append(J)
+        return np.concatenate(res_l), (np.concatenate(jac_l) if with_jac else None)
+
+    r0, _ = evaluate(q0, False)
+    q, n_iter = _solve(evaluate, q0, max_iter)
+    r_end, _ = evaluate(q, False)
+    cal = Calibration(pose=model.pose(init_frame, q), correction=q, frames=frames_used,
+                      n_points=int(sum(len(p) for p in points)), fixed=[int(j) for j in np.flatnonzero(rare)],
+                      rms_before=_robust_rms(r0),
+                      rms_after=_robust_rms(r_end), seconds=time.perf_counter() - t0,
+                      extra={"iterations": n_iter, "threshold": silhouettes.threshold})
+    logger.debug("init calibration: %s", cal.summary())
+    return cal
+
+
+def _picked_frames(root: np.ndarray, angles: np.ndarray, init_frame: int, n_frames: int) -> np.ndarray:
+    """The initialisation frame and ``n_frames`` tracked frames from it on, spread evenly."""
     ok = np.isfinite(root).all(axis=1) & np.isfinite(angles).all(axis=1)
     ok[:init_frame] = False
     if not ok[init_frame]:
         raise ValueError(f"the initialisation frame {init_frame} has no tracked pose")
     tracked = np.flatnonzero(ok)
-    pick = np.unique(np.r_[init_frame, tracked[np.linspace(0, len(tracked) - 1, min(n_frames, len(tracked)))
-                                             .round().astype(int)]])
-    model = _Model(skeleton, np.nan_to_num(angles), np.nan_to_num(root), facing, yaw, init_frame)
-    q0 = np.zeros(_N_PARAMS)
-    q0[12] = START_PAD
+    return np.unique(np.r_[init_frame, tracked[np.linspace(0, len(tracked) - 1, min(n_frames, len(tracked)))
+                                               .round().astype(int)]])
+
+
+def _measured(skeleton: Skeleton, known: np.ndarray, frames_used: list[int]
+              ) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
+    """The arms left as tracked (measured in too few frames), and per fitted frame the joints that inform
+    the correction and the segments whose boundary points do not count.
+
+    A hidden limb's angles are a guess: in those frames the limb neither informs its own correction nor,
+    through the boundary points nearest to it, any other. An arm measured in too few of the frames (a far
+    arm, behind the trunk most of the stride) is left as tracked: its few frames disagree (measured up to
+    15 deg). A leg is hidden only where the legs cross; one flagged in most frames is misfit by the start
+    pose, which is what the correction mends.
+    """
+    rare = (known[frames_used].sum(axis=0) < max(_MIN_FRAMES, _MIN_KNOWN * len(frames_used))) & _ARM_JOINTS
+    known = known & ~rare[None, :]
+    seen = [known[k].astype(float) for k in frames_used]
+    guessed = [_segments_of_joints(skeleton, ~known[k]) for k in frames_used]
+    return rare, seen, guessed
+
+
+#: parameter scales of the Gauss-Newton step (px, rad, log units; see :data:`PARAM_NAMES`)
+_X_SCALE = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02, 0.05]
+_FD_STEP = 1e-6  # finite-difference step of the lean and the yaw
+_FD_PARAMS = (2, 21)  # lean and yaw by finite differences of the capsule ends; the rest analytic
+_MIN_BOUNDARY = 20  # a frame needs this many boundary points near the model to be fitted
+_BOX_MARGIN = 3.0  # px (plus half the largest radius) around the model where the boundary is taken
+
+
+def _boundary_samples(silhouettes: Silhouettes, model: CorrectedPoses, pick: np.ndarray, q0: np.ndarray
+                      ) -> tuple[list[np.ndarray], list[int]]:
+    """Per picked frame with a silhouette blob at the model: its boundary points near the model."""
     h, w = silhouettes.background.shape[:2]
     points, frames_used = [], []
     for k in pick:
         ends, radii = model.capsules(int(k), q0)
-        margin = 3.0 + 0.5 * float(radii.max())
+        margin = _BOX_MARGIN + 0.5 * float(radii.max())
         x0 = int(max(np.floor(ends[..., 0].min() - margin), 0))
         y0 = int(max(np.floor(ends[..., 1].min() - margin), 0))
         x1 = int(min(np.ceil(ends[..., 0].max() + margin), w))
@@ -271,11 +259,11 @@ def calibrate_init(
         inner = ((pts[:, 0] > 0.5) & (pts[:, 0] < x1 - x0 - 1.5) & (pts[:, 1] > 0.5)
                  & (pts[:, 1] < y1 - y0 - 1.5))
         pts = pts[inner] + [x0, y0]
-        sd, *_ = _nearest(ends, radii, pts)
+        sd, *_ = nearest_capsule(ends, radii, pts)
         pts = pts[np.abs(sd) < margin]
         if len(pts) > _MAX_POINTS:
             pts = pts[np.linspace(0, len(pts) - 1, _MAX_POINTS).round().astype(int)]
-        if len(pts) >= 20:
+        if len(pts) >= _MIN_BOUNDARY:
             points.append(pts)
             frames_used.append(int(k))
     if not points:
@@ -283,61 +271,53 @@ def calibrate_init(
     if len(points) < _MIN_FRAMES:
         raise ValueError(f"the silhouette boundary was found in {len(points)} calibration frame(s); at least "
                          f"{_MIN_FRAMES} are needed to separate the pose error from the motion")
-    h_fd = 1e-6
-    fd_params = (2, 21)  # lean and yaw by finite differences of the capsule ends; the rest analytic
-    rel = [model.angles[k] - model.ref for k in frames_used]
-    # A hidden limb's angles are a guess: in those frames the limb neither informs its own correction nor,
-    # through the boundary points nearest to it, any other. An arm measured in too few of the frames (a
-    # far arm, behind the trunk most of the stride) is left as tracked: its few frames disagree (measured
-    # up to 15 deg). A leg is hidden only where the legs cross; one flagged in most frames is misfit by
-    # the start pose, which is what the correction mends.
-    rare = (known[frames_used].sum(axis=0) < max(_MIN_FRAMES, _MIN_KNOWN * len(frames_used))) & _ARM_JOINTS
-    known = known & ~rare[None, :]
-    seen = [known[k].astype(float) for k in frames_used]
-    guessed = [_segments_of_joints(skeleton, ~known[k]) for k in frames_used]
+    return points, frames_used
 
-    def evaluate(q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        res_l, jac_l = [], []
-        for k, pts, dth, vis, off in zip(frames_used, points, rel, seen, guessed):
-            if not with_jac:
-                ends, radii = model.capsules(k, q)
-            else:
-                ends, radii, vel = model.capsules_3d(k, q)
-            sd, seg, t, nrm = _nearest(ends, radii, pts)
-            if off.any():
-                sd = np.where(off[seg], 0.0, sd)
-            res_l.append(sd)
-            if not with_jac:
-                continue
-            J = np.empty((len(pts), _N_PARAMS))
-            J[:, 0], J[:, 1] = -nrm[:, 0], -nrm[:, 1]  # the pelvis offset moves every end by one pixel
-            pos = np.asarray(model.pose(k, q).position)
-            de = ends[seg] - pos  # d ends / d log scale; d radii / d log scale = radii - pad
-            dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
-            J[:, 3] = -(nrm * dc).sum(1) - (radii[seg] - q[12])
-            J[:, 22] = -(radii[seg] - q[12]) * model.body[seg]
-            vs = vel[:, seg]  # (8, n, 2, 2)
-            dc8 = (1 - t)[None, :, None] * vs[:, :, 0] + t[None, :, None] * vs[:, :, 1]
-            J[:, 4:12] = -(nrm[None] * dc8).sum(-1).T
-            for j in fd_params:
-                qj = q.copy()
-                qj[j] += h_fd
-                e2, r2 = model.capsules(k, qj)
-                de = (e2 - ends)[seg] / h_fd  # (n, 2, 2)
-                dr = (r2 - radii)[seg] / h_fd
-                dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
-                J[:, j] = -(nrm * dc).sum(1) - dr
-            J[:, 12] = -1.0
-            J[:, 4:12] *= vis[None, :]
-            if off.any():
-                J[off[seg]] = 0.0
-            J[:, 13:21] = J[:, 4:12] * dth[None, :]
-            jac_l.append(J)
-        return np.concatenate(res_l), (np.concatenate(jac_l) if with_jac else None)
 
-    x_scale = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02, 0.05]
+def _frame_terms(model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray, vis: np.ndarray,
+                 off: np.ndarray, q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Frame ``k``'s residuals (signed distances of its boundary points to the model's outline; 0 near a
+    guessed limb) and, ``with_jac``, their Jacobian in the correction ``q``."""
+    if not with_jac:
+        ends, radii = model.capsules(k, q)
+    else:
+        ends, radii, vel = model.capsules_3d(k, q)
+    sd, seg, t, nrm = nearest_capsule(ends, radii, pts)
+    if off.any():
+        sd = np.where(off[seg], 0.0, sd)
+    if not with_jac:
+        return sd, None
+    J = np.empty((len(pts), _N_PARAMS))
+    J[:, 0], J[:, 1] = -nrm[:, 0], -nrm[:, 1]  # the pelvis offset moves every end by one pixel
+    pos = np.asarray(model.pose(k, q).position)
+    de = ends[seg] - pos  # d ends / d log scale; d radii / d log scale = radii - pad
+    dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
+    J[:, 3] = -(nrm * dc).sum(1) - (radii[seg] - q[12])
+    J[:, 22] = -(radii[seg] - q[12]) * model.body[seg]
+    vs = vel[:, seg]  # (8, n, 2, 2)
+    dc8 = (1 - t)[None, :, None] * vs[:, :, 0] + t[None, :, None] * vs[:, :, 1]
+    J[:, 4:12] = -(nrm[None] * dc8).sum(-1).T
+    for j in _FD_PARAMS:
+        qj = q.copy()
+        qj[j] += _FD_STEP
+        e2, r2 = model.capsules(k, qj)
+        de = (e2 - ends)[seg] / _FD_STEP  # (n, 2, 2)
+        dr = (r2 - radii)[seg] / _FD_STEP
+        dc = (1 - t)[:, None] * de[:, 0] + t[:, None] * de[:, 1]
+        J[:, j] = -(nrm * dc).sum(1) - dr
+    J[:, 12] = -1.0
+    J[:, 4:12] *= vis[None, :]
+    if off.any():
+        J[off[seg]] = 0.0
+    J[:, 13:21] = J[:, 4:12] * dth[None, :]
+    return sd, J
+
+
+def _solve(evaluate, q0: np.ndarray, max_iter: int) -> tuple[np.ndarray, int]:
+    """Gauss-Newton with Huber weights and the weak priors on the joint offsets and slopes (a joint the
+    silhouettes do not show stays put); the correction and the iterations taken."""
+    x_scale = _X_SCALE
     q = q0.copy()
-    r0, _ = evaluate(q, False)
     n_iter = 0
     while n_iter < max_iter:
         n_iter += 1
@@ -347,7 +327,6 @@ def calibrate_init(
         Js = J * x_scale[None, :]
         A = (Js * wts[:, None]).T @ Js
         g = (Js * wts[:, None]).T @ r
-        # weak priors on the joint offsets and slopes: a joint the silhouettes do not show stays put
         A[_PRIOR_INDEX, _PRIOR_INDEX] += (x_scale[_PRIOR_INDEX] / _PRIOR_SIGMA) ** 2
         g[_PRIOR_INDEX] += x_scale[_PRIOR_INDEX] * q[_PRIOR_INDEX] / _PRIOR_SIGMA**2
         A[np.diag_indices_from(A)] += 1e-6 * np.trace(A) / len(A) + 1e-9
@@ -355,14 +334,7 @@ def calibrate_init(
         q = q + step
         if np.all(np.abs(step) < 1e-3 * x_scale):
             break
-    r_end, _ = evaluate(q, False)
-    cal = Calibration(pose=model.pose(init_frame, q), correction=q, frames=frames_used,
-                      n_points=int(sum(len(p) for p in points)), fixed=[int(j) for j in np.flatnonzero(rare)],
-                      rms_before=_robust_rms(r0),
-                      rms_after=_robust_rms(r_end), seconds=time.perf_counter() - t0,
-                      extra={"iterations": n_iter, "threshold": silhouettes.threshold})
-    logger.debug("init calibration: %s", cal.summary())
-    return cal
+    return q, n_iter
 
 
 def _segments_of_joints(skeleton: Skeleton, joints: np.ndarray) -> np.ndarray:

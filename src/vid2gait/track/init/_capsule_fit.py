@@ -27,6 +27,8 @@ _LOW = np.array([-np.inf, -np.inf, -0.6, -np.inf] + [-1.2, -0.2] * 2 + [-1.8, -0
 _HIGH = np.array([np.inf, np.inf, 0.6, np.inf] + [1.4, 2.2] * 2 + [1.8, 2.5] * 2)
 _FLEX = [5, 7, 9, 11]  # knees and elbows: flexion is positive
 _REF_COUNT = 300  # every group weighs as if it had this many residuals
+_FLEX_PENALTY = 100.0  # residual per radian of a knee or elbow bent backwards
+_FD_STEP = 1e-6  # finite-difference step of the capsule ends in the parameters
 #: Default ``edge_pad`` (pixels): a low threshold on an anti-aliased edge keeps a fraction of its outer
 #: pixel. Chosen on 24 rendered clips (pads of -0.4 to 0.8 px tried): 0.2 gave the lowest angle errors.
 EDGE_PAD = 0.2
@@ -104,44 +106,16 @@ def refine(
         for segs, dt, w in groups_i:
             pts = cap.axis_samples(ends[segs], radii[segs])
             out.append(w * map_coordinates(dt, [pts[:, 1], pts[:, 0]], order=1, mode="nearest"))
-        out.append(np.maximum(-q[_FLEX], 0.0) * 100.0)
+        out.append(np.maximum(-q[_FLEX], 0.0) * _FLEX_PENALTY)
         return np.concatenate(out)
 
     def jacobian(q: np.ndarray) -> np.ndarray:
         ends, radii = segs_of(q)
-        h = 1e-6
-        d_ends = np.empty((cap.N_PARAMS,) + ends.shape)
-        d_radii = np.empty((cap.N_PARAMS,) + radii.shape)
-        for k in range(cap.N_PARAMS):
-            qk = q.copy()
-            qk[k] += h
-            e, r = segs_of(qk)
-            d_ends[k], d_radii[k] = (e - ends) / h, (r - radii) / h
-        blocks = []
-        for pix, segs, w in groups_c:
-            a, b = ends[segs, 0, None, :], ends[segs, 1, None, :]
-            d = b - a
-            t = np.clip(((pix[None] - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-12), 0.0, 1.0)
-            diff = pix[None] - (a + t[..., None] * d)
-            dist = np.sqrt((diff**2).sum(-1))
-            k_best = np.argmin(dist - radii[segs, None], axis=0)
-            cols = np.arange(len(pix))
-            tb = t[k_best, cols]
-            nrm = diff[k_best, cols] / np.maximum(dist[k_best, cols], 1e-9)[:, None]
-            active = (dist[k_best, cols] - radii[segs][k_best]) > 0
-            sk = segs[k_best]
-            j = -((1 - tb)[None, :, None] * d_ends[:, sk, 0, :] + tb[None, :, None] * d_ends[:, sk, 1, :])
-            j = (j * nrm[None]).sum(-1) - d_radii[:, sk]
-            blocks.append(j * (active[None] * w))
-        for segs, dt, w in groups_i:
-            pts = cap.axis_samples(ends[segs], radii[segs])
-            gx, gy = bilinear_gradient(dt, pts)
-            moved = cap.axis_samples(ends[segs][None] + h * d_ends[:, segs],
-                                     radii[segs][None] + h * d_radii[:, segs])
-            dp = (moved - pts[None]) / h
-            blocks.append((dp[..., 0] * gx + dp[..., 1] * gy) * w)
+        d_ends, d_radii = _end_derivatives(segs_of, q, ends, radii)
+        blocks = [_cover_jacobian(pix, segs, w, ends, radii, d_ends, d_radii) for pix, segs, w in groups_c]
+        blocks += [_inside_jacobian(segs, dt, w, ends, radii, d_ends, d_radii) for segs, dt, w in groups_i]
         jp = np.zeros((cap.N_PARAMS, len(_FLEX)))
-        jp[_FLEX, np.arange(len(_FLEX))] = np.where(q[_FLEX] < 0, -100.0, 0.0)
+        jp[_FLEX, np.arange(len(_FLEX))] = np.where(q[_FLEX] < 0, -_FLEX_PENALTY, 0.0)
         blocks.append(jp)
         return np.concatenate(blocks, axis=1).T
 
@@ -152,3 +126,48 @@ def refine(
     res = least_squares(residuals, start, jac=jacobian, bounds=(lo, hi), loss="soft_l1", f_scale=2.0,
                         x_scale=np.r_[1.0, 1.0, 0.02, 0.01, [0.05] * 8], max_nfev=max_nfev)
     return res.x, float(res.cost)
+
+
+def _end_derivatives(segs_of, q: np.ndarray, ends: np.ndarray, radii: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Derivatives of the capsule ends and radii in each parameter (finite differences: cheap)."""
+    h = _FD_STEP
+    d_ends = np.empty((cap.N_PARAMS,) + ends.shape)
+    d_radii = np.empty((cap.N_PARAMS,) + radii.shape)
+    for k in range(cap.N_PARAMS):
+        qk = q.copy()
+        qk[k] += h
+        e, r = segs_of(qk)
+        d_ends[k], d_radii[k] = (e - ends) / h, (r - radii) / h
+    return d_ends, d_radii
+
+
+def _cover_jacobian(pix: np.ndarray, segs: np.ndarray, w: float, ends: np.ndarray, radii: np.ndarray,
+                    d_ends: np.ndarray, d_radii: np.ndarray) -> np.ndarray:
+    """Jacobian block (n_params, n_pix) of the cover residuals: analytic in the distance to the nearest
+    allowed capsule."""
+    a, b = ends[segs, 0, None, :], ends[segs, 1, None, :]
+    d = b - a
+    t = np.clip(((pix[None] - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-12), 0.0, 1.0)
+    diff = pix[None] - (a + t[..., None] * d)
+    dist = np.sqrt((diff**2).sum(-1))
+    k_best = np.argmin(dist - radii[segs, None], axis=0)
+    cols = np.arange(len(pix))
+    tb = t[k_best, cols]
+    nrm = diff[k_best, cols] / np.maximum(dist[k_best, cols], 1e-9)[:, None]
+    active = (dist[k_best, cols] - radii[segs][k_best]) > 0
+    sk = segs[k_best]
+    j = -((1 - tb)[None, :, None] * d_ends[:, sk, 0, :] + tb[None, :, None] * d_ends[:, sk, 1, :])
+    j = (j * nrm[None]).sum(-1) - d_radii[:, sk]
+    return j * (active[None] * w)
+
+
+def _inside_jacobian(segs: np.ndarray, dt: np.ndarray, w: float, ends: np.ndarray, radii: np.ndarray,
+                     d_ends: np.ndarray, d_radii: np.ndarray) -> np.ndarray:
+    """Jacobian block of the inside residuals: the distance transform's gradient at the moved samples."""
+    h = _FD_STEP
+    pts = cap.axis_samples(ends[segs], radii[segs])
+    gx, gy = bilinear_gradient(dt, pts)
+    moved = cap.axis_samples(ends[segs][None] + h * d_ends[:, segs], radii[segs][None] + h * d_radii[:, segs])
+    dp = (moved - pts[None]) / h
+    return (dp[..., 0] * gx + dp[..., 1] * gy) * w

@@ -46,23 +46,12 @@ def place_unseen_arms(
     """Move an arm that the silhouette shows hidden, but the fit drew over the background, out of sight.
 
     The calibration cannot correct an arm seen in few of its frames (a far arm behind the trunk most of
-    the stride), so such an arm keeps the silhouette fit's pose of the initialisation frame, which a
-    side-view fit of an oblique view can place well off (a 150-frame walk at yaw 30 deg: 22 / 20 deg,
-    the arm drawn over the background behind the trunk). The tracker takes the arm's appearance from
-    that frame and follows the wrong template wherever the arm shows later (measured 9-10 deg off in 54
-    % of the frames). Here each arm's (shoulder, elbow) poses on a 5-degree grid are scored by the
-    pixels where the skeleton's capsules (the calibrated thickness and edge pad) and the silhouette
-    disagree. When the poses that explain the silhouette as well as the best one (within 1 % of the
-    arm's area) cover a wide region (at least 20 grid poses: the arm can be anywhere behind the trunk)
-    and the fitted pose explains it worse by a tenth of the arm's area or more (it sticks out where
-    there is no foreground), the arm is moved to the tie nearest their mean: hidden, so that the
-    tracker learns no appearance for it and reports it unknown until it is seen. A visible arm (few
-    ties) is left as fitted, this coarse score placing it less accurately (measured 2-8 deg) than the
-    fit, unless the silhouette contradicts the fit (it explains it worse than the best grid pose by
-    0.4 of the arm's area or more: measured 0.52-0.72 on four oblique walks whose far arm was fitted
-    8-15 / 10-25 deg off, at most 0.25 for a side view's arm 5 deg off): then it is moved to the grid
-    pose that shows least of it (at most 15 % outside the rest of the body), learned nowhere rather
-    than from a wrong pose (those walks reported it 8-14 / 8-23 deg off in their first 2-4 frames).
+    the stride), and the tracker would learn its appearance from a wrong pose. Each arm's (shoulder,
+    elbow) poses on a 5-degree grid are scored by the pixels where the capsules and the silhouette
+    disagree; where many poses explain the silhouette as well as the best (the arm can be anywhere
+    behind the trunk) and the fitted one sticks out, or where the silhouette contradicts the fit, the arm
+    is moved out of sight, learned nowhere rather than from a wrong pose. Measurements:
+    ``docs/tracker.md``.
 
     Parameters
     ----------
@@ -87,77 +76,94 @@ def place_unseen_arms(
         Per arm considered: its shoulder's name, the ties, the excess (pixels), the arm's area (pixels),
         whether it was moved and the angles before and after (degrees).
     """
-    names = skeleton.segment_names
-    body = np.array([nm != "head" for nm in names])
     blob = silhouettes.person(int(frame), pose.position)
     if blob is None:
         return pose, []
+    capsules = _ArmCapsules(skeleton, pose, thickness, pad)
+    ends, radii = capsules(pose.angles)
+    report: list[dict] = []
+    angles = pose.angles.copy()
+    for j1, j2, segs in _ARMS:
+        if j1 in arms:
+            report.append(_place_arm(capsules, blob.mask, ends, radii, angles, j1, j2, segs))
+    if not any(r["moved"] for r in report):
+        return pose, report
+    return Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
+                facing=pose.facing, yaw=pose.yaw), report
 
-    def capsules(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+
+class _ArmCapsules:
+    """Capsule ends (n_seg, 2, 2) and radii (thickened, padded) in pixels at ``pose`` with other angles."""
+
+    def __init__(self, skeleton: Skeleton, pose: Pose, thickness: float, pad: float) -> None:
+        self.skeleton, self.pose, self.thickness, self.pad = skeleton, pose, thickness, pad
+        self.names = skeleton.segment_names
+        self.body = np.array([nm != "head" for nm in self.names])
+
+    def __call__(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pose, skeleton = self.pose, self.skeleton
         p = Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
                  facing=pose.facing, yaw=pose.yaw)
         G = skeleton.segment_poses(p)
         ends = np.einsum("kij,kej->kei", G[:, :3, :3], skeleton.capsule_ends) + G[:, None, :3, 3]
         s = float(pose.scale)
-        radii = skeleton.capsule_radii * s * np.where(body, thickness, 1.0) + pad
+        radii = skeleton.capsule_radii * s * np.where(self.body, self.thickness, 1.0) + self.pad
         return ends[:, :, :2] * s + np.asarray(pose.position, float), radii
 
-    ends, radii = capsules(pose.angles)
-    h, w = blob.mask.shape
-    report: list[dict] = []
-    angles = pose.angles.copy()
-    for j1, j2, segs in _ARMS:
-        if j1 not in arms:
-            continue
-        ks = [names.index(nm) for nm in segs]
-        m = float(sum(np.linalg.norm(ends[k, 1] - ends[k, 0]) + radii[k] for k in ks)) + 3.0  # its reach
-        x0, y0 = int(max(np.floor(ends[..., 0].min() - m), 0)), int(max(np.floor(ends[..., 1].min() - m), 0))
-        x1, y1 = int(min(np.ceil(ends[..., 0].max() + m), w)), int(min(np.ceil(ends[..., 1].max() + m), h))
-        shape, origin = (y1 - y0, x1 - x0), np.array([x0, y0], float)
-        target = blob.mask[y0:y1, x0:x1]
-        others = [k for k in range(len(names)) if k not in ks]
-        rest = draw_capsules(ends[others], radii[others], shape, origin=origin)
 
-        def score(a: np.ndarray, ks: list[int] = ks, rest: np.ndarray = rest, target: np.ndarray = target,
-                  shape: tuple[int, int] = shape, origin: np.ndarray = origin) -> tuple[int, float]:
-            """Pixels where the model and the silhouette disagree; the arm's fraction outside the rest."""
-            e, r = capsules(a)
-            arm = draw_capsules(e[ks], r[ks], shape, origin=origin)
-            showing = np.count_nonzero(arm & ~rest) / max(int(np.count_nonzero(arm)), 1)
-            return int(np.count_nonzero((rest | arm) ^ target)), float(showing)
+_REACH_PX = 3.0  # px beyond an arm's reach that its scoring box extends
+_LEAST_SHOWING = 0.02  # grid poses showing at most this much more of the arm than the least are as hidden
 
-        scores = np.empty((len(_ARM_GRID), 2))
-        for g, (u, v) in enumerate(_ARM_GRID):
-            a = angles.copy()
-            a[j1], a[j2] = u, v
-            scores[g] = score(a)
-        now, shows = score(angles)
-        costs = scores[:, 0]
-        best = min(float(costs.min()), float(now))
-        area = float(sum(2 * radii[k] * np.linalg.norm(ends[k, 1] - ends[k, 0]) + math.pi * radii[k] ** 2
-                         for k in ks))
-        tie = costs <= best + _TIE * area
-        ties = _ARM_GRID[tie]
-        hideable = ties if len(ties) >= _MIN_TIES else np.zeros((0, 2))
-        if not len(hideable) and now - best >= _CONTRADICTED * area:
-            # the silhouette contradicts the fit, and this coarse score cannot place the arm well enough
-            # (measured 2-8 deg off): hidden, the arm is learned nowhere rather than from a wrong pose
-            least = scores[:, 1] <= scores[:, 1].min() + 0.02
-            if scores[:, 1].min() <= _HIDDEN_SHOWING:
-                hideable = _ARM_GRID[least][np.argsort(costs[least])[:1]]
-        before = np.degrees(angles[[j1, j2]])
-        moved = False
-        if len(hideable) and now - best >= _OVERHANG * area:
-            target = hideable[np.argmin(np.abs(hideable - hideable.mean(axis=0)).sum(axis=1))]
-            moved = not np.allclose(target, angles[[j1, j2]])
-            angles[j1], angles[j2] = target
-        report.append({"shoulder": JOINT_NAMES[j1], "ties": int(len(ties)), "excess_px": round(now - best, 1),
-                       "area_px": round(area, 1), "showing": round(shows, 3),
-                       "least_showing_tie": round(float(scores[tie, 1].min()) if tie.any() else 1.0, 3),
-                       "moved": bool(moved),
-                       "before_deg": [round(float(v), 2) for v in before],
-                       "after_deg": [round(float(v), 2) for v in np.degrees(angles[[j1, j2]])]})
-    if not any(r["moved"] for r in report):
-        return pose, report
-    return Pose(position=pose.position, scale=pose.scale, rotation=pose.rotation, angles=angles,
-                facing=pose.facing, yaw=pose.yaw), report
+
+def _place_arm(capsules: _ArmCapsules, silhouette: np.ndarray, ends: np.ndarray, radii: np.ndarray,
+               angles: np.ndarray, j1: int, j2: int, segs: tuple[str, ...]) -> dict:
+    """Score one arm's grid poses against the silhouette and move it (``angles``, in place) where the
+    silhouette shows it hidden; its report."""
+    names = capsules.names
+    h, w = silhouette.shape
+    ks = [names.index(nm) for nm in segs]
+    m = float(sum(np.linalg.norm(ends[k, 1] - ends[k, 0]) + radii[k] for k in ks)) + _REACH_PX  # its reach
+    x0, y0 = int(max(np.floor(ends[..., 0].min() - m), 0)), int(max(np.floor(ends[..., 1].min() - m), 0))
+    x1, y1 = int(min(np.ceil(ends[..., 0].max() + m), w)), int(min(np.ceil(ends[..., 1].max() + m), h))
+    shape, origin = (y1 - y0, x1 - x0), np.array([x0, y0], float)
+    target = silhouette[y0:y1, x0:x1]
+    others = [k for k in range(len(names)) if k not in ks]
+    rest = draw_capsules(ends[others], radii[others], shape, origin=origin)
+
+    def score(a: np.ndarray) -> tuple[int, float]:
+        """Pixels where the model and the silhouette disagree; the arm's fraction outside the rest."""
+        e, r = capsules(a)
+        arm = draw_capsules(e[ks], r[ks], shape, origin=origin)
+        showing = np.count_nonzero(arm & ~rest) / max(int(np.count_nonzero(arm)), 1)
+        return int(np.count_nonzero((rest | arm) ^ target)), float(showing)
+
+    scores = np.empty((len(_ARM_GRID), 2))
+    for g, (u, v) in enumerate(_ARM_GRID):
+        a = angles.copy()
+        a[j1], a[j2] = u, v
+        scores[g] = score(a)
+    now, shows = score(angles)
+    costs = scores[:, 0]
+    best = min(float(costs.min()), float(now))
+    area = float(sum(2 * radii[k] * np.linalg.norm(ends[k, 1] - ends[k, 0]) + math.pi * radii[k] ** 2
+                     for k in ks))
+    tie = costs <= best + _TIE * area
+    ties = _ARM_GRID[tie]
+    hideable = ties if len(ties) >= _MIN_TIES else np.zeros((0, 2))
+    if not len(hideable) and now - best >= _CONTRADICTED * area:
+        # the silhouette contradicts the fit, and this coarse score cannot place the arm well enough
+        # (measured 2-8 deg off): hidden, the arm is learned nowhere rather than from a wrong pose
+        least = scores[:, 1] <= scores[:, 1].min() + _LEAST_SHOWING
+        if scores[:, 1].min() <= _HIDDEN_SHOWING:
+            hideable = _ARM_GRID[least][np.argsort(costs[least])[:1]]
+    before = np.degrees(angles[[j1, j2]])
+    moved = False
+    if len(hideable) and now - best >= _OVERHANG * area:
+        goal = hideable[np.argmin(np.abs(hideable - hideable.mean(axis=0)).sum(axis=1))]
+        moved = not np.allclose(goal, angles[[j1, j2]])
+        angles[j1], angles[j2] = goal
+    return {"shoulder": JOINT_NAMES[j1], "ties": int(len(ties)), "excess_px": round(now - best, 1),
+            "area_px": round(area, 1), "showing": round(shows, 3),
+            "least_showing_tie": round(float(scores[tie, 1].min()) if tie.any() else 1.0, 3),
+            "moved": bool(moved), "before_deg": [round(float(v), 2) for v in before],
+            "after_deg": [round(float(v), 2) for v in np.degrees(angles[[j1, j2]])]}

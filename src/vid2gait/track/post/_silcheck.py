@@ -4,11 +4,11 @@ The articulated tracker registers every frame to the initialisation frame's appe
 (motion blur, interlacing, flat limbs, codec noise) it seldom knows. The silhouette is an independent
 witness: a limb posed where the person is not leaves its rendered capsules over the background, and
 the person's true limb, where the model does not put it, leaves foreground uncovered. This module
-rebuilds the tracked pose of every frame from a :class:`TrackResult`, renders the skeleton's capsules
+takes the tracked pose of every frame (:class:`TrackedPoses`), renders the skeleton's capsules
 (:func:`vid2gait.body._support.rasterise`, nearest surface per pixel) and compares each limb with the
-foreground mask of a background model over the clip (:class:`._calibrate.Silhouettes`).
+foreground mask of a background model over the clip (:class:`vid2gait.track.foreground.Silhouettes`).
 
-Per frame and limb (``_search.LIMBS`` order: left arm, left leg, right arm, right leg) two scores:
+Per frame and limb (``LIMBS`` order: left arm, left leg, right arm, right leg) two scores:
 
 * ``on_foreground``: the share of the limb's visible *core* pixels (the capsules at half their radius,
   so that a body thinner than the skeleton does not count) that lie within 1 px of the foreground;
@@ -31,11 +31,7 @@ foreground is mostly far from the model (clutter, heavy noise), when the trunk, 
 reliable part, is partly off the foreground (a treadmill: the person standing in the background
 model), or when the foreground near the person is several times the model's area.
 
-Private helper of :func:`vid2gait.track.track_video`. Measured on the robustness bench (seeds 1-4,
-walk and run, keypoint init): at most 0.3 % of the good limb-frames (both joints within 3 deg) flagged
-on the clean cases, ~70 % of the bad ones (a joint more than 10 deg off) caught on motion_blur run,
-interlaced run, footage and plain_texture; the misses are mostly the far arm and far leg over the body.
-About 3 ms per 320x240 frame (the masks included).
+Measurements: ``docs/tracker.md``.
 
 Convention
 ----------
@@ -45,7 +41,6 @@ input's pixels), pixel centres at integer coordinates.
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from collections.abc import Callable
@@ -55,10 +50,10 @@ import cv2
 import numpy as np
 
 from ...body import Pose, Skeleton
-from ...body._support import rasterise
 from .._result import TrackResult
 from .._shared import LIMBS
 from ..foreground import Silhouettes, working_colour
+from ._silscores import _Body, _judge_frame
 
 __all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "TrackedPoses", "limb_misfit"]
 
@@ -72,11 +67,6 @@ ON_FOREGROUND_MIN = 0.92
 #: A limb with more uncovered foreground next to it than this share of its capsule area is a misfit (good
 #: limb-frames: 99 % quantile 0.15-0.21; bad ones: 75 % quantile 0.22).
 UNCOVERED_MAX = 0.2
-_CORE = 0.5  # the core pixels: capsules at this fraction of their radius
-_FG_TOLERANCE = 1  # px: a core pixel this close to the foreground is on it
-_COVER_GROW = 2  # px: the model grown by this covers the foreground
-_MIN_VISIBLE = 0.25  # a limb with less of its area visible is hidden: no decision
-_MIN_CORE_PX = 12  # fewer visible core pixels: no on-foreground decision
 # applicability (medians over the checked frames)
 _MAX_FAR = 0.3  # share of the foreground farther than half the person's height from the model
 _MIN_TRUNK = 0.95  # share of the trunk's core pixels on the foreground (1.0 but on the treadmill: 0.78-0.87)
@@ -178,13 +168,6 @@ class TrackedPoses:
                          factor=float(info.get("working_factor", 1.0)))
 
 
-def _with_radii(skeleton: Skeleton, radii: np.ndarray) -> Skeleton:
-    """A shallow copy of ``skeleton`` drawing ``radii`` (0: the segment is not drawn)."""
-    out = copy.copy(skeleton)
-    out.capsule_radii = radii
-    return out
-
-
 def _camera_motion(sil: Silhouettes) -> dict:
     """How the frames sit on the background model: its median gradient (grey levels per px) and, where it
     is textured, the median shift (px) and phase-correlation peak of 25 frames spread over the clip
@@ -270,103 +253,15 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
     H, W = np.asarray(frames[0]).shape[:2]
     size = (max(int(round(W * factor)), 1), max(int(round(H * factor)), 1))
     sil = silhouettes if silhouettes is not None else Silhouettes(frames, size)
-    skeleton, poses, known = track.skeleton, track.poses, track.known
-    names = list(skeleton.segment_names)
-    limb_segs = [np.array([names.index(nm) for nm in segs]) for _, _, segs in LIMBS]
-    trunk = names.index("trunk")
-    # segment -> class: 0..3 the limbs, 4 the trunk and head
-    seg_class = np.full(len(names) + 1, -1, dtype=np.int16)  # index -1 (background) -> -1
-    seg_class[:len(names)] = n_limbs
-    for i, ks in enumerate(limb_segs):
-        seg_class[ks] = i
-    ends3 = skeleton.capsule_ends
-    lengths = np.linalg.norm(ends3[:, 1] - ends3[:, 0], axis=1)
-    radii = np.asarray(skeleton.capsule_radii, dtype=float)
-    area_unit = 2.0 * radii * lengths + math.pi * radii ** 2  # capsule areas at scale 1
-    shank = names.index("left_shank")
-    far_share = np.full(n, np.nan)
-    trunk_on = np.full(n, np.nan)
-    area_ratio = np.full(n, np.nan)
-    grow_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _COVER_GROW + 1,) * 2)
-    ground = _ground_row(skeleton, poses)
-    limb_kind = ["arm" if "upper_arm" in segs[0] else "leg" for _, _, segs in LIMBS]
-    tol_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _FG_TOLERANCE + 1,) * 2)
-    for k, pose in enumerate(poses):
+    body = _Body.of(track.skeleton)
+    clip_stats = np.full((3, n), np.nan)  # far share, trunk on the foreground, area ratio
+    ground = _ground_row(track.skeleton, track.poses)
+    for k, pose in enumerate(track.poses):
         if pose is None:
             continue
-        unknown_limb = [not known[k, [j1, j2]].all() for j1, j2, _ in LIMBS]
-        drawn = radii.copy()
-        for i, ks in enumerate(limb_segs):
-            if unknown_limb[i]:
-                drawn[ks] = 0.0
-        full, _, fbox = rasterise(_with_radii(skeleton, drawn), pose, (size[1], size[0]))
-        core, _, _ = rasterise(_with_radii(skeleton, drawn * _CORE), pose, (size[1], size[0]))
         whole = masks(k) if masks is not None else sil.foreground(k)
-        s = float(pose.scale)
-        reach = 0.5 * float(lengths[trunk] + lengths[names.index("left_thigh")]
-                            + lengths[shank]) * s  # about half the person's height
-        fg_area = int(np.count_nonzero(whole))
-        if fbox[2] <= fbox[0] or fbox[3] <= fbox[1]:
-            continue
-        # everything on the box of the figure grown by the reach: the foreground outside it is far
-        g = int(math.ceil(reach)) + 1
-        x0, y0 = max(fbox[0] - g, 0), max(fbox[1] - g, 0)
-        x1, y1 = min(fbox[2] + g, size[0]), min(fbox[3] + g, size[1])
-        mask, full, core = whole[y0:y1, x0:x1], full[y0:y1, x0:x1], core[y0:y1, x0:x1]
-        model = full >= 0
-        near_fg = cv2.dilate(mask.astype(np.uint8), tol_k).astype(bool)
-        # clip statistics: foreground far from the model, the trunk on the foreground, the areas
-        dist = cv2.distanceTransform((~model).astype(np.uint8), cv2.DIST_L2, 3)
-        near = mask & (dist <= reach)
-        n_near = int(np.count_nonzero(near))
-        if fg_area:
-            far_share[k] = (fg_area - n_near) / fg_area
-        model_area = int(np.count_nonzero(model))
-        if model_area:
-            area_ratio[k] = n_near / model_area
-        tc = core == trunk
-        if np.count_nonzero(tc) >= _MIN_CORE_PX:
-            trunk_on[k] = float(np.count_nonzero(tc & near_fg)) / np.count_nonzero(tc)
-        # the uncovered foreground, opened, given to the nearest class
-        covered = cv2.dilate(model.astype(np.uint8), grow_k).astype(bool)
-        open_r = max(int(round(radii[shank] * s / 3.0)), 1)
-        ok = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * open_r + 1,) * 2)
-        loose = cv2.morphologyEx((near & ~covered).astype(np.uint8), cv2.MORPH_OPEN, ok).astype(bool)
-        if math.isfinite(ground):
-            # the ground below the stance feet, less a shank radius: a shadow there is no limb
-            cut = int(math.floor(ground - radii[shank] * s)) - y0
-            loose[max(cut, 0):] = False
-        cls_map = seg_class[full]
-        counts = np.zeros(n_limbs + 1, dtype=int)
-        if loose.any():
-            ys, xs = np.nonzero(loose)
-            # nearest class: distance to each class's pixels
-            best = np.full(len(xs), np.inf)
-            owner = np.full(len(xs), -1)
-            for c in range(n_limbs + 1):
-                cm = cls_map == c
-                if not cm.any():
-                    continue
-                dc = cv2.distanceTransform((~cm).astype(np.uint8), cv2.DIST_L2, 3)[ys, xs]
-                closer = dc < best
-                best[closer], owner[closer] = dc[closer], c
-            counts = np.bincount(owner[owner >= 0], minlength=n_limbs + 1)
-        core_cls = seg_class[core]
-        for i, ks in enumerate(limb_segs):
-            if unknown_limb[i]:
-                continue
-            limb_area = float(area_unit[ks].sum()) * s * s
-            vis = np.count_nonzero(cls_map == i)
-            visible[k, i] = min(vis / max(limb_area, 1.0), 1.0)
-            if visible[k, i] < _MIN_VISIBLE:
-                continue
-            # an undrawn limb's foreground would be blamed on its neighbours: the other arm, or leg
-            if not any(u for u, kind in zip(unknown_limb, limb_kind) if kind == limb_kind[i]):
-                uncov[k, i] = counts[i] / max(limb_area, 1.0)
-            lc = core_cls == i
-            n_core = int(np.count_nonzero(lc))
-            if n_core >= _MIN_CORE_PX:
-                on_fg[k, i] = float(np.count_nonzero(lc & near_fg)) / n_core
+        _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats)
+    far_share, trunk_on, area_ratio = clip_stats
     with np.errstate(all="ignore"):
         stats = {"far_share": float(np.nanmedian(far_share)) if np.isfinite(far_share).any() else math.nan,
                  "trunk_on_foreground": float(np.nanmedian(trunk_on)) if np.isfinite(trunk_on).any()
@@ -374,21 +269,26 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
                  "area_ratio": float(np.nanmedian(area_ratio)) if np.isfinite(area_ratio).any() else math.nan,
                  "noisy": bool(sil.noisy), "threshold": round(float(sil.threshold), 2)}
     stats |= _camera_motion(sil)
-    reason = ""
-    if not np.isfinite(stats["far_share"]):
-        reason = "no tracked frame"
-    elif stats["registration"] < _MIN_RESPONSE:
-        reason = f"the frames do not register to the background (peak {stats['registration']:.2f})"
-    elif stats["shift_px"] > _MAX_SHIFT:
-        reason = f"the camera moves (median {stats['shift_px']:.1f} px against the background)"
-    elif stats["far_share"] > _MAX_FAR:
-        reason = f"foreground mostly far from the person ({stats['far_share']:.2f} of it)"
-    elif not stats["trunk_on_foreground"] >= _MIN_TRUNK:
-        reason = f"the trunk is off the foreground ({stats['trunk_on_foreground']:.2f} on it)"
-    elif stats["area_ratio"] > _MAX_AREA_RATIO:
-        reason = f"foreground {stats['area_ratio']:.1f} times the model's area"
+    reason = _not_applicable(stats)
     applies = reason == ""
     with np.errstate(invalid="ignore"):
         raw = (on_fg < ON_FOREGROUND_MIN) | (uncov > UNCOVERED_MAX)
     misfit = _two_of_three(raw) if applies else none
     return SilhouetteCheck(applies, reason, on_fg, uncov, visible, misfit, stats, time.perf_counter() - t0)
+
+
+def _not_applicable(stats: dict) -> str:
+    """Why the background model does not explain the clip ("" where it does)."""
+    if not np.isfinite(stats["far_share"]):
+        return "no tracked frame"
+    if stats["registration"] < _MIN_RESPONSE:
+        return f"the frames do not register to the background (peak {stats['registration']:.2f})"
+    if stats["shift_px"] > _MAX_SHIFT:
+        return f"the camera moves (median {stats['shift_px']:.1f} px against the background)"
+    if stats["far_share"] > _MAX_FAR:
+        return f"foreground mostly far from the person ({stats['far_share']:.2f} of it)"
+    if not stats["trunk_on_foreground"] >= _MIN_TRUNK:
+        return f"the trunk is off the foreground ({stats['trunk_on_foreground']:.2f} on it)"
+    if stats["area_ratio"] > _MAX_AREA_RATIO:
+        return f"foreground {stats['area_ratio']:.1f} times the model's area"
+    return ""
