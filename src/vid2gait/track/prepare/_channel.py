@@ -8,14 +8,7 @@ image shows them: per segment, the RMS gradient (Sobel of the image blurred by s
 segment and 2 px around it (its edges); the weakest segment's value is the image's score. Luminance
 is kept unless one colour channel scores ``_GAIN`` (2) times as high.
 
-Measured (keypoint init, 150 frames at 320x240, ``scripts/bench_track_robustness.py`` cases; worst
-joint of the legs and near arm, deg, walk / run): on plain limbs the blue channel scores 2.8-3.0 times
-luminance (70 vs 23-25) and tracking it takes the error from 3.59 / 80.6 to 0.85 / 1.22 deg. Elsewhere
-the best channel scores 1.05-1.85 times luminance and luminance is kept: a channel that shows the
-edges better can still lose what tells the near limbs from the far ones (orange and brown: grey 151
-and 102, blue 58 and 45). At a margin of 1.5 the thick-limb clips (red, 1.60-1.65 times) went from
-0.88 / 17.1 to 1.86 / 68.6 deg, the thin-limb run (blue, 1.65) from 1.11 to 21.4, the half-size run
-(red, 1.61) from 2.94 to 85.6; the plain-limb "footage" walk (blue, 1.85) gained a little, 3.11 -> 2.68.
+Measurements: ``docs/tracker.md``.
 """
 
 from __future__ import annotations

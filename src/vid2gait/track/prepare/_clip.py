@@ -16,13 +16,9 @@ logger = logging.getLogger(__name__)
 __all__ = ["Clip", "load_clip", "working_frames", "brightness_gains"]
 
 # Brightness gains (:func:`brightness_gains`). Frames are compared at 60 rows (area averaging: noise,
-# blocking and a pixel or two of camera shake average out). Measured on 150-frame rendered walks and
-# runs (plain, textured and cluttered backgrounds, noise 8, 640x480): the median pixel ratio to frame 0
-# is exactly 1 for constant lighting, within 0.4 % of the true gain under a 30 % ramp or +-10 % flicker;
-# at least 71 % of the pixels agree with it within 2 % (19 % with shake, noise 3 and mp4 on a textured
-# background, still within 0.4 %). Where fewer than 10 % agree (a panning camera), the gain is fitted
-# to the grey-level histograms' quantiles instead, which do not depend on where things are but which
-# the moving person reshapes (up to 2 % on clutter). A gain within 1 % of 1 is not applied.
+# blocking and a pixel or two of camera shake average out); where fewer than 10 % of the pixels agree
+# (a panning camera), the gain is fitted to the grey-level histograms' quantiles instead. A gain within
+# 1 % of 1 is not applied. Measurements: docs/tracker.md.
 _GAIN_ROWS = 60
 _GAIN_AGREE = 0.02
 _GAIN_MIN_AGREEING = 0.10
@@ -50,13 +46,8 @@ def load_clip(video_or_frames, *, fps: float | None = None, photometric: bool = 
     saturated; the input is not modified), so that a global change of lighting (camera auto exposure,
     clouds, flickering lamps) does not break the tracker's brightness constancy against its keyframe,
     which holds the intensities of the frame where each point was first seen, nor the background model
-    of automatic initialisation. Measured on 150-frame 320x240 walks / runs tracked from keypoints, legs
-    and near arm, largest joint RMSE (deg; 0.12 / 0.40 with constant lighting): brightness rising 30 %
-    over the clip 52.7 / 49.7 (lost) -> 0.32 / 0.97 (what is left is the bright limb texture clipped at
-    white late in the clip); falling 30 % 5.0 / 2.2 -> 0.11 / 0.39; +-10 % flicker per frame
-    1.8 / 1.5 -> 0.12 / 0.43 (``scripts/bench_track_robustness.py``). A clip of constant lighting is
-    left as it is (every gain exactly 1 on the rendered test clips, the committed fixtures and their mp4
-    and JPEG round trips).
+    of automatic initialisation. A clip of constant lighting is left as it is. Measurements:
+    ``docs/tracker.md``.
 
     Parameters
     ----------

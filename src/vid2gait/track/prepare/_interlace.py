@@ -56,10 +56,8 @@ def detect_interlaced(frames: np.ndarray) -> tuple[bool, float]:
     ``|I[y] - (I[y-2] + I[y+2]) / 2|``, within one field. Across a moving edge of an interlaced frame the
     first is the gap between the two fields' images and the second is small; in a progressive frame the
     edge is smooth on the scale of a row, and the first is at most about half the second (white noise
-    makes them equal). The score is the ratio of their sums; above 1.2 the clip is interlaced. Measured
-    on every case of ``scripts/bench_track_robustness.py`` (walk and run, seeds 1-4): progressive clips
-    0.34-0.71 (mp4 0.60-0.61, the footage mix 0.63-0.71), interlaced ones 1.91-2.04 (an interlaced run
-    through noise, a textured background and mp4v 1.48). About 40 ms for a 320x240 clip.
+    makes them equal). The score is the ratio of their sums; above 1.2 the clip is interlaced
+    (measurements: ``docs/tracker.md``).
 
     Parameters
     ----------
@@ -208,11 +206,7 @@ def fold_fields(result: TrackResult, fps: float, info: dict | None = None) -> Tr
 
 
 def _flow_motion(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Pyramidal Lucas-Kanade motion (pixels) of ``points`` from image ``a`` to ``b``; NaN where lost.
-
-    Measured between the two fields of rendered runs (seeds 1-4), at the keypoints of the frame: within
-    0.8 px of the true motion but for a far arm crossing the trunk (up to 2.7 px).
-    """
+    """Pyramidal Lucas-Kanade motion (pixels) of ``points`` from image ``a`` to ``b``; NaN where lost."""
     import cv2
 
     ga, gb = (np.ascontiguousarray(_grey(x[None])[0]).astype(np.uint8) if x.ndim == 3 else x for x in (a, b))
