@@ -7,7 +7,7 @@ Each field says in one line why it has its value; the measurements behind the va
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 __all__ = ["TrackOptions", "PrepareOptions", "InitOptions", "FitOptions", "SearchOptions", "LossOptions",
            "PostOptions"]
@@ -130,3 +130,36 @@ class TrackOptions:
     loss: LossOptions = field(default_factory=LossOptions)
     post: PostOptions = field(default_factory=PostOptions)
     prefetch: bool | None = None
+
+    def overridden(self, **keywords) -> TrackOptions:
+        """These options with each of ``track_video``'s keywords that is given (not None) in its field
+        (:data:`KEYWORD_FIELDS`)."""
+        out = self
+        for key, value in keywords.items():
+            if value is not None:
+                stage, name = KEYWORD_FIELDS[key]
+                out = replace(out, **{stage: replace(getattr(out, stage), **{name: value})})
+        return out
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first option out of range."""
+        th, wh, lv = self.init.thickness, self.prepare.working_height, self.fit.pyramid_levels
+        mp = self.prepare.min_person_height
+        if th is not None and not (math.isfinite(th) and 0.2 <= th <= 5.0):
+            raise ValueError(f"thickness must be a factor between 0.2 and 5; got {th!r}")
+        if wh < 32:
+            raise ValueError(f"working_height must be at least 32 pixels; got {wh}")
+        if lv < 1:
+            raise ValueError(f"pyramid_levels must be at least 1; got {lv}")
+        if not (math.isfinite(mp) and mp >= 0):
+            raise ValueError(f"min_person_height must be a non-negative number of pixels; got {mp!r}")
+
+
+#: track_video's keywords and the options field each overrides (stage, field)
+KEYWORD_FIELDS = {"working_height": ("prepare", "working_height"),
+                  "min_person_height": ("prepare", "min_person_height"),
+                  "deinterlace": ("prepare", "deinterlace"), "pyramid_levels": ("fit", "pyramid_levels"),
+                  "flow_init": ("fit", "flow_init"), "estimate_yaw": ("fit", "estimate_yaw"),
+                  "lost_threshold": ("loss", "threshold"), "reacquire": ("loss", "reacquire"),
+                  "refine_init": ("init", "refine_init"), "thickness": ("init", "thickness"),
+                  "fill_hidden": ("post", "fill_hidden"), "silhouette_check": ("post", "silhouette_check")}

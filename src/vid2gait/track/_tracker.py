@@ -41,16 +41,6 @@ __all__ = ["track_video", "TrackOptions"]
 
 logger = logging.getLogger(__name__)
 
-#: track_video's keywords and the options field each overrides (stage, field)
-_KEYWORDS = {"working_height": ("prepare", "working_height"),
-             "min_person_height": ("prepare", "min_person_height"),
-             "deinterlace": ("prepare", "deinterlace"), "pyramid_levels": ("fit", "pyramid_levels"),
-             "flow_init": ("fit", "flow_init"), "estimate_yaw": ("fit", "estimate_yaw"),
-             "lost_threshold": ("loss", "threshold"), "reacquire": ("loss", "reacquire"),
-             "refine_init": ("init", "refine_init"), "thickness": ("init", "thickness"),
-             "fill_hidden": ("post", "fill_hidden"), "silhouette_check": ("post", "silhouette_check")}
-
-
 def track_video(video_or_frames, *, init: Keypoints | str | os.PathLike | None = None,
                 options: TrackOptions | None = None, progress: Callable[[int, int], None] | None = None,
                 fps: float | None = None, working_height: int | None = None,
@@ -71,7 +61,8 @@ def track_video(video_or_frames, *, init: Keypoints | str | os.PathLike | None =
         forward from that frame and earlier frames are reported lost. ``None``: automatic
         initialisation, self-calibrated on short tracking passes (``refine_init``).
     options : TrackOptions, optional
-        Every tuning value (:class:`TrackOptions`); the keywords below override its fields.
+        Every tuning value (:class:`TrackOptions`); each keyword below that is given (not None)
+        overrides its field.
     progress : callable(done, total), optional
         Called after every frame.
     fps : float, optional
@@ -131,36 +122,9 @@ def track_video(video_or_frames, *, init: Keypoints | str | os.PathLike | None =
              "fill_hidden": fill_hidden, "refine_init": refine_init, "thickness": thickness,
              "min_person_height": min_person_height, "deinterlace": deinterlace,
              "silhouette_check": silhouette_check}
-    opts = _merged(options or TrackOptions(), given)
-    _validate(opts)
+    opts = (options or TrackOptions()).overridden(**given)
+    opts.validate()
     return _run_clip(video_or_frames, init, fps, opts, progress, interlace=True).result
-
-
-def _merged(options: TrackOptions, given: dict) -> TrackOptions:
-    """``options`` with the keywords that were given (not None) in their fields; ``thickness`` and
-    ``deinterlace`` (None means something there) are taken as given."""
-    out = options
-    for key, value in given.items():
-        if value is None and key not in ("thickness", "deinterlace"):
-            continue
-        if value is None and getattr(getattr(out, _KEYWORDS[key][0]), _KEYWORDS[key][1]) is not None:
-            continue
-        stage, name = _KEYWORDS[key]
-        out = replace(out, **{stage: replace(getattr(out, stage), **{name: value})})
-    return out
-
-
-def _validate(o: TrackOptions) -> None:
-    th, wh, lv = o.init.thickness, o.prepare.working_height, o.fit.pyramid_levels
-    mp = o.prepare.min_person_height
-    if th is not None and not (math.isfinite(th) and 0.2 <= th <= 5.0):
-        raise ValueError(f"thickness must be a factor between 0.2 and 5; got {th!r}")
-    if wh < 32:
-        raise ValueError(f"working_height must be at least 32 pixels; got {wh}")
-    if lv < 1:
-        raise ValueError(f"pyramid_levels must be at least 1; got {lv}")
-    if not (math.isfinite(mp) and mp >= 0):
-        raise ValueError(f"min_person_height must be a non-negative number of pixels; got {mp!r}")
 
 
 @dataclass(eq=False)
@@ -173,7 +137,8 @@ class _Run:
 
 def _run_clip(video_or_frames, init, fps: float | None, opts: TrackOptions,
               progress: Callable[[int, int], None] | None, *, interlace: bool = False) -> _Run:
-    """The tracker on one clip with ``opts`` (validated): prepare, initialise, run, post-process."""
+    """The tracker on one clip with ``opts`` (validated): prepare, initialise, run, post-process,
+    assemble (``interlace``: an interlaced clip is tracked on its fields, by this on each)."""
     t0 = time.perf_counter()
     clip = load_clip(video_or_frames, fps=fps)
     kp = resolve_init(init, clip)
@@ -181,6 +146,54 @@ def _run_clip(video_or_frames, init, fps: float | None, opts: TrackOptions,
         res = _interlaced(clip, kp, opts, progress)
         if res is not None:
             return _Run(res, None)
+    prep = _prepare(clip, kp, opts)
+    start = _initialise(clip, prep, opts)
+    t_init = time.perf_counter()
+    tracked, outcome, threaded = _track_frames(clip, prep, start, opts, progress)
+    for stage in post_stages(replace(opts.post, silhouette_check=tracked.masks is not None)):
+        stage(tracked)
+    _warn_lost(tracked.buffers.lost, outcome.start)
+    info = TrackInfo(
+        source=clip.source, init=prep.method, init_frame=outcome.start, reinit=outcome.reinit,
+        skeleton=outcome.skeleton, yaw=outcome.yaw, working_height=prep.working_height,
+        person_height_px=prep.person_px, working_factor=prep.factor, pyramid_levels=opts.fit.pyramid_levels,
+        flow_init=opts.fit.flow_init, hidden_frames=tracked.report.pop("hidden_frames"),
+        hidden_filled=tracked.report.pop("hidden_filled"),
+        unobserved_frames=tracked.report.pop("unobserved_frames"), hidden=tracked.buffers.hidden,
+        grey=start.grey_info, thickness=start.thickness, version=_version(),
+        thickness_fit=start.thickness_fit, init_refinement=start.refinement, report=tracked.report)
+    return _Run(_assemble(clip, tracked, outcome, info, threaded, t0, t_init), info)
+
+
+@dataclass(eq=False)
+class _Prepared:
+    """The clip made ready: the initial keypoints (working pixels) and how they were found, the person's
+    height (input pixels), the working height, frames and factor, and the foreground masks (lazily)."""
+
+    kp: Keypoints
+    method: str
+    person_px: float
+    working_height: int
+    grey: list[np.ndarray]
+    factor: float
+    silhouettes: Callable[[], Silhouettes]
+
+
+@dataclass(eq=False)
+class _Initial:
+    """The initialisation: keypoints (working pixels, calibrated), thickness and the grey frames of the
+    chosen channel, with what the calibration, the thickness fit and the channel choice reported."""
+
+    kp: Keypoints
+    thickness: float
+    grey: list[np.ndarray]
+    grey_info: dict
+    thickness_fit: dict | None
+    refinement: list[dict] | None
+
+
+def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions) -> _Prepared:
+    """The initial keypoints (automatic where none are given) and the working scale they call for."""
     method = "keypoints" if kp is not None else "auto"
     if kp is None:
         kp = auto_keypoints(clip.frames, 1.0)
@@ -191,36 +204,28 @@ def _run_clip(video_or_frames, init, fps: float | None, opts: TrackOptions,
     grey, factor = working_frames(clip, wh)
     h, w = grey[0].shape
     kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
-    silhouettes = _silhouettes_once(clip, (w, h))
-    refinement = None
-    if method == "auto" and opts.init.refine_init:
+    return _Prepared(kp, method, person_px, wh, grey, factor, _silhouettes_once(clip, (w, h)))
+
+
+def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions) -> _Initial:
+    """Calibrate an automatic initialisation, choose the thickness, and the grey channel to track."""
+    kp, refinement = prep.kp, None
+    if prep.method == "auto" and opts.init.refine_init:
         window = max(int(round(opts.init.pass_seconds * float(clip.fps))), opts.init.min_pass_frames)
-        kp, refinement = calibrated_keypoints(kp, silhouettes, _pass_tracker(clip, factor, wh, opts), window)
+        track = _pass_tracker(clip, prep.factor, prep.working_height, opts)
+        kp, refinement = calibrated_keypoints(kp, prep.silhouettes, track, window)
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
-    thickness, thickness_report = opts.init.thickness, None
+    thickness, thickness_fit = opts.init.thickness, None
     if thickness is None:
         kept = [q for q in refinement or [] if q.get("kept")]
         if kept:
             measured = float(kept[-1]["thickness_ratio"])
         else:
-            measured, thickness_report = measured_thickness(silhouettes, skeleton0, pose0, kp.frame)
+            measured, thickness_fit = measured_thickness(prep.silhouettes, skeleton0, pose0, kp.frame)
         thickness = measured if measured >= opts.init.thicker else 1.0
-    grey, grey_info = channel_to_track(clip, grey, wh, skeleton0.thickened(thickness), pose0, kp.frame)
-    t_init = time.perf_counter()
-    tracked, outcome, threaded = _track_frames(clip, grey, kp, factor, thickness, method, silhouettes, opts,
-                                               progress)
-    for stage in post_stages(replace(opts.post, silhouette_check=tracked.masks is not None)):
-        stage(tracked)
-    _warn_lost(tracked.buffers.lost, outcome.start)
-    info = TrackInfo(
-        source=clip.source, init=method, init_frame=outcome.start, reinit=outcome.reinit,
-        skeleton=outcome.skeleton, yaw=outcome.yaw, working_height=wh, person_height_px=person_px,
-        working_factor=factor, pyramid_levels=opts.fit.pyramid_levels, flow_init=opts.fit.flow_init,
-        hidden_frames=tracked.report.pop("hidden_frames"), hidden_filled=tracked.report.pop("hidden_filled"),
-        unobserved_frames=tracked.report.pop("unobserved_frames"), hidden=tracked.buffers.hidden,
-        grey=grey_info, thickness=thickness, version=_version(), thickness_fit=thickness_report,
-        init_refinement=refinement, report=tracked.report)
-    return _Run(_assemble(clip, tracked, outcome, info, threaded, t0, t_init), info)
+    grey, grey_info = channel_to_track(clip, prep.grey, prep.working_height, skeleton0.thickened(thickness),
+                                       pose0, kp.frame)
+    return _Initial(kp, thickness, grey, grey_info, thickness_fit, refinement)
 
 
 def _silhouettes_once(clip: Clip, size: tuple[int, int]) -> Callable[[], Silhouettes]:
@@ -287,13 +292,14 @@ def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions
     return track
 
 
-def _track_frames(clip: Clip, grey: list[np.ndarray], kp: Keypoints, factor: float, thickness: float,
-                  method: str, silhouettes: Callable[[], Silhouettes], opts: TrackOptions,
+def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptions,
                   progress: Callable[[int, int], None] | None) -> tuple[Tracked, RunOutcome, bool]:
     """The frame loop over the working frames (one OpenCV thread: per-frame calls on frames this small
     run faster so), with the pyramids and the check's masks built ahead."""
     import cv2
 
+    grey, kp, factor, thickness = start.grey, start.kp, prep.factor, start.thickness
+    silhouettes = prep.silhouettes
     n, (h, w) = len(grey), grey[0].shape
     buffers = TrackBuffers.empty(n)
     pyramids = Pyramids(grey, opts.fit.pyramid_levels, threaded=prefetch_enabled(opts.prefetch))
@@ -307,7 +313,7 @@ def _track_frames(clip: Clip, grey: list[np.ndarray], kp: Keypoints, factor: flo
             report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if opts.fit.flow_init else None  # type: ignore[attr-defined]
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=LowConfidence(opts.loss),
-                     pyramids=pyramids, masks=masks, guessed_start=method == "auto", progress=progress,
+                     pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
                      flow=flow, reacquire=_reacquirer(clip, factor) if opts.loss.reacquire else None)
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)

@@ -75,11 +75,6 @@ _WINDOW = 0.55  # strides of tracked frames each side of a gap that fit its map
 _EDGE_FRACTION = 0.25  # strides: the longest tracked stretch between gaps that is checked
 
 
-def _runs(lost: np.ndarray):
-    """``(start, stop)`` of each run of consecutive frames that are not lost."""
-    return runs(~np.asarray(lost, dtype=bool))
-
-
 def _lag(angles: np.ndarray, ok: np.ndarray) -> int | None:
     """Frames between the left and right hip curves (half a stride), by least squares over lags 4..60."""
     left, right = angles[:, 2], angles[:, 6]
@@ -226,7 +221,8 @@ def _holdout_error(bridge, angles: np.ndarray, frozen: np.ndarray, i: int) -> tu
     hid = frozen[:, i]
     longest = max((e - s for s, e in _gaps(hid)), default=0)
     errs, widest = [], 0
-    stretches = [(s, e) for s, e in _runs(hid) if e - s - 2 * _HOLD_KEEP >= 1]  # tracked, long enough
+    tracked = runs(~np.asarray(hid, dtype=bool))
+    stretches = [(s, e) for s, e in tracked if e - s - 2 * _HOLD_KEEP >= 1]  # tracked, long enough
     if len(stretches) > _MAX_FOLDS:  # spread over the run (a long clip: the cost stays bounded)
         stretches = [stretches[k] for k in np.linspace(0, len(stretches) - 1, _MAX_FOLDS).astype(int)]
     for s, e in stretches:
@@ -291,7 +287,7 @@ def fill_hidden(angles: np.ndarray, frozen: np.ndarray, lost: np.ndarray) -> lis
     counts = [0] * len(LIMBS)
     ok = ~lost & ~frozen[:, 1] & ~frozen[:, 3]
     lag = _lag(angles, ok) if np.sum(ok) >= 40 else None
-    for t, e in _runs(lost):
+    for t, e in runs(~np.asarray(lost, dtype=bool)):
         ang, fr = angles[t:e], frozen[t:e]
         if not np.any(fr):
             continue

@@ -24,11 +24,6 @@ _SLOPE = (0.8, 1.25)  # range of a gap's map slope (stride-to-stride amplitude c
 _CONTRA = {0: 2, 1: 3, 2: 0, 3: 1}  # limb index -> contralateral limb index
 
 
-def _runs(lost: np.ndarray):
-    """``(start, stop)`` of each run of consecutive frames that are not lost."""
-    return runs(~np.asarray(lost, dtype=bool))
-
-
 def _fourier(phase: np.ndarray, order: int) -> np.ndarray:
     """Design matrix ``[1, cos(k phase), sin(k phase)]``, k = 1..order; shape (len(phase), 2 order + 1)."""
     k = np.arange(1, order + 1)
@@ -101,7 +96,7 @@ def gait_phase(legs: np.ndarray) -> np.ndarray | None:
 
 def _gaps(hid: np.ndarray):
     """``(start, stop)`` of each run of true values."""
-    return _runs(~np.asarray(hid, dtype=bool))
+    return runs(np.asarray(hid, dtype=bool))
 
 
 def _phase_joint(y: np.ndarray, template: np.ndarray, hid: np.ndarray, window: int,
