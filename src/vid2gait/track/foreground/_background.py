@@ -1,6 +1,6 @@
 """Background model, foreground masks and the moving person's silhouette (for automatic initialisation).
 
-Private helpers of :mod:`vid2gait.track._autoinit`. They assume validated input: ``frames`` is a
+Private helpers of :mod:`vid2gait.track.init._auto`. They assume validated input: ``frames`` is a
 ``(n_frames, height, width, n_channels)`` float32 array at the working resolution.
 """
 

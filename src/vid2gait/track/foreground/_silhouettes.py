@@ -11,7 +11,7 @@ from . import _background as sil_mod
 __all__ = ["Silhouettes", "working_colour"]
 
 _N_BACKGROUND = 25  # frames of the background model (as the automatic initialisation)
-_NOISY_THRESHOLD = 20.0  # above this foreground threshold the frames are blurred first (as _autoinit)
+_NOISY_THRESHOLD = 20.0  # above this foreground threshold the frames are blurred first (as init._auto)
 _MIN_BLOB_AREA = 20  # px: smaller foreground blobs are not a person
 
 

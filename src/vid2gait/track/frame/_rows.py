@@ -283,7 +283,7 @@ _RUNS_MIN_POINTS = 450
 def photometric_moments_jit(G, rest_h, segments, run_of, ref, refs, ref_ok, eroded, img, s, ox, oy, noise,
                             key_weight, prev_weight, M, v):  # pragma: no cover - compiled (vid2gait._jit)
     """One Gauss-Newton step's data terms, fused, point by point (compiled by Numba): what
-    :meth:`vid2gait.track._state.TrackState._refine` computes in NumPy from :meth:`PointSet.camera_points_T`
+    :func:`._gauss_newton.data_terms` computes in NumPy from :meth:`PointSet.camera_points_T`
     to :func:`normal_equations`, up to the moments that :func:`compose_normal_equations` takes.
 
     For the points ``ref`` (indices into the level's point set; ``rest_h`` (n, 4), ``segments`` and

@@ -14,7 +14,7 @@ __all__ = ["eroded_labels", "lookup_visible", "sample_xy", "visible_xy"]
 def eroded_labels(labels: np.ndarray, box: tuple[int, int, int, int] | None = None) -> np.ndarray:
     """Labels kept only where the four 4-neighbours carry the same label (else -3; -3 on the frame).
 
-    ``lookup_visible`` on this map equals :func:`vid2gait.track._points.visible` with ``ring=1``.
+    ``lookup_visible`` on this map equals :func:`vid2gait.track.frame._points.visible` with ``ring=1``.
     ``box = (x0, y0, x1, y1)``: every label outside ``[y0:y1, x0:x1]`` is background (-1); the map is
     then eroded on the box (and a one-pixel rim) only and is -3 elsewhere, which no lookup of a
     segment tells apart from the background.
@@ -84,7 +84,7 @@ def lookup_visible(eroded: np.ndarray, uv: np.ndarray, segments: np.ndarray) -> 
 
 def sample_xy(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Bilinear samples (C, n) (or (n,) for one channel) of a float32 image at ``(x, y)`` (n,) pixels,
-    replicating the border (:func:`vid2gait.track._points.sample` with separate coordinate maps)."""
+    replicating the border (:func:`vid2gait.track.frame._points.sample` with separate coordinate maps)."""
     import cv2
 
     n = len(x)

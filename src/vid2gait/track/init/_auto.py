@@ -3,7 +3,7 @@
 Steps (each in a private helper module):
 
 1. a background model, per pixel the mode of 25 frames spread over the clip (robust to a person
-   covering a pixel in more than half of them) (:mod:`._silhouette`);
+   covering a pixel in more than half of them) (:mod:`vid2gait.track.foreground._background`);
 2. per-frame foreground masks, ``max_c |frame − background| >`` a noise-adaptive threshold, cleaned by
    morphology; the person is the largest connected component (or the one nearest ``near``), followed
    through the clip by its centroid;

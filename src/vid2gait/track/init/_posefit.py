@@ -1,6 +1,6 @@
 """Fit the 2-D capsule model of :mod:`._capsules` to one silhouette: principal axis, grid, refinement.
 
-Private helper of :mod:`vid2gait.track._autoinit`; inputs are valid (a non-empty boolean mask).
+Private helper of :mod:`vid2gait.track.init._auto`; inputs are valid (a non-empty boolean mask).
 """
 
 from __future__ import annotations

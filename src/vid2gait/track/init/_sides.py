@@ -1,6 +1,6 @@
 """Near/far (hence left/right) assignment of the fitted limbs, from occlusion order in the image.
 
-Private helper of :mod:`vid2gait.track._autoinit`.
+Private helper of :mod:`vid2gait.track.init._auto`.
 
 Where two capsules of the fitted model overlap, the pixels show the one in front. The near limbs are
 drawn over the trunk and over the far limbs; the far limbs are hidden behind the trunk. So, for each pair

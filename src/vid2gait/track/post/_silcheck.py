@@ -81,7 +81,7 @@ _N_SHIFT_FRAMES = 25
 
 @dataclass(frozen=True, eq=False)
 class SilhouetteCheck:
-    """Result of :func:`limb_misfit` (limbs in ``_search.LIMBS`` order: left arm, left leg, right arm,
+    """Result of :func:`limb_misfit` (limbs in ``LIMBS`` order: left arm, left leg, right arm,
     right leg).
 
     Attributes
