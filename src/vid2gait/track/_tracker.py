@@ -33,6 +33,7 @@ from .prepare import channel_to_track, load_clip, person_height, working_frames,
 from .run import FrameLoop, LowConfidence, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
 
 if TYPE_CHECKING:
+    from ..video import Video
     from .foreground import Silhouettes
     from .init._passes import TrackPass
     from .prepare import Clip
@@ -41,10 +42,11 @@ __all__ = ["track_video", "TrackOptions"]
 
 logger = logging.getLogger(__name__)
 
-def track_video(video_or_frames, *, init: Keypoints | str | os.PathLike | None = None,
-                options: TrackOptions | None = None, progress: Callable[[int, int], None] | None = None,
-                fps: float | None = None, working_height: int | None = None,
-                pyramid_levels: int | None = None,
+
+def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
+                init: Keypoints | str | os.PathLike | None = None, options: TrackOptions | None = None,
+                progress: Callable[[int, int], None] | None = None, fps: float | None = None,
+                working_height: int | None = None, pyramid_levels: int | None = None,
                 flow_init: bool | None = None, estimate_yaw: bool | None = None,
                 lost_threshold: float | None = None, reacquire: bool | None = None,
                 fill_hidden: bool | None = None, refine_init: bool | None = None,
@@ -135,7 +137,8 @@ class _Run:
     info: TrackInfo | None
 
 
-def _run_clip(video_or_frames, init, fps: float | None, opts: TrackOptions,
+def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
+              init: Keypoints | str | os.PathLike | None, fps: float | None, opts: TrackOptions,
               progress: Callable[[int, int], None] | None, *, interlace: bool = False) -> _Run:
     """The tracker on one clip with ``opts`` (validated): prepare, initialise, run, post-process,
     assemble (``interlace``: an interlaced clip is tracked on its fields, by this on each)."""
