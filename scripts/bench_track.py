@@ -11,8 +11,11 @@ timed. "track fps" is the tracking loop; the silhouette check that follows it (`
 check"). By default the tracker builds the next frame's pyramid on a worker thread when the load average
 leaves a core free (``TrackOptions.prefetch``; printed); ``--no-prefetch`` never does.
 Each size is tracked ``--repeat`` times and the fastest run is reported (the machine is shared:
-the load average is printed with it). Frames larger than the working height (240) are tracked at 240
-rows, so the larger sizes differ by the reading and resizing of the frames; the DIS flow runs on the
+the load average is printed with it). "CPU ms" is the process CPU time of the whole ``track_video`` call
+per frame (all threads; initialisation and silhouette check included), the least over the repeats: on a
+loaded machine it varies far less than the wall-clock fps, so compare it between two checkouts run
+back to back (``PYTHONPATH=... python scripts/bench_track.py`` on each). Frames larger than the working
+height (240) are tracked at 240 rows, so the larger sizes differ by the reading and resizing of the frames; the DIS flow runs on the
 input frames.
 """
 
@@ -81,14 +84,17 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("ignore")
             track_video(video.frames[:3], init=video.keypoints_at(0))  # warm-up (imports, allocations)
             best = None
+            cpu = np.inf
             for _ in range(max(args.repeat, 1)):
+                c0 = time.process_time()
                 res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
+                cpu = min(cpu, (time.process_time() - c0) / video.n_frames)
                 if best is None or res.timing["track_fps"] > best.timing["track_fps"]:
                     best = res
         fps = best.timing["track_fps"]
         check_ms = 1000.0 * best.timing.get("check_seconds", 0.0) / max(video.n_frames - 1, 1)
         dis = _dis_seconds_per_frame(video.frames)
-        rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video), check_ms))
+        rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video), check_ms, cpu))
         stages.append((size, best.timing.get("stages_ms", {})))
         used.add(bool(best.timing.get("pyramid_prefetch", False)))
     prefetch = "on" if used == {True} else "off" if used == {False} else "mixed"
@@ -97,11 +103,11 @@ def main(argv: list[str] | None = None) -> int:
           f"pyramid prefetch {prefetch}; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"{'size':>10} {'frames':>6} {'track fps':>10} {'ms/frame':>9} {'DIS ms':>7} {'ratio':>6} "
-          f"{'max RMSE':>9} {'far arm':>8} {'silcheck ms':>11} {'fps w/ silcheck':>15}")
-    for size, n, fps, dis, err, err_far, check_ms in rows:
+          f"{'max RMSE':>9} {'far arm':>8} {'silcheck ms':>11} {'fps w/ silcheck':>15} {'CPU ms':>7}")
+    for size, n, fps, dis, err, err_far, check_ms, cpu in rows:
         print(f"{size[0]:>5}x{size[1]:<4} {n:>6} {fps:>10.1f} {1000 / fps:>9.2f} {1000 * dis:>7.2f} "
               f"{1 / fps / dis:>6.1f} {err:>9.2f} {err_far:>8.2f} {check_ms:>11.2f} "
-              f"{1000 / (1000 / fps + check_ms):>15.1f}")
+              f"{1000 / (1000 / fps + check_ms):>15.1f} {1000 * cpu:>7.2f}")
     print("\nper-stage split, ms per frame (fastest run)")
     names = list(dict.fromkeys(k for _, st in stages for k in st))
     print(f"{'size':>10} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
