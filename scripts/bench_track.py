@@ -15,8 +15,8 @@ the load average is printed with it). "CPU ms" is the process CPU time of the wh
 per frame (all threads; initialisation and silhouette check included), the least over the repeats: on a
 loaded machine it varies far less than the wall-clock fps, so compare it between two checkouts run
 back to back (``PYTHONPATH=... python scripts/bench_track.py`` on each). Frames larger than the working
-height (240) are tracked at 240 rows, so the larger sizes differ by the reading and resizing of the frames; the DIS flow runs on the
-input frames.
+height (240) are tracked at 240 rows, so the larger sizes differ by the reading and resizing of the
+frames; the DIS flow runs on the input frames.
 """
 
 from __future__ import annotations
