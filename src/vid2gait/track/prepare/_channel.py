@@ -8,14 +8,7 @@ image shows them: per segment, the RMS gradient (Sobel of the image blurred by s
 segment and 2 px around it (its edges); the weakest segment's value is the image's score. Luminance
 is kept unless one colour channel scores ``_GAIN`` (2) times as high.
 
-Measured (keypoint init, 150 frames at 320x240, ``scripts/bench_track_robustness.py`` cases; worst
-joint of the legs and near arm, deg, walk / run): on plain limbs the blue channel scores 2.8-3.0 times
-luminance (70 vs 23-25) and tracking it takes the error from 3.59 / 80.6 to 0.85 / 1.22 deg. Elsewhere
-the best channel scores 1.05-1.85 times luminance and luminance is kept: a channel that shows the
-edges better can still lose what tells the near limbs from the far ones (orange and brown: grey 151
-and 102, blue 58 and 45). At a margin of 1.5 the thick-limb clips (red, 1.60-1.65 times) went from
-0.88 / 17.1 to 1.86 / 68.6 deg, the thin-limb run (blue, 1.65) from 1.11 to 21.4, the half-size run
-(red, 1.61) from 2.94 to 85.6; the plain-limb "footage" walk (blue, 1.85) gained a little, 3.11 -> 2.68.
+Measurements: ``docs/tracker.md``.
 """
 
 from __future__ import annotations
@@ -24,9 +17,12 @@ import logging
 
 import numpy as np
 
+from ...body import Pose, Skeleton
+from ._clip import Clip, working_frames
+
 logger = logging.getLogger(__name__)
 
-__all__ = ["PROJECTIONS", "CHANNELS", "edge_scores", "choose_projection"]
+__all__ = ["PROJECTIONS", "CHANNELS", "edge_scores", "choose_projection", "channel_to_track"]
 
 #: Candidate grey images, as (B, G, R) weights: OpenCV's luminance (``COLOR_BGR2GRAY``), then each channel.
 PROJECTIONS: dict[str, tuple[float, float, float]] = {
@@ -80,3 +76,29 @@ def choose_projection(scores: dict[str, float]) -> str:
     if scores[best] >= _GAIN * scores["luminance"]:
         return best
     return "luminance"
+
+
+def channel_to_track(clip: Clip, grey: list[np.ndarray], working_height: int, skeleton: Skeleton, pose: Pose,
+                   frame: int) -> tuple[list[np.ndarray], dict]:
+    """The grey frames to track: luminance (``grey``), or the colour channel that shows the body's
+    edges best at the initialisation pose (:func:`edge_scores`); and what was chosen."""
+    import cv2
+
+    from ...body._support import rasterise
+
+    frames = clip.frames
+    if frames.ndim != 4 or frames.shape[3] < 3:
+        return grey, {"projection": "luminance", "edge_scores": {}}
+    h, w = grey[0].shape
+    f = np.ascontiguousarray(frames[frame][:, :, :3])
+    if f.shape[:2] != (h, w):
+        f = cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA if h < f.shape[0] else cv2.INTER_CUBIC)
+    labels, _, _ = rasterise(skeleton, pose, (h, w))
+    scores = edge_scores(f, labels)
+    name = choose_projection(scores)
+    if name != "luminance":
+        logger.info("tracking the %s channel (weakest body segment's edges %.0f vs %.0f in luminance)",
+                    name, scores[name], scores["luminance"])
+        channel = Clip(np.ascontiguousarray(frames[..., CHANNELS[name]]), clip.fps, clip.source)
+        grey, _ = working_frames(channel, working_height)
+    return grey, {"projection": name, "edge_scores": {k: round(v, 1) for k, v in scores.items()}}

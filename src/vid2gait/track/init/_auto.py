@@ -3,7 +3,7 @@
 Steps (each in a private helper module):
 
 1. a background model, per pixel the mode of 25 frames spread over the clip (robust to a person
-   covering a pixel in more than half of them) (:mod:`._silhouette`);
+   covering a pixel in more than half of them) (:mod:`vid2gait.track.foreground._background`);
 2. per-frame foreground masks, ``max_c |frame − background| >`` a noise-adaptive threshold, cleaned by
    morphology; the person is the largest connected component (or the one nearest ``near``), followed
    through the clip by its centroid;
@@ -32,12 +32,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..conventions import KEYPOINT_NAMES
-from ..errors import InputShapeError, SequenceTooShortError, TrackingError
-from ..keypoints import Keypoints
+from ...conventions import KEYPOINT_NAMES
+from ...errors import InputShapeError, SequenceTooShortError, TrackingError
+from ...keypoints import Keypoints
+from ..foreground import _background as sil_mod
 from . import _capsules as cap
 from . import _posefit, _sides
-from . import _silhouette as sil_mod
 
 __all__ = ["auto_init", "AutoInit", "fit_auto_init"]
 

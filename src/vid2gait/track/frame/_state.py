@@ -1,0 +1,130 @@
+"""Per-run state of the tracker: the template points, their keyframe and previous-frame intensities,
+the residual noise, and the cached projections and support maps (:class:`._maps.SupportMaps`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...body import Pose, Skeleton
+from .._options import TrackOptions
+from .._shared import LIMBS
+from ._maps import SupportMaps
+from ._points import Pyramid, make_points, sample
+from ._rows import PointSet
+from ._solver import Prior, apply_update, flow_rows, solve_rows
+
+__all__ = ["TrackState"]
+
+_ROOT_ACTIVE = (0, 1, 2, 5)  # v_x, v_y, log-scale, in-plane rotation
+_YAW = 4  # the root's rotation about the vertical axis (estimate_yaw)
+
+
+class TrackState(SupportMaps):
+    """State of one tracking run at the working resolution (from one initialisation to a loss)."""
+
+    def __init__(self, skeleton: Skeleton, pose: Pose, shape: tuple[int, int], opts: TrackOptions) -> None:
+        self.opts = opts
+        fit = self.fit_opts = opts.fit
+        area = float(np.sum(2 * skeleton.capsule_radii * (np.linalg.norm(
+            skeleton.capsule_ends[:, 1] - skeleton.capsule_ends[:, 0], axis=1) + 2 * skeleton.capsule_radii)))
+        spacing = max(1.0 / pose.scale, math.sqrt(area / fit.max_points))
+        self.pts = make_points(skeleton, spacing=spacing, margin=1.0 / pose.scale, levels=fit.pyramid_levels)
+        n = len(self.pts.rest)
+        L = fit.pyramid_levels
+        self.key = [np.zeros(n, dtype=np.float32) for _ in range(L)]
+        self.key_valid = np.zeros(n, dtype=bool)
+        self.prev = [np.zeros(n, dtype=np.float32) for _ in range(L)]
+        self.prev_valid = np.zeros(n, dtype=bool)
+        act = list(_ROOT_ACTIVE) + ([_YAW] if fit.estimate_yaw else []) + list(range(6, 14))
+        self.active = np.array(sorted(act))
+        self.root_active = self.active[self.active < 6]  # the root's parameters (root_align)
+        self.noise = fit.initial_noise
+        self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
+        self.level_idx = [np.flatnonzero(sel) for sel in self.level_sel]
+        chain = skeleton.chain
+        super().__init__(skeleton, PointSet(chain, self.pts.segments, self.pts.rest), self.pts.segments,
+                         shape, fit.cache_size)
+        self.kin_level = [PointSet(chain, self.pts.segments[i], self.pts.rest[i]) for i in self.level_idx]
+        # per level, the run moments that the compiled Gauss-Newton step fills (M, v)
+        self.moments = [(np.zeros((len(k.run_starts) - 1, 6, 6)), np.zeros((len(k.run_starts) - 1, 6)))
+                        for k in self.kin_level]
+        # per limb (LIMBS order): its points, and those of its proximal segment and of the rest
+        segs = self.pts.segments
+        self.limb_points = []
+        self.limb_segments = [[skeleton.segment_names.index(nm) for nm in names] for _, _, names in LIMBS]
+        for ks in self.limb_segments:
+            self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
+        self.segment_points = np.bincount(segs, minlength=skeleton.chain.n_segments)  # points per segment
+
+    def sample_refs(self, pyr: Pyramid, pose: Pose) -> list[np.ndarray]:
+        """The template points' intensities at ``pose``, one array per pyramid level."""
+        return [sample(pyr.grey[lev], self.project(pose, lev)) for lev in range(len(pyr.levels))]
+
+    def set_prev(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> None:
+        """The previous-frame references: this frame at its fitted pose (``vis``: the points seen)."""
+        self.prev = self.sample_refs(pyr, pose)
+        self.prev_valid = vis.copy()
+
+    def trusted(self, checked: np.ndarray, inlier: np.ndarray) -> np.ndarray:
+        """Per point: whether its segment (or, lacking a keyframe, its limb) fits the keyframe well."""
+        o = self.fit_opts
+        seg = self.pts.segments
+        n_seg = self.sk.chain.n_segments
+        n_chk = np.bincount(seg[checked], minlength=n_seg).tolist()
+        n_inl = np.bincount(seg[checked & inlier], minlength=n_seg).tolist()
+        ok = [c >= o.trusted_segment_points and i >= o.trusted_segment_inliers * c
+              for c, i in zip(n_chk, n_inl)]
+        for ks in self.limb_segments:
+            c, i = sum(n_chk[k] for k in ks), sum(n_inl[k] for k in ks)
+            limb_ok = c >= o.trusted_limb_points and i >= o.trusted_limb_inliers * c
+            for k in ks:
+                if n_chk[k] < o.trusted_segment_points:
+                    ok[k] = limb_ok
+        return np.array(ok)[seg]
+
+    def fill_key(self, pyr: Pyramid, pose: Pose, vis: np.ndarray, trusted: np.ndarray | None = None) -> int:
+        """Add the points seen at ``pose`` (and ``trusted``) that have no keyframe intensity yet."""
+        new = vis & ~self.key_valid
+        if trusted is not None:
+            new &= trusted
+        if np.any(new):
+            vals = self.sample_refs(pyr, pose)
+            for lev in range(len(vals)):
+                self.key[lev][new] = vals[lev][new]
+            self.key_valid |= new
+        return int(np.sum(new))
+
+    def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
+        """Per limb, mean truncated squared keyframe residual at level 0 over its keyframe points, a hidden
+        point costing as much as a mismatched one (so hiding a limb is no way to improve its fit)."""
+        o = self.fit_opts
+        vis = self.visibility(pose, 0) & self.key_valid
+        uv = self.project(pose, 0)
+        tau2 = (o.cost_tau_noise * max(self.noise, o.cost_min_noise)) ** 2
+        out = np.full(len(LIMBS), np.inf)
+        for i, (in_limb, _, _) in enumerate(self.limb_points):
+            limb = in_limb & self.key_valid
+            m = vis & limb
+            if np.sum(limb) >= o.cost_min_points:
+                e = sample(pyr.grey[0], uv[m]) - self.key[0][m]
+                hidden = float(np.sum(limb)) - float(np.sum(m))
+                out[i] = (float(np.sum(np.minimum(e * e, tau2))) + tau2 * hidden) / float(np.sum(limb))
+        return out
+
+    def flow_start(self, flow: np.ndarray, prev_pose: Pose, pose: Pose, prior: Prior) -> Pose:
+        """``pose`` moved by a few Gauss-Newton steps of the chain onto the dense ``flow`` of the previous
+        frame's visible points (``FitOptions.flow_init``)."""
+        o = self.fit_opts
+        vis = self.prev_valid
+        if np.sum(vis) < o.flow_min_points:
+            return pose
+        uv = self.project(prev_pose, 0)[vis]
+        tgt = uv + sample(flow, uv)
+        seg, rest = self.pts.segments[vis], self.pts.rest[vis]
+        for _ in range(o.flow_iterations):
+            H, g = flow_rows(self.sk, pose, seg, rest, tgt, self.active, scale_px=1.0)
+            d = solve_rows(H, g, prior, pose, self.active)
+            pose = apply_update(pose, d)
+        return pose
