@@ -14,6 +14,11 @@ __all__ = [
     "SequenceTooShortError",
     "FileFormatError",
     "TrackingError",
+    "PersonNotFoundError",
+    "NoPersonError",
+    "NoWalkerError",
+    "PersonNotInViewError",
+    "PersonSpecError",
     "NotFittedError",
     "ModelFormatError",
     "ConvergenceWarning",
@@ -47,6 +52,26 @@ class FileFormatError(Vid2GaitError, ValueError):
 
 class TrackingError(Vid2GaitError, RuntimeError):
     """The tracker cannot start (for example: no person found to initialise on)."""
+
+
+class PersonNotFoundError(TrackingError):
+    """The person to analyse cannot be found in the clip (base of the person-finding errors)."""
+
+
+class NoPersonError(PersonNotFoundError):
+    """No person was found anywhere in the clip."""
+
+
+class NoWalkerError(PersonNotFoundError):
+    """People were found, but none of them walks (periodic leg motion, whole body in view)."""
+
+
+class PersonNotInViewError(PersonNotFoundError):
+    """The chosen person is never fully in view (always cut by the frame border or occluded)."""
+
+
+class PersonSpecError(PersonNotFoundError, ValueError):
+    """A person spec (``--person``) is malformed or names no person of the clip."""
 
 
 class NotFittedError(Vid2GaitError, AttributeError):
