@@ -106,7 +106,7 @@ def _walker(tracks: Sequence[PersonTrack]) -> PersonTrack:
     best = max(tracks, key=lambda t: t.walker_score)
     if not any(t.in_view.any() for t in tracks):
         raise PersonNotInViewError(
-            f"no walker found: {len(tracks)} person track(s), none ever fully in view (each box touches "
+            f"no walker found: {len(tracks)} person track(s), each never fully in view (every box touches "
             "the frame border or is cut); choose a clip showing the whole body")
     raise NoWalkerError(
         f"no walker found among {len(tracks)} person track(s): none shows periodic leg motion with the "

@@ -22,6 +22,8 @@ __all__ = ["CUE_NAMES", "CUE_BRIDGED", "CUE_BLOB", "CUE_DETECTOR", "CUE_BOTH", "
 CUE_BRIDGED, CUE_BLOB, CUE_DETECTOR, CUE_BOTH = 0, 1, 2, 3
 CUE_NAMES = ("bridged", "blob", "detector", "both")
 
+#: Foreground parts smaller than this (work pixels) are speckle, not a person's part.
+_MIN_PART_AREA = 4
 #: HOG window: 64x128 pixels, and the stride of its sliding window.
 _HOG_WINDOW = (64, 128)
 _HOG_STRIDE = (8, 8)
@@ -139,13 +141,17 @@ class FrameCues:
         return [regions[(start + i) % len(regions)] for i in range(count)]
 
     def _blobs(self, fg: np.ndarray) -> list[np.ndarray]:
+        """Boxes of the foreground's person-sized parts, a person's parts grouped into one box."""
         opt = self.options
         n, _, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
+        parts = [np.array([x, y, x + w, y + h], dtype=float) for x, y, w, h, area in stats[1:n]
+                 if area >= _MIN_PART_AREA]
         out = []
-        for x, y, w, h, area in stats[1:n]:
-            if h < opt.min_blob_height or area < opt.min_blob_fill * w * h:
-                continue
-            out.append(np.array([x, y, x + w, y + h], dtype=float))
+        for box in _group_parts(parts, opt.group_overlap, opt.group_gap):
+            w, h = box[2] - box[0], box[3] - box[1]
+            area = sum(int(stats[i, 4]) for i in range(1, n) if _inside(stats[i], box))
+            if h >= opt.min_blob_height and area >= opt.min_blob_fill * w * h:
+                out.append(box)
         return out
 
     def _hog_region(self, frame: np.ndarray, box: np.ndarray) -> list[tuple[np.ndarray, float]]:
@@ -195,6 +201,35 @@ class FrameCues:
             box += [origin[0], origin[1], origin[0], origin[1]]
             out.append((box * (self.scale / self.detail_scale), float(score)))
         return out
+
+
+def _inside(stat: np.ndarray, box: np.ndarray) -> bool:
+    x, y, w, h = stat[:4]
+    return bool(x >= box[0] and y >= box[1] and x + w <= box[2] and y + h <= box[3])
+
+
+def _group_parts(parts: list[np.ndarray], overlap: float, gap: float) -> list[np.ndarray]:
+    """Union of parts stacked one above the other: x ranges overlapping by ``overlap`` of the narrower
+    and a vertical gap under ``gap`` of the taller (a person split at the belt, an arm beside the body)."""
+    boxes = [b.copy() for b in parts]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                ox = min(a[2], b[2]) - max(a[0], b[0])
+                narrow = min(a[2] - a[0], b[2] - b[0])
+                dy = max(a[1], b[1]) - min(a[3], b[3])
+                tall = max(a[3] - a[1], b[3] - b[1])
+                if ox >= overlap * narrow and dy <= gap * tall:
+                    boxes[i] = np.array([min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])])
+                    del boxes[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return boxes
 
 
 def _suppress(hits: list[tuple[np.ndarray, float]], iou: float = 0.4) -> list[np.ndarray]:

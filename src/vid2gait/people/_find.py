@@ -36,19 +36,24 @@ class PersonFinder:
     fps : float
         Frame rate (for stride frequencies and durations).
     options : PeopleOptions, optional
+    n_frames : int, optional
+        The clip's length when known: a clip shorter than ``bg_samples`` sample intervals is sampled
+        more often, so that its background still has ``bg_samples`` frames.
     """
 
-    def __init__(self, frame_size: tuple[int, int], fps: float, *, options: PeopleOptions | None = None
-                 ) -> None:
+    def __init__(self, frame_size: tuple[int, int], fps: float, *, options: PeopleOptions | None = None,
+                 n_frames: int | None = None) -> None:
         if not (np.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be a positive number; got {fps}")
         self.options = options or PeopleOptions()
         self.frame_size = (int(frame_size[0]), int(frame_size[1]))
         self.fps = float(fps)
         self._cues = FrameCues(self.frame_size, self.options)
-        self._linker = Linker(self.options)
+        self._linker = Linker(self.options, self.fps)
         self.n_frames = 0
         self.sample_every = max(1, round(self.fps * self.options.bg_sample_s))
+        if n_frames:
+            self.sample_every = max(1, min(self.sample_every, n_frames // self.options.bg_samples))
         self.lag = self.sample_every * (self.options.bg_samples // 2)
         self._pending: deque[tuple[int, np.ndarray, np.ndarray | None]] = deque()
 
@@ -106,7 +111,8 @@ class PersonFinder:
         travel, facing = motion(boxes, frames, detected, height)
         duration = frames.size / self.fps
         share = float(in_view.mean())
-        score = walker_score(best[0], travel / max(height, 1e-9), share, duration, opt)
+        score = walker_score(best[0], travel / max(height, 1e-9), share, duration,
+                             height / self._cues.work_size[1], opt)
         is_walker = bool(best[0] >= opt.min_periodicity and share >= opt.min_in_view_share)
         return PersonTrack(
             index=index, frames=frames, boxes=boxes / self.scale,
@@ -187,7 +193,8 @@ def find_people(source: str | os.PathLike[str] | object, *, fps: float | None = 
         finder: PersonFinder | None = None
         for frame in frames:
             if finder is None:
-                finder = PersonFinder((frame.shape[1], frame.shape[0]), rate, options=options)
+                finder = PersonFinder((frame.shape[1], frame.shape[0]), rate, options=options,
+                                      n_frames=total)
             finder.update(frame)
             if progress is not None:
                 progress(finder.n_frames, total)

@@ -67,8 +67,9 @@ def _cover(det: np.ndarray, box: np.ndarray) -> float:
 class Linker:
     """Frame-to-frame linking of detections into :class:`TrackState` objects."""
 
-    def __init__(self, options: PeopleOptions) -> None:
+    def __init__(self, options: PeopleOptions, fps: float) -> None:
         self.options = options
+        self.max_gap = max(1, round(options.max_gap_s * fps))
         self.active: list[TrackState] = []
         self.finished: list[TrackState] = []
         self._next_ident = 0
@@ -157,7 +158,7 @@ class Linker:
     def _retire(self, frame: int) -> None:
         still = []
         for track in self.active:
-            if frame - track.last_detected > self.options.max_gap:
+            if frame - track.last_detected > self.max_gap:
                 track.trim()
                 self.finished.append(track)
             else:

@@ -39,6 +39,11 @@ class PeopleOptions:
     #: Aspect ratio range (height / width) of a person blob; wider blobs are cars, merged people
     #: are handled by the linker before this test (it applies to new tracks only).
     min_blob_aspect: float = 1.0
+    #: Foreground parts are one person's when their x ranges overlap by this share of the narrower and
+    #: they are apart vertically by under this share of the taller (legs split from the torso by
+    #: clothing like the background; two people side by side overlap less).
+    group_overlap: float = 0.5
+    group_gap: float = 0.15
     #: Vertical closing (work pixels) that joins a person's torso and legs split by clothing that
     #: matches the background; horizontal closing is kept small so that neighbours stay apart.
     close_height: int = 7
@@ -65,9 +70,9 @@ class PeopleOptions:
     fuse_iou: float = 0.3
     #: IoU a detection needs with a track's predicted box to continue it.
     link_iou: float = 0.2
-    #: Frames a track may go without a detection before it ends (bridged by its prediction): a crossing
-    #: of two people hides one for up to ~1 s at 10 fps.
-    max_gap: int = 12
+    #: Seconds a track may go without a detection before it ends (bridged by its prediction): a crossing
+    #: of two people at walking speed hides the far one for up to ~1 s.
+    max_gap_s: float = 1.2
     #: Smoothing of a track's box (share of the new detection; the rest is the prediction).
     box_gain: float = 0.7
     #: Smoothing of a track's velocity (share of the newest displacement).
@@ -99,6 +104,9 @@ class PeopleOptions:
     travel_full: float = 1.5
     #: Duration (s) that scores full: two strides at the slowest walking cadence.
     duration_full_s: float = 2.0
+    #: A person at least this share of the frame height scores full size; a smaller one scores in
+    #: proportion (the tracker wants ~140 of 240 rows: with two walkers, the larger one is analysed).
+    size_full_share: float = 0.5
     #: Weights of periodic leg motion and travel in the walker score (legs weigh more: a car or a
     #: cyclist travels without them; a person walking in place treads without travel).
     weight_periodic: float = 0.6

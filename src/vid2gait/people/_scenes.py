@@ -13,6 +13,7 @@ import numpy as np
 
 from ..conventions import JOINT_NAMES
 from ..series import AngleSeries
+from ..synthetic import StickVideo
 
 __all__ = ["SCENE_KINDS", "PeopleScene", "render_people_scene", "truth_boxes"]
 
@@ -32,13 +33,15 @@ class PeopleScene:
 
     ``boxes`` has shape (n_people, n_frames, 4): each person's full extent ``(x0, y0, x1, y1)`` in
     pixels (from their label mask, before occlusion), NaN where they are not drawn. Person 0 is the
-    walker who crosses the view (``walker`` is None when the scene has no walker).
+    walker who crosses the view (``walker`` is None when the scene has no walker). ``stride_hz``: each person's stride frequency (NaN for one who
+    does not step).
     """
 
     frames: np.ndarray
     fps: float
     boxes: np.ndarray
     walker: int | None
+    stride_hz: tuple[float, ...]
 
 
 def truth_boxes(labels: np.ndarray, offset: tuple[int, int] = (0, 0)) -> np.ndarray:
@@ -68,38 +71,49 @@ def _sway_series(n_frames: int, fps: float) -> AngleSeries:
     return AngleSeries(values, fps, JOINT_NAMES, facing="right", meta={"root_motion": motion})
 
 
+def _walk(n_frames: int, fps: float, seed: int, stride_hz: float | None = None, **render: object
+          ) -> tuple[StickVideo, float]:
+    """A rendered walk and its stride frequency."""
+    from ..synthetic import gait_angles, render_stick
+
+    gait_rng, render_rng = np.random.default_rng(seed).spawn(2)
+    series = gait_angles("walk", n_frames, fps=fps, rng=gait_rng, stride_hz=stride_hz)
+    return (render_stick(series, rng=render_rng, with_labels=True, **render),  # type: ignore[arg-type]
+            float(series.meta["stride_hz"]))
+
+
 def render_people_scene(kind: str, *, n_frames: int = 90, fps: float = 30.0,
                         size: tuple[int, int] = (320, 240), rng: int = 0) -> PeopleScene:
     """A clip of a walker crossing and a second person doing ``kind`` (one of :data:`SCENE_KINDS`).
 
     ``'alone'``: the walker only; ``'swaying_alone'``: a swaying person only (no walker).
     """
-    from ..synthetic import render_gait, render_stick
+    from ..synthetic import render_stick
 
     if kind not in SCENE_KINDS:
         raise ValueError(f"scene kind must be one of {SCENE_KINDS}; got {kind!r}")
     w, h = size
     seeds = np.random.default_rng(rng).integers(0, 2**31, size=3)
-    walker = render_gait("walk", n_frames, fps=fps, rng=int(seeds[0]), size=size, facing="right",
-                         with_labels=True)
+    walker, walker_hz = _walk(n_frames, fps, int(seeds[0]), size=size, facing="right")
     if kind == "swaying_alone":
         sway = render_stick(_sway_series(n_frames, fps), size=size, in_place=True, rng=int(seeds[1]),
                             with_labels=True)
-        return PeopleScene(sway.frames, fps, truth_boxes(sway.labels)[None], None)  # type: ignore[arg-type]
+        return PeopleScene(sway.frames, fps, truth_boxes(sway.labels)[None], None,  # type: ignore[arg-type]
+                           (float("nan"),))
     if kind == "alone":
-        return PeopleScene(walker.frames, fps, truth_boxes(walker.labels)[None], 0)  # type: ignore[arg-type]
+        return PeopleScene(walker.frames, fps, truth_boxes(walker.labels)[None], 0,  # type: ignore[arg-type]
+                           (walker_hz,))
     small = (w // 2, h // 2)
     if kind == "treading":
-        other = render_gait("walk", n_frames, fps=fps, rng=int(seeds[1]), size=small, facing="left",
-                            in_place=True, with_labels=True, stride_hz=0.8)
+        other, other_hz = _walk(n_frames, fps, int(seeds[1]), 0.8, size=small, facing="left", in_place=True)
         offset = (w // 2, h // 2 - h // 16)
     elif kind == "swaying":
         other = render_stick(_sway_series(n_frames, fps), size=small, in_place=True, rng=int(seeds[1]),
                              with_labels=True)
+        other_hz = float("nan")
         offset = (w // 2, h // 2 - h // 16)
     else:
-        other = render_gait("walk", n_frames, fps=fps, rng=int(seeds[1]), size=small, facing="left",
-                            with_labels=True, stride_hz=1.1)
+        other, other_hz = _walk(n_frames, fps, int(seeds[1]), 1.1, size=small, facing="left")
         offset = (w // 4, 0)
     frames = walker.frames.copy()
     ox, oy = offset
@@ -108,4 +122,4 @@ def render_people_scene(kind: str, *, n_frames: int = 90, fps: float = 30.0,
     theirs = (other.labels >= 0) & ~mine  # type: ignore[operator]
     region[theirs] = other.frames[theirs]
     boxes = np.stack([truth_boxes(walker.labels), truth_boxes(other.labels, offset)])  # type: ignore[arg-type]
-    return PeopleScene(frames, fps, boxes, 0)
+    return PeopleScene(frames, fps, boxes, 0, (walker_hz, other_hz))
