@@ -16,9 +16,15 @@ __all__ = ["in_view_mask", "periodicity", "motion", "walker_score"]
 
 #: Steps per stride (a stride is a full gait cycle, one step of each leg).
 _STEPS_PER_STRIDE = 2
-#: A later autocorrelation peak counts as the step period (not a multiple of it) when it reaches this
-#: share of the best peak: with unequal legs (near and far) the stride period can peak higher.
+#: Peaks recur at multiples of the period: the first peak reaching this share of the highest is the
+#: period (noise can raise a multiple above it).
 _FIRST_PEAK_SHARE = 0.8
+#: With unequal legs (near and far) the stride period can peak higher than the step period: a peak at
+#: half the best peak's lag (within 15 % of that lag, or one frame) reaching a fifth of its
+#: autocorrelation makes the best peak the stride period (vtest.avi walkers: 0.13-0.3 against 0.6;
+#: the rendered symmetric walkers have no positive peak there).
+_HALF_LAG_TOLERANCE = 0.15
+_HALF_PEAK_SHARE = 0.2
 #: Shortest lag searched, frames (lag 1 is dominated by smoothing of the box).
 _MIN_LAG = 2
 #: Net travel below this many body heights gives no facing (walking in place, standing).
@@ -71,14 +77,24 @@ def periodicity(signal: np.ndarray, fps: float, options: PeopleOptions) -> tuple
     lags = np.arange(lo - 1, hi + 2)
     r = np.array([_autocorrelation(x, int(L)) if L >= 1 else 1.0 for L in lags])
     peaks = [i for i in range(1, len(lags) - 1) if r[i] >= r[i - 1] and r[i] >= r[i + 1]]
-    best = max((r[i] for i in peaks), default=0.0)
-    if best <= 0:
+    best_r = max((r[i] for i in peaks), default=0.0)
+    if best_r <= 0:
         return 0.0, float("nan")
-    first = next(i for i in peaks if r[i] >= _FIRST_PEAK_SHARE * best)
-    denom = r[first - 1] - 2 * r[first] + r[first + 1]
-    offset = 0.5 * (r[first - 1] - r[first + 1]) / denom if denom < 0 else 0.0
-    step_lag = lags[first] + float(np.clip(offset, -0.5, 0.5))
-    return float(r[first]), float(fps / (_STEPS_PER_STRIDE * step_lag))
+    best = next(i for i in peaks if r[i] >= _FIRST_PEAK_SHARE * best_r)
+    denom = r[best - 1] - 2 * r[best] + r[best + 1]
+    offset = 0.5 * (r[best - 1] - r[best + 1]) / denom if denom < 0 else 0.0
+    best_lag = lags[best] + float(np.clip(offset, -0.5, 0.5))
+    step_lag = best_lag / 2.0 if _has_half_peak(peaks, r, lags, best) else best_lag
+    return float(r[best]), float(fps / (_STEPS_PER_STRIDE * step_lag))
+
+
+def _has_half_peak(peaks: list[int], r: np.ndarray, lags: np.ndarray, best: int) -> bool:
+    """Whether a weaker peak sits at half the best peak's lag: then the best is the stride period (two
+    steps; near and far legs differ, and at 10 fps a 4.5-frame step falls between integer lags) and the
+    step period is half of it."""
+    half = lags[best] / 2.0
+    tol = max(1.0, _HALF_LAG_TOLERANCE * lags[best])
+    return any(abs(lags[i] - half) <= tol and r[i] >= _HALF_PEAK_SHARE * r[best] for i in peaks if i != best)
 
 
 def motion(boxes: np.ndarray, frames: np.ndarray, detected: np.ndarray, height: float
@@ -112,6 +128,6 @@ def walker_score(periodic: float, travel_heights: float, in_view_share: float, d
                 / max(1e-9, options.periodicity_full - options.periodicity_floor), 0.0, 1.0)
     t = np.clip(travel_heights / options.travel_full, 0.0, 1.0)
     d = np.clip(duration_s / options.duration_full_s, 0.0, 1.0)
-    view = np.clip(in_view_share / max(1e-9, options.min_in_view_share), 0.0, 1.0)
+    view = np.clip(in_view_share, 0.0, 1.0)
     size = np.clip(height_share / max(1e-9, options.size_full_share), 0.0, 1.0)
     return float((options.weight_periodic * p + options.weight_travel * t) * d * view * size)

@@ -102,8 +102,8 @@ class PeopleOptions:
     #: Travel, in body heights over the track, that scores full (a walker crossing the view travels
     #: 2-6 heights; walking in place travels none and scores by its leg motion alone).
     travel_full: float = 1.5
-    #: Duration (s) that scores full: two strides at the slowest walking cadence.
-    duration_full_s: float = 2.0
+    #: Duration (s) that scores full: four strides at a usual cadence (1 Hz), what a gait model wants.
+    duration_full_s: float = 4.0
     #: A person at least this share of the frame height scores full size; a smaller one scores in
     #: proportion (the tracker wants ~140 of 240 rows: with two walkers, the larger one is analysed).
     size_full_share: float = 0.5
