@@ -37,16 +37,18 @@ class MedianBackground:
         Frames kept (odd keeps the median a sample).
     threshold : float
         Grey-level difference from the median above which a pixel is foreground.
-    open_size, close_size : (width, height)
-        Morphological opening (removes speckle) and closing (joins a person's parts) of the mask.
+    despeckle : int
+        Median filter size (odd) that removes speckle from the mask; unlike an opening by an even
+        kernel it does not shift the mask (a 2x2 opening moves it one work pixel right and down).
+    close_size : (width, height)
+        Morphological closing (joins a person's parts) of the mask; odd sizes keep it centred.
     """
 
-    def __init__(self, n_samples: int, threshold: float, open_size: tuple[int, int],
-                 close_size: tuple[int, int]) -> None:
+    def __init__(self, n_samples: int, threshold: float, despeckle: int, close_size: tuple[int, int]) -> None:
         self._samples: deque[np.ndarray] = deque(maxlen=n_samples)
         self._model: np.ndarray | None = None
         self.threshold = threshold
-        self._open = np.ones(open_size[::-1], np.uint8)
+        self.despeckle = despeckle
         self._close = np.ones(close_size[::-1], np.uint8)
 
     def sample(self, image: np.ndarray) -> None:
@@ -72,5 +74,5 @@ class MedianBackground:
             b, g, r = cv2.split(diff)
             diff = cv2.max(cv2.max(b, g), r)
         _, mask = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._open)
+        mask = cv2.medianBlur(mask, self.despeckle) if self.despeckle > 1 else mask
         return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._close)

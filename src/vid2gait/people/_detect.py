@@ -84,8 +84,7 @@ class FrameCues:
         self.work_size = (max(1, round(width * self.scale)), max(1, round(height * self.scale)))
         self.detail_scale = min(1.0, options.detail_width / width)
         self.detail_size = (max(1, round(width * self.detail_scale)), max(1, round(height * self.detail_scale)))
-        self.background = MedianBackground(options.bg_samples, options.fg_threshold,
-                                           (options.open_width, options.open_height),
+        self.background = MedianBackground(options.bg_samples, options.fg_threshold, options.despeckle,
                                            (options.close_width, options.close_height))
         self.hog = cv2.HOGDescriptor(_HOG_WINDOW, (16, 16), (8, 8), (8, 8), 9, 1, -1.0,
                                      cv2.HOGDESCRIPTOR_L2HYS, 0.2, True, _HOG_LEVELS)

@@ -120,6 +120,17 @@ def motion(boxes: np.ndarray, frames: np.ndarray, detected: np.ndarray, height: 
     return travel, "toward" if dy > 0 else "away"
 
 
+def height_jitter(heights: np.ndarray, frames: np.ndarray) -> float:
+    """Spread of the box height about its straight-line trend (perspective), as a share of its mean:
+    a walker's box height only bobs (0.01-0.06 in the renderings); a box that jumps between body
+    parts (a person standing and gesturing, fragments of the background) spreads 0.2-0.5."""
+    if heights.size < 3 or heights.mean() <= 0:
+        return 0.0
+    t = frames.astype(float)
+    trend = np.polyval(np.polyfit(t, heights, 1), t)
+    return float(np.std(heights - trend) / heights.mean())
+
+
 def walker_score(periodic: float, travel_heights: float, in_view_share: float, duration_s: float,
                  height_share: float, options: PeopleOptions) -> float:
     """The walker score in [0, 1]: weighted leg periodicity and travel, times the view, duration and

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputShapeError
 from ._detect import CUE_BRIDGED, FrameCues
-from ._evidence import in_view_mask, motion, periodicity, walker_score
+from ._evidence import height_jitter, in_view_mask, motion, periodicity, walker_score
 from ._link import Linker, TrackState
 from ._options import PeopleOptions
 from ._result import People, PersonTrack
@@ -113,13 +113,15 @@ class PersonFinder:
         share = float(in_view.mean())
         score = walker_score(best[0], travel / max(height, 1e-9), share, duration,
                              height / self._cues.work_size[1], opt)
-        is_walker = bool(best[0] >= opt.min_periodicity and share >= opt.min_in_view_share)
+        jitter = height_jitter(heights[detected], frames[detected])
+        is_walker = bool(best[0] >= opt.min_periodicity and share >= opt.min_in_view_share
+                         and jitter <= opt.max_height_jitter)
         return PersonTrack(
             index=index, frames=frames, boxes=boxes / self.scale,
             confidence=np.array(state.confidence, dtype=float), cues=cues, in_view=in_view,
             facing=facing, mean_height=height / self.scale, travel_px=travel / self.scale,
-            stride_hz=best[1], periodicity=best[0], duration_s=duration, walker_score=score,
-            is_walker=is_walker)
+            stride_hz=best[1], periodicity=best[0], height_jitter=jitter, duration_s=duration,
+            walker_score=score, is_walker=is_walker)
 
 
 def _leg_spread(foreground: np.ndarray, box: np.ndarray, leg_share: float) -> float:

@@ -26,9 +26,8 @@ class PeopleOptions:
     #: Grey-level difference from the background that makes a pixel foreground: above the noise of
     #: compressed footage (vtest.avi: ~6 levels) and under a person's contrast on grass or tarmac.
     fg_threshold: float = 20.0
-    #: Opening (work pixels) of the foreground mask: removes single-pixel speckle.
-    open_width: int = 2
-    open_height: int = 2
+    #: Median filter (work pixels, odd) of the foreground mask: removes single-pixel speckle.
+    despeckle: int = 3
     #: Frames are kept for the HOG detector (while the background waits for later samples) at most
     #: this wide: people of 60 px at 768 columns stay 37 px tall, enlarged for the detector.
     detail_width: int = 480
@@ -99,6 +98,10 @@ class PeopleOptions:
     #: Periodicity a walker needs (a swaying or standing person stays under it; walkers of vtest.avi
     #: and the renderings reach 0.4-0.9).
     min_periodicity: float = 0.25
+    #: Largest height jitter (:func:`~vid2gait.people._evidence.height_jitter`) of a walker: walkers of
+    #: the renderings 0.01-0.06, most of vtest.avi 0.01-0.11 (0.18-0.24 where a pair merges and
+    #: parts); boxes jumping between body parts of a person standing and gesturing 0.3-0.5.
+    max_height_jitter: float = 0.15
     #: Travel, in body heights over the track, that scores full (a walker crossing the view travels
     #: 2-6 heights; walking in place travels none and scores by its leg motion alone).
     travel_full: float = 1.5
@@ -124,8 +127,10 @@ class PeopleOptions:
         if not self.min_stride_hz < self.max_stride_hz:
             raise ValueError(f"PeopleOptions.min_stride_hz ({self.min_stride_hz}) must be below "
                              f"max_stride_hz ({self.max_stride_hz})")
-        if self.bg_samples < 1 or self.open_width < 1 or self.open_height < 1:
-            raise ValueError("PeopleOptions.bg_samples, open_width and open_height must be >= 1; got "
-                             f"{self.bg_samples}, {self.open_width}, {self.open_height}")
+        if self.bg_samples < 1:
+            raise ValueError(f"PeopleOptions.bg_samples must be >= 1; got {self.bg_samples}")
+        for name in ("despeckle", "close_width", "close_height"):
+            if getattr(self, name) % 2 == 0:
+                raise ValueError(f"PeopleOptions.{name} must be odd (a centred filter); got {getattr(self, name)}")
         if self.hog_every < 1:
             raise ValueError(f"PeopleOptions.hog_every must be >= 1; got {self.hog_every}")

@@ -42,12 +42,15 @@ class PersonTrack:
         Stride frequency of the leg motion (NaN when none was found).
     periodicity : float
         Autocorrelation of the leg signal at the step period, in [-1, 1].
+    height_jitter : float
+        Spread of the box height about its trend, as a share of its mean (a box jumping between body
+        parts is no walker's).
     duration_s : float
         Length of the track, seconds.
     walker_score : float
         In [0, 1], :func:`vid2gait.people._evidence.walker_score`.
     is_walker : bool
-        Periodic leg motion, whole body in view often enough.
+        Periodic leg motion, whole body in view often enough, a steady box height.
     """
 
     index: int
@@ -61,6 +64,7 @@ class PersonTrack:
     travel_px: float
     stride_hz: float
     periodicity: float
+    height_jitter: float
     duration_s: float
     walker_score: float
     is_walker: bool
@@ -107,7 +111,8 @@ class PersonTrack:
             "facing": self.facing, "mean_height_px": round(self.mean_height, 1),
             "travel_px": round(self.travel_px, 1), "travel_heights": round(self.travel_heights, 2),
             "stride_hz": None if not np.isfinite(self.stride_hz) else round(self.stride_hz, 3),
-            "periodicity": round(self.periodicity, 3), "duration_s": round(self.duration_s, 3),
+            "periodicity": round(self.periodicity, 3), "height_jitter": round(self.height_jitter, 3),
+            "duration_s": round(self.duration_s, 3),
             "walker_score": round(self.walker_score, 3), "is_walker": self.is_walker,
             "in_view_share": round(self.in_view_share, 3),
             "in_view_frames": [int(f) for f in self.in_view_frames],
