@@ -15,7 +15,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The shared data beside the checkout (``../shared``), or the project's shared folder from a worktree.
-_SHARED = next((p for p in (ROOT.parent / "shared", Path("/work/shared")) if p.is_dir()), ROOT.parent / "shared")
+_SHARED = next((p for p in (ROOT.parent / "shared", Path("/work/shared")) if p.is_dir()),
+               ROOT.parent / "shared")
 VTEST = _SHARED / "data" / "video" / "opencv_vtest" / "vtest.avi"
 REFERENCE = ROOT / "fixtures" / "people" / "vtest_boxes.json"
 #: IoU at which a track's box matches a reference box (the usual detection criterion, and a looser one
@@ -56,11 +57,12 @@ def scenes(n_seeds: int) -> None:
             c = choose_person(people)
             est = np.full((len(sc.frames), 4), np.nan)
             est[c.frames] = c.boxes
-            iou = np.array([box_iou(e, t) if np.isfinite(e).all() else 0.0 for e, t in zip(est, sc.boxes[0])])
+            iou = np.array([box_iou(e, t) if np.isfinite(e).all() else 0.0
+                            for e, t in zip(est, sc.boxes[0])])
             on = np.mean([np.isfinite(e).all() and on_person(e, t) for e, t in zip(est, sc.boxes[0])])
             right = bool(np.median(iou) > 0.5)
-            print(f"{kind:>12} {seed:>4} {len(people):>6} {'yes' if right else 'NO':>7} {np.median(iou):>7.2f} "
-                  f"{np.mean(iou >= 0.7):>6.2f} {iou.min():>5.2f} {on:>5.2f} {c.stride_hz:>6.2f} "
+            print(f"{kind:>12} {seed:>4} {len(people):>6} {'yes' if right else 'NO':>7} "
+                  f"{np.median(iou):>7.2f} {np.mean(iou >= 0.7):>6.2f} {iou.min():>5.2f} {on:>5.2f} {c.stride_hz:>6.2f} "
                   f"{sc.stride_hz[0]:>6.2f}")
 
 

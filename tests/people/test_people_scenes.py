@@ -41,7 +41,8 @@ def test_walker_is_chosen_and_boxed(kind, seed):
     people = find_people(scene.frames, fps=scene.fps)
     chosen = choose_person(people)
     iou = box_iou(on_clip_axis(chosen, len(scene.frames)), scene.boxes[0])
-    assert np.mean(iou >= IOU_GOOD) >= SHARE_GOOD, f"{kind}: IoU >= {IOU_GOOD} in {np.mean(iou >= IOU_GOOD):.2f}"
+    good = np.mean(iou >= IOU_GOOD)
+    assert good >= SHARE_GOOD, f"{kind}: IoU >= {IOU_GOOD} in {good:.2f} of the frames"
     assert iou.min() >= IOU_ALL, f"{kind}: worst IoU {iou.min():.2f}"
     assert chosen.facing == "right"
     # Stride frequency from the leg signal within 10 % of the rendered one (measured 0.86-0.93 Hz
@@ -57,7 +58,8 @@ def test_treading_person_is_found_and_not_travelling():
     others = [t for t in people.tracks if t.index != chosen.index]
     # The treader is found in most of the clip (its torso, static, fades into the median background,
     # its legs do not) with its leg rate (0.8 Hz rendered) and no travel.
-    best = max(others, key=lambda t: np.mean(box_iou(on_clip_axis(t, len(scene.frames)), scene.boxes[1]) > 0.3))
+    n = len(scene.frames)
+    best = max(others, key=lambda t: np.mean(box_iou(on_clip_axis(t, n), scene.boxes[1]) > 0.3))
     overlap = box_iou(on_clip_axis(best, len(scene.frames)), scene.boxes[1])
     assert np.mean(overlap > 0.3) >= 0.5
     assert best.facing == "none" and best.travel_heights < 0.3

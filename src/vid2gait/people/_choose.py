@@ -6,6 +6,8 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import NoPersonError, NoWalkerError, PersonNotInViewError, PersonSpecError
 from ._result import People, PersonTrack
 
@@ -123,6 +125,7 @@ def _at_point(tracks: Sequence[PersonTrack], spec: PersonSpec) -> PersonTrack:
     return min(hits, key=lambda t: _area(t.box_at(spec.frame)))
 
 
-def _area(box: object) -> float:
-    x0, y0, x1, y1 = box  # type: ignore[misc]
-    return float((x1 - x0) * (y1 - y0))
+def _area(box: np.ndarray | None) -> float:
+    if box is None:
+        return float("inf")
+    return float((box[2] - box[0]) * (box[3] - box[1]))

@@ -22,6 +22,8 @@ __all__ = ["CUE_NAMES", "CUE_BRIDGED", "CUE_BLOB", "CUE_DETECTOR", "CUE_BOTH", "
 CUE_BRIDGED, CUE_BLOB, CUE_DETECTOR, CUE_BOTH = 0, 1, 2, 3
 CUE_NAMES = ("bridged", "blob", "detector", "both")
 
+#: OpenCV's pedestrian detector (Dalal & Triggs' linear SVM, 64x128 window); OpenCV's stubs lack it.
+_PEOPLE_SVM = cv2.HOGDescriptor_getDefaultPeopleDetector  # type: ignore[attr-defined]
 #: Foreground parts smaller than this (work pixels) are speckle, not a person's part.
 _MIN_PART_AREA = 4
 #: HOG window: 64x128 pixels, and the stride of its sliding window.
@@ -83,15 +85,16 @@ class FrameCues:
         self.scale = min(1.0, options.work_width / width)
         self.work_size = (max(1, round(width * self.scale)), max(1, round(height * self.scale)))
         self.detail_scale = min(1.0, options.detail_width / width)
-        self.detail_size = (max(1, round(width * self.detail_scale)), max(1, round(height * self.detail_scale)))
+        self.detail_size = (max(1, round(width * self.detail_scale)),
+                            max(1, round(height * self.detail_scale)))
         self.background = MedianBackground(options.bg_samples, options.fg_threshold, options.despeckle,
                                            (options.close_width, options.close_height))
         self.hog = cv2.HOGDescriptor(_HOG_WINDOW, (16, 16), (8, 8), (8, 8), 9, 1, -1.0,
                                      cv2.HOGDESCRIPTOR_L2HYS, 0.2, True, _HOG_LEVELS)
         self._full_hog = cv2.HOGDescriptor()  # all pyramid levels: people of any size
-        self._full_hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+        self._full_hog.setSVMDetector(_PEOPLE_SVM())
         self._rotation = 0
-        self.hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+        self.hog.setSVMDetector(_PEOPLE_SVM())
         self.foreground: np.ndarray = np.zeros(self.work_size[::-1], np.uint8)
 
     def runs_hog(self, index: int) -> str:
@@ -143,12 +146,11 @@ class FrameCues:
         """Boxes of the foreground's person-sized parts, a person's parts grouped into one box."""
         opt = self.options
         n, _, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
-        parts = [np.array([x, y, x + w, y + h], dtype=float) for x, y, w, h, area in stats[1:n]
-                 if area >= _MIN_PART_AREA]
+        keep = stats[1:n][stats[1:n, 4] >= _MIN_PART_AREA]
+        parts = [(np.array([x, y, x + w, y + h], dtype=float), float(area)) for x, y, w, h, area in keep]
         out = []
-        for box in _group_parts(parts, opt.group_overlap, opt.group_gap):
+        for box, area in _group_parts(parts, opt.group_overlap, opt.group_gap):
             w, h = box[2] - box[0], box[3] - box[1]
-            area = sum(int(stats[i, 4]) for i in range(1, n) if _inside(stats[i], box))
             if h >= opt.min_blob_height and area >= opt.min_blob_fill * w * h:
                 out.append(box)
         return out
@@ -202,33 +204,31 @@ class FrameCues:
         return out
 
 
-def _inside(stat: np.ndarray, box: np.ndarray) -> bool:
-    x, y, w, h = stat[:4]
-    return bool(x >= box[0] and y >= box[1] and x + w <= box[2] and y + h <= box[3])
-
-
-def _group_parts(parts: list[np.ndarray], overlap: float, gap: float) -> list[np.ndarray]:
-    """Union of parts stacked one above the other: x ranges overlapping by ``overlap`` of the narrower
-    and a vertical gap under ``gap`` of the taller (a person split at the belt, an arm beside the body)."""
-    boxes = [b.copy() for b in parts]
+def _group_parts(parts: list[tuple[np.ndarray, float]], overlap: float, gap: float
+                 ) -> list[tuple[np.ndarray, float]]:
+    """Union of parts (box, area) stacked one above the other: x ranges overlapping by ``overlap`` of the
+    narrower and a vertical gap under ``gap`` of the taller (a person split at the belt by clothing
+    like the background); returns the groups' boxes and summed areas."""
+    groups = [(b.copy(), a) for b, a in parts]
     merged = True
     while merged:
         merged = False
-        for i in range(len(boxes)):
-            for j in range(i + 1, len(boxes)):
-                a, b = boxes[i], boxes[j]
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                a, b = groups[i][0], groups[j][0]
                 ox = min(a[2], b[2]) - max(a[0], b[0])
                 narrow = min(a[2] - a[0], b[2] - b[0])
                 dy = max(a[1], b[1]) - min(a[3], b[3])
                 tall = max(a[3] - a[1], b[3] - b[1])
                 if ox >= overlap * narrow and dy <= gap * tall:
-                    boxes[i] = np.array([min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])])
-                    del boxes[j]
+                    box = np.array([min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])])
+                    groups[i] = (box, groups[i][1] + groups[j][1])
+                    del groups[j]
                     merged = True
                     break
             if merged:
                 break
-    return boxes
+    return groups
 
 
 def _suppress(hits: list[tuple[np.ndarray, float]], iou: float = 0.4) -> list[np.ndarray]:

@@ -82,8 +82,9 @@ class PersonFinder:
             self._examine(*self._pending.popleft())
 
     def _examine(self, index: int, small: np.ndarray, detail: np.ndarray | None) -> None:
-        detections = self._cues.detect(index, small, detail, self._linker.predictions(index))
-        seen = self._linker.update(index, detections)
+        predicted = self._linker.predictions(index)
+        detections = self._cues.detect(index, small, detail, predicted)
+        seen = self._linker.update(index, detections, predicted)
         for track in seen:
             track.legs[-1] = _leg_spread(self._cues.foreground, track.box, self.options.leg_share)
 

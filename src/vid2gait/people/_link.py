@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ._detect import CUE_BRIDGED, CUE_DETECTOR, Detection, _box_iou
+from ._detect import CUE_BRIDGED, CUE_DETECTOR, Detection
 from ._options import PeopleOptions
 
 __all__ = ["TrackState", "Linker"]
@@ -78,11 +78,14 @@ class Linker:
         """Predicted boxes of the active tracks at ``frame`` (for the HOG detector's regions)."""
         return [t.predicted(frame) for t in self.active]
 
-    def update(self, frame: int, detections: list[Detection]) -> list[TrackState]:
-        """Link ``detections`` of ``frame``; returns the tracks that got a detection this frame."""
-        opt = self.options
-        predicted = [t.predicted(frame) for t in self.active]
-        merged = {i for i, d in enumerate(detections) if d.cue != CUE_DETECTOR and self._is_merge(d.box, predicted)}
+    def update(self, frame: int, detections: list[Detection], predicted: list[np.ndarray] | None = None
+               ) -> list[TrackState]:
+        """Link ``detections`` of ``frame`` (``predicted``: :meth:`predictions` of the frame, if already
+        made); returns the tracks that got a detection this frame."""
+        if predicted is None:
+            predicted = self.predictions(frame)
+        merged = {i for i, d in enumerate(detections)
+                  if d.cue != CUE_DETECTOR and self._is_merge(d.box, predicted)}
         free = [i for i in range(len(detections)) if i not in merged]
         pairs = self._assign(predicted, [detections[i].box for i in free])
         matched_tracks, used = set(), set()
@@ -129,7 +132,7 @@ class Linker:
     def _assign(self, predicted: list[np.ndarray], boxes: list[np.ndarray]) -> list[tuple[int, int]]:
         if not predicted or not boxes:
             return []
-        iou = np.array([[_box_iou(p, b) for b in boxes] for p in predicted])
+        iou = _iou_matrix(np.array(predicted), np.array(boxes))
         rows, cols = linear_sum_assignment(-iou)
         return [(int(r), int(c)) for r, c in zip(rows, cols) if iou[r, c] >= self.options.link_iou]
 
@@ -164,6 +167,17 @@ class Linker:
             else:
                 still.append(track)
         self.active = still
+
+
+def _iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of every box of ``a`` (m, 4) with every box of ``b`` (n, 4): shape (m, n)."""
+    ix = np.clip(np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]), 0, None)
+    iy = np.clip(np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]), 0, None)
+    inter = ix * iy
+    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    union = area_a[:, None] + area_b[None, :] - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
 def _centre(box: np.ndarray) -> np.ndarray:

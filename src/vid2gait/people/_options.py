@@ -49,8 +49,8 @@ class PeopleOptions:
     close_width: int = 3
     #: Run the HOG detector every this many frames, on up to ``hog_max_regions`` regions around the
     #: tracks' predicted boxes and new blobs, taken in turn: one region costs about as much as the
-    #: background model's frame, so this bounds the detector to about a third of the finder's time.
-    hog_every: int = 2
+    #: background model's frame, so this bounds the detector to about a quarter of the finder's time.
+    hog_every: int = 4
     hog_max_regions: int = 1
     #: Run the HOG detector over the whole frame every this many frames, to find people who stand
     #: still (absorbed into the background, so no blob); 0: never. At ``hog_full_width`` columns one
@@ -131,6 +131,7 @@ class PeopleOptions:
             raise ValueError(f"PeopleOptions.bg_samples must be >= 1; got {self.bg_samples}")
         for name in ("despeckle", "close_width", "close_height"):
             if getattr(self, name) % 2 == 0:
-                raise ValueError(f"PeopleOptions.{name} must be odd (a centred filter); got {getattr(self, name)}")
+                raise ValueError(f"PeopleOptions.{name} must be odd (a centred filter); got "
+                                 f"{getattr(self, name)}")
         if self.hog_every < 1:
             raise ValueError(f"PeopleOptions.hog_every must be >= 1; got {self.hog_every}")

@@ -63,5 +63,6 @@ def _panel(frame: np.ndarray, index: int, people: People, chosen: PersonTrack | 
         cv2.rectangle(img, (x0, y0), (x1, y1), colour, thick)
         cv2.putText(img, str(track.index), (x0, max(10, y0 - 3)), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1,
                     cv2.LINE_AA)
-    cv2.putText(img, f"frame {index}", (5, 15), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.putText(img, f"frame {index}", (5, 15), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
+                cv2.LINE_AA)
     return img

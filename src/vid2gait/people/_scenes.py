@@ -33,8 +33,8 @@ class PeopleScene:
 
     ``boxes`` has shape (n_people, n_frames, 4): each person's full extent ``(x0, y0, x1, y1)`` in
     pixels (from their label mask, before occlusion), NaN where they are not drawn. Person 0 is the
-    walker who crosses the view (``walker`` is None when the scene has no walker). ``stride_hz``: each person's stride frequency (NaN for one who
-    does not step).
+    walker who crosses the view (``walker`` is None when the scene has no walker). ``stride_hz``: each
+    person's stride frequency (NaN for one who does not step).
     """
 
     frames: np.ndarray

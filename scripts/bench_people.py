@@ -1,0 +1,110 @@
+"""Benchmark of person finding: its cost per frame against the tracker's on the same clip, and its
+memory on a long clip (vtest.avi looped) showing that it does not grow with the clip.
+
+Usage: ``python scripts/bench_people.py [--frames N] [--repeat R] [--loops L]``. Prints, for a rendered
+320x240 walk: tracker ms/frame (``track_video`` from the keypoints of frame 0, its ``track_fps``),
+person finding ms/frame (``find_people`` on the same frames in memory) and their ratio (the goal: at
+most 0.20); for vtest.avi (768x576, when ``../shared`` is present): decoding ms/frame and person
+finding ms/frame beyond decoding; then peak memory (tracemalloc, and the process's maximum resident
+set) after 1, 2, ... L passes over vtest.avi streamed from the file. Each timing is the fastest of
+``--repeat`` runs, all in this one run (the machine is shared: the load average is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import time
+import tracemalloc
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+_SHARED = next((p for p in (ROOT.parent / "shared", Path("/work/shared")) if p.is_dir()),
+               ROOT.parent / "shared")
+VTEST = _SHARED / "data" / "video" / "opencv_vtest" / "vtest.avi"
+
+
+def _best(fn, repeat: int) -> float:
+    best = np.inf
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _looped(path: Path, loops: int) -> Iterator[np.ndarray]:
+    from vid2gait.video import iter_frames
+
+    for _ in range(loops):
+        yield from iter_frames(path)
+
+
+def rendered(n_frames: int, repeat: int) -> None:
+    from vid2gait.people import find_people
+    from vid2gait.synthetic import render_gait
+    from vid2gait.track import track_video
+
+    video = render_gait("walk", n_frames, rng=1, size=(320, 240))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        track_video(video.frames[:3], init=video.keypoints_at(0))  # warm-up: imports, compiled kernels
+        track_s = np.inf
+        for _ in range(max(1, repeat)):
+            res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps)
+            track_s = min(track_s, 1.0 / res.timing["track_fps"])
+    find_people(video.frames[:20], fps=video.fps)  # warm-up
+    people_s = _best(lambda: find_people(video.frames, fps=video.fps), repeat) / n_frames
+    print(f"rendered walk 320x240, {n_frames} frames: tracker {1e3 * track_s:.2f} ms/frame, person finding "
+          f"{1e3 * people_s:.2f} ms/frame, ratio {people_s / track_s:.3f}")
+
+
+def real(repeat: int) -> None:
+    from vid2gait.people import find_people
+    from vid2gait.video import iter_frames
+
+    n = sum(1 for _ in iter_frames(VTEST))
+    decode_s = _best(lambda: sum(1 for _ in iter_frames(VTEST)), repeat) / n
+    total_s = _best(lambda: find_people(VTEST), repeat) / n
+    print(f"vtest.avi 768x576, {n} frames: decoding {1e3 * decode_s:.2f} ms/frame, person finding "
+          f"{1e3 * (total_s - decode_s):.2f} ms/frame beyond decoding ({1e3 * total_s:.2f} with it)")
+
+
+def memory(loops: int) -> None:
+    from vid2gait.people import find_people
+
+    print("peak memory streaming vtest.avi looped (795 frames a pass):")
+    print(f"{'passes':>6} {'frames':>6} {'tracks':>6} {'tracemalloc MB':>14} {'max RSS MB':>10}")
+    for k in range(1, loops + 1):
+        tracemalloc.start()
+        people = find_people(_looped(VTEST, k), fps=10.0)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"{k:>6} {people.n_frames:>6} {len(people):>6} {peak / 2**20:>14.1f} {rss:>10.1f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=150)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--loops", type=int, default=4)
+    args = ap.parse_args(argv)
+    load = os.getloadavg()
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    rendered(args.frames, args.repeat)
+    if VTEST.exists():
+        real(args.repeat)
+        memory(args.loops)
+    else:
+        print(f"{VTEST} not found: the real-footage part is skipped")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
