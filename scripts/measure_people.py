@@ -62,8 +62,8 @@ def scenes(n_seeds: int) -> None:
             on = np.mean([np.isfinite(e).all() and on_person(e, t) for e, t in zip(est, sc.boxes[0])])
             right = bool(np.median(iou) > 0.5)
             print(f"{kind:>12} {seed:>4} {len(people):>6} {'yes' if right else 'NO':>7} "
-                  f"{np.median(iou):>7.2f} {np.mean(iou >= 0.7):>6.2f} {iou.min():>5.2f} {on:>5.2f} {c.stride_hz:>6.2f} "
-                  f"{sc.stride_hz[0]:>6.2f}")
+                  f"{np.median(iou):>7.2f} {np.mean(iou >= 0.7):>6.2f} {iou.min():>5.2f} {on:>5.2f} "
+                  f"{c.stride_hz:>6.2f} {sc.stride_hz[0]:>6.2f}")
 
 
 def vtest(video: Path) -> None:
