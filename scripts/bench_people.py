@@ -5,7 +5,8 @@ Usage: ``python scripts/bench_people.py [--frames N] [--repeat R] [--loops L]``.
 320x240 walk: tracker ms/frame (``track_video`` from the keypoints of frame 0, its ``track_fps``),
 person finding ms/frame (``find_people`` on the same frames in memory) and their ratio (the goal: at
 most 0.20); for vtest.avi (768x576, when ``../shared`` is present): decoding ms/frame and person
-finding ms/frame beyond decoding; then peak memory (tracemalloc, and the process's maximum resident
+finding ms/frame beyond decoding, and both the tracker (automatic initialisation) and person finding
+on 80 frames in memory; then peak memory (tracemalloc, and the process's maximum resident
 set) after 1, 2, ... L passes over vtest.avi streamed from the file. Each timing is the fastest of
 ``--repeat`` runs, all in this one run (the machine is shared: the load average is printed).
 """
@@ -15,6 +16,8 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import subprocess
+import sys
 import time
 import tracemalloc
 import warnings
@@ -27,6 +30,8 @@ ROOT = Path(__file__).resolve().parents[1]
 _SHARED = next((p for p in (ROOT.parent / "shared", Path("/work/shared")) if p.is_dir()),
                ROOT.parent / "shared")
 VTEST = _SHARED / "data" / "video" / "opencv_vtest" / "vtest.avi"
+#: Frames of vtest.avi tracked for the per-frame comparison on real footage (a walker crossing).
+_REAL_SLICE = (480, 560)
 
 
 def _best(fn, repeat: int) -> float:
@@ -64,7 +69,7 @@ def rendered(n_frames: int, repeat: int) -> None:
           f"{1e3 * people_s:.2f} ms/frame, ratio {people_s / track_s:.3f}")
 
 
-def real(repeat: int) -> None:
+def real(repeat: int, track: bool) -> None:
     from vid2gait.people import find_people
     from vid2gait.video import iter_frames
 
@@ -73,20 +78,37 @@ def real(repeat: int) -> None:
     total_s = _best(lambda: find_people(VTEST), repeat) / n
     print(f"vtest.avi 768x576, {n} frames: decoding {1e3 * decode_s:.2f} ms/frame, person finding "
           f"{1e3 * (total_s - decode_s):.2f} ms/frame beyond decoding ({1e3 * total_s:.2f} with it)")
+    if not track:
+        return
+    from vid2gait.track import track_video
+
+    first, last = _REAL_SLICE
+    frames = np.stack([f for i, f in enumerate(iter_frames(VTEST, max_frames=last)) if i >= first])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = track_video(frames, fps=10.0)  # automatic initialisation; vtest's people are tracked enlarged
+    track_s = 1.0 / res.timing["track_fps"]
+    people_s = _best(lambda: find_people(frames, fps=10.0), repeat) / len(frames)
+    print(f"vtest.avi frames {first}-{last - 1} in memory: tracker {1e3 * track_s:.1f} ms/frame (automatic "
+          f"init), person finding {1e3 * people_s:.2f} ms/frame, ratio {people_s / track_s:.3f}")
+
+
+def _memory_child(passes: int) -> None:
+    """One measurement, in a fresh process so that its maximum resident set is its own."""
+    from vid2gait.people import find_people
+
+    tracemalloc.start()
+    people = find_people(_looped(VTEST, passes), fps=10.0)
+    _, peak = tracemalloc.get_traced_memory()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"{passes:>6} {people.n_frames:>6} {len(people):>6} {peak / 2**20:>14.1f} {rss:>10.1f}")
 
 
 def memory(loops: int) -> None:
-    from vid2gait.people import find_people
-
-    print("peak memory streaming vtest.avi looped (795 frames a pass):")
+    print("peak memory streaming vtest.avi looped (795 frames a pass), one fresh process per row:")
     print(f"{'passes':>6} {'frames':>6} {'tracks':>6} {'tracemalloc MB':>14} {'max RSS MB':>10}")
     for k in range(1, loops + 1):
-        tracemalloc.start()
-        people = find_people(_looped(VTEST, k), fps=10.0)
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"{k:>6} {people.n_frames:>6} {len(people):>6} {peak / 2**20:>14.1f} {rss:>10.1f}")
+        subprocess.run([sys.executable, __file__, "--memory-child", str(k)], check=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,12 +116,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=150)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--loops", type=int, default=4)
+    ap.add_argument("--no-real-track", action="store_true",
+                    help="skip tracking 80 frames of vtest.avi (about a minute)")
+    ap.add_argument("--memory-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.memory_child:
+        _memory_child(args.memory_child)
+        return 0
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     rendered(args.frames, args.repeat)
     if VTEST.exists():
-        real(args.repeat)
+        real(args.repeat, not args.no_real_track)
         memory(args.loops)
     else:
         print(f"{VTEST} not found: the real-footage part is skipped")

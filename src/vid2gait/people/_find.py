@@ -98,9 +98,9 @@ class PersonFinder:
 
     def _person(self, index: int, state: TrackState) -> PersonTrack:
         opt = self.options
-        boxes = np.array(state.boxes, dtype=float)
+        boxes = state.boxes_array()
         cues = np.array(state.cues, dtype=np.int8)
-        frames = np.array(state.frames, dtype=int)
+        frames = state.frames_array()
         in_view = in_view_mask(boxes, cues, self._cues.work_size, opt)
         detected = cues != CUE_BRIDGED
         heights = boxes[:, 3] - boxes[:, 1]

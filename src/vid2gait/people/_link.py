@@ -8,6 +8,7 @@ box picks one of them out.
 
 from __future__ import annotations
 
+from array import array
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,36 +25,58 @@ _BRIDGED_CONFIDENCE = 0.2
 
 @dataclass
 class TrackState:
-    """One person track while the clip is read (work pixels); per-frame history in lists."""
+    """One person track while the clip is read (work pixels).
+
+    Its frames are consecutive (every active track records every frame), so they are kept as the
+    first frame and a count; the per-frame values in compact arrays (about 30 bytes a frame), so that
+    memory grows by little more than the tracks' boxes over a long clip.
+    """
 
     ident: int
     box: np.ndarray
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
     last_detected: int = 0
     n_detected: int = 0
-    frames: list[int] = field(default_factory=list)
-    boxes: list[np.ndarray] = field(default_factory=list)
-    cues: list[int] = field(default_factory=list)
-    confidence: list[float] = field(default_factory=list)
-    legs: list[float] = field(default_factory=list)
+    first: int = -1
+    boxes: array = field(default_factory=lambda: array("f"))
+    cues: array = field(default_factory=lambda: array("b"))
+    confidence: array = field(default_factory=lambda: array("f"))
+    legs: array = field(default_factory=lambda: array("f"))
+
+    @property
+    def n(self) -> int:
+        """Frames recorded."""
+        return len(self.cues)
+
+    @property
+    def last_frame(self) -> int:
+        return self.first + self.n - 1
+
+    def frames_array(self) -> np.ndarray:
+        return np.arange(self.first, self.first + self.n)
+
+    def boxes_array(self) -> np.ndarray:
+        return np.array(self.boxes, dtype=float).reshape(-1, 4)
 
     def predicted(self, frame: int) -> np.ndarray:
         """The box predicted at ``frame`` by constant velocity of the centre, size kept."""
-        shift = self.velocity * (frame - (self.frames[-1] if self.frames else frame))
+        shift = self.velocity * (frame - (self.last_frame if self.n else frame))
         return self.box + np.array([shift[0], shift[1], shift[0], shift[1]])
 
     def record(self, frame: int, box: np.ndarray, cue: int, confidence: float) -> None:
-        self.frames.append(frame)
-        self.boxes.append(box)
+        if not self.n:
+            self.first = frame
+        self.boxes.extend(float(v) for v in box)
         self.cues.append(cue)
         self.confidence.append(confidence)
-        self.legs.append(np.nan)
+        self.legs.append(float("nan"))
 
     def trim(self) -> None:
         """Drop the bridged frames after the last detection (a track ends where it was last seen)."""
-        while self.cues and self.cues[-1] == CUE_BRIDGED:
-            for seq in (self.frames, self.boxes, self.cues, self.confidence, self.legs):
+        while self.n and self.cues[-1] == CUE_BRIDGED:
+            for seq in (self.cues, self.confidence, self.legs):
                 seq.pop()
+            del self.boxes[-4:]
 
 
 def _cover(det: np.ndarray, box: np.ndarray) -> float:
@@ -119,7 +142,7 @@ class Linker:
         self.finished += self.active
         self.active = []
         keep = [t for t in self.finished if t.n_detected >= self.options.min_track_frames]
-        return sorted(keep, key=lambda t: (t.frames[0], t.ident))
+        return sorted(keep, key=lambda t: (t.first, t.ident))
 
     def _is_merge(self, det: np.ndarray, predicted: list[np.ndarray]) -> bool:
         """Whether ``det`` covers two predicted people of about its height (side by side, crossing)."""
@@ -138,10 +161,11 @@ class Linker:
 
     def _correct(self, track: TrackState, frame: int, det: Detection) -> None:
         opt = self.options
-        if track.frames:
+        if track.n:
             pred = track.predicted(frame)
             box = opt.box_gain * det.box + (1.0 - opt.box_gain) * pred
-            step = (_centre(box) - _centre(track.boxes[-1])) / max(1, frame - track.frames[-1])
+            last = np.array(track.boxes[-4:], dtype=float)
+            step = (_centre(box) - _centre(last)) / max(1, frame - track.last_frame)
             track.velocity = opt.velocity_gain * step + (1.0 - opt.velocity_gain) * track.velocity
         else:
             box = det.box.copy()
