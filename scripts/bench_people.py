@@ -93,22 +93,32 @@ def real(repeat: int, track: bool) -> None:
           f"init), person finding {1e3 * people_s:.2f} ms/frame, ratio {people_s / track_s:.3f}")
 
 
-def _memory_child(passes: int) -> None:
-    """One measurement, in a fresh process so that its maximum resident set is its own."""
+def _memory_child(passes: int, trace: bool) -> None:
+    """One measurement in a fresh process, so that its maximum resident set is its own; with
+    ``trace``, tracemalloc's peak instead (tracemalloc's own bookkeeping inflates the resident set)."""
     from vid2gait.people import find_people
 
-    tracemalloc.start()
+    if trace:
+        tracemalloc.start()
     people = find_people(_looped(VTEST, passes), fps=10.0)
-    _, peak = tracemalloc.get_traced_memory()
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"{passes:>6} {people.n_frames:>6} {len(people):>6} {peak / 2**20:>14.1f} {rss:>10.1f}")
+    if trace:
+        print(f"{people.n_frames} {len(people)} {tracemalloc.get_traced_memory()[1] / 2**20:.1f}")
+    else:
+        print(f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.1f}")
+
+
+def _child(passes: int, *extra: str) -> list[str]:
+    cmd = [sys.executable, __file__, "--memory-child", str(passes), *extra]
+    return subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.split()
 
 
 def memory(loops: int) -> None:
-    print("peak memory streaming vtest.avi looped (795 frames a pass), one fresh process per row:")
+    print("peak memory streaming vtest.avi looped (795 frames a pass), fresh processes per row:")
     print(f"{'passes':>6} {'frames':>6} {'tracks':>6} {'tracemalloc MB':>14} {'max RSS MB':>10}")
     for k in range(1, loops + 1):
-        subprocess.run([sys.executable, __file__, "--memory-child", str(k)], check=True)
+        frames, tracks, peak = _child(k, "--trace")
+        (rss,) = _child(k)
+        print(f"{k:>6} {frames:>6} {tracks:>6} {peak:>14} {rss:>10}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,9 +129,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-real-track", action="store_true",
                     help="skip tracking 80 frames of vtest.avi (about a minute)")
     ap.add_argument("--memory-child", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--trace", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.memory_child:
-        _memory_child(args.memory_child)
+        _memory_child(args.memory_child, args.trace)
         return 0
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
