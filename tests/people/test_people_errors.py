@@ -15,7 +15,7 @@ from vid2gait.errors import (
 )
 from vid2gait.people import PeopleOptions, choose_person, find_people, parse_person_spec
 from vid2gait.people._evidence import periodicity
-from vid2gait.people._scenes import render_people_scene
+from vid2gait.people import render_people_scene
 
 
 def test_empty_scene_has_no_person():
