@@ -104,7 +104,19 @@ def _memory_child(passes: int, trace: bool) -> None:
     if trace:
         print(f"{people.n_frames} {len(people)} {tracemalloc.get_traced_memory()[1] / 2**20:.1f}")
     else:
-        print(f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.1f}")
+        print(f"{_peak_rss_mb():.1f}")
+
+
+def _peak_rss_mb() -> float:
+    """This process's peak resident set: ``VmHWM`` of /proc/self/status where there is one (Linux's
+    ``ru_maxrss`` keeps the high-water mark of the process that exec'd it, here the benchmark's parent
+    after tracking), else ``ru_maxrss``."""
+    status = Path("/proc/self/status")
+    if status.exists():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _child(passes: int, *extra: str) -> list[str]:
@@ -114,7 +126,7 @@ def _child(passes: int, *extra: str) -> list[str]:
 
 def memory(loops: int) -> None:
     print("peak memory streaming vtest.avi looped (795 frames a pass), fresh processes per row:")
-    print(f"{'passes':>6} {'frames':>6} {'tracks':>6} {'tracemalloc MB':>14} {'max RSS MB':>10}")
+    print(f"{'passes':>6} {'frames':>6} {'tracks':>6} {'tracemalloc MB':>14} {'peak RSS MB':>10}")
     for k in range(1, loops + 1):
         frames, tracks, peak = _child(k, "--trace")
         (rss,) = _child(k)

@@ -44,8 +44,7 @@ def on_person(est: np.ndarray, ref: np.ndarray) -> bool:
 
 
 def scenes(n_seeds: int) -> None:
-    from vid2gait.people import choose_person, find_people
-    from vid2gait.people import render_people_scene
+    from vid2gait.people import choose_person, find_people, render_people_scene
 
     print("rendered scenes (320x240, 30 fps, 90 frames): walker chosen, box IoU with truth, stride")
     print(f"{'scene':>12} {'seed':>4} {'tracks':>6} {'walker?':>7} {'IoU med':>7} {'>=0.7':>6} {'min':>5} "
