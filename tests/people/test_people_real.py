@@ -37,6 +37,9 @@ def test_walker_in_the_vtest_crop_is_chosen_and_on_her(people):
         on.append(centre_err <= ON_PERSON * h and abs((est[3] - est[1]) - h) <= ON_PERSON * h)
     # Measured: 6 of 6 marked frames (frame 500, where she passes a standing man, is the closest).
     assert sum(on) >= len(on) - 1, on
+    # Stride: counted by eye on the crop's frames 13-33 (legs apart at 13.5, 17, 22.5, 27.5, 32.5: a step
+    # every 4.75 frames at 10 fps, 1.05 Hz strides, +-5 %); measured 1.09 Hz.
+    assert chosen.stride_hz == pytest.approx(1.05, rel=0.15)
     # Her whole body is in view over most of the crop, and the track is the longest one.
     assert chosen.in_view_share >= 0.8
     assert chosen.n_frames == max(t.n_frames for t in people.tracks)

@@ -19,12 +19,9 @@ _STEPS_PER_STRIDE = 2
 #: Peaks recur at multiples of the period: the first peak reaching this share of the highest is the
 #: period (noise can raise a multiple above it).
 _FIRST_PEAK_SHARE = 0.8
-#: With unequal legs (near and far) the stride period can peak higher than the step period: a peak at
-#: half the best peak's lag (within 15 % of that lag, or one frame) reaching a fifth of its
-#: autocorrelation makes the best peak the stride period (vtest.avi walkers: 0.13-0.3 against 0.6;
-#: the rendered symmetric walkers have no positive peak there).
-_HALF_LAG_TOLERANCE = 0.15
-_HALF_PEAK_SHARE = 0.2
+#: Autocorrelation at half the period above which the period is a stride (two steps), not a step:
+#: between the anti-phase of half a step (-0.5 and lower) and one step's likeness (-0.06 and higher).
+_ANTIPHASE_MAX = -0.25
 #: Shortest lag searched, frames (lag 1 is dominated by smoothing of the box).
 _MIN_LAG = 2
 #: Net travel below this many body heights gives no facing (walking in place, standing).
@@ -84,17 +81,24 @@ def periodicity(signal: np.ndarray, fps: float, options: PeopleOptions) -> tuple
     denom = r[best - 1] - 2 * r[best] + r[best + 1]
     offset = 0.5 * (r[best - 1] - r[best + 1]) / denom if denom < 0 else 0.0
     best_lag = lags[best] + float(np.clip(offset, -0.5, 0.5))
-    step_lag = best_lag / 2.0 if _has_half_peak(peaks, r, lags, best) else best_lag
+    step_lag = best_lag / 2.0 if _is_stride_lag(x, best_lag) else best_lag
     return float(r[best]), float(fps / (_STEPS_PER_STRIDE * step_lag))
 
 
-def _has_half_peak(peaks: list[int], r: np.ndarray, lags: np.ndarray, best: int) -> bool:
-    """Whether a weaker peak sits at half the best peak's lag: then the best is the stride period (two
-    steps; near and far legs differ, and at 10 fps a 4.5-frame step falls between integer lags) and the
-    step period is half of it."""
-    half = lags[best] / 2.0
-    tol = max(1.0, _HALF_LAG_TOLERANCE * lags[best])
-    return any(abs(lags[i] - half) <= tol and r[i] >= _HALF_PEAK_SHARE * r[best] for i in peaks if i != best)
+def _is_stride_lag(x: np.ndarray, lag: float) -> bool:
+    """Whether a periodic leg signal's period ``lag`` holds two steps, not one.
+
+    Shifted by half a step the leg spread is in anti-phase (legs apart against legs together): the
+    autocorrelation there is strongly negative (-0.5 to -0.96 in the renderings). Shifted by half a
+    stride, that is one step, it is positive or, where near and far legs spread unequally, about zero
+    (vtest.avi at 10 fps: -0.06 to 0.3).
+    """
+    half = lag / 2.0
+    lo = int(np.floor(half))
+    if lo < 1:
+        return False
+    r_lo, r_hi = _autocorrelation(x, lo), _autocorrelation(x, lo + 1)
+    return bool(r_lo + (half - lo) * (r_hi - r_lo) > _ANTIPHASE_MAX)
 
 
 def motion(boxes: np.ndarray, frames: np.ndarray, detected: np.ndarray, height: float
