@@ -13,9 +13,8 @@ from vid2gait.errors import (
     PersonSpecError,
     TrackingError,
 )
-from vid2gait.people import PeopleOptions, choose_person, find_people, parse_person_spec
+from vid2gait.people import PeopleOptions, choose_person, find_people, parse_person_spec, render_people_scene
 from vid2gait.people._evidence import periodicity
-from vid2gait.people import render_people_scene
 
 
 def test_empty_scene_has_no_person():

@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vid2gait.people import choose_person, find_people
-from vid2gait.people import render_people_scene
+from vid2gait.people import choose_person, find_people, render_people_scene
 
 #: Box IoU with the truth that the walker's box reaches in most frames (measured: median 0.91-0.92,
 #: 88-100 % of frames over 0.7, none under 0.5, over seeds 0-3 of each scene).
