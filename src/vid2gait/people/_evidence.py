@@ -81,8 +81,10 @@ def periodicity(signal: np.ndarray, fps: float, options: PeopleOptions) -> tuple
     denom = r[best - 1] - 2 * r[best] + r[best + 1]
     offset = 0.5 * (r[best - 1] - r[best + 1]) / denom if denom < 0 else 0.0
     best_lag = lags[best] + float(np.clip(offset, -0.5, 0.5))
-    step_lag = best_lag / 2.0 if _is_stride_lag(x, best_lag) else best_lag
-    return float(r[best]), float(fps / (_STEPS_PER_STRIDE * step_lag))
+    stride_hz = fps / (_STEPS_PER_STRIDE * best_lag)
+    if 2 * stride_hz <= options.max_stride_hz and _is_stride_lag(x, best_lag):
+        stride_hz *= 2  # the period holds two steps
+    return float(r[best]), float(stride_hz)
 
 
 def _is_stride_lag(x: np.ndarray, lag: float) -> bool:
