@@ -32,6 +32,9 @@ class InitOptions:
     thicker: float = 1.3  # a measured thickness below this is not applied (thinner measures hurt)
     pass_seconds: float = 1.5  # video tracked per calibration pass (about one and a half strides)
     min_pass_frames: int = 20  # frames per calibration pass at least
+    # whom to track (vid2gait.people): 'walker', 'largest', an index, 'x,y@frame'; None: no person finding
+    person: str | None = "walker"
+    backward: bool = True  # also track from the initialisation frame back to the clip's first frame
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,9 @@ class LossOptions:
     threshold: float = 0.35  # confidence below which a frame counts towards a loss
     frames: int = 3  # consecutive low-confidence frames that make a loss
     reacquire: bool = True  # re-initialise automatically after a loss
+    # a pelvis further outside the chosen person's box than this share of its height is off the person
+    # (issue 13's on-person measure: within 0.2 of the height of the person's pelvis)
+    off_person_share: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -161,5 +167,6 @@ KEYWORD_FIELDS = {"working_height": ("prepare", "working_height"),
                   "deinterlace": ("prepare", "deinterlace"), "pyramid_levels": ("fit", "pyramid_levels"),
                   "flow_init": ("fit", "flow_init"), "estimate_yaw": ("fit", "estimate_yaw"),
                   "lost_threshold": ("loss", "threshold"), "reacquire": ("loss", "reacquire"),
-                  "refine_init": ("init", "refine_init"), "thickness": ("init", "thickness"),
+                  "refine_init": ("init", "refine_init"), "person": ("init", "person"),
+                  "thickness": ("init", "thickness"),
                   "fill_hidden": ("post", "fill_hidden"), "silhouette_check": ("post", "silhouette_check")}

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..body import Skeleton
 from ..conventions import JOINT_NAMES
-from ..errors import TrackingError, TrackingWarning
+from ..errors import TrackingWarning
 from ..keypoints import Keypoints
 from ..series import AngleSeries
 from ._info import TrackInfo
@@ -28,11 +28,15 @@ from ._options import TrackOptions
 from ._result import TrackResult
 from ._shared import LIMBS, reported_yaw
 from .init import auto_keypoints, calibrated_keypoints, measured_thickness, resolve_init
+from .init._person import find_person, person_guide, person_summary
 from .post import Tracked, post_stages
+from .post._person import blank_off_person
 from .prepare import channel_to_track, load_clip, person_height, working_frames, working_height
-from .run import FrameLoop, LowConfidence, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
+from .run import FrameLoop, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
+from .run._person import loss_rule, reacquirer, track_backward
 
 if TYPE_CHECKING:
+    from ..people import People, PersonTrack
     from ..video import Video
     from .foreground import Silhouettes
     from .init._passes import TrackPass
@@ -180,6 +184,8 @@ class _Prepared:
     grey: list[np.ndarray]
     factor: float
     silhouettes: Callable[[], Silhouettes]
+    people: People | None = None
+    person: PersonTrack | None = None
 
 
 @dataclass(eq=False)
@@ -198,8 +204,9 @@ class _Initial:
 def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions) -> _Prepared:
     """The initial keypoints (automatic where none are given) and the working scale they call for."""
     method = "keypoints" if kp is not None else "auto"
+    people, person = find_person(clip, kp, opts.init.person)
     if kp is None:
-        kp = auto_keypoints(clip.frames, 1.0)
+        kp = auto_keypoints(clip.frames, 1.0, guide=person_guide(person))
     person_px = person_height(kp)
     p = opts.prepare
     wh = working_height(p.working_height, clip.frames.shape[1], person_px, p.min_person_height,
@@ -207,7 +214,7 @@ def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions) -> _Prepared:
     grey, factor = working_frames(clip, wh)
     h, w = grey[0].shape
     kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
-    return _Prepared(kp, method, person_px, wh, grey, factor, _silhouettes_once(clip, (w, h)))
+    return _Prepared(kp, method, person_px, wh, grey, factor, _silhouettes_once(clip, (w, h)), people, person)
 
 
 def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions) -> _Initial:
@@ -272,7 +279,8 @@ def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions
     from .init._passes import TrackPass
 
     pass_opts = replace(opts, prepare=replace(opts.prepare, working_height=wh, min_person_height=0.0),
-                        init=replace(opts.init, refine_init=False, thickness=1.0),
+                        init=replace(opts.init, refine_init=False, thickness=1.0, person=None,
+                                     backward=False),
                         loss=replace(opts.loss, reacquire=False),
                         post=replace(opts.post, silhouette_check=False))
 
@@ -306,7 +314,8 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     n, (h, w) = len(grey), grey[0].shape
     buffers = TrackBuffers.empty(n)
     pyramids = Pyramids(grey, opts.fit.pyramid_levels, threaded=prefetch_enabled(opts.prefetch))
-    masks, report = None, {}
+    masks: MasksAhead | None = None
+    report: dict[str, object] = {}
     if opts.post.silhouette_check:
         try:
             ahead = pyramids.threaded and n * h * w / 8 <= opts.post.masks_ahead_bytes
@@ -315,33 +324,28 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
             logger.info("silhouette check not possible: %s", exc)
             report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if opts.fit.flow_init else None  # type: ignore[attr-defined]
-    loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=LowConfidence(opts.loss),
+    person = prep.person
+    again = reacquirer(clip.frames, factor, person) if opts.loss.reacquire else None
+    loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
-                     flow=flow, reacquire=_reacquirer(clip, factor) if opts.loss.reacquire else None)
+                     flow=flow, reacquire=again)
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
         outcome = loop.run(kp)
+        if opts.init.backward and kp.frame > 0:
+            report["backward_frames"] = track_backward(grey, buffers, kp, opts, prep.person, prep.factor,
+                                                       thickness, prep.method == "auto", flow)
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)
         if masks is not None:
             masks.close()  # (the masks computed ahead stay available)
+    off = blank_off_person(buffers, person, opts.loss.off_person_share) if person is not None else 0
+    report["person"] = person_summary(prep.people, person, off)
     tracked = Tracked(buffers, clip.frames, outcome.skeleton, thickness, outcome.yaw,
                       outcome.facing or kp.facing, factor, silhouettes, masks=masks, report=report)
     return tracked, outcome, pyramids.threaded
-
-
-def _reacquirer(clip: Clip, factor: float) -> Callable[[int], Keypoints | None]:
-    """Re-acquisition after a loss: the automatic initialisation on the clip from frame ``t`` on."""
-    def reacquire(t: int) -> Keypoints | None:
-        try:
-            return auto_keypoints(clip.frames[t:], factor, offset=t)
-        except (TrackingError, ValueError) as exc:
-            logger.info("could not re-acquire after frame %d: %s", t, exc)
-            return None
-
-    return reacquire
 
 
 def _warn_lost(lost: np.ndarray, start: int) -> None:

@@ -38,14 +38,13 @@ from ...keypoints import Keypoints
 from ..foreground import _background as sil_mod
 from . import _capsules as cap
 from . import _posefit, _sides
+from ._scene import PersonGuide, Scene, holds, scene
 
-__all__ = ["auto_init", "AutoInit", "fit_auto_init"]
+__all__ = ["auto_init", "AutoInit", "fit_auto_init", "PersonGuide"]
 
 logger = logging.getLogger(__name__)
 
-_N_BACKGROUND = 25  # frames in the temporal median
 _N_CANDIDATES = 10  # early frames considered for the fit
-_NOISY_THRESHOLD = 20.0  # above this foreground threshold (grey levels), frames are denoised first
 
 
 @dataclass(frozen=True)
@@ -156,76 +155,37 @@ def fit_auto_init(
     *,
     frame: int | None = None,
     near: tuple[float, float] | None = None,
+    guide: PersonGuide | None = None,
     rng: int | np.random.Generator | None = None,
 ) -> AutoInit:
-    """:func:`auto_init` with the fitted model's angles, scale and diagnostics (see :class:`AutoInit`)."""
+    """:func:`auto_init` with the fitted model's angles, scale and diagnostics (see :class:`AutoInit`);
+    ``guide``: the person to initialise on (:class:`PersonGuide`)."""
     arr = _validate(frames, frame, near)
     try:  # small matrices: BLAS threads only contend (threadpoolctl comes with scikit-learn)
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover
-        return _fit(arr, frame, near)
+        return _fit(arr, frame, near, guide)
     with threadpool_limits(limits=1, user_api="blas"):
-        return _fit(arr, frame, near)
+        return _fit(arr, frame, near, guide)
 
 
-def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -> AutoInit:
+def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None,
+         guide: PersonGuide | None = None) -> AutoInit:
     n, h, w = arr.shape[:3]
-    size = f"{n}-frame {w}x{h} clip"
-    idx = np.unique(np.linspace(0, n - 1, min(n, _N_BACKGROUND)).round().astype(int))
-    work, factor = sil_mod.working_frames(arr, idx)
-    bg = sil_mod.background(work)
-    diffs = np.stack([sil_mod.difference(f, bg) for f in work])
-    thr = sil_mod.threshold(diffs[:, ::4, ::4], work.shape[-1])
-    noisy = thr > _NOISY_THRESHOLD
-    if noisy:
-        work = sil_mod.denoise(work)
-        bg = sil_mod.background(work)
-        diffs = np.stack([sil_mod.difference(f, bg) for f in work])
-        thr = sil_mod.threshold(diffs[:, ::4, ::4], work.shape[-1])
-    hw, ww = bg.shape[:2]
-    min_area = max(20, int(2e-4 * hw * ww))
-    near_w = None if near is None else (np.asarray(near, float) + 0.5) / factor - 0.5
-
-    track = _follow(diffs > thr, idx, min_area, near_w)
-    if not track:
-        raise TrackingError(
-            f"no moving person found in the {size}: no foreground region of {min_area} pixels or more "
-            f"differs from the background by more than {thr:.1f} grey levels in any of {len(idx)} sampled "
-            f"frames; check that the person moves and the camera is still"
-        )
-    facing, in_place = _facing(track)
-    thr_map: float | np.ndarray = thr
-    if in_place:  # the background holds the static trunk and head: paint them out
-        region = sil_mod.motion_region([b for _, b in track], bg.shape[:2])
-        bg, thr_map = sil_mod.clean_background(bg, region, thr)
-        diffs = np.stack([sil_mod.difference(f, bg) for f in work])
-        track = _follow(diffs > thr_map, idx, min_area, near_w) or track
-        facing = _facing_in_place(track)
-
-    candidates = [frame] if frame is not None else list(range(min(n, _N_CANDIDATES)))
-    cand_work, _ = sil_mod.working_frames(arr, np.array(candidates))
-    if noisy:
-        cand_work = sil_mod.denoise(cand_work)
-    ref = np.median([b.area for _, b in track])
-    previous = track[0][1]
-    best = None
-    for f_idx, img in zip(candidates, cand_work):
-        mask = sil_mod.clean(sil_mod.difference(img, bg) > thr_map)
-        if noisy:  # the denoising blur widened the silhouette by about a pixel
-            mask = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-        found = sil_mod.blobs(mask, min_area=min_area)
-        blob = sil_mod.pick(found, near=None, previous=previous)
-        if blob is None:
-            continue
-        score = _clarity(blob, ref, (hw, ww))
-        if best is None or score > best[0]:
-            best = (score, f_idx, img, blob)
+    sc = scene(arr, near, guide)
+    if frame is not None:
+        candidates = [frame]
+    elif guide is not None and guide.candidates:
+        candidates = [int(c) for c in guide.candidates if 0 <= c < n] or [0]
+    else:
+        candidates = list(range(min(n, _N_CANDIDATES)))
+    best = _best_candidate(sc, candidates, guide)
     if best is None:
         raise TrackingError(
-            f"no person found in the {size} at frame(s) {candidates[0]}..{candidates[-1]}: the moving "
-            f"region seen elsewhere is absent there; pass another frame"
-        )
+            f"no person found in the {n}-frame {w}x{h} clip at frame(s) {candidates[0]}..{candidates[-1]}: "
+            "the moving region seen elsewhere is absent there; pass another frame")
     _, f_idx, img, blob = best
+    facing, in_place, factor = sc.facing, sc.in_place, sc.factor
     p = _posefit.fit_silhouette(blob.mask, facing, image=img)
     if in_place:
         # No travel to tell the facing: the knees bend backward and the feet point forward, so the model
@@ -250,45 +210,28 @@ def _fit(arr: np.ndarray, frame: int | None, near: tuple[float, float] | None) -
     )
 
 
-def _follow(masks: np.ndarray, idx: np.ndarray, min_area: int, near: np.ndarray | None
-            ) -> list[tuple[int, sil_mod.Blob]]:
-    """The person's blob in each sampled frame where one is found, following the centroid."""
-    out: list[tuple[int, sil_mod.Blob]] = []
-    previous = None
-    for f_idx, m in zip(idx, masks):
-        found = sil_mod.blobs(sil_mod.clean(m), min_area=min_area)
-        blob = sil_mod.pick(found, near=near if not out else None, previous=previous)
-        if blob is not None:
-            out.append((int(f_idx), blob))
-            previous = blob
-    return out
-
-
-def _facing(track: list[tuple[int, sil_mod.Blob]]) -> tuple[int, bool]:
-    """+1 facing right, -1 left, from the centroid's motion; and whether the person walks in place."""
-    t = np.array([f for f, _ in track], float)
-    x = np.array([b.centroid[0] for _, b in track])
-    height = float(np.median([b.height for _, b in track]))
-    if len(t) >= 2 and np.ptp(t) > 0:
-        slope = np.polyfit(t, x, 1)[0]
-        travel = abs(slope) * np.ptp(t)
-        if travel > 0.25 * height:
-            return (1 if slope > 0 else -1), False
-    return _facing_in_place(track), True
-
-
-def _facing_in_place(track: list[tuple[int, sil_mod.Blob]]) -> int:
-    """Facing of a person walking in place: the feet point forward, so the lowest rows of the silhouette
-    reach further toward the facing side than the ankles do, in most frames."""
-    votes = 0
-    for _, b in track:
-        ys, xs = np.nonzero(b.mask)
-        y_bot = ys.max()
-        low = xs[ys >= y_bot - 0.02 * b.height]
-        mid = xs[(ys >= y_bot - 0.12 * b.height) & (ys < y_bot - 0.06 * b.height)]
-        if len(low) and len(mid):
-            votes += int(np.sign((low.max() - mid.max()) - (mid.min() - low.min())))
-    return 1 if votes >= 0 else -1
+def _best_candidate(sc: Scene, candidates: list[int], guide: PersonGuide | None):
+    """(clarity, frame, working image, blob) of the candidate frame whose silhouette suits the fit best
+    (:func:`_clarity`), the person's blob in each (nearest the guide's box where there is one)."""
+    cand_work, _ = sil_mod.working_frames(sc.arr, np.array(candidates))
+    if sc.noisy:
+        cand_work = sil_mod.denoise(cand_work)
+    ref = np.median([b.area for _, b in sc.track])
+    previous = sc.track[0][1]
+    best = None
+    for f_idx, img in zip(candidates, cand_work):
+        mask = sil_mod.clean(sil_mod.difference(img, sc.bg) > sc.thr_map)
+        if sc.noisy:  # the denoising blur widened the silhouette by about a pixel
+            mask = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        found = sil_mod.blobs(mask, min_area=sc.min_area)
+        target = guide.centre(f_idx, sc.factor) if guide is not None else None
+        blob = sil_mod.pick(found, near=target, previous=None if target is not None else previous)
+        if blob is None or (guide is not None and not holds(blob, target)):
+            continue
+        score = _clarity(blob, ref, sc.bg.shape[:2])
+        if best is None or score > best[0]:
+            best = (score, f_idx, img, blob)
+    return best
 
 
 def _clarity(blob: sil_mod.Blob, ref_area: float, shape: tuple[int, int]) -> float:

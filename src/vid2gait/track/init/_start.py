@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from ..foreground import Silhouettes
     from ..prepare import Clip
     from ._passes import TrackPass
+    from ._scene import PersonGuide
 
 __all__ = ["resolve_init", "auto_keypoints", "calibrated_keypoints", "measured_thickness"]
 
@@ -42,16 +43,17 @@ def resolve_init(init: Keypoints | str | os.PathLike | None, clip: Clip) -> Keyp
     return Keypoints(kp.points * 1.0, frame=kp.frame, facing=kp.facing)
 
 
-def auto_keypoints(frames: np.ndarray, factor: float, offset: int = 0) -> Keypoints:
+def auto_keypoints(frames: np.ndarray, factor: float, offset: int = 0,
+                   guide: PersonGuide | None = None) -> Keypoints:
     """The automatic initialisation on ``frames`` (the clip from frame ``offset`` on), its keypoints
-    times ``factor`` and its frame counted from the clip's start (the seam to restrict it to a region
-    or to frames)."""
+    times ``factor`` and its frame counted from the clip's start; ``guide``: on the chosen person
+    (frames counted from ``offset``)."""
     try:
-        from ._auto import auto_init
+        from ._auto import fit_auto_init
     except ImportError as exc:
         raise TrackingError("no init keypoints given and automatic initialisation is not available "
                             f"({exc}); pass init=KEYPOINTS") from exc
-    kp = auto_init(frames)
+    kp = fit_auto_init(frames, guide=guide).keypoints
     return Keypoints(kp.points * factor, frame=kp.frame + offset, facing=kp.facing)
 
 

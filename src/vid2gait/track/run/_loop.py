@@ -131,7 +131,8 @@ class FrameLoop:
                              fit.frozen.astype(int), fit.limb_bad.astype(int),
                              np.round(fit.search_gain or [], 2), np.round(np.degrees(fit.pose.angles), 1))
             buf.store(u, fit.pose, tr.sk, self.factor, fit.confidence, fit.rms)
-            lost_at = self.loss.lost_from(u, fit.confidence)
+            root = fit.pose.root_row()
+            lost_at = self.loss.lost_from(u, fit.confidence, np.array([root[0], root[1]]) / self.factor)
             if lost_at is not None:
                 break
             step.learn(pyr, fit, first=u == t + 1)

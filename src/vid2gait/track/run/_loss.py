@@ -1,12 +1,16 @@
-"""When the track is lost: a replaceable rule that watches each frame's confidence."""
+"""When the track is lost: a replaceable rule that watches each frame's confidence and, where the person
+is known (:mod:`vid2gait.people`), whether the model is still on that person."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
+
+import numpy as np
 
 from .._options import LossOptions
 
-__all__ = ["LossRule", "LowConfidence"]
+__all__ = ["LossRule", "LowConfidence", "OffPerson", "off_person"]
 
 
 class LossRule(Protocol):
@@ -15,8 +19,9 @@ class LossRule(Protocol):
     def reset(self) -> None:
         """A new tracking run starts (after an initialisation)."""
 
-    def lost_from(self, frame: int, confidence: float) -> int | None:
-        """The first lost frame when the track is lost at ``frame``, else None."""
+    def lost_from(self, frame: int, confidence: float, pelvis: np.ndarray | None = None) -> int | None:
+        """The first lost frame when the track is lost at ``frame``, else None (``pelvis``: the model's
+        pelvis in input pixels)."""
 
 
 class LowConfidence:
@@ -30,6 +35,37 @@ class LowConfidence:
     def reset(self) -> None:
         self._low = 0
 
-    def lost_from(self, frame: int, confidence: float) -> int | None:
-        self._low = self._low + 1 if confidence < self.threshold else 0
+    def lost_from(self, frame: int, confidence: float, pelvis: np.ndarray | None = None) -> int | None:
+        self._low = self._low + 1 if self._bad(frame, confidence, pelvis) else 0
         return frame - self._low + 1 if self._low >= self.frames else None
+
+    def _bad(self, frame: int, confidence: float, pelvis: np.ndarray | None) -> bool:
+        return confidence < self.threshold
+
+
+def off_person(pelvis: np.ndarray, box: np.ndarray | None, share: float) -> bool:
+    """Whether a pelvis (input pixels) lies outside the person's box grown by ``share`` of its height
+    (no box: the person is not seen there, so the model cannot be on them)."""
+    if box is None:
+        return True
+    grow = share * float(box[3] - box[1])
+    x, y = float(pelvis[0]), float(pelvis[1])
+    return not (box[0] - grow <= x <= box[2] + grow and box[1] - grow <= y <= box[3] + grow)
+
+
+class OffPerson(LowConfidence):
+    """:class:`LowConfidence`, where a frame whose pelvis is off the chosen person's box also counts
+    (evidence that the model left the person, whatever its brightness fit says).
+
+    ``box_at(frame)``: the person's box at a frame of the run (input pixels), or None where unseen.
+    """
+
+    def __init__(self, options: LossOptions, box_at: Callable[[int], np.ndarray | None]) -> None:
+        super().__init__(options)
+        self.box_at, self.share = box_at, options.off_person_share
+
+    def _bad(self, frame: int, confidence: float, pelvis: np.ndarray | None) -> bool:
+        if pelvis is not None and np.isfinite(pelvis).all() and off_person(pelvis, self.box_at(frame),
+                                                                            self.share):
+            return True
+        return confidence < self.threshold
