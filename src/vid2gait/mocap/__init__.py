@@ -8,6 +8,10 @@ take agree whatever their rest poses, Euler orders and joint names.
 from __future__ import annotations
 
 from ._export import DEFAULT_PROPORTIONS, write_bvh
+from ._points import MOCAP_POINT_NAMES, MocapPoints, read_mocap_points
 from ._read import load_mocap, read_asf_amc, read_bvh
 
-__all__ = ["read_bvh", "read_asf_amc", "load_mocap", "write_bvh", "DEFAULT_PROPORTIONS"]
+__all__ = [
+    "read_bvh", "read_asf_amc", "load_mocap", "write_bvh", "DEFAULT_PROPORTIONS",
+    "read_mocap_points", "MocapPoints", "MOCAP_POINT_NAMES",
+]
