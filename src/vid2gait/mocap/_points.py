@@ -32,9 +32,15 @@ __all__ = ["MocapPoints", "read_mocap_points", "MOCAP_POINT_NAMES"]
 #: Points per frame, in array order. ``head`` is the head's centre, ``head_top`` its crown; ``hand`` and
 #: ``toe`` are the end of the hand and of the foot.
 MOCAP_POINT_NAMES: tuple[str, ...] = (
-    "pelvis", "neck", "head", "head_top",
-    *(f"{s}_{p}" for s in ("left", "right")
-      for p in ("shoulder", "elbow", "wrist", "hand", "hip", "knee", "ankle", "toe")),
+    "pelvis",
+    "neck",
+    "head",
+    "head_top",
+    *(
+        f"{s}_{p}"
+        for s in ("left", "right")
+        for p in ("shoulder", "elbow", "wrist", "hand", "hip", "knee", "ankle", "toe")
+    ),
 )
 
 #: Where the head's centre lies on the bone from the head joint to its crown (CMU and Bandai heads
@@ -115,8 +121,11 @@ def _bvh_raw(path: Path) -> tuple[dict[str, np.ndarray], float]:
             end = _farthest(pos[:, joint], below(joint))
             if end is not None:
                 raw[f"{side}_{key}"] = end
-    parent_of = {j.name: (data.joints[j.parent].name if j.parent is not None else None)
-                 for j in data.joints if not j.end_site}
+    parent_of = {
+        j.name: (data.joints[j.parent].name if j.parent is not None else None)
+        for j in data.joints
+        if not j.end_site
+    }
     neck = _find_neck(parent_of)
     if neck is not None:
         raw["neck"] = pos[:, data.index(neck)]
@@ -128,16 +137,24 @@ def _bvh_raw(path: Path) -> tuple[dict[str, np.ndarray], float]:
         if top is not None:
             raw["head_top"] = top
     if leading_tpose_frames(
-        {f"{s}_{k}": raw[f"{s}_{j}"] for s in ("left", "right") for k, j in (("thigh", "hip"), ("upperarm", "shoulder"))},
-        {f"{s}_{k}": raw[f"{s}_{j}"] for s in ("left", "right") for k, j in (("thigh", "knee"), ("upperarm", "elbow"))},
+        {
+            f"{s}_{k}": raw[f"{s}_{j}"]
+            for s in ("left", "right")
+            for k, j in (("thigh", "hip"), ("upperarm", "shoulder"))
+        },
+        {
+            f"{s}_{k}": raw[f"{s}_{j}"]
+            for s in ("left", "right")
+            for k, j in (("thigh", "knee"), ("upperarm", "elbow"))
+        },
         neck=raw.get("neck"),
     ):
         raw = {k: v[1:] for k, v in raw.items()}
     return raw, _snap_fps(1.0 / data.frame_time)
 
 
-def _asf_raw(path: Path, source_fps: float) -> tuple[dict[str, np.ndarray], float]:
-    skel = parse_asf(_find_asf(path))
+def _asf_raw(path: Path, source_fps: float, asf: Path | None) -> tuple[dict[str, np.ndarray], float]:
+    skel = parse_asf(_find_asf(path) if asf is None else asf)
     found, missing = match_segments([b for b in skel.bones if b != "root"])
     if missing:
         raise FileFormatError(f"ASF file '{skel.path}' lacks the bones of {missing}")
@@ -207,8 +224,11 @@ def _body_frame(raw: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, flo
     right /= np.linalg.norm(right)
     forward = np.cross(up, right)
     rot = np.stack([forward, up, right])
-    thigh = float(np.mean([np.linalg.norm(raw[f"{s}_knee"] - raw[f"{s}_hip"], axis=1).mean()
-                           for s in ("left", "right")]))
+    thigh = float(
+        np.mean(
+            [np.linalg.norm(raw[f"{s}_knee"] - raw[f"{s}_hip"], axis=1).mean() for s in ("left", "right")]
+        )
+    )
     feet = np.stack([raw[f"{s}_{p}"] @ up for s in ("left", "right") for p in ("ankle", "toe")], axis=1)
     ground = float(np.percentile(feet.min(axis=1), GROUND_PERCENTILE))
     origin = pelvis[0] - (pelvis[0] @ up - ground) * up
@@ -216,7 +236,11 @@ def _body_frame(raw: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, flo
 
 
 def read_mocap_points(
-    path: str | os.PathLike[str], *, fps: float | None = 30.0, source_fps: float = 120.0
+    path: str | os.PathLike[str],
+    *,
+    fps: float | None = 30.0,
+    source_fps: float = 120.0,
+    asf: str | os.PathLike[str] | None = None,
 ) -> MocapPoints:
     """Read the body points of a ``.bvh`` or ``.amc`` take in the body frame (module Convention).
 
@@ -231,6 +255,8 @@ def read_mocap_points(
         Resample to this rate; None keeps the source rate.
     source_fps : float, default 120.0
         Frame rate of an AMC file (CMU captured at 120 Hz).
+    asf : path-like, optional
+        The skeleton of an ``.amc`` take (default: found beside it).
 
     Raises
     ------
@@ -244,7 +270,7 @@ def read_mocap_points(
     elif suffix == ".amc":
         if not path.is_file():
             raise FileFormatError(f"AMC file '{path}' does not exist; check the path")
-        raw, src_fps = _asf_raw(path, source_fps)
+        raw, src_fps = _asf_raw(path, source_fps, None if asf is None else Path(asf))
     else:
         raise FileFormatError(f"mocap file '{path}' has suffix {path.suffix!r}; expected .bvh or .amc")
     raw = _complete(raw)
@@ -252,8 +278,11 @@ def read_mocap_points(
     stacked = np.stack([raw[n] for n in MOCAP_POINT_NAMES], axis=1)
     local = np.einsum("ij,tpj->tpi", rot, stacked - origin) / thigh
     n, p, _ = local.shape
-    series = AngleSeries(values=local.reshape(n, p * 3), fps=src_fps,
-                         joint_names=tuple(f"{name}_{ax}" for name in MOCAP_POINT_NAMES for ax in "xyz"))
+    series = AngleSeries(
+        values=local.reshape(n, p * 3),
+        fps=src_fps,
+        joint_names=tuple(f"{name}_{ax}" for name in MOCAP_POINT_NAMES for ax in "xyz"),
+    )
     if fps is not None and n >= 2:
         series = series.resample(fps)
     out_fps = series.fps if fps is None or n >= 2 else float(fps)

@@ -11,5 +11,13 @@ from __future__ import annotations
 from ._render import GAITS, OTHER_PERSON_LABEL, PersonVideo, infer_gait, render_person
 from ._scene import BACKGROUNDS, GROUNDS, PHOTOS
 
-__all__ = ["BACKGROUNDS", "GAITS", "GROUNDS", "OTHER_PERSON_LABEL", "PHOTOS", "PersonVideo", "infer_gait",
-           "render_person"]
+__all__ = [
+    "BACKGROUNDS",
+    "GAITS",
+    "GROUNDS",
+    "OTHER_PERSON_LABEL",
+    "PHOTOS",
+    "PersonVideo",
+    "infer_gait",
+    "render_person",
+]

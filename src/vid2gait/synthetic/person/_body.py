@@ -71,8 +71,15 @@ def _smooth_in_time(rng: np.random.Generator, shape: tuple[int, ...], sigma_fram
 class ClothedBody:
     """The garments of one person over a clip, drawn frame by frame into a :class:`~._canvas.Canvas`."""
 
-    def __init__(self, placement: Placement, outfit: Outfit, *, fps: float, rng: np.random.Generator,
-                 label_offset: int | None = None) -> None:
+    def __init__(
+        self,
+        placement: Placement,
+        outfit: Outfit,
+        *,
+        fps: float,
+        rng: np.random.Generator,
+        label_offset: int | None = None,
+    ) -> None:
         self.pl = placement
         self.outfit = outfit
         self.s = placement.scale
@@ -93,8 +100,17 @@ class ClothedBody:
         alpha = 1.0 - math.exp(-1.0 / (CLOTH_LAG_S * fps))
         pelvis = self.pl.point("pelvis")
         out = {}
-        for name in ("left_knee", "right_knee", "left_ankle", "right_ankle", "left_elbow", "right_elbow",
-                     "left_wrist", "right_wrist", "head"):
+        for name in (
+            "left_knee",
+            "right_knee",
+            "left_ankle",
+            "right_ankle",
+            "left_elbow",
+            "right_elbow",
+            "left_wrist",
+            "right_wrist",
+            "head",
+        ):
             rel = self.pl.point(name) - pelvis
             lagged = np.empty_like(rel)
             lagged[0] = rel[0]
@@ -113,36 +129,67 @@ class ClothedBody:
                 u = self.pl.point(f"{side}_{b}") - self.pl.point(f"{side}_{a}")
                 v = self.pl.point(f"{side}_{c}") - self.pl.point(f"{side}_{b}")
                 cos = np.einsum("ij,ij->i", u, v) / np.maximum(
-                    np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-9)
+                    np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-9
+                )
                 out[f"{side}_{b}"] = np.clip(np.arccos(np.clip(cos, -1, 1)) / (np.pi / 2), 0.0, 1.0)
         return out
 
     def _make_patches(self, rng: np.random.Generator, res: float) -> dict[str, np.ndarray]:
         col, lo, bw = self.outfit.colours, self.outfit.looseness, BODY_HALF_WIDTH
         stripes = self.outfit.stripes
-        p = {"shirt": fabric_patch(rng, col["shirt"], length=2.0, half_width=lo["shirt"] * TRUNK_HALF_DEPTH,
-                                   res=res, stripes=stripes),
-             "face": fabric_patch(rng, col["skin"], length=0.6, half_width=0.25, res=res, folds=False),
-             "hair": fabric_patch(rng, col["hair"], length=1.2, half_width=0.25, res=res)}
+        p = {
+            "shirt": fabric_patch(
+                rng,
+                col["shirt"],
+                length=2.0,
+                half_width=lo["shirt"] * TRUNK_HALF_DEPTH,
+                res=res,
+                stripes=stripes,
+            ),
+            "face": fabric_patch(rng, col["skin"], length=0.6, half_width=0.25, res=res, folds=False),
+            "hair": fabric_patch(rng, col["hair"], length=1.2, half_width=0.25, res=res),
+        }
         # each patch as wide as its garment, so the shading darkens the garment's own rims
         for side in ("left", "right"):
-            for kind, garment, half in (("upper", "sleeve", lo["sleeve"] * bw["upper_arm"]),
-                                        ("lower", "sleeve", lo["sleeve"] * 0.85 * bw["forearm"]),
-                                        ("thigh", "trousers", lo["trousers"] * bw["thigh"]),
-                                        ("shank", "trousers", lo["trousers"] * bw["shank"]),
-                                        ("shoe", "shoe", 0.075), ("skin", "skin", bw["forearm"])):
-                p[f"{side}_{kind}"] = fabric_patch(rng, col[garment], length=1.1, half_width=half, res=res,
-                                                   folds=garment not in ("skin", "shoe"),
-                                                   stripes=stripes and garment == "sleeve")
+            for kind, garment, half in (
+                ("upper", "sleeve", lo["sleeve"] * bw["upper_arm"]),
+                ("lower", "sleeve", lo["sleeve"] * 0.85 * bw["forearm"]),
+                ("thigh", "trousers", lo["trousers"] * bw["thigh"]),
+                ("shank", "trousers", lo["trousers"] * bw["shank"]),
+                ("shoe", "shoe", 0.075),
+                ("skin", "skin", bw["forearm"]),
+            ):
+                p[f"{side}_{kind}"] = fabric_patch(
+                    rng,
+                    col[garment],
+                    length=1.1,
+                    half_width=half,
+                    res=res,
+                    folds=garment not in ("skin", "shoe"),
+                    stripes=stripes and garment == "sleeve",
+                )
         return p
 
     # ---- pieces ------------------------------------------------------------------------------------
     def _label(self, segment: str) -> int:
         return self._label_override if self._label_override is not None else _LABEL[segment]
 
-    def _piece(self, t: int, a: np.ndarray, b: np.ndarray, w_a: float, w_b: float, patch: str, segment: str,
-               *, lag_a: np.ndarray | None = None, lag_b: np.ndarray | None = None, flex: float = 0.0,
-               wrinkle: int = 0, wrinkle_gain: float = 1.0) -> _Piece:
+    def _piece(
+        self,
+        t: int,
+        a: np.ndarray,
+        b: np.ndarray,
+        w_a: float,
+        w_b: float,
+        patch: str,
+        segment: str,
+        *,
+        lag_a: np.ndarray | None = None,
+        lag_b: np.ndarray | None = None,
+        flex: float = 0.0,
+        wrinkle: int = 0,
+        wrinkle_gain: float = 1.0,
+    ) -> _Piece:
         k = np.linspace(0.0, 1.0, N_ALONG)[:, None]
         la = np.zeros(2) if lag_a is None else lag_a
         lb = np.zeros(2) if lag_b is None else lag_b
@@ -166,14 +213,44 @@ class ClothedBody:
         if not self.outfit.long_sleeves:
             yield self._piece(t, sh, el, bw["upper_arm"], 0.8 * bw["upper_arm"], f"{side}_skin", ua)
             end = sh + SHORT_SLEEVE * (el - sh)
-            yield self._piece(t, sh, end, lo * bw["upper_arm"], 1.1 * lo * bw["upper_arm"], f"{side}_upper", ua,
-                              lag_b=0.5 * lag_el, wrinkle=1)
+            yield self._piece(
+                t,
+                sh,
+                end,
+                lo * bw["upper_arm"],
+                1.1 * lo * bw["upper_arm"],
+                f"{side}_upper",
+                ua,
+                lag_b=0.5 * lag_el,
+                wrinkle=1,
+            )
             yield self._piece(t, el, wr, 0.9 * bw["forearm"], 0.75 * bw["forearm"], f"{side}_skin", fa)
         else:
-            yield self._piece(t, sh, el, lo * bw["upper_arm"], lo * 0.9 * bw["upper_arm"], f"{side}_upper", ua,
-                              lag_b=0.4 * lag_el, flex=flex, wrinkle=1)
-            yield self._piece(t, el, wr, lo * 0.85 * bw["forearm"], lo * 0.8 * bw["forearm"], f"{side}_lower",
-                              fa, lag_a=0.4 * lag_el, lag_b=0.6 * lag_wr, flex=flex, wrinkle=2)
+            yield self._piece(
+                t,
+                sh,
+                el,
+                lo * bw["upper_arm"],
+                lo * 0.9 * bw["upper_arm"],
+                f"{side}_upper",
+                ua,
+                lag_b=0.4 * lag_el,
+                flex=flex,
+                wrinkle=1,
+            )
+            yield self._piece(
+                t,
+                el,
+                wr,
+                lo * 0.85 * bw["forearm"],
+                lo * 0.8 * bw["forearm"],
+                f"{side}_lower",
+                fa,
+                lag_a=0.4 * lag_el,
+                lag_b=0.6 * lag_wr,
+                flex=flex,
+                wrinkle=2,
+            )
         d = hand - wr
         norm = float(np.hypot(*d))
         tip = wr + d / max(norm, 1e-9) * min(norm, HAND_LENGTH * self.s)
@@ -189,18 +266,42 @@ class ClothedBody:
         if self.outfit.shorts:
             yield self._piece(t, hip, knee, w_hip, w_knee, f"{side}_skin", th)
             end = hip + SHORTS_LENGTH * (knee - hip)
-            yield self._piece(t, hip, end, lo * w_hip, lo * w_knee, f"{side}_thigh", th,
-                              lag_b=0.4 * lag_k, wrinkle=3)
+            yield self._piece(
+                t, hip, end, lo * w_hip, lo * w_knee, f"{side}_thigh", th, lag_b=0.4 * lag_k, wrinkle=3
+            )
             yield self._piece(t, knee, ankle, 0.9 * bw["shank"], w_ankle, f"{side}_skin", shk)
             yield from self._shoe(t, side, ankle, toe, knee)
             return
-        yield self._piece(t, hip, knee, lo * w_hip, lo * w_knee, f"{side}_thigh", th,
-                          lag_b=0.35 * lag_k, flex=flex, wrinkle=3)
+        yield self._piece(
+            t,
+            hip,
+            knee,
+            lo * w_hip,
+            lo * w_knee,
+            f"{side}_thigh",
+            th,
+            lag_b=0.35 * lag_k,
+            flex=flex,
+            wrinkle=3,
+        )
         yield from self._shoe(t, side, ankle, toe, knee)
-        yield self._piece(t, knee, ankle, lo * w_knee, HEM_FLARE * lo * w_ankle, f"{side}_shank", shk,
-                          lag_a=0.35 * lag_k, lag_b=0.8 * lag_a, flex=flex, wrinkle=4)
+        yield self._piece(
+            t,
+            knee,
+            ankle,
+            lo * w_knee,
+            HEM_FLARE * lo * w_ankle,
+            f"{side}_shank",
+            shk,
+            lag_a=0.35 * lag_k,
+            lag_b=0.8 * lag_a,
+            flex=flex,
+            wrinkle=4,
+        )
 
-    def _shoe(self, t: int, side: str, ankle: np.ndarray, toe: np.ndarray, knee: np.ndarray) -> Iterator[_Piece]:
+    def _shoe(
+        self, t: int, side: str, ankle: np.ndarray, toe: np.ndarray, knee: np.ndarray
+    ) -> Iterator[_Piece]:
         f = toe - ankle
         f = f / max(float(np.hypot(*f)), 1e-9)
         g = ankle - knee
@@ -243,18 +344,28 @@ class ClothedBody:
         if self.outfit.long_hair:
             start = head + back * 0.45 * r
             end = neck + back * 0.25 * r - up * 0.5 * self.s + np.array([0.0, 1.0]) * self._lag["head"][t, 1]
-            yield self._piece(t, start, end, 0.8 * r / self.s, 0.12, "hair", "head", wrinkle=6, wrinkle_gain=2.0)
-        yield self._piece(t, neck, 0.5 * (neck + head), BODY_HALF_WIDTH["neck"], BODY_HALF_WIDTH["neck"],
-                          "left_skin", "head")
+            yield self._piece(
+                t, start, end, 0.8 * r / self.s, 0.12, "hair", "head", wrinkle=6, wrinkle_gain=2.0
+            )
+        yield self._piece(
+            t,
+            neck,
+            0.5 * (neck + head),
+            BODY_HALF_WIDTH["neck"],
+            BODY_HALF_WIDTH["neck"],
+            "left_skin",
+            "head",
+        )
         cap = ellipse_outline(head + (0.12 * back + 0.1 * up) * r, up, 1.0 * r, 0.95 * r)
         yield _Piece(cap, hair, axis_affine(head - up * r, head + up * r, hair.shape, self.res, self.s), lab)
         face_c = head + (0.14 * self.fwd - 0.1 * up) * r
         face_poly = ellipse_outline(face_c, up, 0.92 * r, 0.8 * r)
-        yield _Piece(face_poly, face, axis_affine(head - up * r, head + up * r, face.shape, self.res, self.s),
-                     lab)
+        yield _Piece(
+            face_poly, face, axis_affine(head - up * r, head + up * r, face.shape, self.res, self.s), lab
+        )
 
     def pieces(self, t: int) -> Iterator[_Piece]:
-        """Frame ``t``'s pieces, farthest first: far arm, far leg, near leg, shirt, hair and head, near arm."""
+        """Frame ``t``'s pieces, farthest first: far arm, far leg, near leg, shirt, head, near arm."""
         yield from self._arm(t, self.far)
         yield from self._leg(t, self.far)
         yield from self._leg(t, self.near)

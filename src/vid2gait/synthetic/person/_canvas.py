@@ -19,8 +19,13 @@ __all__ = ["Canvas", "SUPERSAMPLE", "axis_affine", "capsule_outline", "ellipse_o
 SUPERSAMPLE = 2
 
 
-def axis_affine(a: np.ndarray, b: np.ndarray, patch_shape: tuple[int, ...], res: float, scale: float,
-                ) -> np.ndarray:
+def axis_affine(
+    a: np.ndarray,
+    b: np.ndarray,
+    patch_shape: tuple[int, ...],
+    res: float,
+    scale: float,
+) -> np.ndarray:
     """2x3 affine from a patch's (column, row) to the image: columns run from ``a`` to ``b``, rows across.
 
     ``res`` is the patch's pixels per thigh length across the limb, ``scale`` the image's.
@@ -42,8 +47,14 @@ def _normals(centre: np.ndarray) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
 
 
-def capsule_outline(centre: np.ndarray, half_left: np.ndarray, half_right: np.ndarray, *, caps: int = 5,
-                    cap_depth: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
+def capsule_outline(
+    centre: np.ndarray,
+    half_left: np.ndarray,
+    half_right: np.ndarray,
+    *,
+    caps: int = 5,
+    cap_depth: tuple[float, float] = (1.0, 1.0),
+) -> np.ndarray:
     """Polygon around a centre line ``(k, 2)`` with per-sample half-widths on each side, rounded ends.
 
     ``cap_depth`` (start, end) flattens each end cap: 1 a half disc, smaller a flatter half ellipse.
@@ -64,8 +75,9 @@ def capsule_outline(centre: np.ndarray, half_left: np.ndarray, half_right: np.nd
     return np.concatenate([left, cap_end, right[::-1], cap_start], axis=0)
 
 
-def ellipse_outline(centre: np.ndarray, axis_dir: np.ndarray, r_along: float, r_across: float,
-                    n: int = 24) -> np.ndarray:
+def ellipse_outline(
+    centre: np.ndarray, axis_dir: np.ndarray, r_along: float, r_across: float, n: int = 24
+) -> np.ndarray:
     """Polygon of an ellipse with radius ``r_along`` along ``axis_dir`` and ``r_across`` across it."""
     u = np.asarray(axis_dir, float)
     u = u / max(float(np.hypot(*u)), 1e-9)
@@ -108,8 +120,13 @@ class Canvas:
             return
         m = np.asarray(affine, float) * s
         m[:, 2] -= (x0, y0)
-        warped = cv2.warpAffine(patch, m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR | cv2.WARP_FILL_OUTLIERS,
-                                borderMode=cv2.BORDER_REFLECT)
+        warped = cv2.warpAffine(
+            patch,
+            m,
+            (x1 - x0, y1 - y0),
+            flags=cv2.INTER_LINEAR | cv2.WARP_FILL_OUTLIERS,
+            borderMode=cv2.BORDER_REFLECT,
+        )
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
         pts = np.round((poly - (x0, y0)) * 16).astype(np.int32)
         cv2.fillPoly(mask, [pts], 1, lineType=cv2.LINE_8, shift=4)

@@ -27,8 +27,14 @@ class Lighting:
 
 
 def compose_frames(
-    background: np.ndarray, people: list[tuple[ClothedBody, int]], lighting: Lighting, *,
-    blur_sigma: float, noise_sigma: float, rng: np.random.Generator, with_labels: bool,
+    background: np.ndarray,
+    people: list[tuple[ClothedBody, int]],
+    lighting: Lighting,
+    *,
+    blur_sigma: float,
+    noise_sigma: float,
+    rng: np.random.Generator,
+    with_labels: bool,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Frames (n, h, w, 3) uint8 and, optionally, labels (n, h, w) int8 of the first (main) person.
 
@@ -57,8 +63,10 @@ def compose_frames(
         if lighting.shadow:
             dark = np.zeros((h, w), np.float32)
             for (_, alpha, _), body in layers:
-                dark = np.maximum(dark, cast_shadow(alpha, body.pl.ground_y, lighting.shear, lighting.squash,
-                                                    lighting.blur_px))
+                dark = np.maximum(
+                    dark,
+                    cast_shadow(alpha, body.pl.ground_y, lighting.shear, lighting.squash, lighting.blur_px),
+                )
             ground = background * (1.0 - SHADOW_DEPTH * lighting.sun * dark)[:, :, None]
         frame = ground
         for (colour, alpha, _), _body in layers:

@@ -26,19 +26,35 @@ GARMENTS: tuple[str, ...] = ("shirt", "sleeve", "trousers", "shoe", "skin", "hai
 
 # Clothing colours (BGR) of everyday wear: navy, black, greys, white, beige, denim, olive, maroon, red,
 # mustard, brown, teal.
-_CLOTH = np.array([
-    (90, 40, 25), (30, 30, 32), (110, 110, 110), (170, 170, 165), (225, 228, 230), (150, 185, 205),
-    (140, 95, 55), (60, 105, 95), (45, 40, 120), (50, 50, 190), (40, 150, 200), (40, 70, 110),
-    (120, 120, 40),
-], dtype=np.float32)
+_CLOTH = np.array(
+    [
+        (90, 40, 25),
+        (30, 30, 32),
+        (110, 110, 110),
+        (170, 170, 165),
+        (225, 228, 230),
+        (150, 185, 205),
+        (140, 95, 55),
+        (60, 105, 95),
+        (45, 40, 120),
+        (50, 50, 190),
+        (40, 150, 200),
+        (40, 70, 110),
+        (120, 120, 40),
+    ],
+    dtype=np.float32,
+)
 # Skin tones (BGR), light to dark.
-_SKIN = np.array([(170, 190, 235), (140, 170, 215), (110, 145, 195), (80, 115, 165), (55, 80, 120),
-                  (40, 55, 85)], dtype=np.float32)
+_SKIN = np.array(
+    [(170, 190, 235), (140, 170, 215), (110, 145, 195), (80, 115, 165), (55, 80, 120), (40, 55, 85)],
+    dtype=np.float32,
+)
 # Hair colours (BGR): black, dark brown, brown, auburn, blond, grey.
-_HAIR = np.array([(20, 20, 25), (25, 35, 55), (40, 60, 95), (35, 60, 130), (90, 150, 190),
-                  (150, 150, 155)], dtype=np.float32)
-_SHOE = np.array([(25, 25, 25), (230, 230, 230), (40, 60, 90), (80, 80, 80), (120, 60, 30)],
-                 dtype=np.float32)
+_HAIR = np.array(
+    [(20, 20, 25), (25, 35, 55), (40, 60, 95), (35, 60, 130), (90, 150, 190), (150, 150, 155)],
+    dtype=np.float32,
+)
+_SHOE = np.array([(25, 25, 25), (230, 230, 230), (40, 60, 90), (80, 80, 80), (120, 60, 30)], dtype=np.float32)
 
 #: Half-widths of the bare body parts (thigh lengths): the stick figure's capsules.
 BODY_HALF_WIDTH: dict[str, float] = {**RADII, "hand": 0.06, "neck": 0.12}
@@ -87,17 +103,35 @@ def random_outfit(rng: np.random.Generator) -> Outfit:
     trousers = _pick(rng, _CLOTH)
     while np.abs(trousers - shirt).sum() < 90:  # a shirt and trousers of one colour read as one blob
         trousers = _pick(rng, _CLOTH)
-    colours = {"shirt": shirt, "sleeve": shirt, "trousers": trousers, "skin": _pick(rng, _SKIN, 6.0),
-               "hair": _pick(rng, _HAIR, 6.0), "shoe": _pick(rng, _SHOE, 6.0)}
+    colours = {
+        "shirt": shirt,
+        "sleeve": shirt,
+        "trousers": trousers,
+        "skin": _pick(rng, _SKIN, 6.0),
+        "hair": _pick(rng, _HAIR, 6.0),
+        "shoe": _pick(rng, _SHOE, 6.0),
+    }
     loose = {k: float(rng.uniform(*r)) for k, r in LOOSENESS_RANGE.items()}
-    return Outfit(colours=colours, looseness=loose, long_sleeves=bool(rng.random() < P_LONG_SLEEVES),
-                  shorts=bool(rng.random() < P_SHORTS), long_hair=bool(rng.random() < P_LONG_HAIR),
-                  stripes=bool(rng.random() < 0.3), seed=int(rng.integers(2**31)))
+    return Outfit(
+        colours=colours,
+        looseness=loose,
+        long_sleeves=bool(rng.random() < P_LONG_SLEEVES),
+        shorts=bool(rng.random() < P_SHORTS),
+        long_hair=bool(rng.random() < P_LONG_HAIR),
+        stripes=bool(rng.random() < 0.3),
+        seed=int(rng.integers(2**31)),
+    )
 
 
 def fabric_patch(
-    rng: np.random.Generator, colour: np.ndarray, *, length: float, half_width: float, res: float,
-    folds: bool = True, stripes: bool = False,
+    rng: np.random.Generator,
+    colour: np.ndarray,
+    *,
+    length: float,
+    half_width: float,
+    res: float,
+    folds: bool = True,
+    stripes: bool = False,
 ) -> np.ndarray:
     """A fabric texture for a garment ``length`` long and ``half_width`` wide (thigh lengths).
 

@@ -102,8 +102,15 @@ def place_person(
     scale = SCALE_PER_HEIGHT * h if max_scale is None else float(max_scale)
     fit = min((w - 2 * EDGE_PX) / (x_hi - x_lo), (ground - EDGE_PX) / top)
     if fit < scale:
-        logger.info("scaled the person to %.1f px per thigh length (from %.1f) to keep the %.1f-thigh "
-                    "path in the %dx%d frame", fit, scale, x_hi - x_lo, w, h)
+        logger.info(
+            "scaled the person to %.1f px per thigh length (from %.1f) to keep the %.1f-thigh "
+            "path in the %dx%d frame",
+            fit,
+            scale,
+            x_hi - x_lo,
+            w,
+            h,
+        )
         scale = fit
     offset_x = w / 2.0 - scale * (x_lo + x_hi) / 2.0
     px = np.empty(cam.shape[:2] + (2,))
@@ -113,5 +120,6 @@ def place_person(
     trunk = px[:, _I["neck"]] - px[:, _I["pelvis"]]
     lean = np.arctan2(sign * trunk[:, 0], -trunk[:, 1])
     root = np.column_stack([px[:, _I["pelvis"]], lean, np.full(len(px), scale)])
-    return Placement(px=px, depth=cam[..., 2], scale=float(scale), ground_y=ground, rotation=rot, root=root,
-                     facing=facing)
+    return Placement(
+        px=px, depth=cam[..., 2], scale=float(scale), ground_y=ground, rotation=rot, root=root, facing=facing
+    )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import math
 import os
@@ -13,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ...conventions import FACINGS, JOINT_NAMES, KEYPOINT_NAMES
-from ...mocap import MOCAP_POINT_NAMES, MocapPoints, load_mocap, read_mocap_points
+from ...mocap import MOCAP_POINT_NAMES, MocapPoints, load_mocap, read_asf_amc, read_mocap_points
 from ...series import AngleSeries
 from .._render import StickVideo
 from ._body import ClothedBody
@@ -58,18 +59,29 @@ class PersonVideo(StickVideo):
     encoded: bytes | None = None
 
     def save(self, out_dir: str | os.PathLike[str], *, frame_folder: bool = False) -> Path:
-        """Write ``video.mp4`` (or ``frames/``), ``angles.csv`` and ``keypoints.json`` (frame 0)."""
-        if self.encoded is None or frame_folder:
-            return super().save(out_dir, frame_folder=frame_folder)
+        """Write what :meth:`StickVideo.save` writes, and ``keypoints_frames.json`` (every frame).
+
+        ``keypoints_frames.json`` is a list of keypoints records (``keypoints.json``'s format), one
+        per frame. Every file is written atomically.
+        """
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        tmp = out / ".video.mp4.part"
-        tmp.write_bytes(self.encoded)
-        os.replace(tmp, out / "video.mp4")
-        self.truth.to_csv(out / "angles.csv")
-        self.keypoints_at(0).to_json(out / "keypoints.json")
+        if self.encoded is None or frame_folder:
+            super().save(out, frame_folder=frame_folder)
+        else:
+            out.mkdir(parents=True, exist_ok=True)
+            _write_atomic(out / "video.mp4", self.encoded)
+            self.truth.to_csv(out / "angles.csv")
+            self.keypoints_at(0).to_json(out / "keypoints.json")
+        records = [json.loads(self.keypoints_at(t).to_json()) for t in range(self.n_frames)]
+        _write_atomic(out / "keypoints_frames.json", json.dumps(records).encode())
         logger.info("wrote %d frames and truth to '%s'", self.n_frames, out)
         return out
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.part")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
 
 def _check(size, facing, yaw_deg, background, noise_sigma, codec, gait, n_frames, start):
@@ -82,7 +94,9 @@ def _check(size, facing, yaw_deg, background, noise_sigma, codec, gait, n_frames
     if facing not in FACINGS:
         raise ValueError(f"facing must be one of {FACINGS}; got {facing!r}")
     if not (math.isfinite(yaw_deg) and abs(yaw_deg) < 60):
-        raise ValueError(f"yaw_deg must lie strictly between -60 and 60 degrees (a side view); got {yaw_deg!r}")
+        raise ValueError(
+            f"yaw_deg must lie strictly between -60 and 60 degrees (a side view); got {yaw_deg!r}"
+        )
     if background not in BACKGROUNDS:
         raise ValueError(f"background must be one of {BACKGROUNDS}; got {background!r}")
     if not (math.isfinite(noise_sigma) and noise_sigma >= 0):
@@ -98,17 +112,27 @@ def _check(size, facing, yaw_deg, background, noise_sigma, codec, gait, n_frames
     return w, h
 
 
-def _take(path: str | os.PathLike[str], fps: float, start: int, n_frames: int | None,
-          ) -> tuple[MocapPoints, AngleSeries]:
-    points = read_mocap_points(path, fps=fps)
-    angles = load_mocap(path, fps=fps).select(list(JOINT_NAMES))
+def _take(
+    path: str | os.PathLike[str],
+    fps: float,
+    start: int,
+    n_frames: int | None,
+    asf: str | os.PathLike[str] | None = None,
+) -> tuple[MocapPoints, AngleSeries]:
+    points = read_mocap_points(path, fps=fps, asf=asf)
+    if asf is not None:
+        angles = read_asf_amc(asf, path, fps=fps).select(list(JOINT_NAMES))
+    else:
+        angles = load_mocap(path, fps=fps).select(list(JOINT_NAMES))
     if angles.n_frames != points.n_frames:  # both come from the same frames; a mismatch is a bug
-        raise RuntimeError(f"mocap '{path}': {angles.n_frames} angle frames but {points.n_frames} point frames")
+        raise RuntimeError(
+            f"mocap '{path}': {angles.n_frames} angle frames but {points.n_frames} point frames"
+        )
     stop = points.n_frames if n_frames is None else start + int(n_frames)
     if stop > points.n_frames or stop - start < 2:
         raise ValueError(
-            f"mocap '{path}' has {points.n_frames} frames at {fps:g} fps; frames {start} to {stop} were asked "
-            f"for; ask for fewer frames or a later start"
+            f"mocap '{path}' has {points.n_frames} frames at {fps:g} fps; frames {start} to {stop} were "
+            f"asked for; ask for fewer frames or a later start"
         )
     cropped = dataclasses.replace(points, points=points.points[start:stop])
     return cropped, angles.crop(start, stop)
@@ -140,6 +164,7 @@ def _codec_round_trip(frames: np.ndarray, fps: float, codec: str) -> tuple[np.nd
 def render_person(
     motion: str | os.PathLike[str],
     *,
+    asf: str | os.PathLike[str] | None = None,
     size: tuple[int, int] = (320, 240),
     facing: str = "right",
     yaw_deg: float = 0.0,
@@ -171,7 +196,10 @@ def render_person(
     Parameters
     ----------
     motion : path-like
-        A ``.bvh`` or ``.amc`` take (the ASF beside it, as :func:`~vid2gait.mocap.load_mocap` finds it).
+        A ``.bvh`` or ``.amc`` take.
+    asf : path-like, optional
+        The skeleton of an ``.amc`` take (default: found beside it, as :func:`~vid2gait.mocap.load_mocap`
+        finds it).
     size : (width, height), default (320, 240)
     facing : {'right', 'left'}
         Walking direction in the image.
@@ -218,7 +246,9 @@ def render_person(
         An option out of range, or more frames than the take has.
     """
     w, h = _check(size, facing, float(yaw_deg), background, float(noise_sigma), codec, gait, n_frames, start)
-    points, angles = _take(motion, fps, int(start), n_frames)
+    if asf is not None and Path(motion).suffix.lower() != ".amc":
+        raise ValueError(f"asf is for .amc takes; '{motion}' has suffix {Path(motion).suffix!r}")
+    points, angles = _take(motion, fps, int(start), n_frames, asf)
     gait = gait or infer_gait(points)
     body_pts = remove_travel(points.points, fps) if in_place else points.points
     gen = np.random.default_rng(rng)
@@ -231,11 +261,17 @@ def render_person(
     if second_person is not False:
         other_path = motion if second_person is True else second_person
         other = read_mocap_points(other_path, fps=fps).points
-        other_pl = place_person(other, size=(w, h), facing="left" if facing == "right" else "right",
-                                yaw_deg=-float(yaw_deg), max_scale=SECOND_SCALE * main_pl.scale,
-                                ground_y=main_pl.ground_y - SECOND_RISE * h)
-        other_body = ClothedBody(other_pl, random_outfit(other_rng), fps=fps, rng=other_rng,
-                                 label_offset=OTHER_PERSON_LABEL)
+        other_pl = place_person(
+            other,
+            size=(w, h),
+            facing="left" if facing == "right" else "right",
+            yaw_deg=-float(yaw_deg),
+            max_scale=SECOND_SCALE * main_pl.scale,
+            ground_y=main_pl.ground_y - SECOND_RISE * h,
+        )
+        other_body = ClothedBody(
+            other_pl, random_outfit(other_rng), fps=fps, rng=other_rng, label_offset=OTHER_PERSON_LABEL
+        )
         people.insert(0, (other_body, 0))
     scene = make_scene(scene_rng, background, (w, h), main_pl.ground_y, main_pl.scale)
     n = main_pl.px.shape[0]
@@ -243,20 +279,55 @@ def render_person(
         field, sun, gains = light_field(scene_rng, (w, h), n, main_pl.scale)
     else:
         field, sun, gains = np.ones((h, w), np.float32), np.ones((h, w), np.float32), np.ones(n, np.float32)
-    lighting = Lighting(field=field, sun=sun, gains=gains, shadow=bool(shadow),
-                        shear=float(scene_rng.uniform(-SHADOW_SHEAR, SHADOW_SHEAR)),
-                        squash=float(scene_rng.uniform(*SHADOW_SQUASH)), blur_px=SHADOW_BLUR * main_pl.scale)
-    frames, labels = compose_frames(scene, people, lighting, blur_sigma=OPTICS_BLUR_SIGMA,
-                                    noise_sigma=float(noise_sigma), rng=noise_rng, with_labels=with_labels)
+    lighting = Lighting(
+        field=field,
+        sun=sun,
+        gains=gains,
+        shadow=bool(shadow),
+        shear=float(scene_rng.uniform(-SHADOW_SHEAR, SHADOW_SHEAR)),
+        squash=float(scene_rng.uniform(*SHADOW_SQUASH)),
+        blur_px=SHADOW_BLUR * main_pl.scale,
+    )
+    frames, labels = compose_frames(
+        scene,
+        people,
+        lighting,
+        blur_sigma=OPTICS_BLUR_SIGMA,
+        noise_sigma=float(noise_sigma),
+        rng=noise_rng,
+        with_labels=with_labels,
+    )
     encoded = None
     if codec is not None:
         frames, encoded = _codec_round_trip(frames, fps, codec)
-    meta = {"gait": gait, "motion": str(motion), "size": [w, h], "yaw_deg": float(yaw_deg),
-            "in_place": bool(in_place), "background": background, "shade": bool(shade), "shadow": bool(shadow),
-            "noise_sigma": float(noise_sigma), "codec": codec, "second_person": second_person is not False,
-            "near_side": main_pl.near_side(), "outfit": {"long_sleeves": outfit.long_sleeves,
-                                                         "shorts": outfit.shorts, "long_hair": outfit.long_hair}}
-    truth = AngleSeries(values=angles.values, fps=fps, joint_names=JOINT_NAMES, root=main_pl.root,
-                        facing=facing, start_frame=int(start), meta=meta)
-    return PersonVideo(frames=frames, truth=truth, keypoints=main_pl.px[:, _KP_INDEX].copy(), labels=labels,
-                       encoded=encoded)
+    meta = {
+        "gait": gait,
+        "motion": str(motion),
+        "size": [w, h],
+        "yaw_deg": float(yaw_deg),
+        "in_place": bool(in_place),
+        "background": background,
+        "shade": bool(shade),
+        "shadow": bool(shadow),
+        "noise_sigma": float(noise_sigma),
+        "codec": codec,
+        "second_person": second_person is not False,
+        "near_side": main_pl.near_side(),
+        "outfit": {
+            "long_sleeves": outfit.long_sleeves,
+            "shorts": outfit.shorts,
+            "long_hair": outfit.long_hair,
+        },
+    }
+    truth = AngleSeries(
+        values=angles.values,
+        fps=fps,
+        joint_names=JOINT_NAMES,
+        root=main_pl.root,
+        facing=facing,
+        start_frame=int(start),
+        meta=meta,
+    )
+    return PersonVideo(
+        frames=frames, truth=truth, keypoints=main_pl.px[:, _KP_INDEX].copy(), labels=labels, encoded=encoded
+    )

@@ -26,7 +26,9 @@ __all__ = ["PHOTOS", "GROUNDS", "BACKGROUNDS", "make_scene", "light_field", "cas
 PHOTOS: tuple[str, ...] = ("rocket", "brick", "gravel", "coffee", "immunohistochemistry")
 #: skimage.data textures used as the ground, with the BGR tint each is given.
 GROUNDS: dict[str, tuple[float, float, float]] = {
-    "grass": (75.0, 125.0, 100.0), "gravel": (140.0, 150.0, 155.0), "brick": (120.0, 130.0, 160.0),
+    "grass": (75.0, 125.0, 100.0),
+    "gravel": (140.0, 150.0, 155.0),
+    "brick": (120.0, 130.0, 160.0),
 }
 #: Background kinds: a photograph with a ground, or a plain grey (for tests of the person alone).
 BACKGROUNDS: tuple[str, ...] = ("photo", "plain")
@@ -67,11 +69,14 @@ def _crop_to(rng: np.random.Generator, img: np.ndarray, w: int, h: int, zoom: fl
 
     ih, iw = img.shape[:2]
     k = max(w / iw, h / ih) * zoom
-    big = cv2.resize(img, (max(w, int(math.ceil(iw * k))), max(h, int(math.ceil(ih * k)))),
-                     interpolation=cv2.INTER_AREA if k < 1 else cv2.INTER_LINEAR)
+    big = cv2.resize(
+        img,
+        (max(w, int(math.ceil(iw * k))), max(h, int(math.ceil(ih * k)))),
+        interpolation=cv2.INTER_AREA if k < 1 else cv2.INTER_LINEAR,
+    )
     y0 = int(rng.integers(0, big.shape[0] - h + 1))
     x0 = int(rng.integers(0, big.shape[1] - w + 1))
-    out = big[y0:y0 + h, x0:x0 + w]
+    out = big[y0 : y0 + h, x0 : x0 + w]
     return out[:, ::-1].copy() if rng.random() < 0.5 else out.copy()
 
 
@@ -92,8 +97,13 @@ def _ground(rng: np.random.Generator, name: str, w: int, rows: int, scale: float
     return g[:, :, None] * tint[None, None, :]
 
 
-def make_scene(rng: np.random.Generator, kind: str, size: tuple[int, int], ground_y: float, scale: float,
-               ) -> np.ndarray:
+def make_scene(
+    rng: np.random.Generator,
+    kind: str,
+    size: tuple[int, int],
+    ground_y: float,
+    scale: float,
+) -> np.ndarray:
     """The static background: a photograph above ``ground_y`` and a ground texture below it."""
     w, h = size
     if kind == "plain":
@@ -111,8 +121,12 @@ def make_scene(rng: np.random.Generator, kind: str, size: tuple[int, int], groun
     return out
 
 
-def light_field(rng: np.random.Generator, size: tuple[int, int], n_frames: int, scale: float,
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def light_field(
+    rng: np.random.Generator,
+    size: tuple[int, int],
+    n_frames: int,
+    scale: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Static sun-and-shade field (h, w) in [shade, 1], its sunlit share (h, w) and per-frame gains."""
     w, h = size
     shade = float(rng.uniform(*SHADE_RANGE))
@@ -125,8 +139,13 @@ def light_field(rng: np.random.Generator, size: tuple[int, int], n_frames: int, 
     return field, sun.astype(np.float32), gains.astype(np.float32)
 
 
-def cast_shadow(alpha: np.ndarray, ground_y: float, shear: float, squash: float, blur_px: float,
-                ) -> np.ndarray:
+def cast_shadow(
+    alpha: np.ndarray,
+    ground_y: float,
+    shear: float,
+    squash: float,
+    blur_px: float,
+) -> np.ndarray:
     """The person's coverage thrown onto the ground: ``x + shear (g - y)``, ``g + squash (g - y)``."""
     import cv2
 
