@@ -21,9 +21,9 @@ from .._draw import _smooth_noise
 __all__ = ["PHOTOS", "GROUNDS", "BACKGROUNDS", "make_scene", "light_field", "cast_shadow"]
 
 #: skimage.data photographs used as backdrops (all ship with scikit-image, no download).
-#: Close-ups of people and animals (astronaut, camera, chelsea) and the starfield are left out: a giant
-#: face behind a small walker, or black sky, is not a street scene.
-PHOTOS: tuple[str, ...] = ("rocket", "brick", "gravel", "coffee", "immunohistochemistry")
+#: Close-ups of people and animals (astronaut, camera, chelsea), the starfield and the micrographs are
+#: left out: a giant face behind a small walker, black sky or stained cells are not a street scene.
+PHOTOS: tuple[str, ...] = ("rocket", "brick", "gravel", "coffee")
 #: skimage.data textures used as the ground, with the BGR tint each is given.
 GROUNDS: dict[str, tuple[float, float, float]] = {
     "grass": (75.0, 125.0, 100.0),

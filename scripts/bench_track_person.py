@@ -1,0 +1,142 @@
+"""Baseline of issue 14: today's tracker on footage-like renders of real motion capture.
+
+Every clip is a mocap take (CMU walk 16_15 and run 09_06 from ``fixtures/mocap``; when
+``../shared/data/mocap`` is present also the Bandai Namco dataset-2 normal walk and run, read from there
+and never copied) rendered by :func:`vid2gait.synthetic.person.render_person` at 320x240 and 640x480
+with seeds 0, 1, 2 (facing right, left, right; a new outfit, photograph, light and shadow per seed;
+sensor noise 2 grey levels and the mp4v codec), at most ``--frames`` frames, the person walking across
+the frame with the take's own travel. Each clip is tracked from the true keypoints of frame 0 and from
+automatic initialisation (``init=None``; its errors count from frame 30, or from a third of a shorter
+clip, as ``bench_track_robustness.py`` counts them).
+
+Printed per clip: the largest per-joint RMSE (degrees) over the legs (both sides) and the near arm where
+the tracker reports them ("main") and its joint, the share of those angles reported ("main %"), the
+frames reported lost, the person's height in pixels, and the tracking rate (frames per second,
+initialisation included; the machine is shared, so rates are indicative). Nothing is asserted here.
+
+Usage: ``python scripts/bench_track_person.py [--frames 150] [--sizes 320x240,640x480] [--seeds 0,1,2]
+[--inits keypoints,auto] [--json out.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+_ROOT = Path(__file__).resolve().parents[1]
+_CMU = _ROOT / "fixtures" / "mocap" / "cmu"
+# ../shared beside the checkout (a clone next to shared/), or beside the worktrees' parent
+_SHARED = next((p for p in (_ROOT.parent / "shared", _ROOT.parent.parent / "shared") if p.is_dir()),
+               _ROOT.parent / "shared")
+_BANDAI = _SHARED / "data" / "mocap" / "bandai_namco" / "dataset-2"
+_TAKES = (
+    ("cmu walk", "walk", _CMU / "subject16" / "16_15.amc"),
+    ("cmu run", "run", _CMU / "subject09" / "09_06.amc"),
+    ("bandai walk", "walk", _BANDAI / "dataset-2_walk_normal_001.bvh"),
+    ("bandai run", "run", _BANDAI / "dataset-2_run_normal_001.bvh"),
+)
+
+
+def _size(text: str) -> tuple[int, int]:
+    w, h = text.lower().split("x")
+    return int(w), int(h)
+
+
+def measure(video, init: str) -> dict:
+    """Track a :class:`PersonVideo` from its frame-0 keypoints or automatically; errors in degrees."""
+    from vid2gait.conventions import JOINT_NAMES
+    from vid2gait.track import track_video
+
+    kp = video.keypoints_at(0) if init == "keypoints" else None
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # lost frames are counted, not raised
+        res = track_video(video.frames, init=kp, fps=video.fps)
+    seconds = time.perf_counter() - t0
+    n = video.n_frames
+    first = 0 if init == "keypoints" else min(30, n // 3)
+    est = res.angles.values[first:]
+    err = np.degrees(est - video.truth.values[first:])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a joint never reported: NaN
+        rmse = np.sqrt(np.nanmean(err**2, axis=0))
+    far = "left" if video.facing == "right" else "right"
+    is_far = np.array([j.startswith((f"{far}_shoulder", f"{far}_elbow")) for j in JOINT_NAMES])
+    main = np.where(is_far, -np.inf, np.nan_to_num(rmse, nan=np.inf))
+    worst = int(np.argmax(main))
+    height = np.ptp(video.keypoints[0, :, 1])
+    return {"main": float(main[worst]), "main_joint": JOINT_NAMES[worst],
+            "main_reported": float(np.isfinite(est[:, ~is_far]).mean()),
+            "lost": int(res.lost.sum()), "fps": n / seconds, "frames": n, "height_px": float(height),
+            "rmse": dict(zip(JOINT_NAMES, [float(v) for v in rmse], strict=True))}
+
+
+def _warm_up() -> None:
+    """Compile the tracker's kernels (cached by Numba) before any clip is timed."""
+    from vid2gait.synthetic.person import render_person
+
+    video = render_person(_TAKES[0][2], n_frames=8, rng=0, codec=None)
+    measure(video, "keypoints")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from vid2gait.mocap import load_mocap
+    from vid2gait.synthetic.person import render_person
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=150, help="longest clip, frames at 30 Hz")
+    ap.add_argument("--sizes", default="320x240,640x480")
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--inits", default="keypoints,auto")
+    ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    args = ap.parse_args(argv)
+    sizes = [_size(s) for s in args.sizes.split(",")]
+    seeds = [int(s) for s in args.seeds.split(",")]
+    inits = [s.strip() for s in args.inits.split(",")]
+    rows = []
+    _warm_up()
+    t_all = time.perf_counter()
+    print(f"{'clip':12s} {'size':>8s} {'seed':>4s} {'init':9s} {'frames':>6s} {'h px':>5s} {'main':>7s} "
+          f"{'joint':15s} {'main %':>6s} {'lost':>4s} {'fps':>6s}", flush=True)
+    for name, gait, path in _TAKES:
+        if not path.is_file():
+            print(f"{name:12s} skipped: {path} not present")
+            continue
+        n = min(args.frames, load_mocap(path).n_frames)
+        for w, h in sizes:
+            for seed in seeds:
+                facing = ("right", "left")[seed % 2]
+                video = render_person(path, size=(w, h), facing=facing, n_frames=n, gait=gait, rng=seed)
+                for init in inits:
+                    m = measure(video, init)
+                    m.update(clip=name, size=f"{w}x{h}", seed=seed, init=init, facing=facing)
+                    rows.append(m)
+                    print(f"{name:12s} {m['size']:>8s} {seed:4d} {init:9s} {n:6d} {m['height_px']:5.0f} "
+                          f"{m['main']:7.2f} {m['main_joint']:15s} {100 * m['main_reported']:6.1f} "
+                          f"{m['lost']:4d} {m['fps']:6.1f}", flush=True)
+    print("\nsummary (median over seeds of the worst joint, median share reported):")
+    for name in dict.fromkeys(r["clip"] for r in rows):
+        for size in dict.fromkeys(r["size"] for r in rows):
+            for init in inits:
+                sel = [r for r in rows if (r["clip"], r["size"], r["init"]) == (name, size, init)]
+                if sel:
+                    main_ = np.median([r["main"] for r in sel])
+                    rep = np.median([r["main_reported"] for r in sel])
+                    fps = np.median([r["fps"] for r in sel])
+                    txt = f"{main_:.1f}" if math.isfinite(main_) else "inf"
+                    print(f"  {name:12s} {size:>8s} {init:9s} main {txt:>6s} deg, reported {100 * rep:5.1f} %, "
+                          f"{fps:6.1f} fps")
+    print(f"(total {time.perf_counter() - t_all:.0f} s)")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
