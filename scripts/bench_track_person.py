@@ -32,8 +32,10 @@ import numpy as np
 _ROOT = Path(__file__).resolve().parents[1]
 _CMU = _ROOT / "fixtures" / "mocap" / "cmu"
 # ../shared beside the checkout (a clone next to shared/), or beside the worktrees' parent
-_SHARED = next((p for p in (_ROOT.parent / "shared", _ROOT.parent.parent / "shared") if p.is_dir()),
-               _ROOT.parent / "shared")
+_SHARED = next(
+    (p for p in (_ROOT.parent / "shared", _ROOT.parent.parent / "shared") if p.is_dir()),
+    _ROOT.parent / "shared",
+)
 _BANDAI = _SHARED / "data" / "mocap" / "bandai_namco" / "dataset-2"
 _TAKES = (
     ("cmu walk", "walk", _CMU / "subject16" / "16_15.amc"),
@@ -71,10 +73,16 @@ def measure(video, init: str) -> dict:
     main = np.where(is_far, -np.inf, np.nan_to_num(rmse, nan=np.inf))
     worst = int(np.argmax(main))
     height = np.ptp(video.keypoints[0, :, 1])
-    return {"main": float(main[worst]), "main_joint": JOINT_NAMES[worst],
-            "main_reported": float(np.isfinite(est[:, ~is_far]).mean()),
-            "lost": int(res.lost.sum()), "fps": n / seconds, "frames": n, "height_px": float(height),
-            "rmse": dict(zip(JOINT_NAMES, [float(v) for v in rmse], strict=True))}
+    return {
+        "main": float(main[worst]),
+        "main_joint": JOINT_NAMES[worst],
+        "main_reported": float(np.isfinite(est[:, ~is_far]).mean()),
+        "lost": int(res.lost.sum()),
+        "fps": n / seconds,
+        "frames": n,
+        "height_px": float(height),
+        "rmse": dict(zip(JOINT_NAMES, [float(v) for v in rmse], strict=True)),
+    }
 
 
 def _warm_up() -> None:
@@ -102,8 +110,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     _warm_up()
     t_all = time.perf_counter()
-    print(f"{'clip':12s} {'size':>8s} {'seed':>4s} {'init':9s} {'frames':>6s} {'h px':>5s} {'main':>7s} "
-          f"{'joint':15s} {'main %':>6s} {'lost':>4s} {'fps':>6s}", flush=True)
+    print(
+        f"{'clip':12s} {'size':>8s} {'seed':>4s} {'init':9s} {'frames':>6s} {'h px':>5s} {'main':>7s} "
+        f"{'joint':15s} {'main %':>6s} {'lost':>4s} {'fps':>6s}",
+        flush=True,
+    )
     for name, gait, path in _TAKES:
         if not path.is_file():
             print(f"{name:12s} skipped: {path} not present")
@@ -117,9 +128,12 @@ def main(argv: list[str] | None = None) -> int:
                     m = measure(video, init)
                     m.update(clip=name, size=f"{w}x{h}", seed=seed, init=init, facing=facing)
                     rows.append(m)
-                    print(f"{name:12s} {m['size']:>8s} {seed:4d} {init:9s} {n:6d} {m['height_px']:5.0f} "
-                          f"{m['main']:7.2f} {m['main_joint']:15s} {100 * m['main_reported']:6.1f} "
-                          f"{m['lost']:4d} {m['fps']:6.1f}", flush=True)
+                    print(
+                        f"{name:12s} {m['size']:>8s} {seed:4d} {init:9s} {n:6d} {m['height_px']:5.0f} "
+                        f"{m['main']:7.2f} {m['main_joint']:15s} {100 * m['main_reported']:6.1f} "
+                        f"{m['lost']:4d} {m['fps']:6.1f}",
+                        flush=True,
+                    )
     print("\nsummary (median over seeds of the worst joint, median share reported):")
     for name in dict.fromkeys(r["clip"] for r in rows):
         for size in dict.fromkeys(r["size"] for r in rows):
@@ -130,8 +144,10 @@ def main(argv: list[str] | None = None) -> int:
                     rep = np.median([r["main_reported"] for r in sel])
                     fps = np.median([r["fps"] for r in sel])
                     txt = f"{main_:.1f}" if math.isfinite(main_) else "inf"
-                    print(f"  {name:12s} {size:>8s} {init:9s} main {txt:>6s} deg, reported {100 * rep:5.1f} %, "
-                          f"{fps:6.1f} fps")
+                    print(
+                        f"  {name:12s} {size:>8s} {init:9s} main {txt:>6s} deg, "
+                        f"reported {100 * rep:5.1f} %, {fps:6.1f} fps"
+                    )
     print(f"(total {time.perf_counter() - t_all:.0f} s)")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))

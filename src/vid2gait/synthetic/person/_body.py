@@ -69,7 +69,10 @@ def _smooth_in_time(rng: np.random.Generator, shape: tuple[int, ...], sigma_fram
 
 
 class ClothedBody:
-    """The garments of one person over a clip, drawn frame by frame into a :class:`~._canvas.Canvas`."""
+    """The garments of one person over a clip, drawn frame by frame into a :class:`~._canvas.Canvas`.
+
+    ``single_label`` gives every piece that label (a second person) instead of its segment's.
+    """
 
     def __init__(
         self,
@@ -78,13 +81,13 @@ class ClothedBody:
         *,
         fps: float,
         rng: np.random.Generator,
-        label_offset: int | None = None,
+        single_label: int | None = None,
     ) -> None:
         self.pl = placement
         self.outfit = outfit
         self.s = placement.scale
         self.n = placement.px.shape[0]
-        self._label_override = label_offset
+        self._single_label = single_label
         self.near = placement.near_side()
         self.far = "left" if self.near == "right" else "right"
         self.fwd = np.array([np.sign(placement.rotation[0, 0]) or 1.0, 0.0])
@@ -172,7 +175,7 @@ class ClothedBody:
 
     # ---- pieces ------------------------------------------------------------------------------------
     def _label(self, segment: str) -> int:
-        return self._label_override if self._label_override is not None else _LABEL[segment]
+        return self._single_label if self._single_label is not None else _LABEL[segment]
 
     def _piece(
         self,
@@ -204,9 +207,8 @@ class ClothedBody:
         return _Piece(poly, pt, axis_affine(a, b, pt.shape, self.res, self.s), self._label(segment))
 
     def _arm(self, t: int, side: str) -> Iterator[_Piece]:
-        P, bw, lo = self.pl.px, BODY_HALF_WIDTH, self.outfit.looseness["sleeve"]
+        bw, lo = BODY_HALF_WIDTH, self.outfit.looseness["sleeve"]
         sh, el, wr, hand = (self.pl.point(f"{side}_{j}")[t] for j in ("shoulder", "elbow", "wrist", "hand"))
-        del P
         lag_el, lag_wr = self._lag[f"{side}_elbow"][t], self._lag[f"{side}_wrist"][t]
         flex = float(self._flex[f"{side}_elbow"][t])
         ua, fa = f"{side}_upper_arm", f"{side}_forearm"

@@ -20,7 +20,7 @@ from .._render import StickVideo
 from ._body import ClothedBody
 from ._compose import Lighting, compose_frames
 from ._outfit import random_outfit
-from ._place import place_person, remove_travel
+from ._place import Placement, place_person, remove_travel
 from ._scene import BACKGROUNDS, SHADOW_SHEAR, SHADOW_SQUASH, light_field, make_scene
 
 __all__ = ["PersonVideo", "render_person", "infer_gait", "GAITS", "OTHER_PERSON_LABEL"]
@@ -136,6 +136,43 @@ def _take(
         )
     cropped = dataclasses.replace(points, points=points.points[start:stop])
     return cropped, angles.crop(start, stop)
+
+
+def _second_body(
+    motion, main: Placement, size: tuple[int, int], fps: float, yaw_deg: float, rng: np.random.Generator
+) -> ClothedBody:
+    """Another person farther away (smaller, feet higher in the frame) walking the other way."""
+    points = read_mocap_points(motion, fps=fps).points
+    placement = place_person(
+        points,
+        size=size,
+        facing="left" if main.facing == "right" else "right",
+        yaw_deg=-yaw_deg,
+        max_scale=SECOND_SCALE * main.scale,
+        ground_y=main.ground_y - SECOND_RISE * size[1],
+    )
+    return ClothedBody(placement, random_outfit(rng), fps=fps, rng=rng, single_label=OTHER_PERSON_LABEL)
+
+
+def _lighting(
+    rng: np.random.Generator, size: tuple[int, int], main: Placement, *, shade: bool, shadow: bool
+) -> Lighting:
+    """Sun and shade (or flat light) and the shadows' direction, drawn for one clip."""
+    w, h = size
+    n = main.px.shape[0]
+    if shade:
+        field, sun, gains = light_field(rng, size, n, main.scale)
+    else:
+        field, sun, gains = np.ones((h, w), np.float32), np.ones((h, w), np.float32), np.ones(n, np.float32)
+    return Lighting(
+        field=field,
+        sun=sun,
+        gains=gains,
+        shadow=shadow,
+        shear=float(rng.uniform(-SHADOW_SHEAR, SHADOW_SHEAR)),
+        squash=float(rng.uniform(*SHADOW_SQUASH)),
+        blur_px=SHADOW_BLUR * main.scale,
+    )
 
 
 def infer_gait(points: MocapPoints) -> str:
@@ -259,35 +296,10 @@ def render_person(
         outfit = dataclasses.replace(outfit, long_hair=bool(long_hair))
     people = [(ClothedBody(main_pl, outfit, fps=fps, rng=cloth_rng), 0)]
     if second_person is not False:
-        other_path = motion if second_person is True else second_person
-        other = read_mocap_points(other_path, fps=fps).points
-        other_pl = place_person(
-            other,
-            size=(w, h),
-            facing="left" if facing == "right" else "right",
-            yaw_deg=-float(yaw_deg),
-            max_scale=SECOND_SCALE * main_pl.scale,
-            ground_y=main_pl.ground_y - SECOND_RISE * h,
-        )
-        other_body = ClothedBody(
-            other_pl, random_outfit(other_rng), fps=fps, rng=other_rng, label_offset=OTHER_PERSON_LABEL
-        )
-        people.insert(0, (other_body, 0))
+        other = motion if second_person is True else second_person
+        people.insert(0, (_second_body(other, main_pl, (w, h), fps, float(yaw_deg), other_rng), 0))
     scene = make_scene(scene_rng, background, (w, h), main_pl.ground_y, main_pl.scale)
-    n = main_pl.px.shape[0]
-    if shade:
-        field, sun, gains = light_field(scene_rng, (w, h), n, main_pl.scale)
-    else:
-        field, sun, gains = np.ones((h, w), np.float32), np.ones((h, w), np.float32), np.ones(n, np.float32)
-    lighting = Lighting(
-        field=field,
-        sun=sun,
-        gains=gains,
-        shadow=bool(shadow),
-        shear=float(scene_rng.uniform(-SHADOW_SHEAR, SHADOW_SHEAR)),
-        squash=float(scene_rng.uniform(*SHADOW_SQUASH)),
-        blur_px=SHADOW_BLUR * main_pl.scale,
-    )
+    lighting = _lighting(scene_rng, (w, h), main_pl, shade=bool(shade), shadow=bool(shadow))
     frames, labels = compose_frames(
         scene,
         people,
