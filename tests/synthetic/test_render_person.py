@@ -183,3 +183,38 @@ def test_bad_motion_files(tmp_path):
         render_person(tmp_path / "missing.amc")
     with pytest.raises(ValueError, match="asf is for .amc takes"):
         render_person(WALK_BVH, asf=FIX / "subject16" / "16.asf")
+
+
+def _image_angles(video) -> np.ndarray:
+    """The eight flexion angles (degrees) measured in the image from the keypoints, side view."""
+    k = {n: video.keypoints[:, i] for i, n in enumerate(KEYPOINT_NAMES)}
+    flip = np.array([1.0 if video.facing == "right" else -1.0, -1.0])  # to (forward, up)
+
+    def signed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        a, b = a * flip, b * flip
+        return np.degrees(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)))
+
+    down = k["pelvis"] - k["neck"]
+    out = {}
+    for s in ("left", "right"):
+        thigh, shank = k[f"{s}_knee"] - k[f"{s}_hip"], k[f"{s}_ankle"] - k[f"{s}_knee"]
+        upper, fore = k[f"{s}_elbow"] - k[f"{s}_shoulder"], k[f"{s}_wrist"] - k[f"{s}_elbow"]
+        out.update(
+            {
+                f"{s}_hip": signed(down, thigh),
+                f"{s}_knee": -signed(thigh, shank),
+                f"{s}_shoulder": signed(down, upper),
+                f"{s}_elbow": signed(upper, fore),
+            }
+        )
+    return np.column_stack([out[j] for j in JOINT_NAMES])
+
+
+@pytest.mark.parametrize(("path", "facing", "tol"), [(WALK, "left", 1.0), (RUN, "right", 1.5)])
+def test_keypoints_show_the_truth_angles(path, facing, tol):
+    """In a side view the projected keypoints draw the truth angles: RMSE per joint (measured 0.1-0.4 deg
+    on the walk, 0.2-0.8 on the run: the pelvis turns a little out of the camera's plane)."""
+    video = render_person(path, facing=facing, n_frames=30, rng=0, background="plain", codec=None)
+    err = _image_angles(video) - np.degrees(video.truth.values)
+    rmse = np.sqrt(np.nanmean(err**2, axis=0))
+    assert rmse.max() < tol, dict(zip(JOINT_NAMES, np.round(rmse, 2), strict=True))

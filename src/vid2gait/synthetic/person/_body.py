@@ -30,6 +30,9 @@ __all__ = ["ClothedBody"]
 CLOTH_LAG_S = 0.1
 #: Largest cloth displacement from the lag, thigh lengths.
 LAG_MAX = 0.12
+#: A piece's end moves off its joint by at most this share of its half-width, so the joint stays
+#: inside the garment (the keypoints of the truth lie on the person).
+LAG_SHARE_OF_WIDTH = 0.4
 #: Wrinkle amplitude on a garment's outline (thigh lengths) straight, and added at full flexion.
 WRINKLE_BASE, WRINKLE_FLEX = 0.012, 0.03
 #: Temporal smoothing of the wrinkles, seconds (folds form and fade over a few frames).
@@ -57,6 +60,11 @@ class _Piece:
     patch: np.ndarray
     affine: np.ndarray
     label: int
+
+
+def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
+    norm = float(np.hypot(*v))
+    return v if norm <= limit else v * (limit / norm)
 
 
 def _smooth_in_time(rng: np.random.Generator, shape: tuple[int, ...], sigma_frames: float) -> np.ndarray:
@@ -194,8 +202,8 @@ class ClothedBody:
         wrinkle_gain: float = 1.0,
     ) -> _Piece:
         k = np.linspace(0.0, 1.0, N_ALONG)[:, None]
-        la = np.zeros(2) if lag_a is None else lag_a
-        lb = np.zeros(2) if lag_b is None else lag_b
+        la = np.zeros(2) if lag_a is None else _clip_norm(lag_a, LAG_SHARE_OF_WIDTH * w_a * self.s)
+        lb = np.zeros(2) if lag_b is None else _clip_norm(lag_b, LAG_SHARE_OF_WIDTH * w_b * self.s)
         centre = a + k * (b - a) + (1 - k) * la + k * lb
         width = (w_a + k[:, 0] * (w_b - w_a)) * self.s
         amp = wrinkle_gain * (WRINKLE_BASE + WRINKLE_FLEX * flex) * self.s
@@ -309,7 +317,7 @@ class ClothedBody:
         g = ankle - knee
         g = g / max(float(np.hypot(*g)), 1e-9)
         s = self.s
-        heel = ankle + 0.08 * s * g - 0.06 * s * f
+        heel = ankle + 0.06 * s * g - 0.05 * s * f
         yield self._piece(t, heel, toe, 0.095, 0.055, f"{side}_shoe", f"{side}_foot")
 
     def _trunk(self, t: int) -> Iterator[_Piece]:
