@@ -15,7 +15,7 @@ frames reported lost, the person's height in pixels, and the tracking rate (fram
 initialisation included; the machine is shared, so rates are indicative). Nothing is asserted here.
 
 Usage: ``python scripts/bench_track_person.py [--frames 150] [--sizes 320x240,640x480] [--seeds 0,1,2]
-[--inits keypoints,auto] [--json out.json]``
+[--inits keypoints,auto] [--clean] [--in-place] [--json out.json]``
 """
 
 from __future__ import annotations
@@ -43,6 +43,10 @@ _TAKES = (
     ("bandai walk", "walk", _BANDAI / "dataset-2_walk_normal_001.bvh"),
     ("bandai run", "run", _BANDAI / "dataset-2_run_normal_001.bvh"),
 )
+
+
+#: Render options of ``--clean``: what is left is the clothed body and its motion.
+_CLEAN = {"background": "plain", "shade": False, "shadow": False, "noise_sigma": 0.0, "codec": None}
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -103,6 +107,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--inits", default="keypoints,auto")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    ap.add_argument(
+        "--clean",
+        action="store_true",
+        help="diagnostic: the clothed person alone (plain grey background, no shade, shadow, noise or codec)",
+    )
+    ap.add_argument("--in-place", action="store_true", help="the person walks on the spot")
     args = ap.parse_args(argv)
     sizes = [_size(s) for s in args.sizes.split(",")]
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -123,7 +133,16 @@ def main(argv: list[str] | None = None) -> int:
         for w, h in sizes:
             for seed in seeds:
                 facing = ("right", "left")[seed % 2]
-                video = render_person(path, size=(w, h), facing=facing, n_frames=n, gait=gait, rng=seed)
+                video = render_person(
+                    path,
+                    size=(w, h),
+                    facing=facing,
+                    n_frames=n,
+                    gait=gait,
+                    rng=seed,
+                    in_place=args.in_place,
+                    **(_CLEAN if args.clean else {}),
+                )
                 for init in inits:
                     m = measure(video, init)
                     m.update(clip=name, size=f"{w}x{h}", seed=seed, init=init, facing=facing)
