@@ -312,25 +312,12 @@ def render_person(
     encoded = None
     if codec is not None:
         frames, encoded = _codec_round_trip(frames, fps, codec)
-    meta = {
-        "gait": gait,
-        "motion": str(motion),
-        "size": [w, h],
-        "yaw_deg": float(yaw_deg),
-        "in_place": bool(in_place),
-        "background": background,
-        "shade": bool(shade),
-        "shadow": bool(shadow),
-        "noise_sigma": float(noise_sigma),
-        "codec": codec,
-        "second_person": second_person is not False,
-        "near_side": main_pl.near_side(),
-        "outfit": {
-            "long_sleeves": outfit.long_sleeves,
-            "shorts": outfit.shorts,
-            "long_hair": outfit.long_hair,
-        },
-    }
+    options = {"gait": gait, "motion": str(motion), "size": [w, h], "yaw_deg": float(yaw_deg),
+               "in_place": bool(in_place), "background": background, "shade": bool(shade),
+               "shadow": bool(shadow), "noise_sigma": float(noise_sigma), "codec": codec,
+               "second_person": second_person is not False}
+    meta = {**options, "near_side": main_pl.near_side(), "outfit": {
+        "long_sleeves": outfit.long_sleeves, "shorts": outfit.shorts, "long_hair": outfit.long_hair}}
     truth = AngleSeries(
         values=angles.values,
         fps=fps,
