@@ -13,6 +13,7 @@ from vid2gait.mocap import MOCAP_POINT_NAMES, load_mocap, read_mocap_points
 from vid2gait.mocap._geometry import sagittal_angles
 from vid2gait.synthetic import RADII, SEGMENT_NAMES
 from vid2gait.synthetic.person import OTHER_PERSON_LABEL, infer_gait, render_person
+from vid2gait.synthetic.person._place import GROUND_FRACTION
 
 FIX = Path(__file__).resolve().parents[2] / "fixtures" / "mocap" / "cmu"
 WALK = FIX / "subject16" / "16_15.amc"
@@ -218,3 +219,34 @@ def test_keypoints_show_the_truth_angles(path, facing, tol):
     err = _image_angles(video) - np.degrees(video.truth.values)
     rmse = np.sqrt(np.nanmean(err**2, axis=0))
     assert rmse.max() < tol, dict(zip(JOINT_NAMES, np.round(rmse, 2), strict=True))
+
+
+def test_in_place_keeps_the_pelvis_still_and_across_travels():
+    """In place the pelvis stays within a quarter thigh of its mean column; across it travels the take's
+    distance (16_15 covers 10.7 thigh lengths in 118 frames: 3.6 over these 40)."""
+    still = render_person(WALK, n_frames=40, rng=0, in_place=True, background="plain", codec=None)
+    moving = render_person(WALK, n_frames=40, rng=0, background="plain", codec=None)
+    for video, lo, hi in ((still, 0.0, 0.25), (moving, 3.0, 4.2)):
+        x, scale = video.truth.root[:, 0], video.truth.root[0, 3]
+        travel = (x.max() - x.min()) / scale
+        assert lo <= travel <= hi, f"pelvis moved {travel:.2f} thigh lengths"
+
+
+def test_shade_and_shadow_darken_the_scene():
+    """Plain grey 150 background: shade takes parts of it down to 45-70 %; the shadow darkens the ground
+    below the feet (by up to half in full sun)."""
+    from scipy.ndimage import binary_dilation
+
+    opts = {"n_frames": 6, "rng": 2, "background": "plain", "codec": None, "noise_sigma": 0.0}
+    flat = render_person(RUN, shade=False, shadow=False, with_labels=True, **opts)
+    shaded = render_person(RUN, shade=True, shadow=False, **opts)
+    shadowed = render_person(RUN, shade=False, shadow=True, **opts)
+    away = ~binary_dilation(flat.labels[0] != -1, iterations=3)  # background, clear of the blurred edge
+    away[int(flat.keypoints[0, :, 1].max()) - 5 :] = False  # and above the ground
+    assert np.abs(flat.frames[0][away].astype(float) - 150).max() <= 1
+    assert shaded.frames[0][away].min() < 0.75 * 150 and shaded.frames[0][away].max() > 0.9 * 150
+    ground = np.zeros_like(away)
+    ground[int(round(GROUND_FRACTION * flat.frames.shape[1])) :] = True  # below the ground line
+    ground &= ~binary_dilation(flat.labels[0] != -1, iterations=3)
+    darker = flat.frames[0][ground].astype(float) - shadowed.frames[0][ground].astype(float)
+    assert darker.max() > 30 and darker.min() >= -1, (darker.max(), darker.min())

@@ -30,8 +30,6 @@ GROUND_FRACTION = 0.88
 CLOTH_ROOM = 0.5
 #: Pixels kept free between the body and the frame's edges.
 EDGE_PX = 4.0
-#: Window (seconds) of the moving average removed from the travel for an in-place walk.
-IN_PLACE_WINDOW_S = 1.0
 
 _I = {n: k for k, n in enumerate(MOCAP_POINT_NAMES)}
 
@@ -66,14 +64,15 @@ class Placement:
 
 
 def remove_travel(points: np.ndarray, fps: float) -> np.ndarray:
-    """The take walked on the spot: the pelvis's smoothed horizontal travel subtracted from every point."""
-    from scipy.ndimage import uniform_filter1d
-
+    """The take on a treadmill: the pelvis's horizontal travel at constant speed (a straight-line fit
+    over the clip) subtracted from every point; the sway within each stride stays."""
     out = np.array(points, dtype=float)
-    window = max(1, int(round(IN_PLACE_WINDOW_S * fps)))
-    travel = uniform_filter1d(out[:, _I["pelvis"]], size=window, axis=0, mode="nearest")
-    travel[:, 1] = 0.0
-    out -= travel[:, None, :]
+    t = np.arange(len(out)) / fps
+    pelvis = out[:, _I["pelvis"]]
+    for axis in (0, 2):  # forward and sideways; the vertical bob stays
+        if len(out) >= 2:
+            slope, offset = np.polyfit(t, pelvis[:, axis], 1)
+            out[:, :, axis] -= (slope * t + offset)[:, None]
     return out
 
 
