@@ -35,6 +35,9 @@ class InitOptions:
     # whom to track (vid2gait.people): 'walker', 'largest', an index, 'x,y@frame'; None: no person finding
     person: str | None = "walker"
     backward: bool = True  # also track from the initialisation frame back to the clip's first frame
+    # ... where that is at least this long: a backward run of a frame or two carries the initialisation's
+    # guessed hidden limbs into the bridging (a yaw -30 walk's far arm 1.2 -> 4.4 deg for 1 frame back)
+    min_backward_seconds: float = 1.0
 
 
 @dataclass(frozen=True)

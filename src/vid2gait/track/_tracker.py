@@ -55,7 +55,8 @@ def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
                 lost_threshold: float | None = None, reacquire: bool | None = None,
                 fill_hidden: bool | None = None, refine_init: bool | None = None,
                 thickness: float | None = None, min_person_height: float | None = None,
-                deinterlace: bool | None = None, silhouette_check: bool | None = None) -> TrackResult:
+                deinterlace: bool | None = None, silhouette_check: bool | None = None,
+                person: str | int | None = None) -> TrackResult:
     """Track the joint angles of one walking or running person through a clip.
 
     Parameters
@@ -91,6 +92,12 @@ def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
         applied where at least 1.3).
     deinterlace : bool or None
         Track an interlaced clip field by field (None: where combing is detected; ``info["interlaced"]``).
+    person : str or int, default 'walker'
+        Whom to track where the clip holds several people (:mod:`vid2gait.people`): ``'walker'``,
+        ``'largest'``, an index into ``find_people``'s tracks, or ``'x,y@frame'``; with init keypoints,
+        the person at their pelvis. The initialisation and re-acquisition stay on that person, frames
+        whose pelvis leaves the person's box are reported unknown (``info["person"]``); person finding
+        is off with ``options.init.person = None``.
     silhouette_check : bool, default True
         Report the limbs that misfit the clip's foreground silhouettes unknown, where the background
         model explains the clip (``info["silhouette_check"]``).
@@ -127,7 +134,8 @@ def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
              "estimate_yaw": estimate_yaw, "lost_threshold": lost_threshold, "reacquire": reacquire,
              "fill_hidden": fill_hidden, "refine_init": refine_init, "thickness": thickness,
              "min_person_height": min_person_height, "deinterlace": deinterlace,
-             "silhouette_check": silhouette_check}
+             "silhouette_check": silhouette_check,
+             "person": None if person is None else str(person)}
     opts = (options or TrackOptions()).overridden(**given)
     opts.validate()
     return _run_clip(video_or_frames, init, fps, opts, progress, interlace=True).result
@@ -333,7 +341,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     cv2.setNumThreads(1)
     try:
         outcome = loop.run(kp)
-        if opts.init.backward and kp.frame > 0:
+        if opts.init.backward and kp.frame >= opts.init.min_backward_seconds * clip.fps:
             report["backward_frames"] = track_backward(grey, buffers, kp, opts, prep.person, prep.factor,
                                                        thickness, prep.method == "auto", flow)
     finally:
