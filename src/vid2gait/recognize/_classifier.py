@@ -10,11 +10,24 @@ import numpy as np
 from ..errors import InputShapeError, NotFittedError
 from ..models import GaitModel
 from ..series import AngleSeries
-from ._matrix import COMBINED_WEIGHTS, METRICS, DistanceOptions, combine, component_matrices, median_scales
-from ._prepare import FPS, fit_gait_model, prepare_series
+from ._matrix import (
+    COMBINED_WEIGHTS,
+    METRICS,
+    DistanceOptions,
+    PreparedModels,
+    combine,
+    component_matrices,
+    median_scales,
+    prepare_models,
+    prepared_matrices,
+)
+from ._prepare import FPS, RECOGNITION_PARAMS, fit_gait_model, prepare_series
 from ._views import LinearView, linear_view
 
 __all__ = ["GaitClassifier", "check_labels"]
+
+#: Model kinds whose dynamics (A, C, mean) do not depend on the input model, and their Gaussian twin.
+_SAME_DYNAMICS = {"ar-ica": "ar-gauss", "lds-ica": "lds"}
 
 
 def check_labels(labels: Sequence[Any], n: int, *, who: str) -> np.ndarray:
@@ -58,6 +71,9 @@ class GaitClassifier:
         Sorted distinct labels.
     labels_ : ndarray of shape (n_gallery,)
     models_ : list of GaitModel
+        The gallery's models. For a distance that ignores the input (all but ``'input'`` and
+        ``'combined'``), ``'ar-ica'`` and ``'lds-ica'`` are fitted as their Gaussian twins
+        (``'ar-gauss'``, ``'lds'``): the same dynamics, without the ICA.
     joints_ : tuple of str
         Joints observed in every gallery series.
     scales_ : dict
@@ -78,6 +94,14 @@ class GaitClassifier:
     def _opts(self) -> DistanceOptions:
         return self.options if self.options is not None else DistanceOptions()
 
+    def _fit_kind(self) -> str:
+        """The kind fitted: an ICA model's Gaussian twin when the distance ignores the input (same
+        ``A``, ``C`` and mean, since the input model is fitted after the dynamics), a hundred times
+        faster."""
+        if "input" in self._names():
+            return self.model
+        return _SAME_DYNAMICS.get(self.model, self.model)
+
     def _names(self) -> list[str]:
         if self.distance == "combined":
             return list(self._opts().weights or COMBINED_WEIGHTS)
@@ -93,7 +117,10 @@ class GaitClassifier:
             if not isinstance(s, AngleSeries):
                 raise TypeError(f"{name}: expected an AngleSeries; got {type(s).__name__}")
             p = prepare_series(s, fps=self.fps, joints=joints, name=name)
-            out.append(fit_gait_model(p, model=self.model, params=self.model_params, rng=self.rng, name=name))
+            params = self.model_params
+            if params is None:
+                params = RECOGNITION_PARAMS.get(self.model, {})
+            out.append(fit_gait_model(p, model=self._fit_kind(), params=params, rng=self.rng, name=name))
         return out
 
     def fit(self, series: Sequence[AngleSeries], labels: Sequence[Any]) -> GaitClassifier:
@@ -146,15 +173,28 @@ class GaitClassifier:
             models[i] = m
         return [linear_view(m) for m in models]  # type: ignore[arg-type]
 
+    def _prepared_gallery(self, joints: tuple[str, ...]) -> PreparedModels:
+        """The gallery observed on ``joints``, prepared once per joint set and kept."""
+        cache = self.__dict__.setdefault("_gallery_cache", {})
+        if joints not in cache:
+            views = [linear_view(m).select(joints) for m in self.models_]
+            cache[joints] = prepare_models(views, names=self._names(), options=self._opts())
+        return cache[joints]
+
     def distances(self, items: Sequence[AngleSeries | GaitModel | LinearView]) -> np.ndarray:
         """Distances of probes (series, or models fitted at ``fps``) to every gallery model,
-        shape (n_probes, n_gallery)."""
+        shape (n_probes, n_gallery). Each probe is compared on the gallery joints it observes."""
         self._check_fitted()
-        gallery = [linear_view(m) for m in self.models_]
-        out = np.empty((len(items), len(gallery)))
+        out = np.empty((len(items), len(self.models_)))
         for i, v in enumerate(self._as_views(items)):
-            comps = component_matrices([v], gallery, names=self._names(), options=self._opts())
-            out[i] = self._combine(comps)[0]
+            joints = tuple(j for j in self.joints_ if j in v.joint_names)
+            if not joints:
+                raise InputShapeError(f"probe {i} observes none of the gallery joints {list(self.joints_)}; "
+                                      f"it observes {list(v.joint_names)}")
+            if abs(v.fps - self.fps) > 1e-6 * self.fps:
+                raise ValueError(f"probe {i} is a model at {v.fps:g} fps; the gallery's are at {self.fps:g}")
+            probe = prepare_models([v.select(joints)], names=self._names(), options=self._opts())
+            out[i] = self._combine(prepared_matrices(probe, self._prepared_gallery(joints)))[0]
         return out
 
     def distance_matrix(self, models: Sequence[AngleSeries | GaitModel | LinearView] | None = None

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import InputShapeError
 from ._distances import BC_DECAY, HORIZON, MIN_COSINE, Model
 from ._inputs import input_distance_from_quantiles, source_quantiles
-from ._observability import cross_blocks, observability_basis
+from ._observability import ObservabilityBasis, cross_blocks, observability_basis
 from ._views import LinearView, common_joints, linear_view
 
 __all__ = ["METRICS", "COMBINED_WEIGHTS", "DistanceOptions", "component_matrices", "combine",
@@ -57,21 +57,76 @@ def _views_on_common_joints(models: Sequence[Model]) -> list[LinearView]:
     return views
 
 
-def _cosine_matrix(rows: list[LinearView], cols: list[LinearView] | None, horizon: int | None,
-                   decay: float) -> list[list[np.ndarray]]:
-    """Cosines of every row model against every column model (``cols=None``: rows, upper triangle
-    computed and mirrored)."""
-    rb = [observability_basis(v, horizon=horizon, decay=decay) for v in rows]
-    if cols is not None:
-        cb = [observability_basis(v, horizon=horizon, decay=decay) for v in cols]
+@dataclass(frozen=True)
+class PreparedModels:
+    """Models on one joint set with what the named distances need precomputed: observability bases
+    (dynamics and Binet-Cauchy), source quantiles and mean postures. Reused across probes."""
+
+    views: list[LinearView]
+    names: tuple[str, ...]
+    dynamics: list[ObservabilityBasis] | None
+    kernel: list[ObservabilityBasis] | None
+    quantiles: list[np.ndarray] | None
+    means: np.ndarray
+
+
+def prepare_models(views: Sequence[LinearView], *, names: Sequence[str],
+                   options: DistanceOptions = DistanceOptions()) -> PreparedModels:
+    """Precompute, for views on one joint set and one frame rate, what ``names`` need."""
+    unknown = [n for n in names if n not in METRICS[:-1]]
+    if unknown:
+        raise ValueError(f"unknown distance {unknown}; known: {list(METRICS)}")
+    views = list(views)
+    dyn = bc = q = None
+    if any(n in ("martin", "subspace") for n in names):
+        dyn = [observability_basis(v, horizon=options.horizon, decay=options.decay) for v in views]
+    if "binet-cauchy" in names:
+        bc = [observability_basis(v, horizon=options.horizon, decay=options.bc_decay) for v in views]
+    if "input" in names:
+        q = [source_quantiles(v.sources) for v in views]
+    return PreparedModels(views, tuple(names), dyn, bc, q, np.array([v.mean for v in views]))
+
+
+def _cosine_matrix(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | None
+                   ) -> list[list[np.ndarray]] | np.ndarray:
+    """Cosines of every row basis against every column basis (``cb=None``: rows against rows, the
+    upper triangle computed and mirrored). An array (n_rows, n_cols, rank) when every finite-horizon
+    basis has one rank (one matrix product and one batched SVD), else nested lists."""
+    cols = rb if cb is None else cb
+    ranks = {b.rank for b in rb} | {b.rank for b in cols}
+    if len(ranks) == 1 and all(b.Q is not None for b in rb + cols):
+        r = ranks.pop()
+        q_rows = np.hstack([b.Q for b in rb])  # type: ignore[misc]
+        q_cols = q_rows if cb is None else np.hstack([b.Q for b in cols])  # type: ignore[misc]
+        gram = (q_rows.T @ q_cols).reshape(len(rb), r, len(cols), r).transpose(0, 2, 1, 3)
+        if cb is not None:
+            return np.clip(np.linalg.svd(gram, compute_uv=False), 0.0, 1.0)
+        iu = np.triu_indices(len(rb), 1)
+        out = np.ones((len(rb), len(rb), r))
+        sv = np.clip(np.linalg.svd(gram[iu], compute_uv=False), 0.0, 1.0)
+        out[iu], out[iu[1], iu[0]] = sv, sv
+        return out
+    if cb is not None:
         return [_singular_values(b) for b in cross_blocks(rb, cb)]
-    out: list[list[np.ndarray]] = [[np.ones(0)] * len(rb) for _ in rb]
-    for i, r in enumerate(rb):
-        out[i][i] = np.ones(r.rank)
+    nested: list[list[np.ndarray]] = [[np.ones(0)] * len(rb) for _ in rb]
+    for i, b in enumerate(rb):
+        nested[i][i] = np.ones(b.rank)
         if i + 1 < len(rb):
-            for j, c in enumerate(_singular_values(cross_blocks([r], rb[i + 1:])[0]), start=i + 1):
-                out[i][j] = out[j][i] = c
-    return out
+            for j, c in enumerate(_singular_values(cross_blocks([b], rb[i + 1:])[0]), start=i + 1):
+                nested[i][j] = nested[j][i] = c
+    return nested
+
+
+def _distances_from_cosines(cos: list[list[np.ndarray]] | np.ndarray, name: str) -> np.ndarray:
+    """Martin (``sqrt(-sum log cos^2)``), geodesic subspace (``sqrt(sum theta^2)``) or Binet-Cauchy
+    (``sqrt(2 - 2 prod cos^2)``) distances from cosines."""
+    if isinstance(cos, np.ndarray):
+        if name == "martin":
+            return np.sqrt(np.maximum(-2.0 * np.sum(np.log(np.clip(cos, MIN_COSINE, 1.0)), axis=-1), 0.0))
+        if name == "subspace":
+            return np.sqrt(np.sum(np.arccos(cos) ** 2, axis=-1))
+        return np.sqrt(np.maximum(2.0 - 2.0 * np.prod(cos**2, axis=-1), 0.0))
+    return np.array([[_distances_from_cosines(c[None, None, :], name)[0, 0] for c in row] for row in cos])
 
 
 def _singular_values(blocks: list[np.ndarray]) -> list[np.ndarray]:
@@ -81,10 +136,8 @@ def _singular_values(blocks: list[np.ndarray]) -> list[np.ndarray]:
     return [np.clip(np.linalg.svd(b, compute_uv=False), 0.0, 1.0) for b in blocks]
 
 
-def _input_matrix(rows: list[LinearView], cols: list[LinearView] | None) -> np.ndarray:
-    qr = [source_quantiles(v.sources) for v in rows]
-    if cols is not None:
-        qc = [source_quantiles(v.sources) for v in cols]
+def _input_matrix(qr: list[np.ndarray], qc: list[np.ndarray] | None) -> np.ndarray:
+    if qc is not None:
         return np.array([[input_distance_from_quantiles(a, b) for b in qc] for a in qr])
     out = np.zeros((len(qr), len(qr)))
     for i in range(len(qr)):
@@ -93,44 +146,38 @@ def _input_matrix(rows: list[LinearView], cols: list[LinearView] | None) -> np.n
     return out
 
 
+def prepared_matrices(rows: PreparedModels, cols: PreparedModels | None = None) -> dict[str, np.ndarray]:
+    """The distance matrices of ``rows.names`` between prepared rows and columns (default: rows)."""
+    out: dict[str, np.ndarray] = {}
+    names = rows.names
+    if rows.dynamics is not None:
+        cos = _cosine_matrix(rows.dynamics, None if cols is None else cols.dynamics)
+        for n in (n for n in names if n in ("martin", "subspace")):
+            out[n] = _distances_from_cosines(cos, n)
+    if rows.kernel is not None:
+        out["binet-cauchy"] = _distances_from_cosines(
+            _cosine_matrix(rows.kernel, None if cols is None else cols.kernel), "binet-cauchy")
+    if rows.quantiles is not None:
+        out["input"] = _input_matrix(rows.quantiles, None if cols is None else cols.quantiles)
+    if "mean" in names:
+        mc = rows.means if cols is None else cols.means
+        out["mean"] = np.sqrt(np.mean((rows.means[:, None, :] - mc[None, :, :]) ** 2, axis=2))
+    if cols is None:
+        for m in out.values():
+            np.fill_diagonal(m, 0.0)
+    return {n: out[n] for n in names}
+
+
 def component_matrices(models: Sequence[Model], others: Sequence[Model] | None = None, *,
                        names: Sequence[str], options: DistanceOptions = DistanceOptions()
                        ) -> dict[str, np.ndarray]:
     """The named distance matrices (not ``'combined'``) between ``models`` (rows) and ``others``
     (columns; default ``models``), all on the joints every model observes."""
-    unknown = [n for n in names if n not in METRICS[:-1]]
-    if unknown:
-        raise ValueError(f"unknown distance {unknown}; known: {list(METRICS)}")
     n_rows = len(models)
     views = _views_on_common_joints(list(models) + list(others or []))
-    rows = views[:n_rows]
-    cols = views[n_rows:] if others is not None else None
-    out: dict[str, np.ndarray] = {}
-    dyn = [n for n in names if n in ("martin", "subspace")]
-    if dyn:
-        cos = _cosine_matrix(rows, cols, options.horizon, options.decay)
-        for n in dyn:
-            out[n] = np.array([[_from_cos(c, n) for c in row] for row in cos])
-    if "binet-cauchy" in names:
-        cos = _cosine_matrix(rows, cols, options.horizon, options.bc_decay)
-        out["binet-cauchy"] = np.array([[np.sqrt(max(2.0 - 2.0 * float(np.prod(c**2)), 0.0))
-                                          for c in row] for row in cos])
-    if "input" in names:
-        out["input"] = _input_matrix(rows, cols)
-    if "mean" in names:
-        mr = np.array([v.mean for v in rows])
-        mc = np.array([v.mean for v in (cols if cols is not None else rows)])
-        out["mean"] = np.sqrt(np.mean((mr[:, None, :] - mc[None, :, :]) ** 2, axis=2))
-    if others is None:
-        for m in out.values():
-            np.fill_diagonal(m, 0.0)
-    return out
-
-
-def _from_cos(c: np.ndarray, name: str) -> float:
-    if name == "martin":
-        return float(np.sqrt(max(-2.0 * float(np.sum(np.log(np.clip(c, MIN_COSINE, 1.0)))), 0.0)))
-    return float(np.sqrt(np.sum(np.arccos(c) ** 2)))
+    rows = prepare_models(views[:n_rows], names=names, options=options)
+    cols = None if others is None else prepare_models(views[n_rows:], names=names, options=options)
+    return prepared_matrices(rows, cols)
 
 
 def median_scales(components: Mapping[str, np.ndarray]) -> dict[str, float]:
