@@ -35,9 +35,10 @@ def check_labels(labels: Sequence[Any], n: int, *, who: str) -> np.ndarray:
     y = np.asarray(labels)
     if y.ndim != 1 or y.shape[0] != n:
         raise ValueError(f"{who} needs one label per series: {n} series, {y.size} labels")
+    if n == 0:
+        raise ValueError(f"{who} needs at least two series of two classes; got none")
     if np.unique(y).size < 2:
-        raise ValueError(f"{who} needs at least two classes to tell apart; all {n} labels are "
-                         f"{y[0]!r}" if n else f"{who} needs at least two series; got none")
+        raise ValueError(f"{who} needs at least two classes to tell apart; all {n} labels are {str(y[0])!r}")
     return y
 
 
@@ -223,6 +224,7 @@ class GaitClassifier:
     def predict_proba(self, series: Sequence[AngleSeries | GaitModel]) -> np.ndarray:
         """Vote shares of the ``k`` nearest gallery gaits per class (columns ``classes_``); with
         ``k = 1`` one-hot. A neighbour's vote is weighted 1 + 1e-9 / (1 + rank) so ties go nearest."""
+        self._check_fitted()
         dist, idx = self.kneighbors(series)
         votes = np.zeros((idx.shape[0], self.classes_.size))
         cls = np.searchsorted(self.classes_, self.labels_)
@@ -232,7 +234,8 @@ class GaitClassifier:
 
     def predict(self, series: Sequence[AngleSeries | GaitModel]) -> np.ndarray:
         """The majority label among the ``k`` nearest gallery gaits (ties: the nearer)."""
-        return self.classes_[np.argmax(self.predict_proba(series), axis=1)]
+        proba = self.predict_proba(series)
+        return self.classes_[np.argmax(proba, axis=1)]
 
     def score(self, series: Sequence[AngleSeries | GaitModel], labels: Sequence[Any]) -> float:
         """Fraction of ``series`` labelled correctly."""

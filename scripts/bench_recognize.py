@@ -1,0 +1,243 @@
+"""Benchmark of gait recognition by model distance (issue 16). Prints markdown for docs/recognize.md.
+
+Data (read from /work/shared, never copied; skipped when absent): the Bandai Namco dataset-2 walks and
+runs (seven styles; non-commercial licence) and the CMU subjects with several trials.
+
+(a) Style from the walk, leave-one-out and a half split (even takes train, odd takes test), per
+    distance and for the baseline without dynamics; per style for the half split.
+(b) One training take per style (the hard case): 50 random galleries, mean and spread, and the
+    confusion matrices of the Martin distance and of the baseline.
+(c) Walk against run (all takes); run styles; person identity across CMU trials.
+(d) Cost: distance matrix of 100 models; one probe against 100 gallery models.
+
+Every distance is evaluated as a 1-nearest-neighbour classifier on one precomputed matrix (the same
+decisions as ``GaitClassifier(k=1)``; the combined distance's scales are the medians over the training
+pairs of each split). Run: ``.venv/bin/python scripts/bench_recognize.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from vid2gait.mocap import load_mocap  # noqa: E402
+from vid2gait.recognize import (  # noqa: E402
+    COMBINED_WEIGHTS,
+    GaitClassifier,
+    fit_gait_model,
+    gait_features,
+    linear_view,
+    prepare_series,
+)
+from vid2gait.recognize._matrix import combine, component_matrices, median_scales  # noqa: E402
+
+BANDAI = Path("/work/shared/data/mocap/bandai_namco/dataset-2")
+CMU = Path("/work/shared/data/mocap/cmu")
+DISTANCES = ("martin", "subspace", "binet-cauchy", "input", "mean")
+#: Combinations reported: the default (dynamics, input densities, mean posture) and the two
+#: model-only terms without the static mean posture.
+COMBOS = {"combined": COMBINED_WEIGHTS, "martin+input": {"martin": 1.0, "input": 1.0}}
+N_DRAWS = 50
+
+
+def load_bandai(gait: str, limit: int | None) -> tuple[list, np.ndarray]:
+    files = sorted(glob.glob(str(BANDAI / f"dataset-2_{gait}_*.bvh")))
+    if limit:
+        files = files[::max(1, len(files) // limit)]
+    series = [prepare_series(load_mocap(f, fps=30.0), name=os.path.basename(f)) for f in files]
+    labels = np.array([os.path.basename(f).split("_")[2] for f in files])
+    return series, labels
+
+
+def fit_all(series: list, kind: str, params: dict) -> list:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return [linear_view(fit_gait_model(s, model=kind, params=params, rng=0)) for s in series]
+
+
+def knn(d: np.ndarray, y: np.ndarray, train: np.ndarray, test: np.ndarray) -> np.ndarray:
+    sub = d[np.ix_(test, train)]
+    return y[train][np.argmin(sub, axis=1)]
+
+
+def loo(d: np.ndarray, y: np.ndarray) -> float:
+    d = d.copy()
+    np.fill_diagonal(d, np.inf)
+    return float(np.mean(y[np.argmin(d, axis=1)] == y))
+
+
+def matrices(comps: dict, train: np.ndarray) -> dict:
+    """Each single distance, and each combination scaled by its medians over the training pairs."""
+    out = dict(comps)
+    for name, w in COMBOS.items():
+        sc = median_scales({k: comps[k][np.ix_(train, train)] for k in w})
+        out[name] = combine({k: comps[k] for k in w}, w, sc)
+    return out
+
+
+def baseline_predict(feats: np.ndarray, y: np.ndarray, train: np.ndarray, test: np.ndarray,
+                     kind: str) -> np.ndarray:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.neighbors import KNeighborsClassifier
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    est = KNeighborsClassifier(1) if kind == "knn" else LogisticRegression(max_iter=2000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = make_pipeline(StandardScaler(), est).fit(feats[train], y[train])
+    return model.predict(feats[test])
+
+
+def baselines(series: list) -> dict:
+    return {"static stats, 1-NN": ("knn", np.array([gait_features(s, features="stats") for s in series])),
+            "stats+spectra, 1-NN": ("knn", np.array([gait_features(s) for s in series])),
+            "stats+spectra, logistic": ("logistic", np.array([gait_features(s) for s in series]))}
+
+
+def all_predictions(mats: dict, base: dict, y: np.ndarray, train: np.ndarray, test: np.ndarray) -> dict:
+    preds = {n: knn(m, y, train, test) for n, m in mats.items()}
+    for n, (kind, f) in base.items():
+        preds[n] = baseline_predict(f, y, train, test, kind)
+    return preds
+
+
+def confusion(y_true: np.ndarray, y_pred: np.ndarray, classes: np.ndarray) -> str:
+    rows = ["| true \\ predicted | " + " | ".join(classes) + " |", "|---" * (len(classes) + 1) + "|"]
+    for c in classes:
+        counts = [int(np.sum((y_true == c) & (y_pred == p))) for p in classes]
+        rows.append(f"| {c} | " + " | ".join(str(v) for v in counts) + " |")
+    return "\n".join(rows)
+
+
+def part_a_b(views: list, series: list, y: np.ndarray, rng: np.random.Generator) -> None:
+    comps = component_matrices(views, names=list(DISTANCES))
+    base = baselines(series)
+    classes = np.unique(y)
+    n = len(y)
+    print(f"## (a) style from the walk: {n} Bandai Namco dataset-2 walks, {classes.size} styles "
+          f"(chance {1 / classes.size:.0%})\n")
+    everyone = np.ones(n, bool)
+    mats = matrices(comps, everyone)
+    half_train = np.zeros(n, bool)
+    for c in classes:
+        idx = np.flatnonzero(y == c)
+        half_train[idx[::2]] = True
+    half_mats = matrices(comps, half_train)
+    preds = all_predictions(half_mats, base, y, np.flatnonzero(half_train), np.flatnonzero(~half_train))
+    yt = y[~half_train]
+    print("| method | leave-one-out | half split | " + " | ".join(classes) + " |")
+    print("|---" * (3 + classes.size) + "|")
+    for name, p in preds.items():
+        if name in mats:
+            lo = loo(mats[name], y)
+        else:
+            kind, f = base[name]
+            lo = float(np.mean([baseline_predict(f, y, np.flatnonzero(np.arange(n) != i), np.array([i]),
+                                                 kind)[0] == y[i] for i in range(n)]))
+        per = [np.mean(p[yt == c] == c) for c in classes]
+        print(f"| {name} | {lo:.1%} | {np.mean(p == yt):.1%} | " + " | ".join(f"{v:.0%}" for v in per) + " |")
+    print(f"\n## (b) one training take per style ({N_DRAWS} random galleries of {classes.size} walks; "
+          "every other walk a probe)\n")
+    acc: dict[str, list[float]] = {}
+    pooled: dict[str, tuple[list, list]] = {"martin": ([], []), "static stats, 1-NN": ([], [])}
+    for _ in range(N_DRAWS):
+        train = np.zeros(n, bool)
+        for c in classes:
+            train[rng.choice(np.flatnonzero(y == c))] = True
+        preds = all_predictions(matrices(comps, train), base, y, np.flatnonzero(train),
+                                np.flatnonzero(~train))
+        for name, p in preds.items():
+            acc.setdefault(name, []).append(float(np.mean(p == y[~train])))
+            if name in pooled:
+                pooled[name][0].extend(y[~train])
+                pooled[name][1].extend(p)
+    print("| method | mean accuracy | sd | worst gallery |\n|---|---|---|---|")
+    for name, a in acc.items():
+        print(f"| {name} | {np.mean(a):.1%} | {np.std(a):.1%} | {np.min(a):.1%} |")
+    for name, (t, p) in pooled.items():
+        print(f"\nConfusion, {name}, pooled over the {N_DRAWS} galleries:\n")
+        print(confusion(np.array(t), np.array(p), classes))
+    print()
+
+
+def part_c(walks: list, runs: list, y_runs: np.ndarray) -> None:
+    print("## (c) walk against run, run styles, CMU identity (dynamics: ar-gauss order 2)\n")
+    views = walks + runs
+    y = np.array(["walk"] * len(walks) + ["run"] * len(runs))
+    comps = component_matrices(views, names=["martin", "mean"])
+    print(f"Walk against run, leave-one-out over {len(views)} takes: martin {loo(comps['martin'], y):.1%}, "
+          f"mean posture {loo(comps['mean'], y):.1%}.\n")
+    rc = component_matrices(runs, names=["martin", "mean"])
+    print(f"Run styles, leave-one-out over {len(runs)} runs: martin {loo(rc['martin'], y_runs):.1%}, "
+          f"mean posture {loo(rc['mean'], y_runs):.1%}.\n")
+    files = sorted(glob.glob(str(CMU / "subject*" / "*.amc")))
+    subj = np.array([Path(f).parent.name for f in files])
+    keep = np.isin(subj, [s for s in np.unique(subj) if np.sum(subj == s) >= 2])
+    files, subj = [f for f, k in zip(files, keep, strict=True) if k], subj[keep]
+    if len(files) >= 4:
+        series = [prepare_series(load_mocap(f, fps=30.0), name=f) for f in files]
+        cv = fit_all(series, "ar-gauss", {"order": 2})
+        cc = component_matrices(cv, names=["martin", "mean"])
+        print(f"CMU identity, leave-one-out over {len(files)} trials of {np.unique(subj).size} subjects "
+              f"(walks and runs mixed; chance {1 / np.unique(subj).size:.0%}): martin "
+              f"{loo(cc['martin'], subj):.1%}, mean posture {loo(cc['mean'], subj):.1%}.\n")
+
+
+def part_d(series: list, y: np.ndarray) -> None:
+    print("## (d) cost (this machine, 2 shared cores)\n")
+    n = min(100, len(series) - 1)
+    gallery, labels, probe_series = series[:n], y[:n], series[n:n + 1]
+    for dist in ("martin", "combined"):
+        t0 = time.perf_counter()
+        clf = GaitClassifier(distance=dist, model_params={"order": 2, "ica_restarts": 1}).fit(gallery, labels)
+        fit_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        clf.distance_matrix(clf.models_)
+        mat_s = time.perf_counter() - t0
+        probe = clf.fit_models(probe_series, joints=clf.joints_)
+        clf.distances(probe)
+        t0 = time.perf_counter()
+        for _ in range(10):
+            clf.distances(probe)
+        probe_s = (time.perf_counter() - t0) / 10
+        t0 = time.perf_counter()
+        clf.predict(probe_series)
+        full_s = time.perf_counter() - t0
+        print(f"- {dist}: fitting {n} gallery models {fit_s:.1f} s; distance matrix of the {n} fitted models "
+              f"{mat_s * 1e3:.0f} ms; one fitted probe against the {n}: {probe_s * 1e3:.1f} ms; one probe "
+              f"series (fit included) {full_s * 1e3:.0f} ms")
+    print()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a third of the takes")
+    args = ap.parse_args()
+    if not BANDAI.is_dir():
+        print(f"{BANDAI} is absent; nothing to measure")
+        return 0
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(0)
+    limit = 50 if args.quick else None
+    walks, y_walk = load_bandai("walk", limit)
+    runs, y_run = load_bandai("run", limit)
+    ica = fit_all(walks, "ar-ica", {"order": 2, "ica_restarts": 1})
+    part_a_b(ica, walks, y_walk, rng)
+    part_c(fit_all(walks, "ar-gauss", {"order": 2}), fit_all(runs, "ar-gauss", {"order": 2}), y_run)
+    part_d(walks, y_walk)
+    print(f"(total {time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
