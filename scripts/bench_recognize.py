@@ -47,6 +47,9 @@ DISTANCES = ("martin", "subspace", "binet-cauchy", "input", "mean")
 #: model-only terms without the static mean posture.
 COMBOS = {"combined": COMBINED_WEIGHTS, "martin+input": {"martin": 1.0, "input": 1.0}}
 N_DRAWS = 50
+#: The recognition AR order; one ICA start per fit keeps the 143 ICA fits near a minute.
+AR_PARAMS = {"order": 3}
+ICA_PARAMS = {"order": 3, "ica_restarts": 1}
 
 
 def load_bandai(gait: str, limit: int | None) -> tuple[list, np.ndarray]:
@@ -171,7 +174,7 @@ def part_a_b(views: list, series: list, y: np.ndarray, rng: np.random.Generator)
 
 
 def part_c(walks: list, runs: list, y_runs: np.ndarray) -> None:
-    print("## (c) walk against run, run styles, CMU identity (dynamics: ar-gauss order 2)\n")
+    print("## (c) walk against run, run styles, CMU identity (dynamics: ar-gauss order 3)\n")
     views = walks + runs
     y = np.array(["walk"] * len(walks) + ["run"] * len(runs))
     comps = component_matrices(views, names=["martin", "mean"])
@@ -186,7 +189,7 @@ def part_c(walks: list, runs: list, y_runs: np.ndarray) -> None:
     files, subj = [f for f, k in zip(files, keep, strict=True) if k], subj[keep]
     if len(files) >= 4:
         series = [prepare_series(load_mocap(f, fps=30.0), name=f) for f in files]
-        cv = fit_all(series, "ar-gauss", {"order": 2})
+        cv = fit_all(series, "ar-gauss", AR_PARAMS)
         cc = component_matrices(cv, names=["martin", "mean"])
         print(f"CMU identity, leave-one-out over {len(files)} trials of {np.unique(subj).size} subjects "
               f"(walks and runs mixed; chance {1 / np.unique(subj).size:.0%}): martin "
@@ -199,7 +202,7 @@ def part_d(series: list, y: np.ndarray) -> None:
     gallery, labels, probe_series = series[:n], y[:n], series[n:n + 1]
     for dist in ("martin", "combined"):
         t0 = time.perf_counter()
-        clf = GaitClassifier(distance=dist, model_params={"order": 2, "ica_restarts": 1}).fit(gallery, labels)
+        clf = GaitClassifier(distance=dist, model_params=ICA_PARAMS).fit(gallery, labels)
         fit_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         clf.distance_matrix(clf.models_)
@@ -231,9 +234,9 @@ def main() -> int:
     limit = 50 if args.quick else None
     walks, y_walk = load_bandai("walk", limit)
     runs, y_run = load_bandai("run", limit)
-    ica = fit_all(walks, "ar-ica", {"order": 2, "ica_restarts": 1})
+    ica = fit_all(walks, "ar-ica", ICA_PARAMS)
     part_a_b(ica, walks, y_walk, rng)
-    part_c(fit_all(walks, "ar-gauss", {"order": 2}), fit_all(runs, "ar-gauss", {"order": 2}), y_run)
+    part_c(fit_all(walks, "ar-gauss", AR_PARAMS), fit_all(runs, "ar-gauss", AR_PARAMS), y_run)
     part_d(walks, y_walk)
     print(f"(total {time.perf_counter() - t0:.0f} s)")
     return 0

@@ -54,9 +54,10 @@ def test_simulated_systems_are_told_apart_across_lengths_and_frame_rates() -> No
     rng = np.random.default_rng(0)
     train, y_train = dataset(3, rng, mixed=False)
     test, y_test = dataset(6, rng, mixed=True)
-    clf = GaitClassifier(distance="martin").fit(train, y_train)
-    # measured 18/18; 16/18 leaves room for another BLAS
-    assert clf.score(test, y_test) >= 16 / 18
+    # the subspace LDS of the true state dimension (4)
+    clf = GaitClassifier("lds", "martin", model_params={"order": 4}).fit(train, y_train)
+    # measured 18/18 (the default AR(3): 16/18)
+    assert clf.score(test, y_test) >= 17 / 18
     proba = clf.predict_proba(test[:4])
     np.testing.assert_allclose(proba.sum(axis=1), 1.0)
     dist, idx = clf.kneighbors(test[:2], 3)
@@ -65,7 +66,7 @@ def test_simulated_systems_are_told_apart_across_lengths_and_frame_rates() -> No
     np.testing.assert_allclose(d, d.T, atol=1e-12)
     within = [d[i, j] for i in range(9) for j in range(9) if i != j and y_train[i] == y_train[j]]
     between = [d[i, j] for i in range(9) for j in range(9) if y_train[i] != y_train[j]]
-    assert max(within) < min(between)
+    assert max(within) < min(between)  # medians: 0.19 of each other
 
 
 def test_a_probe_with_an_unobserved_joint_is_compared_on_the_rest() -> None:
@@ -141,7 +142,7 @@ def test_bad_input_is_named() -> None:
     with pytest.raises(ValueError, match="distance must be one of"):
         GaitClassifier(distance="euclid").fit(train, y_train)
     short = train[0].crop(0, 8)
-    with pytest.raises(SequenceTooShortError, match="series 1: .*needs at least 11 frames; got 8"):
+    with pytest.raises(SequenceTooShortError, match="series 1: .*needs at least 16 frames; got 8"):
         GaitClassifier().fit([train[0], short], ["a", "b"])
     with pytest.raises(NotFittedError, match="not fitted"):
         GaitClassifier().predict(train)

@@ -18,7 +18,7 @@ from ..errors import Vid2GaitError
 __all__ = ["main", "build_parser"]
 
 #: Subcommand modules, in the order ``--help`` lists them. A module not yet present is skipped.
-_COMMANDS = ("demo", "run", "track", "fit", "synth", "render_stick", "plot")
+_COMMANDS = ("demo", "run", "track", "fit", "synth", "render_stick", "plot", "compare", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,13 +21,10 @@ from ._matrix import (
     prepare_models,
     prepared_matrices,
 )
-from ._prepare import FPS, RECOGNITION_PARAMS, fit_gait_model, prepare_series
+from ._prepare import FPS, RECOGNITION_PARAMS, fit_gait_model, kind_to_fit, prepare_series
 from ._views import LinearView, linear_view
 
 __all__ = ["GaitClassifier", "check_labels"]
-
-#: Model kinds whose dynamics (A, C, mean) do not depend on the input model, and their Gaussian twin.
-_SAME_DYNAMICS = {"ar-ica": "ar-gauss", "lds-ica": "lds"}
 
 
 def check_labels(labels: Sequence[Any], n: int, *, who: str) -> np.ndarray:
@@ -99,9 +96,7 @@ class GaitClassifier:
         """The kind fitted: an ICA model's Gaussian twin when the distance ignores the input (same
         ``A``, ``C`` and mean, since the input model is fitted after the dynamics), a hundred times
         faster."""
-        if "input" in self._names():
-            return self.model
-        return _SAME_DYNAMICS.get(self.model, self.model)
+        return kind_to_fit(self.model, self._names())
 
     def _names(self) -> list[str]:
         if self.distance == "combined":

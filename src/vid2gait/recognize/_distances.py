@@ -40,10 +40,11 @@ MIN_COSINE = 1e-8
 #: Default discount of the Binet-Cauchy kernel, per frame (Vishwanathan, Smola & Vidal's exp(-lambda)):
 #: at 30 fps a weight of 1/e after 0.33 s of output, a third of a walking stride.
 BC_DECAY = 0.1
-#: Default observability horizon, frames: 2 s at 30 fps, two walking strides (runs: four). On the
-#: Bandai Namco walks it classifies styles better than the infinite horizon, which lets the slowest
-#: modes (radius 0.999, a weight of 500 frames) dominate (docs/recognize.md).
-HORIZON = 60
+#: Default observability horizon, frames: 0.5 s at 30 fps, half a walking stride. With one gallery
+#: walk per style (Bandai Namco, AR(3)) the Martin distance is right on 94 % of probes at 15 frames,
+#: 92 % at 30, 90 % at 60, and lower still for the infinite horizon, where the slowest modes (radius
+#: 0.999, a weight of 500 frames) dominate (docs/recognize.md).
+HORIZON = 15
 
 Model = GaitModel | LinearView
 

@@ -14,7 +14,7 @@ from ..errors import InputShapeError, SequenceTooShortError
 from ..models import GaitModel, longest_finite_run, make_model
 from ..series import AngleSeries
 
-__all__ = ["RECOGNITION_PARAMS", "FPS", "prepare_series", "fit_gait_model", "read_gait"]
+__all__ = ["RECOGNITION_PARAMS", "FPS", "prepare_series", "fit_gait_model", "read_gait", "kind_to_fit"]
 
 #: Frame rate every series is resampled to before fitting: model matrices are per frame, so models
 #: compare only at one rate; 30 fps is the video rate and keeps the stride's harmonics (< 10 Hz).
@@ -22,13 +22,24 @@ FPS = 30.0
 #: A joint with fewer finite frames than this fraction is treated as not observed in that series.
 MIN_OBSERVED = 0.5
 #: Model settings for recognition, per kind (overriding the synthesis defaults): one fixed, small
-#: order for every gait, so that every model has the same number of principal angles. AR(2) on the
-#: Bandai Namco walks: 100 % leave-one-out with the Martin distance, against 86 % with the held-out
-#: order choice of GAIT_AR (up to 40 states); the LDS with 8 states: 98 % (docs/recognize.md).
+#: order for every gait, so that every model has the same number of principal angles. On the Bandai
+#: Namco walks (Martin distance, 60-frame horizon) AR(2) and AR(3) are right on 100 % leave-one-out
+#: against 86 % with GAIT_AR's held-out order choice (up to 40 states), and with one gallery walk per
+#: style AR(3) on 94 %, AR(2) on 93 % (15-frame horizon); the LDS with 8 states: 98 % leave-one-out.
 RECOGNITION_PARAMS: dict[str, dict[str, Any]] = {
-    "ar-ica": {"order": 2}, "ar-gauss": {"order": 2}, "dynica": {"order": 2},
+    "ar-ica": {"order": 3}, "ar-gauss": {"order": 3}, "dynica": {"order": 3},
     "lds": {"order": 8}, "lds-ica": {"order": 8}, "particle": {"order": 8},
 }
+
+#: Model kinds whose dynamics (A, C, mean) do not depend on the input model, and their Gaussian twin.
+_SAME_DYNAMICS = {"ar-ica": "ar-gauss", "lds-ica": "lds"}
+
+
+def kind_to_fit(model: str, distances: Sequence[str]) -> str:
+    """The kind to fit for ``distances``: an ICA model's Gaussian twin when none of them looks at the
+    input (the same ``A``, ``C`` and mean, since the input model is fitted after the dynamics), which
+    is a hundred times faster; else ``model``."""
+    return model if "input" in distances else _SAME_DYNAMICS.get(model, model)
 
 
 def prepare_series(series: AngleSeries, *, fps: float = FPS, joints: Sequence[str] | None = None,

@@ -13,8 +13,8 @@ import numpy as np
 
 from ..models import GaitModel
 from ..series import AngleSeries, atomic_write_text
-from ._matrix import METRICS, DistanceOptions, distance_matrix
-from ._prepare import FPS, fit_gait_model, prepare_series, read_gait
+from ._matrix import COMBINED_WEIGHTS, METRICS, DistanceOptions, distance_matrix
+from ._prepare import FPS, fit_gait_model, kind_to_fit, prepare_series, read_gait
 
 __all__ = ["BatchDistances", "batch_distances", "write_matrix_csv", "plot_matrix"]
 
@@ -56,7 +56,8 @@ def batch_distances(items: Mapping[str, AngleSeries | GaitModel | str | os.PathL
                     out_png: str | os.PathLike[str] | None = None, options: DistanceOptions | None = None,
                     fps: float = FPS) -> BatchDistances:
     """Distance matrix between named gaits: angle CSVs or mocap files, AngleSeries, or fitted models
-    (fitted at ``fps``), each series fitted with a ``model`` for recognition.
+    (fitted at ``fps``), each series fitted with a ``model`` for recognition (its Gaussian twin when
+    the metric ignores the input, :func:`kind_to_fit`).
 
     Models that observe different joints are compared on the joints all of them observe. Writes the
     heat map to ``out_png`` when given. Raises ``ValueError`` for fewer than two gaits.
@@ -66,8 +67,10 @@ def batch_distances(items: Mapping[str, AngleSeries | GaitModel | str | os.PathL
     if len(items) < 2:
         raise ValueError(f"a distance matrix needs at least two gaits; got {len(items)}")
     names = tuple(items)
-    models = [_as_model(items[n], n, model, fps) for n in names]
-    matrix = distance_matrix(models, metric=metric, options=options or DistanceOptions())
+    opts = options or DistanceOptions()
+    used = list(opts.weights or COMBINED_WEIGHTS) if metric == "combined" else [metric]
+    models = [_as_model(items[n], n, kind_to_fit(model, used), fps) for n in names]
+    matrix = distance_matrix(models, metric=metric, options=opts)
     png = None
     if out_png is not None:
         png = plot_matrix(matrix, names, out_png, title=f"{metric} distance ({model} models)")
