@@ -88,24 +88,42 @@ def prepare_models(views: Sequence[LinearView], *, names: Sequence[str],
 
 
 def _cosine_matrix(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | None
-                   ) -> list[list[np.ndarray]] | np.ndarray:
+                   ) -> list[list[np.ndarray]]:
     """Cosines of every row basis against every column basis (``cb=None``: rows against rows, the
-    upper triangle computed and mirrored). An array (n_rows, n_cols, rank) when every finite-horizon
-    basis has one rank (one matrix product and one batched SVD), else nested lists."""
+    upper triangle computed and mirrored). Finite horizons: one matrix product for every pair's
+    ``Q_r^T Q_c``, then one batched SVD per pair of ranks."""
     cols = rb if cb is None else cb
-    ranks = {b.rank for b in rb} | {b.rank for b in cols}
-    if len(ranks) == 1 and all(b.Q is not None for b in rb + cols):
-        r = ranks.pop()
-        q_rows = np.hstack([b.Q for b in rb])  # type: ignore[misc]
-        q_cols = q_rows if cb is None else np.hstack([b.Q for b in cols])  # type: ignore[misc]
-        gram = (q_rows.T @ q_cols).reshape(len(rb), r, len(cols), r).transpose(0, 2, 1, 3)
-        if cb is not None:
-            return np.clip(np.linalg.svd(gram, compute_uv=False), 0.0, 1.0)
-        iu = np.triu_indices(len(rb), 1)
-        out = np.ones((len(rb), len(rb), r))
-        sv = np.clip(np.linalg.svd(gram[iu], compute_uv=False), 0.0, 1.0)
-        out[iu], out[iu[1], iu[0]] = sv, sv
-        return out
+    if not all(b.Q is not None for b in rb + cols):
+        return _cosine_matrix_infinite(rb, cb)
+    q_rows = np.hstack([b.Q for b in rb])  # type: ignore[misc]
+    gram = q_rows.T @ (q_rows if cb is None else np.hstack([b.Q for b in cols]))  # type: ignore[misc]
+    ro = np.cumsum([0] + [b.rank for b in rb])
+    co = np.cumsum([0] + [b.rank for b in cols])
+    out: list[list[np.ndarray]] = [[np.ones(0)] * len(cols) for _ in rb]
+    if cb is None:
+        for i, b in enumerate(rb):
+            out[i][i] = np.ones(b.rank)
+    groups: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for i in range(len(rb)):
+        for j in range(i + 1 if cb is None else 0, len(cols)):
+            groups.setdefault((rb[i].rank, cols[j].rank), []).append((i, j))
+    for members in groups.values():
+        blocks = np.stack([gram[ro[i]:ro[i + 1], co[j]:co[j + 1]] for i, j in members])
+        if blocks.shape[1] > blocks.shape[2]:
+            blocks = blocks.transpose(0, 2, 1)
+        # cos^2 are the eigenvalues of M M^T (the smaller side): a symmetric solver, twice as fast
+        # as the SVD; its absolute error 1e-16 in cos^2 is below MIN_COSINE^2
+        sq = np.linalg.eigvalsh(blocks @ blocks.transpose(0, 2, 1))[:, ::-1]
+        sv = np.sqrt(np.clip(sq, 0.0, 1.0))
+        for (i, j), c in zip(members, sv, strict=True):
+            out[i][j] = c
+            if cb is None:
+                out[j][i] = c
+    return out
+
+
+def _cosine_matrix_infinite(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | None
+                            ) -> list[list[np.ndarray]]:
     if cb is not None:
         return [_singular_values(b) for b in cross_blocks(rb, cb)]
     nested: list[list[np.ndarray]] = [[np.ones(0)] * len(rb) for _ in rb]
@@ -117,16 +135,26 @@ def _cosine_matrix(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | 
     return nested
 
 
-def _distances_from_cosines(cos: list[list[np.ndarray]] | np.ndarray, name: str) -> np.ndarray:
+def _distances_from_cosines(cos: list[list[np.ndarray]], name: str) -> np.ndarray:
     """Martin (``sqrt(-sum log cos^2)``), geodesic subspace (``sqrt(sum theta^2)``) or Binet-Cauchy
-    (``sqrt(2 - 2 prod cos^2)``) distances from cosines."""
-    if isinstance(cos, np.ndarray):
-        if name == "martin":
-            return np.sqrt(np.maximum(-2.0 * np.sum(np.log(np.clip(cos, MIN_COSINE, 1.0)), axis=-1), 0.0))
-        if name == "subspace":
-            return np.sqrt(np.sum(np.arccos(cos) ** 2, axis=-1))
-        return np.sqrt(np.maximum(2.0 - 2.0 * np.prod(cos**2, axis=-1), 0.0))
-    return np.array([[_distances_from_cosines(c[None, None, :], name)[0, 0] for c in row] for row in cos])
+    (``sqrt(2 - 2 prod cos^2)``) distances from each pair's cosines."""
+    flat = [c for row in cos for c in row]
+    sizes = np.array([c.size for c in flat], dtype=int)
+    starts = np.cumsum(sizes) - sizes
+    allc = np.concatenate(flat) if flat else np.zeros(0)
+
+    def per_pair(values: np.ndarray) -> np.ndarray:
+        if np.all(sizes > 0):
+            return np.add.reduceat(values, starts)
+        return np.array([values[a:a + n].sum() for a, n in zip(starts, sizes, strict=True)])
+
+    if name == "martin":
+        d = np.sqrt(np.maximum(-2.0 * per_pair(np.log(np.clip(allc, MIN_COSINE, 1.0))), 0.0))
+    elif name == "subspace":
+        d = np.sqrt(np.maximum(per_pair(np.arccos(allc) ** 2), 0.0))
+    else:
+        d = np.sqrt(np.maximum(2.0 - 2.0 * np.exp(per_pair(2.0 * np.log(np.maximum(allc, 1e-300)))), 0.0))
+    return d.reshape(len(cos), -1)
 
 
 def _singular_values(blocks: list[np.ndarray]) -> list[np.ndarray]:
