@@ -38,7 +38,14 @@ from vid2gait.recognize import (  # noqa: E402
     linear_view,
     prepare_series,
 )
-from vid2gait.recognize._matrix import combine, component_matrices, median_scales  # noqa: E402
+from vid2gait.recognize._matrix import (  # noqa: E402
+    combine,
+    component_matrices,
+    distance_matrix,
+    median_scales,
+    prepare_models,
+    prepared_matrices,
+)
 
 BANDAI = Path("/work/shared/data/mocap/bandai_namco/dataset-2")
 CMU = Path("/work/shared/data/mocap/cmu")
@@ -196,29 +203,38 @@ def part_c(walks: list, runs: list, y_runs: np.ndarray) -> None:
               f"{loo(cc['martin'], subj):.1%}, mean posture {loo(cc['mean'], subj):.1%}.\n")
 
 
-def part_d(series: list, y: np.ndarray) -> None:
-    print("## (d) cost (this machine, 2 shared cores)\n")
-    n = min(100, len(series) - 1)
-    gallery, labels, probe_series = series[:n], y[:n], series[n:n + 1]
-    for dist in ("martin", "combined"):
-        t0 = time.perf_counter()
-        clf = GaitClassifier(distance=dist, model_params=ICA_PARAMS).fit(gallery, labels)
-        fit_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        clf.distance_matrix(clf.models_)
-        mat_s = time.perf_counter() - t0
-        probe = clf.fit_models(probe_series, joints=clf.joints_)
-        clf.distances(probe)
-        t0 = time.perf_counter()
-        for _ in range(10):
-            clf.distances(probe)
-        probe_s = (time.perf_counter() - t0) / 10
-        t0 = time.perf_counter()
-        clf.predict(probe_series)
-        full_s = time.perf_counter() - t0
-        print(f"- {dist}: fitting {n} gallery models {fit_s:.1f} s; distance matrix of the {n} fitted models "
-              f"{mat_s * 1e3:.0f} ms; one fitted probe against the {n}: {probe_s * 1e3:.1f} ms; one probe "
-              f"series (fit included) {full_s * 1e3:.0f} ms")
+def _timed(fn, repeat: int = 1) -> tuple[float, float]:
+    """Mean wall-clock and CPU seconds of ``fn()``."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - w0) / repeat, (time.process_time() - c0) / repeat
+
+
+def part_d(views: list, walks: list, fit_s: dict) -> None:
+    print("## (d) cost (this machine: 2 cores shared with other jobs; wall-clock and CPU time)\n")
+    n = min(100, len(views) - 1)
+    gallery, probe = views[:n], views[n]
+    for kind, sec in fit_s.items():
+        print(f"- fitting one {kind} model (AR(3), 8 joints, ~240 frames): {sec * 1e3:.0f} ms")
+    for dist in ("martin", "subspace", "combined"):
+        names = list(COMBINED_WEIGHTS) if dist == "combined" else [dist]
+        mat = _timed(lambda d=dist: distance_matrix(gallery, metric=d))
+        prepared = prepare_models(gallery, names=names)
+        scales = median_scales(prepared_matrices(prepared)) if dist == "combined" else {}
+
+        def one(names=names, prepared=prepared, scales=scales, dist=dist):
+            comps = prepared_matrices(prepare_models([probe], names=names), prepared)
+            return combine(comps, COMBINED_WEIGHTS, scales) if dist == "combined" else comps[dist]
+
+        row = _timed(one, repeat=10)
+        print(f"- {dist}: distance matrix of {n} fitted models {mat[0] * 1e3:.0f} ms wall, "
+              f"{mat[1] * 1e3:.0f} ms CPU; one fitted probe against the {n} (gallery prepared once): "
+              f"{row[0] * 1e3:.1f} ms wall, {row[1] * 1e3:.1f} ms CPU")
+    clf = GaitClassifier().fit(walks[:n], np.arange(n) % 7)
+    full = _timed(lambda: clf.predict(walks[n:n + 1]), repeat=5)
+    print(f"- GaitClassifier() (martin): one probe series, preparation and fit included, against {n}: "
+          f"{full[0] * 1e3:.0f} ms wall, {full[1] * 1e3:.0f} ms CPU")
     print()
 
 
@@ -234,10 +250,16 @@ def main() -> int:
     limit = 50 if args.quick else None
     walks, y_walk = load_bandai("walk", limit)
     runs, y_run = load_bandai("run", limit)
+    fit_s = {}
+    t1 = time.perf_counter()
     ica = fit_all(walks, "ar-ica", ICA_PARAMS)
+    fit_s["ar-ica (one ICA start)"] = (time.perf_counter() - t1) / len(walks)
     part_a_b(ica, walks, y_walk, rng)
-    part_c(fit_all(walks, "ar-gauss", AR_PARAMS), fit_all(runs, "ar-gauss", AR_PARAMS), y_run)
-    part_d(walks, y_walk)
+    t1 = time.perf_counter()
+    gauss_walks = fit_all(walks, "ar-gauss", AR_PARAMS)
+    fit_s["ar-gauss"] = (time.perf_counter() - t1) / len(walks)
+    part_c(gauss_walks, fit_all(runs, "ar-gauss", AR_PARAMS), y_run)
+    part_d(ica, walks, fit_s)
     print(f"(total {time.perf_counter() - t0:.0f} s)")
     return 0
 

@@ -155,5 +155,7 @@ def test_common_joints_are_compared_and_bad_input_is_named() -> None:
     with pytest.raises(ValueError, match="spectral radius 1.020000"):
         martin_distance(unstable, va, horizon=None)
     assert np.isfinite(martin_distance(unstable, va, horizon=60))
+    with pytest.raises(ValueError, match="1-frame horizon on 4 joints spans 4 dimensions"):
+        martin_distance(va, va, horizon=1)  # C of rank 4: the whole output space at once
     with pytest.raises(ValueError, match="unknown metric 'gap'"):
         distance_matrix([va, va], metric="gap")

@@ -69,7 +69,8 @@ def observability_basis(view: LinearView, *, horizon: int | None = 60, decay: fl
     Raises
     ------
     ValueError
-        For an infinite horizon on a model whose discounted spectral radius is not below 1, or a
+        For an infinite horizon on a model whose discounted spectral radius is not below 1; a finite
+        horizon so short that the subspace is the whole trajectory space (every model alike); a
         negative ``decay`` or non-positive ``horizon``.
     """
     if decay < 0 or not math.isfinite(decay):
@@ -84,6 +85,11 @@ def observability_basis(view: LinearView, *, horizon: int | None = 60, decay: fl
             ca = ca @ a
         u, s, _ = np.linalg.svd(np.vstack(blocks), full_matrices=False)
         keep = s > math.sqrt(_RANK_RTOL) * max(float(s[0]), 1e-300) if s.size else s > 0
+        if int(keep.sum()) >= u.shape[0]:
+            raise ValueError(
+                f"a {int(horizon)}-frame horizon on {view.C.shape[0]} joints spans {u.shape[0]} dimensions, "
+                f"all of which this {view.n_states}-state model reaches: every model would have the same "
+                f"subspace; use a horizon above {view.n_states // max(view.C.shape[0], 1) + 1} frames")
         empty = np.zeros((0, 0))
         return ObservabilityBasis(Q=np.ascontiguousarray(u[:, keep]), lam=empty, W=empty, T=empty)
     lam, vec = np.linalg.eig(a)
