@@ -25,7 +25,13 @@ import time
 import warnings
 from pathlib import Path
 
-import numpy as np
+# single-threaded BLAS: the distance computations are many small products, which on a loaded machine
+# lose far more to thread start-up than they gain (a probe against 100 models: 4.5 ms CPU single-
+# threaded, 18 ms with the default threads, measured on this 2-core machine under load)
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 

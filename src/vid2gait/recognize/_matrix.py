@@ -68,6 +68,7 @@ class PreparedModels:
     kernel: list[ObservabilityBasis] | None
     quantiles: list[np.ndarray] | None
     means: np.ndarray
+    stacked: dict[str, np.ndarray]
 
 
 def prepare_models(views: Sequence[LinearView], *, names: Sequence[str],
@@ -84,19 +85,27 @@ def prepare_models(views: Sequence[LinearView], *, names: Sequence[str],
         bc = [observability_basis(v, horizon=options.horizon, decay=options.bc_decay) for v in views]
     if "input" in names:
         q = [source_quantiles(v.sources) for v in views]
-    return PreparedModels(views, tuple(names), dyn, bc, q, np.array([v.mean for v in views]))
+    stacked = {key: np.hstack([b.Q for b in bases])  # type: ignore[misc]
+               for key, bases in (("dynamics", dyn), ("kernel", bc))
+               if bases and all(b.Q is not None for b in bases)}
+    return PreparedModels(views, tuple(names), dyn, bc, q, np.array([v.mean for v in views]), stacked)
 
 
-def _cosine_matrix(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | None
+def _cosine_matrix(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | None,
+                   q_rows: np.ndarray | None = None, q_cols: np.ndarray | None = None
                    ) -> list[list[np.ndarray]]:
     """Cosines of every row basis against every column basis (``cb=None``: rows against rows, the
     upper triangle computed and mirrored). Finite horizons: one matrix product for every pair's
-    ``Q_r^T Q_c``, then one batched SVD per pair of ranks."""
+    ``Q_r^T Q_c``, then one batched SVD per pair of ranks. ``q_rows``, ``q_cols``: the bases already
+    stacked side by side."""
     cols = rb if cb is None else cb
     if not all(b.Q is not None for b in rb + cols):
         return _cosine_matrix_infinite(rb, cb)
-    q_rows = np.hstack([b.Q for b in rb])  # type: ignore[misc]
-    gram = q_rows.T @ (q_rows if cb is None else np.hstack([b.Q for b in cols]))  # type: ignore[misc]
+    if q_rows is None:
+        q_rows = np.hstack([b.Q for b in rb])  # type: ignore[misc]
+    if cb is not None and q_cols is None:
+        q_cols = np.hstack([b.Q for b in cols])  # type: ignore[misc]
+    gram = q_rows.T @ (q_rows if cb is None else q_cols)
     ro = np.cumsum([0] + [b.rank for b in rb])
     co = np.cumsum([0] + [b.rank for b in cols])
     out: list[list[np.ndarray]] = [[np.ones(0)] * len(cols) for _ in rb]
@@ -104,9 +113,10 @@ def _cosine_matrix(rb: list[ObservabilityBasis], cb: list[ObservabilityBasis] | 
         for i, b in enumerate(rb):
             out[i][i] = np.ones(b.rank)
     groups: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    r_ranks, c_ranks = [b.rank for b in rb], [b.rank for b in cols]
     for i in range(len(rb)):
         for j in range(i + 1 if cb is None else 0, len(cols)):
-            groups.setdefault((rb[i].rank, cols[j].rank), []).append((i, j))
+            groups.setdefault((r_ranks[i], c_ranks[j]), []).append((i, j))
     for members in groups.values():
         blocks = np.stack([gram[ro[i]:ro[i + 1], co[j]:co[j + 1]] for i, j in members])
         if blocks.shape[1] > blocks.shape[2]:
@@ -179,12 +189,15 @@ def prepared_matrices(rows: PreparedModels, cols: PreparedModels | None = None) 
     out: dict[str, np.ndarray] = {}
     names = rows.names
     if rows.dynamics is not None:
-        cos = _cosine_matrix(rows.dynamics, None if cols is None else cols.dynamics)
+        col_b = None if cols is None else cols.dynamics
+        col_q = None if cols is None else cols.stacked.get("dynamics")
+        cos = _cosine_matrix(rows.dynamics, col_b, rows.stacked.get("dynamics"), col_q)
         for n in (n for n in names if n in ("martin", "subspace")):
             out[n] = _distances_from_cosines(cos, n)
     if rows.kernel is not None:
         out["binet-cauchy"] = _distances_from_cosines(
-            _cosine_matrix(rows.kernel, None if cols is None else cols.kernel), "binet-cauchy")
+            _cosine_matrix(rows.kernel, None if cols is None else cols.kernel, rows.stacked.get("kernel"),
+                           None if cols is None else cols.stacked.get("kernel")), "binet-cauchy")
     if rows.quantiles is not None:
         out["input"] = _input_matrix(rows.quantiles, None if cols is None else cols.quantiles)
     if "mean" in names:
