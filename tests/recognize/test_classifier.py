@@ -126,7 +126,7 @@ def test_cmu_walk_in_two_formats_is_nearer_than_a_run() -> None:
     run = load_mocap(FIXTURES / "subject09" / "09_06.amc")
     clf = GaitClassifier(distance="martin")
     m_amc, m_bvh, m_run = clf.fit_models([amc, bvh, run])
-    assert martin_distance(m_amc, m_bvh) < 0.5 * martin_distance(m_amc, m_run)
+    assert martin_distance(m_amc, m_bvh) < 0.2 * martin_distance(m_amc, m_run)  # measured 0.06
     gallery = [amc.crop(0, 60), amc.crop(58, 118), run]
     clf.fit(gallery, ["walk", "walk", "run"])
     assert list(clf.predict([bvh])) == ["walk"]

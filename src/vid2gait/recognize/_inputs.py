@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.special import ndtri
 
-__all__ = ["source_quantiles", "input_distance_from_quantiles"]
+__all__ = ["source_quantiles", "input_distance_from_quantiles", "input_distance_row"]
 
 #: Quantile grid of each source density: 64 midpoints resolve the tails of a 200-sample source (its
 #: extreme order statistics sit at 1/400 and 399/400) without adding noise to the bulk.
@@ -58,3 +58,21 @@ def input_distance_from_quantiles(qa: np.ndarray, qb: np.ndarray) -> float:
     cost = _pair_costs(qa, qb)
     rows, cols = linear_sum_assignment(cost)
     return float(np.sqrt(max(float(cost[rows, cols].mean()), 0.0)))
+
+
+def input_distance_row(qa: np.ndarray, qbs: list[np.ndarray]) -> np.ndarray:
+    """:func:`input_distance_from_quantiles` of ``qa`` against each of ``qbs``; the pair costs of
+    models with as many sources as ``qa`` are computed in one batch (the same arithmetic)."""
+    same = [i for i, qb in enumerate(qbs) if qb.shape == qa.shape]
+    out = np.empty(len(qbs))
+    if same:
+        qb = np.stack([qbs[i] for i in same])  # (n, m, K)
+        direct = np.mean((qa[None, :, None, :] - qb[:, None, :, :]) ** 2, axis=3)
+        mirror = np.mean((qa[None, :, None, :] + qb[:, None, :, ::-1]) ** 2, axis=3)
+        costs = np.minimum(direct, mirror)
+        for i, cost in zip(same, costs, strict=True):
+            rows, cols = linear_sum_assignment(cost)
+            out[i] = np.sqrt(max(float(cost[rows, cols].mean()), 0.0))
+    for i in set(range(len(qbs))) - set(same):
+        out[i] = input_distance_from_quantiles(qa, qbs[i])
+    return out

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import InputShapeError
 from ._distances import BC_DECAY, HORIZON, MIN_COSINE, Model
-from ._inputs import input_distance_from_quantiles, source_quantiles
+from ._inputs import input_distance_row, source_quantiles
 from ._observability import ObservabilityBasis, cross_blocks, observability_basis
 from ._views import LinearView, common_joints, linear_view
 
@@ -176,11 +176,10 @@ def _singular_values(blocks: list[np.ndarray]) -> list[np.ndarray]:
 
 def _input_matrix(qr: list[np.ndarray], qc: list[np.ndarray] | None) -> np.ndarray:
     if qc is not None:
-        return np.array([[input_distance_from_quantiles(a, b) for b in qc] for a in qr])
+        return np.array([input_distance_row(a, qc) for a in qr])
     out = np.zeros((len(qr), len(qr)))
-    for i in range(len(qr)):
-        for j in range(i + 1, len(qr)):
-            out[i, j] = out[j, i] = input_distance_from_quantiles(qr[i], qr[j])
+    for i in range(len(qr) - 1):
+        out[i, i + 1:] = out[i + 1:, i] = input_distance_row(qr[i], qr[i + 1:])
     return out
 
 
