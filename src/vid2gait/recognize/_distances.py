@@ -8,8 +8,9 @@ Invariances (what each distance ignores):
 ========================  =============  ============  ===============  ===================
 distance                  state basis    time offset   amplitude        ICA order and sign
 ========================  =============  ============  ===============  ===================
-martin, subspace angles   yes            yes           yes (any scale   n/a
-                                                       of C or of G)
+martin, subspace angles   yes            yes           yes (a common    n/a
+                                                       scale of C;
+                                                       any G)
 binet-cauchy              yes            yes           yes              n/a
 input                     yes            yes           yes (unit-       yes
                                                        variance inputs)
@@ -86,8 +87,8 @@ def subspace_angles(model_a: Model, model_b: Model, *, horizon: int | None = HOR
     Returns
     -------
     ndarray of shape (min(rank_a, rank_b),)
-        Radians, ascending. Invariant to the state basis, the initial state (time offset) and any
-        scaling of the outputs or inputs.
+        Radians, ascending. Invariant to the state basis, the initial state (time offset), a common
+        scale of the outputs and any input matrix.
 
     Raises
     ------
