@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...conventions import KEYPOINT_NAMES
-from ...errors import PersonNotFoundError
+from ...errors import NoPersonError, NoWalkerError, PersonNotFoundError
 from ...keypoints import Keypoints
 from ._scene import PersonGuide
 
@@ -50,7 +50,20 @@ def find_person(clip: Clip, kp: Keypoints | None, spec: str | None
         except PersonNotFoundError as exc:
             logger.info("the init keypoints' pelvis is in no person track (%s): tracking unguided", exc)
             return people, None
-    person = choose_person(people, spec)
+    try:
+        person = choose_person(people, spec)
+    except (NoPersonError, NoWalkerError) as exc:
+        if spec != "walker":
+            raise
+        if isinstance(exc, NoWalkerError) and len(people) == 1:
+            person = people[0]  # the only person in view (a clip too short to show a stride)
+        else:
+            if isinstance(exc, NoWalkerError):
+                raise
+            # nobody lasted long enough to be a person track (a short clip): the unguided initialisation
+            # decides, and says so if nobody moves at all
+            logger.info("no person track (%s): initialising unguided", exc)
+            return people, None
     logger.info("tracking person %d (%s; walker score %.2f, frames %d-%d)", person.index, spec,
                 person.walker_score, int(person.frames[0]), int(person.frames[-1]))
     return people, person
