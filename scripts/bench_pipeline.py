@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="also write the results here")
     args = parser.parse_args(argv)
     if args.models is None:
-        from vid2gait._pipeline_video import DEFAULT_MODELS
+        from vid2gait.pipeline import DEFAULT_MODELS
 
         args.models = list(DEFAULT_MODELS)
     rows = []

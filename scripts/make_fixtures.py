@@ -16,7 +16,7 @@ import json
 import logging
 from pathlib import Path
 
-from vid2gait.series import atomic_write_text
+from vid2gait._files import atomic_write_text
 from vid2gait.synthetic import render_gait
 
 #: name -> (frame_folder, options of render_gait)

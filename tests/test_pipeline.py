@@ -294,8 +294,8 @@ def test_bad_arguments(folder, tmp_path):
 
 
 def test_overlay_pairs_models_of_the_same_dynamics():
-    from vid2gait._pipeline_video import overlay_pair
     from vid2gait.models import make_model
+    from vid2gait.pipeline._modelling import overlay_pair
 
     fitted = {k: make_model(k) for k in ("ar-ica", "lds", "ar-gauss")}
     # the paper's comparison: the same AR dynamics, Gaussian vs ICA input
@@ -339,7 +339,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vid2gait._pipeline_video import _Plotter, shutdown_plotter
+from vid2gait.pipeline._plotter import _Plotter, shutdown_plotter
 from vid2gait.series import AngleSeries
 
 out = Path({out!r})
@@ -392,7 +392,7 @@ import numpy as np
 
 
 def child(out):
-    from vid2gait._pipeline_video import _Plotter
+    from vid2gait.pipeline._plotter import _Plotter
     from vid2gait.series import AngleSeries
 
     t = np.arange(60) / 30.0
@@ -432,7 +432,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vid2gait._pipeline_video import _Plotter
+from vid2gait.pipeline._plotter import _Plotter
 from vid2gait.series import AngleSeries
 
 if __name__ == "__main__":

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_write_text
 from .conventions import FACINGS, KEYPOINT_NAMES
 from .errors import FileFormatError, InputShapeError
-from .series import atomic_write_text
 
 __all__ = ["Keypoints", "read_keypoints"]
 

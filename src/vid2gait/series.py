@@ -19,41 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_replace_dir, atomic_write_text
+from ._runs import true_runs
 from .conventions import FACINGS, JOINT_NAMES, ROOT_COLUMNS
 from .errors import FileFormatError, InputShapeError, NonFiniteError
 
+# atomic_write_text / atomic_replace_dir live in ._files; re-exported here for the modules that import
+# them from .series (track._result)
 __all__ = ["AngleSeries", "atomic_write_text", "atomic_replace_dir"]
 
 _ROOT_CSV = ("root_x_px", "root_y_px", "trunk_deg", "scale")
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename, so a crash leaves no half file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def atomic_replace_dir(tmp: str | os.PathLike[str], final: str | os.PathLike[str]) -> None:
-    """Move the finished folder ``tmp`` to ``final``, replacing an older one.
-
-    The older folder is first renamed aside and removed only after the new one is in place, so at no
-    moment is ``final`` half written, and a crash leaves either the old or the new folder.
-    """
-    import shutil
-
-    tmp, final = Path(tmp), Path(final)
-    if final.exists():
-        trash = final.with_name(f".{final.name}.old{os.getpid()}")
-        if trash.exists():
-            shutil.rmtree(trash)
-        os.replace(final, trash)
-        os.replace(tmp, final)
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        os.replace(tmp, final)
 
 
 @dataclass(frozen=True, eq=False)
@@ -372,8 +347,7 @@ def _lowpass(values: np.ndarray, *, cutoff: float, fps: float) -> np.ndarray:
     for j in range(values.shape[1]):
         ok = np.isfinite(values[:, j])
         # filter each finite run on its own (NaN gaps are lost-track frames, never bridged)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-        for a, b in zip(edges[::2], edges[1::2]):
+        for a, b in true_runs(ok):
             if b - a > 27:  # sosfiltfilt's default padding needs more than 3 * (2 * 4 + 1) samples
                 out[a:b, j] = sosfiltfilt(sos, values[a:b, j])
     return out

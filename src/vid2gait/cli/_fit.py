@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 from pathlib import Path
-from typing import Any
 
 __all__ = ["add_parser"]
 
@@ -25,23 +23,6 @@ def _order(text: str) -> int | str:
     if k < 1:
         raise argparse.ArgumentTypeError(f"order must be a positive integer or 'auto'; got {k}")
     return k
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-safe: NaN/inf -> None, numpy scalars -> Python, dict keys -> str."""
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -71,22 +52,25 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .. import __version__
-    from ..errors import Vid2GaitError
+    from .._files import atomic_write_text
+    from .._jsonutil import to_jsonable
+    from ..errors import SequenceTooShortError, Vid2GaitError
     from ..models import longest_finite_run, make_model
-    from ..series import AngleSeries, atomic_write_text
+    from ..series import AngleSeries
 
     series, inputs = [], []
     for path in args.angles:
         s = AngleSeries.from_csv(path)
-        run = longest_finite_run(s)
+        try:
+            run = longest_finite_run(s)
+        except SequenceTooShortError:
+            logger.error("%s: every frame has an empty cell; nothing to fit", path)
+            return 1
         if run.n_frames < s.n_frames:
             n_bad = s.n_frames - int(np.isfinite(s.values).all(axis=1).sum())
             logger.warning("%s: %d of %d frames have empty cells; fitting on the longest complete run, "
                            "frames %d..%d (%d frames)", path, n_bad, s.n_frames, run.start_frame,
                            run.start_frame + run.n_frames - 1, run.n_frames)
-        if run.n_frames == 0:
-            logger.error("%s: every frame has an empty cell; nothing to fit", path)
-            return 1
         series.append(run)
         inputs.append({"path": str(path), "n_frames": s.n_frames, "first_frame": run.start_frame,
                        "frames_used": run.n_frames})
@@ -108,6 +92,6 @@ def _run(args: argparse.Namespace) -> int:
         "inputs": inputs,
         "scores": [model.score(s) for s in series],
     }
-    atomic_write_text(out / "fit.json", json.dumps(_clean(doc), indent=1) + "\n")
+    atomic_write_text(out / "fit.json", json.dumps(to_jsonable(doc), indent=1) + "\n")
     logger.info("wrote %s (%s)", out, args.model)
     return 0

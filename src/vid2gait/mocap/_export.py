@@ -10,9 +10,10 @@ from typing import Any
 
 import numpy as np
 
+from .._files import atomic_write_text
 from ..conventions import JOINT_NAMES
 from ..errors import InputShapeError, NonFiniteError
-from ..series import AngleSeries, atomic_write_text
+from ..series import AngleSeries
 
 __all__ = ["DEFAULT_PROPORTIONS", "write_bvh"]
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..series import AngleSeries
 from ._ar_order import ar_least_squares, bic_order, holdout_order, lagged
-from ._base import as_series_list, register_model
+from ._base import as_series_list
 from ._input import GaussianInput, ICAInput, InputDrivenModel, input_from_state
 from ._linear import companion, eigen_summary, pca_basis, prepare_series, spectral_radius
 from ._scoring import prediction_scores
@@ -28,7 +28,6 @@ logger = logging.getLogger(__name__)
 _lagged = lagged  # used by DynamicICA
 
 
-@register_model
 class ARModel(InputDrivenModel):
     """Vector autoregressive gait model with Gaussian or ICA (non-Gaussian) input.
 

@@ -11,19 +11,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .._files import atomic_replace_dir
+from .._jsonutil import to_jsonable
 from ..errors import ModelFormatError, NonFiniteError, NotFittedError, SequenceTooShortError
-from ..series import AngleSeries, atomic_replace_dir
+from ..series import AngleSeries
 
-__all__ = ["GaitModel", "load", "register_model", "as_series_list", "check_series"]
-
-_REGISTRY: dict[str, type[GaitModel]] = {}
-
-
-def register_model(cls: type[GaitModel]) -> type[GaitModel]:
-    """Class decorator: make ``cls`` loadable by :func:`load` under ``cls.kind``."""
-    _REGISTRY[cls.kind] = cls
-    return cls
-
+__all__ = ["GaitModel", "load", "as_series_list", "check_series"]
 
 def as_series_list(series: AngleSeries | Sequence[AngleSeries]) -> list[AngleSeries]:
     """One series or several (same joints and fps) as a list."""
@@ -130,8 +123,9 @@ class GaitModel:
         doc = {
             "kind": self.kind,
             "format_version": self.format_version,
-            "hyperparameters": _jsonable(self.get_params()),
-            "state": _jsonable(params),
+            # NaN stays NaN (json writes it, json reads it back): the state must round-trip
+            "hyperparameters": to_jsonable(self.get_params(), nan_as_null=False),
+            "state": to_jsonable(params, nan_as_null=False),
         }
         tmp = d.with_name(f".{d.name}.tmp{os.getpid()}")
         if tmp.exists():
@@ -152,7 +146,7 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
         If the directory lacks ``model.json``/``arrays.npz``, names an unknown kind, or was written by
         another format version.
     """
-    from . import _registry_imports  # noqa: F401  (registers every model kind)
+    from ._registry import file_kinds, model_class  # the registry imports every model class
 
     d = Path(directory)
     try:
@@ -162,9 +156,9 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
     except json.JSONDecodeError as exc:
         raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from exc
     kind = doc.get("kind")
-    cls = _REGISTRY.get(kind)  # type: ignore[arg-type]
+    cls = model_class(kind) if isinstance(kind, str) else None
     if cls is None:
-        raise ModelFormatError(f"model in '{d}' has unknown kind {kind!r}; known kinds: {sorted(_REGISTRY)}")
+        raise ModelFormatError(f"model in '{d}' has unknown kind {kind!r}; known kinds: {file_kinds()}")
     if doc.get("format_version") != cls.format_version:
         raise ModelFormatError(
             f"model in '{d}' is {kind!r} format version {doc.get('format_version')!r}; this vid2gait "
@@ -178,19 +172,3 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
     model = cls(**doc.get("hyperparameters", {}))
     model._set_state(doc.get("state", {}), arrays)
     return model
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
-def _series_too_short(who: str, n_joints: int, need: int, got: int) -> SequenceTooShortError:
-    return SequenceTooShortError(f"{who} on {n_joints} joints needs at least {need} frames; got {got}")

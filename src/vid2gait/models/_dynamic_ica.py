@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ConvergenceWarning
 from ..series import AngleSeries
 from ._ar import ARModel, _lagged
-from ._base import as_series_list, register_model
+from ._base import as_series_list
 from ._deconv import (
     ar_from_demixing,
     demixing_from_ar,
@@ -36,7 +36,6 @@ __all__ = ["DynamicICA"]
 logger = logging.getLogger(__name__)
 
 
-@register_model
 class DynamicICA(ARModel):
     """Vector AR gait model whose A and B make the input independent and white (dynamic ICA).
 

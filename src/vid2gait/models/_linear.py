@@ -11,7 +11,7 @@ from ..series import AngleSeries
 from ._base import as_series_list, check_series
 
 __all__ = ["companion", "spectral_radius", "eigen_summary", "prepare_series", "clip_eigenvalues",
-           "longest_finite_run", "pca_basis"]
+           "pca_basis"]
 
 
 def companion(a: np.ndarray) -> np.ndarray:
@@ -85,25 +85,6 @@ def prepare_series(
     for s in out:
         check_series(s, min_frames=min_frames_each, who=who)
     return out
-
-
-def longest_finite_run(series: AngleSeries) -> AngleSeries:
-    """The longest run of consecutive frames where every angle is finite (``start_frame`` follows).
-
-    Returns the series itself when it has no NaN, and an empty crop (0 frames) when every frame has one.
-    """
-    ok = np.isfinite(series.values).all(axis=1)
-    if ok.all():
-        return series
-    best_start, best_len, start = 0, 0, None
-    for t, good in enumerate(np.append(ok, False)):
-        if good and start is None:
-            start = t
-        elif not good and start is not None:
-            if t - start > best_len:
-                best_start, best_len = start, t - start
-            start = None
-    return series.crop(best_start, best_start + best_len)
 
 
 def pca_basis(y0: np.ndarray, n_components: int | float | None, *, who: str) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InputShapeError
 from ..series import AngleSeries
-from ._base import GaitModel, as_series_list, check_series, register_model
+from ._base import GaitModel, as_series_list, check_series
 from ._linear import eigen_summary, spectral_radius
 from ._particle_em import gaussian_start, particle_em
 from ._scoring import rms_deg
@@ -54,7 +54,6 @@ def _sym(m: np.ndarray) -> np.ndarray:
     return 0.5 * (m + m.T)
 
 
-@register_model
 class ParticleLDS(GaitModel):
     """Linear state-space gait model with output noise and non-Gaussian input, by particle methods.
 

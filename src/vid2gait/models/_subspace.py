@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import SequenceTooShortError
 from ..series import AngleSeries
-from ._base import as_series_list, register_model
+from ._base import as_series_list
 from ._input import GaussianInput, ICAInput, InputDrivenModel, input_from_state
 from ._linear import eigen_summary, pca_basis, prepare_series, spectral_radius
 from ._scoring import prediction_scores
@@ -27,7 +27,6 @@ __all__ = ["SubspaceLDS"]
 logger = logging.getLogger(__name__)
 
 
-@register_model
 class SubspaceLDS(InputDrivenModel):
     """Linear dynamical system identified by stochastic subspace identification (CVA weights).
 

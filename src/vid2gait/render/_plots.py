@@ -287,10 +287,12 @@ def _shade(ax: Any, t: np.ndarray, where: np.ndarray, **kw: Any) -> None:
     frame is marked) and no data limits to update: the bands lie within the curves' time range."""
     from matplotlib.collections import PolyCollection
 
-    w = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(where, dtype=np.int8), [0]])))
-    if not w.size:
+    from .._runs import true_runs
+
+    runs = true_runs(where)
+    if not runs:
         return
-    boxes = [[(t[a], 0.0), (t[b - 1], 0.0), (t[b - 1], 1.0), (t[a], 1.0)] for a, b in zip(w[::2], w[1::2])]
+    boxes = [[(t[a], 0.0), (t[b - 1], 0.0), (t[b - 1], 1.0), (t[a], 1.0)] for a, b in runs]
     ax.add_collection(PolyCollection(boxes, transform=ax.get_xaxis_transform(), lw=0, **kw),
                       autolim=False)
 

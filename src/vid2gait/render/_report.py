@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from urllib.parse import quote
 
-from ..series import atomic_write_text
+from .._files import atomic_write_text
 from ._overlay import webm_path
 
 __all__ = ["write_report", "write_index"]

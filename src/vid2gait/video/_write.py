@@ -11,8 +11,8 @@ from types import TracebackType
 
 import numpy as np
 
+from .._files import atomic_replace_dir
 from ..errors import InputShapeError, Vid2GaitError
-from ..series import atomic_replace_dir
 
 __all__ = ["VideoWriter", "VideoWriteError", "write_video"]
 

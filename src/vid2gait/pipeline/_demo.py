@@ -7,8 +7,8 @@ import os
 import shutil
 from pathlib import Path
 
-from ._pipeline_results import BatchResult
-from ._pipeline_video import DEFAULT_MODELS
+from ._options import DEFAULT_MODELS
+from ._results import BatchResult
 
 __all__ = ["make_demo_folder", "run_demo", "DEMO_CLIPS"]
 
@@ -38,7 +38,7 @@ def make_demo_folder(
     (Path, Path)
         The video folder and the keypoints folder.
     """
-    from .synthetic import render_gait
+    from ..synthetic import render_gait
 
     out = Path(out_dir)
     videos, keypoints, truth = out / "videos", out / "keypoints", out / "truth"

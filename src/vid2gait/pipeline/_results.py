@@ -1,37 +1,24 @@
-"""Result records of the pipeline: one per video (`VideoResult`) and one per batch (`BatchResult`)."""
+"""Result records of the pipeline: one per video (`VideoResult`), one per batch (`BatchResult`), and the
+tables of a video's report (its track summary, flat score rows)."""
 
 from __future__ import annotations
 
 import json
-import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["VideoResult", "BatchResult", "STATUSES"]
+import numpy as np
+
+from .._files import atomic_write_text
+from .._jsonutil import to_jsonable
+
+__all__ = ["VideoResult", "BatchResult", "STATUSES", "track_summary", "flatten_scores"]
 
 #: ``ok``: every output written; ``failed``: the video could not be processed (``reason`` says why);
 #: ``skipped``: not attempted (``--fail-fast`` after an earlier failure).
 STATUSES = ("ok", "failed", "skipped")
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-able copy: non-finite floats become None, paths strings, tuples lists, keys strings."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, Path):
-        return obj.as_posix()
-    if isinstance(obj, bool) or obj is None or isinstance(obj, str | int):
-        return obj
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    try:  # numpy scalars
-        v = obj.item()
-    except AttributeError:
-        return str(obj)
-    return _clean(v)
 
 
 @dataclass(frozen=True)
@@ -100,7 +87,7 @@ class VideoResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (the ``videos`` entries of ``summary.json``)."""
-        return _clean(asdict(self))
+        return to_jsonable(asdict(self))
 
     @classmethod
     def from_dict(cls, doc: dict[str, Any]) -> VideoResult:
@@ -113,8 +100,6 @@ class VideoResult:
 
     def save(self, path: str | Path) -> None:
         """Write as JSON (atomically)."""
-        from .series import atomic_write_text
-
         atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
 
 
@@ -159,3 +144,41 @@ class BatchResult:
     @property
     def index_path(self) -> Path:
         return self.out_dir / "index.html"
+
+
+def track_summary(track: Any, video: Any, seconds: float) -> dict[str, Any]:
+    """The report's table of one track: frames, speed, lost frames, confidence, residual, init."""
+    conf = np.asarray(track.confidence, dtype=float)
+    res = np.asarray(track.residuals, dtype=float)
+    info = track.info or {}
+    n = track.n_frames
+    out = {
+        "frames": n,
+        "fps": float(video.fps),
+        "duration (s)": n / float(video.fps),
+        "frame size": "x".join(str(v) for v in track.frame_size),
+        "facing": track.angles.facing,
+        "lost frames": int(np.sum(track.lost)),
+        "mean confidence": float(np.nanmean(conf)) if n else None,
+        "median residual (grey levels)": float(np.nanmedian(res)) if np.isfinite(res).any() else None,
+        "init": info.get("init_method", info.get("init")),
+        "tracking seconds": seconds,
+        "tracking speed (frames/s)": n / seconds if seconds > 0 else None,
+    }
+    if "yaw_deg" in info:
+        out["yaw (deg)"] = info["yaw_deg"]
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def flatten_scores(scores: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` to ``{"a b": 1}`` (for one-row-per-model tables); lists are left out."""
+    out: dict[str, Any] = {}
+    for k, v in scores.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten_scores(v, prefix=f"{key} "))
+        elif isinstance(v, list | tuple):
+            continue
+        else:
+            out[key] = v
+    return out

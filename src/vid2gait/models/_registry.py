@@ -1,0 +1,74 @@
+"""The one registry of model kinds: the command line's ``--model`` names, what each makes, and the class
+that :func:`vid2gait.models.load` rebuilds from a model folder's ``kind``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ._ar import ARModel
+from ._base import GaitModel
+from ._dynamic_ica import DynamicICA
+from ._particle import ParticleLDS
+from ._subspace import SubspaceLDS
+
+__all__ = ["ModelKind", "MODEL_KINDS", "GAIT_AR", "make_model", "model_class"]
+
+#: The AR configuration that keeps real gaits periodic (docs/models.md, scripts/bench_models.py): order
+#: chosen by held-out 1/5/15-step prediction up to 8, light ridge, spectral radius at most 0.999.
+GAIT_AR: dict[str, Any] = {"order": "auto", "order_criterion": "holdout", "max_order": 8, "ridge": 1e-3,
+                           "max_radius": 0.999}
+
+
+@dataclass(frozen=True)
+class ModelKind:
+    """One ``--model`` name: the class it makes, keywords it defaults and keywords it fixes.
+
+    Calling it makes a new, unfitted model: ``MODEL_KINDS["ar-gauss"](order=4)``. ``order`` is the one
+    keyword every kind takes; ``order_keyword`` names the class's own word for it.
+    """
+
+    cls: type[GaitModel]
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+    order_keyword: str = "order"
+
+    def __call__(self, **kwargs: Any) -> GaitModel:
+        clash = sorted(set(kwargs) & set(self.fixed))
+        if clash:
+            raise TypeError(f"{self.cls.__name__} of this kind fixes {clash}; got them as keywords too")
+        kw = {(self.order_keyword if k == "order" else k): v for k, v in kwargs.items()}
+        return self.cls(**{**self.defaults, **kw, **self.fixed})
+
+
+#: ``--model`` name -> :class:`ModelKind`. Extend, don't replace: a new kind added here is made by
+#: :func:`make_model` and loaded by :func:`vid2gait.models.load`.
+MODEL_KINDS: dict[str, ModelKind] = {
+    "ar-ica": ModelKind(ARModel, GAIT_AR, {"input": "ica"}),
+    "ar-gauss": ModelKind(ARModel, GAIT_AR, {"input": "gaussian"}),
+    "lds": ModelKind(SubspaceLDS, fixed={"input": "gaussian"}),
+    "lds-ica": ModelKind(SubspaceLDS, fixed={"input": "ica"}),
+    "dynica": ModelKind(DynamicICA, GAIT_AR),
+    "particle": ModelKind(ParticleLDS, order_keyword="n_states"),
+}
+
+
+def make_model(kind: str, **kwargs: Any) -> GaitModel:
+    """A new, unfitted model of ``kind`` (a key of :data:`MODEL_KINDS`)."""
+    try:
+        factory = MODEL_KINDS[kind]
+    except KeyError:
+        raise ValueError(f"unknown model kind {kind!r}; known kinds: {sorted(MODEL_KINDS)}") from None
+    return factory(**kwargs)
+
+
+def model_class(file_kind: str) -> type[GaitModel] | None:
+    """The class whose ``kind`` a model folder records (``'ar'``, ``'lds'`` ...), or None."""
+    classes = {k.cls.kind: k.cls for k in MODEL_KINDS.values()}
+    return classes.get(file_kind)
+
+
+def file_kinds() -> list[str]:
+    """The ``kind`` values of model folders that :func:`vid2gait.models.load` reads, sorted."""
+    return sorted({k.cls.kind for k in MODEL_KINDS.values()})
