@@ -13,6 +13,7 @@ __all__ = [
     "NonFiniteError",
     "SequenceTooShortError",
     "FileFormatError",
+    "EmptyInputError",
     "TrackingError",
     "NotFittedError",
     "ModelFormatError",
@@ -43,6 +44,10 @@ class SequenceTooShortError(Vid2GaitError, ValueError):
 
 class FileFormatError(Vid2GaitError, ValueError):
     """A file (CSV, JSON, BVH, ASF/AMC, model) is malformed, truncated or lacks a needed field."""
+
+
+class EmptyInputError(Vid2GaitError, ValueError):
+    """A folder given as input holds nothing to process (no video file or frame folder)."""
 
 
 class TrackingError(Vid2GaitError, RuntimeError):

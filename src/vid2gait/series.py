@@ -274,6 +274,9 @@ class AngleSeries:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise FileFormatError(f"could not read angles file '{path}': {exc.strerror or exc}") from exc
+        except UnicodeDecodeError as exc:
+            raise FileFormatError(f"angles file '{path}' is not text (byte {exc.object[exc.start]:#04x} at "
+                                  f"offset {exc.start} is not UTF-8); expected an angles.csv") from None
         rows = list(csv.reader(io.StringIO(text)))
         rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip())]
         if not rows:

@@ -39,16 +39,16 @@ def test_fit_then_synth(tmp_path, angles_csv, kind):
     assert (tmp_path / "again" / "angles.csv").read_text() == (out / "angles.csv").read_text()
 
 
-def test_fit_uses_the_longest_finite_run_and_order(tmp_path, caplog):
+def test_fit_segments_at_gaps_and_order(tmp_path, caplog):
     v = walk_angles(160, rng=1).values.copy()
-    v[30, 2] = np.nan  # gap: runs of 30 and 129 frames
+    v[30, 2] = np.nan  # gap: runs of 30 and 129 frames; the first is shorter than --min-segment
     AngleSeries(v, fps=30).to_csv(tmp_path / "gappy.csv")
     assert main(["fit", str(tmp_path / "gappy.csv"), "-o", str(tmp_path / "m"), "--model", "ar-gauss",
-                 "--order", "2"]) == 0
+                 "--order", "2", "--gaps", "segments", "--min-segment", "31"]) == 0
     doc = json.loads((tmp_path / "m" / "fit.json").read_text())
     assert doc["inputs"][0]["frames_used"] == 129 and doc["inputs"][0]["first_frame"] == 31
     assert doc["model"]["order"] == 2 and load(tmp_path / "m").order_ == 2
-    assert "longest complete run" in caplog.text
+    assert "31 of 160 frames are in no complete segment" in caplog.text
 
 
 def test_fit_fails_clearly(tmp_path, caplog):

@@ -35,9 +35,13 @@ def ran(clip, tmp_path_factory):
     shutil.copy(clip / "video.mp4", videos / "run.mp4")
     shutil.copy(clip / "keypoints.json", init / "run.json")
     (videos / "zz_broken.mp4").write_bytes(b"\x00" * 100)
-    code = main(["-q", "run", str(videos), "-o", str(tmp / "out"), "--init-dir", str(init), "--models",
-                 "ar-gauss", "--seed", "3", "--n-synth", "45", "--webm"])
+    _SAME[:] = [str(videos), "-o", str(tmp / "out"), "--init-dir", str(init), "--models", "ar-gauss",
+                "--seed", "3", "--n-synth", "45", "--webm"]
+    code = main(["-q", "run", *_SAME])
     return code, tmp
+
+
+_SAME: list[str] = []  # the arguments of the fixture's run
 
 
 def test_run_records_the_bad_video_and_exits_1(ran, capsys):
@@ -62,7 +66,7 @@ def test_run_again_resumes_and_prints_the_index(ran, capsys):
     code, tmp = ran
     stamp = (tmp / "out" / "run" / "result.json").stat().st_mtime_ns
     capsys.readouterr()
-    assert main(["-q", "run", str(tmp / "videos"), "-o", str(tmp / "out"), "--models", "ar-gauss"]) == 1
+    assert main(["-q", "run", *_SAME]) == 1  # the same input and settings
     out, err = capsys.readouterr()
     assert f"report: {tmp / 'out' / 'index.html'}" in out and "zz_broken: failed: VideoReadError" in err
     assert (tmp / "out" / "run" / "result.json").stat().st_mtime_ns == stamp  # kept, not redone
@@ -104,3 +108,33 @@ def test_demo_runs_in_under_two_minutes(tmp_path, capsys):
     assert str(tmp_path / "demo" / "results" / "index.html") in out
     doc = json.loads((tmp_path / "demo" / "results" / "summary.json").read_text())
     assert sorted(v["name"] for v in doc["videos"] if v["status"] == "ok") == ["run_cluttered", "walk_plain"]
+
+
+def test_reruns_redo_what_changed_and_an_empty_folder_touches_nothing(ran, tmp_path, capsys, caplog):
+    """Issue 15, item 2: a finished video is kept only when made from the same input and settings; an
+    empty folder is a usage error that writes nothing; the index lists every video in OUT."""
+    import logging
+
+    _, tmp = ran
+    out = tmp / "out"
+    before = {f: (out / f).read_bytes() for f in ("summary.json", "index.html")}
+    (tmp_path / "empty").mkdir()
+    assert main(["run", str(tmp_path / "empty"), "-o", str(out)]) == 2
+    assert "holds no video file or frame folder (it is empty); nothing was written" in capsys.readouterr().err
+    assert {f: (out / f).read_bytes() for f in before} == before
+    # a finished video of an earlier batch of another folder: listed in the index, not redone
+    (out / "old_walk").mkdir(exist_ok=True)
+    (out / "old_walk" / "result.json").write_text(json.dumps({"name": "old_walk", "source": "elsewhere.mp4",
+                                                              "status": "ok", "output": "old_walk"}))
+    stamp = (out / "run" / "result.json").stat().st_mtime_ns
+    argv = [a if a != "45" else "40" for a in _SAME]  # --n-synth 45 -> 40
+    with caplog.at_level(logging.INFO, logger="vid2gait"):
+        assert main(["-q", "run", *argv]) == 1  # zz_broken still fails
+    assert "was made otherwise (n_synth 45 -> 40); redoing it" in caplog.text
+    assert (out / "run" / "result.json").stat().st_mtime_ns != stamp
+    from vid2gait import AngleSeries
+
+    assert AngleSeries.from_csv(out / "run" / "synth" / "ar-gauss.csv").n_frames == 40
+    doc = json.loads((out / "summary.json").read_text())
+    assert [v["name"] for v in doc["earlier_videos"]] == ["old_walk"]
+    assert ">old_walk<" in (out / "index.html").read_text()

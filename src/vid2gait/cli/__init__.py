@@ -12,6 +12,7 @@ import importlib
 import logging
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from ..errors import Vid2GaitError
 
@@ -56,20 +57,67 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
     if args.quiet:
         level = logging.WARNING
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    _configure_logging(level)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
     try:
-        return int(args.func(args))
+        with _logs_above_bars(args):
+            return int(args.func(args))
     except Vid2GaitError as exc:
         logging.getLogger("vid2gait").error("%s", exc)
         return 1
     except (FileNotFoundError, IsADirectoryError, NotADirectoryError) as exc:
         logging.getLogger("vid2gait").error("%s", exc)
         return 1
+    except KeyboardInterrupt:
+        print(f"vid2gait {args.command}: interrupted (Ctrl-C); files written so far are kept",
+              file=sys.stderr)
+        return INTERRUPTED
+
+
+#: Exit code after Ctrl-C (128 + SIGINT, as shells report it).
+INTERRUPTED = 130
+
+
+class _Formatter(logging.Formatter):
+    """``vid2gait: warning: ...`` lines; the module's name only at debug level (``-vv``)."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        debug = logging.getLogger().level <= logging.DEBUG
+        where = f" [{record.name}]" if debug else ""
+        level = "" if record.levelno == logging.INFO else f" {record.levelname.lower()}:"
+        text = f"vid2gait{where}:{level} {record.getMessage()}"
+        if debug and record.exc_info:
+            text += "\n" + self.formatException(record.exc_info)
+        return text
+
+
+def _configure_logging(level: int) -> None:
+    """One stderr handler with :class:`_Formatter` at ``level`` (replacing earlier ones of ``main``)."""
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        if getattr(h, "_vid2gait", False):
+            root.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Formatter())
+    handler._vid2gait = True  # type: ignore[attr-defined]
+    root.addHandler(handler)
+    root.setLevel(level)
+
+
+def _logs_above_bars(args: argparse.Namespace) -> Any:
+    """While bars are drawn, log lines are written above them (not onto the bar's line)."""
+    import contextlib
+
+    if not progress_enabled(args):
+        return contextlib.nullcontext()
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    return logging_redirect_tqdm()
 
 
 def progress_enabled(args: argparse.Namespace) -> bool:
-    """Whether to show tqdm bars for this invocation."""
-    return not getattr(args, "quiet", False)
+    """Whether to show tqdm bars: not with ``-q``, and only on a terminal (a redirected log gets no
+    cursor codes)."""
+    return not getattr(args, "quiet", False) and sys.stderr.isatty()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import progress_enabled
+from . import INTERRUPTED, progress_enabled
 
 __all__ = ["add_parser"]
 
@@ -17,8 +17,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="track + fit + synthesize + report, for every video in a folder",
         description="Process every video file and frame folder of VIDEO_DIR (sorted): track the joint "
         "angles, fit gait models, synthesize gaits and write overlays, plots and report.html per video, "
-        "summary.json and index.html per batch. Finished videos are kept unless --overwrite. Exit code "
-        "0 when every video is done, 1 when some failed.",
+        "summary.json and index.html per batch (listing every video in OUT). Finished videos are kept "
+        "when their input and settings are the same (a changed setting redoes them), unless --overwrite. "
+        "Exit code 0 when every video is done, 1 when some failed, 2 when VIDEO_DIR holds no video.",
         argument_default=argparse.SUPPRESS,
     )
     p.add_argument("video_dir", metavar="VIDEO_DIR", help="folder of video files and/or frame folders")
@@ -41,6 +42,7 @@ _KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng
 
 
 def _main(args: argparse.Namespace) -> int:
+    from ..errors import EmptyInputError
     from ..pipeline import run_folder
     from ._progress import BatchBars
 
@@ -53,9 +55,30 @@ def _main(args: argparse.Namespace) -> int:
     try:
         batch = run_folder(args.video_dir, args.out_dir, progress=bars.batch, video_progress=bars.video,
                            **kwargs)
+    except EmptyInputError as exc:  # a usage error: nothing was written
+        print(f"vid2gait run: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        bars.close()
+        print(f"vid2gait run: interrupted (Ctrl-C); {interrupted_note(args.out_dir)}", file=sys.stderr)
+        return INTERRUPTED
     finally:
         bars.close()
     return report(batch)
+
+
+def interrupted_note(out_dir: str) -> str:
+    """What an interrupted batch left in ``out_dir``: the finished videos, and that a rerun resumes."""
+    from pathlib import Path
+
+    from ..pipeline import is_done
+
+    out = Path(out_dir)
+    done = sorted(d.name for d in out.iterdir() if d.is_dir() and is_done(d)) if out.is_dir() else []
+    listed = ", ".join(done[:5]) + (f" and {len(done) - 5} more" if len(done) > 5 else "")
+    kept = f"{len(done)} finished video{'s' if len(done) != 1 else ''} kept in {out} ({listed})" if done \
+        else f"no video had finished in {out}"
+    return f"{kept}; run the same command again to resume (finished videos are skipped)"
 
 
 def check_arguments(kwargs: dict) -> str | None:

@@ -44,5 +44,5 @@ def _run(args: argparse.Namespace) -> int:
     series = model.simulate(args.frames, rng=args.seed)
     out = Path(args.out)
     series.to_csv(out / "angles.csv")
-    logger.info("wrote %s (%d frames from %s)", out / "angles.csv", series.n_frames, args.model_dir)
+    print(f"wrote {out / 'angles.csv'} ({series.n_frames} frames from {args.model_dir})")
     return 0

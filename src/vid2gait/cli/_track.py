@@ -116,8 +116,9 @@ def _run(args: argparse.Namespace) -> int:
             result.save(d)
             if args.overlay:
                 _write_overlay(video, result, d / "tracked.mp4")
-            logger.info("%s: %d frames, %d lost, %.1f fps -> %s", stem, result.n_frames,
-                        int(np.sum(result.lost)), result.timing.get("fps", float("nan")), d)
+            written = "angles.csv, track.json" + (", tracked.mp4" if args.overlay else "")
+            print(f"wrote {d} ({written}): {result.n_frames} frames, {int(np.sum(result.lost))} lost, "
+                  f"{result.timing.get('fps', float('nan')):.1f} frames/s")
         except (Vid2GaitError, OSError, ValueError) as exc:
             failed += 1
             logger.error("%s: %s", video_path, exc)

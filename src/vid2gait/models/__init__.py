@@ -11,6 +11,7 @@ from ._ar import ARModel
 from ._base import GaitModel, load
 from ._densities import GaussianDensity, HistogramDensity, KDEDensity
 from ._dynamic_ica import DynamicICA
+from ._gaps import GAP_MODES, FitAngles, prepare_angles
 from ._ica import ICAResult, fit_ica
 from ._input import GaussianInput, ICAInput
 from ._particle import ParticleLDS
@@ -36,4 +37,7 @@ __all__ = [
     "ParticleLDS",
     "ModelKind",
     "make_model",
+    "prepare_angles",
+    "FitAngles",
+    "GAP_MODES",
 ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -153,8 +154,10 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
         doc = json.loads((d / "model.json").read_text(encoding="utf-8"))
     except OSError as exc:
         raise ModelFormatError(f"'{d}' is not a model directory: cannot read model.json ({exc})") from exc
-    except json.JSONDecodeError as exc:
-        raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ModelFormatError(f"'{d / 'model.json'}' holds a {type(doc).__name__}; expected a JSON object")
     kind = doc.get("kind")
     cls = model_class(kind) if isinstance(kind, str) else None
     if cls is None:
@@ -165,10 +168,19 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
             f"reads version {cls.format_version}; refit the model"
         )
     try:
-        with np.load(d / "arrays.npz", allow_pickle=False) as z:
+        # the file is opened here: np.load leaves its own handle open when the zip is corrupt
+        with open(d / "arrays.npz", "rb") as fh, np.load(fh, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except OSError as exc:
-        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({exc})") from exc
-    model = cls(**doc.get("hyperparameters", {}))
-    model._set_state(doc.get("state", {}), arrays)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({exc})") from None
+    try:
+        model = cls(**doc.get("hyperparameters", {}))
+        model._set_state(doc.get("state", {}), arrays)
+        # two simulated frames use every array: a state that does not fit together fails here, naming
+        # the folder, not later in the caller's simulate
+        model.simulate(2, rng=0)
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError, NotImplementedError,
+            ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ModelFormatError(f"model in '{d}' is inconsistent ({type(exc).__name__}: {exc}); its "
+                               f"model.json and arrays.npz do not make a {kind!r} model; refit it") from None
     return model

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from .._files import atomic_write_text
+from ..errors import EmptyInputError
 from ._folder import VIDEO_SUFFIXES, find_videos, output_names
 from ._options import PipelineOptions, resolve_options
 from ._plotter import spare_core
@@ -89,6 +90,7 @@ class _Summary:
             "arguments": self.arguments,
             "videos": videos,
             "ignored": [p.name for p in self.ignored],
+            "earlier_videos": _earlier_videos(self.out, self.order),
         }
         atomic_write_text(self.out / "summary.json", json.dumps(doc, indent=1) + "\n")
         return doc
@@ -149,6 +151,8 @@ def run_folder(
     ------
     NotADirectoryError
         If ``video_dir`` is not a folder.
+    EmptyInputError
+        If ``video_dir`` holds no input (nothing is written then).
     ValueError
         If ``jobs`` < 1 or a model kind is unknown.
     """
@@ -159,6 +163,12 @@ def run_folder(
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1; got {jobs}")
     inputs, ignored = _inputs(src, out, init_dir)
+    if not inputs:  # before anything is written: an earlier batch in ``out`` stays as it was
+        shown = ", ".join(p.name for p in ignored[:5]) + (" ..." if len(ignored) > 5 else "")
+        raise EmptyInputError(
+            f"'{src}' holds no video file or frame folder" + (f" ({len(ignored)} other entries: {shown})"
+                                                               if ignored else " (it is empty)") +
+            f"; nothing was written to '{out}'")
     _clear_stale(out)
     names = output_names(inputs)
     arguments = {"video_dir": str(src), "out_dir": str(out), "init_dir": None if init_dir is None else
@@ -186,9 +196,26 @@ def run_folder(
     doc = summary.write(seconds)
     from ..render import write_index
 
-    write_index(out, doc)
+    # the index lists every video in ``out``, those of earlier batches too
+    write_index(out, {**doc, "videos": doc["videos"] + doc["earlier_videos"]})
     return BatchResult(out_dir=out, videos=tuple(VideoResult.from_dict(records[n]) for n in names),
                        ignored=tuple(p.name for p in ignored), seconds=seconds)
+
+
+def _earlier_videos(out: Path, names: list[str]) -> list[dict[str, Any]]:
+    """Records of the finished videos in ``out`` that are not inputs of this batch (earlier batches)."""
+    from ._pending import RESULT_FILE
+
+    found = []
+    for d in sorted(p for p in out.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        if d.name in names or not (d / RESULT_FILE).is_file():
+            continue
+        try:
+            doc = json.loads((d / RESULT_FILE).read_text(encoding="utf-8"))
+            found.append(VideoResult.from_dict({**doc, "resumed": True}).to_dict())
+        except (OSError, ValueError, TypeError) as exc:
+            logger.info("'%s' is not a readable video result (%s); not listed", d / RESULT_FILE, exc)
+    return found
 
 
 def _inputs(src: Path, out: Path, init_dir: str | os.PathLike[str] | None) -> tuple[list[Path], list[Path]]:

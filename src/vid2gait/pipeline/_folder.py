@@ -40,6 +40,9 @@ def find_videos(video_dir: str | os.PathLike[str], *,
         If ``video_dir`` is not a folder.
     """
     root = Path(video_dir)
+    if root.is_file():
+        raise NotADirectoryError(f"'{root}' is a file; give the folder that holds the videos (one video: "
+                                 "vid2gait track)")
     if not root.is_dir():
         raise NotADirectoryError(f"video folder '{root}' does not exist or is not a folder")
     skip = {Path(p).resolve() for p in exclude}

@@ -13,6 +13,7 @@ import logging
 import multiprocessing
 import multiprocessing.util
 import os
+import signal
 import sys
 import threading
 import time
@@ -63,7 +64,12 @@ def _exit_with_parent(parent: int) -> None:
 
 
 def _warm_plot_process() -> None:
-    """Initializer of the plot process: import what drawing needs while the parent tracks."""
+    """Initializer of the plot process: import what drawing needs while the parent tracks.
+
+    Ctrl-C is left to the parent (which stops this process), so that an interrupted run prints one
+    message, not this process's traceback too.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     from matplotlib.backends import backend_agg  # noqa: F401
     from matplotlib.figure import Figure

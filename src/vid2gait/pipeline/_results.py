@@ -55,6 +55,9 @@ class VideoResult:
         Model kind to the fidelity AUCs of its synthesized gait.
     notes : list of str
         Non-fatal problems (a model that could not be fitted, ...).
+    fingerprint : dict
+        What the outputs were made from (input and keypoints hashes, settings); a rerun keeps the
+        outputs only when it is the same.
     """
 
     name: str
@@ -75,6 +78,7 @@ class VideoResult:
     scores: dict = field(default_factory=dict)
     fidelity: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    fingerprint: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:

@@ -44,14 +44,17 @@ class VideoSteps:
     """One video's work in this process: ``run(init, index_link)`` gives its :class:`PendingVideo`.
 
     ``tmp`` is the folder the outputs go to (renamed to ``out`` when finished); ``plotter`` draws the
-    figures; ``overlap`` measures the fidelity in the background too; ``poll`` is called between steps.
+    figures; ``overlap`` measures the fidelity in the background too; ``poll`` is called between steps;
+    ``fingerprint`` goes into ``result.json``.
     """
 
     def __init__(self, path: Path, tmp: Path, out: Path, plotter: _Plotter, *, options: PipelineOptions,
-                 progress: Progress | None, poll: Callable[[], None] | None, overlap: bool) -> None:
+                 progress: Progress | None, poll: Callable[[], None] | None, overlap: bool,
+                 fingerprint: dict[str, Any] | None = None) -> None:
         self.path, self.tmp, self.out, self.plotter = path, tmp, out, plotter
         self.options, self.progress, self.poll, self.overlap = options, progress, poll, overlap
         self.name = out.name
+        self.fingerprint = fingerprint or {}
         self.stages: dict[str, float] = {}
         self.notes: list[str] = []
         self.sim_seeds: dict[str, int] = {}  # set by models(); the fidelity reuses them
@@ -230,5 +233,5 @@ class VideoSteps:
                     "seed": self.options.rng, "n_frames": track.n_frames, "fps": float(video.fps),
                     "frame_size": (w, h), "duration_s": track.n_frames / float(video.fps),
                     "lost_fraction": float(np.mean(track.lost)) if track.n_frames else None,
-                    "stride_hz": stride, "scores": scores_flat},
+                    "stride_hz": stride, "scores": scores_flat, "fingerprint": self.fingerprint},
             stages=self.stages, notes=self.notes, seconds=seconds)

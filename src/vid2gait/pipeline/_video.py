@@ -12,6 +12,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ..errors import VideoReadError
+from ._fingerprint import changes, fingerprint
 from ._options import PipelineOptions, Progress, resolve_options
 from ._pending import RESULT_FILE, PendingVideo
 from ._plotter import _Plotter, spare_core
@@ -121,10 +123,12 @@ def start_video(
     """
     opts = resolve_options(options, settings)
     path, out = Path(path), Path(out_dir)
-    if is_done(out) and not opts.overwrite:
-        doc = json.loads((out / RESULT_FILE).read_text(encoding="utf-8"))
-        logger.info("'%s' is already done; keeping it (use overwrite=True to redo)", out)
-        return VideoResult.from_dict({**doc, "resumed": True})
+    if not path.exists():
+        raise VideoReadError(f"could not open '{path}': no such file or folder")
+    prints = fingerprint(path, init, opts)
+    kept = _finished(out, prints) if not opts.overwrite else None
+    if kept is not None:
+        return kept
     tmp = out.with_name(f".{out.name}.partial{os.getpid()}")
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -133,7 +137,7 @@ def start_video(
         background = spare_core() if opts.background_plots is None else bool(opts.background_plots)
         plotter = _Plotter(background, collect=True)
         steps = VideoSteps(path, tmp, out, plotter, options=opts, progress=progress, poll=poll,
-                           overlap=bool(overlap) and plotter.background)
+                           overlap=bool(overlap) and plotter.background, fingerprint=prints)
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
@@ -146,3 +150,21 @@ def start_video(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return pending
+
+
+def _finished(out: Path, prints: dict[str, Any]) -> VideoResult | None:
+    """The finished video in ``out`` when it was made from the same input and settings, else None
+    (a video made otherwise is redone, and the log says what changed)."""
+    if not is_done(out):
+        return None
+    try:
+        doc = json.loads((out / RESULT_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        logger.info("'%s' has an unreadable %s (%s); redoing it", out, RESULT_FILE, exc)
+        return None
+    changed = changes(doc.get("fingerprint") if isinstance(doc, dict) else None, prints)
+    if changed:
+        logger.info("'%s' was made otherwise (%s); redoing it", out, "; ".join(changed))
+        return None
+    logger.info("'%s' is already done with these settings; keeping it (--overwrite redoes it)", out)
+    return VideoResult.from_dict({**doc, "resumed": True})

@@ -1,0 +1,85 @@
+"""One-line messages instead of tracebacks, Ctrl-C, and quiet successes that say what was written
+(issue 15, items 3 and 5)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+
+import numpy as np
+import pytest
+
+from vid2gait.cli import INTERRUPTED, main, progress_enabled
+from vid2gait.errors import ModelFormatError
+from vid2gait.models import load
+from vid2gait.synthetic import walk_angles
+
+
+@pytest.fixture
+def model_dir(tmp_path):
+    walk_angles(120, rng=0).to_csv(tmp_path / "angles.csv")
+    assert main(["fit", str(tmp_path / "angles.csv"), "-o", str(tmp_path / "m"), "--model", "ar-gauss",
+                 "--order", "3"]) == 0
+    return tmp_path / "m"
+
+
+def test_an_inconsistent_or_corrupt_model_is_named_when_loaded(model_dir, tmp_path, caplog, capsys):
+    capsys.readouterr()
+    assert main(["synth", str(model_dir), "-n", "20", "-o", str(tmp_path / "s")]) == 0
+    written = capsys.readouterr().out.strip()
+    assert written == f"wrote {tmp_path / 's' / 'angles.csv'} (20 frames from {model_dir})"
+    doc = json.loads((model_dir / "model.json").read_text())
+    doc["state"]["order_"] = 6  # arrays of an order-3 model
+    (model_dir / "model.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelFormatError, match=r"model in '.*m' is inconsistent \(ValueError: initial must"):
+        load(model_dir)
+    assert main(["synth", str(model_dir), "-n", "20", "-o", str(tmp_path / "t")]) == 1
+    assert "is inconsistent" in caplog.text and not (tmp_path / "t").exists()
+    (model_dir / "arrays.npz").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(ModelFormatError, match="lacks a readable arrays.npz"):
+        load(model_dir)
+    (model_dir / "model.json").write_bytes(b"\xff\xfe\x00binary")
+    with pytest.raises(ModelFormatError, match="is not valid JSON"):
+        load(model_dir)
+
+
+def test_ctrl_c_during_run_says_what_finished_and_that_a_rerun_resumes(tmp_path, monkeypatch, capsys):
+    import vid2gait.pipeline as pipeline
+
+    out = tmp_path / "out"
+    (out / "walk_a").mkdir(parents=True)
+    (out / "walk_a" / "result.json").write_text("{}")
+    (out / "walk_b").mkdir()  # not finished: no result.json
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pipeline, "run_folder", interrupted)
+    (tmp_path / "videos").mkdir()
+    assert main(["run", str(tmp_path / "videos"), "-o", str(out)]) == INTERRUPTED == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert f"1 finished video kept in {out} (walk_a); run the same command again to resume" in err
+
+
+def test_log_lines_are_plain_and_bars_only_on_a_terminal(tmp_path, capsys):
+    s = walk_angles(40, rng=0)
+    v = s.values.copy()
+    v[10, 1] = np.nan
+    s.with_values(v).to_csv(tmp_path / "a.csv")
+    root = logging.getLogger()
+    handlers = list(root.handlers)
+    try:
+        main(["fit", str(tmp_path / "a.csv"), "-o", str(tmp_path / "m"), "--model", "ar-gauss",
+              "--order", "2"])
+        ours = [h for h in root.handlers if getattr(h, "_vid2gait", False)]
+        assert len(ours) == 1
+        record = logging.LogRecord("vid2gait.cli._fit", logging.WARNING, __file__, 1, "gap %d", (3,), None)
+        assert ours[0].format(record) == "vid2gait: warning: gap 3"  # no module name (only with -vv)
+    finally:
+        for h in root.handlers:
+            if h not in handlers:
+                root.removeHandler(h)
+    # pytest's captured stderr is not a terminal: no bars, so no cursor codes in a redirected log
+    assert not progress_enabled(argparse.Namespace(quiet=False))
