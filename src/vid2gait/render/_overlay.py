@@ -54,14 +54,15 @@ def webm_path(path: str | os.PathLike[str]) -> Path:
 
 
 class _Writers:
-    """The mp4 (MPEG-4 part 2, ``mp4v``) and, when asked, a VP8 WebM copy (which browsers play) of the
-    same frames; each file appears only when every frame was written (``VideoWriter``)."""
+    """The mp4 (H.264, which browsers play; ``mp4v`` where imageio-ffmpeg is missing) and, when asked, a
+    VP8 WebM copy of the same frames; each file appears only when every frame was written
+    (``VideoWriter``)."""
 
     def __init__(self, stack: contextlib.ExitStack, path: str | os.PathLike[str], fps: float,
                  size: tuple[int, int], webm: bool) -> None:
-        from ..video import VideoWriter
+        from ..video import H264, VideoWriter
 
-        self.writers: Sequence[VideoWriter] = [stack.enter_context(VideoWriter(path, fps, size))]
+        self.writers: Sequence[VideoWriter] = [stack.enter_context(VideoWriter(path, fps, size, fourcc=H264))]
         if webm:
             self.writers = [*self.writers,
                             stack.enter_context(VideoWriter(webm_path(path), fps, size, fourcc="VP80"))]

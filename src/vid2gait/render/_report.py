@@ -130,8 +130,8 @@ def write_report(
         Figures to show; default every ``*.png`` under ``plots/`` (and ``synth_strip.png`` first).
     videos : sequence of (caption, relative path), optional
         Videos to link; default ``tracked.mp4`` and ``synth_overlay.mp4`` where present. A video with a
-        WebM copy next to it (same name, ``.webm``) is shown in the page by a ``<video>`` element
-        playing that copy (browsers do not play the ``mp4v`` codec of the mp4 files).
+        WebM copy next to it (same name, ``.webm``), or that is H.264, is shown in the page by a
+        ``<video>`` element (browsers do not play ``mp4v``, OpenCV's fallback codec).
     files : sequence of str, optional
         Other files to link; default angles.csv, track.json, the synthesized CSV/BVH and the models.
     notes : sequence of str
@@ -212,20 +212,39 @@ def write_report(
     return path
 
 
+def _plays_in_browsers(path: Path) -> bool:
+    """True for an H.264 file (fourcc ``avc1``/``h264``), which every browser plays; not ``mp4v``."""
+    import cv2
+
+    if not path.is_file():
+        return False
+    cap = cv2.VideoCapture(str(path))
+    try:
+        code = int(cap.get(cv2.CAP_PROP_FOURCC)) if cap.isOpened() else 0
+    finally:
+        cap.release()
+    return "".join(chr((code >> 8 * k) & 0xFF) for k in range(4)).lower() in ("avc1", "h264")
+
+
 def _video_parts(out: Path, vids: Sequence[tuple[str, str]]) -> list[str]:
-    """A ``<video>`` for each video with a WebM copy; a list of links to the others."""
+    """A ``<video>`` for each video a browser plays (its WebM copy, else the file itself when H.264); a
+    list of links to the others."""
     parts: list[str] = []
     links: list[str] = []
     for c, r in vids:
         web = webm_path(r).as_posix()
-        if Path(r).suffix.lower() != ".webm" and (out / web).is_file():
-            parts.append(f'<figure><video controls loop muted preload="metadata" src="{_href(web)}" '
+        kind = "WebM" if Path(r).suffix.lower() == ".webm" else ("H.264" if _plays_in_browsers(out / r)
+                                                                 else "MPEG-4")
+        shown = web if Path(r).suffix.lower() != ".webm" and (out / web).is_file() else (
+            r if kind != "MPEG-4" else None)
+        if shown is not None:
+            also = (f'<a href="{_href(web)}">{_e(web)}</a>, WebM; ' if shown == web else "")
+            parts.append(f'<figure><video controls loop muted preload="metadata" src="{_href(shown)}" '
                          f'title="{_e(c)}"></video><figcaption>{_e(c)} <span class="muted">'
-                         f'(<a href="{_href(web)}">{_e(web)}</a>, WebM; <a href="{_href(r)}">{_e(r)}</a>, '
-                         "MPEG-4)</span></figcaption></figure>")
+                         f'({also}<a href="{_href(r)}">{_e(r)}</a>, {kind})</span></figcaption></figure>')
         else:
-            links.append(f'<li><a href="{_href(r)}">{_e(c)}</a> <span class="muted">({_e(r)}, '
-                         f'{"WebM" if Path(r).suffix.lower() == ".webm" else "MPEG-4"})</span></li>')
+            links.append(f'<li><a href="{_href(r)}">{_e(c)}</a> <span class="muted">({_e(r)}, {kind})'
+                         "</span></li>")
     if links:
         parts += ["<ul>", *links, "</ul>"]
     return parts

@@ -6,9 +6,10 @@ Frames are uint8 arrays in BGR channel order (OpenCV), shape (n_frames, height, 
 from __future__ import annotations
 
 from ._read import DEFAULT_FPS, Video, VideoInfo, iter_frames, list_frame_files, probe_video, read_video
-from ._write import VideoWriteError, VideoWriter, write_video
+from ._write import H264, VideoWriteError, VideoWriter, write_video
 
 __all__ = [
+    "H264",
     "DEFAULT_FPS",
     "Video",
     "VideoInfo",

@@ -6,21 +6,42 @@ import logging
 import math
 import os
 import shutil
+import warnings
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 import numpy as np
 
 from .._files import atomic_replace_dir
 from ..errors import InputShapeError, Vid2GaitError
+from ._ffmpeg import H264Pipe, ffmpeg_exe
 
-__all__ = ["VideoWriter", "VideoWriteError", "write_video"]
+__all__ = ["VideoWriter", "VideoWriteError", "write_video", "H264"]
 
 logger = logging.getLogger(__name__)
 
 
 class VideoWriteError(Vid2GaitError, OSError):
     """A video file or frame folder could not be written (an ``OSError`` too)."""
+
+
+#: The fourcc that asks for H.264 (written by imageio-ffmpeg's ffmpeg, not OpenCV).
+H264 = "avc1"
+
+
+def _h264_or_none(tmp: Path, path: Path, fps: float, size: tuple[int, int]) -> H264Pipe | None:
+    """An H.264 pipe to ``tmp``, or None (with a warning) when imageio-ffmpeg's ffmpeg cannot start."""
+    exe = ffmpeg_exe()
+    problem = "the imageio-ffmpeg package is not installed" if exe is None else ""
+    if exe is not None:
+        try:
+            return H264Pipe(exe, tmp, fps, size)
+        except OSError as exc:
+            problem = f"its ffmpeg did not start ({exc})"
+    warnings.warn(f"'{path}' is written as MPEG-4 Part 2 (mp4v), which browsers do not play: {problem}; "
+                  "pip install imageio-ffmpeg for H.264", UserWarning, stacklevel=3)
+    return None
 
 
 class VideoWriter:
@@ -42,7 +63,9 @@ class VideoWriter:
     frame_folder : bool, optional
         Write PNG frames into a folder. Default: a folder exactly when ``path`` has no suffix.
     fourcc : str, default 'mp4v'
-        Four-character codec code for video files.
+        Four-character codec code for video files. ``'avc1'`` (:data:`H264`) writes H.264 through the
+        ffmpeg of the ``imageio-ffmpeg`` package, which browsers play; without it, ``mp4v`` with a
+        warning.
 
     Raises
     ------
@@ -80,16 +103,21 @@ class VideoWriter:
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp{os.getpid()}{self.path.suffix}")
-        self._writer = None
+        self._writer: Any = None
         if self.frame_folder:
             if self._tmp.exists():
                 shutil.rmtree(self._tmp)
             self._tmp.mkdir()
         else:
-            import cv2
-
             if len(fourcc) != 4:
                 raise ValueError(f"fourcc must have 4 characters; got {fourcc!r}")
+            if fourcc == H264:
+                self._writer = _h264_or_none(self._tmp, self.path, fps, (w, h))
+                if self._writer is not None:
+                    return
+                fourcc = "mp4v"
+            import cv2
+
             writer = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter.fourcc(*fourcc), fps, (w, h))
             if not writer.isOpened():
                 writer.release()
@@ -121,7 +149,11 @@ class VideoWriter:
                 self.abort()
                 raise VideoWriteError(f"could not write frame {self.n_written} to '{self.path}'")
         elif self._writer is not None:
-            self._writer.write(np.ascontiguousarray(frame))
+            try:
+                self._writer.write(np.ascontiguousarray(frame))
+            except OSError as exc:  # ffmpeg stopped
+                self.abort()
+                raise VideoWriteError(str(exc)) from None
         self.n_written += 1
 
     def close(self) -> None:
@@ -130,7 +162,11 @@ class VideoWriter:
             return
         self._closed = True
         if self._writer is not None:
-            self._writer.release()
+            try:
+                self._writer.release()
+            except OSError as exc:  # ffmpeg failed
+                self._tmp.unlink(missing_ok=True)
+                raise VideoWriteError(str(exc)) from None
         if self.frame_folder:
             atomic_replace_dir(self._tmp, self.path)
         else:
@@ -145,7 +181,9 @@ class VideoWriter:
         if self._closed:
             return
         self._closed = True
-        if self._writer is not None:
+        if isinstance(self._writer, H264Pipe):
+            self._writer.kill()
+        elif self._writer is not None:
             self._writer.release()
         if self.frame_folder:
             shutil.rmtree(self._tmp, ignore_errors=True)
