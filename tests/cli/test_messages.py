@@ -83,3 +83,28 @@ def test_log_lines_are_plain_and_bars_only_on_a_terminal(tmp_path, capsys):
                 root.removeHandler(h)
     # pytest's captured stderr is not a terminal: no bars, so no cursor codes in a redirected log
     assert not progress_enabled(argparse.Namespace(quiet=False))
+
+
+def test_ignored_entries_are_summed_up_and_a_bad_video_is_one_line(tmp_path, capsys):
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    for name in ("notes.txt", "b.json", "c.csv", "d.md"):
+        (videos / name).write_text("not a video")
+    (videos / "broken.mp4").write_text("not a video either")
+    assert main(["run", str(videos), "-o", str(tmp_path / "out"), "--models", "ar-gauss"]) == 1
+    err = capsys.readouterr().err
+    assert "vid2gait: warning: ignored 4 entries of" in err and "; -v lists them" in err
+    assert "broken: failed: VideoReadError" in err and "Traceback" not in err
+    log = (tmp_path / "out" / "run.log").read_text()
+    assert "ignoring" in log and "broken.mp4' failed" in log  # the run's log lists each one
+
+
+def test_help_names_real_documents_and_defaults(capsys):
+    assert main(["plot", "--help"]) == 0
+    assert "docs/conventions.md" in capsys.readouterr().out
+    assert main(["track", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "default 240, track_video's working_height" in text and "the API's)" not in text
+    assert main(["fit", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--gaps {interpolate,segments}" in text and "default 3 frames" in text

@@ -122,6 +122,8 @@ def test_reruns_redo_what_changed_and_an_empty_folder_touches_nothing(ran, tmp_p
     assert main(["run", str(tmp_path / "empty"), "-o", str(out)]) == 2
     assert "holds no video file or frame folder (it is empty); nothing was written" in capsys.readouterr().err
     assert {f: (out / f).read_bytes() for f in before} == before
+    assert main(["run", str(tmp_path / "empty"), "-o", str(tmp_path / "fresh")]) == 2
+    assert not (tmp_path / "fresh").exists()
     # a finished video of an earlier batch of another folder: listed in the index, not redone
     (out / "old_walk").mkdir(exist_ok=True)
     (out / "old_walk" / "result.json").write_text(json.dumps({"name": "old_walk", "source": "elsewhere.mp4",
@@ -131,6 +133,7 @@ def test_reruns_redo_what_changed_and_an_empty_folder_touches_nothing(ran, tmp_p
     with caplog.at_level(logging.INFO, logger="vid2gait"):
         assert main(["-q", "run", *argv]) == 1  # zz_broken still fails
     assert "was made otherwise (n_synth 45 -> 40); redoing it" in caplog.text
+    assert "was made otherwise (n_synth 45 -> 40)" in (out / "run.log").read_text()  # OUT/run.log
     assert (out / "run" / "result.json").stat().st_mtime_ns != stamp
     from vid2gait import AngleSeries
 

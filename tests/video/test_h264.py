@@ -50,7 +50,7 @@ def test_h264_mp4_decodes_to_the_frames_written(tmp_path):
 def test_without_imageio_ffmpeg_it_falls_back_to_mp4v_with_a_warning(tmp_path, monkeypatch):
     monkeypatch.setattr(write_mod, "ffmpeg_exe", lambda: None)
     path = tmp_path / "clip.mp4"
-    with pytest.warns(UserWarning, match="written as MPEG-4 Part 2 .* imageio-ffmpeg package is not installed"):
+    with pytest.warns(UserWarning, match="as MPEG-4 Part 2 .* imageio-ffmpeg package is not installed"):
         w = VideoWriter(path, 30.0, (160, 120), fourcc=H264)
     with w:
         for f in _frames(5):

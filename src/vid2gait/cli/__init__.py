@@ -84,7 +84,7 @@ class _Formatter(logging.Formatter):
     """``vid2gait: warning: ...`` lines; the module's name only at debug level (``-vv``)."""
 
     def format(self, record: logging.LogRecord) -> str:
-        debug = logging.getLogger().level <= logging.DEBUG
+        debug = logging.getLogger().level <= logging.DEBUG  # -vv
         where = f" [{record.name}]" if debug else ""
         level = "" if record.levelno == logging.INFO else f" {record.levelname.lower()}:"
         text = f"vid2gait{where}:{level} {record.getMessage()}"
@@ -101,9 +101,11 @@ def _configure_logging(level: int) -> None:
             root.removeHandler(h)
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_Formatter())
+    handler.setLevel(level)
     handler._vid2gait = True  # type: ignore[attr-defined]
     root.addHandler(handler)
-    root.setLevel(level)
+    # info reaches the loggers' other handlers (``run``'s OUT/run.log) whatever the terminal shows
+    root.setLevel(min(level, logging.INFO))
 
 
 def _logs_above_bars(args: argparse.Namespace) -> Any:

@@ -18,7 +18,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "panel per joint, the files overlaid; lost frames of a tracked file are shaded.",
         argument_default=argparse.SUPPRESS,
     )
-    p.add_argument("files", nargs="+", metavar="ANGLES.csv", help="angles files (DESIGN.md format)")
+    p.add_argument("files", nargs="+", metavar="ANGLES.csv",
+                   help="angles files (the angles.csv format of docs/conventions.md)")
     p.add_argument("-o", "--out", dest="out", required=True, metavar="PLOT.png", help="PNG to write")
     p.add_argument("--labels", nargs="+", metavar="LABEL", help="legend labels (default: the file names)")
     p.add_argument("--joints", nargs="+", metavar="JOINT", help="only these joints")

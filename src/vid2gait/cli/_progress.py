@@ -39,7 +39,7 @@ class BatchBars:
         """``video_progress`` callback: a stage of one video advanced."""
         if not self.enabled:
             return
-        unit = "frame" if stage in ("track", "overlay") else "step"
+        unit = "frame" if stage in ("initialise", "track", "overlay") else "step"
         if name not in self._videos:
             used = {p for _, _, p in self._videos.values()}
             pos = next(p for p in range(1, len(used) + 2) if p not in used)

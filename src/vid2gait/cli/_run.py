@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
 from . import INTERRUPTED, progress_enabled
@@ -52,6 +53,7 @@ def _main(args: argparse.Namespace) -> int:
         print(f"vid2gait run: {problem}", file=sys.stderr)
         return 2
     bars = BatchBars(enabled=progress_enabled(args))
+    log = _run_log(args.video_dir, args.out_dir)
     try:
         batch = run_folder(args.video_dir, args.out_dir, progress=bars.batch, video_progress=bars.video,
                            **kwargs)
@@ -64,7 +66,34 @@ def _main(args: argparse.Namespace) -> int:
         return INTERRUPTED
     finally:
         bars.close()
+        if log is not None:
+            logging.getLogger().removeHandler(log)
+            log.close()
     return report(batch)
+
+
+#: Level of ``OUT/run.log``: what each video did (info), whatever the terminal shows.
+RUN_LOG_LEVEL = logging.INFO
+
+
+def _run_log(video_dir: str, out_dir: str) -> logging.Handler | None:
+    """A handler appending to ``OUT/run.log`` (timestamped, info and above), or None when
+    ``video_dir`` holds no video (the run will stop without writing anything)."""
+    from pathlib import Path
+
+    from ..pipeline import find_videos
+
+    try:
+        if not find_videos(video_dir, exclude=[out_dir])[0]:
+            return None
+    except NotADirectoryError:
+        return None
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(Path(out_dir) / "run.log", encoding="utf-8", delay=True)
+    handler.setLevel(RUN_LOG_LEVEL)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    logging.getLogger().addHandler(handler)
+    return handler
 
 
 def interrupted_note(out_dir: str) -> str:

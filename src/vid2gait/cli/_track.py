@@ -29,7 +29,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--overlay", action=argparse.BooleanOptionalAction, default=True,
                    help="write tracked.mp4 (default on)")
     p.add_argument("--working-height", type=int, default=None, metavar="PX",
-                   help="track at this frame height (default: the API's)")
+                   help="track at this frame height (default 240, track_video's working_height)")
     p.add_argument("--min-person-height", type=float, default=None, metavar="PX",
                    help="track taller frames where the person would be shorter than this (default: the "
                         "API's, 140; 0: never)")
@@ -105,10 +105,13 @@ def _run(args: argparse.Namespace) -> int:
             if progress_enabled(args):
                 from tqdm import tqdm
 
-                bar = tqdm(total=video.n_frames, desc=stem, unit="frame", leave=False)
+                desc = f"{stem}: initialise" if args.init is None else stem  # automatic init takes a while
+                bar = tqdm(total=video.n_frames, desc=desc, unit="frame", leave=False)
 
-            def progress(done: int, total: int, bar=bar) -> None:
+            def progress(done: int, total: int, bar=bar, stem=stem) -> None:
                 if bar is not None:
+                    if done and bar.desc != stem:
+                        bar.set_description_str(stem, refresh=False)
                     bar.update(done - bar.n)
 
             result = track_video(video, init=args.init, progress=progress, **kwargs)

@@ -223,6 +223,11 @@ def _inputs(src: Path, out: Path, init_dir: str | os.PathLike[str] | None) -> tu
     inputs, ignored = find_videos(src, exclude=[out] + ([init_dir] if init_dir else []))
     for p in ignored:
         logger.info("ignoring '%s': not a video file or a folder of frames", p)
+    if ignored and inputs:
+        logger.warning("ignored %d entr%s of '%s' that %s not a video or a folder of frames (%s)%s",
+                       len(ignored), "y" if len(ignored) == 1 else "ies", src,
+                       "is" if len(ignored) == 1 else "are", ", ".join(p.name for p in ignored[:3]),
+                       " ...; -v lists them" if len(ignored) > 3 else "")
     return inputs, ignored
 
 

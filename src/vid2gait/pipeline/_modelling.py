@@ -66,8 +66,8 @@ def model_input(angles: AngleSeries, lost: np.ndarray, source: object) -> ModelI
     if len(unobserved) == angles.n_joints:
         raise Vid2GaitError(f"no joint of '{source}' was observed in most tracked frames; nothing to model")
     if unobserved:
-        notes.append(f"joints {unobserved} were not observed in most tracked frames (hidden); they are "
-                     "left out of the models and empty in the synthesized gaits")
+        notes.append(f"joints {', '.join(unobserved)} were not observed in most tracked frames (hidden); "
+                     "they are left out of the models and empty in the synthesized gaits")
     series = longest_finite_run(angles.select([j for j in angles.joint_names if j not in unobserved]))
     if series.n_frames < angles.n_frames:
         last = series.start_frame + series.n_frames - 1
@@ -79,8 +79,8 @@ def model_input(angles: AngleSeries, lost: np.ndarray, source: object) -> ModelI
         raise Vid2GaitError(f"every tracked angle of '{source}' is constant; there is no gait to model")
     fit_on = series.select([j for j in series.joint_names if j not in const]) if const else series
     if const:
-        notes.append(f"joints {sorted(const)} are constant in the track; they are held constant in the "
-                     "synthesized gaits and left out of the models")
+        notes.append(f"joints {', '.join(sorted(const))} are constant in the track; they are held constant "
+                     "in the synthesized gaits and left out of the models")
     held = {**const, **{j: float("nan") for j in unobserved}}
     return ModelInput(series=series, fit_on=fit_on, held=held, joint_names=tuple(angles.joint_names),
                       notes=tuple(notes))

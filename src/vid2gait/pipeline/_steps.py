@@ -69,9 +69,9 @@ class VideoSteps:
     def run(self, init: object, index_link: str | None) -> PendingVideo:
         """Every step of this process, in order."""
         t_all = time.perf_counter()
-        if self.plotter.background:
-            start_plot_process()  # (once) it imports matplotlib while this process tracks
         video = self.read()
+        if self.plotter.background:  # after the read: a video that cannot be read starts no process
+            start_plot_process()  # (once) it imports matplotlib while this process tracks
         track = self.track(video, init)
         self.overlay(video, track)
         inp = self.model_input(track)
@@ -116,6 +116,7 @@ class VideoSteps:
                 self._poll()
 
         t0 = time.perf_counter()
+        self._stage("initialise" if init is None else "track", 0, video.n_frames)  # until frames advance
         quiet = self.progress is None and self.poll is None
         track = track_video(video, init=init, progress=None if quiet else track_progress)
         self.stages["track"] = time.perf_counter() - t0

@@ -60,8 +60,8 @@ def process_video(
     init : Keypoints or path-like, optional
         Initial pose (a keypoints JSON); default automatic initialisation.
     progress : callable(stage, done, total), optional
-        Called as the work advances; ``stage`` is one of read, track, overlay, models, synth, plots,
-        report.
+        Called as the work advances; ``stage`` is one of read, initialise (automatic
+        initialisation, before tracked frames advance), track, overlay, models, synth, plots, report.
     index_link : str, optional
         Relative link from the report to a batch ``index.html``.
     **settings
