@@ -23,6 +23,7 @@ def test_track_writes_outputs_and_skips_a_bad_video(tmp_path):
     assert code == 1  # the bad video failed, the good one was written
     d = out / "video"
     assert (d / "angles.csv").is_file() and (d / "track.json").is_file() and (d / "tracked.mp4").is_file()
+    assert (d / "keypoints.csv").is_file() and (d / "keypoints.trc").is_file()  # for other tools
     doc = json.loads((d / "track.json").read_text())
     assert doc["n_frames"] == 12 and doc["info"]["init"] == "keypoints"
     from vid2gait import AngleSeries

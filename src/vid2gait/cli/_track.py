@@ -81,6 +81,7 @@ def _write_overlay(video, result, path: Path) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..errors import Vid2GaitError
+    from ..mocap import write_track_keypoints
     from ..track import track_video
     from ..video import read_video
     from . import progress_enabled
@@ -117,9 +118,11 @@ def _run(args: argparse.Namespace) -> int:
             result = track_video(video, init=args.init, progress=progress, **kwargs)
             d = out / stem
             result.save(d)
+            write_track_keypoints(result, d)
             if args.overlay:
                 _write_overlay(video, result, d / "tracked.mp4")
-            written = "angles.csv, track.json" + (", tracked.mp4" if args.overlay else "")
+            written = "angles.csv, track.json, keypoints.csv, keypoints.trc" + (
+                ", tracked.mp4" if args.overlay else "")
             print(f"wrote {d} ({written}): {result.n_frames} frames, {int(np.sum(result.lost))} lost, "
                   f"{result.timing.get('fps', float('nan')):.1f} frames/s")
         except (Vid2GaitError, OSError, ValueError) as exc:

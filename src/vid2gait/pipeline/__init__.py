@@ -1,9 +1,10 @@
 """One video to all outputs; a folder of videos to a batch (resume, parallel workers, per-video status).
 
-Outputs (DESIGN.md): per video ``OUT/<name>/`` with ``angles.csv``, ``track.json``, ``tracked.mp4``,
+Outputs (DESIGN.md): per video ``OUT/<name>/`` with ``angles.csv``, ``track.json``, ``keypoints.csv``
+and ``keypoints.trc``, ``tracked.mp4`` (H.264),
 ``models/<kind>/``, ``scores.json``, ``synth/<kind>.csv`` and ``.bvh``, ``synth_overlay.mp4``,
 ``synth_strip.png``, ``plots/*.png``, ``report.html`` and ``result.json`` (written last); per batch
-``OUT/summary.json`` and ``OUT/index.html``.
+``OUT/summary.json``, ``OUT/index.html`` and (from the command line) ``OUT/run.log``.
 
 The settings shared by every video are one :class:`PipelineOptions`; :func:`process_video`,
 :func:`start_video` and :func:`run_folder` take it as ``options=`` (or its fields as keywords).

@@ -1,8 +1,11 @@
 """A folder of videos to a batch of outputs (the work behind :func:`vid2gait.pipeline.run_folder`).
 
 Every input is processed by :func:`process_video` into ``OUT/<name>/``; a failing input is recorded in
-``summary.json`` with its reason and the others go on. Finished folders are kept on a rerun (resume);
-per-video seeds derive from the base seed and the video's name, so serial and parallel runs agree.
+``summary.json`` with its reason and the others go on. Finished folders made from the same input and
+settings are kept on a rerun (resume); per-video seeds derive from the base seed and the video's name, so
+serial and parallel runs agree. Where a core is spare (``jobs`` videos at once leave one: 2 cores for
+``jobs=1``), each video's figures are drawn by one background process while the video goes on; the
+files are the same.
 """
 
 from __future__ import annotations
@@ -75,6 +78,16 @@ class _Summary:
         self.records[rec["name"]] = rec
         self.write(None)
 
+    def close(self, seconds: float) -> BatchResult:
+        """The final summary, and the index of every video in ``out`` (earlier batches' too)."""
+        from ..render import write_index
+
+        doc = self.write(seconds)
+        write_index(self.out, {**doc, "videos": doc["videos"] + doc["earlier_videos"]})
+        return BatchResult(out_dir=self.out, videos=tuple(VideoResult.from_dict(self.records[n])
+                                                          for n in self.order),
+                           ignored=tuple(p.name for p in self.ignored), seconds=seconds)
+
     def write(self, seconds: float | None) -> dict[str, Any]:
         """Write the summary (``seconds`` None: the batch is still running); return its document."""
         videos = [self.records[n] for n in self.order if n in self.records]
@@ -112,14 +125,12 @@ def run_folder(
 
     Parameters
     ----------
-    video_dir : path-like
-        Folder of video files and frame folders (:func:`find_videos`), processed in sorted order.
-    out_dir : path-like
-        Batch output folder; each input gets ``out_dir/<name>/`` (:func:`process_video`).
+    video_dir, out_dir : path-like
+        Folder of video files and frame folders (:func:`find_videos`, in sorted order); batch output
+        folder, where each input gets ``out_dir/<name>/`` (:func:`process_video`).
     options : PipelineOptions, optional
-        What is done to each video (models, synthesis length, base seed, overwrite, WebM copies);
-        ``options.rng`` is the base seed: video ``name`` uses :func:`video_seed` ``(rng, name)``, and
-        ``overwrite`` redoes videos whose outputs exist (default: keep them, so a killed run resumes).
+        What is done to each video; ``options.rng`` is the base seed (video ``name`` uses
+        :func:`video_seed` ``(rng, name)``). Its fields may be given as keywords (``**settings``).
     init_dir : path-like, optional
         Keypoints for an input come from ``init_dir/<name>.json`` when it exists; otherwise the
         tracker initialises automatically.
@@ -128,19 +139,9 @@ def run_folder(
     fail_fast : bool
         Stop at the first failure; the inputs not yet started are recorded as ``skipped``.
     progress : callable(name, done, total), optional
-        Called once at the start (``name`` empty, ``done`` 0) and when a video finishes (``done``
-        videos of ``total``).
+        Called at the start (``name`` empty) and when a video finishes (``done`` of ``total``).
     video_progress : callable(name, stage, done, total), optional
-        Per-video progress (see :func:`process_video`); from worker processes it arrives through a
-        queue, throttled to every 5th step, and is called in this process.
-    **settings
-        Fields of :class:`PipelineOptions` as keywords (``models=``, ``rng=``, ``overwrite=``,
-        ``n_synth=``, ``webm=``), laid over ``options``.
-
-    Notes
-    -----
-    Where a core is spare (``jobs`` videos at once leave one: 2 cores for ``jobs=1``), each video's
-    figures are drawn by one background process while the video goes on; the files are the same.
+        Per-video progress (:func:`process_video`); from workers through a queue, every 5th step.
 
     Returns
     -------
@@ -162,13 +163,7 @@ def run_folder(
     jobs = int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1; got {jobs}")
-    inputs, ignored = _inputs(src, out, init_dir)
-    if not inputs:  # before anything is written: an earlier batch in ``out`` stays as it was
-        shown = ", ".join(p.name for p in ignored[:5]) + (" ..." if len(ignored) > 5 else "")
-        raise EmptyInputError(
-            f"'{src}' holds no video file or frame folder" + (f" ({len(ignored)} other entries: {shown})"
-                                                               if ignored else " (it is empty)") +
-            f"; nothing was written to '{out}'")
+    inputs, ignored = _inputs(src, out, init_dir)  # raises before anything is written when there is none
     _clear_stale(out)
     names = output_names(inputs)
     arguments = {"video_dir": str(src), "out_dir": str(out), "init_dir": None if init_dir is None else
@@ -190,16 +185,8 @@ def run_folder(
         run_serial(tasks, finish, fail_fast, video_progress)
     else:
         run_parallel(tasks, finish, fail_fast, video_progress, jobs)
-    records = summary.records
-    _record_skipped(records, tasks, names)
-    seconds = time.perf_counter() - t_start
-    doc = summary.write(seconds)
-    from ..render import write_index
-
-    # the index lists every video in ``out``, those of earlier batches too
-    write_index(out, {**doc, "videos": doc["videos"] + doc["earlier_videos"]})
-    return BatchResult(out_dir=out, videos=tuple(VideoResult.from_dict(records[n]) for n in names),
-                       ignored=tuple(p.name for p in ignored), seconds=seconds)
+    _record_skipped(summary.records, tasks, names)
+    return summary.close(time.perf_counter() - t_start)
 
 
 def _earlier_videos(out: Path, names: list[str]) -> list[dict[str, Any]]:
@@ -219,11 +206,20 @@ def _earlier_videos(out: Path, names: list[str]) -> list[dict[str, Any]]:
 
 
 def _inputs(src: Path, out: Path, init_dir: str | os.PathLike[str] | None) -> tuple[list[Path], list[Path]]:
-    """The folder's inputs and ignored entries (the output and keypoints folders are never inputs)."""
+    """The folder's inputs and ignored entries (the output and keypoints folders are never inputs).
+
+    Raises ``EmptyInputError`` when there is no input.
+    """
     inputs, ignored = find_videos(src, exclude=[out] + ([init_dir] if init_dir else []))
     for p in ignored:
         logger.info("ignoring '%s': not a video file or a folder of frames", p)
-    if ignored and inputs:
+    if not inputs:  # an earlier batch in ``out`` stays as it was
+        shown = ", ".join(p.name for p in ignored[:5]) + (" ..." if len(ignored) > 5 else "")
+        raise EmptyInputError(
+            f"'{src}' holds no video file or frame folder" + (f" ({len(ignored)} other entries: {shown})"
+                                                               if ignored else " (it is empty)") +
+            f"; nothing was written to '{out}'")
+    if ignored:
         logger.warning("ignored %d entr%s of '%s' that %s not a video or a folder of frames (%s)%s",
                        len(ignored), "y" if len(ignored) == 1 else "ies", src,
                        "is" if len(ignored) == 1 else "are", ", ".join(p.name for p in ignored[:3]),

@@ -105,6 +105,7 @@ class VideoSteps:
     def track(self, video: Any, init: object) -> Any:
         """Track the video (from ``init`` keypoints or a path to them); write its angles and track.json."""
         from ..keypoints import Keypoints, read_keypoints
+        from ..mocap import write_track_keypoints
         from ..track import track_video  # type: ignore[attr-defined]
 
         if init is not None and not isinstance(init, Keypoints):
@@ -121,6 +122,7 @@ class VideoSteps:
         track = track_video(video, init=init, progress=None if quiet else track_progress)
         self.stages["track"] = time.perf_counter() - t0
         track.save(self.tmp)
+        write_track_keypoints(track, self.tmp)  # keypoints.csv and .trc, for other tools
         self._stage("plots", 0, 3)
         self.plotter.submit([("plot_angles", (track.angles, self.tmp / "plots" / "angles.png"),
                               {"title": f"{self.name}: tracked angles"})])

@@ -42,7 +42,8 @@ def process_video(
 ) -> VideoResult:
     """Track one video, fit gait models, synthesize gaits, and write every output of DESIGN.md.
 
-    Outputs in ``out_dir``: ``angles.csv``, ``track.json``, ``tracked.mp4``, ``models/<kind>/``,
+    Outputs in ``out_dir``: ``angles.csv``, ``track.json``, ``keypoints.csv`` and ``keypoints.trc``
+    (:func:`vid2gait.mocap.write_track_keypoints`), ``tracked.mp4``, ``models/<kind>/``,
     ``scores.json``, ``synth/<kind>.csv`` and ``synth/<kind>.bvh``, ``synth_overlay.mp4`` (original |
     Gaussian | non-Gaussian), with ``webm`` also ``tracked.webm`` and ``synth_overlay.webm``,
     ``synth_strip.png``, ``plots/*.png``, ``report.html`` and, last, ``result.json``. The folder is built
