@@ -108,3 +108,9 @@ def test_help_names_real_documents_and_defaults(capsys):
     assert main(["fit", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "--gaps {interpolate,segments}" in text and "default 3 frames" in text
+
+
+def test_synth_defaults_to_a_fixed_seed(model_dir, tmp_path):
+    for out in ("a", "b"):
+        assert main(["synth", str(model_dir), "-n", "30", "-o", str(tmp_path / out)]) == 0
+    assert (tmp_path / "a" / "angles.csv").read_bytes() == (tmp_path / "b" / "angles.csv").read_bytes()

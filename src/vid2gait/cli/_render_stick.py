@@ -33,7 +33,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--frames", type=int, default=None, metavar="N", help="number of frames (default 90)")
     p.add_argument("--fps", type=float, default=None, help="frame rate (default 30)")
     p.add_argument("--size", type=_size, default=None, metavar="WxH", help="frame size (default 320x240)")
-    p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed (default: fresh entropy)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="random seed (default 0, as run: the same command gives the same files)")
     p.add_argument("--facing", choices=("left", "right"), default=None, help="walking direction")
     p.add_argument("--yaw", type=float, default=None, metavar="DEG", help="oblique view angle, degrees")
     p.add_argument("--noise", type=float, default=None, metavar="SIGMA", help="sensor noise, grey levels")
@@ -82,5 +83,5 @@ def _run(args: argparse.Namespace) -> int:
         logger.error("render-stick: %s", exc)
         return 2
     out = video.save(args.out, frame_folder=args.frame_folder)
-    logger.info("render-stick: wrote %d frames to '%s'", video.n_frames, out)
+    print(f"wrote {out} ({video.n_frames} frames, with angles.csv and keypoints.json)")
     return 0

@@ -31,7 +31,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("model_dir", metavar="MODEL_DIR", help="model directory written by vid2gait fit")
     p.add_argument("-n", "--frames", type=_positive, required=True, metavar="FRAMES", help="frames to write")
-    p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed (default: fresh entropy)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="random seed (default 0, as run: the same command gives the same files)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
     p.set_defaults(func=_run)
     return p
