@@ -9,8 +9,8 @@ Prints four tables:
    seeds, 4 states, 200 frames, 1000 particles) and time per pass; a bootstrap filter for contrast.
 3. Particle EM vs Gaussian (Kalman) EM on Laplace-input data with output noise: eigenvalue error of A
    and KL(true Laplace || fitted input density).
-4. Real mocap series (when /work/shared/data/mocap exists): held-out one-step prediction error and
-   stability for ar-ica, dynica and particle.
+4. Real mocap series (when ../shared/data/mocap exists; the SOURCES.md takes): held-out one-step
+   prediction error and stability for ar-ica, dynica and particle.
 
 Usage: ``.venv/bin/python scripts/bench_dynamic.py [--quick]``
 """
@@ -18,7 +18,6 @@ Usage: ``.venv/bin/python scripts/bench_dynamic.py [--quick]``
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 import sys
 import time
@@ -169,7 +168,9 @@ def table_em(n_seeds: int) -> None:
 
 
 def table_mocap() -> None:
-    root = "/work/shared/data/mocap"
+    from _shared_data import MOCAP, mocap_takes
+
+    root = str(MOCAP)
     try:
         from vid2gait.mocap import load_mocap
     except ImportError:
@@ -181,8 +182,7 @@ def table_mocap() -> None:
     print("\n## 4. Real mocap (30 fps, 8 joints; MODEL_KINDS defaults): train on the first 70 %, "
           "one-step RMS (deg) on the rest")
     print(f"{'series':34s} {'frames':>6s} {'ar-ica':>14s} {'dynica':>14s} {'particle':>14s}")
-    files = sorted(glob.glob(f"{root}/**/*.bvh", recursive=True) + glob.glob(f"{root}/**/*.amc",
-                                                                             recursive=True))
+    files = [str(p) for p in mocap_takes()]
     for f in files:
         s = load_mocap(f)
         if s.n_frames < 75:

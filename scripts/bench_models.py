@@ -8,9 +8,9 @@
 (b) Our ICA (FastICA restarts + picard, then maximum-likelihood refinement with per-source
     generalized-Gaussian shapes), the same without the refinement, one plain FastICA run and one picard
     run: Amari index and failures over 50 seeds at 100 and 300 samples.
-(c) Every real series in /work/shared/data/mocap (skipped when absent), per model: stability, held-out
-    prediction error (k = 1, 5, 15), stride frequency error, velocity kurtosis real vs synthesized and
-    fidelity AUC, as markdown tables, then Gaussian vs non-Gaussian input side by side.
+(c) Every real series in ../shared/data/mocap (the SOURCES.md takes; skipped when absent), per model:
+    stability, held-out prediction error (k = 1, 5, 15), stride frequency error, velocity kurtosis real vs
+    synthesized and fidelity AUC, as markdown tables, then Gaussian vs non-Gaussian input side by side.
 (d) Dynamic ICA vs two-stage ar-ica, the particle filter vs the exact Kalman filter, particle EM vs
     Gaussian EM, and both on real mocap: the tables of scripts/bench_dynamic.py (issue 5).
 
@@ -21,7 +21,6 @@ Run: ``.venv/bin/python scripts/bench_models.py [--part a b c d] [--quick] [--se
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 import subprocess
 import sys
@@ -35,6 +34,7 @@ from scipy.linalg import block_diag
 from scipy.optimize import linear_sum_assignment
 from threadpoolctl import threadpool_limits
 
+from _shared_data import MOCAP, mocap_takes  # noqa: E402  (scripts/ is on the path)
 from vid2gait import AngleSeries
 from vid2gait.errors import SequenceTooShortError, Vid2GaitError
 from vid2gait.evaluate import (
@@ -47,7 +47,6 @@ from vid2gait.evaluate import (
 from vid2gait.models import MODEL_KINDS, ARModel, SubspaceLDS, fit_ica, longest_finite_run
 from vid2gait.models._ica import _fastica_run, _picard_run
 
-MOCAP = Path("/work/shared/data/mocap")
 LAM6 = np.array([0.95 * np.exp(0.3j), 0.95 * np.exp(-0.3j), 0.8 * np.exp(1.1j), 0.8 * np.exp(-1.1j),
                  0.6, -0.5])
 
@@ -235,8 +234,7 @@ def part_b(n_seeds: int = 50) -> None:
 def _real_series() -> list[tuple[str, AngleSeries]]:
     from vid2gait.mocap import load_mocap
 
-    files = sorted(glob.glob(str(MOCAP / "**/*.amc"), recursive=True)
-                   + glob.glob(str(MOCAP / "**/*.bvh"), recursive=True))
+    files = [str(p) for p in mocap_takes()]
     out = []
     for f in files:
         s = longest_finite_run(load_mocap(f))
@@ -278,7 +276,7 @@ def _heldout_kl(model, s: AngleSeries) -> float:
 
 def part_c(n_rep: int = 20, n_auc: int = 5) -> None:
     if not MOCAP.is_dir():
-        print("## (c) real mocap: /work/shared/data/mocap is absent; skipped\n")
+        print(f"## (c) real mocap: {MOCAP} is absent; skipped\n")
         return
     try:
         series = _real_series()

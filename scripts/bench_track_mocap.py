@@ -20,15 +20,19 @@ from pathlib import Path
 
 import numpy as np
 
+from _shared_data import MOCAP, mocap_takes
+
 _ROOT = Path(__file__).resolve().parents[1]
-_SEARCH = (_ROOT / "fixtures" / "mocap", _ROOT.parent / "shared" / "data" / "mocap")
+_SEARCH = (_ROOT / "fixtures" / "mocap", MOCAP)
 
 
 def _files() -> list[Path]:
     found: dict[str, Path] = {}
     for base in _SEARCH:
         if base.is_dir():
-            for path in sorted([*base.rglob("*.amc"), *base.rglob("*.bvh")]):
+            takes = (mocap_takes(base) if base == MOCAP  # not bandai_namco/dataset-2's 399 takes
+                     else sorted([*base.rglob("*.amc"), *base.rglob("*.bvh")]))
+            for path in takes:
                 if path.name == "16_15.bvh":  # the same take as 16_15.amc
                     continue
                 found.setdefault(path.name, path)

@@ -1,4 +1,5 @@
-"""Every take in /work/shared/data/mocap against the ranges of its SOURCES.md (skipped when absent).
+"""Every take in ../shared/data/mocap (beside the project folder) against the ranges of its SOURCES.md
+(skipped when absent).
 
 The table there comes from an independent parser: right-side knee, hip, elbow and shoulder min..max in
 degrees after resampling to 30 Hz.
@@ -14,7 +15,7 @@ import pytest
 
 from vid2gait.mocap import load_mocap, read_asf_amc, read_bvh
 
-SHARED = Path("/work/shared/data/mocap")
+SHARED = Path(__file__).absolute().parents[3] / "shared" / "data" / "mocap"  # ../shared of the project
 pytestmark = pytest.mark.skipif(not (SHARED / "SOURCES.md").is_file(), reason="shared mocap data not present")
 
 _ROW = re.compile(r"^\| (\S+)_(bvh|amc) \|[^|]*\|[^|]*\|" + r"\s*(-?\d+)\.\.(-?\d+) \|" * 4)

@@ -10,7 +10,8 @@ import pytest
 from vid2gait.evaluate import stride_frequency
 from vid2gait.models import MODEL_KINDS, longest_finite_run
 
-WALK = Path("/work/shared/data/mocap/cmu/subject12/12_01.amc")
+MOCAP = Path(__file__).absolute().parents[3] / "shared" / "data" / "mocap"  # ../shared of the project
+WALK = MOCAP / "cmu" / "subject12" / "12_01.amc"
 
 
 @pytest.fixture(scope="module")

@@ -100,7 +100,7 @@ class DynamicICA(ARModel):
 
     References
     ----------
-    Saisan & Bissacco, section 3.2 (/work/shared/paper). S. Amari, S. Douglas, A. Cichocki,
+    Saisan & Bissacco, section 3.2 (the seed paper). S. Amari, S. Douglas, A. Cichocki,
     H. H. Yang, "Multichannel blind deconvolution and equalization using the natural gradient", 1997.
     """
 
