@@ -99,8 +99,8 @@ def read_keypoints(
         doc = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise FileFormatError(f"could not read keypoints file '{path}': {exc.strerror or exc}") from exc
-    except json.JSONDecodeError as exc:
-        raise FileFormatError(f"keypoints file '{path}' is not valid JSON: {exc}") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"keypoints file '{path}' is not valid JSON: {exc}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("keypoints"), dict):
         raise FileFormatError(f"keypoints file '{path}' needs an object with a 'keypoints' object")
     kp = doc["keypoints"]
@@ -113,13 +113,18 @@ def read_keypoints(
     pts = []
     for n in KEYPOINT_NAMES:
         p = kp[n]
-        if not (isinstance(p, list | tuple) and len(p) == 2 and all(isinstance(v, int | float) for v in p)):
-            raise FileFormatError(f"keypoints file '{path}': {n!r} must be [x, y] numbers; got {p!r}")
+        if not (isinstance(p, list | tuple) and len(p) == 2 and all(isinstance(v, int | float) for v in p)
+                and all(np.isfinite(float(v)) for v in p)):
+            raise FileFormatError(f"keypoints file '{path}': {n!r} must be [x, y] finite numbers; got {p!r}")
         pts.append([float(p[0]), float(p[1])])
     facing = doc.get("facing", "right")
     if facing not in FACINGS:
         raise FileFormatError(f"keypoints file '{path}': facing must be 'left' or 'right'; got {facing!r}")
-    out = Keypoints(points=np.array(pts), frame=int(doc.get("frame", 0)), facing=facing)
+    frame = doc.get("frame", 0)
+    if (isinstance(frame, bool) or not isinstance(frame, int | float) or not np.isfinite(frame)
+            or frame < 0 or frame != int(frame)):
+        raise FileFormatError(f"keypoints file '{path}': frame must be a frame number >= 0; got {frame!r}")
+    out = Keypoints(points=np.array(pts), frame=int(frame), facing=facing)
     if frame_size is not None:
         out.check_inside(*frame_size, source=f"keypoints file '{path}'")
     return out

@@ -325,6 +325,9 @@ class AngleSeries:
             span = t[-1] - t[0] if t.size > 1 else 0.0
             # frame rate over the whole span (times are rounded to microseconds in the file)
             fps = 30.0 if span <= 0 else round(float((t.size - 1) / span), 4)
+            if not (math.isfinite(fps) and fps > 0):
+                raise FileFormatError(f"angles file '{path}': its time_s column ({t[0]:g} .. {t[-1]:g} s "
+                                      f"over {t.size} rows) gives no frame rate; expected increasing times")
         values = np.radians(np.column_stack([col[f"{j}_deg"] for j in joints]))
         root = None
         if all(c in col for c in _ROOT_CSV):

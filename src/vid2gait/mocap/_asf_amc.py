@@ -59,6 +59,28 @@ def _num(path: Path, kind: str, line_no: int, tok: str, what: str) -> float:
         ) from None
 
 
+def _vec3(path: Path, line_no: int, toks: list[str], what: str) -> np.ndarray:
+    """Three numbers of an ASF line, or a ``FileFormatError`` naming the line."""
+    if len(toks) < 3:
+        raise FileFormatError(f"ASF file '{path}' line {line_no}: {what} needs 3 numbers; got {toks}")
+    return np.array([_num(path, "ASF", line_no, t, what) for t in toks[:3]])
+
+
+def _axes(path: Path, line_no: int, tok: str) -> str:
+    """An Euler axis order such as ``xyz`` (each of x, y, z once), or a ``FileFormatError``."""
+    order = tok.lower()
+    if sorted(order) != ["x", "y", "z"]:
+        raise FileFormatError(f"ASF file '{path}' line {line_no}: axis order {tok!r} is not a permutation "
+                              "of 'xyz'")
+    return order
+
+
+def _word(path: Path, line_no: int, toks: list[str], what: str) -> str:
+    if len(toks) < 2:
+        raise FileFormatError(f"ASF file '{path}' line {line_no}: {what} has no value")
+    return toks[1]
+
+
 def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
     """Parse an ASF skeleton file.
 
@@ -83,6 +105,8 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
         if not line:
             continue
         if line.startswith(":"):
+            if not line[1:].split():
+                raise FileFormatError(f"ASF file '{path}' line {no}: a ':' without a section name")
             key, *rest = line[1:].split()
             section = key.lower()
             seen.add(section)
@@ -98,9 +122,9 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
             if head == "order":
                 root_order = tuple(t.lower() for t in toks[1:])
             elif head == "axis" and len(toks) > 1:
-                root.axis_order = toks[1].lower()
+                root.axis_order = _axes(path, no, toks[1])
             elif head == "orientation":
-                root.axis = np.array([_num(path, "ASF", no, t, "root orientation") for t in toks[1:4]])
+                root.axis = _vec3(path, no, toks[1:4], "root orientation")
         elif section == "bonedata":
             if head == "begin":
                 cur = ASFBone(name="")
@@ -111,14 +135,14 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
                 cur = None
             elif cur is not None:
                 if head == "name":
-                    cur.name = toks[1]
+                    cur.name = _word(path, no, toks, "name")
                 elif head == "direction":
-                    cur.direction = np.array([_num(path, "ASF", no, t, "direction") for t in toks[1:4]])
+                    cur.direction = _vec3(path, no, toks[1:4], "direction")
                 elif head == "length":
-                    cur.length = _num(path, "ASF", no, toks[1], "length")
+                    cur.length = _num(path, "ASF", no, _word(path, no, toks, "length"), "length")
                 elif head == "axis":
-                    cur.axis = np.array([_num(path, "ASF", no, t, "axis") for t in toks[1:4]])
-                    cur.axis_order = toks[4].lower() if len(toks) > 4 else "xyz"
+                    cur.axis = _vec3(path, no, toks[1:4], "axis")
+                    cur.axis_order = _axes(path, no, toks[4]) if len(toks) > 4 else "xyz"
                 elif head == "dof":
                     cur.dof = tuple(t.lower() for t in toks[1:])
         elif section == "hierarchy":

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -171,8 +170,10 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
         # the file is opened here: np.load leaves its own handle open when the zip is corrupt
         with open(d / "arrays.npz", "rb") as fh, np.load(fh, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - whatever a corrupt zip or .npy header raises (BadZipFile,
+        # NotImplementedError for an unknown compression, tokenize errors ...), the file is unreadable
+        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({type(exc).__name__}: "
+                               f"{exc})") from None
     try:
         model = cls(**doc.get("hyperparameters", {}))
         model._set_state(doc.get("state", {}), arrays)
