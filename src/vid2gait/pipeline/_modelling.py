@@ -28,6 +28,10 @@ CONSTANT_RANGE_RAD = 1e-6
 #: Failures of one model kind that leave it out (noted) while the other kinds go on.
 MODEL_ERRORS = (Vid2GaitError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 
+#: Stream of a video's simulation seed that picks where each synthesis starts (the simulation itself
+#: uses the seed's main stream).
+START_STREAM = 1
+
 #: Gaussian twin of each non-Gaussian kind (same dynamics, Gaussian input).
 _GAUSSIAN_TWIN = {"ar-ica": "ar-gauss", "lds-ica": "lds", "dynica": "ar-gauss"}
 
@@ -97,12 +101,14 @@ def model_seeds(seed: int, models: Sequence[str]) -> tuple[dict[str, int], dict[
 @dataclass(frozen=True)
 class FittedModel:
     """One kind fitted: the model, its scores on the fitted series, its synthesis (every joint of the
-    track) and the seconds the simulation took."""
+    track), the seconds the simulation took, and the tracked frame its synthesis starts from (None: the
+    model's own initial state)."""
 
     model: Any
     score: dict[str, Any]
     synth: AngleSeries
     synth_seconds: float
+    start_frame: int | None = None
 
 
 def fit_and_simulate(kind: str, inp: ModelInput, n_frames: int, *, fit_seed: int,
@@ -120,11 +126,33 @@ def fit_and_simulate(kind: str, inp: ModelInput, n_frames: int, *, fit_seed: int
     model.fit(inp.fit_on, rng=fit_seed)
     score = dict(model.score(inp.fit_on))
     t0 = time.perf_counter()
-    sim = model.simulate(n_frames, rng=sim_seed)
+    start = random_start(model, inp.fit_on, sim_seed)
+    if start is None:  # the model starts from its own initial state density
+        sim = model.simulate(n_frames, rng=sim_seed)
+    else:
+        k = len(model.initial_)
+        sim = model.simulate(n_frames, rng=sim_seed, initial=inp.fit_on.values[start:start + k])
     if not np.isfinite(sim.values).all():
         raise Vid2GaitError(f"{kind} simulated non-finite angles (an unstable model)")
     sim = with_constants(sim, inp.held, inp.joint_names)
-    return FittedModel(model=model, score=score, synth=sim, synth_seconds=time.perf_counter() - t0)
+    first = None if start is None else inp.fit_on.start_frame + start
+    return FittedModel(model=model, score=score, synth=sim, synth_seconds=time.perf_counter() - t0,
+                       start_frame=first)
+
+
+def random_start(model: Any, series: AngleSeries, seed: int) -> int | None:
+    """Where in ``series`` a synthesis starts: a random window of the model's initial length (the
+    frames it continues from), so that a synthesized gait is a new walk, not a replay in phase with the
+    clip; None for a model that draws its own initial state. The draw has its own stream of ``seed``."""
+    import inspect
+
+    initial = getattr(model, "initial_", None)
+    if initial is None or "initial" not in inspect.signature(model.simulate).parameters:
+        return None
+    k = len(initial)
+    if series.n_frames <= k:
+        return 0
+    return int(np.random.default_rng([seed, START_STREAM]).integers(0, series.n_frames - k + 1))
 
 
 def with_constants(s: AngleSeries, const: Mapping[str, float], names: Sequence[str]) -> AngleSeries:

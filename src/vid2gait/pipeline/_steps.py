@@ -170,6 +170,11 @@ class VideoSteps:
                 self.notes.append(f"model {kind} left out: {errors[kind]}")
                 logger.warning("'%s': model %s left out: %s", self.path, kind, exc)
                 continue
+            if fit.start_frame is not None:
+                k = len(fit.model.initial_)
+                self.notes.append(f"the {kind} synthesis starts from tracked frames {fit.start_frame}-"
+                                  f"{fit.start_frame + k - 1}, chosen at random (seed {self.options.rng}), "
+                                  "so it is a new walk, not a replay in phase with the clip")
             fit.model.save(self.tmp / "models" / kind)
             fit.synth.to_csv(self.tmp / "synth" / f"{kind}.csv")
             # a BVH needs every channel: unobserved joints are exported straight (0 degrees)
