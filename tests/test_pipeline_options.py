@@ -35,3 +35,19 @@ def test_entry_points_reject_bad_settings_before_any_work(tmp_path):
     with pytest.raises(ValueError, match=r"unknown model kinds \['nope'\]"):
         run_folder(tmp_path, tmp_path / "out", options=PipelineOptions(), models=("nope",))
     assert not (tmp_path / "out").exists()
+
+
+def test_fps_is_a_setting_of_the_fingerprint(tmp_path):
+    from vid2gait.pipeline._fingerprint import changes, fingerprint
+
+    with pytest.raises(ValueError, match="fps must be a positive number; got 0"):
+        PipelineOptions(fps=0)
+    (tmp_path / "v.mp4").write_bytes(b"same bytes")
+    a = fingerprint(tmp_path / "v.mp4", None, PipelineOptions())
+    assert changes(a, fingerprint(tmp_path / "v.mp4", None, PipelineOptions())) == []
+    assert changes(a, fingerprint(tmp_path / "v.mp4", None, PipelineOptions(fps=25))) == ["fps None -> 25"]
+    old = {**a, "settings": {k: v for k, v in a["settings"].items() if k != "fps"}}  # before fps existed
+    assert changes(old, a) == []
+    (tmp_path / "v.mp4").write_bytes(b"other bytes")
+    assert changes(a, fingerprint(tmp_path / "v.mp4", None, PipelineOptions())) == [
+        "the input's content changed"]

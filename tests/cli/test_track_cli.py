@@ -51,6 +51,11 @@ def test_track_no_overlay(tmp_path):
             str(clip / "keypoints.json"), "--no-overlay", "--thickness", "1.4"]
     assert main(argv) == 0
     assert json.loads((tmp_path / "t" / "video" / "track.json").read_text())["info"]["thickness"] == 1.4
+    # --fps: the frame rate of the input (frame folders store none)
+    argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "f"), "--init",
+            str(clip / "keypoints.json"), "--no-overlay", "--fps", "25"]
+    assert main(argv) == 0
+    assert json.loads((tmp_path / "f" / "video" / "track.json").read_text())["fps"] == 25.0
     # --min-person-height too: asking for a person taller than it is tracks taller frames (at most
     # twice the input's 120 rows)
     argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "m"), "--init",

@@ -32,6 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--models", nargs="+", metavar="KIND", help="model kinds (default: ar-ica ar-gauss lds)")
     p.add_argument("--n-synth", type=int, metavar="FRAMES", help="frames synthesized per model")
     p.add_argument("--seed", type=int, dest="rng", metavar="S", help="base random seed (default 0)")
+    p.add_argument("--fps", type=float, metavar="FPS",
+                   help="frame rate of the inputs (frame folders store none: default 30; video files keep "
+                   "their own unless given)")
     p.add_argument("--webm", action="store_true",
                    help="also write WebM copies of tracked.mp4 and synth_overlay.mp4, which report.html "
                    "plays in the browser (slow: VP8 encodes 6-7x slower than the mp4 files)")
@@ -39,7 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm")
+_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm", "fps")
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -120,6 +123,8 @@ def check_arguments(kwargs: dict) -> str | None:
             return f"unknown model kinds {unknown}; choose from {sorted(MODEL_KINDS)}"
     if kwargs.get("jobs", 1) < 1:
         return f"--jobs must be at least 1; got {kwargs['jobs']}"
+    if kwargs.get("fps") is not None and not kwargs["fps"] > 0:
+        return f"--fps must be a positive number; got {kwargs['fps']}"
     if kwargs.get("n_synth") is not None and kwargs["n_synth"] < 2:
         return f"--n-synth must be at least 2 frames; got {kwargs['n_synth']}"
     return None

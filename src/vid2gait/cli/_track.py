@@ -28,6 +28,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="initial pose (keypoints JSON); default: automatic initialisation")
     p.add_argument("--overlay", action=argparse.BooleanOptionalAction, default=True,
                    help="write tracked.mp4 (default on)")
+    p.add_argument("--fps", type=float, default=None, metavar="FPS",
+                   help="frame rate of the inputs (frame folders store none: default 30)")
     p.add_argument("--working-height", type=int, default=None, metavar="PX",
                    help="track at this frame height (default 240, track_video's working_height)")
     p.add_argument("--min-person-height", type=float, default=None, metavar="PX",
@@ -102,7 +104,7 @@ def _run(args: argparse.Namespace) -> int:
         stem = src.stem if src.is_file() else src.name
         bar = None
         try:
-            video = read_video(src)
+            video = read_video(src, fps=args.fps)
             if progress_enabled(args):
                 from tqdm import tqdm
 

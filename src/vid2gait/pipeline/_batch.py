@@ -168,7 +168,8 @@ def run_folder(
     names = output_names(inputs)
     arguments = {"video_dir": str(src), "out_dir": str(out), "init_dir": None if init_dir is None else
                  str(init_dir), "jobs": jobs, "overwrite": opts.overwrite, "fail_fast": fail_fast,
-                 "models": list(opts.models), "n_synth": opts.n_synth, "seed": opts.rng, "webm": opts.webm}
+                 "models": list(opts.models), "n_synth": opts.n_synth, "seed": opts.rng, "webm": opts.webm,
+                 "fps": opts.fps}
     # figures in a background process only where the videos at once leave a core for it
     opts = replace(opts, background_plots=spare_core(min(jobs, max(1, len(inputs)))))
     tasks = [_task(p, name, out, init_dir, opts) for p, name in zip(inputs, names)]

@@ -15,7 +15,7 @@ __all__ = ["fingerprint", "changes"]
 _CHUNK = 1 << 20
 
 #: The option fields that shape a video's outputs (``overwrite`` and ``background_plots`` do not).
-_SETTINGS = ("models", "n_synth", "rng", "webm")
+_SETTINGS = ("models", "n_synth", "rng", "webm", "fps")
 
 
 def _hash_file(h: Any, path: Path) -> None:
@@ -66,5 +66,6 @@ def changes(old: dict[str, Any] | None, new: dict[str, Any]) -> list[str]:
     if old.get("init") != new["init"]:
         out.append("the keypoints changed")
     was, now = old.get("settings", {}), new["settings"]
-    out += [f"{k} {was.get(k)!r} -> {now[k]!r}" for k in now if was.get(k) != now[k]]
+    out += [f"{k} {was.get(k)!r} -> {now[k]!r}" for k in now if was.get(k) != now[k]
+            and not (was.get(k) is None and k not in was and now[k] is None)]  # a setting added later
     return out

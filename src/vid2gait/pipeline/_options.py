@@ -35,6 +35,9 @@ class PipelineOptions:
     background_plots : bool, optional
         Draw the figures in a background process while the video goes on; the files are the same.
         Default: where a core is spare (:func:`spare_core`).
+    fps : float, optional
+        Frame rate of the inputs instead of their files' (frame folders store none and default to
+        30 fps).
     webm : bool
         Also write ``tracked.webm`` and ``synth_overlay.webm`` (VP8), which browsers play. Off by
         default: VP8 encodes 6-7 times slower than the mp4 files' ``mp4v`` (measured: +0.7 s per second
@@ -52,6 +55,7 @@ class PipelineOptions:
     overwrite: bool = False
     background_plots: bool | None = None
     webm: bool = False
+    fps: float | None = None
 
     def __post_init__(self) -> None:
         from ..models import MODEL_KINDS
@@ -60,6 +64,8 @@ class PipelineOptions:
         object.__setattr__(self, "models", models)
         object.__setattr__(self, "rng", int(self.rng))
         object.__setattr__(self, "webm", bool(self.webm))
+        if self.fps is not None and not (float(self.fps) > 0 and float(self.fps) < float("inf")):
+            raise ValueError(f"fps must be a positive number; got {self.fps!r}")
         if not models:
             raise ValueError(f"the pipeline needs at least one model kind; got none (known kinds: "
                              f"{sorted(MODEL_KINDS)})")

@@ -94,7 +94,7 @@ class VideoSteps:
 
         t0 = time.perf_counter()
         self._stage("read", 0, 1)
-        video = read_video(self.path)
+        video = read_video(self.path, fps=self.options.fps)
         self.stages["read"] = time.perf_counter() - t0
         if video.n_frames < 2:
             raise SequenceTooShortError(f"'{self.path}' has {video.n_frames} frame; tracking needs at "
