@@ -270,14 +270,7 @@ class AngleSeries:
             If the file is missing, has unknown or missing columns, or has non-numeric cells.
         """
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise FileFormatError(f"could not read angles file '{path}': {exc.strerror or exc}") from exc
-        except UnicodeDecodeError as exc:
-            raise FileFormatError(f"angles file '{path}' is not text (byte {exc.object[exc.start]:#04x} at "
-                                  f"offset {exc.start} is not UTF-8); expected an angles.csv") from None
-        rows = list(csv.reader(io.StringIO(text)))
+        rows = list(csv.reader(io.StringIO(_read_text(path))))
         rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip())]
         if not rows:
             raise FileFormatError(f"angles file '{path}' is empty; expected a header and rows")
@@ -321,13 +314,7 @@ class AngleSeries:
                     ) from None
         col = {h: data[:, k] for k, h in enumerate(header)}
         if fps is None:
-            t = col["time_s"][np.isfinite(col["time_s"])]
-            span = t[-1] - t[0] if t.size > 1 else 0.0
-            # frame rate over the whole span (times are rounded to microseconds in the file)
-            fps = 30.0 if span <= 0 else round(float((t.size - 1) / span), 4)
-            if not (math.isfinite(fps) and fps > 0):
-                raise FileFormatError(f"angles file '{path}': its time_s column ({t[0]:g} .. {t[-1]:g} s "
-                                      f"over {t.size} rows) gives no frame rate; expected increasing times")
+            fps = _csv_fps(path, col["time_s"])
         values = np.radians(np.column_stack([col[f"{j}_deg"] for j in joints]))
         root = None
         if all(c in col for c in _ROOT_CSV):
@@ -343,6 +330,29 @@ class AngleSeries:
             root=root,
             start_frame=int(frame0),
         )
+
+
+def _read_text(path: Path) -> str:
+    """The text of an angles file, or a ``FileFormatError`` (missing, unreadable, not UTF-8)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FileFormatError(f"could not read angles file '{path}': {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"angles file '{path}' is not text (byte {exc.object[exc.start]:#04x} at "
+                              f"offset {exc.start} is not UTF-8); expected an angles.csv") from None
+
+
+def _csv_fps(path: Path, times: np.ndarray) -> float:
+    """The frame rate over the whole span of the ``time_s`` column (times are rounded to microseconds
+    in the file); 30 for a single row."""
+    t = times[np.isfinite(times)]
+    span = t[-1] - t[0] if t.size > 1 else 0.0
+    fps = 30.0 if span <= 0 else round(float((t.size - 1) / span), 4)
+    if not (math.isfinite(fps) and fps > 0):
+        raise FileFormatError(f"angles file '{path}': its time_s column ({t[0]:g} .. {t[-1]:g} s over "
+                              f"{t.size} rows) gives no frame rate; expected increasing times")
+    return fps
 
 
 def _lowpass(values: np.ndarray, *, cutoff: float, fps: float) -> np.ndarray:

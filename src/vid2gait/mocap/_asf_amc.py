@@ -81,6 +81,35 @@ def _word(path: Path, line_no: int, toks: list[str], what: str) -> str:
     return toks[1]
 
 
+def _bone_field(bone: ASFBone, head: str, toks: list[str], path: Path, line_no: int) -> None:
+    """Set the field of ``bone`` that one ``:bonedata`` line gives (unknown fields are ignored)."""
+    if head == "name":
+        bone.name = _word(path, line_no, toks, "name")
+    elif head == "direction":
+        bone.direction = _vec3(path, line_no, toks[1:4], "direction")
+    elif head == "length":
+        bone.length = _num(path, "ASF", line_no, _word(path, line_no, toks, "length"), "length")
+    elif head == "axis":
+        bone.axis = _vec3(path, line_no, toks[1:4], "axis")
+        bone.axis_order = _axes(path, line_no, toks[4]) if len(toks) > 4 else "xyz"
+    elif head == "dof":
+        bone.dof = tuple(t.lower() for t in toks[1:])
+
+
+def _link(bones: dict[str, ASFBone], hierarchy: list[tuple[int, list[str]]], path: Path) -> None:
+    """Set parents and children from the ``:hierarchy`` lines (each: a parent, then its children)."""
+    for no, toks in hierarchy:
+        for name in toks:
+            if name not in bones:
+                raise FileFormatError(
+                    f"ASF file '{path}' line {no}: hierarchy names bone {name!r}, not defined in :bonedata"
+                )
+        parent = toks[0]
+        for child in toks[1:]:
+            bones[child].parent = parent
+            bones[parent].children.append(child)
+
+
 def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
     """Parse an ASF skeleton file.
 
@@ -134,17 +163,7 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
                 bones[cur.name] = cur
                 cur = None
             elif cur is not None:
-                if head == "name":
-                    cur.name = _word(path, no, toks, "name")
-                elif head == "direction":
-                    cur.direction = _vec3(path, no, toks[1:4], "direction")
-                elif head == "length":
-                    cur.length = _num(path, "ASF", no, _word(path, no, toks, "length"), "length")
-                elif head == "axis":
-                    cur.axis = _vec3(path, no, toks[1:4], "axis")
-                    cur.axis_order = _axes(path, no, toks[4]) if len(toks) > 4 else "xyz"
-                elif head == "dof":
-                    cur.dof = tuple(t.lower() for t in toks[1:])
+                _bone_field(cur, head, toks, path, no)
         elif section == "hierarchy":
             if head not in ("begin", "end"):
                 hierarchy.append((no, toks))
@@ -152,23 +171,12 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
         if sec not in seen:
             raise FileFormatError(f"ASF file '{path}' has no ':{sec}' section; is it an ASF skeleton?")
     bones = {"root": root, **bones}
-    for no, toks in hierarchy:
-        for name in toks:
-            if name not in bones:
-                raise FileFormatError(
-                    f"ASF file '{path}' line {no}: hierarchy names bone {name!r}, not defined in :bonedata"
-                )
-        parent = toks[0]
-        for child in toks[1:]:
-            bones[child].parent = parent
-            bones[parent].children.append(child)
+    _link(bones, hierarchy, path)
     for b in bones.values():
         bad = [d for d in b.dof if d not in ("rx", "ry", "rz")]
         if bad and b.name != "root":
-            raise FileFormatError(
-                f"ASF file '{path}' bone {b.name!r} has degrees of freedom {bad}; "
-                "only rx, ry, rz are supported"
-            )
+            raise FileFormatError(f"ASF file '{path}' bone {b.name!r} has degrees of freedom {bad}; "
+                                  "only rx, ry, rz are supported")
     ordered: dict[str, ASFBone] = {}
     todo = ["root"]
     while todo:
