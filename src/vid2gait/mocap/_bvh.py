@@ -15,6 +15,14 @@ from ._geometry import euler_matrix
 
 __all__ = ["BVHJoint", "BVHData", "parse_bvh", "bvh_positions"]
 
+#: Most channels one joint may declare: 3 positions and 3 rotations, and room for scale channels; a
+#: larger count is a corrupt file, not a skeleton.
+_MAX_CHANNELS = 9
+
+#: Frame times a capture may have, seconds (1 MHz .. one frame a minute); others are corrupt values
+#: that would resample to no frames or to billions.
+_FRAME_TIME_S = (1e-6, 60.0)
+
 logger = logging.getLogger(__name__)
 
 _POS = {"xposition": 0, "yposition": 1, "zposition": 2}
@@ -134,7 +142,11 @@ def parse_bvh(path: str | os.PathLike[str]) -> BVHData:
             joints[stack[-1]].offset = np.array([number(v, "OFFSET value") for v in vals])
             pos += 4
         elif up == "CHANNELS":
-            k = int(number(need(2, "a channel count")[1], "channel count"))
+            k = number(need(2, "a channel count")[1], "channel count")
+            if not np.isfinite(k) or k != int(k) or not 0 <= k <= _MAX_CHANNELS:
+                raise FileFormatError(f"BVH file '{path}': channel count {k!r} is not a whole number in "
+                                      f"0..{_MAX_CHANNELS}")
+            k = int(k)
             names = tuple(c.lower() for c in need(2 + k, f"{k} channel names")[2:])
             bad = [c for c in names if c not in _POS and c not in _ROT]
             if bad:
@@ -184,8 +196,9 @@ def _parse_motion(path: Path, text: str, n_channels: int) -> tuple[np.ndarray, f
         ) from None
     if n_frames < 1:
         raise FileFormatError(f"BVH file '{path}' declares {n_frames} frames; expected at least 1")
-    if not (frame_time > 0 and np.isfinite(frame_time)):
-        raise FileFormatError(f"BVH file '{path}': Frame Time must be > 0; found {frame_time!r}")
+    if not (_FRAME_TIME_S[0] <= frame_time <= _FRAME_TIME_S[1]):
+        raise FileFormatError(f"BVH file '{path}': Frame Time must be {_FRAME_TIME_S[0]:g} .. "
+                              f"{_FRAME_TIME_S[1]:g} s; found {frame_time!r}")
     rows = lines[k:]
     tokens = " ".join(rows).split()
     try:
