@@ -41,7 +41,7 @@ def test_h264_mp4_decodes_to_the_frames_written(tmp_path):
     back = read_video(path)
     assert back.n_frames == 30 and back.frame_size == (160, 120) and back.fps == pytest.approx(30.0)
     # x264 at CRF 18, 4:2:0 chroma, on colour gradients: mean error under 3 grey levels (measured 2.24;
-    # OpenCV's mp4v gives 2.38 on the same frames in a file 1.6 times larger)
+    # OpenCV's mp4v gives 2.38 on the same frames)
     err = np.abs(back.frames.astype(float) - frames.astype(float)).mean()
     assert err < 3.0, err
     assert [p.name for p in tmp_path.iterdir()] == ["clip.mp4"]  # no temporary left

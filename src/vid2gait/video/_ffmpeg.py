@@ -13,9 +13,10 @@ __all__ = ["ffmpeg_exe", "H264Pipe", "H264_CRF", "H264_PRESET"]
 #: x264 constant rate factor: 18 is visually lossless for drawn overlays (lower is larger).
 H264_CRF = 18
 
-#: x264 preset: ``veryfast`` encodes a 320x240 overlay several times faster than real time on one core,
-#: at a file size within a few per cent of ``medium`` for these flat, drawn frames.
-H264_PRESET = "veryfast"
+#: x264 preset. Measured on the demo's 960x240 synthesis overlay (135 frames, busy 2-core machine, median
+#: of 3): ``ultrafast`` 1.0 s and 1.30 MB, ``veryfast`` 2.5 s and 0.49 MB, OpenCV's mp4v 0.5 s and 1.54 MB.
+#: Encoding time counts in every run; the files stay smaller than mp4v's.
+H264_PRESET = "ultrafast"
 
 #: Seconds to wait for ffmpeg to finish the file after the last frame.
 _FINISH_TIMEOUT_S = 120
