@@ -142,11 +142,7 @@ def parse_bvh(path: str | os.PathLike[str]) -> BVHData:
             joints[stack[-1]].offset = np.array([number(v, "OFFSET value") for v in vals])
             pos += 4
         elif up == "CHANNELS":
-            k = number(need(2, "a channel count")[1], "channel count")
-            if not np.isfinite(k) or k != int(k) or not 0 <= k <= _MAX_CHANNELS:
-                raise FileFormatError(f"BVH file '{path}': channel count {k!r} is not a whole number in "
-                                      f"0..{_MAX_CHANNELS}")
-            k = int(k)
+            k = _channel_count(path, number(need(2, "a channel count")[1], "channel count"))
             names = tuple(c.lower() for c in need(2 + k, f"{k} channel names")[2:])
             bad = [c for c in names if c not in _POS and c not in _ROT]
             if bad:
@@ -172,6 +168,14 @@ def parse_bvh(path: str | os.PathLike[str]) -> BVHData:
 
     motion, frame_time = _parse_motion(path, motion_text, n_channels)
     return BVHData(path=path, joints=joints, motion=motion, frame_time=frame_time)
+
+
+def _channel_count(path: Path, k: float) -> int:
+    """A joint's channel count: a whole number in 0..:data:`_MAX_CHANNELS`, or a ``FileFormatError``."""
+    if not np.isfinite(k) or k != int(k) or not 0 <= k <= _MAX_CHANNELS:
+        raise FileFormatError(f"BVH file '{path}': channel count {k!r} is not a whole number in "
+                              f"0..{_MAX_CHANNELS}")
+    return int(k)
 
 
 def _parse_motion(path: Path, text: str, n_channels: int) -> tuple[np.ndarray, float]:
