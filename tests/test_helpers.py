@@ -68,3 +68,15 @@ def test_atomic_writes_replace_whole_files_and_folders(tmp_path):
         atomic_replace_dir(tmp, tmp_path / "d")
     assert (tmp_path / "d" / "f").read_text() == "new"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "sub"]
+
+
+def test_the_columns_sidecar_describes_every_column(tmp_path):
+    from vid2gait._columns import write_columns_sidecar
+    from vid2gait.synthetic import walk_angles
+
+    header = walk_angles(3, rng=0).to_csv().splitlines()[0].split(",") + ["extra"]
+    text = write_columns_sidecar(header, tmp_path / "angles.columns.txt").read_text()
+    described = [line.split(":")[0] for line in text.splitlines()[4:]]
+    assert described == header
+    assert "right_hip_deg: right hip angle, degrees; 0 with the thigh along the trunk's downward axis" in text
+    assert "extra: (not a vid2gait column)" in text

@@ -24,6 +24,7 @@ def test_track_writes_outputs_and_skips_a_bad_video(tmp_path):
     d = out / "video"
     assert (d / "angles.csv").is_file() and (d / "track.json").is_file() and (d / "tracked.mp4").is_file()
     assert (d / "keypoints.csv").is_file() and (d / "keypoints.trc").is_file()  # for other tools
+    assert "left_knee_deg: left knee angle, degrees" in (d / "angles.columns.txt").read_text()
     doc = json.loads((d / "track.json").read_text())
     assert doc["n_frames"] == 12 and doc["info"]["init"] == "keypoints"
     from vid2gait import AngleSeries

@@ -82,6 +82,7 @@ def _write_overlay(video, result, path: Path) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from .._columns import SIDECAR_NAME, write_columns_sidecar
     from ..errors import Vid2GaitError
     from ..mocap import write_track_keypoints
     from ..track import track_video
@@ -121,9 +122,10 @@ def _run(args: argparse.Namespace) -> int:
             d = out / stem
             result.save(d)
             write_track_keypoints(result, d)
+            write_columns_sidecar((d / "angles.csv").read_text().splitlines()[0].split(","), d / SIDECAR_NAME)
             if args.overlay:
                 _write_overlay(video, result, d / "tracked.mp4")
-            written = "angles.csv, track.json, keypoints.csv, keypoints.trc" + (
+            written = "angles.csv (columns in angles.columns.txt), track.json, keypoints.csv/.trc" + (
                 ", tracked.mp4" if args.overlay else "")
             print(f"wrote {d} ({written}): {result.n_frames} frames, {int(np.sum(result.lost))} lost, "
                   f"{result.timing.get('fps', float('nan')):.1f} frames/s")

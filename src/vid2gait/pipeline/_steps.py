@@ -104,6 +104,7 @@ class VideoSteps:
 
     def track(self, video: Any, init: object) -> Any:
         """Track the video (from ``init`` keypoints or a path to them); write its angles and track.json."""
+        from .._columns import SIDECAR_NAME, write_columns_sidecar
         from ..keypoints import Keypoints, read_keypoints
         from ..mocap import write_track_keypoints
         from ..track import track_video  # type: ignore[attr-defined]
@@ -123,6 +124,7 @@ class VideoSteps:
         self.stages["track"] = time.perf_counter() - t0
         track.save(self.tmp)
         write_track_keypoints(track, self.tmp)  # keypoints.csv and .trc, for other tools
+        write_columns_sidecar(_header(self.tmp / "angles.csv"), self.tmp / SIDECAR_NAME)
         self._stage("plots", 0, 3)
         self.plotter.submit([("plot_angles", (track.angles, self.tmp / "plots" / "angles.png"),
                               {"title": f"{self.name}: tracked angles"})])
@@ -243,3 +245,9 @@ class VideoSteps:
                     "lost_fraction": float(np.mean(track.lost)) if track.n_frames else None,
                     "stride_hz": stride, "scores": scores_flat, "fingerprint": self.fingerprint},
             stages=self.stages, notes=self.notes, seconds=seconds)
+
+
+def _header(csv_path: Path) -> list[str]:
+    """The column names of a CSV file's first line."""
+    with open(csv_path, encoding="utf-8") as fh:
+        return fh.readline().strip().split(",")
