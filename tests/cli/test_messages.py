@@ -114,3 +114,11 @@ def test_synth_defaults_to_a_fixed_seed(model_dir, tmp_path):
     for out in ("a", "b"):
         assert main(["synth", str(model_dir), "-n", "30", "-o", str(tmp_path / out)]) == 0
     assert (tmp_path / "a" / "angles.csv").read_bytes() == (tmp_path / "b" / "angles.csv").read_bytes()
+
+
+def test_run_given_a_file_says_to_give_its_folder(tmp_path, caplog):
+    clip = tmp_path / "walk.mp4"
+    clip.write_bytes(b"not decoded here")
+    assert main(["run", str(clip), "-o", str(tmp_path / "out")]) == 1
+    assert f"'{clip}' is a file; give the folder that holds the videos" in caplog.text
+    assert not (tmp_path / "out").exists()
