@@ -15,28 +15,23 @@ __all__ = ["add_parser"]
 logger = logging.getLogger(__name__)
 
 
-def _order(text: str) -> int | str:
-    if text == "auto":
-        return text
+def _whole(text: str, minimum: int, expected: str) -> int:
+    """``text`` as an integer >= ``minimum``, else an argparse error saying what was ``expected``."""
     try:
         k = int(text)
     except ValueError:
-        msg = f"order must be a positive integer or 'auto'; got {text!r}"
-        raise argparse.ArgumentTypeError(msg) from None
-    if k < 1:
-        raise argparse.ArgumentTypeError(f"order must be a positive integer or 'auto'; got {k}")
+        k = minimum - 1
+    if k < minimum:
+        raise argparse.ArgumentTypeError(f"{expected}; got {text!r}")
     return k
 
 
+def _order(text: str) -> int | str:
+    return text if text == "auto" else _whole(text, 1, "order must be a positive integer or 'auto'")
+
+
 def _frames(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        msg = f"expected a number of frames (an integer >= 0); got {text!r}"
-        raise argparse.ArgumentTypeError(msg) from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"expected a number of frames (an integer >= 0); got {n}")
-    return n
+    return _whole(text, 0, "expected a number of frames (an integer >= 0)")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
