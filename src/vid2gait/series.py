@@ -19,41 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_replace_dir, atomic_write_text
+from ._runs import true_runs
 from .conventions import FACINGS, JOINT_NAMES, ROOT_COLUMNS
 from .errors import FileFormatError, InputShapeError, NonFiniteError
 
+# atomic_write_text / atomic_replace_dir live in ._files; re-exported here for the modules that import
+# them from .series (track._result)
 __all__ = ["AngleSeries", "atomic_write_text", "atomic_replace_dir"]
 
 _ROOT_CSV = ("root_x_px", "root_y_px", "trunk_deg", "scale")
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename, so a crash leaves no half file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def atomic_replace_dir(tmp: str | os.PathLike[str], final: str | os.PathLike[str]) -> None:
-    """Move the finished folder ``tmp`` to ``final``, replacing an older one.
-
-    The older folder is first renamed aside and removed only after the new one is in place, so at no
-    moment is ``final`` half written, and a crash leaves either the old or the new folder.
-    """
-    import shutil
-
-    tmp, final = Path(tmp), Path(final)
-    if final.exists():
-        trash = final.with_name(f".{final.name}.old{os.getpid()}")
-        if trash.exists():
-            shutil.rmtree(trash)
-        os.replace(final, trash)
-        os.replace(tmp, final)
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        os.replace(tmp, final)
 
 
 @dataclass(frozen=True, eq=False)
@@ -295,11 +270,7 @@ class AngleSeries:
             If the file is missing, has unknown or missing columns, or has non-numeric cells.
         """
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise FileFormatError(f"could not read angles file '{path}': {exc.strerror or exc}") from exc
-        rows = list(csv.reader(io.StringIO(text)))
+        rows = list(csv.reader(io.StringIO(_read_text(path))))
         rows = [r for r in rows if r and not (len(r) == 1 and not r[0].strip())]
         if not rows:
             raise FileFormatError(f"angles file '{path}' is empty; expected a header and rows")
@@ -343,10 +314,7 @@ class AngleSeries:
                     ) from None
         col = {h: data[:, k] for k, h in enumerate(header)}
         if fps is None:
-            t = col["time_s"][np.isfinite(col["time_s"])]
-            span = t[-1] - t[0] if t.size > 1 else 0.0
-            # frame rate over the whole span (times are rounded to microseconds in the file)
-            fps = 30.0 if span <= 0 else round(float((t.size - 1) / span), 4)
+            fps = _csv_fps(path, col["time_s"])
         values = np.radians(np.column_stack([col[f"{j}_deg"] for j in joints]))
         root = None
         if all(c in col for c in _ROOT_CSV):
@@ -364,6 +332,29 @@ class AngleSeries:
         )
 
 
+def _read_text(path: Path) -> str:
+    """The text of an angles file, or a ``FileFormatError`` (missing, unreadable, not UTF-8)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FileFormatError(f"could not read angles file '{path}': {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"angles file '{path}' is not text (byte {exc.object[exc.start]:#04x} at "
+                              f"offset {exc.start} is not UTF-8); expected an angles.csv") from None
+
+
+def _csv_fps(path: Path, times: np.ndarray) -> float:
+    """The frame rate over the whole span of the ``time_s`` column (times are rounded to microseconds
+    in the file); 30 for a single row."""
+    t = times[np.isfinite(times)]
+    span = t[-1] - t[0] if t.size > 1 else 0.0
+    fps = 30.0 if span <= 0 else round(float((t.size - 1) / span), 4)
+    if not (math.isfinite(fps) and fps > 0):
+        raise FileFormatError(f"angles file '{path}': its time_s column ({t[0]:g} .. {t[-1]:g} s over "
+                              f"{t.size} rows) gives no frame rate; expected increasing times")
+    return fps
+
+
 def _lowpass(values: np.ndarray, *, cutoff: float, fps: float) -> np.ndarray:
     from scipy.signal import butter, sosfiltfilt
 
@@ -372,8 +363,7 @@ def _lowpass(values: np.ndarray, *, cutoff: float, fps: float) -> np.ndarray:
     for j in range(values.shape[1]):
         ok = np.isfinite(values[:, j])
         # filter each finite run on its own (NaN gaps are lost-track frames, never bridged)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-        for a, b in zip(edges[::2], edges[1::2]):
+        for a, b in true_runs(ok):
             if b - a > 27:  # sosfiltfilt's default padding needs more than 3 * (2 * 4 + 1) samples
                 out[a:b, j] = sosfiltfilt(sos, values[a:b, j])
     return out

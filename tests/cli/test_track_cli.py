@@ -23,6 +23,8 @@ def test_track_writes_outputs_and_skips_a_bad_video(tmp_path):
     assert code == 1  # the bad video failed, the good one was written
     d = out / "video"
     assert (d / "angles.csv").is_file() and (d / "track.json").is_file() and (d / "tracked.mp4").is_file()
+    assert (d / "keypoints.csv").is_file() and (d / "keypoints.trc").is_file()  # for other tools
+    assert "left_knee_deg: left knee angle, degrees" in (d / "angles.columns.txt").read_text()
     doc = json.loads((d / "track.json").read_text())
     assert doc["n_frames"] == 12 and doc["info"]["init"] == "keypoints"
     from vid2gait import AngleSeries
@@ -50,6 +52,11 @@ def test_track_no_overlay(tmp_path):
             str(clip / "keypoints.json"), "--no-overlay", "--thickness", "1.4"]
     assert main(argv) == 0
     assert json.loads((tmp_path / "t" / "video" / "track.json").read_text())["info"]["thickness"] == 1.4
+    # --fps: the frame rate of the input (frame folders store none)
+    argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "f"), "--init",
+            str(clip / "keypoints.json"), "--no-overlay", "--fps", "25"]
+    assert main(argv) == 0
+    assert json.loads((tmp_path / "f" / "video" / "track.json").read_text())["fps"] == 25.0
     # --min-person-height too: asking for a person taller than it is tracks taller frames (at most
     # twice the input's 120 rows)
     argv = ["-q", "track", str(clip / "video.mp4"), "-o", str(tmp_path / "m"), "--init",

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
-from . import progress_enabled
+from . import INTERRUPTED, progress_enabled
 
 __all__ = ["add_parser"]
 
@@ -17,8 +18,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         help="track + fit + synthesize + report, for every video in a folder",
         description="Process every video file and frame folder of VIDEO_DIR (sorted): track the joint "
         "angles, fit gait models, synthesize gaits and write overlays, plots and report.html per video, "
-        "summary.json and index.html per batch. Finished videos are kept unless --overwrite. Exit code "
-        "0 when every video is done, 1 when some failed.",
+        "summary.json and index.html per batch (listing every video in OUT). Finished videos are kept "
+        "when their input and settings are the same (a changed setting redoes them), unless --overwrite. "
+        "Exit code 0 when every video is done, 1 when some failed, 2 when VIDEO_DIR holds no video.",
         argument_default=argparse.SUPPRESS,
     )
     p.add_argument("video_dir", metavar="VIDEO_DIR", help="folder of video files and/or frame folders")
@@ -30,6 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--models", nargs="+", metavar="KIND", help="model kinds (default: ar-ica ar-gauss lds)")
     p.add_argument("--n-synth", type=int, metavar="FRAMES", help="frames synthesized per model")
     p.add_argument("--seed", type=int, dest="rng", metavar="S", help="base random seed (default 0)")
+    p.add_argument("--fps", type=float, metavar="FPS",
+                   help="frame rate of the inputs (frame folders store none: default 30; video files keep "
+                   "their own unless given)")
     p.add_argument("--webm", action="store_true",
                    help="also write WebM copies of tracked.mp4 and synth_overlay.mp4, which report.html "
                    "plays in the browser (slow: VP8 encodes 6-7x slower than the mp4 files)")
@@ -37,10 +42,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm")
+_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm", "fps")
 
 
 def _main(args: argparse.Namespace) -> int:
+    from ..errors import EmptyInputError
     from ..pipeline import run_folder
     from ._progress import BatchBars
 
@@ -50,12 +56,61 @@ def _main(args: argparse.Namespace) -> int:
         print(f"vid2gait run: {problem}", file=sys.stderr)
         return 2
     bars = BatchBars(enabled=progress_enabled(args))
+    log = _run_log(args.video_dir, args.out_dir)
     try:
         batch = run_folder(args.video_dir, args.out_dir, progress=bars.batch, video_progress=bars.video,
                            **kwargs)
+    except EmptyInputError as exc:  # a usage error: nothing was written
+        print(f"vid2gait run: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        bars.close()
+        print(f"vid2gait run: interrupted (Ctrl-C); {interrupted_note(args.out_dir)}", file=sys.stderr)
+        return INTERRUPTED
     finally:
         bars.close()
+        if log is not None:
+            logging.getLogger().removeHandler(log)
+            log.close()
     return report(batch)
+
+
+#: Level of ``OUT/run.log``: what each video did (info), whatever the terminal shows.
+RUN_LOG_LEVEL = logging.INFO
+
+
+def _run_log(video_dir: str, out_dir: str) -> logging.Handler | None:
+    """A handler appending to ``OUT/run.log`` (timestamped, info and above), or None when
+    ``video_dir`` holds no video (the run will stop without writing anything)."""
+    from pathlib import Path
+
+    from ..pipeline import find_videos
+
+    try:
+        if not find_videos(video_dir, exclude=[out_dir])[0]:
+            return None
+    except NotADirectoryError:
+        return None
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(Path(out_dir) / "run.log", encoding="utf-8", delay=True)
+    handler.setLevel(RUN_LOG_LEVEL)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    logging.getLogger().addHandler(handler)
+    return handler
+
+
+def interrupted_note(out_dir: str) -> str:
+    """What an interrupted batch left in ``out_dir``: the finished videos, and that a rerun resumes."""
+    from pathlib import Path
+
+    from ..pipeline import is_done
+
+    out = Path(out_dir)
+    done = sorted(d.name for d in out.iterdir() if d.is_dir() and is_done(d)) if out.is_dir() else []
+    listed = ", ".join(done[:5]) + (f" and {len(done) - 5} more" if len(done) > 5 else "")
+    kept = f"{len(done)} finished video{'s' if len(done) != 1 else ''} kept in {out} ({listed})" if done \
+        else f"no video had finished in {out}"
+    return f"{kept}; run the same command again to resume (finished videos are skipped)"
 
 
 def check_arguments(kwargs: dict) -> str | None:
@@ -68,6 +123,8 @@ def check_arguments(kwargs: dict) -> str | None:
             return f"unknown model kinds {unknown}; choose from {sorted(MODEL_KINDS)}"
     if kwargs.get("jobs", 1) < 1:
         return f"--jobs must be at least 1; got {kwargs['jobs']}"
+    if kwargs.get("fps") is not None and not kwargs["fps"] > 0:
+        return f"--fps must be a positive number; got {kwargs['fps']}"
     if kwargs.get("n_synth") is not None and kwargs["n_synth"] < 2:
         return f"--n-synth must be at least 2 frames; got {kwargs['n_synth']}"
     return None

@@ -31,7 +31,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("model_dir", metavar="MODEL_DIR", help="model directory written by vid2gait fit")
     p.add_argument("-n", "--frames", type=_positive, required=True, metavar="FRAMES", help="frames to write")
-    p.add_argument("--seed", type=int, default=None, metavar="S", help="random seed (default: fresh entropy)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="random seed (default 0, as run: the same command gives the same files)")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output folder")
     p.set_defaults(func=_run)
     return p
@@ -44,5 +45,5 @@ def _run(args: argparse.Namespace) -> int:
     series = model.simulate(args.frames, rng=args.seed)
     out = Path(args.out)
     series.to_csv(out / "angles.csv")
-    logger.info("wrote %s (%d frames from %s)", out / "angles.csv", series.n_frames, args.model_dir)
+    print(f"wrote {out / 'angles.csv'} ({series.n_frames} frames from {args.model_dir})")
     return 0

@@ -28,8 +28,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="initial pose (keypoints JSON); default: automatic initialisation")
     p.add_argument("--overlay", action=argparse.BooleanOptionalAction, default=True,
                    help="write tracked.mp4 (default on)")
+    p.add_argument("--fps", type=float, default=None, metavar="FPS",
+                   help="frame rate of the inputs (frame folders store none: default 30)")
     p.add_argument("--working-height", type=int, default=None, metavar="PX",
-                   help="track at this frame height (default: the API's)")
+                   help="track at this frame height (default 240, track_video's working_height)")
     p.add_argument("--min-person-height", type=float, default=None, metavar="PX",
                    help="track taller frames where the person would be shorter than this (default: the "
                         "API's, 140; 0: never)")
@@ -80,7 +82,9 @@ def _write_overlay(video, result, path: Path) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from .._columns import SIDECAR_NAME, write_columns_sidecar
     from ..errors import Vid2GaitError
+    from ..mocap import write_track_keypoints
     from ..track import track_video
     from ..video import read_video
     from . import progress_enabled
@@ -101,23 +105,30 @@ def _run(args: argparse.Namespace) -> int:
         stem = src.stem if src.is_file() else src.name
         bar = None
         try:
-            video = read_video(src)
+            video = read_video(src, fps=args.fps)
             if progress_enabled(args):
                 from tqdm import tqdm
 
-                bar = tqdm(total=video.n_frames, desc=stem, unit="frame", leave=False)
+                desc = f"{stem}: initialise" if args.init is None else stem  # automatic init takes a while
+                bar = tqdm(total=video.n_frames, desc=desc, unit="frame", leave=False)
 
-            def progress(done: int, total: int, bar=bar) -> None:
+            def progress(done: int, total: int, bar=bar, stem=stem) -> None:
                 if bar is not None:
+                    if done and bar.desc != stem:
+                        bar.set_description_str(stem, refresh=False)
                     bar.update(done - bar.n)
 
             result = track_video(video, init=args.init, progress=progress, **kwargs)
             d = out / stem
             result.save(d)
+            write_track_keypoints(result, d)
+            write_columns_sidecar((d / "angles.csv").read_text().splitlines()[0].split(","), d / SIDECAR_NAME)
             if args.overlay:
                 _write_overlay(video, result, d / "tracked.mp4")
-            logger.info("%s: %d frames, %d lost, %.1f fps -> %s", stem, result.n_frames,
-                        int(np.sum(result.lost)), result.timing.get("fps", float("nan")), d)
+            written = "angles.csv (columns in angles.columns.txt), track.json, keypoints.csv/.trc" + (
+                ", tracked.mp4" if args.overlay else "")
+            print(f"wrote {d} ({written}): {result.n_frames} frames, {int(np.sum(result.lost))} lost, "
+                  f"{result.timing.get('fps', float('nan')):.1f} frames/s")
         except (Vid2GaitError, OSError, ValueError) as exc:
             failed += 1
             logger.error("%s: %s", video_path, exc)

@@ -59,6 +59,57 @@ def _num(path: Path, kind: str, line_no: int, tok: str, what: str) -> float:
         ) from None
 
 
+def _vec3(path: Path, line_no: int, toks: list[str], what: str) -> np.ndarray:
+    """Three numbers of an ASF line, or a ``FileFormatError`` naming the line."""
+    if len(toks) < 3:
+        raise FileFormatError(f"ASF file '{path}' line {line_no}: {what} needs 3 numbers; got {toks}")
+    return np.array([_num(path, "ASF", line_no, t, what) for t in toks[:3]])
+
+
+def _axes(path: Path, line_no: int, tok: str) -> str:
+    """An Euler axis order such as ``xyz`` (each of x, y, z once), or a ``FileFormatError``."""
+    order = tok.lower()
+    if sorted(order) != ["x", "y", "z"]:
+        raise FileFormatError(f"ASF file '{path}' line {line_no}: axis order {tok!r} is not a permutation "
+                              "of 'xyz'")
+    return order
+
+
+def _word(path: Path, line_no: int, toks: list[str], what: str) -> str:
+    if len(toks) < 2:
+        raise FileFormatError(f"ASF file '{path}' line {line_no}: {what} has no value")
+    return toks[1]
+
+
+def _bone_field(bone: ASFBone, head: str, toks: list[str], path: Path, line_no: int) -> None:
+    """Set the field of ``bone`` that one ``:bonedata`` line gives (unknown fields are ignored)."""
+    if head == "name":
+        bone.name = _word(path, line_no, toks, "name")
+    elif head == "direction":
+        bone.direction = _vec3(path, line_no, toks[1:4], "direction")
+    elif head == "length":
+        bone.length = _num(path, "ASF", line_no, _word(path, line_no, toks, "length"), "length")
+    elif head == "axis":
+        bone.axis = _vec3(path, line_no, toks[1:4], "axis")
+        bone.axis_order = _axes(path, line_no, toks[4]) if len(toks) > 4 else "xyz"
+    elif head == "dof":
+        bone.dof = tuple(t.lower() for t in toks[1:])
+
+
+def _link(bones: dict[str, ASFBone], hierarchy: list[tuple[int, list[str]]], path: Path) -> None:
+    """Set parents and children from the ``:hierarchy`` lines (each: a parent, then its children)."""
+    for no, toks in hierarchy:
+        for name in toks:
+            if name not in bones:
+                raise FileFormatError(
+                    f"ASF file '{path}' line {no}: hierarchy names bone {name!r}, not defined in :bonedata"
+                )
+        parent = toks[0]
+        for child in toks[1:]:
+            bones[child].parent = parent
+            bones[parent].children.append(child)
+
+
 def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
     """Parse an ASF skeleton file.
 
@@ -83,6 +134,8 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
         if not line:
             continue
         if line.startswith(":"):
+            if not line[1:].split():
+                raise FileFormatError(f"ASF file '{path}' line {no}: a ':' without a section name")
             key, *rest = line[1:].split()
             section = key.lower()
             seen.add(section)
@@ -98,9 +151,9 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
             if head == "order":
                 root_order = tuple(t.lower() for t in toks[1:])
             elif head == "axis" and len(toks) > 1:
-                root.axis_order = toks[1].lower()
+                root.axis_order = _axes(path, no, toks[1])
             elif head == "orientation":
-                root.axis = np.array([_num(path, "ASF", no, t, "root orientation") for t in toks[1:4]])
+                root.axis = _vec3(path, no, toks[1:4], "root orientation")
         elif section == "bonedata":
             if head == "begin":
                 cur = ASFBone(name="")
@@ -110,17 +163,7 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
                 bones[cur.name] = cur
                 cur = None
             elif cur is not None:
-                if head == "name":
-                    cur.name = toks[1]
-                elif head == "direction":
-                    cur.direction = np.array([_num(path, "ASF", no, t, "direction") for t in toks[1:4]])
-                elif head == "length":
-                    cur.length = _num(path, "ASF", no, toks[1], "length")
-                elif head == "axis":
-                    cur.axis = np.array([_num(path, "ASF", no, t, "axis") for t in toks[1:4]])
-                    cur.axis_order = toks[4].lower() if len(toks) > 4 else "xyz"
-                elif head == "dof":
-                    cur.dof = tuple(t.lower() for t in toks[1:])
+                _bone_field(cur, head, toks, path, no)
         elif section == "hierarchy":
             if head not in ("begin", "end"):
                 hierarchy.append((no, toks))
@@ -128,23 +171,12 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
         if sec not in seen:
             raise FileFormatError(f"ASF file '{path}' has no ':{sec}' section; is it an ASF skeleton?")
     bones = {"root": root, **bones}
-    for no, toks in hierarchy:
-        for name in toks:
-            if name not in bones:
-                raise FileFormatError(
-                    f"ASF file '{path}' line {no}: hierarchy names bone {name!r}, not defined in :bonedata"
-                )
-        parent = toks[0]
-        for child in toks[1:]:
-            bones[child].parent = parent
-            bones[parent].children.append(child)
+    _link(bones, hierarchy, path)
     for b in bones.values():
         bad = [d for d in b.dof if d not in ("rx", "ry", "rz")]
         if bad and b.name != "root":
-            raise FileFormatError(
-                f"ASF file '{path}' bone {b.name!r} has degrees of freedom {bad}; "
-                "only rx, ry, rz are supported"
-            )
+            raise FileFormatError(f"ASF file '{path}' bone {b.name!r} has degrees of freedom {bad}; "
+                                  "only rx, ry, rz are supported")
     ordered: dict[str, ASFBone] = {}
     todo = ["root"]
     while todo:

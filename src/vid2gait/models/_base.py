@@ -11,19 +11,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .._files import atomic_replace_dir
+from .._jsonutil import to_jsonable
 from ..errors import ModelFormatError, NonFiniteError, NotFittedError, SequenceTooShortError
-from ..series import AngleSeries, atomic_replace_dir
+from ..series import AngleSeries
 
-__all__ = ["GaitModel", "load", "register_model", "as_series_list", "check_series"]
-
-_REGISTRY: dict[str, type[GaitModel]] = {}
-
-
-def register_model(cls: type[GaitModel]) -> type[GaitModel]:
-    """Class decorator: make ``cls`` loadable by :func:`load` under ``cls.kind``."""
-    _REGISTRY[cls.kind] = cls
-    return cls
-
+__all__ = ["GaitModel", "load", "as_series_list", "check_series"]
 
 def as_series_list(series: AngleSeries | Sequence[AngleSeries]) -> list[AngleSeries]:
     """One series or several (same joints and fps) as a list."""
@@ -130,8 +123,9 @@ class GaitModel:
         doc = {
             "kind": self.kind,
             "format_version": self.format_version,
-            "hyperparameters": _jsonable(self.get_params()),
-            "state": _jsonable(params),
+            # NaN stays NaN (json writes it, json reads it back): the state must round-trip
+            "hyperparameters": to_jsonable(self.get_params(), nan_as_null=False),
+            "state": to_jsonable(params, nan_as_null=False),
         }
         tmp = d.with_name(f".{d.name}.tmp{os.getpid()}")
         if tmp.exists():
@@ -152,45 +146,42 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
         If the directory lacks ``model.json``/``arrays.npz``, names an unknown kind, or was written by
         another format version.
     """
-    from . import _registry_imports  # noqa: F401  (registers every model kind)
+    from ._registry import file_kinds, model_class  # the registry imports every model class
 
     d = Path(directory)
     try:
         doc = json.loads((d / "model.json").read_text(encoding="utf-8"))
     except OSError as exc:
         raise ModelFormatError(f"'{d}' is not a model directory: cannot read model.json ({exc})") from exc
-    except json.JSONDecodeError as exc:
-        raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ModelFormatError(f"'{d / 'model.json'}' holds a {type(doc).__name__}; expected a JSON object")
     kind = doc.get("kind")
-    cls = _REGISTRY.get(kind)  # type: ignore[arg-type]
+    cls = model_class(kind) if isinstance(kind, str) else None
     if cls is None:
-        raise ModelFormatError(f"model in '{d}' has unknown kind {kind!r}; known kinds: {sorted(_REGISTRY)}")
+        raise ModelFormatError(f"model in '{d}' has unknown kind {kind!r}; known kinds: {file_kinds()}")
     if doc.get("format_version") != cls.format_version:
         raise ModelFormatError(
             f"model in '{d}' is {kind!r} format version {doc.get('format_version')!r}; this vid2gait "
             f"reads version {cls.format_version}; refit the model"
         )
     try:
-        with np.load(d / "arrays.npz", allow_pickle=False) as z:
+        # the file is opened here: np.load leaves its own handle open when the zip is corrupt
+        with open(d / "arrays.npz", "rb") as fh, np.load(fh, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except OSError as exc:
-        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({exc})") from exc
-    model = cls(**doc.get("hyperparameters", {}))
-    model._set_state(doc.get("state", {}), arrays)
+    except Exception as exc:  # noqa: BLE001 - whatever a corrupt zip or .npy header raises (BadZipFile,
+        # NotImplementedError for an unknown compression, tokenize errors ...), the file is unreadable
+        raise ModelFormatError(f"model in '{d}' lacks a readable arrays.npz ({type(exc).__name__}: "
+                               f"{exc})") from None
+    try:
+        model = cls(**doc.get("hyperparameters", {}))
+        model._set_state(doc.get("state", {}), arrays)
+        # two simulated frames use every array: a state that does not fit together fails here, naming
+        # the folder, not later in the caller's simulate
+        model.simulate(2, rng=0)
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError, NotImplementedError,
+            ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ModelFormatError(f"model in '{d}' is inconsistent ({type(exc).__name__}: {exc}); its "
+                               f"model.json and arrays.npz do not make a {kind!r} model; refit it") from None
     return model
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
-def _series_too_short(who: str, n_joints: int, need: int, got: int) -> SequenceTooShortError:
-    return SequenceTooShortError(f"{who} on {n_joints} joints needs at least {need} frames; got {got}")
