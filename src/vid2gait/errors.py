@@ -15,6 +15,7 @@ __all__ = [
     "FileFormatError",
     "EmptyInputError",
     "TrackingError",
+    "NotAGaitError",
     "PersonNotFoundError",
     "NoPersonError",
     "NoWalkerError",
@@ -77,6 +78,10 @@ class PersonNotInViewError(PersonNotFoundError):
 
 class PersonSpecError(PersonNotFoundError, ValueError):
     """A person spec (``--person``) is malformed or names no person of the clip."""
+
+
+class NotAGaitError(TrackingError):
+    """The tracked angles are not a human gait (:func:`vid2gait.evaluate.judge_gait` failed them)."""
 
 
 class NotFittedError(Vid2GaitError, AttributeError):

@@ -35,6 +35,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--fps", type=float, metavar="FPS",
                    help="frame rate of the inputs (frame folders store none: default 30; video files keep "
                    "their own unless given)")
+    p.add_argument("--person", default=None, metavar="SPEC",
+                   help="whom to track where several people are in view: walker (default: the one who "
+                        "walks), largest, an index from 'vid2gait people VIDEO', or x,y@frame; with --init, "
+                        "the person at its pelvis")
     p.add_argument("--webm", action="store_true",
                    help="also write WebM copies of tracked.mp4 and synth_overlay.mp4, which report.html "
                    "plays in the browser (slow: VP8 encodes 6-7x slower than the mp4 files)")
@@ -42,7 +46,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm", "fps")
+_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm", "fps", "person")
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -135,6 +139,8 @@ def report(batch: object) -> int:
     for v in batch.videos:  # type: ignore[attr-defined]
         if v.status != "ok":
             print(f"{v.name}: {v.status}: {v.reason}", file=sys.stderr)
-    print(f"{batch.n_ok} of {len(batch.videos)} videos done in {batch.seconds:.1f} s; "  # type: ignore[attr-defined]
+    n_suspect = sum(v.status == "suspect" for v in batch.videos)  # type: ignore[attr-defined]
+    suspect = f" ({n_suspect} more done but suspect)" if n_suspect else ""
+    print(f"{batch.n_ok} of {len(batch.videos)} videos done{suspect} in {batch.seconds:.1f} s; "  # type: ignore[attr-defined]
           f"report: {batch.index_path}")  # type: ignore[attr-defined]
     return int(batch.exit_code)  # type: ignore[attr-defined]

@@ -43,6 +43,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
                    help="without --init: self-calibrate the automatic initial pose over the first "
                         "~1.5 s (default on; ~2-3 s per clip)")
+    p.add_argument("--person", default=None, metavar="SPEC",
+                   help="whom to track where several people are in view: walker (default: the one who "
+                        "walks), largest, an index from 'vid2gait people VIDEO', or x,y@frame; with --init, "
+                        "the person at its pelvis")
     p.add_argument("--thickness", type=float, default=None, metavar="FACTOR",
                    help="the person's limbs and trunk this many times as thick as the default skeleton's "
                         "(default: measured at the initialisation)")
@@ -100,6 +104,8 @@ def _run(args: argparse.Namespace) -> int:
         kwargs["thickness"] = args.thickness
     if args.deinterlace is not None:
         kwargs["deinterlace"] = args.deinterlace
+    if args.person is not None:
+        kwargs["person"] = args.person
     for video_path in args.videos:
         src = Path(video_path)
         stem = src.stem if src.is_file() else src.name

@@ -98,6 +98,7 @@ class _Summary:
             "finished": seconds is not None,
             "n_videos": len(self.order),
             "n_ok": sum(v["status"] == "ok" for v in videos),
+            "n_suspect": sum(v["status"] == "suspect" for v in videos),
             "n_failed": sum(v["status"] == "failed" for v in videos),
             "versions": versions(),
             "arguments": self.arguments,

@@ -42,6 +42,8 @@ class PipelineOptions:
         Also write ``tracked.webm`` and ``synth_overlay.webm`` (VP8), which browsers play. Off by
         default: VP8 encodes 6-7 times slower than the mp4 files' ``mp4v`` (measured: +0.7 s per second
         of 320x240 video on a busy 2-core machine, where the whole video took about 3 s per second).
+    person : str, optional
+        Whom to track (``track_video``'s ``person``; default the walker).
 
     Raises
     ------
@@ -56,6 +58,7 @@ class PipelineOptions:
     background_plots: bool | None = None
     webm: bool = False
     fps: float | None = None
+    person: str | None = None
 
     def __post_init__(self) -> None:
         from ..models import MODEL_KINDS

@@ -18,7 +18,7 @@ __all__ = ["VideoResult", "BatchResult", "STATUSES", "track_summary", "flatten_s
 
 #: ``ok``: every output written; ``failed``: the video could not be processed (``reason`` says why);
 #: ``skipped``: not attempted (``--fail-fast`` after an earlier failure).
-STATUSES = ("ok", "failed", "skipped")
+STATUSES = ("ok", "suspect", "failed", "skipped")
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,9 @@ class VideoResult:
         Name of the video's output folder (its file or folder stem).
     source : str
         The input path.
-    status : {'ok', 'failed', 'skipped'}
+    status : {'ok', 'suspect', 'failed', 'skipped'}
+        'suspect': every output written, but the tracked angles look unlike a gait (``reason`` says why:
+        :func:`vid2gait.evaluate.judge_gait`); 'failed': they are not a gait, or a step failed.
     reason : str, optional
         Why it failed or was skipped (exception type and message).
     output : str, optional
@@ -86,8 +88,8 @@ class VideoResult:
 
     @property
     def ok(self) -> bool:
-        """True when every output was written."""
-        return self.status == "ok"
+        """True when every output was written (a suspect track included)."""
+        return self.status in ("ok", "suspect")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (the ``videos`` entries of ``summary.json``)."""
@@ -138,7 +140,8 @@ class BatchResult:
 
     @property
     def exit_code(self) -> int:
-        """0 when every video is done, 1 when some failed or were skipped (DESIGN.md exit codes)."""
+        """0 when every video is done and looks like a gait, 1 when some failed, were skipped or are
+        suspect (DESIGN.md exit codes)."""
         return 0 if all(v.status == "ok" for v in self.videos) else 1
 
     @property

@@ -58,6 +58,7 @@ class VideoSteps:
         self.stages: dict[str, float] = {}
         self.notes: list[str] = []
         self.sim_seeds: dict[str, int] = {}  # set by models(); the fidelity reuses them
+        self.suspect = ""  # why the tracked angles look unlike a gait (judge_gait), when they do
 
     def _stage(self, name: str, done: int, total: int) -> None:
         report_stage(self.progress, name, done, total)
@@ -120,8 +121,10 @@ class VideoSteps:
         t0 = time.perf_counter()
         self._stage("initialise" if init is None else "track", 0, video.n_frames)  # until frames advance
         quiet = self.progress is None and self.poll is None
-        track = track_video(video, init=init, progress=None if quiet else track_progress)
+        track = track_video(video, init=init, progress=None if quiet else track_progress,
+                            person=self.options.person)
         self.stages["track"] = time.perf_counter() - t0
+        self._judge(track.info.get("verdict") or {})
         track.save(self.tmp)
         write_track_keypoints(track, self.tmp)  # keypoints.csv and .trc, for other tools
         write_columns_sidecar(_header(self.tmp / "angles.csv"), self.tmp / SIDECAR_NAME)
@@ -130,6 +133,18 @@ class VideoSteps:
                               {"title": f"{self.name}: tracked angles"})])
         self._poll()
         return track
+
+    def _judge(self, verdict: dict) -> None:
+        """Fail a video whose tracked angles are not a gait; note a suspect one (its status says so)."""
+        from ..errors import NotAGaitError
+
+        reasons = "; ".join(verdict.get("reasons", []))
+        if verdict.get("status") == "failed":
+            raise NotAGaitError(f"'{self.path}': the tracked angles are not a gait ({reasons}); the tracker "
+                                "did not stay on a walking person (see vid2gait track -v, --person)")
+        if verdict.get("status") == "suspect":
+            self.suspect = reasons
+            self.notes.append(f"suspect track: {reasons}")
 
     def overlay(self, video: Any, track: Any) -> None:
         """``tracked.mp4`` (and ``.webm``) and the tracked strip."""
@@ -239,7 +254,9 @@ class VideoSteps:
                     "model_summary": structure, "stride_hz": stride, "index_link": index_link},
             scores_doc={"scores": scores, "models": structure,
                         "fitted_on": {"start_frame": series.start_frame, "n_frames": series.n_frames}},
-            result={"name": self.name, "source": str(self.path), "status": "ok", "output": self.name,
+            result={"name": self.name, "source": str(self.path),
+                    "status": "suspect" if self.suspect else "ok", "reason": self.suspect or None,
+                    "output": self.name,
                     "seed": self.options.rng, "n_frames": track.n_frames, "fps": float(video.fps),
                     "frame_size": (w, h), "duration_s": track.n_frames / float(video.fps),
                     "lost_fraction": float(np.mean(track.lost)) if track.n_frames else None,

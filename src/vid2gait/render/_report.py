@@ -30,7 +30,7 @@ table{border-collapse:collapse;margin:8px 0;font-size:.92em}
 td,th{border:1px solid #ddd;padding:4px 9px;text-align:left}th{background:#f0f0f0}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
 figure{margin:12px 0}figure img,figure video{max-width:100%;border:1px solid #ddd;background:#fff}
-figcaption{font-size:.88em;color:#555}.ok{color:#17803d}.failed{color:#b3261e}.skipped{color:#8a6d00}
+figcaption{font-size:.88em;color:#555}.ok{color:#17803d}.failed{color:#b3261e}.skipped{color:#8a6d00}.suspect{color:#b35c00}
 .muted{color:#777;font-size:.88em}img.thumb{max-width:260px;border:1px solid #ddd}
 ul.files{columns:2;font-size:.92em}div.wide{overflow-x:auto}
 """

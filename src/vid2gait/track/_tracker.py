@@ -21,6 +21,7 @@ import numpy as np
 from ..body import Skeleton
 from ..conventions import JOINT_NAMES
 from ..errors import TrackingWarning
+from ..evaluate._plausibility import judge_gait
 from ..keypoints import Keypoints
 from ..series import AngleSeries
 from ._info import TrackInfo
@@ -106,7 +107,9 @@ def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
     -------
     TrackResult
         Angles (radians, NaN where lost) with confidence, root (input pixels) and facing; keypoints of
-        the fitted skeleton; RMS residuals; lost flags; timing; ``info`` (:meth:`TrackInfo.to_dict`).
+        the fitted skeleton; RMS residuals; lost flags; timing; ``info`` (:meth:`TrackInfo.to_dict`),
+        with ``info["verdict"]``: whether the angles are a human gait at all
+        (:func:`vid2gait.evaluate.judge_gait`: ok, suspect or failed, with the reasons).
 
     Raises
     ------
@@ -138,7 +141,9 @@ def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
              "person": None if person is None else str(person)}
     opts = (options or TrackOptions()).overridden(**given)
     opts.validate()
-    return _run_clip(video_or_frames, init, fps, opts, progress, interlace=True).result
+    result = _run_clip(video_or_frames, init, fps, opts, progress, interlace=True).result
+    result.info["verdict"] = judge_gait(result.angles).to_dict()
+    return result
 
 
 @dataclass(eq=False)
