@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .._runs import true_runs
 from ..conventions import JOINT_NAMES
 
 __all__ = ["LIMBS", "limb_names", "runs", "ranges", "json_scalar", "draw_capsules", "reported_yaw"]
@@ -35,22 +36,14 @@ def reported_yaw(yaw: float) -> float:
     return math.radians(float(math.degrees(yaw)))
 
 
-def runs(mask: np.ndarray):
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """``(start, stop)`` (half-open) of each run of consecutive true frames of ``mask``."""
-    ok = np.concatenate([[0], np.asarray(mask, dtype=bool).astype(np.int8), [0]])
-    edges = np.flatnonzero(np.diff(ok))
-    return zip(edges[::2].tolist(), edges[1::2].tolist())
+    return true_runs(mask)
 
 
 def ranges(mask: np.ndarray) -> list[list[int]]:
     """``[[first, last], ...]`` frame ranges (inclusive) where ``mask`` is true."""
-    out: list[list[int]] = []
-    for i in np.flatnonzero(mask):
-        if out and out[-1][1] == i - 1:
-            out[-1][1] = int(i)
-        else:
-            out.append([int(i), int(i)])
-    return out
+    return [[a, b - 1] for a, b in true_runs(mask)]
 
 
 def json_scalar(v):
