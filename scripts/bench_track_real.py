@@ -1,0 +1,130 @@
+"""The tracker on real footage against a learned reference (MediaPipe Pose), and that reference's own error.
+
+    python scripts/bench_track_real.py [--reference-python .venv-reference/bin/python]
+
+Real clips have no ground truth. For each clip (a segment of ``../shared/data/video``), the person to
+analyse is chosen (``vid2gait.people``), MediaPipe Pose runs on crops around that person's boxes in the
+separate reference environment (``scripts/make_reference_env.sh``), and the tracker's keypoints are
+compared with it (:func:`vid2gait.evaluate.keypoint_agreement`): on the person (pelvis within 0.2 of the
+height), confidently wrong (reported while off), image-plane angles. The reference's own error is
+measured the same way on ``render-person`` clips, whose truth is known. Figures: ``docs/benchmarks_real.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _shared_data import SHARED  # noqa: E402
+from vid2gait.conventions import KEYPOINT_NAMES  # noqa: E402
+from vid2gait.evaluate import keypoint_agreement  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+#: (name, file under data/video, first frame, end frame): the vtest.avi walker that vid2gait.people
+#: chooses (a woman crossing left, frames 480-579) with some lead-in, and a stretch of the whole clip
+CLIPS = (("vtest_walker", "opencv_vtest/vtest.avi", 440, 620),
+         ("vtest_start", "opencv_vtest/vtest.avi", 0, 200))
+
+
+def _reference(python: str, video: Path, boxes: dict[int, list[float]], n: int) -> np.ndarray | None:
+    """MediaPipe keypoints (n, 15, 2) on crops around ``boxes`` (NaN where none), or None without it."""
+    if not Path(python).exists():
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        bj, out = Path(tmp) / "boxes.json", Path(tmp) / "ref.json"
+        bj.write_text(json.dumps({"boxes": {str(k): v for k, v in boxes.items()}}))
+        subprocess.run([python, str(ROOT / "scripts" / "reference_mediapipe.py"), str(video), "--boxes",
+                        str(bj), "-o", str(out)], check=True, capture_output=True)
+        doc = json.loads(out.read_text())
+    ref = np.full((n, len(KEYPOINT_NAMES), 2), np.nan)
+    for f, d in doc["frames"].items():
+        ref[int(f)] = [d["keypoints"][k] for k in KEYPOINT_NAMES]
+    return ref
+
+
+def _segment(src: Path, a: int, b: int, out: Path) -> tuple[np.ndarray, float]:
+    from vid2gait.video import read_video, write_video
+
+    v = read_video(src, max_frames=b)
+    frames = np.ascontiguousarray(v.frames[a:b])
+    write_video(out, frames, fps=v.fps)
+    return frames, float(v.fps)
+
+
+def real_clip(name: str, path: Path, a: int, b: int, python: str) -> dict:
+    from vid2gait.people import choose_person, find_people
+    from vid2gait.track import track_video
+
+    with tempfile.TemporaryDirectory() as tmp:
+        seg = Path(tmp) / f"{name}.mp4"
+        frames, fps = _segment(path, a, b, seg)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = track_video(seg)
+        seconds = time.perf_counter() - t0
+        people = find_people(seg)
+        person = choose_person(people)
+        boxes = {int(f): [float(x) for x in person.box_at(int(f))] for f in person.frames}
+        ref = _reference(python, seg, boxes, len(frames))
+    row = {"clip": name, "frames": f"{a}-{b}", "chosen": res.info["person"].get("chosen"),
+           "verdict": res.info["verdict"]["status"], "reasons": res.info["verdict"]["reasons"],
+           "reported": round(float(np.mean(np.isfinite(res.angles.values).all(axis=1))), 3),
+           "seconds": round(seconds, 1)}
+    if ref is not None:
+        agree = keypoint_agreement(res.keypoints, np.asarray(res.angles.confidence), ref, res.angles.facing)
+        row["against_mediapipe"] = agree.to_dict()
+    return row
+
+
+def reference_error(python: str) -> list[dict]:
+    """MediaPipe against render-person truth (crops around the true keypoints' box)."""
+    from vid2gait.synthetic.person import render_person
+
+    rows = []
+    mocap = ROOT / "fixtures" / "mocap" / "cmu"
+    for name, motion, kw in (("cmu_walk_in_place", mocap / "subject16" / "16_15.amc", {"in_place": True}),
+                             ("cmu_walk_across", mocap / "subject16" / "16_15.amc", {})):
+        v = render_person(motion, size=(320, 240), rng=0, **kw)
+        with tempfile.TemporaryDirectory() as tmp:
+            seg = Path(tmp) / "clip.mp4"
+            from vid2gait.video import write_video
+
+            write_video(seg, v.frames, fps=v.truth.fps)
+            kp = v.keypoints
+            boxes = {i: [float(np.nanmin(k[:, 0])), float(np.nanmin(k[:, 1])), float(np.nanmax(k[:, 0])),
+                         float(np.nanmax(k[:, 1]))] for i, k in enumerate(kp)}
+            ref = _reference(python, seg, boxes, len(kp))
+        if ref is None:
+            continue
+        agree = keypoint_agreement(ref, np.ones(len(ref)), kp, v.truth.facing)
+        rows.append({"clip": name, "mediapipe_vs_truth": agree.to_dict()})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference-python", default=str(ROOT / ".venv-reference" / "bin" / "python"))
+    args = ap.parse_args(argv)
+    video_root = SHARED / "data" / "video"
+    if not video_root.is_dir():
+        print("../shared/data/video is not here: nothing to measure")
+        return 0
+    for name, rel, a, b in CLIPS:
+        print(json.dumps(real_clip(name, video_root / rel, a, b, args.reference_python)))
+    for row in reference_error(args.reference_python):
+        print(json.dumps(row))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
