@@ -35,6 +35,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--fps", type=float, metavar="FPS",
                    help="frame rate of the inputs (frame folders store none: default 30; video files keep "
                    "their own unless given)")
+    p.add_argument("--start", default=None, metavar="T",
+                   help="process each clip from this frame (120) or time (4s) on (keypoints frames still "
+                        "count from the clip's start)")
+    p.add_argument("--end", default=None, metavar="T", help="process each clip up to this frame or time")
     p.add_argument("--person", default=None, metavar="SPEC",
                    help="whom to track where several people are in view: walker (default: the one who "
                         "walks), largest, an index from 'vid2gait people VIDEO', or x,y@frame; with --init, "
@@ -46,7 +50,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm", "fps", "person")
+_KEYS = ("init_dir", "jobs", "overwrite", "fail_fast", "models", "n_synth", "rng", "webm", "fps", "person",
+         "start", "end")
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -129,6 +134,14 @@ def check_arguments(kwargs: dict) -> str | None:
         return f"--jobs must be at least 1; got {kwargs['jobs']}"
     if kwargs.get("fps") is not None and not kwargs["fps"] > 0:
         return f"--fps must be a positive number; got {kwargs['fps']}"
+    for key in ("start", "end"):
+        if kwargs.get(key) is not None:
+            from ..video import parse_time
+
+            try:
+                parse_time(kwargs[key], 30.0, what=f"--{key}")  # the syntax; the clip's rate comes later
+            except ValueError as exc:
+                return str(exc)
     if kwargs.get("n_synth") is not None and kwargs["n_synth"] < 2:
         return f"--n-synth must be at least 2 frames; got {kwargs['n_synth']}"
     return None

@@ -15,7 +15,7 @@ __all__ = ["fingerprint", "changes"]
 _CHUNK = 1 << 20
 
 #: The option fields that shape a video's outputs (``overwrite`` and ``background_plots`` do not).
-_SETTINGS = ("models", "n_synth", "rng", "webm", "fps", "person")
+_SETTINGS = ("models", "n_synth", "rng", "webm", "fps", "person", "start", "end")
 
 
 def _hash_file(h: Any, path: Path) -> None:

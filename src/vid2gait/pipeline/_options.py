@@ -44,6 +44,9 @@ class PipelineOptions:
         of 320x240 video on a busy 2-core machine, where the whole video took about 3 s per second).
     person : str, optional
         Whom to track (``track_video``'s ``person``; default the walker).
+    start, end : str, optional
+        Process only this part of each clip: frames (``120``) or seconds (``4s``); keypoints frames
+        still count from the clip's start (:class:`vid2gait.video.ClipRange`).
 
     Raises
     ------
@@ -59,6 +62,8 @@ class PipelineOptions:
     webm: bool = False
     fps: float | None = None
     person: str | None = None
+    start: str | None = None
+    end: str | None = None
 
     def __post_init__(self) -> None:
         from ..models import MODEL_KINDS
