@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .._jsonutil import to_jsonable
 from .._runs import true_runs
 from ..conventions import JOINT_NAMES
 
@@ -47,12 +48,10 @@ def ranges(mask: np.ndarray) -> list[list[int]]:
 
 
 def json_scalar(v):
-    """A JSON-able value: NumPy scalars as Python ones, floats rounded (NaN as None)."""
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float):
-        return round(v, _JSON_DIGITS) if math.isfinite(v) else None
-    return v
+    """A JSON-able value (:func:`vid2gait._jsonutil.to_jsonable`), floats rounded to
+    ``_JSON_DIGITS`` digits (the silhouette check's statistics: their noise is not information)."""
+    v = to_jsonable(v)
+    return round(v, _JSON_DIGITS) if isinstance(v, float) else v
 
 
 #: capsules are drawn with this many sub-pixel steps per pixel (OpenCV's ``shift`` of 4 bits)
