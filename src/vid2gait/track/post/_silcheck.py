@@ -153,12 +153,12 @@ class TrackedPoses:
 
     @classmethod
     def from_result(cls, result: TrackResult) -> TrackedPoses | None:
-        """From a result read back (its ``info``: skeleton, thickness, yaw, working factor); None without
-        a tracked skeleton."""
+        """From a result read back (its ``info``: the skeleton as tracked, thickness applied, yaw, working
+        factor); None without a tracked skeleton."""
         info = result.info
         if info.get("skeleton") is None:
             return None
-        skeleton = Skeleton.from_dict(info["skeleton"]).thickened(float(info.get("thickness", 1.0) or 1.0))
+        skeleton = Skeleton.from_dict(info["skeleton"])
         root = result.angles.root
         if root is None:
             return None

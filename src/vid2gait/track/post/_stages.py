@@ -111,8 +111,9 @@ class CheckSilhouettes:
         b = tracked.buffers
         poses = None
         if tracked.skeleton is not None:
-            drawn = tracked.skeleton.thickened(tracked.thickness)
-            poses = TrackedPoses.build(drawn, b.angles, b.root, b.lost, facing=tracked.facing,
+            # the skeleton as tracked: already thickened by the run (thickening it again drew the capsules
+            # thickness**2 as thick as the body's)
+            poses = TrackedPoses.build(tracked.skeleton, b.angles, b.root, b.lost, facing=tracked.facing,
                                        yaw=reported_yaw(tracked.yaw), factor=tracked.factor)
         try:
             chk = limb_misfit(tracked.frames, poses, silhouettes=tracked.silhouettes(), masks=tracked.masks)
