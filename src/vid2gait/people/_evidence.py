@@ -139,12 +139,12 @@ def height_jitter(heights: np.ndarray, frames: np.ndarray) -> float:
 
 def walker_score(periodic: float, travel_heights: float, in_view_share: float, duration_s: float,
                  height_share: float, options: PeopleOptions) -> float:
-    """The walker score in [0, 1]: weighted leg periodicity and travel, times the view, duration and
-    size shares (``height_share``: mean height over the frame height)."""
+    """The walker score in [0, 1]: weighted leg periodicity and travel, times the time in full view
+    (duration times the in-view share) and the size share (``height_share``: mean height over the frame
+    height)."""
     p = np.clip((periodic - options.periodicity_floor)
                 / max(1e-9, options.periodicity_full - options.periodicity_floor), 0.0, 1.0)
     t = np.clip(travel_heights / options.travel_full, 0.0, 1.0)
-    d = np.clip(duration_s / options.duration_full_s, 0.0, 1.0)
-    view = np.clip(in_view_share, 0.0, 1.0)
+    seen = np.clip(duration_s * np.clip(in_view_share, 0.0, 1.0) / options.duration_full_s, 0.0, 1.0)
     size = np.clip(height_share / max(1e-9, options.size_full_share), 0.0, 1.0)
-    return float((options.weight_periodic * p + options.weight_travel * t) * d * view * size)
+    return float((options.weight_periodic * p + options.weight_travel * t) * seen * size)

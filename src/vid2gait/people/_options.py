@@ -105,8 +105,10 @@ class PeopleOptions:
     #: Travel, in body heights over the track, that scores full (a walker crossing the view travels
     #: 2-6 heights; walking in place travels none and scores by its leg motion alone).
     travel_full: float = 1.5
-    #: Duration (s) that scores full: four strides at a usual cadence (1 Hz), what a gait model wants.
-    duration_full_s: float = 4.0
+    #: Time in full view (s) that scores full: about ten strides at a usual cadence (1 Hz), what the
+    #: models want; a walker seen whole for longer is preferred (vtest.avi: the walker crossing the whole
+    #: view in 10 s over one seen for 4 s before a lamp post hides him).
+    duration_full_s: float = 10.0
     #: A person at least this share of the frame height scores full size; a smaller one scores in
     #: proportion (the tracker wants ~140 of 240 rows: with two walkers, the larger one is analysed).
     size_full_share: float = 0.5
