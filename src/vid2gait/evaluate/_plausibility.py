@@ -25,8 +25,10 @@ HUMAN_RANGES_DEG: dict[str, tuple[float, float]] = {
 #: share of tracked frames with a joint outside HUMAN_RANGES_DEG above which the series is suspect
 #: (a tracking error spike may leave the range for a frame or two; the mocap never does)
 _OUT_OF_RANGE_SHARE = 0.05
-#: below this share of frames with both legs tracked the clip failed; below the second it is suspect
-_FAILED_TRACKED_SHARE, _SUSPECT_TRACKED_SHARE = 0.3, 0.7
+#: below this share of frames with both legs tracked the clip failed; below the second (half: the model
+#: sees less of the gait than it misses) it is suspect. Honest gaps, a far leg unknown where it crosses
+#: behind the near one, are not suspect themselves (the cluttered run fixture: 62 %)
+_FAILED_TRACKED_SHARE, _SUSPECT_TRACKED_SHARE = 0.3, 0.5
 #: stride frequencies of a gait, Hz: the mocap's 0.78-1.77 widened to slow walks and sprints
 _STRIDE_BAND_HZ = (0.5, 2.5)
 #: the shortest tracked run (seconds) that is judged and modelled: one stride at 1 Hz; a shorter run holds
