@@ -7,6 +7,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -142,51 +143,122 @@ def _angles_of(series: AngleSeries) -> np.ndarray:
     return angles
 
 
+class _Segment(NamedTuple):
+    """One drawn segment: its end points' indices into ``POINT_NAMES``, size in units and texture."""
+
+    ia: int
+    ib: int
+    radius_u: float
+    length_u: float
+    patch: np.ndarray
+    kind: str
+
+
+def _segments(rng, *, scale, facing, limb_thickness, texture, same_shade) -> list[_Segment]:
+    """One texture patch per segment of ``SEGMENTS``, in its own coordinates (drawn from ``rng`` in order)."""
+    res = max(scale, 16.0)
+    segments = []
+    for _name, kind, a, b, side in SEGMENTS:
+        if kind == "head":
+            radius_u, length_u, colour = GEOMETRY["head_radius"], 0.0, BODY_COLOURS["head"]
+        else:
+            radius_u = RADII[kind] * limb_thickness
+            length_u = GEOMETRY[kind]
+            if side is None:
+                colour = BODY_COLOURS["trunk"]
+            else:
+                colour = BODY_COLOURS["near" if (same_shade or side == facing) else "far"]
+        patch = make_patch(rng, length=length_u, radius=radius_u, res=res, colour=colour,
+                           textured=texture == "textured")
+        segments.append(_Segment(POINT_NAMES.index(a), POINT_NAMES.index(b), radius_u, length_u, patch, kind))
+    return segments
+
+
+def _draw_figure(frame, zbuf, labels, points, depth, segments, scale) -> None:
+    """Draw one frame's segments far first (``points``, ``depth``: that frame's) into ``frame``."""
+    res = max(scale, 16.0)
+    i_neck, i_head = POINT_NAMES.index("neck"), POINT_NAMES.index("head")
+    seg_depth = np.array([(depth[s.ia] + depth[s.ib]) / 2 for s in segments])
+    for k in np.argsort(-seg_depth, kind="stable"):
+        s = segments[k]
+        p0, p1 = points[s.ia], points[s.ib]
+        if s.kind == "head":
+            axis = points[i_head] - points[i_neck]
+            along = 1.0 / scale
+        else:
+            axis = p1 - p0
+            along = s.length_u / max(float(np.hypot(*axis)), 0.25 * s.length_u * scale)
+        norm = float(np.hypot(*axis))
+        axis = axis / norm if norm > 1e-9 else np.array([0.0, 1.0])
+        draw_capsule(frame, zbuf, p0, p1, s.radius_u * scale, s.patch, depth=(depth[s.ia], depth[s.ib]),
+                     axis=axis, along_scale=along, scale=scale, patch_radius=s.radius_u, res=res,
+                     labels=labels, label=int(k))
+
+
+def _draw_frames(points_px, depth, segments, bg, rng, *, scale, blur_sigma, noise_sigma, with_labels):
+    """Every frame over ``bg``, blurred, with sensor noise (from ``rng``), rounded to uint8; and labels."""
+    import cv2
+
+    n, (h, w) = points_px.shape[0], bg.shape[:2]
+    frames = np.empty((n, h, w, 3), dtype=np.uint8)
+    labels = np.full((n, h, w), -1, dtype=np.int8) if with_labels else None
+    frame = np.empty_like(bg)
+    zbuf = np.empty((h, w), dtype=np.float32)
+    for t in range(n):
+        np.copyto(frame, bg)
+        zbuf.fill(np.inf)
+        label_t = None if labels is None else labels[t]
+        _draw_figure(frame, zbuf, label_t, points_px[t], depth[t], segments, scale)
+        out = frame
+        if blur_sigma > 0:
+            out = cv2.GaussianBlur(out, (0, 0), float(blur_sigma))
+        if noise_sigma > 0:
+            out = out + np.float32(noise_sigma) * rng.standard_normal((h, w, 3), dtype=np.float32)
+        np.clip(out, 0.0, 255.0, out=out)
+        np.add(out, 0.5, out=out)
+        frames[t] = out.astype(np.uint8)
+    return frames, labels
+
+
+def _options_meta(*, yaw_deg, in_place, limb_thickness, texture, background, noise_sigma, blur_sigma,
+                  same_shade) -> dict[str, object]:
+    """The render options as ``truth.meta`` records them (plain floats and bools)."""
+    return {"yaw_deg": float(yaw_deg), "in_place": bool(in_place), "limb_thickness": float(limb_thickness),
+            "texture": texture, "background": background, "noise_sigma": float(noise_sigma),
+            "blur_sigma": float(blur_sigma), "same_shade": bool(same_shade)}
+
+
 def render_stick(
-    series: AngleSeries,
-    *,
-    size: tuple[int, int] = (320, 240),
-    facing: str = "right",
-    yaw_deg: float = 0.0,
-    in_place: bool = False,
-    limb_thickness: float = 1.0,
-    texture: str = "textured",
-    background: str = "plain",
-    noise_sigma: float = 0.0,
-    blur_sigma: float = 0.0,
-    same_shade: bool = False,
-    rng: int | np.random.Generator | None = None,
-    with_labels: bool = False,
+    series: AngleSeries, *, size: tuple[int, int] = (320, 240), facing: str = "right", yaw_deg: float = 0.0,
+    in_place: bool = False, limb_thickness: float = 1.0, texture: str = "textured", background: str = "plain",
+    noise_sigma: float = 0.0, blur_sigma: float = 0.0, same_shade: bool = False,
+    rng: int | np.random.Generator | None = None, with_labels: bool = False,
 ) -> StickVideo:
     """Render a stick figure performing ``series``, with the ground truth of what was drawn.
 
-    The figure (segment lengths and radii of :data:`~vid2gait.synthetic._figure.GEOMETRY` and ``RADII``,
-    in thigh lengths, at ``0.19 × height`` pixels per unit) is posed in 3-D, projected by scaled
-    orthography and drawn as capsules in depth order (far first, with a per-pixel depth test on the
-    capsules' camera-side surfaces, so that interpenetrating capsules at the joints are resolved too),
-    the head as a disc. The person walks
-    along their facing direction at the speed in ``series.meta['root_motion']`` (from
-    :func:`walk_angles` / :func:`run_angles`; otherwise 1.26 units/s), slowed down if needed so that the
-    whole figure stays in view, or stays in place.
+    The figure (:data:`~vid2gait.synthetic._figure.GEOMETRY` and ``RADII``, in thigh lengths, at
+    ``0.19 × height`` pixels per unit) is posed in 3-D, projected by scaled orthography and drawn as
+    capsules far first with a per-pixel depth test on their camera-side surfaces (which resolves the
+    capsules that interpenetrate at the joints), the head as a disc. The person walks along their facing
+    direction at the speed of ``series.meta['root_motion']`` (:func:`walk_angles` / :func:`run_angles`;
+    otherwise 1.26 units/s), slowed down if needed to keep the figure in view, or stays in place.
 
     Parameters
     ----------
     series : AngleSeries
         Holding the eight :data:`~vid2gait.conventions.JOINT_NAMES` (radians), no NaN.
-    size : (width, height), default (320, 240)
-        Frame size in pixels.
+    size : (width, height) in pixels, default (320, 240)
     facing : {'right', 'left'}
         Walking direction in the image. Facing right, the person's right side is near the camera.
     yaw_deg : float, default 0
-        Oblique view: turns the person about the vertical, positive bringing the front toward the
-        camera; in (-90, 90).
+        Oblique view, in (-90, 90): turns the person about the vertical, front toward the camera if > 0.
     in_place : bool, default False
         Keep the pelvis at the same image column (treadmill).
     limb_thickness : float, default 1
         Multiplies every segment radius (not the head's).
     texture : {'textured', 'plain'}
-        Limbs with a random texture fixed to each segment (so optical flow is well posed), or flat
-        shade with a slightly darker rim.
+        Limbs with a random texture fixed to each segment (optical flow is well posed), or flat with a
+        darker rim.
     background : {'plain', 'texture', 'clutter'}
         Uniform grey, a static smooth random texture, or static random rectangles, ellipses and lines.
     noise_sigma : float, default 0
@@ -198,8 +270,7 @@ def render_stick(
     rng : int, Generator or None
         Seed for textures, background and noise.
     with_labels : bool, default False
-        Also return the per-pixel visible segment (``StickVideo.labels``), the ground truth for
-        support maps and occlusion.
+        Also return the visible segment per pixel (``StickVideo.labels``): truth of support and occlusion.
 
     Returns
     -------
@@ -214,82 +285,25 @@ def render_stick(
     ValueError
         For an option out of range.
     """
-    import cv2
-
     w, h = _check_options(size, facing, float(yaw_deg), float(limb_thickness), texture, background,
                           float(noise_sigma), float(blur_sigma))
     angles = _angles_of(series)
     rng = np.random.default_rng(rng)
-    n = angles.shape[0]
     scale = SCALE_PER_HEIGHT * h
     points_px, depth, root, factor = place_figure(
         angles, root_motion_of(series), size=(w, h), facing=facing, yaw_deg=float(yaw_deg), in_place=in_place,
         limb_thickness=float(limb_thickness),
     )
-
-    # one texture patch per segment, in its own coordinates
-    res = max(scale, 16.0)
-    seg_info = []
-    for _name, kind, a, b, side in SEGMENTS:
-        if kind == "head":
-            radius_u, length_u, colour = GEOMETRY["head_radius"], 0.0, BODY_COLOURS["head"]
-        else:
-            radius_u = RADII[kind] * limb_thickness
-            length_u = GEOMETRY[kind]
-            if side is None:
-                colour = BODY_COLOURS["trunk"]
-            else:
-                colour = BODY_COLOURS["near" if (same_shade or side == facing) else "far"]
-        patch = make_patch(rng, length=length_u, radius=radius_u, res=res, colour=colour,
-                           textured=texture == "textured")
-        seg_info.append((POINT_NAMES.index(a), POINT_NAMES.index(b), radius_u, length_u, patch, kind))
-    i_neck, i_head = POINT_NAMES.index("neck"), POINT_NAMES.index("head")
-    seg_depth = np.stack([(depth[:, ia] + depth[:, ib]) / 2 for ia, ib, *_ in seg_info], axis=1)
-
-    bg = make_background(background, (w, h), rng)
-    frames = np.empty((n, h, w, 3), dtype=np.uint8)
-    labels = np.full((n, h, w), -1, dtype=np.int8) if with_labels else None
-    frame = np.empty_like(bg)
-    zbuf = np.empty((h, w), dtype=np.float32)
-    for t in range(n):
-        np.copyto(frame, bg)
-        zbuf.fill(np.inf)
-        for s in np.argsort(-seg_depth[t], kind="stable"):
-            ia, ib, radius_u, length_u, patch, kind = seg_info[s]
-            p0, p1 = points_px[t, ia], points_px[t, ib]
-            if kind == "head":
-                axis = points_px[t, i_head] - points_px[t, i_neck]
-                along = 1.0 / scale
-            else:
-                axis = p1 - p0
-                along = length_u / max(float(np.hypot(*axis)), 0.25 * length_u * scale)
-            norm = float(np.hypot(*axis))
-            axis = axis / norm if norm > 1e-9 else np.array([0.0, 1.0])
-            draw_capsule(frame, zbuf, p0, p1, radius_u * scale, patch, depth=(depth[t, ia], depth[t, ib]),
-                         axis=axis, along_scale=along, scale=scale, patch_radius=radius_u, res=res,
-                         labels=None if labels is None else labels[t], label=int(s))
-        out = frame
-        if blur_sigma > 0:
-            out = cv2.GaussianBlur(out, (0, 0), float(blur_sigma))
-        if noise_sigma > 0:
-            out = out + np.float32(noise_sigma) * rng.standard_normal((h, w, 3), dtype=np.float32)
-        np.clip(out, 0.0, 255.0, out=out)
-        np.add(out, 0.5, out=out)
-        frames[t] = out.astype(np.uint8)
-
-    meta = {
-        "gait": series.meta.get("gait") if isinstance(series.meta, dict) else None,
-        "size": [w, h],
-        "yaw_deg": float(yaw_deg),
-        "in_place": bool(in_place),
-        "limb_thickness": float(limb_thickness),
-        "texture": texture,
-        "background": background,
-        "noise_sigma": float(noise_sigma),
-        "blur_sigma": float(blur_sigma),
-        "same_shade": bool(same_shade),
-        "speed_factor": factor,
-    }
+    segments = _segments(rng, scale=scale, facing=facing, limb_thickness=limb_thickness, texture=texture,
+                         same_shade=same_shade)
+    frames, labels = _draw_frames(points_px, depth, segments, make_background(background, (w, h), rng), rng,
+                                  scale=scale, blur_sigma=blur_sigma, noise_sigma=noise_sigma,
+                                  with_labels=with_labels)
+    options = _options_meta(yaw_deg=yaw_deg, in_place=in_place, limb_thickness=limb_thickness,
+                            texture=texture, background=background, noise_sigma=noise_sigma,
+                            blur_sigma=blur_sigma, same_shade=same_shade)
+    gait = series.meta.get("gait") if isinstance(series.meta, dict) else None
+    meta = {"gait": gait, "size": [w, h], **options, "speed_factor": factor}
     truth = AngleSeries(values=angles, fps=series.fps, joint_names=JOINT_NAMES, root=root, facing=facing,
                         start_frame=series.start_frame, meta=meta)
     return StickVideo(frames=frames, truth=truth, keypoints=points_px[:, _KP_INDEX].copy(), labels=labels)
