@@ -111,6 +111,65 @@ def make_background(
     raise ValueError(f"background must be one of {BACKGROUNDS}; got {kind!r}")
 
 
+def _capsule_box(p0, p1, r: float, w: int, h: int) -> tuple[int, int, int, int] | None:
+    """The pixel box ``(x0, x1, y0, y1)`` holding the capsule within a ``w`` × ``h`` frame; None if empty."""
+    x0 = max(int(math.floor(min(p0[0], p1[0]) - r - 1)), 0)
+    x1 = min(int(math.ceil(max(p0[0], p1[0]) + r + 2)), w)
+    y0 = max(int(math.floor(min(p0[1], p1[1]) - r - 1)), 0)
+    y1 = min(int(math.ceil(max(p0[1], p1[1]) + r + 2)), h)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return x0, x1, y0, y1
+
+
+def _to_segment(p0, p1, box) -> tuple[np.ndarray | np.float32, np.ndarray]:
+    """At each pixel of ``box``: the fraction ``t`` along ``p0``-``p1`` of its nearest axis point, and the
+    squared distance (pixels²) to that point (float32; a disc when ``p0 == p1``)."""
+    x0, x1, y0, y1 = box
+    xs = np.arange(x0, x1, dtype=np.float32)[None, :] - np.float32(p0[0])
+    ys = np.arange(y0, y1, dtype=np.float32)[:, None] - np.float32(p0[1])
+    seg = np.asarray(p1, dtype=float) - np.asarray(p0, dtype=float)
+    seg_len2 = float(seg @ seg)
+    t: np.ndarray | np.float32
+    dx: np.ndarray
+    dy: np.ndarray
+    if seg_len2 > 1e-12:
+        t = np.clip((xs * np.float32(seg[0] / seg_len2) + ys * np.float32(seg[1] / seg_len2)), 0.0, 1.0)
+        dx = xs - t * np.float32(seg[0])
+        dy = ys - t * np.float32(seg[1])
+    else:
+        t = np.float32(0.0)
+        dx = np.broadcast_to(xs, (y1 - y0, x1 - x0))
+        dy = ys
+    return t, dx * dx + dy * dy
+
+
+def _warped_texture(patch, box, p0, *, axis, along_scale, scale, patch_radius, res) -> np.ndarray:
+    """``patch`` resampled onto ``box``: along ``axis`` at ``along_scale``, across it at ``scale``."""
+    import cv2
+
+    x0, x1, y0, y1 = box
+    ax, ay = float(axis[0]), float(axis[1])
+    nx, ny = -ay, ax
+    bx, by = x0 - float(p0[0]), y0 - float(p0[1])
+    k = along_scale * res
+    m = res / scale
+    warp = np.array(
+        [
+            [k * ax, k * ay, k * (bx * ax + by * ay) + patch_radius * res + 1.0],
+            [m * nx, m * ny, m * (bx * nx + by * ny) + patch_radius * res + 1.0],
+        ],
+        dtype=np.float64,
+    )
+    return cv2.warpAffine(
+        patch,
+        warp,
+        (x1 - x0, y1 - y0),
+        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_REFLECT,
+    )
+
+
 def draw_capsule(
     frame: np.ndarray,
     zbuf: np.ndarray,
@@ -158,32 +217,13 @@ def draw_capsule(
     label : int
         The segment's index for ``labels``.
     """
-    import cv2
-
     h, w = frame.shape[:2]
     r = float(radius)
-    x0 = max(int(math.floor(min(p0[0], p1[0]) - r - 1)), 0)
-    x1 = min(int(math.ceil(max(p0[0], p1[0]) + r + 2)), w)
-    y0 = max(int(math.floor(min(p0[1], p1[1]) - r - 1)), 0)
-    y1 = min(int(math.ceil(max(p0[1], p1[1]) + r + 2)), h)
-    if x1 <= x0 or y1 <= y0:
+    box = _capsule_box(p0, p1, r, w, h)
+    if box is None:
         return
-    xs = np.arange(x0, x1, dtype=np.float32)[None, :] - np.float32(p0[0])
-    ys = np.arange(y0, y1, dtype=np.float32)[:, None] - np.float32(p0[1])
-    seg = np.asarray(p1, dtype=float) - np.asarray(p0, dtype=float)
-    seg_len2 = float(seg @ seg)
-    t: np.ndarray | np.float32
-    dx: np.ndarray
-    dy: np.ndarray
-    if seg_len2 > 1e-12:
-        t = np.clip((xs * np.float32(seg[0] / seg_len2) + ys * np.float32(seg[1] / seg_len2)), 0.0, 1.0)
-        dx = xs - t * np.float32(seg[0])
-        dy = ys - t * np.float32(seg[1])
-    else:
-        t = np.float32(0.0)
-        dx = np.broadcast_to(xs, (y1 - y0, x1 - x0))
-        dy = ys
-    d2 = dx * dx + dy * dy
+    x0, x1, y0, y1 = box
+    t, d2 = _to_segment(p0, p1, box)
     dist = np.sqrt(d2)
     alpha = np.clip(np.float32(r + 0.5) - dist, 0.0, 1.0)
     if not alpha.any():
@@ -198,26 +238,8 @@ def draw_capsule(
     if not alpha.any():
         return
     shade = 1.0 - np.float32(_EDGE_DARKENING) * np.minimum(dist / np.float32(max(r, 0.5)), 1.0) ** 4
-
-    ax, ay = float(axis[0]), float(axis[1])
-    nx, ny = -ay, ax
-    bx, by = x0 - float(p0[0]), y0 - float(p0[1])
-    k = along_scale * res
-    m = res / scale
-    warp = np.array(
-        [
-            [k * ax, k * ay, k * (bx * ax + by * ay) + patch_radius * res + 1.0],
-            [m * nx, m * ny, m * (bx * nx + by * ny) + patch_radius * res + 1.0],
-        ],
-        dtype=np.float64,
-    )
-    tex = cv2.warpAffine(
-        patch,
-        warp,
-        (x1 - x0, y1 - y0),
-        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-        borderMode=cv2.BORDER_REFLECT,
-    )
+    tex = _warped_texture(patch, box, p0, axis=axis, along_scale=along_scale, scale=scale,
+                          patch_radius=patch_radius, res=res)
     region = frame[y0:y1, x0:x1]
     a = alpha[:, :, None]
     region += a * (tex * shade[:, :, None] - region)
