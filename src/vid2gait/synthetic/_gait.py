@@ -47,6 +47,56 @@ def _slow_noise(rng: np.random.Generator, n: int, width: float, n_series: int) -
     return smooth * math.sqrt(2 * math.sqrt(math.pi) * sigma)
 
 
+def _checked(
+    gait, n_frames, fps, stride_hz, stride_length, variability
+) -> tuple[int, float, float, float, float]:
+    """The options of :func:`gait_angles` checked, defaults filled in: ``n, fps, f0, length, variability``."""
+    if gait not in GAIT_DEFAULTS:
+        raise ValueError(f"gait must be one of {tuple(GAIT_DEFAULTS)}; got {gait!r}")
+    if int(n_frames) != n_frames or n_frames < 1:
+        raise ValueError(f"n_frames must be a positive integer; got {n_frames!r}")
+    fps = float(fps)
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be a positive finite number; got {fps!r}")
+    d = GAIT_DEFAULTS[gait]
+    f0 = d["stride_hz"] if stride_hz is None else float(stride_hz)
+    if not (math.isfinite(f0) and f0 > 0):
+        raise ValueError(f"stride_hz must be a positive finite number; got {stride_hz!r}")
+    length = d["stride_length"] if stride_length is None else float(stride_length)
+    if not (math.isfinite(length) and length >= 0):
+        raise ValueError(f"stride_length must be a finite number >= 0; got {stride_length!r}")
+    variability = float(variability)
+    if not (math.isfinite(variability) and variability >= 0):
+        raise ValueError(f"variability must be a finite number >= 0; got {variability!r}")
+    return int(n_frames), fps, f0, length, variability
+
+
+def _joint_angles(gait: str, phase: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    """The eight joints' templates at the left leg's ``phase`` (the right half a cycle later), with the
+    amplitude and offset variability of ``noise`` columns ``1 + j`` and ``1 + 8 + j``; radians."""
+    values = np.empty((phase.shape[0], len(JOINT_NAMES)))
+    for j, name in enumerate(JOINT_NAMES):
+        side, limb = name.split("_", 1)
+        ph = phase + (0.5 if side == "right" else 0.0)
+        mean = template_coefficients(gait, limb)[0]
+        curve = evaluate_template(gait, limb, ph)
+        amp = 1.0 + _SIGMA_AMP * noise[:, 1 + j]
+        offset = _SIGMA_OFFSET_DEG * noise[:, 1 + len(JOINT_NAMES) + j]
+        deg = mean + amp * (curve - mean) + offset
+        if limb in ("knee", "elbow"):
+            deg = np.maximum(deg, 0.0)  # these joints do not hyperextend
+        values[:, j] = np.radians(deg)
+    return values
+
+
+def _root_motion(d: dict[str, float], length: float, phase: np.ndarray, start: float) -> np.ndarray:
+    """Forward travel, vertical bob and trunk lean per frame (:data:`ROOT_MOTION_COLUMNS`) of a gait ``d``."""
+    forward = length * (phase - start)
+    bob = d["bob"] * np.cos(2 * np.pi * 2 * (phase - d["bob_peak"]))
+    lean = np.radians(d["lean_deg"] + d["lean_osc_deg"] * np.cos(2 * np.pi * 2 * phase))
+    return np.column_stack([forward, bob, lean])
+
+
 def gait_angles(
     gait: str,
     n_frames: int,
@@ -101,24 +151,7 @@ def gait_angles(
         For an unknown gait, ``n_frames < 1``, or non-positive ``fps`` / ``stride_hz``, or a negative
         ``variability``.
     """
-    if gait not in GAIT_DEFAULTS:
-        raise ValueError(f"gait must be one of {tuple(GAIT_DEFAULTS)}; got {gait!r}")
-    if int(n_frames) != n_frames or n_frames < 1:
-        raise ValueError(f"n_frames must be a positive integer; got {n_frames!r}")
-    n = int(n_frames)
-    fps = float(fps)
-    if not (math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps must be a positive finite number; got {fps!r}")
-    d = GAIT_DEFAULTS[gait]
-    f0 = d["stride_hz"] if stride_hz is None else float(stride_hz)
-    if not (math.isfinite(f0) and f0 > 0):
-        raise ValueError(f"stride_hz must be a positive finite number; got {stride_hz!r}")
-    length = d["stride_length"] if stride_length is None else float(stride_length)
-    if not (math.isfinite(length) and length >= 0):
-        raise ValueError(f"stride_length must be a finite number >= 0; got {stride_length!r}")
-    variability = float(variability)
-    if not (math.isfinite(variability) and variability >= 0):
-        raise ValueError(f"variability must be a finite number >= 0; got {variability!r}")
+    n, fps, f0, length, variability = _checked(gait, n_frames, fps, stride_hz, stride_length, variability)
     rng = np.random.default_rng(rng)
     start = float(rng.uniform(0.0, 1.0)) if phase0 is None else float(phase0)
 
@@ -126,24 +159,8 @@ def gait_angles(
     noise = _slow_noise(rng, n, width, 1 + 2 * len(JOINT_NAMES)) * variability
     rate = f0 * (1.0 + _SIGMA_RATE * noise[:, 0])
     phase = start + np.concatenate([[0.0], np.cumsum(rate[:-1]) / fps])
-
-    values = np.empty((n, len(JOINT_NAMES)))
-    for j, name in enumerate(JOINT_NAMES):
-        side, limb = name.split("_", 1)
-        ph = phase + (0.5 if side == "right" else 0.0)
-        mean = template_coefficients(gait, limb)[0]
-        curve = evaluate_template(gait, limb, ph)
-        amp = 1.0 + _SIGMA_AMP * noise[:, 1 + j]
-        offset = _SIGMA_OFFSET_DEG * noise[:, 1 + len(JOINT_NAMES) + j]
-        deg = mean + amp * (curve - mean) + offset
-        if limb in ("knee", "elbow"):
-            deg = np.maximum(deg, 0.0)  # these joints do not hyperextend
-        values[:, j] = np.radians(deg)
-
-    forward = length * (phase - start)
-    bob = d["bob"] * np.cos(2 * np.pi * 2 * (phase - d["bob_peak"]))
-    lean = np.radians(d["lean_deg"] + d["lean_osc_deg"] * np.cos(2 * np.pi * 2 * phase))
-    root_motion = np.column_stack([forward, bob, lean])
+    values = _joint_angles(gait, phase, noise)
+    root_motion = _root_motion(GAIT_DEFAULTS[gait], length, phase, start)
     logger.debug("%s: %d frames at %g fps, stride %.3f Hz, start phase %.3f", gait, n, fps, f0, start)
     return AngleSeries(
         values=values,
