@@ -1,4 +1,10 @@
-"""`render_person`: real motion capture as a clothed person on a photograph, with ground truth."""
+"""`render_person`: real motion capture as a clothed person on a photograph, with ground truth.
+
+A random outfit (loose shirt, sleeves and trouser legs that lag and wrinkle, shoes, skin, short or long
+hair) is drawn near side over far side (facing left, the left side is near), over a scikit-image
+photograph and ground, under a static sun-and-shade field, with a shadow on the ground, an optional
+second person, lens blur, sensor noise and a lossy codec.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +26,7 @@ from ...series import AngleSeries
 from .._render import StickVideo
 from ._body import ClothedBody
 from ._compose import Lighting, compose_frames
-from ._outfit import random_outfit
+from ._outfit import Outfit, random_outfit
 from ._place import Placement, place_person, remove_travel
 from ._scene import BACKGROUNDS, SHADOW_SHEAR, SHADOW_SQUASH, light_field, make_scene
 
@@ -119,6 +126,9 @@ def _take(
     n_frames: int | None,
     asf: str | os.PathLike[str] | None = None,
 ) -> tuple[MocapPoints, AngleSeries]:
+    """Frames ``start`` to ``start + n_frames`` of a take at ``fps``: its 3-D points and eight angles."""
+    if asf is not None and Path(path).suffix.lower() != ".amc":
+        raise ValueError(f"asf is for .amc takes; '{path}' has suffix {Path(path).suffix!r}")
     points = read_mocap_points(path, fps=fps, asf=asf)
     if asf is not None:
         angles = read_asf_amc(asf, path, fps=fps).select(list(JOINT_NAMES))
@@ -198,45 +208,84 @@ def _codec_round_trip(frames: np.ndarray, fps: float, codec: str) -> tuple[np.nd
     return decoded, data
 
 
+def _cast(
+    motion, main: Placement, size: tuple[int, int], *, second_person, long_hair, fps: float, yaw_deg: float,
+    rngs: tuple[np.random.Generator, np.random.Generator, np.random.Generator],
+) -> tuple[list[tuple[ClothedBody, int]], Outfit]:
+    """The clothed people to draw (the second one first, farther away) and the main person's outfit.
+
+    ``rngs`` are the outfit's, the cloth's and the second person's generators.
+    """
+    outfit_rng, cloth_rng, other_rng = rngs
+    outfit = random_outfit(outfit_rng)
+    if long_hair is not None:
+        outfit = dataclasses.replace(outfit, long_hair=bool(long_hair))
+    people = [(ClothedBody(main, outfit, fps=fps, rng=cloth_rng), 0)]
+    if second_person is not False:
+        other = motion if second_person is True else second_person
+        people.insert(0, (_second_body(other, main, size, fps, yaw_deg, other_rng), 0))
+    return people, outfit
+
+
+def _stage(
+    rng: np.random.Generator, background: str, size: tuple[int, int], main: Placement, *, shade: bool,
+    shadow: bool,
+) -> tuple[Any, Lighting]:
+    """The static scene behind the people and its lighting (both drawn from ``rng``, in that order)."""
+    scene = make_scene(rng, background, size, main.ground_y, main.scale)
+    return scene, _lighting(rng, size, main, shade=shade, shadow=shadow)
+
+
+def _film(
+    scene, people, lighting: Lighting, *, noise_sigma: float, rng: np.random.Generator, with_labels: bool,
+    codec: str | None, fps: float,
+) -> tuple[np.ndarray, np.ndarray | None, bytes | None]:
+    """The frames (through ``codec`` when given), the labels, and the encoded file (None without codec)."""
+    frames, labels = compose_frames(scene, people, lighting, blur_sigma=OPTICS_BLUR_SIGMA,
+                                    noise_sigma=noise_sigma, rng=rng, with_labels=with_labels)
+    encoded = None
+    if codec is not None:
+        frames, encoded = _codec_round_trip(frames, fps, codec)
+    return frames, labels, encoded
+
+
+def _truth(
+    angles: AngleSeries, main: Placement, outfit: Outfit, options: dict[str, Any], *, fps: float, facing: str,
+    start: int,
+) -> AngleSeries:
+    """The take's angles with the main person's root pose, and the options and outfit in ``meta``."""
+    meta = {**options, "near_side": main.near_side(), "outfit": {
+        "long_sleeves": outfit.long_sleeves, "shorts": outfit.shorts, "long_hair": outfit.long_hair}}
+    return AngleSeries(
+        values=angles.values,
+        fps=fps,
+        joint_names=JOINT_NAMES,
+        root=main.root,
+        facing=facing,
+        start_frame=start,
+        meta=meta,
+    )
+
+
 def render_person(
-    motion: str | os.PathLike[str],
-    *,
-    asf: str | os.PathLike[str] | None = None,
-    size: tuple[int, int] = (320, 240),
-    facing: str = "right",
-    yaw_deg: float = 0.0,
-    in_place: bool = False,
-    n_frames: int | None = None,
-    start: int = 0,
-    fps: float = 30.0,
-    gait: str | None = None,
-    second_person: bool | str | os.PathLike[str] = False,
-    background: str = "photo",
-    shade: bool = True,
-    shadow: bool = True,
-    noise_sigma: float = DEFAULT_NOISE_SIGMA,
-    codec: str | None = "mp4v",
-    long_hair: bool | None = None,
-    rng: int | np.random.Generator | None = None,
-    with_labels: bool = False,
+    motion: str | os.PathLike[str], *, asf: str | os.PathLike[str] | None = None,
+    size: tuple[int, int] = (320, 240), facing: str = "right", yaw_deg: float = 0.0, in_place: bool = False,
+    n_frames: int | None = None, start: int = 0, fps: float = 30.0, gait: str | None = None,
+    second_person: bool | str | os.PathLike[str] = False, background: str = "photo", shade: bool = True,
+    shadow: bool = True, noise_sigma: float = DEFAULT_NOISE_SIGMA, codec: str | None = "mp4v",
+    long_hair: bool | None = None, rng: int | np.random.Generator | None = None, with_labels: bool = False,
 ) -> PersonVideo:
     """Render a mocap take as a clothed person walking across a photograph, like footage, with truth.
 
-    The take's 3-D points (:func:`~vid2gait.mocap.read_mocap_points`) drive the body under a scaled
-    orthographic camera (any ``facing`` and ``yaw_deg``); the person crosses the frame with the take's
-    own root travel (scaled down when the path does not fit) or walks on the spot. A random outfit
-    (loose shirt, sleeves and trouser legs wider than the limbs that lag and wrinkle, shoes, skin, short
-    or long hair) is drawn in depth order, near side over far side (facing left, the left side is near),
-    over a scikit-image photograph and ground, under a static sun-and-shade field, with a shadow on
-    the ground, an optional second person, lens blur, sensor noise and a lossy codec.
+    The take's 3-D points (:func:`~vid2gait.mocap.read_mocap_points`) drive a clothed body (see the module
+    docstring) under a scaled orthographic camera, with the take's root travel (scaled to fit) or on the spot.
 
     Parameters
     ----------
     motion : path-like
         A ``.bvh`` or ``.amc`` take.
     asf : path-like, optional
-        The skeleton of an ``.amc`` take (default: found beside it, as :func:`~vid2gait.mocap.load_mocap`
-        finds it).
+        The skeleton of an ``.amc`` take (default: found beside it, as :func:`~vid2gait.mocap.load_mocap`).
     size : (width, height), default (320, 240)
     facing : {'right', 'left'}
         Walking direction in the image.
@@ -244,10 +293,8 @@ def render_person(
         Oblique view, positive turning the front toward the camera; in (-60, 60).
     in_place : bool, default False
         Remove the travel (a treadmill).
-    n_frames : int, optional
-        Frames to render from ``start`` (default: the rest of the take).
-    start : int, default 0
-        First frame of the take (at ``fps``).
+    n_frames, start : int, optional
+        Frames to render (default: the rest of the take) from frame ``start`` of the take (default 0, at fps).
     fps : float, default 30
         The take is resampled to this rate.
     gait : {'walk', 'run'}, optional
@@ -260,8 +307,7 @@ def render_person(
     noise_sigma : float, default 2
         Gaussian sensor noise, grey levels.
     codec : str or None, default 'mp4v'
-        Encode and decode through this OpenCV fourcc (the frames are what ``video.mp4`` decodes to);
-        None renders without compression.
+        Encode and decode through this OpenCV fourcc (``frames`` are what ``video.mp4`` decodes to), or not.
     long_hair : bool, optional
         Force long or short hair (default: drawn at random).
     rng : int, Generator or None
@@ -283,50 +329,19 @@ def render_person(
         An option out of range, or more frames than the take has.
     """
     w, h = _check(size, facing, float(yaw_deg), background, float(noise_sigma), codec, gait, n_frames, start)
-    if asf is not None and Path(motion).suffix.lower() != ".amc":
-        raise ValueError(f"asf is for .amc takes; '{motion}' has suffix {Path(motion).suffix!r}")
     points, angles = _take(motion, fps, int(start), n_frames, asf)
-    gait = gait or infer_gait(points)
     body_pts = remove_travel(points.points, fps) if in_place else points.points
-    gen = np.random.default_rng(rng)
-    outfit_rng, cloth_rng, scene_rng, noise_rng, other_rng = gen.spawn(5)
+    outfit_rng, cloth_rng, scene_rng, noise_rng, other_rng = np.random.default_rng(rng).spawn(5)
     main_pl = place_person(body_pts, size=(w, h), facing=facing, yaw_deg=float(yaw_deg))
-    outfit = random_outfit(outfit_rng)
-    if long_hair is not None:
-        outfit = dataclasses.replace(outfit, long_hair=bool(long_hair))
-    people = [(ClothedBody(main_pl, outfit, fps=fps, rng=cloth_rng), 0)]
-    if second_person is not False:
-        other = motion if second_person is True else second_person
-        people.insert(0, (_second_body(other, main_pl, (w, h), fps, float(yaw_deg), other_rng), 0))
-    scene = make_scene(scene_rng, background, (w, h), main_pl.ground_y, main_pl.scale)
-    lighting = _lighting(scene_rng, (w, h), main_pl, shade=bool(shade), shadow=bool(shadow))
-    frames, labels = compose_frames(
-        scene,
-        people,
-        lighting,
-        blur_sigma=OPTICS_BLUR_SIGMA,
-        noise_sigma=float(noise_sigma),
-        rng=noise_rng,
-        with_labels=with_labels,
-    )
-    encoded = None
-    if codec is not None:
-        frames, encoded = _codec_round_trip(frames, fps, codec)
-    options = {"gait": gait, "motion": str(motion), "size": [w, h], "yaw_deg": float(yaw_deg),
-               "in_place": bool(in_place), "background": background, "shade": bool(shade),
-               "shadow": bool(shadow), "noise_sigma": float(noise_sigma), "codec": codec,
-               "second_person": second_person is not False}
-    meta = {**options, "near_side": main_pl.near_side(), "outfit": {
-        "long_sleeves": outfit.long_sleeves, "shorts": outfit.shorts, "long_hair": outfit.long_hair}}
-    truth = AngleSeries(
-        values=angles.values,
-        fps=fps,
-        joint_names=JOINT_NAMES,
-        root=main_pl.root,
-        facing=facing,
-        start_frame=int(start),
-        meta=meta,
-    )
-    return PersonVideo(
-        frames=frames, truth=truth, keypoints=main_pl.px[:, _KP_INDEX].copy(), labels=labels, encoded=encoded
-    )
+    people, outfit = _cast(motion, main_pl, (w, h), second_person=second_person, long_hair=long_hair, fps=fps,
+                           yaw_deg=float(yaw_deg), rngs=(outfit_rng, cloth_rng, other_rng))
+    scene, lighting = _stage(scene_rng, background, (w, h), main_pl, shade=bool(shade), shadow=bool(shadow))
+    frames, labels, encoded = _film(scene, people, lighting, noise_sigma=float(noise_sigma), rng=noise_rng,
+                                    with_labels=with_labels, codec=codec, fps=fps)
+    options = {"gait": gait or infer_gait(points), "motion": str(motion), "size": [w, h],
+               "yaw_deg": float(yaw_deg), "in_place": bool(in_place), "background": background,
+               "shade": bool(shade), "shadow": bool(shadow), "noise_sigma": float(noise_sigma),
+               "codec": codec, "second_person": second_person is not False}
+    truth = _truth(angles, main_pl, outfit, options, fps=fps, facing=facing, start=int(start))
+    return PersonVideo(frames=frames, truth=truth, keypoints=main_pl.px[:, _KP_INDEX].copy(), labels=labels,
+                       encoded=encoded)
