@@ -146,25 +146,50 @@ def write_report(
     """
     out = Path(out_dir)
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    if images is None:
-        imgs = [("Tracked (top) vs Gaussian- and non-Gaussian-driven synthesis (film strip)", r)
-                for r in _existing(out, ["synth_strip.png"])]
-        imgs += [("Tracked skeleton over the video", r) for r in _existing(out, ["plots/tracked_strip.png"])]
-        imgs += [(Path(r).stem.replace("_", " "), r) for r in _glob(out, "plots/*.png")
-                 if r != "plots/tracked_strip.png"]
-    else:
-        imgs = [(c, r) for c, r in images if (out / r).is_file()]
+    parts = _head_parts(title, stamp, index_link, notes)
+    parts += _track_parts(track_summary, stride_hz)
+    vids = _videos_of(out, videos)
+    if vids:
+        parts.append("<h2>Videos</h2>")
+        parts += _video_parts(out, vids)
+    parts += _model_parts(scores, model_summary, fidelity)
+    parts += _figure_and_file_parts(_images_of(out, images), _files_of(out, files))
+    parts.append("</body></html>\n")
+    path = out / "report.html"
+    atomic_write_text(path, "\n".join(parts))
+    return path
+
+
+def _images_of(out: Path, images: Sequence[tuple[str, str]] | None) -> list[tuple[str, str]]:
+    """The figures (caption, path) that exist: ``images``, or by default the strips and ``plots/*.png``."""
+    if images is not None:
+        return [(c, r) for c, r in images if (out / r).is_file()]
+    imgs = [("Tracked (top) vs Gaussian- and non-Gaussian-driven synthesis (film strip)", r)
+            for r in _existing(out, ["synth_strip.png"])]
+    imgs += [("Tracked skeleton over the video", r) for r in _existing(out, ["plots/tracked_strip.png"])]
+    imgs += [(Path(r).stem.replace("_", " "), r) for r in _glob(out, "plots/*.png")
+             if r != "plots/tracked_strip.png"]
+    return imgs
+
+
+def _videos_of(out: Path, videos: Sequence[tuple[str, str]] | None) -> list[tuple[str, str]]:
+    """The videos (caption, path) that exist: ``videos``, or by default the tracked and synthesis ones."""
     if videos is None:
-        vids = [(c, r) for c, r in (("Tracked skeleton over the video", "tracked.mp4"),
-                                    ("Original | Gaussian | non-Gaussian synthesis", "synth_overlay.mp4"))
-                if (out / r).is_file()]
-    else:
-        vids = [(c, r) for c, r in videos if (out / r).is_file()]
-    if files is None:
-        fl = _existing(out, ["angles.csv", "track.json", "scores.json"])
-        fl += _glob(out, "synth/*.csv") + _glob(out, "synth/*.bvh") + _glob(out, "models/*/model.json")
-    else:
-        fl = _existing(out, list(files))
+        videos = (("Tracked skeleton over the video", "tracked.mp4"),
+                  ("Original | Gaussian | non-Gaussian synthesis", "synth_overlay.mp4"))
+    return [(c, r) for c, r in videos if (out / r).is_file()]
+
+
+def _files_of(out: Path, files: Sequence[str] | None) -> list[str]:
+    """The other files to link that exist: ``files``, or by default the pipeline's outputs."""
+    if files is not None:
+        return _existing(out, list(files))
+    fl = _existing(out, ["angles.csv", "track.json", "scores.json"])
+    return fl + _glob(out, "synth/*.csv") + _glob(out, "synth/*.bvh") + _glob(out, "models/*/model.json")
+
+
+def _head_parts(title: str, stamp: str, index_link: str | None, notes: Sequence[str]) -> list[str]:
+    """The page's head, heading, date line (with the batch link) and notes."""
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -176,16 +201,26 @@ def write_report(
     ]
     for n in notes:
         parts.append(f'<p class="skipped">{_e(n)}</p>')
-    parts.append("<h2>Track</h2>")
+    return parts
+
+
+def _track_parts(track_summary: Mapping[str, object] | None, stride_hz: float | None) -> list[str]:
+    """The Track section: the summary table with the stride frequency and period."""
     summary = dict(track_summary or {})
     if stride_hz is not None:
         summary["stride frequency (Hz)"] = float(stride_hz)
         if stride_hz and math.isfinite(stride_hz):
             summary["stride period (s)"] = 1.0 / float(stride_hz)
-    parts.append(_kv_table(summary) if summary else '<p class="muted">no track summary</p>')
-    if vids:
-        parts.append("<h2>Videos</h2>")
-        parts += _video_parts(out, vids)
+    return ["<h2>Track</h2>", _kv_table(summary) if summary else '<p class="muted">no track summary</p>']
+
+
+def _model_parts(
+    scores: Mapping[str, Mapping[str, object]] | None,
+    model_summary: Mapping[str, Mapping[str, object]] | None,
+    fidelity: Mapping[str, object] | None,
+) -> list[str]:
+    """The sections of model scores, fitted models and fidelity, each where given."""
+    parts = []
     if scores:
         parts.append("<h2>Model scores</h2>")
         parts.append('<div class="wide">' + _nested_table(scores, corner="model") + "</div>")
@@ -197,6 +232,12 @@ def write_report(
         parts.append('<p class="muted">AUC of a classifier telling synthesized from tracked gait windows: '
                      "0.5 means indistinguishable, 1.0 means always told apart.</p>")
         parts.append(_nested_table(fidelity, corner="model"))
+    return parts
+
+
+def _figure_and_file_parts(imgs: Sequence[tuple[str, str]], fl: Sequence[str]) -> list[str]:
+    """The Figures section (each image with its caption) and the Files list, each where not empty."""
+    parts = []
     if imgs:
         parts.append("<h2>Figures</h2>")
         for c, r in imgs:
@@ -206,10 +247,7 @@ def write_report(
         parts.append('<h2>Files</h2><ul class="files">')
         parts += [f'<li><a href="{_href(r)}">{_e(r)}</a></li>' for r in fl]
         parts.append("</ul>")
-    parts.append("</body></html>\n")
-    path = out / "report.html"
-    atomic_write_text(path, "\n".join(parts))
-    return path
+    return parts
 
 
 def _plays_in_browsers(path: Path) -> bool:
