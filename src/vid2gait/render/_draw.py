@@ -124,13 +124,27 @@ def draw_skeleton(
         raise ValueError(f"near_side must be 'left', 'right' or None; got {near_side!r}")
     out = as_bgr(frame)
     colors = _palette(color)
-    near = near_side or "left"
     ok = np.isfinite(kp).all(axis=1)
     if not ok.any():
         return out
     if thickness is None:
         span = float(np.ptp(kp[ok, 1])) if ok.sum() > 1 else 0.0
         thickness = int(np.clip(round(span / 45.0), 1, 6))
+    layer = out.copy()
+    _draw_figure(layer, kp, ok, colors, near=near_side or "left", thickness=thickness)
+    alpha = 1.0 if confidence is None or not np.isfinite(confidence) else 0.3 + 0.7 * float(
+        np.clip(confidence, 0.0, 1.0)
+    )
+    if alpha >= 1.0:
+        return layer
+    return cv2.addWeighted(layer, alpha, out, 1.0 - alpha, 0.0)
+
+
+def _draw_figure(
+    layer: np.ndarray, kp: np.ndarray, ok: np.ndarray, colors: dict[str, tuple[int, int, int]], *, near: str,
+    thickness: int,
+) -> None:
+    """Draw the bones and joints whose keypoints are ``ok`` into ``layer``: far side, trunk, near side."""
     radius = max(2, thickness + 1)
 
     def role(name: str) -> str:
@@ -140,7 +154,6 @@ def draw_skeleton(
     # far limbs first, then trunk, then near limbs on top (depth order)
     order = {"far": 0, "centre": 1, "near": 2}
     bones = sorted(BONES, key=lambda b: max(order[role(b[0])], order[role(b[1])]))
-    layer = out.copy()
     for a, b in bones:
         ia, ib = _INDEX[a], _INDEX[b]
         if not (ok[ia] and ok[ib]):
@@ -155,12 +168,6 @@ def draw_skeleton(
         rr = radius + 2 if name == "head" else radius
         cv2.circle(layer, _fixed(kp[i]), rr << _SHIFT, (20, 20, 20), -1, cv2.LINE_AA, _SHIFT)
         cv2.circle(layer, _fixed(kp[i]), max(1, rr - 1) << _SHIFT, c, -1, cv2.LINE_AA, _SHIFT)
-    alpha = 1.0 if confidence is None or not np.isfinite(confidence) else 0.3 + 0.7 * float(
-        np.clip(confidence, 0.0, 1.0)
-    )
-    if alpha >= 1.0:
-        return layer
-    return cv2.addWeighted(layer, alpha, out, 1.0 - alpha, 0.0)
 
 
 def _palette(color: object) -> dict[str, tuple[int, int, int]]:
