@@ -144,12 +144,25 @@ def write_bvh(
     NonFiniteError
         If the angles (or the root pose) hold NaN.
     """
-    missing = [j for j in JOINT_NAMES if j not in series.joint_names]
-    if missing:
-        raise InputShapeError(
-            f"write_bvh needs the joints {list(JOINT_NAMES)}; the series lacks {missing} "
-            f"(it has {list(series.joint_names)})"
-        )
+    _require_joints(series)
+    prop = _proportions(skeleton)
+    deg = _degrees_of(series)
+    n = series.n_frames
+    root_pos, lean = _root_channels(series, prop)
+    text, order = _hierarchy(prop)
+    motion = _motion_table(deg, root_pos, lean, order)
+    buf = io.StringIO()
+    buf.write(text)
+    buf.write(f"MOTION\nFrames: {n}\nFrame Time: {1.0 / series.fps:.8f}\n")
+    np.savetxt(buf, motion, fmt="%.4f")
+    out = buf.getvalue()
+    atomic_write_text(path, out)
+    logger.debug("wrote %d frames to %s", n, path)
+    return out
+
+
+def _proportions(skeleton: Mapping[str, float] | Any | None) -> dict[str, float]:
+    """:data:`DEFAULT_PROPORTIONS` with the overrides of ``skeleton`` (a mapping or an object's geometry)."""
     prop = dict(DEFAULT_PROPORTIONS)
     if skeleton is not None and not isinstance(skeleton, Mapping):
         geometry = getattr(skeleton, "geometry", None)
@@ -169,6 +182,21 @@ def write_bvh(
         bad = {k: v for k, v in prop.items() if not (np.isfinite(v) and v > 0)}
         if bad:
             raise InputShapeError(f"write_bvh skeleton lengths must be positive; got {bad}")
+    return prop
+
+
+def _require_joints(series: AngleSeries) -> None:
+    """Raise ``InputShapeError`` naming the joints of ``JOINT_NAMES`` that ``series`` lacks."""
+    missing = [j for j in JOINT_NAMES if j not in series.joint_names]
+    if missing:
+        raise InputShapeError(
+            f"write_bvh needs the joints {list(JOINT_NAMES)}; the series lacks {missing} "
+            f"(it has {list(series.joint_names)})"
+        )
+
+
+def _degrees_of(series: AngleSeries) -> np.ndarray:
+    """The eight joint angles of ``series`` in degrees, (n_frames, 8), checked not NaN."""
     deg = np.degrees(series.select(JOINT_NAMES).values)
     if np.isnan(deg).any():
         t, j = np.argwhere(np.isnan(deg))[0]
@@ -176,8 +204,12 @@ def write_bvh(
             f"write_bvh: angles contain {int(np.isnan(deg).sum())} NaN values (first: frame {t}, "
             f"{JOINT_NAMES[j]!r}); fill or trim them"
         )
+    return deg
+
+
+def _root_channels(series: AngleSeries, prop: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The root's position (cm, (n_frames, 3)) and lean (degrees): in place, or from ``series.root``."""
     n = series.n_frames
-    a = {name: deg[:, k] for k, name in enumerate(JOINT_NAMES)}
     u = prop["unit_cm"]
     root_pos = np.zeros((n, 3))
     root_pos[:, 1] = (prop["thigh"] + prop["shank"]) * u
@@ -192,7 +224,12 @@ def write_bvh(
         root_pos[:, 2] = sign * (r[:, 0] - r[0, 0]) / r[:, 3] * u
         root_pos[:, 1] -= (r[:, 1] - r[0, 1]) / r[:, 3] * u
         lean = np.degrees(r[:, 2])
-    text, order = _hierarchy(prop)
+    return root_pos, lean
+
+
+def _motion_table(deg: np.ndarray, root_pos: np.ndarray, lean: np.ndarray, order: list[str]) -> np.ndarray:
+    """The MOTION values: root position, then Z X Y rotations of every joint of ``order`` (flexion on X)."""
+    a = {name: deg[:, k] for k, name in enumerate(JOINT_NAMES)}
     xrot = {"Hips": lean}
     for side in ("left", "right"):
         s = side.capitalize()
@@ -201,15 +238,7 @@ def write_bvh(
         xrot[f"{s}Arm"] = -a[f"{side}_shoulder"]
         xrot[f"{s}ForeArm"] = -a[f"{side}_elbow"]
     cols = [root_pos]
-    zero = np.zeros(n)
+    zero = np.zeros(deg.shape[0])
     for name in order:
         cols.append(np.column_stack([zero, xrot.get(name, zero), zero]))  # Z X Y
-    motion = np.hstack(cols)
-    buf = io.StringIO()
-    buf.write(text)
-    buf.write(f"MOTION\nFrames: {n}\nFrame Time: {1.0 / series.fps:.8f}\n")
-    np.savetxt(buf, motion, fmt="%.4f")
-    out = buf.getvalue()
-    atomic_write_text(path, out)
-    logger.debug("wrote %d frames to %s", n, path)
-    return out
+    return np.hstack(cols)
