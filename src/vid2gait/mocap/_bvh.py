@@ -95,79 +95,103 @@ def parse_bvh(path: str | os.PathLike[str]) -> BVHData:
     if not tokens or tokens[0].upper() != "HIERARCHY":
         found = tokens[0] if tokens else "an empty file"
         raise FileFormatError(f"BVH file '{path}' must start with HIERARCHY; found {found!r}")
-    joints: list[BVHJoint] = []
-    n_channels = 0
-    stack: list[int] = []
-    pos = 1
+    joints, n_channels = _HierarchyParser(path, tokens).parse()
+    motion, frame_time = _parse_motion(path, motion_text, n_channels)
+    return BVHData(path=path, joints=joints, motion=motion, frame_time=frame_time)
 
-    def need(k: int, what: str) -> list[str]:
-        if pos + k > len(tokens):
-            raise FileFormatError(f"BVH file '{path}' hierarchy ends early; expected {what}")
-        return tokens[pos : pos + k]
 
-    def number(tok: str, what: str) -> float:
+class _HierarchyParser:
+    """Reads the tokens of a BVH HIERARCHY block (after ``HIERARCHY``) into joints, in file order."""
+
+    def __init__(self, path: Path, tokens: list[str]) -> None:
+        self.path = path
+        self.tokens = tokens
+        self.pos = 1
+        self.joints: list[BVHJoint] = []
+        self.stack: list[int] = []
+        self.n_channels = 0
+
+    def parse(self) -> tuple[list[BVHJoint], int]:
+        """The joints and the total channel count; a ``FileFormatError`` for a malformed hierarchy."""
+        path, tokens = self.path, self.tokens
+        while self.pos < len(tokens):
+            tok = tokens[self.pos]
+            up = tok.upper()
+            if up in ("ROOT", "JOINT") or (
+                up == "END" and self.pos + 1 < len(tokens) and tokens[self.pos + 1].upper() == "SITE"
+            ):
+                self._open_joint(tok, up)
+            elif up == "OFFSET":
+                vals = self._need(4, "three OFFSET values")[1:]
+                self.joints[self.stack[-1]].offset = np.array([self._number(v, "OFFSET value") for v in vals])
+                self.pos += 4
+            elif up == "CHANNELS":
+                self._channels()
+            elif tok == "}":
+                if not self.stack:
+                    raise FileFormatError(f"BVH file '{path}' hierarchy has an unmatched '}}'")
+                self.stack.pop()
+                self.pos += 1
+            else:
+                raise FileFormatError(f"BVH file '{path}' hierarchy: unexpected token {tok!r}")
+        if self.stack:
+            raise FileFormatError(
+                f"BVH file '{path}' hierarchy is not closed: joint {self.joints[self.stack[-1]].name!r}"
+            )
+        if not self.joints:
+            raise FileFormatError(f"BVH file '{path}' has no ROOT joint")
+        return self.joints, self.n_channels
+
+    def _need(self, k: int, what: str) -> list[str]:
+        if self.pos + k > len(self.tokens):
+            raise FileFormatError(f"BVH file '{self.path}' hierarchy ends early; expected {what}")
+        return self.tokens[self.pos : self.pos + k]
+
+    def _number(self, tok: str, what: str) -> float:
         try:
             return float(tok)
         except ValueError:
-            raise FileFormatError(f"BVH file '{path}': {what} {tok!r} is not a number") from None
+            raise FileFormatError(f"BVH file '{self.path}': {what} {tok!r} is not a number") from None
 
-    while pos < len(tokens):
-        tok = tokens[pos]
-        up = tok.upper()
-        if up in ("ROOT", "JOINT") or (
-            up == "END" and pos + 1 < len(tokens) and tokens[pos + 1].upper() == "SITE"
-        ):
-            end_site = up == "END"
-            if end_site:
-                if not stack:
-                    raise FileFormatError(f"BVH file '{path}': End Site outside any joint")
-                name = joints[stack[-1]].name + "_end"
-            else:
-                name = need(2, f"a name after {tok}")[1]
-                if up == "ROOT" and joints:
-                    raise FileFormatError(f"BVH file '{path}' has a second ROOT {name!r}; expected one")
-            pos += 2
-            if need(1, "'{'")[0] != "{":
-                raise FileFormatError(
-                    f"BVH file '{path}': expected '{{' after {name!r}; found {tokens[pos]!r}"
-                )
-            pos += 1
-            parent = stack[-1] if stack else None
-            joints.append(BVHJoint(name=name, parent=parent, offset=np.zeros(3), end_site=end_site))
-            if parent is not None:
-                joints[parent].children.append(len(joints) - 1)
-            stack.append(len(joints) - 1)
-        elif up == "OFFSET":
-            vals = need(4, "three OFFSET values")[1:]
-            joints[stack[-1]].offset = np.array([number(v, "OFFSET value") for v in vals])
-            pos += 4
-        elif up == "CHANNELS":
-            k = _channel_count(path, number(need(2, "a channel count")[1], "channel count"))
-            names = tuple(c.lower() for c in need(2 + k, f"{k} channel names")[2:])
-            bad = [c for c in names if c not in _POS and c not in _ROT]
-            if bad:
-                raise FileFormatError(
-                    f"BVH file '{path}' joint {joints[stack[-1]].name!r} has unknown channels {bad}; "
-                    "expected X/Y/Z position and rotation channels"
-                )
-            joints[stack[-1]].channels = names
-            joints[stack[-1]].first_channel = n_channels
-            n_channels += k
-            pos += 2 + k
-        elif tok == "}":
+    def _open_joint(self, tok: str, up: str) -> None:
+        """``ROOT name {``, ``JOINT name {`` or ``End Site {``: a new joint, child of the open one."""
+        path, joints, stack = self.path, self.joints, self.stack
+        end_site = up == "END"
+        if end_site:
             if not stack:
-                raise FileFormatError(f"BVH file '{path}' hierarchy has an unmatched '}}'")
-            stack.pop()
-            pos += 1
+                raise FileFormatError(f"BVH file '{path}': End Site outside any joint")
+            name = joints[stack[-1]].name + "_end"
         else:
-            raise FileFormatError(f"BVH file '{path}' hierarchy: unexpected token {tok!r}")
-    if stack:
-        raise FileFormatError(f"BVH file '{path}' hierarchy is not closed: joint {joints[stack[-1]].name!r}")
-    if not joints:
-        raise FileFormatError(f"BVH file '{path}' has no ROOT joint")
+            name = self._need(2, f"a name after {tok}")[1]
+            if up == "ROOT" and joints:
+                raise FileFormatError(f"BVH file '{path}' has a second ROOT {name!r}; expected one")
+        self.pos += 2
+        if self._need(1, "'{'")[0] != "{":
+            raise FileFormatError(
+                f"BVH file '{path}': expected '{{' after {name!r}; found {self.tokens[self.pos]!r}"
+            )
+        self.pos += 1
+        parent = stack[-1] if stack else None
+        joints.append(BVHJoint(name=name, parent=parent, offset=np.zeros(3), end_site=end_site))
+        if parent is not None:
+            joints[parent].children.append(len(joints) - 1)
+        stack.append(len(joints) - 1)
 
-    motion, frame_time = _parse_motion(path, motion_text, n_channels)
-    return BVHData(path=path, joints=joints, motion=motion, frame_time=frame_time)
+    def _channels(self) -> None:
+        """``CHANNELS k name ...`` of the open joint."""
+        k = _channel_count(self.path, self._number(self._need(2, "a channel count")[1], "channel count"))
+        names = tuple(c.lower() for c in self._need(2 + k, f"{k} channel names")[2:])
+        joint = self.joints[self.stack[-1]]
+        bad = [c for c in names if c not in _POS and c not in _ROT]
+        if bad:
+            raise FileFormatError(
+                f"BVH file '{self.path}' joint {joint.name!r} has unknown channels {bad}; "
+                "expected X/Y/Z position and rotation channels"
+            )
+        joint.channels = names
+        joint.first_channel = self.n_channels
+        self.n_channels += k
+        self.pos += 2 + k
 
 
 def _channel_count(path: Path, k: float) -> int:
