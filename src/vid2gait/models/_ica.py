@@ -124,6 +124,78 @@ def _picard_run(x0: np.ndarray, seed: int, max_iter: int) -> tuple[np.ndarray, b
     return w @ k, not failed
 
 
+def _checked_samples(x: np.ndarray) -> np.ndarray:
+    """``x`` as a finite float array (n_samples, n_features) with ``n_samples >= n_features + 2``."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2:
+        raise InputShapeError(f"fit_ica needs x of shape (n_samples, n_features); got shape {x.shape}")
+    n, m = x.shape
+    if n <= m + 1:
+        raise InputShapeError(f"fit_ica on {m} features needs at least {m + 2} samples; got {n}")
+    if not np.isfinite(x).all():
+        raise NonFiniteError(f"fit_ica: x contains {int((~np.isfinite(x)).sum())} non-finite values")
+    return x
+
+
+def _runs(
+    x0: np.ndarray, seeds: np.ndarray, *, n_restarts: int, use_picard: bool, max_iter: int, tol: float
+) -> list[tuple[float, bool, str, np.ndarray]]:
+    """FastICA from ``n_restarts`` seeds; Picard from the last seed if asked or no FastICA run converged."""
+    runs: list[tuple[float, bool, str, np.ndarray]] = []
+    for seed in seeds[:n_restarts]:
+        w, ok = _fastica_run(x0, int(seed), max_iter, tol)
+        runs.append((0.0, ok, "fastica", w))
+    if use_picard or not any(r[1] for r in runs):
+        try:
+            w, ok = _picard_run(x0, int(seeds[-1]), max_iter)
+            runs.append((0.0, ok, "picard", w))
+        except (np.linalg.LinAlgError, ValueError) as exc:  # pragma: no cover - defensive
+            logger.debug("picard failed: %s", exc)
+    return runs
+
+
+_Best = tuple[tuple[bool, float], str, np.ndarray, np.ndarray, np.ndarray]
+_Refined = tuple[np.ndarray, np.ndarray, np.ndarray, float, str, bool, "np.ndarray | None"]
+
+
+def _best_run(runs: list[tuple[float, bool, str, np.ndarray]], x0: np.ndarray) -> _Best:
+    """``((converged, negentropy), method, unmixing, mixing, sources)`` of the best finite run: converged
+    first, then the highest negentropy."""
+    best = None
+    for _, ok, method, w in runs:
+        if not np.isfinite(w).all():
+            continue
+        w_std, a, s = _standardise(w, x0)
+        obj = negentropy(s)
+        key = (ok, obj)
+        if best is None or key > best[0]:
+            best = (key, method, w_std, a, s)
+    if best is None:
+        raise np.linalg.LinAlgError("fit_ica: every ICA run produced non-finite unmixing matrices")
+    return best
+
+
+def _ml_refined(
+    x0: np.ndarray, w: np.ndarray, a: np.ndarray, s: np.ndarray, obj: float, method: str
+) -> _Refined:
+    """``(w, a, s, obj, method, refined, shapes)`` after the maximum-likelihood refinement, kept only
+    when it lowers the loss and stays finite (else the inputs, ``refined`` False)."""
+    from ._ica_refine import ml_refine
+
+    refined, shapes = False, None
+    try:
+        w_ml, loss0, loss1, shapes = ml_refine(w, x0)
+    except np.linalg.LinAlgError as exc:  # pragma: no cover - defensive
+        logger.debug("ML refinement failed: %s", exc)
+    else:
+        if loss1 < loss0 and np.isfinite(w_ml).all():
+            w, a, s = _standardise(w_ml, x0)
+            obj = negentropy(s)
+            method, refined = method + "+ml", True
+            logger.debug("ML refinement: loss %.6g -> %.6g, shapes %s", loss0, loss1, shapes)
+    return w, a, s, obj, method, refined, shapes
+
+
 def fit_ica(
     x: np.ndarray,
     *,
@@ -170,54 +242,17 @@ def fit_ica(
     ConvergenceWarning
         Only when no run converged; the best unconverged run is returned.
     """
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 2:
-        raise InputShapeError(f"fit_ica needs x of shape (n_samples, n_features); got shape {x.shape}")
+    x = _checked_samples(x)
     n, m = x.shape
-    if n <= m + 1:
-        raise InputShapeError(f"fit_ica on {m} features needs at least {m + 2} samples; got {n}")
-    if not np.isfinite(x).all():
-        raise NonFiniteError(f"fit_ica: x contains {int((~np.isfinite(x)).sum())} non-finite values")
     rng = np.random.default_rng(rng)
     mean = x.mean(axis=0)
     x0 = x - mean
     seeds = rng.integers(0, 2**31 - 1, size=n_restarts + 1)
-    runs: list[tuple[float, bool, str, np.ndarray]] = []
-    for seed in seeds[:n_restarts]:
-        w, ok = _fastica_run(x0, int(seed), max_iter, tol)
-        runs.append((0.0, ok, "fastica", w))
-    if use_picard or not any(r[1] for r in runs):
-        try:
-            w, ok = _picard_run(x0, int(seeds[-1]), max_iter)
-            runs.append((0.0, ok, "picard", w))
-        except (np.linalg.LinAlgError, ValueError) as exc:  # pragma: no cover - defensive
-            logger.debug("picard failed: %s", exc)
-    best = None
-    for _, ok, method, w in runs:
-        if not np.isfinite(w).all():
-            continue
-        w_std, a, s = _standardise(w, x0)
-        obj = negentropy(s)
-        key = (ok, obj)
-        if best is None or key > best[0]:
-            best = (key, method, w_std, a, s)
-    if best is None:
-        raise np.linalg.LinAlgError("fit_ica: every ICA run produced non-finite unmixing matrices")
-    (ok, obj), method, w, a, s = best
+    runs = _runs(x0, seeds, n_restarts=n_restarts, use_picard=use_picard, max_iter=max_iter, tol=tol)
+    (ok, obj), method, w, a, s = _best_run(runs, x0)
     refined, shapes = False, None
     if refine:
-        from ._ica_refine import ml_refine
-
-        try:
-            w_ml, loss0, loss1, shapes = ml_refine(w, x0)
-        except np.linalg.LinAlgError as exc:  # pragma: no cover - defensive
-            logger.debug("ML refinement failed: %s", exc)
-        else:
-            if loss1 < loss0 and np.isfinite(w_ml).all():
-                w, a, s = _standardise(w_ml, x0)
-                obj = negentropy(s)
-                method, refined = method + "+ml", True
-                logger.debug("ML refinement: loss %.6g -> %.6g, shapes %s", loss0, loss1, shapes)
+        w, a, s, obj, method, refined, shapes = _ml_refined(x0, w, a, s, float(obj), method)
     if not ok:
         warnings.warn(
             f"ICA did not converge in any of {len(runs)} runs on {n} samples x {m} features "
