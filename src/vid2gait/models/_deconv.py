@@ -116,6 +116,21 @@ def fit_beta(u: np.ndarray) -> np.ndarray:
     return BETA_GRID[np.argmax(ll, axis=1)]
 
 
+def _natural_direction(G: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """The natural gradient ``D_j = sum_{a,b} G_a W_b^T W_{j-a+b}``, truncated to ``j = 0..p``, of the
+    Euclidean gradient taps ``G`` at the filter taps ``W`` (both (p + 1, dim, dim))."""
+    p1 = W.shape[0]
+    D = np.zeros_like(W)
+    for a in range(p1):
+        for b in range(p1):
+            GW = G[a] @ W[b].T
+            for j in range(p1):
+                c = j - a + b
+                if 0 <= c < p1:
+                    D[j] += GW @ W[c]
+    return D
+
+
 def natural_gradient_deconvolution(zs: list[np.ndarray], W0: np.ndarray, *, max_iter: int = 300,
                                    lr: float = 0.2, tol: float = 1e-7, beta_every: int = 10
                                    ) -> DeconvResult:
@@ -163,15 +178,7 @@ def natural_gradient_deconvolution(zs: list[np.ndarray], W0: np.ndarray, *, max_
         Gf = -(phi.T @ Z) / n
         G = Gf.reshape(dim, p1, dim).transpose(1, 0, 2).copy()
         G[0] += np.linalg.inv(W[0]).T
-        # natural gradient D_j = sum_{a,b} G_a W_b^T W_{j-a+b}, truncated to j = 0..p
-        D = np.zeros_like(W)
-        for a in range(p1):
-            for b in range(p1):
-                GW = G[a] @ W[b].T
-                for j in range(p1):
-                    c = j - a + b
-                    if 0 <= c < p1:
-                        D[j] += GW @ W[c]
+        D = _natural_direction(G, W)
         gain = None
         for _ in range(30):
             Wn = W + step * D
