@@ -92,19 +92,12 @@ def fidelity_auc(
     InputShapeError
         If joints or fps differ.
     """
-    from sklearn.ensemble import RandomForestClassifier
     from sklearn.metrics import roc_auc_score
-    from sklearn.model_selection import StratifiedGroupKFold
 
     if int(n_trees) < 1:
         raise ValueError(f"fidelity_auc needs n_trees >= 1; got {n_trees}")
     real_l, synth_l = _as_list(real), _as_list(synth)
-    ref = real_l[0]
-    for s in real_l + synth_l:
-        if s.joint_names != ref.joint_names or abs(s.fps - ref.fps) > 1e-6:
-            raise InputShapeError(
-                f"fidelity_auc needs the same joints and fps; got {list(s.joint_names)} at {s.fps:g} fps "
-                f"vs {list(ref.joint_names)} at {ref.fps:g} fps")
+    ref = _same_joints_and_fps(real_l + synth_l)
     w = max(3, int(round(window_s * ref.fps)))
     fr, gr = _windows(real_l, w, n_splits)
     fs, gs = _windows(synth_l, w, n_splits)
@@ -120,19 +113,41 @@ def fidelity_auc(
     rng = np.random.default_rng(rng)
     seed = int(rng.integers(0, 2**31 - 1))
     k = int(min(n_splits, n_gr, n_gs))
-    cv = StratifiedGroupKFold(n_splits=k, shuffle=True, random_state=seed)
-    prob = np.full(y.size, np.nan)
-    for train, test in cv.split(x, y, groups):
-        if np.unique(y[train]).size < 2:
-            continue
-        clf = RandomForestClassifier(n_estimators=int(n_trees), min_samples_leaf=2, class_weight="balanced",
-                                     random_state=seed, n_jobs=1)
-        clf.fit(x[train], y[train])
-        prob[test] = clf.predict_proba(x[test])[:, 1]
+    prob = _out_of_fold(x, y, groups, n_splits=k, seed=seed, n_trees=int(n_trees))
     ok = np.isfinite(prob)
     if np.unique(y[ok]).size < 2:  # pragma: no cover - only with degenerate folds
         return float("nan")
     return float(roc_auc_score(y[ok], prob[ok]))
+
+
+def _same_joints_and_fps(series: list[AngleSeries]) -> AngleSeries:
+    """The first series, after checking that all have its joints and fps."""
+    ref = series[0]
+    for s in series:
+        if s.joint_names != ref.joint_names or abs(s.fps - ref.fps) > 1e-6:
+            raise InputShapeError(
+                f"fidelity_auc needs the same joints and fps; got {list(s.joint_names)} at {s.fps:g} fps "
+                f"vs {list(ref.joint_names)} at {ref.fps:g} fps")
+    return ref
+
+
+def _out_of_fold(x: np.ndarray, y: np.ndarray, groups: np.ndarray, *, n_splits: int, seed: int,
+                 n_trees: int) -> np.ndarray:
+    """Each window's probability of being real, from the random forest of the fold that left it out
+    (stratified grouped K-fold); NaN where a fold's training part held one class only."""
+    from sklearn.ensemble import RandomForestClassifier
+    from sklearn.model_selection import StratifiedGroupKFold
+
+    cv = StratifiedGroupKFold(n_splits=n_splits, shuffle=True, random_state=seed)
+    prob = np.full(y.size, np.nan)
+    for train, test in cv.split(x, y, groups):
+        if np.unique(y[train]).size < 2:
+            continue
+        clf = RandomForestClassifier(n_estimators=n_trees, min_samples_leaf=2, class_weight="balanced",
+                                     random_state=seed, n_jobs=1)
+        clf.fit(x[train], y[train])
+        prob[test] = clf.predict_proba(x[test])[:, 1]
+    return prob
 
 
 def compare_gaits(
