@@ -20,6 +20,7 @@ from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, check_series
 from ._linear import eigen_summary, spectral_radius
 from ._particle_em import gaussian_start, particle_em
+from ._particle_params import checked_params, set_params
 from ._scoring import rms_deg
 from ._smc import FilterResult, backward_simulate, particle_filter
 from ._smc_density import DENSITY_KINDS, InputDensity
@@ -48,10 +49,6 @@ class SmoothResult:
     means: np.ndarray
     covs: np.ndarray
     log_likelihood: float
-
-
-def _sym(m: np.ndarray) -> np.ndarray:
-    return 0.5 * (m + m.T)
 
 
 class ParticleLDS(GaitModel):
@@ -148,44 +145,11 @@ class ParticleLDS(GaitModel):
         ValueError
             If ``R`` is not positive definite or the density kind is unknown.
         """
-        A, B, C, R = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, R))
-        d = A.shape[0]
-        if A.shape != (d, d) or B.shape[0] != d or C.shape[1] != d or R.shape != (C.shape[0],) * 2:
-            raise InputShapeError(
-                f"from_params expects A (n, n), B (n, m), C (p, n), R (p, p); got A {A.shape}, "
-                f"B {B.shape}, C {C.shape}, R {R.shape}")
-        try:
-            np.linalg.cholesky(_sym(R))
-        except np.linalg.LinAlgError:
-            raise ValueError("from_params: R must be positive definite; got eigenvalues "
-                             f"{np.round(np.linalg.eigvalsh(_sym(R)), 6).tolist()}") from None
-        dens = density if isinstance(density, InputDensity) else None
-        kind = dens.kind if dens is not None else str(density)
-        if dens is None:
-            if kind not in ("gaussian", "laplace"):
-                raise ValueError(f"from_params density must be 'gaussian', 'laplace' or an InputDensity; "
-                                 f"got {density!r}")
-            dens = InputDensity(kind, B.shape[1])
-        model = cls(d, n_particles=n_particles, density=kind, rng=rng)
-        model.A_, model.B_, model.C_, model.R_ = A, B, C, _sym(R)
-        if x0_cov is None:
-            if spectral_radius(A) < 1:
-                import scipy.linalg as sla
-
-                x0_cov = sla.solve_discrete_lyapunov(A, B @ B.T)
-            else:
-                x0_cov = np.eye(d)
-        model.x0_mean_ = np.zeros(d) if x0_mean is None else np.asarray(x0_mean, dtype=float)
-        model.x0_cov_ = _sym(np.asarray(x0_cov, dtype=float))
-        model.mean_ = np.zeros(C.shape[0]) if mean is None else np.asarray(mean, dtype=float)
-        model.density_ = dens
-        model.fps_ = float(fps)
-        model.joint_names_ = tuple(joint_names) if joint_names is not None else tuple(
-            f"y{i}" for i in range(C.shape[0]))
-        model.sources_ = np.zeros((0, B.shape[1]))
-        model.log_likelihoods_ = []
-        model.gaussian_params_ = {}
-        model._rng = np.random.default_rng(rng)
+        A, B, C, R, dens = checked_params(A, B, C, R, density)
+        kind = dens.kind if isinstance(density, InputDensity) else str(density)
+        model = cls(A.shape[0], n_particles=n_particles, density=kind, rng=rng)
+        set_params(model, A, B, C, R, dens, x0_mean=x0_mean, x0_cov=x0_cov, mean=mean, fps=fps,
+                   joint_names=joint_names, rng=rng)
         return model
 
     # ------------------------------------------------------------------ fitting
