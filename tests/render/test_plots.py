@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from vid2gait.render import _plots, plot_angles, plot_cyclograms, plot_histograms, plot_spectra
+from vid2gait.render import _axes, plot_angles, plot_cyclograms, plot_histograms, plot_spectra
 from vid2gait.series import AngleSeries
 
 from .conftest import walk_angles
@@ -93,7 +93,7 @@ def test_fixed_ticks_are_the_locators_ticks_in_view():
     ax = fig.subplots()
     ax.plot([0.3, 3.7], [-17.0, 22.0])
     lo, hi = ax.get_ylim()
-    _plots._fix_ticks(ax, x_bins=6, y_bins=4)
+    _axes._fix_ticks(ax, x_bins=6, y_bins=4)
     want = [t for t in MaxNLocator(4).tick_values(lo, hi) if lo <= t <= hi]
     assert list(ax.get_yticks()) == pytest.approx(want)
     assert ax.get_ylim() == (lo, hi)  # limits frozen: nothing added later rescales the panel
@@ -103,11 +103,11 @@ def test_fixed_ticks_are_the_locators_ticks_in_view():
 
 def _alone_and_after(tmp_path, first, then) -> tuple[np.ndarray, np.ndarray]:
     """Pixels of ``then`` drawn on a fresh figure, and right after ``first`` (on ``first``'s kept one)."""
-    _plots._SKELETONS.clear()
+    _axes._SKELETONS.clear()
     alone = _pixels(then(tmp_path / "alone.png"))
-    _plots._SKELETONS.clear()
+    _axes._SKELETONS.clear()
     first(tmp_path / "first.png")
-    assert _plots._SKELETONS  # the second call reuses the first one's figure
+    assert _axes._SKELETONS  # the second call reuses the first one's figure
     after = _pixels(then(tmp_path / "after.png"))
     return alone, after
 
@@ -152,12 +152,12 @@ def test_a_kept_figure_draws_as_a_fresh_one(tmp_path, case):
 
 
 def test_a_failed_call_keeps_no_figure(tmp_path):
-    _plots._SKELETONS.clear()
+    _axes._SKELETONS.clear()
 
     def bad(x):
         raise RuntimeError("density failed")
 
     with pytest.raises(RuntimeError, match="density failed"):
         plot_histograms({"a": np.arange(10.0)}, tmp_path / "h.png", densities={"a": bad})
-    assert not _plots._SKELETONS
+    assert not _axes._SKELETONS
     assert not (tmp_path / "h.png").exists()
