@@ -123,7 +123,8 @@ def test_bad_videos_recorded_others_done(serial):
     assert doc["ignored"] == ["README.txt"]
     # failed videos leave no output folder, and no temporary folder is left behind
     names = sorted(p.name for p in serial.out_dir.iterdir())
-    assert names == ["index.html", "summary.json", "walk_textured_320", "walk_textured_side"]
+    assert names == ["distances.csv", "distances.png", "index.html", "summary.json", "walk_textured_320",
+                     "walk_textured_side"]
 
 
 EXPECTED = ["angles.csv", "track.json", "tracked.mp4", "scores.json", "synth_overlay.mp4", "synth_strip.png",
@@ -254,11 +255,21 @@ def test_resume_after_crash_and_overwrite(folder, tmp_path):
     stamp = (out / first / "result.json").stat().st_mtime_ns
 
     batch = run_folder(videos, out, init_dir=tmp_path, models=("ar-gauss",))
-    assert batch.exit_code == 0
+    # the cluttered run's legs are tracked in 62 % of its frames: done, but flagged suspect (exit 1)
+    status = {v.name: v.status for v in batch.videos}
+    assert status[second] == "ok" and status[first] in ("ok", "suspect")
+    assert batch.exit_code == (0 if status[first] == "ok" else 1)
     assert {v.name: v.resumed for v in batch.videos} == {first: True, second: False}
     assert (out / first / "result.json").stat().st_mtime_ns == stamp
     assert (out / second / "report.html").is_file()
     assert not list(out.glob(".*"))
+    # two done videos: their distance matrix (the run against the walk) in the index and as files
+    index = (out / "index.html").read_text()
+    assert 'src="distances.png"' in index and "Distances between the gaits (martin" in index
+    rows = (out / "distances.csv").read_text().splitlines()
+    assert rows[0] == f"name,{first},{second}" and (out / "distances.png").stat().st_size > 1000
+    d = np.array([[float(x) for x in r.split(",")[1:]] for r in rows[1:]])
+    assert d[0, 0] < 1e-3 and d[1, 1] < 1e-3 and d[0, 1] == pytest.approx(d[1, 0], abs=1e-5) and d[0, 1] > 0.5
 
     res = process_video(videos / f"{first}.mp4", out / first, init=tmp_path / f"{first}.json",
                         models=("ar-gauss",), overwrite=True, rng=batch.videos[0].seed, webm=True)
@@ -282,6 +293,9 @@ def test_fail_fast_skips_the_rest(folder, tmp_path):
     batch = run_folder(videos, tmp_path / "out", fail_fast=True, models=("ar-gauss",))
     assert [(v.name, v.status) for v in batch.videos] == [("a_bad", "failed"), ("run_clutter", "skipped")]
     assert "fail-fast" in batch.videos[1].reason and batch.exit_code == 1
+    # fewer than two done videos: no distance matrix
+    assert not (tmp_path / "out" / "distances.csv").exists()
+    assert "Distances between" not in (tmp_path / "out" / "index.html").read_text()
 
 
 def test_bad_arguments(folder, tmp_path):

@@ -27,6 +27,7 @@ import numpy as np
 
 from .._files import atomic_write_text
 from ..errors import EmptyInputError
+from ._distances import batch_distance_section
 from ._folder import VIDEO_SUFFIXES, find_videos, output_names
 from ._options import PipelineOptions, resolve_options
 from ._plotter import spare_core
@@ -79,11 +80,13 @@ class _Summary:
         self.write(None)
 
     def close(self, seconds: float) -> BatchResult:
-        """The final summary, and the index of every video in ``out`` (earlier batches' too)."""
+        """The final summary, and the index of every video in ``out`` (earlier batches' too) with the
+        distance matrix of the done ones (``distances.png``, ``distances.csv``)."""
         from ..render import write_index
 
         doc = self.write(seconds)
-        write_index(self.out, {**doc, "videos": doc["videos"] + doc["earlier_videos"]})
+        listed = doc["videos"] + doc["earlier_videos"]
+        write_index(self.out, {**doc, "videos": listed}, extra_html=batch_distance_section(self.out, listed))
         return BatchResult(out_dir=self.out, videos=tuple(VideoResult.from_dict(self.records[n])
                                                           for n in self.order),
                            ignored=tuple(p.name for p in self.ignored), seconds=seconds)

@@ -250,7 +250,8 @@ def _video_parts(out: Path, vids: Sequence[tuple[str, str]]) -> list[str]:
     return parts
 
 
-def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object]) -> Path:
+def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object], *,
+                extra_html: str = "") -> Path:
     """Write ``out_root/index.html``: one row per video with its status, figures and report link.
 
     Parameters
@@ -262,6 +263,8 @@ def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object])
         ``status`` (``ok`` / ``failed`` / ``skipped``), optionally ``reason``, ``resumed`` (outputs kept
         from an earlier run), ``output`` (folder relative to ``out_root``), ``n_frames``, ``fps``,
         ``stride_hz``, ``lost_fraction``, ``seconds``; and ``versions`` and ``arguments`` mappings.
+    extra_html : str
+        An HTML fragment put after the table of videos (the batch's distance matrix).
 
     Returns
     -------
@@ -270,7 +273,7 @@ def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object])
     """
     root = Path(out_root)
     videos = list(summary.get("videos", []))  # type: ignore[call-overload]
-    n_ok = sum(1 for v in videos if v.get("status") == "ok")
+    n_ok = sum(1 for v in videos if v.get("status") in ("ok", "suspect"))  # suspect: done, flagged
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -299,6 +302,8 @@ def write_index(out_root: str | os.PathLike[str], summary: Mapping[str, object])
             f"{_cell(v.get('seconds'))}<td>{thumb}</td><td>{_e(v.get('reason') or '')}</td></tr>"
         )
     parts.append("</table>")
+    if extra_html:
+        parts.append(extra_html)
     versions = summary.get("versions")
     if isinstance(versions, Mapping) and versions:
         parts.append("<h2>Versions</h2>" + _kv_table({str(k): str(x) for k, x in versions.items()}))
