@@ -9,6 +9,8 @@ runs (seven styles; non-commercial licence) and the CMU subjects with several tr
     confusion matrices of the Martin distance and of the baseline.
 (c) Walk against run (all takes); run styles; person identity across CMU trials.
 (d) Cost: distance matrix of 100 models; one probe against 100 gallery models.
+(e) From video: rendered takes tracked and classified against mocap galleries
+    (``bench_recognize_video.py``; ``--no-video`` leaves it out).
 
 Every distance is evaluated as a 1-nearest-neighbour classifier on one precomputed matrix (the same
 decisions as ``GaitClassifier(k=1)``; the combined distance's scales are the medians over the training
@@ -247,6 +249,7 @@ def part_d(views: list, walks: list, fit_s: dict) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="a third of the takes")
+    ap.add_argument("--no-video", action="store_true", help="leave out (e), from tracked video")
     args = ap.parse_args()
     if not BANDAI.is_dir():
         print(f"{BANDAI} is absent; nothing to measure")
@@ -266,6 +269,10 @@ def main() -> int:
     fit_s["ar-gauss"] = (time.perf_counter() - t1) / len(walks)
     part_c(gauss_walks, fit_all(runs, "ar-gauss", AR_PARAMS), y_run)
     part_d(ica, walks, fit_s)
+    if not args.no_video:
+        from bench_recognize_video import main as part_e  # this script's folder is on the path
+
+        part_e()
     print(f"(total {time.perf_counter() - t0:.0f} s)")
     return 0
 
