@@ -24,7 +24,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -112,8 +111,11 @@ MUTATIONS: tuple[Callable[[bytes], st.SearchStrategy[bytes]], ...] = (
 
 def mutated_files(files: dict[str, bytes]) -> st.SearchStrategy[tuple[str, str, bytes]]:
     """(file name, mutation name, mutated bytes) of one of ``files``, the others kept good."""
-    return st.one_of(*(m(data).map(lambda b, f=f, m=m: (f, m.__name__, b))
-                       for f, data in files.items() for m in MUTATIONS))
+    def labelled(f: str, m: Callable[[bytes], st.SearchStrategy[bytes]]) -> st.SearchStrategy[
+            tuple[str, str, bytes]]:
+        return m(files[f]).map(lambda b: (f, m.__name__, b))
+
+    return st.one_of(*(labelled(f, m) for f in files for m in MUTATIONS))
 
 
 class Hang(Exception):
@@ -187,17 +189,24 @@ def test_mutated_files_succeed_or_raise_package_errors(good_cases, parser):
     assert outcomes["package error"] > total // 3, outcomes
 
 
-def test_mutation_strategies_change_the_file():
+def _draws(strategy: st.SearchStrategy[bytes], n: int) -> list[bytes]:
+    """``n`` examples hypothesis draws from ``strategy`` (derandomized: the same every run)."""
+    drawn: list[bytes] = []
+
+    @settings(PROFILE, max_examples=n, deadline=None)
+    @given(data=strategy)
+    def draw(data: bytes) -> None:
+        drawn.append(data)
+
+    draw()
+    return drawn
+
+
+@pytest.mark.parametrize("mutation", MUTATIONS, ids=lambda m: m.__name__)
+def test_mutation_strategies_change_the_file(mutation):
     # each strategy draws bytes different from the good file (the property above would pass vacuously
-    # on unchanged files); a small CSV, and the draws are fixed by derandomize
+    # on unchanged files); a small CSV
     good = b"t,a,b\n0.0,1.5,2.25\n0.1,-3,4e-2\n"
-    for m in MUTATIONS:
-        changed: list[bool] = []
-
-        @settings(PROFILE, max_examples=30, deadline=None)
-        @given(data=m(good))
-        def draw(data: bytes) -> None:
-            changed.append(data != good)
-
-        draw()
-        assert sum(changed) >= 0.8 * len(changed), (m.__name__, sum(changed), len(changed))
+    drawn = _draws(mutation(good), 30)
+    changed = sum(d != good for d in drawn)
+    assert len(drawn) >= 20 and changed >= 0.8 * len(drawn), (changed, len(drawn))
