@@ -49,8 +49,10 @@ settings.register_profile("vid2gait-long", max_examples=2000, **_COMMON)  # type
 PROFILE = settings.get_profile("vid2gait-long" if os.environ.get("VID2GAIT_HYPOTHESIS_PROFILE") == "long"
                                else "vid2gait-ci")
 
-#: What a number of the file is replaced by: the script's list and a few more edge values.
-REPLACEMENTS = (*fuzz._REPLACEMENTS, b"NaN", b"-0", b"1e-320", b"99999999999999999999", b"1,5", b"0x10")
+#: What a number of the file is replaced by: the script's list, a few more edge values, and integers past
+#: int64, past float and past Python's 4300-digit limit of int parsing.
+REPLACEMENTS = (*fuzz._REPLACEMENTS, b"NaN", b"-0", b"1e-320", b"1,5", b"0x10",
+                b"99999999999999999999", b"9" * 400, b"9" * 5000)
 NUMBER = re.compile(fuzz._NUMBER.pattern)
 
 # -- mutation strategies: each maps the good bytes to a strategy of mutated bytes ---------------------
@@ -210,3 +212,40 @@ def test_mutation_strategies_change_the_file(mutation):
     drawn = _draws(mutation(good), 30)
     changed = sum(d != good for d in drawn)
     assert len(drawn) >= 20 and changed >= 0.8 * len(drawn), (changed, len(drawn))
+
+
+def _replace_once(data: bytes, old: bytes, new: bytes) -> bytes:
+    assert data.count(old) >= 1, f"{old!r} not in the good file"
+    return data.replace(old, new, 1)
+
+
+#: Inputs the long profile found (``VID2GAIT_HYPOTHESIS_PROFILE=long``, 2000 examples per parser), shrunk,
+#: that still raise a foreign exception: (parser, file, edit of the good bytes, what is raised and where).
+KNOWN_FOREIGN = [
+    ("keypoints", "k.json", lambda b: _replace_once(b, b'"frame": 0', b'"frame": 99999999999999999999'),
+     "TypeError: np.isfinite on a JSON integer past int64 (keypoints.py, the frame check)"),
+    ("keypoints", "k.json", lambda b: _replace_once(b, b"49.78628033320636", b"9" * 400),
+     "OverflowError: float() of a 400-digit JSON integer (keypoints.py, the point check)"),
+    ("keypoints", "k.json", lambda b: _replace_once(b, b"49.78628033320636", b"9" * 5000),
+     "ValueError: json.loads of an integer over 4300 digits is not caught (keypoints.py)"),
+    ("models.load", "model.json", lambda b: _replace_once(b, b'"order_": 2', b'"order_": ' + b"9" * 5000),
+     "ValueError: json.loads of an integer over 4300 digits is not caught (models/_base.py load)"),
+    ("asf/amc", "s.asf", lambda b: _replace_once(b, b"RX RY RZ", b"RX RRY RZ"),
+     "KeyError: the root's 'order' tokens are not checked like a bone's dof (mocap/_asf_amc.py)"),
+]
+
+
+@pytest.mark.parametrize("parser, target, edit, reason", [
+    pytest.param(*k, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=k[3]),
+                 id=f"{k[0]}-{i}")
+    for i, k in enumerate(KNOWN_FOREIGN)])
+def test_known_mutations_raise_package_errors(good_cases, tmp_path, parser, target, edit, reason):
+    files, parse = good_cases[parser]
+    for f, good in files.items():
+        (tmp_path / f).write_bytes(edit(good) if f == target else good)
+    try:
+        parse(tmp_path)
+    except Vid2GaitError:
+        pass
+    except Exception as exc:  # noqa: BLE001 - the foreign exception is what this test reports
+        raise AssertionError(f"{type(exc).__name__}: {exc}"[:300]) from exc
