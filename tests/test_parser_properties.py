@@ -185,7 +185,7 @@ def test_mutated_files_succeed_or_raise_package_errors(good_cases, parser):
                     outcomes["parsed"] += 1
 
     check()
-    # the property held on every example, and the examples were real: most mutated files are rejected
+    # the property held on every example, and the examples were real: a third at least are rejected
     total = sum(outcomes.values())
     assert total >= PROFILE.max_examples // 2, outcomes
     assert outcomes["package error"] > total // 3, outcomes
