@@ -220,7 +220,8 @@ def _replace_once(data: bytes, old: bytes, new: bytes) -> bytes:
 
 
 #: Inputs the long profile found (``VID2GAIT_HYPOTHESIS_PROFILE=long``, 2000 examples per parser), shrunk,
-#: that still raise a foreign exception: (parser, file, edit of the good bytes, what is raised and where).
+#: that raised a foreign exception before they were fixed: (parser, file, edit of the good bytes, what was
+#: raised and where); each now raises the package's error.
 KNOWN_FOREIGN = [
     ("keypoints", "k.json", lambda b: _replace_once(b, b'"frame": 0', b'"frame": 99999999999999999999'),
      "TypeError: np.isfinite on a JSON integer past int64 (keypoints.py, the frame check)"),
@@ -236,9 +237,7 @@ KNOWN_FOREIGN = [
 
 
 @pytest.mark.parametrize("parser, target, edit, reason", [
-    pytest.param(*k, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=k[3]),
-                 id=f"{k[0]}-{i}")
-    for i, k in enumerate(KNOWN_FOREIGN)])
+    pytest.param(*k, id=f"{k[0]}-{i}") for i, k in enumerate(KNOWN_FOREIGN)])
 def test_known_mutations_raise_package_errors(good_cases, tmp_path, parser, target, edit, reason):
     files, parse = good_cases[parser]
     for f, good in files.items():

@@ -75,6 +75,18 @@ class Keypoints:
                 )
 
 
+#: the largest frame number a keypoints file may name (far beyond any clip; larger ones are garbage)
+_MAX_FRAME = 2 ** 31
+
+
+def _finite(v: int | float) -> bool:
+    """Whether a JSON number is a finite float (an integer too large for a float is not)."""
+    try:
+        return bool(np.isfinite(float(v)))
+    except OverflowError:
+        return False
+
+
 def read_keypoints(
     path: str | os.PathLike[str], *, frame_size: tuple[int, int] | None = None
 ) -> Keypoints:
@@ -99,7 +111,7 @@ def read_keypoints(
         doc = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise FileFormatError(f"could not read keypoints file '{path}': {exc.strerror or exc}") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError, and integers past 4300 digits
         raise FileFormatError(f"keypoints file '{path}' is not valid JSON: {exc}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("keypoints"), dict):
         raise FileFormatError(f"keypoints file '{path}' needs an object with a 'keypoints' object")
@@ -114,15 +126,15 @@ def read_keypoints(
     for n in KEYPOINT_NAMES:
         p = kp[n]
         if not (isinstance(p, list | tuple) and len(p) == 2 and all(isinstance(v, int | float) for v in p)
-                and all(np.isfinite(float(v)) for v in p)):
+                and all(_finite(v) for v in p)):
             raise FileFormatError(f"keypoints file '{path}': {n!r} must be [x, y] finite numbers; got {p!r}")
         pts.append([float(p[0]), float(p[1])])
     facing = doc.get("facing", "right")
     if facing not in FACINGS:
         raise FileFormatError(f"keypoints file '{path}': facing must be 'left' or 'right'; got {facing!r}")
     frame = doc.get("frame", 0)
-    if (isinstance(frame, bool) or not isinstance(frame, int | float) or not np.isfinite(frame)
-            or frame < 0 or frame != int(frame)):
+    if (isinstance(frame, bool) or not isinstance(frame, int | float) or not _finite(frame)
+            or frame < 0 or frame != int(frame) or frame > _MAX_FRAME):
         raise FileFormatError(f"keypoints file '{path}': frame must be a frame number >= 0; got {frame!r}")
     out = Keypoints(points=np.array(pts), frame=int(frame), facing=facing)
     if frame_size is not None:

@@ -50,6 +50,10 @@ class ASFSkeleton:
     root_order: tuple[str, ...]
 
 
+#: the channels a root ``order`` may name
+_ROOT_CHANNELS = ("tx", "ty", "tz", "rx", "ry", "rz")
+
+
 def _num(path: Path, kind: str, line_no: int, tok: str, what: str) -> float:
     try:
         return float(tok)
@@ -150,6 +154,10 @@ def parse_asf(path: str | os.PathLike[str]) -> ASFSkeleton:
         elif section == "root":
             if head == "order":
                 root_order = tuple(t.lower() for t in toks[1:])
+                bad = [t for t in root_order if t not in _ROOT_CHANNELS]
+                if bad:
+                    raise FileFormatError(f"ASF file '{path}' line {no}: root order {bad} are not channels; "
+                                          f"expected some of {list(_ROOT_CHANNELS)}")
             elif head == "axis" and len(toks) > 1:
                 root.axis_order = _axes(path, no, toks[1])
             elif head == "orientation":

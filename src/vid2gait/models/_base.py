@@ -153,7 +153,7 @@ def load(directory: str | os.PathLike[str]) -> GaitModel:
         doc = json.loads((d / "model.json").read_text(encoding="utf-8"))
     except OSError as exc:
         raise ModelFormatError(f"'{d}' is not a model directory: cannot read model.json ({exc})") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError, and integers past 4300 digits
         raise ModelFormatError(f"'{d / 'model.json'}' is not valid JSON: {exc}") from None
     if not isinstance(doc, dict):
         raise ModelFormatError(f"'{d / 'model.json'}' holds a {type(doc).__name__}; expected a JSON object")
