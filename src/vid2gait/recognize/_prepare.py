@@ -21,6 +21,10 @@ __all__ = ["RECOGNITION_PARAMS", "FPS", "prepare_series", "fit_gait_model", "rea
 FPS = 30.0
 #: A joint with fewer finite frames than this fraction is treated as not observed in that series.
 MIN_OBSERVED = 0.5
+#: A joint whose gaps cut the series' longest gap-free run below this share of its frames is dropped
+#: (the gappiest first) while that lengthens the run: tracked far limbs, observed in 50-90 % of the
+#: frames, otherwise left 12-frame runs of tracked walks, too short for AR(3) (bench (e)).
+MIN_RUN_SHARE = 0.5
 #: Model settings for recognition, per kind (overriding the synthesis defaults): one fixed, small
 #: order for every gait, so that every model has the same number of principal angles. On the Bandai
 #: Namco walks (Martin distance, 60-frame horizon) AR(2) and AR(3) are right on 100 % leave-one-out
@@ -47,7 +51,8 @@ def prepare_series(series: AngleSeries, *, fps: float = FPS, joints: Sequence[st
     """``series`` at ``fps``, on its observed joints (those of ``joints`` if given), longest gap-free run.
 
     A joint counts as observed when at least :data:`MIN_OBSERVED` of its frames are finite and it is
-    not constant. Raises ``InputShapeError`` naming ``name`` when no joint is left.
+    not constant; an observed joint whose gaps would cut the run short is dropped too
+    (:data:`MIN_RUN_SHARE`). Raises ``InputShapeError`` naming ``name`` when no joint is left.
     """
     s = series.resample(fps)
     keep = [j for j in (joints if joints is not None else s.joint_names) if j in s.joint_names]
@@ -59,7 +64,32 @@ def prepare_series(series: AngleSeries, *, fps: float = FPS, joints: Sequence[st
         raise InputShapeError(
             f"{name}: no joint is observed in at least {MIN_OBSERVED:.0%} of its frames "
             f"(joints {list(s.joint_names)}{'' if joints is None else f', wanted {list(joints)}'})")
-    return longest_finite_run(s.select(observed))
+    finite_obs = np.isfinite(s.select(observed).values)
+    return longest_finite_run(s.select(_joints_for_a_long_run(observed, finite_obs)))
+
+
+def _longest_run(finite: np.ndarray) -> int:
+    """Length of the longest run of frames where every column is finite."""
+    best = cur = 0
+    for ok in finite.all(axis=1):
+        cur = cur + 1 if ok else 0
+        best = max(best, cur)
+    return best
+
+
+def _joints_for_a_long_run(joints: list[str], finite: np.ndarray) -> list[str]:
+    """``joints`` less the gappy ones whose gaps cut the gap-free run below :data:`MIN_RUN_SHARE` of
+    the frames: one at a time, the joint whose removal lengthens the run most, while it does."""
+    keep = list(range(len(joints)))
+    run = _longest_run(finite)
+    while len(keep) > 1 and run < MIN_RUN_SHARE * finite.shape[0]:
+        runs = [_longest_run(finite[:, [k for k in keep if k != j]]) for j in keep]
+        best = int(np.argmax(runs))
+        if runs[best] <= run:
+            break
+        run = runs[best]
+        del keep[best]
+    return [joints[k] for k in keep]
 
 
 def fit_gait_model(series: AngleSeries, *, model: str = "ar-ica", params: dict[str, Any] | None = None,
