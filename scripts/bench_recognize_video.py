@@ -61,8 +61,8 @@ CONDITIONS = {"clean": {}, "hard": {"texture": "plain", "background": "clutter",
 DISTANCES = ("martin", "subspace", "binet-cauchy", "mean")
 MODEL = "ar-gauss"
 WORKERS = 2
-#: ids of the probe series the package refused (reported with each table)
-UNCLASSIFIED: set[int] = set()
+#: per probe set, the most probes any method could not classify (reported with each table)
+REFUSED: dict[str, int] = {}
 
 
 def _cmu_file(trial: str) -> Path | None:
@@ -129,26 +129,27 @@ def accuracies(gallery: list[AngleSeries], labels: np.ndarray, probes: dict[str,
         warnings.simplefilter("ignore")
         for d in DISTANCES:
             clf = GaitClassifier(model=MODEL, distance=d).fit(gallery, labels)
-            out[d] = {k: _score(lambda s, c=clf: c.predict([s])[0], p, truth) for k, p in probes.items()}
-        out["static stats, 1-NN"] = {k: _baseline(gallery, labels, p, truth) for k, p in probes.items()}
+            out[d] = {k: _score(lambda s, c=clf: c.predict([s])[0], p, truth, k) for k, p in probes.items()}
+        out["static stats, 1-NN"] = {k: _baseline(gallery, labels, p, truth, k) for k, p in probes.items()}
     return out
 
 
-def _score(predict, probes: list[AngleSeries], truth: np.ndarray) -> float:
+def _score(predict, probes: list[AngleSeries], truth: np.ndarray, key: str) -> float:
     """Share of probes labelled right; a probe the package refuses (no joint observed in half its
-    frames, or a gap-free run too short for the model) counts as wrong and is counted in UNCLASSIFIED."""
-    right = []
-    for i, (s, y) in enumerate(zip(probes, truth, strict=True)):
+    frames, or a gap-free run too short for the model) counts as wrong and is counted in REFUSED."""
+    right, refused = [], 0
+    for s, y in zip(probes, truth, strict=True):
         try:
             right.append(predict(s) == y)
         except (SequenceTooShortError, InputShapeError):
-            UNCLASSIFIED.add(id(probes[i]))
+            refused += 1
             right.append(False)
+    REFUSED[key] = max(REFUSED.get(key, 0), refused)
     return float(np.mean(right))
 
 
 def _baseline(gallery: list[AngleSeries], labels: np.ndarray, probes: list[AngleSeries],
-              truth: np.ndarray) -> float:
+              truth: np.ndarray, key: str) -> float:
     """The baseline fitted on the joints each probe observes (a tracked probe may miss some)."""
     fitted: dict[tuple[str, ...], BaselineClassifier] = {}
 
@@ -159,7 +160,7 @@ def _baseline(gallery: list[AngleSeries], labels: np.ndarray, probes: list[Angle
                 [g.select([j for j in joints if j in g.joint_names]) for g in gallery], labels)
         return str(fitted[joints].predict([s])[0])
 
-    return _score(predict, probes, truth)
+    return _score(predict, probes, truth, key)
 
 
 def _table(title: str, acc: dict[str, dict[str, float]], probes: dict[str, list[AngleSeries]]) -> None:
@@ -168,9 +169,10 @@ def _table(title: str, acc: dict[str, dict[str, float]], probes: dict[str, list[
     print("|---" * (2 + len(conds)) + "|")
     for name, a in acc.items():
         print(f"| {name} | {a['mocap']:.0%} | " + " | ".join(f"{a[c]:.0%}" for c in conds) + " |")
-    refused = {k: sum(id(s) in UNCLASSIFIED for s in p) for k, p in probes.items()}
+    refused = {k: REFUSED.get(k, 0) for k in probes}
+    REFUSED.clear()
     print("\nProbes refused (no joint observed in half the frames, or the longest gap-free run too short "
-          "for AR(3)), counted wrong: "
+          "for AR(3)), counted wrong (the most over the methods): "
           + ", ".join(f"{k} {v} of {len(probes[k])}" for k, v in refused.items()) + ".\n")
 
 

@@ -71,7 +71,7 @@ def prepare_series(series: AngleSeries, *, fps: float = FPS, joints: Sequence[st
 def _longest_run(finite: np.ndarray) -> int:
     """Length of the longest run of frames where every column is finite."""
     best = cur = 0
-    for ok in finite.all(axis=1):
+    for ok in np.asarray(finite.all(axis=1)).tolist():
         cur = cur + 1 if ok else 0
         best = max(best, cur)
     return best
