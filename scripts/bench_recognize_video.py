@@ -61,8 +61,9 @@ CONDITIONS = {"clean": {}, "hard": {"texture": "plain", "background": "clutter",
 DISTANCES = ("martin", "subspace", "binet-cauchy", "mean")
 MODEL = "ar-gauss"
 WORKERS = 2
-#: per probe set, the most probes any method could not classify (reported with each table)
-REFUSED: dict[str, int] = {}
+#: (method, probe set) to the number of probes it could not classify (shown in each table)
+REFUSED: dict[tuple[str, str], int] = {}
+BASE = "static stats, 1-NN"
 
 
 def _cmu_file(trial: str) -> Path | None:
@@ -129,12 +130,13 @@ def accuracies(gallery: list[AngleSeries], labels: np.ndarray, probes: dict[str,
         warnings.simplefilter("ignore")
         for d in DISTANCES:
             clf = GaitClassifier(model=MODEL, distance=d).fit(gallery, labels)
-            out[d] = {k: _score(lambda s, c=clf: c.predict([s])[0], p, truth, k) for k, p in probes.items()}
-        out["static stats, 1-NN"] = {k: _baseline(gallery, labels, p, truth, k) for k, p in probes.items()}
+            out[d] = {k: _score(lambda s, c=clf: c.predict([s])[0], p, truth, (d, k))
+                      for k, p in probes.items()}
+        out[BASE] = {k: _baseline(gallery, labels, p, truth, (BASE, k)) for k, p in probes.items()}
     return out
 
 
-def _score(predict, probes: list[AngleSeries], truth: np.ndarray, key: str) -> float:
+def _score(predict, probes: list[AngleSeries], truth: np.ndarray, key: tuple[str, str]) -> float:
     """Share of probes labelled right; a probe the package refuses (no joint observed in half its
     frames, or a gap-free run too short for the model) counts as wrong and is counted in REFUSED."""
     right, refused = [], 0
@@ -144,12 +146,12 @@ def _score(predict, probes: list[AngleSeries], truth: np.ndarray, key: str) -> f
         except (SequenceTooShortError, InputShapeError):
             refused += 1
             right.append(False)
-    REFUSED[key] = max(REFUSED.get(key, 0), refused)
+    REFUSED[key] = refused
     return float(np.mean(right))
 
 
 def _baseline(gallery: list[AngleSeries], labels: np.ndarray, probes: list[AngleSeries],
-              truth: np.ndarray, key: str) -> float:
+              truth: np.ndarray, key: tuple[str, str]) -> float:
     """The baseline fitted on the joints each probe observes (a tracked probe may miss some)."""
     fitted: dict[tuple[str, ...], BaselineClassifier] = {}
 
@@ -168,12 +170,12 @@ def _table(title: str, acc: dict[str, dict[str, float]], probes: dict[str, list[
     print(f"{title}\n\n| method | from mocap | " + " | ".join(f"tracked, {c} render" for c in conds) + " |")
     print("|---" * (2 + len(conds)) + "|")
     for name, a in acc.items():
-        print(f"| {name} | {a['mocap']:.0%} | " + " | ".join(f"{a[c]:.0%}" for c in conds) + " |")
-    refused = {k: REFUSED.get(k, 0) for k in probes}
+        cells = [f"{a[k]:.0%}" + (f" ({REFUSED[name, k]} refused)" if REFUSED.get((name, k)) else "")
+                 for k in ["mocap", *conds]]
+        print(f"| {name} | " + " | ".join(cells) + " |")
     REFUSED.clear()
-    print("\nProbes refused (no joint observed in half the frames, or the longest gap-free run too short "
-          "for AR(3)), counted wrong (the most over the methods): "
-          + ", ".join(f"{k} {v} of {len(probes[k])}" for k, v in refused.items()) + ".\n")
+    print("\nA probe refused (no joint observed in half its frames, or its gap-free run too short for "
+          "AR(3), or for the baseline a gallery joint it lacks) counts as wrong.\n")
 
 
 def main(cache: Path | None = None) -> int:
