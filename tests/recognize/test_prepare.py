@@ -27,3 +27,11 @@ def test_gap_in_every_joint_keeps_the_joints():
     vals[100:104] = np.nan  # every joint lost for 4 frames: dropping joints cannot help
     out = prepare_series(_series(vals))
     assert len(out.joint_names) == 8 and out.n_frames == 100
+
+
+def test_two_joints_lost_together_are_dropped_together():
+    t = np.arange(150) / 30.0
+    vals = np.stack([np.sin(2 * np.pi * (t + k / 8)) for k in range(8)], axis=1)
+    vals[::12, 0:2] = np.nan  # the far arm (shoulder and elbow) lost together every 12th frame
+    out = prepare_series(_series(vals))
+    assert out.joint_names == JOINT_NAMES[2:] and out.n_frames == 150

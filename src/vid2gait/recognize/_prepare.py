@@ -79,17 +79,20 @@ def _longest_run(finite: np.ndarray) -> int:
 
 def _joints_for_a_long_run(joints: list[str], finite: np.ndarray) -> list[str]:
     """``joints`` less the gappy ones whose gaps cut the gap-free run below :data:`MIN_RUN_SHARE` of
-    the frames: one at a time, the joint whose removal lengthens the run most, while it does."""
-    keep = list(range(len(joints)))
-    run = _longest_run(finite)
-    while len(keep) > 1 and run < MIN_RUN_SHARE * finite.shape[0]:
-        runs = [_longest_run(finite[:, [k for k in keep if k != j]]) for j in keep]
-        best = int(np.argmax(runs))
-        if runs[best] <= run:
+    the frames: the gappiest first, as few as reach that share (else the drops giving the longest
+    run), keeping one joint at least; joints with no gap are never dropped."""
+    n = finite.shape[0]
+    gaps = (~finite).sum(axis=0)
+    order = [int(j) for j in np.argsort(-gaps, kind="stable") if gaps[j] > 0][: len(joints) - 1]
+    best_k, best_run = 0, _longest_run(finite)
+    for k in range(1, len(order) + 1):
+        if best_run >= MIN_RUN_SHARE * n:
             break
-        run = runs[best]
-        del keep[best]
-    return [joints[k] for k in keep]
+        run = _longest_run(np.delete(finite, order[:k], axis=1))
+        if run > best_run:
+            best_k, best_run = k, run
+    dropped = set(order[:best_k])
+    return [j for i, j in enumerate(joints) if i not in dropped]
 
 
 def fit_gait_model(series: AngleSeries, *, model: str = "ar-ica", params: dict[str, Any] | None = None,
