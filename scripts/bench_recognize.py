@@ -117,9 +117,12 @@ def baseline_predict(feats: np.ndarray, y: np.ndarray, train: np.ndarray, test: 
 
 
 def baselines(series: list) -> dict:
-    return {"static stats, 1-NN": ("knn", np.array([gait_features(s, features="stats") for s in series])),
-            "stats+spectra, 1-NN": ("knn", np.array([gait_features(s) for s in series])),
-            "stats+spectra, logistic": ("logistic", np.array([gait_features(s) for s in series]))}
+    """The baselines' features, on the joints every series observes (one take misses an elbow)."""
+    common = [j for j in series[0].joint_names if all(j in s.joint_names for s in series)]
+    stats = np.array([gait_features(s, joints=common, features="stats") for s in series])
+    full = np.array([gait_features(s, joints=common) for s in series])
+    return {"static stats, 1-NN": ("knn", stats), "stats+spectra, 1-NN": ("knn", full),
+            "stats+spectra, logistic": ("logistic", full)}
 
 
 def all_predictions(mats: dict, base: dict, y: np.ndarray, train: np.ndarray, test: np.ndarray) -> dict:
