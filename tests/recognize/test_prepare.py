@@ -24,9 +24,17 @@ def test_gappy_joint_dropped_for_a_long_run():
 def test_gap_in_every_joint_keeps_the_joints():
     t = np.arange(150) / 30.0
     vals = np.stack([np.sin(2 * np.pi * (t + k / 8)) for k in range(8)], axis=1)
-    vals[100:104] = np.nan  # every joint lost for 4 frames: dropping joints cannot help
+    vals[40:44] = np.nan  # every joint lost for 4 frames: dropping joints cannot help
     out = prepare_series(_series(vals))
-    assert len(out.joint_names) == 8 and out.n_frames == 100
+    assert len(out.joint_names) == 8 and out.n_frames == 106
+
+
+def test_a_few_missing_frames_keep_the_joint():
+    t = np.arange(150) / 30.0
+    vals = np.stack([np.sin(2 * np.pi * (t + k / 8)) for k in range(8)], axis=1)
+    vals[70:75, 1] = np.nan  # as Bandai walk active_017: the run of 75 frames is half the take
+    out = prepare_series(_series(vals))
+    assert len(out.joint_names) == 8 and out.n_frames == 75
 
 
 def test_two_joints_lost_together_are_dropped_together():

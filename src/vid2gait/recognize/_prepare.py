@@ -22,9 +22,10 @@ FPS = 30.0
 #: A joint with fewer finite frames than this fraction is treated as not observed in that series.
 MIN_OBSERVED = 0.5
 #: A joint whose gaps cut the series' longest gap-free run below this share of its frames is dropped
-#: (the gappiest first) while that lengthens the run: tracked far limbs, observed in 50-90 % of the
-#: frames, otherwise left 12-frame runs of tracked walks, too short for AR(3) (bench (e)).
-MIN_RUN_SHARE = 0.5
+#: (the gappiest first): tracked far arms, observed in 50-90 % of the frames, otherwise left 12-frame
+#: runs of 150-frame tracked walks, too short for AR(3) (bench (e)); below the 0.44-0.45 of the three
+#: Bandai takes with a few missing frames, whose joints are kept (the gallery compared on all joints).
+MIN_RUN_SHARE = 0.4
 #: Model settings for recognition, per kind (overriding the synthesis defaults): one fixed, small
 #: order for every gait, so that every model has the same number of principal angles. On the Bandai
 #: Namco walks (Martin distance, 60-frame horizon) AR(2) and AR(3) are right on 100 % leave-one-out
