@@ -21,6 +21,11 @@ __all__ = ["RECOGNITION_PARAMS", "FPS", "prepare_series", "fit_gait_model", "rea
 FPS = 30.0
 #: A joint with fewer finite frames than this fraction is treated as not observed in that series.
 MIN_OBSERVED = 0.5
+#: A joint whose gaps cut the series' longest gap-free run below this share of its frames is dropped
+#: (the gappiest first): tracked far arms, observed in 50-90 % of the frames, otherwise left 12-frame
+#: runs of 150-frame tracked walks, too short for AR(3) (bench (e)); below the 0.44-0.45 of the three
+#: Bandai takes with a few missing frames, whose joints are kept (the gallery compared on all joints).
+MIN_RUN_SHARE = 0.4
 #: Model settings for recognition, per kind (overriding the synthesis defaults): one fixed, small
 #: order for every gait, so that every model has the same number of principal angles. On the Bandai
 #: Namco walks (Martin distance, 60-frame horizon) AR(2) and AR(3) are right on 100 % leave-one-out
@@ -47,7 +52,8 @@ def prepare_series(series: AngleSeries, *, fps: float = FPS, joints: Sequence[st
     """``series`` at ``fps``, on its observed joints (those of ``joints`` if given), longest gap-free run.
 
     A joint counts as observed when at least :data:`MIN_OBSERVED` of its frames are finite and it is
-    not constant. Raises ``InputShapeError`` naming ``name`` when no joint is left.
+    not constant; an observed joint whose gaps would cut the run short is dropped too
+    (:data:`MIN_RUN_SHARE`). Raises ``InputShapeError`` naming ``name`` when no joint is left.
     """
     s = series.resample(fps)
     keep = [j for j in (joints if joints is not None else s.joint_names) if j in s.joint_names]
@@ -59,7 +65,35 @@ def prepare_series(series: AngleSeries, *, fps: float = FPS, joints: Sequence[st
         raise InputShapeError(
             f"{name}: no joint is observed in at least {MIN_OBSERVED:.0%} of its frames "
             f"(joints {list(s.joint_names)}{'' if joints is None else f', wanted {list(joints)}'})")
-    return longest_finite_run(s.select(observed))
+    finite_obs = np.isfinite(s.select(observed).values)
+    return longest_finite_run(s.select(_joints_for_a_long_run(observed, finite_obs)))
+
+
+def _longest_run(finite: np.ndarray) -> int:
+    """Length of the longest run of frames where every column is finite."""
+    best = cur = 0
+    for ok in np.asarray(finite.all(axis=1)).tolist():
+        cur = cur + 1 if ok else 0
+        best = max(best, cur)
+    return best
+
+
+def _joints_for_a_long_run(joints: list[str], finite: np.ndarray) -> list[str]:
+    """``joints`` less the gappy ones whose gaps cut the gap-free run below :data:`MIN_RUN_SHARE` of
+    the frames: the gappiest first, as few as reach that share (else the drops giving the longest
+    run), keeping one joint at least; joints with no gap are never dropped."""
+    n = finite.shape[0]
+    gaps = (~finite).sum(axis=0)
+    order = [int(j) for j in np.argsort(-gaps, kind="stable") if gaps[j] > 0][: len(joints) - 1]
+    best_k, best_run = 0, _longest_run(finite)
+    for k in range(1, len(order) + 1):
+        if best_run >= MIN_RUN_SHARE * n:
+            break
+        run = _longest_run(np.delete(finite, order[:k], axis=1))
+        if run > best_run:
+            best_k, best_run = k, run
+    dropped = set(order[:best_k])
+    return [j for i, j in enumerate(joints) if i not in dropped]
 
 
 def fit_gait_model(series: AngleSeries, *, model: str = "ar-ica", params: dict[str, Any] | None = None,
