@@ -15,7 +15,8 @@ frames reported lost, the person's height in pixels, and the tracking rate (fram
 initialisation included; the machine is shared, so rates are indicative). Nothing is asserted here.
 
 Usage: ``python scripts/bench_track_person.py [--frames 150] [--sizes 320x240,640x480] [--seeds 0,1,2]
-[--inits keypoints,auto] [--clean] [--in-place] [--json out.json]``
+[--inits keypoints,auto] [--clean] [--in-place] [--json out.json] [--takes "cmu walk"]
+[--variants "before:person_prior=1.0;after:"]``
 """
 
 from __future__ import annotations
@@ -54,16 +55,39 @@ def _size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def measure(video, init: str) -> dict:
-    """Track a :class:`PersonVideo` from its frame-0 keypoints or automatically; errors in degrees."""
-    from vid2gait.conventions import JOINT_NAMES
-    from vid2gait.track import track_video
+def _variants(text: str) -> list[tuple[str, dict]]:
+    """``--variants``: ``name:field=value,stage.field=value;name2:...`` (``TrackOptions`` fields, JSON
+    values; a bare field is a ``FitOptions`` one), one tracker each."""
+    out = []
+    for part in filter(None, (p.strip() for p in text.split(";"))):
+        name, _, fields = part.partition(":")
+        kv = {}
+        for item in filter(None, (f.strip() for f in fields.split(","))):
+            key, _, val = item.partition("=")
+            kv[key.strip()] = json.loads(val)
+        out.append((name.strip(), kv))
+    return out
 
+
+def measure(video, init: str, fields: dict | None = None) -> dict:
+    """Track a :class:`PersonVideo` from its frame-0 keypoints or automatically (with the options
+    ``fields`` changed, as :func:`_variants` gives them); errors in degrees."""
+    from dataclasses import replace
+
+    from vid2gait.conventions import JOINT_NAMES
+    from vid2gait.track import TrackOptions, track_video
+
+    opts = TrackOptions()
+    for key, value in (fields or {}).items():
+        stage, _, name = key.rpartition(".")
+        stage = stage or "fit"
+        value = tuple(value) if isinstance(value, list) else value
+        opts = replace(opts, **{stage: replace(getattr(opts, stage), **{name: value})})
     kp = video.keypoints_at(0) if init == "keypoints" else None
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # lost frames are counted, not raised
-        res = track_video(video.frames, init=kp, fps=video.fps)
+        res = track_video(video.frames, init=kp, fps=video.fps, options=opts)
     seconds = time.perf_counter() - t0
     n = video.n_frames
     first = 0 if init == "keypoints" else min(30, n // 3)
@@ -107,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--inits", default="keypoints,auto")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
+    ap.add_argument("--takes", default="", help="only these clips (comma-separated, e.g. 'cmu walk')")
+    ap.add_argument("--variants", default="default:",
+                    help="trackers compared on the same clips: 'name:field=value,...;name2:...' (FitOptions)")
     ap.add_argument(
         "--clean",
         action="store_true",
@@ -117,15 +144,20 @@ def main(argv: list[str] | None = None) -> int:
     sizes = [_size(s) for s in args.sizes.split(",")]
     seeds = [int(s) for s in args.seeds.split(",")]
     inits = [s.strip() for s in args.inits.split(",")]
+    variants = _variants(args.variants)
+    takes = [t.strip() for t in args.takes.split(",") if t.strip()]
     rows = []
     _warm_up()
     t_all = time.perf_counter()
     print(
-        f"{'clip':12s} {'size':>8s} {'seed':>4s} {'init':9s} {'frames':>6s} {'h px':>5s} {'main':>7s} "
+        f"{'clip':12s} {'size':>8s} {'seed':>4s} {'init':9s} {'variant':10s} {'frames':>6s} {'h px':>5s} "
+        f"{'main':>7s} "
         f"{'joint':15s} {'main %':>6s} {'lost':>4s} {'fps':>6s}",
         flush=True,
     )
     for name, gait, path in _TAKES:
+        if takes and name not in takes:
+            continue
         if not path.is_file():
             print(f"{name:12s} skipped: {path} not present")
             continue
@@ -143,12 +175,13 @@ def main(argv: list[str] | None = None) -> int:
                     in_place=args.in_place,
                     **(_CLEAN if args.clean else {}),
                 )
-                for init in inits:
-                    m = measure(video, init)
-                    m.update(clip=name, size=f"{w}x{h}", seed=seed, init=init, facing=facing)
+                for init, (vname, fit) in ((i, v) for i in inits for v in variants):
+                    m = measure(video, init, fit)
+                    m.update(clip=name, size=f"{w}x{h}", seed=seed, init=init, facing=facing, variant=vname)
                     rows.append(m)
                     print(
-                        f"{name:12s} {m['size']:>8s} {seed:4d} {init:9s} {n:6d} {m['height_px']:5.0f} "
+                        f"{name:12s} {m['size']:>8s} {seed:4d} {init:9s} {vname[:10]:10s} {n:6d} "
+                        f"{m['height_px']:5.0f} "
                         f"{m['main']:7.2f} {m['main_joint']:15s} {100 * m['main_reported']:6.1f} "
                         f"{m['lost']:4d} {m['fps']:6.1f}",
                         flush=True,
@@ -156,15 +189,16 @@ def main(argv: list[str] | None = None) -> int:
     print("\nsummary (median over seeds of the worst joint, median share reported):")
     for name in dict.fromkeys(r["clip"] for r in rows):
         for size in dict.fromkeys(r["size"] for r in rows):
-            for init in inits:
-                sel = [r for r in rows if (r["clip"], r["size"], r["init"]) == (name, size, init)]
+            for init, (vname, _) in ((i, v) for i in inits for v in variants):
+                sel = [r for r in rows
+                       if (r["clip"], r["size"], r["init"], r["variant"]) == (name, size, init, vname)]
                 if sel:
                     main_ = np.median([r["main"] for r in sel])
                     rep = np.median([r["main_reported"] for r in sel])
                     fps = np.median([r["fps"] for r in sel])
                     txt = f"{main_:.1f}" if math.isfinite(main_) else "inf"
                     print(
-                        f"  {name:12s} {size:>8s} {init:9s} main {txt:>6s} deg, "
+                        f"  {name:12s} {size:>8s} {init:9s} {vname[:10]:10s} main {txt:>6s} deg, "
                         f"reported {100 * rep:5.1f} %, {fps:6.1f} fps"
                     )
     print(f"(total {time.perf_counter() - t_all:.0f} s)")

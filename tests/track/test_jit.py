@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from vid2gait.body._skeleton import Pose
 from vid2gait.body._support import _rasterise_jit, rasterise
 from vid2gait.synthetic import render_gait
 from vid2gait.track import TrackOptions
+from vid2gait.track.foreground import background_levels
 from vid2gait.track.frame._gauss_newton import data_terms
 from vid2gait.track.frame._points import Pyramid
 from vid2gait.track.frame._rows import axes_terms, compose_normal_equations, photometric_moments_jit
@@ -77,10 +79,17 @@ def _grey(frame):
     return cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
 
 
-@pytest.mark.parametrize("gait, t, offset, level", [("walk", 4, 0.5, 0), ("walk", 4, 2.0, 1),
-                                                    ("run", 6, 1.0, 0), ("run", 6, -1.5, 1)])
-def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level):
+@pytest.mark.parametrize("gait, t, offset, level, layers", [
+    ("walk", 4, 0.5, 0, False), ("walk", 4, 2.0, 1, True), ("run", 6, 1.0, 0, True),
+    ("run", 6, -1.5, 1, False)])
+def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level, layers):
     tr, pyr, pose = _state_at(gait, t, offset)
+    if layers:  # the background layer (a median of the first frames) and the segments' gains
+        video = render_gait(gait, t + 1, rng=2, size=(320, 240))
+        tr.background = background_levels([_grey(f) for f in video.frames], 2)
+        tr.fit_opts = replace(tr.fit_opts, max_segment_gain=2.0)
+    bg, prior = tr.background_at(level)
+    assert (prior > 0.0) == layers
     kernel = _jit.compiled(photometric_moments_jit)
     assert kernel is not None
     f = 0.5 ** level
@@ -97,7 +106,8 @@ def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level):
     assert terms is not None
     H0, g0 = terms
     M, v = tr.moments[level]
-    n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, s,
+    n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, bg, prior,
+                  tr.fit_opts.max_segment_gain, s,
                   float(pose.position[0]) * f, float(pose.position[1]) * f, float(tr.noise),
                   tr.fit_opts.key_weight, tr.fit_opts.prev_weight, M, v)
     axes, wq = axes_terms(tr.sk.chain, G)

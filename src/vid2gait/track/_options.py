@@ -61,6 +61,14 @@ class FitOptions:
     estimate_yaw: bool = False  # also track the yaw (otherwise: as fitted at initialisation)
     key_weight: float = 1.0  # weight of the keyframe residuals
     prev_weight: float = 0.5  # weight of the previous-frame residuals (drifts; half the keyframe's)
+    # layers: a point's fit weight times 1 - exp(-e^2 / 2 s^2) of its residual e against the clip's
+    # background (static camera), s this many noise levels (points the background explains drop out); 0: off
+    layer_noise: float = 0.0  # 2: tried, worse on render-person walks across (docs/benchmarks_person.md)
+    # ... for a run whose initial pose has at least this share of its points off the background
+    layer_min_share: float = 0.5
+    # lighting: each segment's keyframe intensities times its least-squares gain onto the frame, within
+    # 1 / max_segment_gain .. max_segment_gain (shade is 0.45-0.7 of the sun in render-person); 1: off
+    max_segment_gain: float = 1.0
     max_points: int = 4000  # template points at most (their spacing grows to fit)
     freeze_support: float = 0.25  # a limb with less of its points visible keeps its angles (hidden)
     # prior standard deviations of the update around the prediction: root v (x, y, z), w (x, y, z), joints
@@ -73,6 +81,10 @@ class FitOptions:
     min_checked: int = 10  # fewer keyframe points visible at the fit: no residual measured
     bad_segment_points: int = 8  # a segment with this many checked points can make its limb bad
     bad_segment_inliers: float = 0.5  # ... when fewer than this share of them are inliers
+    # ... and is one of the limb's first this many segments (upper arm, forearm; thigh, shank, foot). 2 (a
+    # misfitting rigid foot leaves its leg measured) helps render-person walks in place (legs' median RMSE
+    # 12.5 -> 8.3 deg) but moves a stick run's far shoulder to 1.006 deg (test tolerance 1.0): kept at 3
+    veto_segments: int = 3
     trusted_segment_points: int = 15  # a segment needs this many checked points to be judged alone
     trusted_segment_inliers: float = 0.85  # ... and this share of inliers to refresh the keyframe
     trusted_limb_points: int = 30  # a limb judged as a whole (its segments too small) needs these
@@ -80,6 +92,12 @@ class FitOptions:
     # a frame's confidence is its inlier share, lowered where less of the template than this is visible
     full_support: float = 0.25
     key_fill_confidence: float = 0.8  # a frame this confident adds its newly seen points to the keyframe
+    # template update: a frame this confident moves the keyframe intensities of its trusted inlier points
+    # this share of the way to its own (the appearance follows the person); 0: a fixed template
+    template_rate: float = 0.0
+    template_confidence: float = 0.8
+    # ... only points further than this many noise levels from the clip's background (static camera)
+    template_person_noise: float = 3.0
     cost_tau_noise: float = 4.0  # limb costs truncate residuals at this many noise levels
     cost_min_noise: float = 5.0  # ... the noise at least this (grey levels)
     cost_min_points: int = 10  # a limb with fewer keyframe points is not costed

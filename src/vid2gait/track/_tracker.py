@@ -27,6 +27,7 @@ from ._info import TrackInfo
 from ._options import TrackOptions
 from ._result import TrackResult
 from ._shared import LIMBS, reported_yaw
+from .foreground import background_levels
 from .init import auto_keypoints, calibrated_keypoints, measured_thickness, resolve_init
 from .init._person import find_person, person_guide, person_summary
 from .post import Tracked, post_stages
@@ -334,16 +335,17 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if opts.fit.flow_init else None  # type: ignore[attr-defined]
     person = prep.person
     again = reacquirer(clip.frames, factor, person) if opts.loss.reacquire else None
+    background = background_levels(grey, opts.fit.pyramid_levels) if opts.fit.layer_noise > 0.0 else None
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
-                     flow=flow, reacquire=again)
+                     flow=flow, reacquire=again, background=background)
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
         outcome = loop.run(kp)
         if opts.init.backward and kp.frame >= opts.init.min_backward_seconds * clip.fps:
             report["backward_frames"] = track_backward(grey, buffers, kp, opts, prep.person, prep.factor,
-                                                       thickness, prep.method == "auto", flow)
+                                                       thickness, prep.method == "auto", flow, background)
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)

@@ -1,5 +1,7 @@
-"""foreground: the background model of a clip and its foreground silhouettes at the working size."""
+"""foreground: the background model of a clip, its foreground silhouettes at the working size, and the
+background layer of the fit."""
 
+from ._layers import background_levels, ownership
 from ._silhouettes import Silhouettes, working_colour
 
-__all__ = ["Silhouettes", "working_colour"]
+__all__ = ["Silhouettes", "working_colour", "background_levels", "ownership"]

@@ -4,12 +4,14 @@ robustly weighted least-squares problem for the root twist and the joint angles.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..._jit import compiled
 from ...body import Pose
+from ..foreground._layers import ownership
 from ._points import Pyramid
 from ._rows import (
     MAD_TO_SIGMA,
@@ -20,6 +22,7 @@ from ._rows import (
     normal_equations,
     normal_from_moments_jit,
     photometric_moments_jit,
+    segment_gains,
 )
 from ._sampling import sample_xy, visible_xy
 from ._solver import Prior, abs_median, apply_update, solve_rows, tukey
@@ -64,14 +67,16 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
         ref_ok = np.stack([state.key_valid[sel][ref], state.prev_valid[sel][ref]])
         ref_seg = kin.segments[ref]
         img = pyr.levels[level]
+        bg, bg_sigma = state.background_at(level)
         for _ in range(n_it):
             G = chain.segment_poses(pose.root, pose.angles)
             s = float(pose.scale) * f
             if kernel is not None and compose is not None:  # the same terms, fused (compiled)
                 M, v = state.moments[level]
-                n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, s,
-                              float(pose.position[0]) * f, float(pose.position[1]) * f, float(state.noise),
-                              o.key_weight, o.prev_weight, M, v)
+                n_on = kernel(G, kin.rest_h, kin.segments, kin.run_of, ref, refs, ref_ok, eroded, img, bg,
+                              bg_sigma, o.max_segment_gain, s, float(pose.position[0]) * f,
+                              float(pose.position[1]) * f,
+                              float(state.noise), o.key_weight, o.prev_weight, M, v)
                 if n_on < _POINTS_PER_PARAMETER * n_act:
                     break
                 H, g = np.empty((n_act, n_act)), np.empty(n_act)
@@ -105,13 +110,20 @@ def data_terms(state: TrackState, kin: PointSet, G: np.ndarray, s: float, pose: 
     idx = ref[on]
     smp = sample_xy(img, x[on], y[on])
     ok = ref_ok[:, on]
-    E = smp[0] - refs[:, on]  # (2, m): keyframe and previous-frame residuals
+    seg = kin.segments[idx]
+    k0 = ok[0]
+    gain = segment_gains(smp[0][k0], refs[0, on][k0], seg[k0], state.sk.chain.n_segments, o.max_segment_gain)
+    E = smp[0] - refs[:, on]  # (2, m): keyframe (times its segment's gain) and previous-frame residuals
+    E[0] = smp[0] - gain[seg] * refs[0, on]
     # robust scale from the current residuals (wide while misaligned, the noise once converged)
     scale = max(state.noise, MAD_TO_SIGMA * float(abs_median(E[ok])))
     Wt = tukey(E, TUKEY_C * scale)
     fac = np.array([[o.key_weight / scale ** 2], [o.prev_weight / scale ** 2]], dtype=np.float32)
     Wt *= fac  # (the weights are float32, as the residuals)
     Wt *= ok
+    bg, bg_sigma = state.background_at(round(math.log2(1.0 / f)))
+    if bg_sigma > 0.0:  # the layers: the person's ownership against the background image
+        Wt *= ownership(smp[0] - sample_xy(bg, x[on], y[on]), bg_sigma)
     axes, wq = axes_terms(state.sk.chain, G)
     return normal_equations(kin, PT, idx, smp[1], smp[2], s, axes, wq, Wt[0] + Wt[1],
                             Wt[0] * E[0] + Wt[1] * E[1], active)

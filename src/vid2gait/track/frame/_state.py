@@ -19,6 +19,7 @@ __all__ = ["TrackState"]
 
 _ROOT_ACTIVE = (0, 1, 2, 5)  # v_x, v_y, log-scale, in-plane rotation
 _YAW = 4  # the root's rotation about the vertical axis (estimate_yaw)
+_NO_BACKGROUND = np.zeros((1, 1), dtype=np.float32)  # what the kernel gets where the layers are off
 
 
 class TrackState(SupportMaps):
@@ -57,6 +58,30 @@ class TrackState(SupportMaps):
         for ks in self.limb_segments:
             self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
         self.segment_points = np.bincount(segs, minlength=skeleton.chain.n_segments)  # points per segment
+        # the clip's background per pyramid level (static camera; foreground.background_levels), or None
+        self.background: list[np.ndarray] | None = None
+
+    def background_at(self, level: int) -> tuple[np.ndarray, float]:
+        """The background image of ``level`` and its noise (grey levels) for the fit's layers; 0 (and a
+        dummy image) where there is no background or the layers are off."""
+        k = self.fit_opts.layer_noise
+        if self.background is None or k <= 0.0:
+            return _NO_BACKGROUND, 0.0
+        return self.background[level], k * float(self.noise)
+
+    def keep_background(self, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> bool:
+        """Keep the background layer for this run only where it sees the person at the initial ``pose``:
+        at least ``layer_min_share`` of the visible points off the background by two of its noise levels
+        (a person who stays in place is part of the median background); drops it otherwise."""
+        if self.background is None or not np.any(vis):
+            return self.background is not None
+        val = sample(pyr.grey[0], self.project(pose, 0)[vis])
+        bg = sample(self.background[0], self.project(pose, 0)[vis])
+        sigma = self.fit_opts.layer_noise * float(self.noise)
+        share = float(np.mean(np.abs(val - bg) > 2.0 * sigma)) if sigma > 0 else 0.0
+        if share < self.fit_opts.layer_min_share:
+            self.background = None
+        return self.background is not None
 
     def sample_refs(self, pyr: Pyramid, pose: Pose) -> list[np.ndarray]:
         """The template points' intensities at ``pose``, one array per pyramid level."""
@@ -95,6 +120,25 @@ class TrackState(SupportMaps):
                 self.key[lev][new] = vals[lev][new]
             self.key_valid |= new
         return int(np.sum(new))
+
+    def on_person(self, pose: Pose, values: np.ndarray, min_grey: float) -> np.ndarray:
+        """Per point, whether its level-0 intensity ``values`` at ``pose`` differs from the clip's background
+        there by more than ``min_grey`` (all points where there is no background model)."""
+        if self.background is None:
+            return np.ones(len(values), dtype=bool)
+        bg = sample(self.background[0], self.project(pose, 0))
+        return np.abs(values - bg) > min_grey
+
+    def refresh_key(self, update: np.ndarray, rate: float) -> int:
+        """Move the keyframe intensities of the points ``update`` this share of the way to the
+        previous-frame references (this frame's, :meth:`set_prev`): the template follows the person's
+        appearance where the frame's fit is trusted (issue 14's template update)."""
+        upd = update & self.key_valid & self.prev_valid
+        if np.any(upd):
+            for lev in range(len(self.key)):
+                k = self.key[lev]
+                k[upd] += np.float32(rate) * (self.prev[lev][upd] - k[upd])
+        return int(np.sum(upd))
 
     def limb_costs(self, pyr: Pyramid, pose: Pose) -> np.ndarray:
         """Per limb, mean truncated squared keyframe residual at level 0 over its keyframe points, a hidden

@@ -15,7 +15,7 @@ from .._options import TrackOptions
 from .._shared import LIMBS
 from ._gauss_newton import refine
 from ._points import Pyramid, sample
-from ._rows import MAD_TO_SIGMA
+from ._rows import MAD_TO_SIGMA, segment_gains
 from ._search import limb_search, limb_support
 from ._solver import Prior, abs_median, apply_update, pose_difference
 from ._state import TrackState
@@ -201,7 +201,8 @@ class FrameStep:
         inlier = np.zeros_like(m)
         rms, mad, inliers = math.nan, math.nan, 0.0
         if np.sum(m) > o.min_checked:
-            e = sample(pyr.grey[0], uv[m]) - tr.key[0][m]
+            val, key, seg = sample(pyr.grey[0], uv[m]), tr.key[0][m], tr.pts.segments[m]
+            e = val - segment_gains(val, key, seg, tr.sk.chain.n_segments, o.max_segment_gain)[seg] * key
             good = np.abs(e) < max(o.inlier_noise * tr.noise, o.min_inlier_grey)
             inlier[m] = good
             rms = float(np.sqrt(np.mean(e ** 2)))
@@ -211,9 +212,9 @@ class FrameStep:
         n_seg = tr.sk.chain.n_segments
         n_chk = np.bincount(tr.pts.segments[m], minlength=n_seg).tolist()
         n_inl = np.bincount(tr.pts.segments[m & inlier], minlength=n_seg).tolist()
-        # a limb is bad when one of its segments mostly misfits the keyframe
+        # a limb is bad when one of its first veto_segments segments mostly misfits the keyframe
         bad = np.array([any(n_chk[k] >= o.bad_segment_points and n_inl[k] < o.bad_segment_inliers * n_chk[k]
-                            for k in ks) for ks in tr.limb_segments])
+                            for k in ks[:o.veto_segments]) for ks in tr.limb_segments])
         confidence = inliers * min(1.0, support / o.full_support)
         return FrameFit(pose=pose, frozen=frozen, limb_bad=bad, visible=vis, checked=m, inlier=inlier,
                         rms=rms, mad=mad, inliers=inliers, support=support, confidence=float(confidence),
@@ -228,3 +229,7 @@ class FrameStep:
         if fit.confidence > o.key_fill_confidence:
             tr.fill_key(pyr, fit.pose, fit.visible, tr.trusted(fit.checked, fit.inlier))
         tr.set_prev(pyr, fit.pose, fit.visible)
+        if o.template_rate > 0.0 and fit.confidence > o.template_confidence:
+            upd = fit.checked & fit.inlier & tr.trusted(fit.checked, fit.inlier)
+            upd &= tr.on_person(fit.pose, tr.prev[0], o.template_person_noise * tr.noise)
+            tr.refresh_key(upd, o.template_rate)

@@ -63,6 +63,7 @@ class FrameLoop:
     guessed_start: bool = False
     progress: Callable[[int, int], None] | None = None
     flow: object = None
+    background: list[np.ndarray] | None = None  # the clip's background per level (the fit's layers)
 
     def run(self, kp: Keypoints) -> RunOutcome:
         """Track from ``kp`` (working pixels) to the end of the clip, re-acquiring after each loss."""
@@ -94,11 +95,13 @@ class FrameLoop:
         out.skeleton, out.yaw, out.facing = skeleton, pose.yaw, pose.facing
         h, w = self.grey[0].shape
         tr = TrackState(skeleton, pose, (h, w), self.options)
+        tr.background = self.background
         pyr = self.pyramids.get(t, None)
         if self.masks is not None:
             self.masks.ahead(t)
         vis = tr.visibility(pose)
         tr.fill_key(pyr, pose, vis)
+        tr.keep_background(pyr, pose, vis)
         tr.set_prev(pyr, pose, vis)
         self.buffers.store(t, pose, skeleton, self.factor, 1.0, 0.0)
         return tr, pose, pyr, vis
