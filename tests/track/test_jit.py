@@ -18,8 +18,9 @@ from vid2gait.synthetic import render_gait
 from vid2gait.track import TrackOptions
 from vid2gait.track.foreground import background_levels
 from vid2gait.track.frame._gauss_newton import data_terms
+from vid2gait.track.frame._moments import photometric_moments_jit
 from vid2gait.track.frame._points import Pyramid
-from vid2gait.track.frame._rows import axes_terms, compose_normal_equations, photometric_moments_jit
+from vid2gait.track.frame._rows import axes_terms, compose_normal_equations
 from vid2gait.track.frame._sampling import _erode_jit, eroded_labels
 from vid2gait.track.frame._state import TrackState
 
@@ -87,7 +88,7 @@ def test_compiled_gauss_newton_terms_match_numpy(gait, t, offset, level, layers)
     if layers:  # the background layer (a median of the first frames) and the segments' gains
         video = render_gait(gait, t + 1, rng=2, size=(320, 240))
         tr.background = background_levels([_grey(f) for f in video.frames], 2)
-        tr.fit_opts = replace(tr.fit_opts, max_segment_gain=2.0)
+        tr.fit_opts = replace(tr.fit_opts, layer_noise=2.0, max_segment_gain=2.0)
     bg, prior = tr.background_at(level)
     assert (prior > 0.0) == layers
     kernel = _jit.compiled(photometric_moments_jit)

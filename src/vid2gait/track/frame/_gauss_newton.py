@@ -12,6 +12,7 @@ import numpy as np
 from ..._jit import compiled
 from ...body import Pose
 from ..foreground._layers import ownership
+from ._moments import photometric_moments_jit, segment_gains
 from ._points import Pyramid
 from ._rows import (
     MAD_TO_SIGMA,
@@ -21,8 +22,6 @@ from ._rows import (
     axes_terms,
     normal_equations,
     normal_from_moments_jit,
-    photometric_moments_jit,
-    segment_gains,
 )
 from ._sampling import sample_xy, visible_xy
 from ._solver import Prior, abs_median, apply_update, solve_rows, tukey
@@ -41,7 +40,7 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
     """``pose`` refined on the keyframe and previous-frame residuals of frame ``pyr``, coarse to fine.
 
     One support map per level (at the level's start pose); each step's data terms come from one
-    compiled loop over the points (:func:`._rows.photometric_moments_jit` and
+    compiled loop over the points (:func:`._moments.photometric_moments_jit` and
     :func:`._rows.normal_from_moments_jit`; without Numba the batched NumPy expressions of
     :func:`data_terms`, the same terms); a level stops early when no joint moves more than ``step_tol``
     and the root less than ``root_step_tol_px``.
@@ -97,7 +96,7 @@ def data_terms(state: TrackState, kin: PointSet, G: np.ndarray, s: float, pose: 
                ref: np.ndarray, refs: np.ndarray, ref_ok: np.ndarray, ref_seg: np.ndarray, eroded: np.ndarray,
                img: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """The data part ``(H, g)`` of one Gauss-Newton step of :func:`refine` in NumPy
-    (:func:`._rows.photometric_moments_jit` is the compiled equivalent); None when fewer than three
+    (:func:`._moments.photometric_moments_jit` is the compiled equivalent); None when fewer than three
     points per active parameter are visible."""
     o = state.fit_opts
     PT = kin.camera_points_T(G)

@@ -14,8 +14,9 @@ from ...body import Pose
 from .._options import TrackOptions
 from .._shared import LIMBS
 from ._gauss_newton import refine
+from ._moments import segment_gains
 from ._points import Pyramid, sample
-from ._rows import MAD_TO_SIGMA, segment_gains
+from ._rows import MAD_TO_SIGMA
 from ._search import limb_search, limb_support
 from ._solver import Prior, abs_median, apply_update, pose_difference
 from ._state import TrackState
