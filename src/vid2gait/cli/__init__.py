@@ -120,6 +120,18 @@ def _logs_above_bars(args: argparse.Namespace) -> Any:
     return logging_redirect_tqdm()
 
 
+def add_person_arguments(p: argparse.ArgumentParser, what: str) -> None:
+    """``--start``, ``--end`` and ``--person``, shared by ``track`` and ``run`` (``what``: the verb)."""
+    p.add_argument("--start", default=None, metavar="T",
+                   help=f"{what} from this frame (120) or time (4s, 4.5s) on; keypoints frames still count "
+                        "from the clip's start; only the frames up to --end are decoded")
+    p.add_argument("--end", default=None, metavar="T", help=f"{what} up to this frame or time (exclusive)")
+    p.add_argument("--person", default=None, metavar="SPEC",
+                   help="whom to track where several people are in view: walker (default: the one who "
+                        "walks), largest, an index from 'vid2gait people VIDEO', or x,y@frame; with --init, "
+                        "the person at its pelvis")
+
+
 def progress_enabled(args: argparse.Namespace) -> bool:
     """Whether to show tqdm bars: not with ``-q``, and only on a terminal (a redirected log gets no
     cursor codes)."""

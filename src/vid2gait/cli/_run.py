@@ -13,6 +13,8 @@ __all__ = ["add_parser"]
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``run``; defaults live in :func:`vid2gait.pipeline.run_folder`."""
+    from . import add_person_arguments
+
     p = subparsers.add_parser(
         "run",
         help="track + fit + synthesize + report, for every video in a folder",
@@ -35,14 +37,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--fps", type=float, metavar="FPS",
                    help="frame rate of the inputs (frame folders store none: default 30; video files keep "
                    "their own unless given)")
-    p.add_argument("--start", default=None, metavar="T",
-                   help="process each clip from this frame (120) or time (4s) on (keypoints frames still "
-                        "count from the clip's start)")
-    p.add_argument("--end", default=None, metavar="T", help="process each clip up to this frame or time")
-    p.add_argument("--person", default=None, metavar="SPEC",
-                   help="whom to track where several people are in view: walker (default: the one who "
-                        "walks), largest, an index from 'vid2gait people VIDEO', or x,y@frame; with --init, "
-                        "the person at its pelvis")
+    add_person_arguments(p, "process each clip")
     p.add_argument("--webm", action="store_true",
                    help="also write WebM copies of tracked.mp4 and synth_overlay.mp4, which report.html "
                    "plays in the browser (slow: VP8 encodes 6-7x slower than the mp4 files)")

@@ -15,6 +15,8 @@ logger = logging.getLogger(__name__)
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``track``."""
+    from . import add_person_arguments
+
     p = subparsers.add_parser(
         "track",
         help="track the joint angles of a walking person in one or more videos",
@@ -43,14 +45,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--refine-init", action=argparse.BooleanOptionalAction, default=True,
                    help="without --init: self-calibrate the automatic initial pose over the first "
                         "~1.5 s (default on; ~2-3 s per clip)")
-    p.add_argument("--start", default=None, metavar="T",
-                   help="track from this frame (120) or time (4s, 4.5s) on; --init's frame counts from the "
-                        "clip's start; only the frames up to --end are decoded")
-    p.add_argument("--end", default=None, metavar="T", help="track up to this frame or time (exclusive)")
-    p.add_argument("--person", default=None, metavar="SPEC",
-                   help="whom to track where several people are in view: walker (default: the one who "
-                        "walks), largest, an index from 'vid2gait people VIDEO', or x,y@frame; with --init, "
-                        "the person at its pelvis")
+    add_person_arguments(p, "track")
     p.add_argument("--thickness", type=float, default=None, metavar="FACTOR",
                    help="the person's limbs and trunk this many times as thick as the default skeleton's "
                         "(default: measured at the initialisation)")
@@ -89,41 +84,13 @@ def _write_overlay(video, result, path: Path) -> None:
     write_tracked_overlay(video, result, path)
 
 
-def _read(src: Path, args: argparse.Namespace):
-    """The video (its ``--start`` / ``--end`` part), the part, and the init keypoints counted from it."""
-    from ..keypoints import Keypoints, read_keypoints
-    from ..video import ClipRange, probe_video, read_part, read_video
-
-    init = args.init
-    if args.start is None and args.end is None:
-        return read_video(src, fps=args.fps), ClipRange(), init
-    rate = args.fps or probe_video(src).fps
-    part = ClipRange.parse(args.start, args.end, rate)
-    video = read_part(src, part, fps=args.fps)
-    if init is not None:
-        kp = read_keypoints(init)
-        if not part.start <= kp.frame < part.start + video.n_frames:
-            raise ValueError(f"--init keypoints are for frame {kp.frame}, outside the tracked frames "
-                             f"{part.start}..{part.start + video.n_frames - 1}")
-        init = Keypoints(kp.points, frame=kp.frame - part.start, facing=kp.facing)
-    return video, part, init
-
-
-def _counted_from(result, part):
-    """``result`` with its angles timed from the clip's start (``part.start``) and the part in its info."""
-    from dataclasses import replace
-
-    if part.whole:
-        return result
-    result.info["clip_range"] = part.to_dict()
-    return replace(result, angles=replace(result.angles, start_frame=part.start))
-
-
 def _run(args: argparse.Namespace) -> int:
     from .._columns import SIDECAR_NAME, write_columns_sidecar
     from ..errors import Vid2GaitError
+    from ..keypoints import read_keypoints
     from ..mocap import write_track_keypoints
     from ..track import track_video
+    from ..video import read_range
     from . import progress_enabled
 
     out = Path(args.out)
@@ -144,7 +111,10 @@ def _run(args: argparse.Namespace) -> int:
         stem = src.stem if src.is_file() else src.name
         bar = None
         try:
-            video, part, init = _read(src, args)
+            video, part = read_range(src, args.start, args.end, fps=args.fps)
+            init = args.init
+            if init is not None and not part.whole:
+                init = part.local(read_keypoints(init), video.n_frames, src)
             if progress_enabled(args):
                 from tqdm import tqdm
 
@@ -157,7 +127,7 @@ def _run(args: argparse.Namespace) -> int:
                         bar.set_description_str(stem, refresh=False)
                     bar.update(done - bar.n)
 
-            result = _counted_from(track_video(video, init=init, progress=progress, **kwargs), part)
+            result = part.stamp(track_video(video, init=init, progress=progress, **kwargs))
             d = out / stem
             result.save(d)
             write_track_keypoints(result, d)

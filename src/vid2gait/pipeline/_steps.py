@@ -59,7 +59,7 @@ class VideoSteps:
         self.notes: list[str] = []
         self.sim_seeds: dict[str, int] = {}  # set by models(); the fidelity reuses them
         self.suspect = ""  # why the tracked angles look unlike a gait (judge_gait), when they do
-        self.part: Any = None  # the ClipRange processed, when --start/--end ask for part of the clip
+        self.part: Any = None  # the ClipRange processed (--start/--end), set by read()
 
     def _stage(self, name: str, done: int, total: int) -> None:
         report_stage(self.progress, name, done, total)
@@ -92,16 +92,11 @@ class VideoSteps:
 
     def read(self) -> Any:
         """The video's frames; at least 2."""
-        from ..video import ClipRange, probe_video, read_part, read_video
+        from ..video import read_range
 
         t0 = time.perf_counter()
         self._stage("read", 0, 1)
-        o = self.options
-        if o.start is None and o.end is None:
-            video = read_video(self.path, fps=o.fps)
-        else:
-            self.part = ClipRange.parse(o.start, o.end, o.fps or probe_video(self.path).fps)
-            video = read_part(self.path, self.part, fps=o.fps)
+        video, self.part = read_range(self.path, self.options.start, self.options.end, fps=self.options.fps)
         self.stages["read"] = time.perf_counter() - t0
         if video.n_frames < 2:
             raise SequenceTooShortError(f"'{self.path}' has {video.n_frames} frame; tracking needs at "
@@ -118,8 +113,8 @@ class VideoSteps:
 
         if init is not None and not isinstance(init, Keypoints):
             init = read_keypoints(init, frame_size=video.frame_size)  # type: ignore[arg-type]
-        if init is not None and self.part is not None:
-            init = self._init_in_part(init, video.n_frames)
+        if init is not None:
+            init = self.part.local(init, video.n_frames, self.path) if not self.part.whole else init
 
         def track_progress(done: int, total: int) -> None:
             self._stage("track", done, total)
@@ -132,11 +127,7 @@ class VideoSteps:
         track = track_video(video, init=init, progress=None if quiet else track_progress,
                             person=self.options.person)
         self.stages["track"] = time.perf_counter() - t0
-        if self.part is not None:
-            from dataclasses import replace
-
-            track.info["clip_range"] = self.part.to_dict()
-            track = replace(track, angles=replace(track.angles, start_frame=self.part.start))
+        track = self.part.stamp(track)
         self._judge(track.info.get("verdict") or {})
         track.save(self.tmp)
         write_track_keypoints(track, self.tmp)  # keypoints.csv and .trc, for other tools
@@ -146,16 +137,6 @@ class VideoSteps:
                               {"title": f"{self.name}: tracked angles"})])
         self._poll()
         return track
-
-    def _init_in_part(self, init: Any, n_frames: int) -> Any:
-        """Init keypoints counted from the clip's start, moved to the part's frames (an error outside)."""
-        from ..keypoints import Keypoints
-
-        a = self.part.start
-        if not a <= init.frame < a + n_frames:
-            raise ValueError(f"'{self.path}': the init keypoints are for frame {init.frame}, outside the "
-                             f"processed frames {a}..{a + n_frames - 1} (--start/--end)")
-        return Keypoints(init.points, frame=init.frame - a, facing=init.facing)
 
     def _judge(self, verdict: dict) -> None:
         """Fail a video whose tracked angles are not a gait; note a suspect one (its status says so)."""

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputShapeError
 
-__all__ = ["ClipRange", "parse_time", "read_part"]
+__all__ = ["ClipRange", "parse_time", "read_part", "read_range"]
 
 _TIME = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*(s?)\s*$")
 
@@ -66,6 +66,43 @@ class ClipRange:
 
     def to_dict(self) -> dict:
         return {"start_frame": self.start, "end_frame": self.end}
+
+    def local(self, keypoints, n_frames: int, source: object):
+        """Keypoints whose frame counts from the clip's start, counted from this part instead.
+
+        Raises
+        ------
+        InputShapeError
+            If their frame is outside the part's ``n_frames`` frames.
+        """
+        from ..keypoints import Keypoints
+
+        a = self.start
+        if not a <= keypoints.frame < a + n_frames:
+            raise InputShapeError(f"'{source}': the init keypoints are for frame {keypoints.frame}, outside "
+                                  f"the tracked frames {a}..{a + n_frames - 1} (--start/--end)")
+        return Keypoints(keypoints.points, frame=keypoints.frame - a, facing=keypoints.facing)
+
+    def stamp(self, result):
+        """A track ``result`` of this part with its angles timed from the clip's start and the part in
+        its ``info["clip_range"]`` (the whole clip: as it is)."""
+        from dataclasses import replace
+
+        if self.whole:
+            return result
+        result.info["clip_range"] = self.to_dict()
+        return replace(result, angles=replace(result.angles, start_frame=self.start))
+
+
+def read_range(path: str | os.PathLike[str], start: str | None, end: str | None, *,
+               fps: float | None = None):
+    """The video of ``--start`` / ``--end`` (the whole clip when both are None) and its :class:`ClipRange`."""
+    from ._read import probe_video, read_video
+
+    if start is None and end is None:
+        return read_video(path, fps=fps), ClipRange()
+    part = ClipRange.parse(start, end, fps or probe_video(path).fps)
+    return read_part(path, part, fps=fps), part
 
 
 def read_part(path: str | os.PathLike[str], part: ClipRange, *, fps: float | None = None):

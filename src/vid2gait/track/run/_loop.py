@@ -134,8 +134,11 @@ class FrameLoop:
                              fit.frozen.astype(int), fit.limb_bad.astype(int),
                              np.round(fit.search_gain or [], 2), np.round(np.degrees(fit.pose.angles), 1))
             buf.store(u, fit.pose, tr.sk, self.factor, fit.confidence, fit.rms)
-            root = fit.pose.root_row()
-            lost_at = self.loss.lost_from(u, fit.confidence, np.array([root[0], root[1]]) / self.factor)
+            pelvis = None
+            if self.loss.uses_pelvis:  # (only a rule that knows the person looks at where the model is)
+                root = fit.pose.root_row()
+                pelvis = np.array([root[0], root[1]]) / self.factor
+            lost_at = self.loss.lost_from(u, fit.confidence, pelvis)
             if lost_at is not None:
                 break
             step.learn(pyr, fit, first=u == t + 1)

@@ -14,7 +14,10 @@ __all__ = ["LossRule", "LowConfidence", "OffPerson", "off_person"]
 
 
 class LossRule(Protocol):
-    """Decides, frame by frame, whether the track is lost and from which frame."""
+    """Decides, frame by frame, whether the track is lost and from which frame; ``uses_pelvis``: whether
+    it needs the model's pelvis (the frame loop computes it only then)."""
+
+    uses_pelvis: bool
 
     def reset(self) -> None:
         """A new tracking run starts (after an initialisation)."""
@@ -27,6 +30,8 @@ class LossRule(Protocol):
 class LowConfidence:
     """Lost after ``LossOptions.frames`` consecutive frames below ``LossOptions.threshold``; the loss
     starts at the first of them."""
+
+    uses_pelvis = False
 
     def __init__(self, options: LossOptions) -> None:
         self.threshold, self.frames = options.threshold, options.frames
@@ -59,6 +64,8 @@ class OffPerson(LowConfidence):
 
     ``box_at(frame)``: the person's box at a frame of the run (input pixels), or None where unseen.
     """
+
+    uses_pelvis = True
 
     def __init__(self, options: LossOptions, box_at: Callable[[int], np.ndarray | None]) -> None:
         super().__init__(options)
