@@ -31,7 +31,10 @@ def run_amc():
     return read_asf_amc(S09 / "09.asf", S09 / "09_06.amc")
 
 
-def test_amc_and_bvh_of_the_same_take_agree(walk_amc, walk_bvh):
+def test_amc_and_bvh_of_the_same_take_agree():
+    # as recorded, leading frames kept: the two files give the same geometry frame by frame
+    walk_amc = read_asf_amc(S16 / "16.asf", S16 / "16_15.amc", drop_tpose=False)
+    walk_bvh = read_bvh(S16 / "16_15.bvh", drop_tpose=False)
     assert walk_amc.fps == walk_bvh.fps == 30.0
     assert walk_amc.n_frames == walk_bvh.n_frames == 118  # 471 frames at 120 Hz = 3.92 s
     assert walk_amc.joint_names == walk_bvh.joint_names == JOINT_NAMES
@@ -42,6 +45,23 @@ def test_amc_and_bvh_of_the_same_take_agree(walk_amc, walk_bvh):
     assert rmse.max() <= 0.5, dict(zip(JOINT_NAMES, rmse.round(3)))
     # the same frames are undefined in both (left arm held out sideways in the first frames)
     np.testing.assert_array_equal(np.isnan(walk_amc.values), np.isnan(walk_bvh.values))
+    assert np.isnan(walk_amc.values[0]).any()
+
+
+def test_leading_zeroed_arm_is_dropped(walk_amc, walk_bvh):
+    # CMU 16_15: lhumerus 0 0 0 in the AMC's first two frames (the arm out sideways, its sagittal angles
+    # undefined); the BVH swings the arm in over its first 4 frames at 120 Hz (17-27 deg each, then < 4)
+    assert walk_amc.meta["dropped_frames"] == 2 and walk_bvh.meta["dropped_frames"] == 4
+    assert np.isfinite(walk_amc.values).all() and np.isfinite(walk_bvh.values).all()
+    assert walk_amc.n_frames == 118 and walk_bvh.n_frames == 117
+    # the same motion after the drop: within 1 deg per joint once the BVH's start (2 source frames
+    # later, 1/60 s) is accounted for by comparing on the AMC's time base
+    t_amc = np.arange(walk_amc.n_frames) / 30.0
+    t_bvh = np.arange(walk_bvh.n_frames) / 30.0 + 2 / 120.0
+    common = t_amc[(t_amc >= t_bvh[0]) & (t_amc <= t_bvh[-1])]
+    bvh = np.column_stack([np.interp(common, t_bvh, walk_bvh.degrees[:, j]) for j in range(8)])
+    amc = walk_amc.degrees[np.isin(t_amc, common)]
+    assert np.sqrt(np.mean((amc - bvh) ** 2, axis=0)).max() < 1.0
 
 
 def test_meta_names_source_and_rate(walk_amc, walk_bvh):
@@ -50,7 +70,7 @@ def test_meta_names_source_and_rate(walk_amc, walk_bvh):
     assert walk_bvh.meta["source"].endswith("16_15.bvh")
     assert walk_amc.meta["skeleton"].endswith("16.asf")
     assert walk_amc.meta["joints"]["left_thigh"] == "lfemur"
-    assert walk_bvh.meta["dropped_frames"] == 0
+    assert walk_bvh.meta["dropped_frames"] == 4 and walk_amc.meta["dropped_frames"] == 2
     assert walk_bvh.root is None
 
 
@@ -83,7 +103,7 @@ def test_hip_flexion_is_positive_when_thigh_is_forward():
     skel = parse_asf(S16 / "16.asf")
     motion = parse_amc(S16 / "16_15.amc", skel)
     start, end = asf_positions(skel, motion)
-    s = read_asf_amc(S16 / "16.asf", S16 / "16_15.amc", fps=None)
+    s = read_asf_amc(S16 / "16.asf", S16 / "16_15.amc", fps=None, drop_tpose=False)
     travel = start["root"][-1] - start["root"][0]
     travel[1] = 0.0
     travel /= np.linalg.norm(travel)
@@ -106,9 +126,9 @@ def test_walking_knee_has_two_bumps_per_stride(walk_amc):
 
 def test_source_rate_is_kept_when_fps_is_none():
     s = read_bvh(S16 / "16_15.bvh", fps=None)
-    assert s.fps == 120.0 and s.n_frames == 471
+    assert s.fps == 120.0 and s.n_frames == 471 - 4  # the 4 leading frames of the swinging-in arm dropped
     a = read_asf_amc(S16 / "16.asf", S16 / "16_15.amc", fps=None, source_fps=60.0)
-    assert a.fps == 60.0 and a.n_frames == 471
+    assert a.fps == 60.0 and a.n_frames == 471 - 2  # the 2 frames of the zeroed arm
 
 
 def test_load_mocap_dispatches_on_suffix(walk_amc, walk_bvh):

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..conventions import JOINT_NAMES
 
-__all__ = ["axis_rotation", "euler_matrix", "sagittal_angles", "leading_tpose_frames"]
+__all__ = ["axis_rotation", "euler_matrix", "sagittal_angles", "leading_dropout_frames"]
 
 #: Fraction of a segment's length that must lie in the sagittal plane for its angle to be defined.
 MIN_IN_PLANE = 0.2
@@ -166,30 +166,34 @@ def sagittal_angles(
     return np.column_stack([out[j] for j in JOINT_NAMES])
 
 
-def leading_tpose_frames(
-    start: dict[str, np.ndarray], end: dict[str, np.ndarray], *, neck: np.ndarray | None = None
-) -> int:
-    """1 when frame 0 is a T-pose unlike the rest of the take (as in cgspeed's CMU BVH files), else 0.
+#: A segment turning faster than this (deg/s; 20 deg between frames at 30 Hz) is not moving as a limb ...
+DROPOUT_RATE_DEG_S = 600.0
+#: ... when none of its turns after the take's first moments comes within this share of that turn ...
+DROPOUT_RATIO = 0.25
+#: ... and it falls in the take's first this many seconds.
+DROPOUT_MAX_SECONDS = 0.1
 
-    Frame 0 counts as a T-pose when both upper arms are abducted more than 60 degrees from the trunk's
-    downward axis (3-D angle), and an upper arm turns more than 20 degrees from frame 0 to frame 1 while
-    no later frame-to-frame turn exceeds a quarter of that jump (motion capture at >= 24 Hz never
-    jumps so much between neighbouring frames).
+
+def leading_dropout_frames(start: dict[str, np.ndarray], end: dict[str, np.ndarray], fps: float) -> int:
+    """Leading frames that are not the take's motion: how many to drop (0 for an ordinary take).
+
+    Known kinds: a calibration T-pose in frame 0 (cgspeed's CMU BVH files: both upper arms jump 70-90
+    deg into the walk) and bones zeroed in the first frames (CMU 16_15's AMC gives ``lhumerus 0 0 0``
+    in frames 1-2, the left arm straight out sideways; its BVH swings the arm in over 4 frames at
+    120 Hz, 17-27 deg each, then never more than 4). The rule, per segment (``start`` to ``end`` per
+    key): every frame up to the last turn within the first :data:`DROPOUT_MAX_SECONDS` that is faster
+    than :data:`DROPOUT_RATE_DEG_S` and that no later turn comes within :data:`DROPOUT_RATIO` of.
     """
-    n = len(start["left_thigh"])
-    if n < 3:
+    n = len(next(iter(start.values())))
+    head = max(1, int(round(DROPOUT_MAX_SECONDS * fps)))
+    if n < 2 * head + 2:
         return 0
-    pelvis = 0.5 * (start["left_thigh"] + start["right_thigh"])
-    if neck is None:
-        neck = 0.5 * (start["left_upperarm"] + start["right_upperarm"])
-    down = _unit(pelvis - neck)
-    jumps = []
-    for side in ("left", "right"):
-        arm = _unit(end[f"{side}_upperarm"] - start[f"{side}_upperarm"])
-        if np.degrees(np.arccos(np.clip(arm[0] @ down[0], -1, 1))) <= 60.0:
-            return 0
-        turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", arm[1:], arm[:-1]), -1, 1)))
-        jumps.append(turn)
-    turn = np.maximum(*jumps)
-    first, rest = turn[0], turn[1:].max()
-    return int(first > 20.0 and rest < 0.25 * first)
+    drop = 0
+    for key in start:
+        u = _unit(end[key] - start[key])
+        turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", u[1:], u[:-1]), -1.0, 1.0)))
+        floor = max(DROPOUT_RATE_DEG_S / fps, turn[head:].max() / DROPOUT_RATIO)
+        fast = np.flatnonzero(turn[:head] > floor)
+        if fast.size:
+            drop = max(drop, int(fast[-1]) + 1)
+    return drop

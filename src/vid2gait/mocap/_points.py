@@ -23,7 +23,7 @@ from ..errors import FileFormatError, listed
 from ..series import AngleSeries
 from ._asf_amc import asf_positions, parse_amc, parse_asf
 from ._bvh import parse_bvh
-from ._geometry import leading_tpose_frames, vertical_axis
+from ._geometry import leading_dropout_frames, vertical_axis
 from ._names import match_segments, split_side
 from ._read import _bvh_segment_ends, _find_asf, _find_neck, _snap_fps
 
@@ -137,20 +137,6 @@ def _bvh_raw(path: Path) -> tuple[dict[str, np.ndarray], float]:
         top = _farthest(pos[:, i], below(i))
         if top is not None:
             raw["head_top"] = top
-    if leading_tpose_frames(
-        {
-            f"{s}_{k}": raw[f"{s}_{j}"]
-            for s in ("left", "right")
-            for k, j in (("thigh", "hip"), ("upperarm", "shoulder"))
-        },
-        {
-            f"{s}_{k}": raw[f"{s}_{j}"]
-            for s in ("left", "right")
-            for k, j in (("thigh", "knee"), ("upperarm", "elbow"))
-        },
-        neck=raw.get("neck"),
-    ):
-        raw = {k: v[1:] for k, v in raw.items()}
     return raw, _snap_fps(1.0 / data.frame_time)
 
 
@@ -185,6 +171,16 @@ def _asf_raw(path: Path, source_fps: float, asf: Path | None) -> tuple[dict[str,
     if heads:
         raw["head_base"], raw["head_top"] = start[heads[0]], end[heads[0]]
     return raw, float(source_fps)
+
+
+_SEGMENT_POINTS = (("hip", "knee"), ("knee", "ankle"), ("shoulder", "elbow"), ("elbow", "wrist"))
+
+
+def _without_leading_dropout(raw: dict[str, np.ndarray], fps: float) -> dict[str, np.ndarray]:
+    """The points without the leading frames that are not motion, exactly as ``load_mocap`` drops them."""
+    keys = [(f"{s}_{a}", f"{s}_{b}") for s in ("left", "right") for a, b in _SEGMENT_POINTS]
+    drop = leading_dropout_frames({a + b: raw[a] for a, b in keys}, {a + b: raw[b] for a, b in keys}, fps)
+    return {k: v[drop:] for k, v in raw.items()} if drop else raw
 
 
 def _complete(raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -245,8 +241,9 @@ def read_mocap_points(
 ) -> MocapPoints:
     """Read the body points of a ``.bvh`` or ``.amc`` take in the body frame (module Convention).
 
-    The frames are those of :func:`~vid2gait.mocap.load_mocap` with the same ``fps`` (a BVH calibration
-    T-pose in frame 0 is dropped the same way), so the points and the angles describe the same poses.
+    The frames are those of :func:`~vid2gait.mocap.load_mocap` with the same ``fps`` (leading frames
+    that are not motion, a T-pose or zeroed bones, are dropped the same way), so the points and the
+    angles describe the same poses.
 
     Parameters
     ----------
@@ -274,6 +271,7 @@ def read_mocap_points(
         raw, src_fps = _asf_raw(path, source_fps, None if asf is None else Path(asf))
     else:
         raise FileFormatError(f"mocap file '{path}' has suffix {path.suffix!r}; expected .bvh or .amc")
+    raw = _without_leading_dropout(raw, src_fps)
     raw = _complete(raw)
     rot, origin, thigh = _body_frame(raw)
     stacked = np.stack([raw[n] for n in MOCAP_POINT_NAMES], axis=1)

@@ -14,7 +14,7 @@ from ..errors import FileFormatError
 from ..series import AngleSeries
 from ._asf_amc import asf_positions, parse_amc, parse_asf
 from ._bvh import BVHData, bvh_positions, parse_bvh
-from ._geometry import leading_tpose_frames, sagittal_angles
+from ._geometry import leading_dropout_frames, sagittal_angles
 from ._names import SEGMENTS, is_end_word, match_segments, split_side
 
 __all__ = ["read_bvh", "read_asf_amc", "load_mocap"]
@@ -60,6 +60,20 @@ def _finish(values: np.ndarray, *, fps_src: float, fps: float | None, meta: dict
     elif fps is not None:
         series = series.resample(fps)
     return series
+
+
+def _drop_leading(start: dict[str, np.ndarray], end: dict[str, np.ndarray], neck: np.ndarray | None,
+                  fps: float, path: object, enabled: bool
+                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray | None, int]:
+    """The segments (and neck) without the leading frames that are not motion (a T-pose, zeroed bones)."""
+    drop = leading_dropout_frames(start, end, fps) if enabled else 0
+    if drop:
+        logger.info("%s: the first %d frame(s) are not motion (a T-pose or zeroed bones); dropped",
+                    path, drop)
+        start = {k: v[drop:] for k, v in start.items()}
+        end = {k: v[drop:] for k, v in end.items()}
+        neck = None if neck is None else neck[drop:]
+    return start, end, neck, drop
 
 
 def _bvh_segment_ends(data: BVHData, found: dict[str, str]) -> dict[str, int]:
@@ -121,8 +135,8 @@ def read_bvh(
     fps : float or None, default 30.0
         Resample to this rate (:meth:`AngleSeries.resample`); None keeps the source rate.
     drop_tpose : bool, default True
-        Drop frame 0 when it is a calibration T-pose unlike the rest of the take (cgspeed CMU files;
-        detection in :func:`vid2gait.mocap._geometry.leading_tpose_frames`).
+        Drop leading frames that are not motion: a calibration T-pose in frame 0 (cgspeed CMU files),
+        bones zeroed in the first frames (:func:`vid2gait.mocap._geometry.leading_dropout_frames`).
 
     Returns
     -------
@@ -155,14 +169,9 @@ def read_bvh(
     end = {k: pos[:, ends[k]] for k in _KEYS}
     neck_name = _find_neck({j.name: parent_of[j.name] for j in data.joints if not j.end_site})
     neck = None if neck_name is None else pos[:, data.index(neck_name)]
-    drop = leading_tpose_frames(start, end, neck=neck) if drop_tpose else 0
-    if drop:
-        logger.info("%s: frame 0 is a T-pose; dropped", data.path)
-        start = {k: v[drop:] for k, v in start.items()}
-        end = {k: v[drop:] for k, v in end.items()}
-        neck = None if neck is None else neck[drop:]
-    values = sagittal_angles(start, end, neck=neck)
     fps_src = _snap_fps(1.0 / data.frame_time)
+    start, end, neck, drop = _drop_leading(start, end, neck, fps_src, data.path, drop_tpose)
+    values = sagittal_angles(start, end, neck=neck)
     meta = {
         "source": str(data.path),
         "source_fps": fps_src,
@@ -180,6 +189,7 @@ def read_asf_amc(
     *,
     fps: float | None = 30.0,
     source_fps: float = 120.0,
+    drop_tpose: bool = True,
 ) -> AngleSeries:
     """Read an Acclaim ASF skeleton and AMC motion as the eight sagittal flexion angles.
 
@@ -194,6 +204,9 @@ def read_asf_amc(
         Resample to this rate; None keeps ``source_fps``.
     source_fps : float, default 120.0
         Frame rate of the AMC file (AMC has no rate field; CMU captured at 120 Hz).
+    drop_tpose : bool, default True
+        Drop leading frames that are not motion (bones zeroed in the first frames, as CMU 16_15's left
+        arm; :func:`vid2gait.mocap._geometry.leading_dropout_frames`), as :func:`read_bvh` does.
 
     Returns
     -------
@@ -234,11 +247,10 @@ def read_asf_amc(
             )
     start, end = asf_positions(skel, motion)
     neck_name = _find_neck(parent_of)
-    values = sagittal_angles(
-        {k: start[found[k]] for k in _KEYS},
-        {k: end[found[k]] for k in _KEYS},
-        neck=None if neck_name is None else start[neck_name],
-    )
+    seg_start, seg_end, neck, drop = _drop_leading(
+        {k: start[found[k]] for k in _KEYS}, {k: end[found[k]] for k in _KEYS},
+        None if neck_name is None else start[neck_name], float(source_fps), amc, drop_tpose)
+    values = sagittal_angles(seg_start, seg_end, neck=neck)
     meta = {
         "source": str(amc),
         "skeleton": str(skel.path),
@@ -246,6 +258,7 @@ def read_asf_amc(
         "format": "asf/amc",
         "joints": found,
         "neck": neck_name or "shoulders",
+        "dropped_frames": drop,
     }
     return _finish(values, fps_src=float(source_fps), fps=fps, meta=meta)
 
