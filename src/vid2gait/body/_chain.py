@@ -112,10 +112,14 @@ class KinematicChain:
     twists : ndarray of shape (n_joints, 6)
         Joint twists in the root frame at the zero pose.
     joint_names : sequence of str, length n_joints, optional
+    n_required : int, optional
+        How many leading joints an ``angles`` vector must give (all by default); the joints after them
+        (the skeleton's ankles) are posed at 0 where ``angles`` leaves them out.
     """
 
     def __init__(self, segment_names: Sequence[str], parents: Sequence[int], joints: Sequence[int],
-                 twists: np.ndarray, *, joint_names: Sequence[str] | None = None) -> None:
+                 twists: np.ndarray, *, joint_names: Sequence[str] | None = None,
+                 n_required: int | None = None) -> None:
         self.segment_names = tuple(segment_names)
         self.parents = tuple(int(p) for p in parents)
         self.joints = tuple(int(j) for j in joints)
@@ -130,6 +134,10 @@ class KinematicChain:
                 raise InputShapeError(f"segment {k} has parent {p}; parents must come first (or be -1)")
         self.joint_names = tuple(joint_names) if joint_names is not None else tuple(
             f"joint{j}" for j in range(n_j))
+        self.n_required = n_j if n_required is None else int(n_required)
+        if not 0 <= self.n_required <= n_j:
+            raise InputShapeError(f"n_required must be within 0..{n_j} (the chain's joints); "
+                                  f"got {n_required}")
         # chain[k, j]: joint j lies on the path root -> segment k
         chain = np.zeros((n_seg, n_j), dtype=bool)
         for k in range(n_seg):
@@ -164,10 +172,15 @@ class KinematicChain:
         return len(self.twists)
 
     def _check_angles(self, angles: np.ndarray) -> np.ndarray:
+        """``angles`` as a flat (n_joints,) vector: all the joints, or the ``n_required`` leading ones
+        (the rest posed at 0)."""
         a = np.asarray(angles, dtype=float).reshape(-1)
-        if a.shape != (self.n_joints,):
-            raise InputShapeError(f"angles must have shape ({self.n_joints},); got {np.shape(angles)}")
-        return a
+        if a.shape == (self.n_joints,):
+            return a
+        if a.shape == (self.n_required,):
+            return np.concatenate([a, np.zeros(self.n_joints - self.n_required)])
+        sizes = f"({self.n_joints},)" + (f" or ({self.n_required},)" if self.n_required < self.n_joints else "")
+        raise InputShapeError(f"angles must have shape {sizes}; got {np.shape(angles)}")
 
     def segment_poses(self, root: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """Poses of every segment, ``g_root @ prod exp(xi_j theta_j)`` over the chain.

@@ -5,8 +5,10 @@ Convention
 Body frame: x forward, y up, z to the person's right; the pelvis centre is the origin
 (``docs/conventions.md``). Unit length = thigh length. Joints are the eight 1-DOF sagittal joints of
 :data:`vid2gait.conventions.JOINT_NAMES`; hips, shoulders and elbows turn about ``+z`` (positive =
-forward), knees about ``-z`` (positive = shank behind the thigh's line). Ankles are fixed (the foot
-points forward, at 90 degrees to the shank). The root rotation (body to camera frame) is
+forward), knees about ``-z`` (positive = shank behind the thigh's line). The foot points forward, at
+90 degrees to the shank: fixed, or (``ankles=True``) turned by an ankle hinge about ``+z`` through the
+ankle, two further joints :data:`ANKLE_NAMES` after the eight (positive = toe up, dorsiflexion; 0 =
+neutral), not among the output angles. The root rotation (body to camera frame) is
 ``R_facing @ R_y(+-yaw) @ R_z(-lean)``: lean tilts the trunk toward the facing direction, positive
 yaw turns the person's front toward the camera.
 """
@@ -22,7 +24,7 @@ from ..conventions import FACINGS, JOINT_NAMES, KEYPOINT_NAMES
 from ..errors import InputShapeError, listed
 from ._chain import Camera, KinematicChain, revolute_twist
 
-__all__ = ["Skeleton", "Pose", "root_rotation", "DEFAULT_GEOMETRY"]
+__all__ = ["Skeleton", "Pose", "root_rotation", "DEFAULT_GEOMETRY", "ANKLE_NAMES"]
 
 #: Proportions of the default skeleton (unit = thigh length), shared with ``vid2gait.synthetic``.
 DEFAULT_GEOMETRY: dict[str, float] = {
@@ -42,6 +44,9 @@ SEGMENT_NAMES: tuple[str, ...] = (
 )
 _PARENTS = (-1, 0, 0, 2, 0, 4, 5, 0, 7, 0, 9, 10)
 _JOINTS = (-1, -1, 0, 1, 2, 3, -1, 4, 5, 6, 7, -1)  # indices into JOINT_NAMES
+#: The ankle hinges of a skeleton with ``ankles=True``: chain joints 8 and 9, after JOINT_NAMES.
+ANKLE_NAMES: tuple[str, ...] = ("left_ankle", "right_ankle")
+_ANKLE_JOINTS = (-1, -1, 0, 1, 2, 3, 8, 4, 5, 6, 7, 9)  # ... the feet on their ankles
 _FACING_R = {"right": np.diag([1.0, -1.0, -1.0]), "left": np.diag([-1.0, -1.0, 1.0])}
 
 
@@ -78,8 +83,9 @@ class Pose:
         Pixels per unit length.
     rotation : ndarray of shape (3, 3)
         Body-to-camera rotation (see :func:`root_rotation`).
-    angles : ndarray of shape (8,)
-        Joint angles in ``JOINT_NAMES`` order, radians.
+    angles : ndarray of shape (8,) or (10,)
+        Joint angles in ``JOINT_NAMES`` order, radians, then the ankles (:data:`ANKLE_NAMES`) for a
+        skeleton that has them (left out: neutral).
     facing : {'left', 'right'}
     yaw : float
         Yaw used to build ``rotation`` (radians); informative.
@@ -149,12 +155,16 @@ class Skeleton:
     geometry : dict, optional
         Lengths and radii (keys of :data:`DEFAULT_GEOMETRY`), units of thigh length; missing keys take
         the defaults.
+    ankles : bool, default False
+        Give each foot an ankle hinge (chain joints 8, 9: :data:`ANKLE_NAMES`); poses may still give the
+        eight ``JOINT_NAMES`` angles alone (the ankles then neutral).
     """
 
     segment_names = SEGMENT_NAMES
+    #: the output joints (the chain's first eight; ``chain.joint_names`` adds the ankles where present)
     joint_names = JOINT_NAMES
 
-    def __init__(self, geometry: dict[str, float] | None = None) -> None:
+    def __init__(self, geometry: dict[str, float] | None = None, *, ankles: bool = False) -> None:
         geo = dict(DEFAULT_GEOMETRY)
         if geometry:
             unknown = set(geometry) - set(DEFAULT_GEOMETRY)
@@ -182,13 +192,15 @@ class Skeleton:
             pts[f"{side}_toe"] = pts[f"{side}_ankle"] + [g["foot"], 0.0, 0.0]
         self.rest_points = pts
         z = np.array([0.0, 0.0, 1.0])
+        self.ankles = bool(ankles)
+        names = JOINT_NAMES + (ANKLE_NAMES if self.ankles else ())
         twists = []
-        for name in JOINT_NAMES:
+        for name in names:
             side, kind = name.split("_")
             centre = pts[f"{side}_{kind}"]
             twists.append(revolute_twist(-z if kind == "knee" else z, centre))
-        self.chain = KinematicChain(SEGMENT_NAMES, _PARENTS, _JOINTS, np.array(twists),
-                                    joint_names=JOINT_NAMES)
+        self.chain = KinematicChain(SEGMENT_NAMES, _PARENTS, _ANKLE_JOINTS if self.ankles else _JOINTS,
+                                    np.array(twists), joint_names=names, n_required=len(JOINT_NAMES))
         caps = [(pts["pelvis"], neck, g["r_trunk"]), (head, head, g["head_radius"])]
         for side in ("left", "right"):
             caps += [
@@ -220,18 +232,24 @@ class Skeleton:
         geo = dict(self.geometry)
         for k in _BODY_RADII:
             geo[k] *= factor
-        return type(self)(geo)
+        return type(self)(geo, ankles=self.ankles)
+
+    def with_ankles(self) -> Skeleton:
+        """This skeleton with an ankle hinge on each foot (the same geometry; itself if it has them)."""
+        return self if self.ankles else type(self)(self.geometry, ankles=True)
 
     def to_dict(self) -> dict:
-        """JSON-able description (``{"kind": "gait-skeleton", "version": 1, "geometry": {...}}``)."""
-        return {"kind": "gait-skeleton", "version": 1, "geometry": dict(self.geometry)}
+        """JSON-able description (``{"kind": "gait-skeleton", "version": 1, "geometry": {...}}``, and
+        ``"ankles": true`` for a skeleton with ankle hinges)."""
+        doc = {"kind": "gait-skeleton", "version": 1, "geometry": dict(self.geometry)}
+        return doc | {"ankles": True} if self.ankles else doc
 
     @classmethod
     def from_dict(cls, doc: dict) -> Skeleton:
         """Inverse of :meth:`to_dict`."""
         if not isinstance(doc, dict) or doc.get("kind") != "gait-skeleton":
             raise ValueError(f"not a skeleton description (expected kind 'gait-skeleton'); got {doc!r:.80}")
-        return cls(doc.get("geometry"))
+        return cls(doc.get("geometry"), ankles=bool(doc.get("ankles", False)))
 
     # ------------------------------------------------------------------ posing
     def keypoints_at(self, pose: Pose) -> np.ndarray:

@@ -153,6 +153,15 @@ class FitOptions:
     # per-segment widths (track/init/_widths.py): each run's capsule radii fitted to the frame's edges at its
     # initial pose (loose clothes, hair), after the global thickness (no measurable gain on render-person)
     fit_widths: bool = False
+    # --- ankles (issue 14; body/_skeleton.py, docs/tracker.md "Ankles") ---
+    # each foot turns on an ankle hinge fitted by the Gauss-Newton step (a rigid foot misfits at toe-off
+    # and flags its leg); False: the foot rigid at 90 degrees to the shank
+    ankles: bool = False
+    # prior standard deviation (radians) of an ankle's update around the prediction
+    ankle_prior_sigma: float = math.radians(20.0)
+    # ... and of its pull toward neutral (the foot at 90 degrees to the shank; few points: without it the
+    # ankle takes up the leg's misfit)
+    ankle_neutral_sigma: float = math.radians(10.0)
 
 
 @dataclass(frozen=True)

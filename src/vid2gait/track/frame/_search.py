@@ -127,7 +127,7 @@ def _search_limb(track, st: _Start, i: int, statics: tuple, angles: np.ndarray, 
     """Search limb ``i``: its best grid candidate replaces its angles (in place) where it clearly beats
     the start; returns the cost ratio best/start (1 when not searched)."""
     j1, j2, names = LIMBS[i]
-    ks, c1, c2, sgn2, in_limb = statics
+    ks, c1, c2, sgn2, in_limb, _ = statics
     lm = in_limb[st.seg0]
     n_limb = int(np.count_nonzero(lm))
     if n_limb < _MIN_LIMB_POINTS:
@@ -142,7 +142,7 @@ def _search_limb(track, st: _Start, i: int, statics: tuple, angles: np.ndarray, 
     fit0, frac0 = float(np.sum(e2l[seen0])) / max(n0, 1), n0 / n_limb
     if n0 >= _MIN_SEEN_POINTS and good0 >= options.keep_inliers * n0:
         return 1.0  # the prediction already fits: no search
-    score = _limb_scorer(track, st, i, statics, occ_lut, tau)
+    score = _limb_scorer(track, st, i, statics, occ_lut, tau, angles)
     if wide:
         A1, A2 = _WIDE_GRID["leg" if len(names) == 3 else "arm"]
         T1, T2 = A1 - angles[j1], A2 - angles[j2]
@@ -162,21 +162,25 @@ def _search_limb(track, st: _Start, i: int, statics: tuple, angles: np.ndarray, 
     return ratio
 
 
-def _limb_scorer(track, st: _Start, i: int, statics: tuple, occ_lut: np.ndarray, tau: float):
+def _limb_scorer(track, st: _Start, i: int, statics: tuple, occ_lut: np.ndarray, tau: float,
+                 angles: np.ndarray):
     """``score(a1, a2) -> (fit, seen share, n seen, n good)`` per candidate of limb ``i``'s two angles.
 
     Distal points turn about the knee/elbow (z in the rest frame), then all about the proximal joint:
     rotations about z commute, so a distal point is P -> rot(a1 + a2')(P - c2) + rot(a1)(c2 - c1) + c1;
     with the root rotation and the camera that is per candidate row an affine map of the fixed offsets
     (dx, dy): u = p dx + q dy + r (+ the z term). The proximal points depend on a1 only: they are scored
-    once per distinct a1 (the grids repeat each a1 over all the a2 offsets).
+    once per distinct a1 (the grids repeat each a1 over all the a2 offsets). A foot on an ankle hinge keeps
+    its ``angles``' ankle angle (the Gauss-Newton fit turns it): its points are turned about the ankle first.
     """
-    _, c1, c2, sgn2, _ = statics
+    _, c1, c2, sgn2, _, ankle = statics
     level, img, R, s, off = st.level, st.img, st.R, st.s, st.off
     sel = sel_level_key(track, level)
     _, on_prox, on_dist = track.limb_points[i]
     prox, dist = sel & on_prox, sel & on_dist
     Pp, Pd = track.pts.rest[prox], track.pts.rest[dist]
+    if ankle is not None and angles[ankle[0]] != 0.0:
+        Pd = _turned_foot(Pd, track.pts.segments[dist] == ankle[1], float(angles[ankle[0]]), ankle[2])
     T = np.concatenate([track.key[level][prox], track.key[level][dist]])
     Px = np.concatenate([Pp[:, 0], Pd[:, 0]])
     Py = np.concatenate([Pp[:, 1], Pd[:, 1]])
@@ -206,6 +210,17 @@ def _limb_scorer(track, st: _Start, i: int, statics: tuple, occ_lut: np.ndarray,
         return fit, n_seen / (n1 + len(Td)), n_seen, gp[inv] + gd
 
     return score
+
+
+def _turned_foot(P: np.ndarray, foot: np.ndarray, angle: float, centre: np.ndarray) -> np.ndarray:
+    """Rest points ``P`` (n, 3) with those of the ``foot`` turned by ``angle`` about the ankle hinge
+    (``+z`` through ``centre``), as the chain poses them before the knee and hip."""
+    out = P.copy()
+    c, s = np.cos(angle), np.sin(angle)
+    dx, dy = P[foot, 0] - centre[0], P[foot, 1] - centre[1]
+    out[foot, 0] = c * dx - s * dy + centre[0]
+    out[foot, 1] = s * dx + c * dy + centre[1]
+    return out
 
 
 def _block_terms(img: np.ndarray, free: np.ndarray, tau: float, K: np.ndarray, kz: list, n: int,
@@ -320,7 +335,8 @@ _STATICS: dict[int, tuple] = {}
 
 
 def _statics(sk) -> list[tuple]:
-    """Per limb: segment indices, the two joints' axis points, the distal sign, a per-segment mask."""
+    """Per limb: segment indices, the two joints' axis points, the distal sign, a per-segment mask, and
+    where its last segment turns on a joint of its own (a foot's ankle) that joint, segment and centre."""
     hit = _STATICS.get(id(sk))
     if hit is not None and hit[0] is sk:
         return hit[1]
@@ -332,7 +348,9 @@ def _statics(sk) -> list[tuple]:
         sgn2 = float(sk.chain.twists[j2, 5])  # +1 elbow (about +z), -1 knee (about -z)
         in_limb = np.zeros(sk.chain.n_segments, dtype=bool)
         in_limb[ks] = True
-        out.append((ks, c1, c2, sgn2, in_limb))
+        ja = sk.chain.joints[ks[-1]] if len(ks) > 2 else -1
+        ankle = None if ja < 0 else (ja, ks[-1], np.cross(sk.chain.twists[ja, 3:], sk.chain.twists[ja, :3]))
+        out.append((ks, c1, c2, sgn2, in_limb, ankle))
     if len(_STATICS) > 16:
         _STATICS.clear()
     _STATICS[id(sk)] = (sk, out)

@@ -2,9 +2,10 @@
 
 Convention
 ----------
-The update is the 14-vector of :data:`vid2gait.body.ROOT_JACOBIAN_COLUMNS` plus the eight joint angles:
-a left (camera-frame) root twist with the pelvis at the camera origin, the log-scale rate in the
-``v_z`` slot, then joint angle increments (radians). Only the ``active`` entries are estimated.
+The update is the 14-vector of :data:`vid2gait.body.ROOT_JACOBIAN_COLUMNS` plus the eight joint angles
+(16 with the skeleton's two ankles): a left (camera-frame) root twist with the pelvis at the camera
+origin, the log-scale rate in the ``v_z`` slot, then joint angle increments (radians). Only the
+``active`` entries are estimated.
 """
 
 from __future__ import annotations
@@ -17,14 +18,17 @@ from ...body import Pose
 from ...body._twist import _log_rotation
 
 __all__ = ["apply_update", "pose_difference", "Prior", "solve_rows", "flow_rows",
-           "JOINT_LIMITS_DEG"]
+           "JOINT_LIMITS_DEG", "ANKLE_LIMITS_DEG"]
 
 #: Soft joint limits (degrees) in JOINT_NAMES order: shoulder, elbow, hip, knee per side.
 JOINT_LIMITS_DEG = np.array([[-100, 160], [-15, 170], [-80, 130], [-20, 170]] * 2, dtype=float)
+#: ... and of the ankles (left, right) where the skeleton has them: plantar- and dorsiflexion in a walk
+#: or a run stay within about 30 degrees of neutral (foot at 90 degrees to the shank)
+ANKLE_LIMITS_DEG = np.array([[-30, 30]] * 2, dtype=float)
 
 
 def apply_update(pose: Pose, d: np.ndarray) -> Pose:
-    """The pose moved by the update ``d`` (14,)."""
+    """The pose moved by the update ``d`` (6 + n_angles,)."""
     s = float(pose.scale)
     d0, d1, d2, w0, w1, w2 = d[:6].tolist()  # (scalars: a Gauss-Newton step moves one pose)
     p0, p1 = np.asarray(pose.position, dtype=float).tolist()
@@ -66,8 +70,8 @@ def _log_small(R: np.ndarray) -> np.ndarray:
 
 
 def pose_difference(a: Pose, b: Pose) -> np.ndarray:
-    """The update ``d`` (14,) with ``apply_update(b, d) ~= a``."""
-    d = np.empty(14)
+    """The update ``d`` (6 + n_angles,) with ``apply_update(b, d) ~= a``."""
+    d = np.empty(6 + len(b.angles))
     sb = float(b.scale)
     pa = np.asarray(a.position, dtype=float).tolist()
     pb = np.asarray(b.position, dtype=float).tolist()
@@ -85,21 +89,30 @@ class Prior:
     Parameters
     ----------
     predicted : Pose
-    sigma : ndarray of shape (14,)
+    sigma : ndarray of shape (6 + n_angles,)
         Prior standard deviation of each parameter around the prediction (units, log-scale, radians).
     limit_sigma : float
-        Standard deviation (radians) of the soft wall outside :data:`JOINT_LIMITS_DEG`.
+        Standard deviation (radians) of the soft wall outside :data:`JOINT_LIMITS_DEG` (and
+        :data:`ANKLE_LIMITS_DEG` for a pose with ankles).
+    neutral_sigma : float, optional
+        Standard deviation (radians) of a pull of the joints after the eight (the ankles) toward 0, their
+        neutral pose: a foot has few points, and without it the ankle takes up the leg's misfit.
     """
 
-    def __init__(self, predicted: Pose, sigma: np.ndarray, *, limit_sigma: float = math.radians(1.0)) -> None:
+    def __init__(self, predicted: Pose, sigma: np.ndarray, *, limit_sigma: float = math.radians(1.0),
+                 neutral_sigma: float | None = None) -> None:
         self.predicted = predicted
         self.lam = 1.0 / np.asarray(sigma, dtype=float) ** 2
+        n_extra = len(predicted.angles) - len(JOINT_LIMITS_DEG)
+        self.neutral_lam = 0.0 if neutral_sigma is None or n_extra <= 0 else 1.0 / neutral_sigma ** 2
         self.limit_lam = 1.0 / limit_sigma ** 2
-        self.limits = np.radians(JOINT_LIMITS_DEG)
+        limits = JOINT_LIMITS_DEG if len(predicted.angles) == len(JOINT_LIMITS_DEG) else np.concatenate(
+            [JOINT_LIMITS_DEG, ANKLE_LIMITS_DEG])
+        self.limits = np.radians(limits)
         self._lo, self._hi = self.limits[:, 0].copy(), self.limits[:, 1].copy()
 
     def diagonal_terms(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
-        """``(h, g)`` (14,) each: the prior's (diagonal) Hessian and gradient at ``pose``."""
+        """``(h, g)`` (6 + n_angles,) each: the prior's (diagonal) Hessian and gradient at ``pose``."""
         dev = pose_difference(pose, self.predicted)
         h = self.lam.copy()
         g = self.lam * dev
@@ -110,6 +123,10 @@ class Prior:
         if out.any():
             h[6:] += self.limit_lam * (out != 0)
             g[6:] += self.limit_lam * out
+        if self.neutral_lam:
+            n = 6 + len(JOINT_LIMITS_DEG)
+            h[n:] += self.neutral_lam
+            g[n:] += self.neutral_lam * th[n - 6:]
         return h, g
 
     def terms(self, pose: Pose, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -147,7 +164,8 @@ def tukey(e: np.ndarray, c: float) -> np.ndarray:
 
 def solve_rows(H_data: np.ndarray, g_data: np.ndarray, prior: Prior | None, pose: Pose,
                active: np.ndarray) -> np.ndarray:
-    """Solve ``(H_data + H_prior) d = -(g_data + g_prior)`` for the active parameters; return d (14,)."""
+    """Solve ``(H_data + H_prior) d = -(g_data + g_prior)`` for the active parameters; return d
+    (6 + n_angles,)."""
     import cv2
 
     H, g = H_data.copy(), g_data.copy()
@@ -160,7 +178,7 @@ def solve_rows(H_data: np.ndarray, g_data: np.ndarray, prior: Prior | None, pose
     ok, x = cv2.solve(H, -g.reshape(-1, 1), flags=cv2.DECOMP_CHOLESKY)  # H: symmetric, positive
     if not ok or not math.isfinite(float(x.sum())):  # (a NaN or inf entry makes the sum one)
         x = -np.linalg.lstsq(H, g, rcond=None)[0]
-    d = np.zeros(14)
+    d = np.zeros(6 + len(pose.angles))
     d[active] = x.ravel()
     return d
 

@@ -18,11 +18,21 @@ from ._points import Pyramid, make_points, sample
 from ._rows import PointSet
 from ._solver import Prior, apply_update, flow_rows, solve_rows
 
-__all__ = ["TrackState"]
+__all__ = ["TrackState", "with_ankles"]
 
 _ROOT_ACTIVE = (0, 1, 2, 5)  # v_x, v_y, log-scale, in-plane rotation
 _YAW = 4  # the root's rotation about the vertical axis (estimate_yaw)
 _NO_BACKGROUND = np.zeros((1, 1), dtype=np.float32)  # what the kernel gets where the layers are off
+
+
+def with_ankles(skeleton: Skeleton, pose: Pose) -> tuple[Skeleton, Pose]:
+    """``skeleton`` with ankle hinges (``FitOptions.ankles``) and ``pose`` with its ankles neutral (the
+    initialisations give the eight output joints; the fit then turns the feet)."""
+    sk = skeleton.with_ankles()
+    extra = sk.chain.n_joints - len(pose.angles)
+    if extra <= 0:
+        return sk, pose
+    return sk, replace(pose, angles=np.concatenate([pose.angles, np.zeros(extra)]))
 
 
 class TrackState(SupportMaps):
@@ -43,13 +53,13 @@ class TrackState(SupportMaps):
         self.key0 = [np.zeros(n, dtype=np.float32) for _ in range(L)]
         self.prev = [np.zeros(n, dtype=np.float32) for _ in range(L)]
         self.prev_valid = np.zeros(n, dtype=bool)
-        act = list(_ROOT_ACTIVE) + ([_YAW] if fit.estimate_yaw else []) + list(range(6, 14))
+        chain = skeleton.chain
+        act = list(_ROOT_ACTIVE) + ([_YAW] if fit.estimate_yaw else []) + list(range(6, 6 + chain.n_joints))
         self.active = np.array(sorted(act))
         self.root_active = self.active[self.active < 6]  # the root's parameters (root_align)
         self.noise = fit.initial_noise
         self.level_sel = [self.pts.coarse >= lev for lev in range(L)]
         self.level_idx = [np.flatnonzero(sel) for sel in self.level_sel]
-        chain = skeleton.chain
         super().__init__(skeleton, PointSet(chain, self.pts.segments, self.pts.rest), self.pts.segments,
                          shape, fit.cache_size)
         self.kin_level = [PointSet(chain, self.pts.segments[i], self.pts.rest[i]) for i in self.level_idx]
@@ -60,6 +70,8 @@ class TrackState(SupportMaps):
         segs = self.pts.segments
         self.limb_points = []
         self.limb_segments = [[skeleton.segment_names.index(nm) for nm in names] for _, _, names in LIMBS]
+        #: per limb, the chain joints that move its segments (hip, knee and, where the foot turns, ankle)
+        self.limb_joints = [[chain.joints[k] for k in ks if chain.joints[k] >= 0] for ks in self.limb_segments]
         for ks in self.limb_segments:
             self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
         self.segment_points = np.bincount(segs, minlength=skeleton.chain.n_segments)  # points per segment

@@ -95,14 +95,16 @@ class FrameStep:
         # (the run's fit options: those of ``options``, or as the state's judging background set them)
         self.state, self.fit_opts, self.search_opts = state, state.fit_opts, options.search
         self.flow = flow
-        self.prior_sigma = np.array(options.fit.prior_sigma, dtype=float)
+        extra = state.sk.chain.n_joints - (len(options.fit.prior_sigma) - 6)  # (the ankles, where present)
+        self.prior_sigma = np.array(tuple(options.fit.prior_sigma) + (options.fit.ankle_prior_sigma,) * extra)
+        self.neutral_sigma = options.fit.ankle_neutral_sigma
 
     def __call__(self, pyr: Pyramid, grey_prev: np.ndarray, grey: np.ndarray, prev: Pose, prev2: Pose | None,
                  hidden: np.ndarray, hidden_before: np.ndarray) -> FrameFit:
         """Fit frame ``pyr`` (grey image ``grey``; the previous one ``grey_prev``) given the two poses
         before it and the limbs hidden in them (held by the prediction, searched wide)."""
         pred = self.predict(prev, prev2, hidden | hidden_before)
-        prior = Prior(pred, self.prior_sigma)
+        prior = Prior(pred, self.prior_sigma, neutral_sigma=self.neutral_sigma)
         start = self.start(grey_prev, grey, prev, pred, prior)
         st, clock = self.state.stage_s, time.perf_counter
         t0 = clock()
@@ -128,9 +130,9 @@ class FrameStep:
             return prev
         d = self.fit_opts.damping * pose_difference(prev, prev2)
         if hold is not None:
-            for hide, (j1, j2, _) in zip(hold, LIMBS):
+            for hide, joints in zip(hold, self.state.limb_joints):
                 if hide:
-                    d[6 + j1] = d[6 + j2] = 0.0
+                    d[[6 + j for j in joints]] = 0.0
         return apply_update(prev, d)
 
     def start(self, grey_prev: np.ndarray, grey: np.ndarray, prev: Pose, pred: Pose, prior: Prior) -> Pose:
@@ -169,9 +171,9 @@ class FrameStep:
         tr = self.state
         frozen = limb_support(tr, tr.visibility(pose, 0)) < self.fit_opts.freeze_support
         active = tr.active
-        for hide, (j1, j2, _) in zip(frozen, LIMBS):
+        for hide, joints in zip(frozen, tr.limb_joints):
             if hide:
-                active = active[(active != 6 + j1) & (active != 6 + j2)]
+                active = active[~np.isin(active, [6 + j for j in joints])]
         return frozen, active
 
     def refine(self, pyr: Pyramid, searched: _Searched, prior: Prior, active: np.ndarray) -> Pose:
@@ -191,9 +193,9 @@ class FrameStep:
         ca, cb = tr.limb_costs(pyr, alt), tr.limb_costs(pyr, pose)
         angles = pose.angles.copy()
         moved = searched.moved
-        for i, (j1, j2, _) in enumerate(LIMBS):
+        for i, joints in enumerate(tr.limb_joints):
             if moved[i] and ca[i] <= cb[i]:
-                angles[[j1, j2]] = alt.angles[[j1, j2]]
+                angles[joints] = alt.angles[joints]
         kept = [bool(moved[i] and ca[i] > cb[i]) for i in range(len(LIMBS))]
         return _with_angles(pose, angles), kept
 
@@ -288,7 +290,7 @@ class FrameStep:
                         o.lighting_bias, o.lighting_ridge)
         lit = [g[seg_all].astype(np.float32) * k + b[seg_all].astype(np.float32) for k in tr.key0]
         with tr.registered_to(lit):
-            again = refine(tr, pyr, fit.pose, Prior(fit.pose, self.prior_sigma), tr.active,
+            again = refine(tr, pyr, fit.pose, Prior(fit.pose, self.prior_sigma, neutral_sigma=self.neutral_sigma), tr.active,
                            iterations=o.template_drift_iterations)
         moved = np.linalg.norm(tr.project(again, 0) - uv, axis=1)
         drift = np.zeros(n_seg)

@@ -39,8 +39,9 @@ class TrackBuffers:
 
     def store(self, t: int, pose: Pose, skeleton: Skeleton, factor: float, confidence: float,
               rms: float) -> None:
-        """Frame ``t`` tracked at ``pose`` (working pixels; reported in input pixels, ``/ factor``)."""
-        self.angles[t] = pose.angles
+        """Frame ``t`` tracked at ``pose`` (working pixels; reported in input pixels, ``/ factor``; the
+        ``JOINT_NAMES`` angles: a skeleton's ankles are not reported)."""
+        self.angles[t] = pose.angles[:len(JOINT_NAMES)]
         r = pose.root_row()
         self.root[t] = [r[0] / factor, r[1] / factor, r[2], r[3] / factor]
         self.keypoints[t] = skeleton.keypoints_at(pose) / factor

@@ -18,7 +18,7 @@ from ...keypoints import Keypoints
 from .._options import TrackOptions
 from ..frame._points import Pyramid
 from ..frame._search import limb_support
-from ..frame._state import TrackState
+from ..frame._state import TrackState, with_ankles
 from ..frame._step import FrameStep
 from ..init._widths import fitted_widths
 from ._ahead import MasksAhead, Pyramids
@@ -102,6 +102,8 @@ class FrameLoop:
         if self.options.fit.fit_widths:  # issue 14: per-segment widths fitted to the person
             skeleton = fitted_widths(skeleton, pose, pyr.levels[0])
         out.skeleton, out.yaw, out.facing = skeleton, pose.yaw, pose.facing
+        if self.options.fit.ankles:  # issue 14: the feet turn (the output keeps the eight joints)
+            skeleton, pose = with_ankles(skeleton, pose)
         h, w = self.grey[0].shape
         tr = TrackState(skeleton, pose, (h, w), self.options)
         tr.background = self.background
