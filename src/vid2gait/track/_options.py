@@ -159,9 +159,9 @@ class FitOptions:
     ankles: bool = False
     # prior standard deviation (radians) of an ankle's update around the prediction
     ankle_prior_sigma: float = math.radians(20.0)
-    # ... and of its pull toward neutral (the foot at 90 degrees to the shank; few points: without it the
-    # ankle takes up the leg's misfit)
-    ankle_neutral_sigma: float = math.radians(10.0)
+    # ... and of its pull toward neutral (the foot at 90 degrees to the shank). A foot has few points: without
+    # the pull its ankle takes up the leg's misfit (stick run, worst leg joint 2.8 deg; 10 deg: 0.56; 5: 0.38)
+    ankle_neutral_sigma: float = math.radians(5.0)
 
 
 @dataclass(frozen=True)
