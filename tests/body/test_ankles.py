@@ -31,7 +31,8 @@ def test_ankle_chain_has_ten_joints_and_neutral_is_the_rigid_skeleton_bit_for_bi
     G0 = rigid.segment_poses(_pose(a))
     np.testing.assert_array_equal(hinged.segment_poses(_pose(a)), G0)  # the 8 angles: ankles neutral
     np.testing.assert_array_equal(hinged.segment_poses(_pose(np.r_[a, 0.0, 0.0])), G0)
-    np.testing.assert_array_equal(hinged.keypoints_at(_pose(np.r_[a, 0.3, -0.2])), rigid.keypoints_at(_pose(a)))
+    turned = _pose(np.r_[a, 0.3, -0.2])  # no keypoint lies on a foot
+    np.testing.assert_array_equal(hinged.keypoints_at(turned), rigid.keypoints_at(_pose(a)))
     with pytest.raises(InputShapeError, match=r"\(10,\) or \(8,\)"):
         hinged.segment_poses(_pose(np.zeros(9)))
     with pytest.raises(InputShapeError, match=r"\(8,\)"):

@@ -19,7 +19,6 @@ from vid2gait.track.frame._gauss_newton import refine
 from vid2gait.track.frame._moments import photometric_moments_jit
 from vid2gait.track.frame._points import Pyramid
 from vid2gait.track.frame._search import _statics, _turned_foot
-from vid2gait.track.frame._solver import Prior
 from vid2gait.track.frame._state import TrackState, with_ankles
 from vid2gait.track.frame._step import FrameStep
 
@@ -65,7 +64,7 @@ def _fit_ankles(path_deg, monkeypatch=None) -> np.ndarray:
         monkeypatch.setitem(_jit._COMPILED, photometric_moments_jit, None)
     for ankles in path_deg:
         pyr = Pyramid(_textured(sk, _pose(ankles)), 2)
-        prior = Prior(pose, step.prior_sigma, neutral_sigma=step.neutral_sigma)
+        prior = step.prior_at(pose)
         pose = refine(tr, pyr, pose, prior, tr.active)
     return np.degrees(pose.angles[8:])
 

@@ -179,7 +179,9 @@ class KinematicChain:
             return a
         if a.shape == (self.n_required,):
             return np.concatenate([a, np.zeros(self.n_joints - self.n_required)])
-        sizes = f"({self.n_joints},)" + (f" or ({self.n_required},)" if self.n_required < self.n_joints else "")
+        sizes = f"({self.n_joints},)"
+        if self.n_required < self.n_joints:
+            sizes += f" or ({self.n_required},)"
         raise InputShapeError(f"angles must have shape {sizes}; got {np.shape(angles)}")
 
     def segment_poses(self, root: np.ndarray, angles: np.ndarray) -> np.ndarray:

@@ -71,7 +71,8 @@ class TrackState(SupportMaps):
         self.limb_points = []
         self.limb_segments = [[skeleton.segment_names.index(nm) for nm in names] for _, _, names in LIMBS]
         #: per limb, the chain joints that move its segments (hip, knee and, where the foot turns, ankle)
-        self.limb_joints = [[chain.joints[k] for k in ks if chain.joints[k] >= 0] for ks in self.limb_segments]
+        self.limb_joints = [[chain.joints[k] for k in ks if chain.joints[k] >= 0]
+                            for ks in self.limb_segments]
         for ks in self.limb_segments:
             self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
         self.segment_points = np.bincount(segs, minlength=skeleton.chain.n_segments)  # points per segment

@@ -104,7 +104,7 @@ class FrameStep:
         """Fit frame ``pyr`` (grey image ``grey``; the previous one ``grey_prev``) given the two poses
         before it and the limbs hidden in them (held by the prediction, searched wide)."""
         pred = self.predict(prev, prev2, hidden | hidden_before)
-        prior = Prior(pred, self.prior_sigma, neutral_sigma=self.neutral_sigma)
+        prior = self.prior_at(pred)
         start = self.start(grey_prev, grey, prev, pred, prior)
         st, clock = self.state.stage_s, time.perf_counter
         t0 = clock()
@@ -123,6 +123,10 @@ class FrameStep:
                            ("final", t3, t4)):
             st[name] += b - a
         return fit
+
+    def prior_at(self, pose: Pose) -> Prior:
+        """The fit's prior around ``pose`` (the ankles, where the skeleton has them, pulled to neutral)."""
+        return Prior(pose, self.prior_sigma, neutral_sigma=self.neutral_sigma)
 
     def predict(self, prev: Pose, prev2: Pose | None, hold: np.ndarray | None = None) -> Pose:
         """Constant-velocity prediction (damped); limbs flagged in ``hold`` (4,) keep their angles."""
@@ -290,7 +294,7 @@ class FrameStep:
                         o.lighting_bias, o.lighting_ridge)
         lit = [g[seg_all].astype(np.float32) * k + b[seg_all].astype(np.float32) for k in tr.key0]
         with tr.registered_to(lit):
-            again = refine(tr, pyr, fit.pose, Prior(fit.pose, self.prior_sigma, neutral_sigma=self.neutral_sigma), tr.active,
+            again = refine(tr, pyr, fit.pose, self.prior_at(fit.pose), tr.active,
                            iterations=o.template_drift_iterations)
         moved = np.linalg.norm(tr.project(again, 0) - uv, axis=1)
         drift = np.zeros(n_seg)
