@@ -89,3 +89,16 @@ def test_ankles_survive_thickening_and_the_json_round_trip():
     assert Skeleton.from_dict(Skeleton().to_dict()).chain.n_joints == 8
     hinged = Skeleton().with_ankles()
     assert hinged.ankles and hinged.geometry == Skeleton().geometry
+
+
+def test_compiled_chain_poses_the_ankles_as_numpy_does(monkeypatch):
+    from vid2gait import _jit
+    from vid2gait.body._chain import _revolute_poses_jit
+
+    if _jit.compiled(_revolute_poses_jit) is None:
+        pytest.skip("numba not available: the compiled path is the NumPy one")
+    pose = _pose(np.r_[_walk_angles(), 0.25, -0.35], facing="left")
+    a = Skeleton(ankles=True).segment_poses(pose)
+    monkeypatch.setitem(_jit._COMPILED, _revolute_poses_jit, None)
+    b = Skeleton(ankles=True).segment_poses(pose)  # (a new chain: its pose cache is empty)
+    np.testing.assert_allclose(a, b, atol=1e-13)

@@ -121,6 +121,7 @@ def test_tracking_with_ankles_reports_the_eight_joints_on_a_stick_walk():
     assert res.info["skeleton"].get("ankles") is None  # the reported skeleton: the output's eight joints
     err = np.degrees(np.abs(res.angles.values - video.truth.values))
     near = [2, 3, 6, 7, 4, 5]  # legs and the near (right) arm of a walk facing right
+    # issue 3's 1 degree; measured 0.26 (the left knee; the rigid foot: 0.22)
     assert np.nanmax(np.sqrt(np.nanmean(err[:, near] ** 2, axis=0))) < 1.0
 
 
