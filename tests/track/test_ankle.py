@@ -19,6 +19,7 @@ from vid2gait.track.frame._gauss_newton import refine
 from vid2gait.track.frame._moments import photometric_moments_jit
 from vid2gait.track.frame._points import Pyramid
 from vid2gait.track.frame._search import _statics, _turned_foot
+from vid2gait.track.frame._solver import Prior
 from vid2gait.track.frame._state import TrackState, with_ankles
 from vid2gait.track.frame._step import FrameStep
 
@@ -129,3 +130,22 @@ def test_with_ankles_pads_the_initial_pose_with_neutral_ankles():
     sk, pose = with_ankles(Skeleton(), Pose(position=np.zeros(2), scale=1.0, rotation=np.eye(3),
                                             angles=_ANGLES, facing="right"))
     assert sk.chain.n_joints == 10 and pose.angles.tolist() == [*_ANGLES.tolist(), 0.0, 0.0]
+
+
+def test_the_prior_walls_the_ankles_at_30_degrees_and_pulls_them_to_neutral():
+    sigma = np.r_[[0.3, 0.3, 0.05, 0.1, 0.1, 0.3], [math.radians(20.0)] * 10]
+    neutral = math.radians(5.0)
+    pred = Pose(position=np.zeros(2), scale=1.0, rotation=np.eye(3), angles=np.zeros(10), facing="right")
+    at = Pose(position=np.zeros(2), scale=1.0, rotation=np.eye(3),
+              angles=np.r_[np.zeros(8), math.radians(35.0), math.radians(-10.0)], facing="right")
+    h, g = Prior(pred, sigma, neutral_sigma=neutral).diagonal_terms(at)
+    lam, wall, pull = 1 / math.radians(20.0) ** 2, 1 / math.radians(1.0) ** 2, 1 / neutral ** 2
+    # left ankle 5 deg past its +30 limit: the prediction's, the wall's and the neutral pull's gradients
+    assert g[14] == pytest.approx((lam + pull) * math.radians(35.0) + wall * math.radians(5.0))
+    assert h[14] == pytest.approx(lam + pull + wall)
+    assert g[15] == pytest.approx((lam + pull) * math.radians(-10.0)) and h[15] == pytest.approx(lam + pull)
+    # the eight joints and a rigid skeleton's prior are as before
+    h8, g8 = Prior(pred, sigma).diagonal_terms(at)
+    np.testing.assert_array_equal(h8[:14], h[:14])
+    rigid = Pose(position=np.zeros(2), scale=1.0, rotation=np.eye(3), angles=np.zeros(8), facing="right")
+    assert len(Prior(rigid, sigma[:14], neutral_sigma=neutral).diagonal_terms(rigid)[0]) == 14
