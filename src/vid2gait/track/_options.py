@@ -153,6 +153,12 @@ class FitOptions:
     # per-segment widths (track/init/_widths.py): each run's capsule radii fitted to the frame's edges at its
     # initial pose (loose clothes, hair), after the global thickness (no measurable gain on render-person)
     fit_widths: bool = False
+    # silhouette term (issue 14, frame/_silhouette.py): rows pulling the axis points onto the foreground
+    # (against the clip's static background) and the outer outline onto its boundary; a 1-px residual
+    # costs silhouette_weight times a 1-px offset of a template point of the model's median gradient
+    # (key + previous-frame rows, as shape_weight); 0: off (docs/tracker.md "Silhouette term")
+    silhouette_weight: float = 0.0
+    silhouette_max_px: float = 4.0  # level px: the rows' Tukey range (a point further off pulls nothing)
 
 
 @dataclass(frozen=True)

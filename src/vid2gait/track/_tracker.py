@@ -332,7 +332,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     person = prep.person
     again = reacquirer(clip.frames, factor, person) if opts.loss.reacquire else None
     fo = opts.fit  # the clip's background, once, for the fit's layers and for judging the fit
-    layers, judged = fo.layer_noise > 0.0, fo.likelihood_reliability
+    layers, judged = fo.layer_noise > 0.0 or fo.silhouette_weight > 0.0, fo.likelihood_reliability
     levels = background_levels(grey, fo.pyramid_levels) if layers or judged else None
     background, scene = (levels if layers else None), (levels if judged else None)
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),

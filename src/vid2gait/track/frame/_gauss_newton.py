@@ -26,6 +26,8 @@ from ._rows import (
 from ._sampling import sample_xy, visible_xy
 from ._shape import ShapeLevel, shape_level
 from ._shape_rows import shape_moments_jit, shape_normal_terms
+from ._silhouette import SilhouetteLevel, silhouette_level
+from ._silhouette_rows import silhouette_moments_jit, silhouette_normal_terms
 from ._solver import Prior, abs_median, apply_update, solve_rows, tukey
 
 if TYPE_CHECKING:
@@ -54,6 +56,7 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
     kernel = compiled(photometric_moments_jit)
     compose = compiled(normal_from_moments_jit)  # (compiled where the kernel is: both or neither)
     shape_kernel = compiled(shape_moments_jit)
+    sil_kernel = compiled(silhouette_moments_jit)
     for level in reversed(range(o.pyramid_levels)):
         n_it = its[min(level, len(its) - 1)]
         if n_it <= 0:
@@ -71,6 +74,7 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
         img = pyr.levels[level]
         bg, bg_sigma = state.background_at(level)
         shape = shape_level(state, pyr, pose, level)  # the outline rows (issue 14's shape term), or None
+        sil = silhouette_level(state, pyr, pose, level)  # the silhouette rows (issue 14), or None
         for _ in range(n_it):
             G = chain.segment_poses(pose.root, pose.angles)
             s = float(pose.scale) * f
@@ -84,6 +88,8 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
                     break
                 if shape is not None and shape_kernel is not None:
                     _shape_moments(shape_kernel, shape, G, s, pose, f, M, v)
+                if sil is not None and sil_kernel is not None:
+                    _silhouette_moments(sil_kernel, sil, G, s, pose, f, M, v)
                 H, g = np.empty((n_act, n_act)), np.empty(n_act)
                 compose(G, *axes_cache(chain), kin.run_mask, active, M, v, H, g)
             else:
@@ -93,6 +99,8 @@ def refine(state: TrackState, pyr: Pyramid, pose: Pose, prior: Prior, active: np
                 H, g = terms
             if shape is not None and (shape_kernel is None or kernel is None or compose is None):
                 H, g = _add_shape_terms(shape, chain, G, s, pose, f, active, H, g)
+            if sil is not None and (sil_kernel is None or kernel is None or compose is None):
+                H, g = _add_silhouette_terms(sil, chain, G, s, pose, f, active, H, g)
             d = solve_rows(H, g, prior, pose, active)
             pose = apply_update(pose, d)
             if np.max(np.abs(d[6:])) < o.step_tol and np.max(np.abs(d[:2])) * pose.scale < o.root_step_tol_px:
@@ -107,6 +115,25 @@ def _shape_moments(kernel, shape: ShapeLevel, G: np.ndarray, s: float, pose: Pos
     return kernel(G, o.rest_h, o.axis_h, o.segments, shape.seg_run, shape.labels, shape.image,
                   shape.threshold, s, float(pose.position[0]) * f, float(pose.position[1]) * f, shape.weight,
                   shape.max_px, shape.probe_px, M, v)
+
+
+def _silhouette_moments(kernel, sil: SilhouetteLevel, G: np.ndarray, s: float, pose: Pose, f: float,
+                        M: np.ndarray, v: np.ndarray) -> int:
+    """The silhouette rows added into the run moments ``M``, ``v`` by the compiled kernel."""
+    p = sil.points
+    return kernel(G, p.rest_h, p.axis_h, p.segments, p.kind, sil.seg_run, sil.labels, sil.field,
+                  sil.ground_y, s, float(pose.position[0]) * f, float(pose.position[1]) * f, sil.weight,
+                  sil.max_px, sil.probe_px, M, v)
+
+
+def _add_silhouette_terms(sil: SilhouetteLevel, chain, G: np.ndarray, s: float, pose: Pose, f: float,
+                          active: np.ndarray, H: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(H, g)`` plus the silhouette rows' terms in NumPy
+    (:func:`._silhouette_rows.silhouette_normal_terms`)."""
+    axes, wq = axes_terms(chain, G)
+    Hs, gs, _ = silhouette_normal_terms(G, sil, s, float(pose.position[0]) * f, float(pose.position[1]) * f,
+                                        active, axes, wq)
+    return H + Hs, g + gs
 
 
 def _add_shape_terms(shape: ShapeLevel, chain, G: np.ndarray, s: float, pose: Pose, f: float,

@@ -18,6 +18,7 @@ from ...keypoints import Keypoints
 from .._options import TrackOptions
 from ..frame._points import Pyramid
 from ..frame._search import limb_support
+from ..frame._silhouette import keeps_silhouette
 from ..frame._state import TrackState
 from ..frame._step import FrameStep
 from ..init._widths import fitted_widths
@@ -64,12 +65,14 @@ class FrameLoop:
     guessed_start: bool = False
     progress: Callable[[int, int], None] | None = None
     flow: object = None
-    background: list[np.ndarray] | None = None  # the clip's background per level (the fit's layers)
+    # the clip's background per level (the fit's layers, the silhouette rows)
+    background: list[np.ndarray] | None = None
     # ... the same for judging the fit (given where FitOptions.likelihood_reliability is on)
     scene: list[np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self._scene_checked = False  # the first run decides whether the background can judge the clip
+        self._silhouette_checked = self._silhouette_off = False  # ... and whether it gives the silhouette
 
     def run(self, kp: Keypoints) -> RunOutcome:
         """Track from ``kp`` (working pixels) to the end of the clip, re-acquiring after each loss."""
@@ -104,7 +107,7 @@ class FrameLoop:
         out.skeleton, out.yaw, out.facing = skeleton, pose.yaw, pose.facing
         h, w = self.grey[0].shape
         tr = TrackState(skeleton, pose, (h, w), self.options)
-        tr.background = self.background
+        tr.background = self.background if self.options.fit.layer_noise > 0.0 else None  # (the layers')
         if self.masks is not None:
             self.masks.ahead(t)
         vis = tr.visibility(pose)
@@ -117,9 +120,20 @@ class FrameLoop:
             if not tr.keep_scene(pyr, pose, vis, sigma, check=not self._scene_checked):
                 self.scene = None
             self._scene_checked = True
+        self._keep_silhouette(tr, pyr, pose, vis)
         tr.set_prev(pyr, pose, vis)
         self.buffers.store(t, pose, skeleton, self.factor, 1.0, 0.0)
         return tr, pose, pyr, vis
+
+    def _keep_silhouette(self, tr: TrackState, pyr: Pyramid, pose: Pose, vis: np.ndarray) -> None:
+        """The silhouette rows' background for run ``tr`` (``FitOptions.silhouette_weight``), where the
+        clip's first run starts on the person by it (a re-acquired start may be off the person)."""
+        if self.background is None or self.options.fit.silhouette_weight <= 0.0 or self._silhouette_off:
+            return
+        tr.silhouette = self.background
+        if not self._silhouette_checked and not keeps_silhouette(tr, pyr, pose, vis):
+            tr.silhouette, self._silhouette_off = None, True
+        self._silhouette_checked = True
 
     def _run_from(self, kp: Keypoints, t: int, out: RunOutcome) -> tuple[int | None, int]:
         """One run from frame ``t`` until the end or a loss: (the first lost frame or None, last frame)."""
