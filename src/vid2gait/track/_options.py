@@ -159,6 +159,9 @@ class FitOptions:
     # (key + previous-frame rows, as shape_weight); 0: off (docs/tracker.md "Silhouette term")
     silhouette_weight: float = 0.0
     silhouette_max_px: float = 4.0  # level px: the rows' Tukey range (a point further off pulls nothing)
+    # ... of a rim inside the silhouette pulled outward (the clothes' extra width: trousers 1.25-1.75x a leg,
+    # 1-3 px per side at 240 rows; beyond, the other leg or the trunk is there); 0: inward pulls only
+    silhouette_outward_px: float = 2.0
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,7 @@ def _silhouette_moments(kernel, sil: SilhouetteLevel, G: np.ndarray, s: float, p
     p = sil.points
     return kernel(G, p.rest_h, p.axis_h, p.segments, p.kind, sil.seg_run, sil.labels, sil.field,
                   sil.ground_y, s, float(pose.position[0]) * f, float(pose.position[1]) * f, sil.weight,
-                  sil.max_px, sil.probe_px, M, v)
+                  sil.max_px, sil.out_px, sil.probe_px, M, v)
 
 
 def _add_silhouette_terms(sil: SilhouetteLevel, chain, G: np.ndarray, s: float, pose: Pose, f: float,

@@ -148,7 +148,7 @@ class SilhouetteLevel:
     """What one level's silhouette rows need: the points, each segment's run in the level's point set, the
     support map at the level's start pose, the field (:func:`silhouette_field`), the ground band's top
     row (outline points below it do not count: the person's shadow lies there), the rows' weight, their
-    Tukey range and the outer-outline probe (level px)."""
+    Tukey range, that of a rim inside the silhouette and the outer-outline probe (level px)."""
 
     points: SilhouettePoints
     seg_run: np.ndarray
@@ -157,6 +157,7 @@ class SilhouetteLevel:
     ground_y: float
     weight: float
     max_px: float
+    out_px: float
     probe_px: float
 
 
@@ -210,7 +211,7 @@ def silhouette_level(state, pyr, pose, level: int) -> SilhouetteLevel | None:
     return SilhouetteLevel(points=pts, seg_run=segment_runs(state.kin_level[level]),
                            labels=state.labels(pose, level), field=field,
                            ground_y=_ground_top(state.sk, G, s, oy), weight=float(weight),
-                           max_px=o.silhouette_max_px, probe_px=_PROBE_PX)
+                           max_px=o.silhouette_max_px, out_px=o.silhouette_outward_px, probe_px=_PROBE_PX)
 
 
 def keeps_silhouette(state, pyr, pose, vis: np.ndarray) -> bool:

@@ -16,7 +16,8 @@ positive outside the foreground, 0 on its boundary) and its gradient, bilinearly
   of a 3-px shift of a stick figure). Both rims of a limb in a wide trouser leg pull outward alike,
   which centres the limb in it.
 
-Each row's weight is ``weight`` times the Tukey biweight of its residual at ``max_px``.
+Each row's weight is ``weight`` times the Tukey biweight of its residual at ``max_px``, a rim inside the
+silhouette (negative residual) at ``out_px`` (none where that is 0: inward pulls only).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ MIN_ALIGNMENT = 0.5
 
 
 def silhouette_moments_jit(G, rest_h, axis_h, segments, kind, seg_run, labels, field, ground_y, s, ox, oy,
-                           weight, max_px, probe, M, v):  # pragma: no cover - compiled (vid2gait._jit)
+                           weight, max_px, out_px, probe, M, v):  # pragma: no cover - compiled
     """The silhouette rows' root moments added into ``M`` (n_run, 6, 6) and ``v`` (n_run, 6) (not zeroed:
     the photometric kernel's are there), compiled by Numba; :func:`silhouette_rows` in NumPy. Points
     ``rest_h`` (n, 4) with ``axis_h`` beside them, ``kind`` each one's (:data:`CORE`, :data:`RIM_IN`,
@@ -105,7 +106,10 @@ def silhouette_moments_jit(G, rest_h, axis_h, segments, kind, seg_run, labels, f
         elif not (e > 0.0 and np.isfinite(f1) and np.isfinite(f2)):  # off the foreground only
             continue
         g0, g1 = float(f1) * s, float(f2) * s
-        u = min(abs(e) / max_px, 1.0)
+        reach = out_px if e < 0.0 else max_px  # (only a signed rim has e < 0 here)
+        if not reach > 0.0:
+            continue
+        u = min(abs(e) / reach, 1.0)
         wt = weight * (1.0 - u * u) ** 2
         if wt == 0.0:
             continue
@@ -162,7 +166,7 @@ def _outer_outline(G, rest_h, axis_h, segments, pick, seg_run, labels, s, ox, oy
 
 
 def silhouette_rows(G, rest_h, axis_h, segments, kind, seg_run, labels, field, ground_y, s, ox, oy, max_px,
-                    probe) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                    out_px, probe) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`silhouette_moments_jit`'s rows in NumPy, inside rows first: the points that give a row
     (indices), their camera points (3, m), residuals (m,), Tukey factors (m,) and image directions (2, m)."""
     core = np.flatnonzero(kind == CORE)
@@ -178,9 +182,11 @@ def silhouette_rows(G, rest_h, axis_h, segments, kind, seg_run, labels, field, g
         ko = np.isfinite(fo[:, 0]) & (fo[:, 1] * nrm[0] + fo[:, 2] * nrm[1] >= MIN_ALIGNMENT)
         ko &= (kind[io] == RIM) | (fo[:, 0] > 0.0)
     e = np.concatenate([fc[kc, 0], fo[ko, 0]]).astype(float)
-    u = np.minimum(np.abs(e) / max_px, 1.0)
+    reach = np.where(e < 0.0, out_px, max_px)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.minimum(np.abs(e) / reach, 1.0)
     tk = (1.0 - u * u) ** 2
-    keep = tk > 0.0
+    keep = (reach > 0.0) & (tk > 0.0)
     idx = np.concatenate([ic[kc], io[ko]])
     PT = np.concatenate([Pc[:, kc], Po[:, ko]], axis=1)
     d = np.concatenate([fc[kc, 1:], fo[ko, 1:]]).T.astype(float)
@@ -192,7 +198,8 @@ def silhouette_normal_terms(G, sl, s, ox, oy, active, axes, wq) -> tuple[np.ndar
     ``sl`` at segment poses ``G`` and the number of rows (NumPy; :func:`silhouette_moments_jit` compiled)."""
     p = sl.points
     idx, PT, e, tk, d = silhouette_rows(G, p.rest_h, p.axis_h, p.segments, p.kind, sl.seg_run, sl.labels,
-                                        sl.field, sl.ground_y, s, ox, oy, sl.max_px, sl.probe_px)
+                                        sl.field, sl.ground_y, s, ox, oy, sl.max_px, sl.out_px,
+                                        sl.probe_px)
     wt = sl.weight * tk
     A = design_rows(PT, np.ascontiguousarray(p.mask[idx].T), d[0], d[1], s, axes, wq)
     H = (A * wt) @ A.T
