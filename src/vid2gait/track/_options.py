@@ -162,6 +162,7 @@ class FitOptions:
     # ... of a rim inside the silhouette pulled outward (the clothes' extra width: trousers 1.25-1.75x a leg,
     # 1-3 px per side at 240 rows; beyond, the other leg or the trunk is there); 0: inward pulls only
     silhouette_outward_px: float = 2.0
+    silhouette_arms: bool = True  # the arms carry rows too (False: the trunk, head and legs only)
 
 
 @dataclass(frozen=True)

@@ -58,9 +58,9 @@ class SilhouettePoints:
     mask: np.ndarray
 
 
-def silhouette_points(skeleton, spacing: float) -> SilhouettePoints:
+def silhouette_points(skeleton, spacing: float, arms: bool = True) -> SilhouettePoints:
     """Core points ``spacing`` units apart on every capsule's axis (the head's centre) and the rim points
-    of :func:`._shape.outline_points` beside them."""
+    of :func:`._shape.outline_points` beside them; ``arms`` False: none on the arms."""
     rim = outline_points(skeleton, spacing)
     core_seg, core = [], []
     for k, (A, B) in enumerate(skeleton.capsule_ends):
@@ -78,8 +78,10 @@ def silhouette_points(skeleton, spacing: float) -> SilhouettePoints:
     inward = np.array([nm == "head" or nm.endswith("_foot") for nm in names])
     kind = np.where(inward[seg], RIM_IN, RIM)
     kind[: len(c_seg)] = CORE
-    return SilhouettePoints(segments=seg, rest_h=np.concatenate([c_h, rim.rest_h]),
-                            axis_h=np.concatenate([c_h, rim.axis_h]), kind=kind.astype(np.int64),
+    keep = np.flatnonzero(arms | ~np.array(["_arm" in nm for nm in names])[seg])
+    seg = seg[keep]
+    return SilhouettePoints(segments=seg, rest_h=np.concatenate([c_h, rim.rest_h])[keep],
+                            axis_h=np.concatenate([c_h, rim.axis_h])[keep], kind=kind[keep].astype(np.int64),
                             mask=skeleton.chain.chain_mask[seg].astype(float))
 
 
@@ -129,7 +131,7 @@ class _FieldCache:
     def points(self, state, spacing: float) -> SilhouettePoints:
         hit = self._points.get(state)
         if hit is None:
-            hit = self._points[state] = silhouette_points(state.sk, spacing)
+            hit = self._points[state] = silhouette_points(state.sk, spacing, state.fit_opts.silhouette_arms)
         return hit
 
     def field(self, state, pyr, level: int, box: tuple[int, int, int, int]) -> np.ndarray | None:
