@@ -40,6 +40,9 @@ _PROBE_PX = 1.5
 _BOX_MARGIN_PX = 16
 #: the frame's noise is measured on every this many pixels per axis (a median needs no more)
 _NOISE_EVERY = 4
+#: the distance transforms' 5x5 mask: within 2 % of the exact distance (0.08 px at the rows' 4-px range)
+#: at a third of the exact transform's cost (1.4 against 4.1 ms for both on a 78x224 box at load 16)
+_DT_MASK = 5
 #: core and rim points this many working pixels apart (the outline points' spacing)
 _SPACING_PX = 1.0
 
@@ -97,13 +100,13 @@ def silhouette_field(grey: np.ndarray, background: np.ndarray, box: tuple[int, i
     if fg.all() or not fg.any():
         return None
     fg8 = fg.astype(np.uint8)
-    outside = cv2.distanceTransform(1 - fg8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    inside = cv2.distanceTransform(fg8, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    outside = cv2.distanceTransform(1 - fg8, cv2.DIST_L2, _DT_MASK)
+    inside = cv2.distanceTransform(fg8, cv2.DIST_L2, _DT_MASK)
     d = np.where(fg, 0.5 - inside, outside - 0.5).astype(np.float32)  # the boundary between pixel centres
     out = np.full(grey.shape[:2] + (3,), np.nan, dtype=np.float32)
     out[y0:y1, x0:x1, 0] = d
-    if d.shape[0] >= 2 and d.shape[1] >= 2:
-        out[y0:y1, x0:x1, 2], out[y0:y1, x0:x1, 1] = np.gradient(d)
+    out[y0:y1, x0:x1, 1] = cv2.Sobel(d, cv2.CV_32F, 1, 0, ksize=1, scale=0.5)  # central differences
+    out[y0:y1, x0:x1, 2] = cv2.Sobel(d, cv2.CV_32F, 0, 1, ksize=1, scale=0.5)
     return out
 
 
