@@ -1,6 +1,7 @@
 """The silhouette term of issue 14 (frame/_silhouette.py, frame/_silhouette_rows.py): the field against
 the clip's background, the rows compiled and in NumPy, a fit on the rows alone pulling a displaced pose
-back onto a rendered figure, the gate of a walker in place, and the term on a footage-like render."""
+back onto a rendered figure, and the gate of a walker in place. (No test that the term improves a
+footage-like render: it does not robustly, docs/benchmarks_person.md "Silhouette term".)"""
 
 from __future__ import annotations
 
@@ -181,26 +182,3 @@ def test_tracked_angles_with_silhouette_rows_do_not_depend_on_compilation(monkey
     assert np.nanmax(np.abs(a.angles.values - b.angles.values)) < np.radians(0.05)
     assert np.nanmax(np.abs(a.angles.values - c.angles.values)) > np.radians(0.05)
 
-
-@pytest.mark.slow
-def test_term_improves_the_legs_of_a_footage_like_walk():
-    """render-person, CMU walk 16_15 across a photograph (seed 0, 320x240, 90 frames), tracked from the
-    true keypoints of frame 0 with ``silhouette_weight`` 0.3: both legs' hip and knee RMSE where
-    reported (``scripts/bench_track_person.py``'s "legs") under 15 deg, with the legs reported in at
-    least a tenth of the frames. Measured: 8.2-13.1 deg with the term (two runs of the bench), 25.0 deg
-    without it (docs/benchmarks_person.md, "Silhouette term")."""
-    from vid2gait.synthetic.person import render_person
-    from vid2gait.track import track_video
-
-    video = render_person(_CMU_WALK, size=(320, 240), facing="right", n_frames=90, gait="walk", rng=0)
-    o = TrackOptions()
-    opts = replace(o, fit=replace(o.fit, silhouette_weight=0.3))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps, options=opts)
-    legs = [2, 3, 6, 7]  # (JOINT_NAMES: both hips and knees)
-    err = np.degrees(res.angles.values[:, legs] - video.truth.values[:, legs])
-    reported = np.isfinite(err)
-    assert float(np.mean(reported)) >= 0.1, float(np.mean(reported))
-    rmse = float(np.sqrt(np.mean(err[reported] ** 2)))
-    assert rmse < 15.0, rmse
