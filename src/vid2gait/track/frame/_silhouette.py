@@ -88,15 +88,19 @@ def silhouette_points(skeleton, spacing: float, arms: bool = True) -> Silhouette
                             mask=skeleton.chain.chain_mask[seg].astype(float))
 
 
-def silhouette_field(grey: np.ndarray, background: np.ndarray, box: tuple[int, int, int, int]
-                     ) -> np.ndarray | None:
+def silhouette_field(grey: np.ndarray, background: np.ndarray, box: tuple[int, int, int, int],
+                     mask: np.ndarray | None = None) -> np.ndarray | None:
     """The signed distance to the foreground's boundary and its gradient, ``(H, W, 3)`` float32 (level px;
-    NaN outside ``box`` = ``(x0, y0, x1, y1)``), for one level's ``grey`` image against ``background``;
-    None where the box holds no foreground or no background."""
+    NaN outside ``box`` = ``(x0, y0, x1, y1)``), for one level's ``grey`` image against ``background``,
+    or of the given foreground ``mask`` of the level (the silhouette check's colour masks); None where
+    the box holds no foreground or no background."""
     x0, y0, x1, y1 = box
-    sub = np.abs(grey[::_NOISE_EVERY, ::_NOISE_EVERY] - background[::_NOISE_EVERY, ::_NOISE_EVERY])
-    thr = threshold(sub, 1)
-    fg = _filled(clean(np.abs(grey[y0:y1, x0:x1] - background[y0:y1, x0:x1]) > thr))
+    if mask is None:
+        sub = np.abs(grey[::_NOISE_EVERY, ::_NOISE_EVERY] - background[::_NOISE_EVERY, ::_NOISE_EVERY])
+        fg = clean(np.abs(grey[y0:y1, x0:x1] - background[y0:y1, x0:x1]) > threshold(sub, 1))
+    else:
+        fg = mask[y0:y1, x0:x1]
+    fg = _filled(fg)
     if fg.all() or not fg.any():
         return None
     fg8 = fg.astype(np.uint8)
@@ -141,7 +145,12 @@ class _FieldCache:
         if self._frame is None or self._frame[0]() is not pyr or self._frame[1]() is not state:
             self._frame, self._fields = (weakref.ref(pyr), weakref.ref(state)), {}
         if level not in self._fields:
-            self._fields[level] = silhouette_field(pyr.grey[level], state.silhouette[level], box)
+            m = state.silhouette_mask
+            step = 2 ** level  # (pyrDown keeps every other pixel centre, as the support maps do)
+            mask = None if m is None else m[::step, ::step]
+            if mask is not None and mask.shape != pyr.grey[level].shape:
+                mask = None  # (a mask of another size: not this clip's working frames)
+            self._fields[level] = silhouette_field(pyr.grey[level], state.silhouette[level], box, mask)
         return self._fields[level]
 
 

@@ -69,6 +69,8 @@ class TrackState(SupportMaps):
         self.scene: list[np.ndarray] | None = None
         # ... the same for the silhouette rows (FitOptions.silhouette_weight; frame/_silhouette.py), or None
         self.silhouette: list[np.ndarray] | None = None
+        # ... and the frame's colour foreground mask (the silhouette check's, level 0) where there is one
+        self.silhouette_mask: np.ndarray | None = None
 
     def background_at(self, level: int) -> tuple[np.ndarray, float]:
         """The background image of ``level`` and its noise (grey levels) for the fit's layers; 0 (and a

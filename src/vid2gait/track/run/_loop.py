@@ -156,6 +156,8 @@ class FrameLoop:
             if self.masks is not None:
                 self.masks.ahead(u)
             out.stages["pyramid"] += time.perf_counter() - tp
+            if tr.silhouette is not None and self.masks is not None:  # (the silhouette rows' foreground)
+                tr.silhouette_mask = self.masks(u)
             fit = step(pyr, self.grey[u - 1], self.grey[u], prev, prev2, hidden, hidden_before)
             buf.hidden[u] = fit.hidden
             if logger.isEnabledFor(logging.DEBUG):
