@@ -77,6 +77,9 @@ def test_field_is_the_signed_distance_to_a_known_bar(angle_deg):
     assert np.median(np.sum(grad * outward, axis=1)) > 0.9
     assert np.all(np.isnan(field[:5, :5, 0]))
     assert silhouette_field(bg, bg, (20, 10, 80, 70)) is None  # no foreground: no field
+    # a given foreground mask (the silhouette check's colour masks) gives the same field
+    given = silhouette_field(bg, bg, (20, 10, 80, 70), mask=img > 130.0)
+    assert given is not None and np.allclose(given, field, equal_nan=True)
 
 
 @pytest.mark.parametrize("t, shift, level", [(6, (1.5, -1.0), 0), (12, (-2.0, 1.0), 1)])
