@@ -157,7 +157,7 @@ class FitOptions:
     # (against the clip's static background) and the outer outline onto its boundary; a 1-px residual
     # costs silhouette_weight times a 1-px offset of a template point of the model's median gradient
     # (key + previous-frame rows, as shape_weight); 0: off (render-person walks: erratic, no robust gain;
-    # vtest.avi: on the person 66 -> 31 %; docs/tracker.md "Silhouette term")
+    # vtest.avi: on the person 66 -> 47 %; docs/tracker.md "Silhouette term")
     silhouette_weight: float = 0.0
     silhouette_max_px: float = 4.0  # level px: the rows' Tukey range (a point further off pulls nothing)
     # ... of a rim inside the silhouette pulled outward (the clothes' extra width: trousers 1.25-1.75x a leg,
