@@ -47,19 +47,14 @@ def silhouette_moments_jit(G, rest_h, axis_h, segments, kind, seg_run, labels, f
     the photometric kernel's are there), compiled by Numba; :func:`silhouette_rows` in NumPy. Points
     ``rest_h`` (n, 4) with ``axis_h`` beside them, ``kind`` each one's (:data:`CORE`, :data:`RIM_IN`,
     :data:`RIM`). Returns the number of rows added."""
-    H, W = labels.shape
-    one = np.float32(1.0)
-    n_used = 0
+    H, W, one, n_used = labels.shape[0], labels.shape[1], np.float32(1.0), 0
     for i in range(segments.shape[0]):
-        k = segments[i]
+        k, r0, r1, r2 = segments[i], rest_h[i, 0], rest_h[i, 1], rest_h[i, 2]
         run = seg_run[k]
-        if run < 0:
-            continue
-        r0, r1, r2 = rest_h[i, 0], rest_h[i, 1], rest_h[i, 2]
         X = G[k, 0, 0] * r0 + G[k, 0, 1] * r1 + G[k, 0, 2] * r2 + G[k, 0, 3]
         Y = G[k, 1, 0] * r0 + G[k, 1, 1] * r1 + G[k, 1, 2] * r2 + G[k, 1, 3]
         x, y = X * s + ox, Y * s + oy
-        if not (np.isfinite(x) and np.isfinite(y)):
+        if run < 0 or not (np.isfinite(x) and np.isfinite(y)):
             continue
         nx, ny = 0.0, 0.0
         if kind[i] != CORE:
@@ -69,8 +64,7 @@ def silhouette_moments_jit(G, rest_h, axis_h, segments, kind, seg_run, labels, f
             nn = np.sqrt(nx * nx + ny * ny)
             if not (nn > 1e-6 and y <= ground_y):
                 continue
-            nx /= nn
-            ny /= nn
+            nx, ny = nx / nn, ny / nn
             xo, yo = np.rint(x + probe * nx), np.rint(y + probe * ny)
             xi, yi = np.rint(x - probe * nx), np.rint(y - probe * ny)
             if not (0.0 <= xo <= W - 1.0 and 0.0 <= yo <= H - 1.0 and 0.0 <= xi <= W - 1.0
