@@ -162,6 +162,17 @@ class FitOptions:
     # ... and of its pull toward neutral (the foot at 90 degrees to the shank). A foot has few points: without
     # the pull its ankle takes up the leg's misfit (stick run, worst leg joint 2.8 deg; 10 deg: 0.56; 5: 0.38)
     ankle_neutral_sigma: float = math.radians(5.0)
+    # silhouette term (issue 14, frame/_silhouette.py): rows pulling the axis points onto the foreground
+    # (against the clip's static background) and the outer outline onto its boundary; a 1-px residual
+    # costs silhouette_weight times a 1-px offset of a template point of the model's median gradient
+    # (key + previous-frame rows, as shape_weight); 0: off (render-person walks: erratic, no robust gain;
+    # vtest.avi: on the person 66 -> 47 %; docs/tracker.md "Silhouette term")
+    silhouette_weight: float = 0.0
+    silhouette_max_px: float = 4.0  # level px: the rows' Tukey range (a point further off pulls nothing)
+    # ... of a rim inside the silhouette pulled outward (the clothes' extra width: trousers 1.25-1.75x a leg,
+    # 1-3 px per side at 240 rows; beyond, the other leg or the trunk is there); 0: inward pulls only
+    silhouette_outward_px: float = 2.0
+    silhouette_arms: bool = True  # the arms carry rows too (False: the trunk, head and legs only)
 
 
 @dataclass(frozen=True)
