@@ -136,3 +136,15 @@ def test_load_mocap_dispatches_on_suffix(walk_amc, walk_bvh):
     np.testing.assert_array_equal(a.values, walk_amc.values)
     b = load_mocap(S16 / "16_15.bvh")
     np.testing.assert_array_equal(b.values, walk_bvh.values)
+
+
+def test_points_start_where_the_angles_start():
+    # read_mocap_points drops the same leading frames: in its first frame the left arm hangs (the upper
+    # arm's vertical drop at least 0.6 thigh lengths; it is 0.73), not held out toward the camera (0.04)
+    from vid2gait.mocap import read_mocap_points
+
+    for path in (S16 / "16_15.amc", S16 / "16_15.bvh"):
+        p = read_mocap_points(path)
+        assert p.n_frames == load_mocap(path).n_frames
+        drop = p.point("left_shoulder")[0] - p.point("left_elbow")[0]
+        assert drop[1] > 0.6, (path.name, drop)  # y is up (thigh lengths)
