@@ -153,6 +153,14 @@ class FitOptions:
     # per-segment widths (track/init/_widths.py): each run's capsule radii fitted to the frame's edges at its
     # initial pose (loose clothes, hair), after the global thickness (no measurable gain on render-person)
     fit_widths: bool = False
+    # --- the chosen person's box as a measurement of the root (issue 13, track/run/_rootbox.py): the pelvis
+    # keeps its offset in the box (measured at each run's start) within this many box heights (1 sd, a
+    # box seen in full; / sqrt(cue confidence) for weaker cues): the pelvis's sway in the box through a
+    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off
+    root_box_sigma: float = 0.04
+    # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
+    # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
+    root_box_scale_sigma: float = 0.05
 
 
 @dataclass(frozen=True)

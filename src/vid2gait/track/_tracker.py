@@ -36,6 +36,7 @@ from .post._person import blank_off_person
 from .prepare import channel_to_track, load_clip, opened_clip, person_height, working_frames, working_height
 from .run import FrameLoop, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
 from .run._person import loss_rule, reacquirer, track_backward
+from .run._rootbox import box_root
 
 if TYPE_CHECKING:
     from ..people import People, PersonTrack
@@ -337,7 +338,8 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     background, scene = (levels if layers else None), (levels if judged else None)
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
-                     flow=flow, reacquire=again, background=background, scene=scene)
+                     flow=flow, reacquire=again, background=background, scene=scene,
+                     root_box=box_root(opts.fit, person, factor))
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:

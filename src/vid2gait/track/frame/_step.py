@@ -7,6 +7,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from ._rows import MAD_TO_SIGMA
 from ._search import limb_search, limb_support
 from ._solver import Prior, abs_median, apply_update, pose_difference
 from ._state import TrackState
+
+if TYPE_CHECKING:
+    from ..run._rootbox import RootMeasure as RootPrior
 
 __all__ = ["FrameFit", "FrameStep"]
 
@@ -96,13 +100,18 @@ class FrameStep:
         self.state, self.fit_opts, self.search_opts = state, state.fit_opts, options.search
         self.flow = flow
         self.prior_sigma = np.array(options.fit.prior_sigma, dtype=float)
+        # a measurement of the root for the next frame (issue 13: the person's box, run/_rootbox.py)
+        self.root_measure: RootPrior | None = None
 
     def __call__(self, pyr: Pyramid, grey_prev: np.ndarray, grey: np.ndarray, prev: Pose, prev2: Pose | None,
                  hidden: np.ndarray, hidden_before: np.ndarray) -> FrameFit:
         """Fit frame ``pyr`` (grey image ``grey``; the previous one ``grey_prev``) given the two poses
         before it and the limbs hidden in them (held by the prediction, searched wide)."""
         pred = self.predict(prev, prev2, hidden | hidden_before)
-        prior = Prior(pred, self.prior_sigma)
+        if self.root_measure is None:
+            prior = Prior(pred, self.prior_sigma)
+        else:  # the prediction corrected by the measurement: the fit starts there, its prior holds both
+            pred, prior = self.root_measure.prior(pred, self.prior_sigma)
         start = self.start(grey_prev, grey, prev, pred, prior)
         st, clock = self.state.stage_s, time.perf_counter
         t0 = clock()

@@ -24,6 +24,7 @@ from ..init._widths import fitted_widths
 from ._ahead import MasksAhead, Pyramids
 from ._buffers import TrackBuffers
 from ._loss import LossRule
+from ._rootbox import BoxRoot
 
 __all__ = ["FrameLoop", "RunOutcome"]
 
@@ -67,6 +68,7 @@ class FrameLoop:
     background: list[np.ndarray] | None = None  # the clip's background per level (the fit's layers)
     # ... the same for judging the fit (given where FitOptions.likelihood_reliability is on)
     scene: list[np.ndarray] | None = None
+    root_box: BoxRoot | None = None  # the person's box as a measurement of the root (issue 13)
 
     def __post_init__(self) -> None:
         self._scene_checked = False  # the first run decides whether the background can judge the clip
@@ -126,6 +128,8 @@ class FrameLoop:
         n, buf = len(self.grey), self.buffers
         tr, prev, pyr, vis = self._start(kp, t, out)
         step = FrameStep(tr, self.options, self.flow)
+        if self.root_box is not None:
+            self.root_box.start(t, prev)
         prev2: Pose | None = None
         hidden = limb_support(tr, vis) < self.options.fit.freeze_support
         hidden_before = hidden
@@ -142,6 +146,8 @@ class FrameLoop:
             if self.masks is not None:
                 self.masks.ahead(u)
             out.stages["pyramid"] += time.perf_counter() - tp
+            if self.root_box is not None:
+                step.root_measure = self.root_box.at(u)
             fit = step(pyr, self.grey[u - 1], self.grey[u], prev, prev2, hidden, hidden_before)
             buf.hidden[u] = fit.hidden
             if logger.isEnabledFor(logging.DEBUG):

@@ -19,6 +19,7 @@ from ._ahead import Pyramids
 from ._buffers import TrackBuffers
 from ._loop import FrameLoop
 from ._loss import LossRule, LowConfidence, OffPerson
+from ._rootbox import box_root
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
@@ -67,7 +68,8 @@ def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints,
     pyramids = Pyramids(back, opts.fit.pyramid_levels, threaded=False)
     loop = FrameLoop(back, rev, opts, factor=factor, thickness=thickness,
                      loss=loss_rule(opts, person, k, -1), pyramids=pyramids, guessed_start=guessed_start,
-                     flow=flow, background=background, scene=scene)
+                     flow=flow, background=background, scene=scene,
+                     root_box=box_root(opts.fit, person, factor, k, -1))
     try:
         loop.run(Keypoints(kp.points, frame=0, facing=kp.facing))
     finally:

@@ -1,0 +1,126 @@
+"""The chosen person's box as a measurement of the root (issue 13): where the flow fit fails (10 fps,
+people 60-110 px tall), the person track still says where the pelvis is and, by its height, the scale.
+
+Error model. Within one run the pelvis keeps its offset from the box's centre, in box heights, up to
+the pelvis's sway in the box through a stride and the box's own error: one standard deviation
+``FitOptions.root_box_sigma`` box heights (x and y) for a box seen in full (cue confidence 1), growing
+as ``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's prediction: 0.2). The
+offset is measured at the run's first frame (the initial pose against the box: a person's proportions
+and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's
+hand marks); the scale follows the box's height from that frame on, with ``root_box_scale_sigma`` (log
+scale) at full confidence. The measurement is fused with the fit's constant-velocity prediction as a
+Kalman update of the root's position and scale (:meth:`RootMeasure.prior`): the fit starts there and
+its prior holds both terms.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...body import Pose
+from .._options import FitOptions
+from ..frame._solver import Prior
+
+if TYPE_CHECKING:
+    from ...people import PersonTrack
+
+__all__ = ["BoxRoot", "RootMeasure", "box_root"]
+
+#: a cue confidence below this is not a measurement (the box is not seen nor predicted there)
+_MIN_CONFIDENCE = 0.05
+
+
+@dataclass(frozen=True)
+class RootMeasure:
+    """The pelvis measured at ``position`` (working px) with ``sigma_px``, and the pose's scale at
+    ``scale`` with ``sigma_log`` (log scale)."""
+
+    position: np.ndarray
+    sigma_px: float
+    scale: float
+    sigma_log: float
+
+    def prior(self, pred: Pose, sigma: np.ndarray) -> tuple[Pose, Prior]:
+        """The prediction ``pred`` (prior deviations ``sigma``, update units) corrected by this
+        measurement: the fused pose and the prior around it, whose precision adds both terms."""
+        s = float(pred.scale)
+        lam = 1.0 / np.asarray(sigma, dtype=float) ** 2
+        lam_xy = (s / self.sigma_px) ** 2  # precision of the measured position, update units (1 / scale)
+        lam_s = 1.0 / self.sigma_log ** 2
+        gain_xy, gain_s = lam_xy / (lam[:2] + lam_xy), lam_s / (lam[2] + lam_s)
+        pos = np.asarray(pred.position, dtype=float)
+        fused = pos + gain_xy * (self.position - pos)
+        scale = s * math.exp(gain_s * math.log(self.scale / s))
+        pose = Pose(position=fused, scale=scale, rotation=pred.rotation, angles=pred.angles,
+                    facing=pred.facing, yaw=pred.yaw)
+        fused_sigma = np.array(sigma, dtype=float)
+        fused_sigma[:2] = 1.0 / np.sqrt(lam[:2] + lam_xy)
+        fused_sigma[2] = 1.0 / math.sqrt(lam[2] + lam_s)
+        return pose, Prior(pose, fused_sigma)
+
+
+class BoxRoot:
+    """Root measurements of one tracking run from a person's boxes.
+
+    ``box_at(u)``: ``(box (4,) input px, cue confidence)`` at run frame ``u``, or None where the person
+    is not seen; ``factor``: working px per input px.
+    """
+
+    def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
+                 sigma: float, scale_sigma: float) -> None:
+        self.box_at, self.factor = box_at, factor
+        self.sigma, self.scale_sigma = sigma, scale_sigma
+        self._offset: np.ndarray | None = None
+        self._height = self._scale = math.nan
+
+    def start(self, frame: int, pose: Pose) -> None:
+        """A run starts at ``frame`` with ``pose``: the pelvis's offset in the box and the scale per box
+        height are measured there (none where the person's box is not there)."""
+        self._offset = None
+        seen = self.box_at(frame)
+        if seen is None or seen[1] < _MIN_CONFIDENCE:
+            return
+        box, h = seen[0] * self.factor, float(seen[0][3] - seen[0][1]) * self.factor
+        if not h > 0:
+            return
+        centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
+        self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
+        self._height, self._scale = h, float(pose.scale)
+
+    def at(self, frame: int) -> RootMeasure | None:
+        """The measurement at run frame ``frame``, or None (no box there, or the run's start had none)."""
+        if self._offset is None:
+            return None
+        seen = self.box_at(frame)
+        if seen is None or seen[1] < _MIN_CONFIDENCE:
+            return None
+        box, conf = seen[0] * self.factor, float(seen[1])
+        h = float(box[3] - box[1])
+        if not h > 0:
+            return None
+        centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
+        weak = 1.0 / math.sqrt(min(conf, 1.0))
+        return RootMeasure(centre + self._offset * h, self.sigma * h * weak, self._scale * h / self._height,
+                           self.scale_sigma * weak)
+
+
+def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first: int = 0,
+             step: int = 1) -> BoxRoot | None:
+    """The root measurement of a run whose frame ``u`` is the clip's ``first + step * u`` (None without a
+    chosen person, or with ``root_box_sigma`` 0: off)."""
+    if person is None or not opts.root_box_sigma > 0:
+        return None
+    f0 = int(person.frames[0]) if person.frames.size else 0
+
+    def box_at(u: int) -> tuple[np.ndarray, float] | None:
+        i = first + step * u - f0  # (a person track's frames are consecutive)
+        if not 0 <= i < person.frames.size:
+            return None
+        return np.asarray(person.boxes[i], dtype=float), float(person.confidence[i])
+
+    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma)
