@@ -210,6 +210,9 @@ class PostOptions:
     legswap_max_state_cost: float = 20.0  # nats: one leg state's cost capped (a misfit frame, not a swap)
     legswap_mirror_margin: float = 50.0  # nats over the clip a mirrored facing must win by
     legswap_prior_weight: float = 0.25  # the prior's cost at a cut counts ~4 frames sharing differences
+    # a limb whose elbow and wrist (knee and ankle) leave the chosen person's box (grown by
+    # LossOptions.off_person_share) reported unknown, misfit_confidence off its frame (post/_person.py)
+    limbs_off_person: bool = True
 
 
 @dataclass(frozen=True)

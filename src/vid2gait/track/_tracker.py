@@ -32,7 +32,7 @@ from .foreground import background_levels, silhouettes_once
 from .init import auto_keypoints, calibrated_keypoints, fitted_keypoints, measured_thickness, resolve_init
 from .init._person import find_person, person_guide, person_summary
 from .post import Tracked, post_stages
-from .post._person import blank_off_person
+from .post._person import blank_limbs_off_person, blank_off_person
 from .prepare import channel_to_track, load_clip, opened_clip, person_height, working_frames, working_height
 from .run import FrameLoop, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
 from .run._person import loss_rule, reacquirer, track_backward
@@ -175,6 +175,9 @@ def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
     tracked, outcome, threaded = _track_frames(clip, prep, start, opts, progress)
     for stage in post_stages(replace(opts.post, silhouette_check=tracked.masks is not None)):
         stage(tracked)
+    if prep.person is not None and opts.post.limbs_off_person:  # (after the stages: they read whole limbs)
+        tracked.report["person"]["off_person_limbs"] = blank_limbs_off_person(  # type: ignore[index]
+            tracked.buffers, prep.person, opts.loss.off_person_share, opts.post.misfit_confidence)
     _warn_lost(tracked.buffers.lost, outcome.start)
     info = TrackInfo(
         source=clip.source, init=prep.method, init_frame=outcome.start, reinit=outcome.reinit,

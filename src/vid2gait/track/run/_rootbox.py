@@ -8,7 +8,10 @@ as ``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's
 offset is measured at the run's first frame (the initial pose against the box: a person's proportions
 and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's
 hand marks); the scale follows the box's height from that frame on, with ``root_box_scale_sigma`` (log
-scale) at full confidence. The measurement is fused with the fit's constant-velocity prediction as a
+scale) at full confidence. A box wider than the track's median width for its height has taken in
+something beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on
+the vtest.avi crop): its centre's x is uncertain by half the excess width more (1 sd, added in
+quadrature). The measurement is fused with the fit's constant-velocity prediction as a
 Kalman update of the root's position and scale (:meth:`RootMeasure.prior`): the fit starts there and
 its prior holds both terms.
 """
@@ -37,11 +40,11 @@ _MIN_CONFIDENCE = 0.05
 
 @dataclass(frozen=True)
 class RootMeasure:
-    """The pelvis measured at ``position`` (working px) with ``sigma_px``, and the pose's scale at
-    ``scale`` with ``sigma_log`` (log scale)."""
+    """The pelvis measured at ``position`` (working px) with ``sigma_px`` (x, y), and the pose's scale
+    at ``scale`` with ``sigma_log`` (log scale)."""
 
     position: np.ndarray
-    sigma_px: float
+    sigma_px: np.ndarray
     scale: float
     sigma_log: float
 
@@ -50,7 +53,7 @@ class RootMeasure:
         measurement: the fused pose and the prior around it, whose precision adds both terms."""
         s = float(pred.scale)
         lam = 1.0 / np.asarray(sigma, dtype=float) ** 2
-        lam_xy = (s / self.sigma_px) ** 2  # precision of the measured position, update units (1 / scale)
+        lam_xy = (s / np.asarray(self.sigma_px, dtype=float)) ** 2  # precision of the measured position, update units (1 / scale)
         lam_s = 1.0 / self.sigma_log ** 2
         gain_xy, gain_s = lam_xy / (lam[:2] + lam_xy), lam_s / (lam[2] + lam_s)
         pos = np.asarray(pred.position, dtype=float)
@@ -68,12 +71,13 @@ class BoxRoot:
     """Root measurements of one tracking run from a person's boxes.
 
     ``box_at(u)``: ``(box (4,) input px, cue confidence)`` at run frame ``u``, or None where the person
-    is not seen; ``factor``: working px per input px.
+    is not seen; ``factor``: working px per input px; ``aspect``: the person's usual box width over height
+    (the track's median).
     """
 
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
-                 sigma: float, scale_sigma: float) -> None:
-        self.box_at, self.factor = box_at, factor
+                 sigma: float, scale_sigma: float, aspect: float = math.inf) -> None:
+        self.box_at, self.factor, self.aspect = box_at, factor, aspect
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
@@ -105,7 +109,11 @@ class BoxRoot:
             return None
         centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
         weak = 1.0 / math.sqrt(min(conf, 1.0))
-        return RootMeasure(centre + self._offset * h, self.sigma * h * weak, self._scale * h / self._height,
+        sd = np.full(2, self.sigma * h * weak)
+        excess = float(box[2] - box[0]) - self.aspect * h  # wider than the person: something merged in
+        if excess > 0:
+            sd[0] = math.hypot(sd[0], 0.5 * excess)
+        return RootMeasure(centre + self._offset * h, sd, self._scale * h / self._height,
                            self.scale_sigma * weak)
 
 
@@ -123,4 +131,7 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
             return None
         return np.asarray(person.boxes[i], dtype=float), float(person.confidence[i])
 
-    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma)
+    b = np.asarray(person.boxes, dtype=float)
+    tall = b[:, 3] - b[:, 1] > 0
+    aspect = float(np.median((b[tall, 2] - b[tall, 0]) / (b[tall, 3] - b[tall, 1]))) if tall.any() else math.inf
+    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma, aspect)
