@@ -56,7 +56,8 @@ def test_box_root_follows_the_box_from_the_offset_at_the_start():
     weak = root.at(6)
     assert weak is not None and weak.sigma_px == pytest.approx(m.sigma_px * math.sqrt(3.0))
     wide = root.at(7)  # 104 working px wide where the person is 64 (0.4 x 160): 20 px more sd in x
-    assert wide is not None and wide.sigma_px == pytest.approx([math.hypot(m.sigma_px[0], 20.0), m.sigma_px[1]])
+    assert wide is not None
+    assert wide.sigma_px == pytest.approx([math.hypot(m.sigma_px[0], 20.0), m.sigma_px[1]])
     assert root.at(8) is None  # no box there
 
 

@@ -53,7 +53,8 @@ class RootMeasure:
         measurement: the fused pose and the prior around it, whose precision adds both terms."""
         s = float(pred.scale)
         lam = 1.0 / np.asarray(sigma, dtype=float) ** 2
-        lam_xy = (s / np.asarray(self.sigma_px, dtype=float)) ** 2  # precision of the measured position, update units (1 / scale)
+        # the precision of the measured position in update units (px / scale)
+        lam_xy = (s / np.asarray(self.sigma_px, dtype=float)) ** 2
         lam_s = 1.0 / self.sigma_log ** 2
         gain_xy, gain_s = lam_xy / (lam[:2] + lam_xy), lam_s / (lam[2] + lam_s)
         pos = np.asarray(pred.position, dtype=float)
@@ -133,5 +134,7 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
 
     b = np.asarray(person.boxes, dtype=float)
     tall = b[:, 3] - b[:, 1] > 0
-    aspect = float(np.median((b[tall, 2] - b[tall, 0]) / (b[tall, 3] - b[tall, 1]))) if tall.any() else math.inf
+    aspect = math.inf
+    if tall.any():
+        aspect = float(np.median((b[tall, 2] - b[tall, 0]) / (b[tall, 3] - b[tall, 1])))
     return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma, aspect)
