@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...body import Pose, Skeleton
+from ...conventions import KEYPOINT_NAMES
 from ...keypoints import Keypoints
 from .._options import TrackOptions
 from ..frame._points import Pyramid
@@ -29,6 +30,8 @@ from ._rootbox import BoxRoot
 __all__ = ["FrameLoop", "RunOutcome"]
 
 logger = logging.getLogger(__name__)
+
+_TRUNK = [KEYPOINT_NAMES.index("pelvis"), KEYPOINT_NAMES.index("head")]
 
 
 @dataclass(eq=False)
@@ -157,8 +160,7 @@ class FrameLoop:
             buf.store(u, fit.pose, tr.sk, self.factor, fit.confidence, fit.rms)
             pelvis = None
             if self.loss.uses_pelvis:  # (only a rule that knows the person looks at where the model is)
-                root = fit.pose.root_row()
-                pelvis = np.array([root[0], root[1]]) / self.factor
+                pelvis = buf.keypoints[u, _TRUNK]  # the pelvis and the head (input px, as stored)
             lost_at = self.loss.lost_from(u, fit.confidence, pelvis)
             if lost_at is not None:
                 break

@@ -59,8 +59,9 @@ def off_person(pelvis: np.ndarray, box: np.ndarray | None, share: float) -> bool
 
 
 class OffPerson(LowConfidence):
-    """:class:`LowConfidence`, where a frame whose pelvis is off the chosen person's box also counts
-    (evidence that the model left the person, whatever its brightness fit says).
+    """:class:`LowConfidence`, where a frame whose pelvis (or head: ``pelvis`` may hold several points,
+    (k, 2)) is off the chosen person's box also counts (evidence that the model left the person, whatever
+    its brightness fit says: with the root measured by the box, a trunk gone wrong shows at the head).
 
     ``box_at(frame)``: the person's box at a frame of the run (input pixels), or None where unseen.
     """
@@ -72,7 +73,8 @@ class OffPerson(LowConfidence):
         self.box_at, self.share = box_at, options.off_person_share
 
     def _bad(self, frame: int, confidence: float, pelvis: np.ndarray | None) -> bool:
-        if pelvis is not None and np.isfinite(pelvis).all() and off_person(pelvis, self.box_at(frame),
-                                                                            self.share):
-            return True
+        if pelvis is not None:
+            box = self.box_at(frame)
+            if any(off_person(p, box, self.share) for p in np.atleast_2d(pelvis) if np.isfinite(p).all()):
+                return True
         return confidence < self.threshold

@@ -8,7 +8,7 @@ as ``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's
 offset is measured at the run's first frame (the initial pose against the box: a person's proportions
 and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's
 hand marks); the scale follows the box's height from that frame on, with ``root_box_scale_sigma`` (log
-scale) at full confidence. A box wider than the track's median width for its height has taken in
+scale) at full confidence. A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in
 something beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on
 the vtest.avi crop): its centre's x is uncertain by half the excess width more (1 sd, added in
 quadrature). The measurement is fused with the fit's constant-velocity prediction as a
@@ -36,6 +36,9 @@ __all__ = ["BoxRoot", "RootMeasure", "box_root"]
 
 #: a cue confidence below this is not a measurement (the box is not seen nor predicted there)
 _MIN_CONFIDENCE = 0.05
+#: a walker's box is at most this wide for its height (a step of ~0.45 heights plus a foot; the vtest.avi
+#: walker's boxes: 95 % under 0.48, the widest 0.61); a wider box has taken in something beside them
+MAX_ASPECT = 0.6
 
 
 @dataclass(frozen=True)
@@ -72,12 +75,12 @@ class BoxRoot:
     """Root measurements of one tracking run from a person's boxes.
 
     ``box_at(u)``: ``(box (4,) input px, cue confidence)`` at run frame ``u``, or None where the person
-    is not seen; ``factor``: working px per input px; ``aspect``: the person's usual box width over height
-    (the track's median).
+    is not seen; ``factor``: working px per input px; ``aspect``: the widest box, for its height, that is
+    the person alone.
     """
 
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
-                 sigma: float, scale_sigma: float, aspect: float = math.inf) -> None:
+                 sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
@@ -132,9 +135,4 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
             return None
         return np.asarray(person.boxes[i], dtype=float), float(person.confidence[i])
 
-    b = np.asarray(person.boxes, dtype=float)
-    tall = b[:, 3] - b[:, 1] > 0
-    aspect = math.inf
-    if tall.any():
-        aspect = float(np.median((b[tall, 2] - b[tall, 0]) / (b[tall, 3] - b[tall, 1])))
-    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma, aspect)
+    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma)
