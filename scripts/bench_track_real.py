@@ -113,14 +113,15 @@ def real_clip(name: str, path: Path, a: int, b: int, python: str,
     """One row per variant: the verdict, the share reported, against MediaPipe and the hand marks."""
     from vid2gait.people import choose_person, find_people
     from vid2gait.track import track_video
+    from vid2gait.track.prepare import load_clip
 
     marks = json.loads(MARKS.read_text()) if MARKS.exists() else None
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         seg = Path(tmp) / f"{name}.mp4"
         frames, fps = _segment(path, a, b, seg)
-        people = find_people(seg)
-        person = choose_person(people)
+        clip = load_clip(seg)  # (the tracker's own reading and person finding: the same person as it tracks)
+        person = choose_person(find_people(clip.frames, fps=clip.fps))
         boxes = {int(f): [float(x) for x in person.box_at(int(f))] for f in person.frames}
         ref = _reference(python, seg, boxes, len(frames))
         for vname, fields in variants:
