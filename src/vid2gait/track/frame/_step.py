@@ -110,7 +110,7 @@ class FrameStep:
         pred = self.predict(prev, prev2, hidden | hidden_before)
         if self.root_measure is None:
             prior = Prior(pred, self.prior_sigma)
-        else:  # the prediction corrected by the measurement: the fit starts there, its prior holds both
+        else:  # the prediction corrected by the measurement (the start too where they disagree)
             pred, prior = self.root_measure.prior(pred, self.prior_sigma)
         start = self.start(grey_prev, grey, prev, pred, prior)
         st, clock = self.state.stage_s, time.perf_counter

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -28,6 +29,10 @@ __all__ = ["loss_rule", "reacquirer", "track_backward"]
 
 logger = logging.getLogger(__name__)
 
+#: whole-body views of the person right after a loss among which re-acquisition fits the clearest (the
+#: start's 10 would restart up to 10 frames later, 1 s at 10 fps, leaving that gap unknown)
+REACQUIRE_CANDIDATES = 3
+
 
 def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1) -> LossRule:
     """Low confidence, or (with a chosen person) the pelvis off that person's box: the loss rule of a run
@@ -44,6 +49,8 @@ def reacquirer(frames: np.ndarray, factor: float, person: PersonTrack | None
 
     def reacquire(t: int) -> Keypoints | None:
         guide = person_guide(person, t)
+        if guide is not None:  # right after the loss: the nearest whole-body views, not the clearest later
+            guide = replace(guide, candidates=guide.candidates[:REACQUIRE_CANDIDATES])
         if person is not None and guide is None:
             logger.info("the tracked person is not in full view after frame %d: not re-acquired", t)
             return None

@@ -12,8 +12,11 @@ scale) at full confidence. A box wider than a walker's (:data:`MAX_ASPECT` of it
 something beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on
 the vtest.avi crop): its centre's x is uncertain by half the excess width more (1 sd, added in
 quadrature). The measurement is fused with the fit's constant-velocity prediction as a
-Kalman update of the root's position and scale (:meth:`RootMeasure.prior`): the fit starts there and
-its prior holds both terms.
+Kalman update of the root's position and scale (:meth:`RootMeasure.prior`): the fit's prior holds both
+terms; the fit starts at the fused pose only where the prediction and the measurement disagree beyond
+their errors (the innovation outside its 99 % ellipse: the flow fit has failed), else at the prediction
+(moving a good prediction's start by the box's sway cost render-person treading scenes their walker:
+on him in 0.51 of the frames against 0.90).
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ __all__ = ["BoxRoot", "RootMeasure", "box_root"]
 
 #: a cue confidence below this is not a measurement (the box is not seen nor predicted there)
 _MIN_CONFIDENCE = 0.05
+#: the innovation (prediction minus measurement, in its sd) beyond which the fit starts at the fused pose:
+#: the 99 % point of a chi-square with 2 degrees of freedom (x, y), sqrt(9.21)
+GATE_SD = 3.03
 #: a walker's box is at most this wide for its height (a step of ~0.45 heights plus a foot; the vtest.avi
 #: walker's boxes: 95 % under 0.48, the widest 0.61); a wider box has taken in something beside them
 MAX_ASPECT = 0.6
@@ -53,7 +59,8 @@ class RootMeasure:
 
     def prior(self, pred: Pose, sigma: np.ndarray) -> tuple[Pose, Prior]:
         """The prediction ``pred`` (prior deviations ``sigma``, update units) corrected by this
-        measurement: the fused pose and the prior around it, whose precision adds both terms."""
+        measurement: the fit's start (the fused pose where the innovation is beyond :data:`GATE_SD`, else
+        ``pred``) and the prior around the fused pose, whose precision adds both terms."""
         s = float(pred.scale)
         lam = 1.0 / np.asarray(sigma, dtype=float) ** 2
         # the precision of the measured position in update units (px / scale)
@@ -68,7 +75,9 @@ class RootMeasure:
         fused_sigma = np.array(sigma, dtype=float)
         fused_sigma[:2] = 1.0 / np.sqrt(lam[:2] + lam_xy)
         fused_sigma[2] = 1.0 / math.sqrt(lam[2] + lam_s)
-        return pose, Prior(pose, fused_sigma)
+        innovation = (self.position - pos) / np.hypot(s * np.asarray(sigma[:2], dtype=float), self.sigma_px)
+        start = pose if float(np.hypot(*innovation)) > GATE_SD else pred
+        return start, Prior(pose, fused_sigma)
 
 
 class BoxRoot:
