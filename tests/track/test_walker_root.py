@@ -31,15 +31,22 @@ def test_the_measurement_corrects_the_prediction_as_a_kalman_update():
     sigma = np.array(FitOptions().prior_sigma)
     pred = _pose(100.0, 50.0, 20.0)  # prior sd 0.3 units = 6 px at 20 px per unit
     m = RootMeasure(np.array([106.0, 50.0]), sigma_px=np.array([6.0, 6.0]), scale=22.0, sigma_log=0.05)
-    fused, prior = m.prior(pred, sigma)
+    start, prior = m.prior(pred, sigma)
+    fused = prior.predicted
     # equal precisions: half-way in position, and in log scale (prior sd 0.05 = the measurement's)
     assert fused.position == pytest.approx([103.0, 50.0])
     assert fused.scale == pytest.approx(20.0 * math.sqrt(22.0 / 20.0))
     assert prior.lam[:3] == pytest.approx(2.0 / np.array([0.3, 0.3, 0.05]) ** 2)
     assert prior.lam[3:] == pytest.approx(1.0 / sigma[3:] ** 2)  # rotation and joints untouched
+    # 6 px apart with 6 px sd each: 0.7 sd of the innovation, within the gate: the fit starts at pred
+    assert start is pred
+    # 30 px apart: 3.5 sd, beyond the gate (3.03): the fit starts at the fused pose
+    far = RootMeasure(np.array([130.0, 50.0]), sigma_px=np.array([6.0, 6.0]), scale=22.0, sigma_log=0.05)
+    start, prior = far.prior(pred, sigma)
+    assert start is prior.predicted and start.position[0] == pytest.approx(115.0)
     # a measurement far more precise than the prediction wins
     sharp = RootMeasure(np.array([106.0, 50.0]), sigma_px=np.array([0.06, 0.06]), scale=22.0, sigma_log=0.05)
-    assert sharp.prior(pred, sigma)[0].position[0] == pytest.approx(106.0, abs=0.01)
+    assert sharp.prior(pred, sigma)[1].predicted.position[0] == pytest.approx(106.0, abs=0.01)
 
 
 def test_box_root_follows_the_box_from_the_offset_at_the_start():
