@@ -173,6 +173,14 @@ class FitOptions:
     # 1-3 px per side at 240 rows; beyond, the other leg or the trunk is there); 0: inward pulls only
     silhouette_outward_px: float = 2.0
     silhouette_arms: bool = True  # the arms carry rows too (False: the trunk, head and legs only)
+    # --- the chosen person's box as a measurement of the root (issue 13, track/run/_rootbox.py): the pelvis
+    # keeps its offset in the box (measured at each run's start) within this many box heights (1 sd, a
+    # box seen in full; / sqrt(cue confidence) for weaker cues): the pelvis's sway in the box through a
+    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off
+    root_box_sigma: float = 0.04
+    # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
+    # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
+    root_box_scale_sigma: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -222,6 +230,9 @@ class PostOptions:
     legswap_max_state_cost: float = 20.0  # nats: one leg state's cost capped (a misfit frame, not a swap)
     legswap_mirror_margin: float = 50.0  # nats over the clip a mirrored facing must win by
     legswap_prior_weight: float = 0.25  # the prior's cost at a cut counts ~4 frames sharing differences
+    # a limb whose elbow and wrist (knee and ankle) leave the chosen person's box (grown by
+    # LossOptions.off_person_share) reported unknown, misfit_confidence off its frame (post/_person.py)
+    limbs_off_person: bool = True
 
 
 @dataclass(frozen=True)

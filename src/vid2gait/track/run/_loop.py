@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...body import Pose, Skeleton
+from ...conventions import KEYPOINT_NAMES
 from ...keypoints import Keypoints
 from .._options import TrackOptions
 from ..frame._points import Pyramid
@@ -25,10 +26,13 @@ from ..init._widths import fitted_widths
 from ._ahead import MasksAhead, Pyramids
 from ._buffers import TrackBuffers
 from ._loss import LossRule
+from ._rootbox import BoxRoot
 
 __all__ = ["FrameLoop", "RunOutcome"]
 
 logger = logging.getLogger(__name__)
+
+_TRUNK = [KEYPOINT_NAMES.index("pelvis"), KEYPOINT_NAMES.index("head")]
 
 
 @dataclass(eq=False)
@@ -69,6 +73,7 @@ class FrameLoop:
     background: list[np.ndarray] | None = None
     # ... the same for judging the fit (given where FitOptions.likelihood_reliability is on)
     scene: list[np.ndarray] | None = None
+    root_box: BoxRoot | None = None  # the person's box as a measurement of the root (issue 13)
 
     def __post_init__(self) -> None:
         self._scene_checked = False  # the first run decides whether the background can judge the clip
@@ -142,6 +147,8 @@ class FrameLoop:
         n, buf = len(self.grey), self.buffers
         tr, prev, pyr, vis = self._start(kp, t, out)
         step = FrameStep(tr, self.options, self.flow)
+        if self.root_box is not None:
+            self.root_box.start(t, prev)
         prev2: Pose | None = None
         hidden = limb_support(tr, vis) < self.options.fit.freeze_support
         hidden_before = hidden
@@ -160,6 +167,8 @@ class FrameLoop:
             out.stages["pyramid"] += time.perf_counter() - tp
             if tr.silhouette is not None and self.masks is not None:  # (the silhouette rows' foreground)
                 tr.silhouette_mask = self.masks(u)
+            if self.root_box is not None:
+                step.root_measure = self.root_box.at(u)
             fit = step(pyr, self.grey[u - 1], self.grey[u], prev, prev2, hidden, hidden_before)
             buf.hidden[u] = fit.hidden
             if logger.isEnabledFor(logging.DEBUG):
@@ -169,8 +178,7 @@ class FrameLoop:
             buf.store(u, fit.pose, tr.sk, self.factor, fit.confidence, fit.rms)
             pelvis = None
             if self.loss.uses_pelvis:  # (only a rule that knows the person looks at where the model is)
-                root = fit.pose.root_row()
-                pelvis = np.array([root[0], root[1]]) / self.factor
+                pelvis = buf.keypoints[u, _TRUNK]  # the pelvis and the head (input px, as stored)
             lost_at = self.loss.lost_from(u, fit.confidence, pelvis)
             if lost_at is not None:
                 break

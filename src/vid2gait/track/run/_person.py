@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,6 +20,7 @@ from ._ahead import Pyramids
 from ._buffers import TrackBuffers
 from ._loop import FrameLoop
 from ._loss import LossRule, LowConfidence, OffPerson
+from ._rootbox import box_root
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
@@ -26,6 +28,10 @@ if TYPE_CHECKING:
 __all__ = ["loss_rule", "reacquirer", "track_backward"]
 
 logger = logging.getLogger(__name__)
+
+#: whole-body views of the person right after a loss among which re-acquisition fits the clearest (the
+#: start's 10 would restart up to 10 frames later, 1 s at 10 fps, leaving that gap unknown)
+REACQUIRE_CANDIDATES = 3
 
 
 def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1) -> LossRule:
@@ -43,6 +49,8 @@ def reacquirer(frames: np.ndarray, factor: float, person: PersonTrack | None
 
     def reacquire(t: int) -> Keypoints | None:
         guide = person_guide(person, t)
+        if guide is not None:  # right after the loss: the nearest whole-body views, not the clearest later
+            guide = replace(guide, candidates=guide.candidates[:REACQUIRE_CANDIDATES])
         if person is not None and guide is None:
             logger.info("the tracked person is not in full view after frame %d: not re-acquired", t)
             return None
@@ -67,7 +75,8 @@ def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints,
     pyramids = Pyramids(back, opts.fit.pyramid_levels, threaded=False)
     loop = FrameLoop(back, rev, opts, factor=factor, thickness=thickness,
                      loss=loss_rule(opts, person, k, -1), pyramids=pyramids, guessed_start=guessed_start,
-                     flow=flow, background=background, scene=scene)
+                     flow=flow, background=background, scene=scene,
+                     root_box=box_root(opts.fit, person, factor, k, -1))
     try:
         loop.run(Keypoints(kp.points, frame=0, facing=kp.facing))
     finally:
