@@ -23,7 +23,7 @@ def test_kinds_make_their_classes_with_fixed_and_default_keywords():
 
 
 def test_load_reads_every_registered_class_and_names_the_known_kinds(tmp_path):
-    assert file_kinds() == ["ar", "ar-ml", "dynica", "lds", "particle", "phase-ar"]
+    assert file_kinds() == ["ar", "ar-ml", "dynica", "lds", "particle", "phase-ar", "phase-osc"]
     assert all(model_class(k.cls.kind) is k.cls for k in MODEL_KINDS.values())
     d = tmp_path / "m"
     d.mkdir()

@@ -3,6 +3,12 @@
 Fit on the first part of a series; tell syntheses from the held-out last part by a two-sample
 classifier; tell the held-out part from the training part by the same test (the floor: how different
 a person's gait is from itself over time). A model passes when its AUC is near its floor.
+
+The two tests compare the held-out part with samples of one shape: the floor's sample is the training
+part cut into pieces as long as the syntheses (with a window's gap between them), as many pieces as
+syntheses. A floor on the training part uncut scored 0.05 below the AUC of real training stretches
+shaped like the syntheses (median of 44 mocap walks of 6-14 s, docs/synthesis.md): that was the
+design's own bias, not the model's.
 """
 
 from __future__ import annotations
@@ -18,8 +24,8 @@ from ._fidelity import HOP_FRAMES
 from ._gait_distances import gait_distances, leaves_range
 from ._two_sample import bootstrap_auc, two_sample_auc
 
-__all__ = ["SynthesisFidelity", "synthesis_fidelity", "min_frames", "HOLDOUT_SHARE", "WINDOW_S", "N_BLOCKS",
-           "BURN_S"]
+__all__ = ["SynthesisFidelity", "synthesis_fidelity", "min_frames", "floor_pieces", "HOLDOUT_SHARE",
+           "WINDOW_S", "N_BLOCKS", "BURN_S"]
 
 #: Share of the series held out at its end: a third leaves the fit two thirds and the test 3 blocks
 #: of 10-frame windows with 10-frame gaps on series of 6 s (the longer mocap walks are 6-14 s).
@@ -109,6 +115,17 @@ def _split(series: AngleSeries, holdout: float, need_held: int) -> tuple[AngleSe
     return series.crop(0, cut), series.crop(cut)
 
 
+def floor_pieces(n_train: int, n_held: int, gap: int) -> tuple[int, int]:
+    """How many pieces of the training part the floor compares, and their length: as many held-out
+    lengths as the training part holds (at least 1), a ``gap`` between neighbours."""
+    pieces = max(1, int(round(n_train / n_held)))
+    return pieces, (n_train - (pieces - 1) * gap) // pieces
+
+
+def _cut(values: np.ndarray, pieces: int, length: int, gap: int) -> list[np.ndarray]:
+    return [values[i * (length + gap): i * (length + gap) + length] for i in range(pieces)]
+
+
 def _syntheses(model: Any, n_frames: int, burn: int, n_synth: int, seed: int) -> list[AngleSeries]:
     seeds = np.random.SeedSequence(seed).generate_state(n_synth)
     return [model.simulate(burn + n_frames, rng=int(s)).crop(burn) for s in seeds]
@@ -127,7 +144,7 @@ def synthesis_fidelity(
     series: AngleSeries,
     *,
     holdout: float = HOLDOUT_SHARE,
-    n_synth: int = 3,
+    n_synth: int | None = None,
     window_s: float = WINDOW_S,
     n_blocks: int = N_BLOCKS,
     n_trees: int = N_TREES,
@@ -145,8 +162,10 @@ def synthesis_fidelity(
         Finite angles of one gait.
     holdout : float, default ``HOLDOUT_SHARE``
         Share of the series held out at its end.
-    n_synth : int, default 3
-        Syntheses, each as long as the held-out part (after ``BURN_S`` seconds dropped).
+    n_synth : int, optional
+        Syntheses, each as long as a piece of the floor's sample (:func:`floor_pieces`: about the
+        held-out part, after ``BURN_S`` seconds dropped). Default: as many as the floor's pieces (2 at
+        ``HOLDOUT_SHARE``), so that both tests compare the held-out part with samples of one shape.
     window_s : float, default ``WINDOW_S``
         Window of the classifier; the gap between blocks is one window.
     n_blocks, n_trees, n_boot : int
@@ -167,12 +186,15 @@ def synthesis_fidelity(
     gap = w
     train, held = _split(series, holdout, n_blocks * (w + gap))
     model.fit(train)
-    sims = _syntheses(model, held.n_frames, int(round(BURN_S * series.fps)), int(n_synth), rng)
+    pieces, length = floor_pieces(train.n_frames, held.n_frames, gap)
+    n_synth = pieces if n_synth is None else int(n_synth)
+    sims = _syntheses(model, length, int(round(BURN_S * series.fps)), n_synth, rng)
     gone = [leaves_range(series, s) for s in sims]
     finite = [s for s in sims if np.isfinite(s.values).all()]
     cut = {"window": w, "n_blocks": int(n_blocks), "gap": gap, "hop": HOP_FRAMES,
            "n_trees": int(n_trees), "seed": int(rng)}
-    floor = two_sample_auc([held.values], [train.values], series.fps, **cut)
+    train_pieces = _cut(train.values, pieces, length, gap)
+    floor = two_sample_auc([held.values], train_pieces, series.fps, **cut)
     boot_rng = np.random.default_rng(rng)
     if not finite:  # nothing to classify: every synthesis diverged, which tells them apart at once
         auc, auc_boot = 1.0, np.ones(int(n_boot))
@@ -189,5 +211,6 @@ def synthesis_fidelity(
         auc=float(auc), floor=floor.auc, difference=float(auc - floor.auc),
         interval=_interval(auc_boot - floor_boot), auc_interval=_interval(auc_boot),
         floor_interval=_interval(floor_boot), distances=distances,
-        floor_distances=gait_distances(held, [train]), out_of_range=float(np.mean(gone)),
+        floor_distances=gait_distances(held, [train.with_values(v) for v in train_pieces]),
+        out_of_range=float(np.mean(gone)),
         n_train=train.n_frames, n_held=held.n_frames, n_synth=len(sims), windows=windows)

@@ -16,7 +16,8 @@ from scipy.stats import laplace, norm, uniform
 
 from ..series import AngleSeries
 
-__all__ = ["KnownSystem", "known_system", "fit_figures", "SOURCE_KINDS", "LIMIT_CYCLE", "limit_cycle_gait"]
+__all__ = ["KnownSystem", "known_system", "fit_figures", "SOURCE_KINDS", "LIMIT_CYCLE", "limit_cycle_gait",
+           "wandering_gait"]
 
 #: Unit-variance source densities: heavy-tailed, flat (sub-Gaussian) and two-peaked.
 SOURCE_KINDS = ("laplace", "uniform", "bimodal")
@@ -152,3 +153,27 @@ def limit_cycle_gait(n_frames: int, *, frequency_hz: float = 0.9, fps: float = 3
     for t in range(1, d.shape[0]):
         d[t] = deviation_pole * d[t - 1] + e[t]
     return AngleSeries(values=y + d[_BURN:], fps=fps, joint_names=tuple(LIMIT_CYCLE))
+
+
+def wandering_gait(n_frames: int, *, frequency_hz: float = 0.9, fps: float = 30.0, seed: int = 0,
+                   rate_pole: float = 0.98, rate_cv: float = 0.05, deviation_sd: float = 0.02
+                   ) -> tuple[AngleSeries, np.ndarray]:
+    """:data:`LIMIT_CYCLE` read at a wandering phase, and that phase (radians per frame).
+
+    The rate is an AR(1) about ``2 pi frequency_hz / fps`` (pole ``rate_pole``, stationary sd
+    ``rate_cv`` of the mean rate, Gaussian); the deviations as in :func:`limit_cycle_gait` (pole 0.8,
+    Laplace input, stationary sd ``deviation_sd``).
+    """
+    rng = np.random.default_rng(seed)
+    w0 = 2 * np.pi * frequency_hz / fps
+    e = rng.standard_normal(n_frames + _BURN) * rate_cv * w0 * np.sqrt(1 - rate_pole**2)
+    w = np.zeros_like(e)
+    for t in range(1, w.size):
+        w[t] = rate_pole * w[t - 1] + e[t]
+    phase = np.concatenate([[0.0], np.cumsum(w0 + w[_BURN:-1])])
+    cols = [mean + sum(a * np.cos(h * phase + ph) for h, a, ph in harm)
+            for mean, harm in LIMIT_CYCLE.values()]
+    dev = limit_cycle_gait(n_frames, frequency_hz=frequency_hz, fps=fps, seed=seed + 1,
+                           deviation_sd=deviation_sd).values - limit_cycle_gait(
+        n_frames, frequency_hz=frequency_hz, fps=fps, seed=seed + 1, deviation_sd=0.0).values
+    return AngleSeries(values=np.column_stack(cols) + dev, fps=fps, joint_names=tuple(LIMIT_CYCLE)), phase

@@ -75,6 +75,11 @@ from ._phase import PhaseARModel  # noqa: E402
 MODEL_KINDS["ar-ml"] = ModelKind(ARMLModel, GAIT_AR)
 MODEL_KINDS["phase-ar"] = ModelKind(PhaseARModel)
 
+# -- a phase oscillator: phase, rate, amplitude and per-joint offsets as states (docs/synthesis.md)
+from ._phase_osc import PhaseOscillatorModel  # noqa: E402
+
+MODEL_KINDS["phase-osc"] = ModelKind(PhaseOscillatorModel)
+
 
 def make_model(kind: str, **kwargs: Any) -> GaitModel:
     """A new, unfitted model of ``kind`` (a key of :data:`MODEL_KINDS`)."""

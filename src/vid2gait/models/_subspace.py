@@ -65,6 +65,12 @@ class SubspaceLDS(InputDrivenModel):
     density : {'histogram', 'kde'}, default 'histogram'
     n_bins : int, optional
     ica_restarts : int, default 4
+    max_sd_ratio : float or None, default 1.3
+        Bound on the stationary output sd over the data's sd (every joint): a model past it is
+        identified again with its eigenvalues capped at a smaller radius (``_bounded.BOUND_RADII``),
+        or refused with ``UnboundedModelError`` if no cap brings it within. 1.3: on the issue's 16
+        series the fits left the data's range on 4-5 series at most 1.46-4.6 times the data's sd, and
+        on 0-2 with this bound (docs/synthesis.md); None: no bound.
 
     Attributes
     ----------
@@ -106,6 +112,7 @@ class SubspaceLDS(InputDrivenModel):
         n_bins: int | None = None,
         ica_restarts: int = 4,
         random_state: RandomStateLike = None,
+        max_sd_ratio: float | None = 1.3,
     ) -> None:
         self.order = order
         self.input = input
@@ -119,6 +126,7 @@ class SubspaceLDS(InputDrivenModel):
         self.n_bins = n_bins
         self.ica_restarts = ica_restarts
         self.random_state = random_state
+        self.max_sd_ratio = max_sd_ratio
 
     def _who(self) -> str:
         return f"SubspaceLDS(order={self.order}, horizon={self.horizon}, past={self.past})"
@@ -174,6 +182,8 @@ class SubspaceLDS(InputDrivenModel):
         ys = [(s.values - mean) @ basis for s in items]
         res = ssi_stochastic(ys, horizon=i, past=p, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
+        if self.max_sd_ratio is not None:
+            res = self._bounded(res, ys, i, p, np.vstack(ys).std(axis=0), [s.n_frames for s in items])
         self.horizon_ = i
         self.past_ = p
         self.order_ = res.order
@@ -199,6 +209,35 @@ class SubspaceLDS(InputDrivenModel):
         inp.fit(self.residuals_, rng=gen)
         self.input_ = inp
         return self
+
+    def _bounded(self, res: Any, ys: list[np.ndarray], i: int, p: int, data_sd: np.ndarray,
+                 lengths: list[int]) -> Any:
+        """``res``, or the identification again at the largest radius cap of ``BOUND_RADII`` whose
+        stationary output sd is within ``max_sd_ratio`` of the data's on every output (same order).
+
+        Raises ``UnboundedModelError`` (the ratios and the series' length in the message) if none is.
+        """
+        from ._bounded import BOUND_RADII, UnboundedModelError, stationary_output_sd
+
+        limit = float(self.max_sd_ratio)
+        ratio = stationary_output_sd(res.A, res.C, res.K, res.innovation_cov) / np.maximum(data_sd, 1e-12)
+        worst = [float(ratio.max())]
+        for radius in (r for r in BOUND_RADII if r < spectral_radius(res.A)):
+            if worst[-1] <= limit:
+                break
+            res = ssi_stochastic(ys, horizon=i, past=p, order=res.order, max_radius=radius)
+            ratio = stationary_output_sd(res.A, res.C, res.K, res.innovation_cov) / np.maximum(data_sd, 1e-12)
+            worst.append(float(ratio.max()))
+            logger.info("SubspaceLDS: stationary sd %.2f x the data's; radius capped at %.2f",
+                        worst[-2], radius)
+        if worst[-1] > limit:
+            raise UnboundedModelError(
+                f"{self._who()} cannot keep its syntheses within the data's spread on series of "
+                f"{lengths} frames: its stationary output sd is {worst[0]:.2f} times the data's (allowed "
+                f"{limit:g}), still {worst[-1]:.2f} with every eigenvalue pulled to radius "
+                f"{min(BOUND_RADII):g}; identified from so few frames, the system's noise gain is "
+                f"larger than the gait it should drive (give a longer series, or max_sd_ratio=None)")
+        return res
 
     # ------------------------------------------------------------------ filtering
     def _filter(self, y0: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
