@@ -129,14 +129,17 @@ def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
     return f(a.min()) if a.min() == a.max() else f"{f(a.min())}–{f(a.max())}"
 
 
-def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int,
-           n_trees: int, n_boot: int) -> None:
+def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int | None,
+           n_trees: int, n_boot: int) -> dict[tuple[str, str, int], float]:
+    """The held-out measure's table and summary; returns the difference of each (model, series, seed)."""
     need = min_frames(30.0)
     long = [(name, s) for name, s in series if s.n_frames >= need]
     print(f"## (b) held-out measure with a floor on the {len(long)} series of {need} frames or more\n")
-    print(f"Fit on the first two thirds, {n_synth} syntheses as long as the held-out last third; AUC "
-          f"of a random forest ({n_trees} trees) on 10-frame windows (one per frame) in 3 contiguous "
-          "blocks per sample with 10-frame gaps; the floor: held-out against the training part; "
+    count = "as many syntheses as the floor's pieces (2)" if n_synth is None else f"{n_synth} syntheses"
+    print(f"Fit on the first two thirds, {count}, each as long as a piece of the training part (about "
+          f"the held-out last third); AUC of a random forest ({n_trees} trees) on 10-frame windows (one "
+          "per frame) in 3 contiguous blocks per sample with 10-frame gaps; the floor: held-out against "
+          "the training part cut into pieces shaped like the syntheses; "
           f"difference with a 95 % block bootstrap interval ({n_boot} replicates, paired on the held-out "
           "blocks). Distances of the syntheses from the held-out part: stride (relative), amplitude "
           "(mean |log std ratio|), hip-knee/shoulder-elbow/hip-shoulder phase lag error (degrees), "
@@ -146,6 +149,7 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
           "phase (deg) | vel. kurt. | spectrum | out of range |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     agg: dict[str, dict[int, list[float]]] = {m: {s: [] for s in seeds} for m in models}
+    rows: dict[tuple[str, str, int], float] = {}
     floors: dict[str, float] = {}
     for sname, s in long:
         for mname, (kind, kw) in models.items():
@@ -161,6 +165,7 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
                     continue
                 floors[sname] = r.floor
                 agg[mname][seed].append(r.difference)
+                rows[(mname, sname, seed)] = r.difference
                 d = r.distances
                 dist = ("| — " * 5) if not d else (
                     f"| {100 * d['stride_rel_error']:.0f} % | {d['amplitude_log_error']:.2f} | "
@@ -181,6 +186,37 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
         spread = f"{max(fin) - min(fin):.2f}" if fin else "—"
         print(f"| {mname} | {cells} | {spread} |")
     print()
+    return rows
+
+
+def wilcoxon_pairs(rows: dict[tuple[str, str, int], float], pairs: str) -> None:
+    """The paper's claim per family: paired Wilcoxon signed-rank test over the series of the difference
+    (AUC - floor, median over the seeds) of the non-Gaussian model against its Gaussian counterpart."""
+    from scipy.stats import wilcoxon
+
+    print("### Gaussian against non-Gaussian input: paired Wilcoxon signed-rank test over the series\n")
+    print("Per series the median over seeds of the difference (AUC - floor); the test of the paired "
+          "differences (non-Gaussian - Gaussian), two-sided; negative: the non-Gaussian input's "
+          "syntheses are harder to tell from the real gait.\n")
+    print("| Gaussian | non-Gaussian | series | median (non-Gauss - Gauss) | lower / higher | "
+          "p (two-sided) | p (non-Gaussian lower, one-sided) |")
+    print("|---|---|---|---|---|---|---|")
+    for pair in filter(None, pairs.split(",")):
+        gauss, other = pair.split(":")
+        per: dict[str, dict[str, list[float]]] = {}
+        for (m, sname, _), d in rows.items():
+            if m in (gauss, other):
+                per.setdefault(sname, {}).setdefault(m, []).append(d)
+        paired = np.array([np.median(v[other]) - np.median(v[gauss]) for v in per.values()
+                           if gauss in v and other in v])
+        if paired.size < 6 or not np.any(paired):
+            print(f"| {gauss} | {other} | {paired.size} | — | — | — | — |")
+            continue
+        two = wilcoxon(paired).pvalue
+        one = wilcoxon(paired, alternative="less").pvalue
+        print(f"| {gauss} | {other} | {paired.size} | {np.median(paired):+.3f} | {(paired < 0).sum()} / "
+              f"{(paired > 0).sum()} | {two:.3f} | {one:.3f} |")
+    print()
 
 
 def main() -> None:
@@ -190,7 +226,10 @@ def main() -> None:
     ap.add_argument("--variants", default="", help="'name=kind:key=value,...;...'")
     ap.add_argument("--seeds", default="0,1,2", help="fit seeds (random_state)")
     ap.add_argument("--dataset2", type=int, default=0, help="walks of each dataset-2 style to add")
-    ap.add_argument("--n-synth", type=int, default=3)
+    ap.add_argument("--n-synth", type=int, default=None,
+                    help="syntheses per fit (default: as many as the floor's training pieces, 2)")
+    ap.add_argument("--pairs", default="ar-gauss:ar-ica,lds:lds-ica",
+                    help="'gaussian:non-gaussian,...' model pairs for the Wilcoxon test of part (b)")
     ap.add_argument("--trees", type=int, default=100)
     ap.add_argument("--boot", type=int, default=400)
     ap.add_argument("--part", nargs="+", default=["a", "b"], choices=["a", "b"])
@@ -206,9 +245,9 @@ def main() -> None:
           f"{', '.join(f'{n} ({k} {kw})' if kw else n for n, (k, kw) in models.items())}; "
           f"fit seeds {seeds}.\n")
     if "a" in args.part:
-        part_a(series[:17] if args.dataset2 else series, models, seeds, args.n_synth)
+        part_a(series[:17] if args.dataset2 else series, models, seeds, args.n_synth or 3)
     if "b" in args.part:
-        part_b(series, models, seeds, args.n_synth, args.trees, args.boot)
+        wilcoxon_pairs(part_b(series, models, seeds, args.n_synth, args.trees, args.boot), args.pairs)
     print(f"Total {time.perf_counter() - t0:.0f} s.")
 
 

@@ -8,6 +8,7 @@ import pytest
 from vid2gait import AngleSeries
 from vid2gait.errors import SequenceTooShortError
 from vid2gait.evaluate import fidelity_auc, gait_distances, leaves_range, synthesis_fidelity
+from vid2gait.evaluate._synthesis_fidelity import floor_pieces
 from vid2gait.evaluate._two_sample import block_starts
 from vid2gait.models._base import GaitModel
 
@@ -121,6 +122,8 @@ def test_synthesis_fidelity_floor_and_difference():
     assert abs(right.difference) < 0.15
     assert right.interval[0] < 0 < right.interval[1]
     assert right.n_held == 300 and right.n_train == 600 and right.out_of_range == 0
+    # the floor's sample is shaped like the syntheses': 2 pieces of the training part, 2 syntheses
+    assert right.n_synth == 2 and right.windows["synth"] == right.windows["train"]
     # a knee one radian later in the cycle: told apart beyond the floor, explained by the phase
     late_knee = (*LAGS[:3], LAGS[3] + 1.0)
     wrong = synthesis_fidelity(TrueProcess(lags=late_knee), series, rng=0, n_trees=TREES, n_boot=200)
@@ -131,6 +134,13 @@ def test_synthesis_fidelity_floor_and_difference():
     assert err[hip_knee] == pytest.approx(57.3, abs=10)  # the one radian moved
     assert np.delete(err, hip_knee).max() < 10
     assert wrong.distances["stride_rel_error"] < 0.05  # the stride is the same
+
+
+def test_floor_pieces_match_the_held_out_length_with_a_gap():
+    # 600 training frames, 300 held out, 10-frame gap: 2 pieces of 295 frames (590 + the gap)
+    assert floor_pieces(600, 300, 10) == (2, 295)
+    assert floor_pieces(130, 65, 10) == (2, 60)  # the 195-frame Bandai Namco walk
+    assert floor_pieces(100, 300, 10) == (1, 100)  # a training part shorter than the held-out one
 
 
 def test_gait_distances_measure_known_changes():

@@ -183,7 +183,8 @@ class SubspaceLDS(InputDrivenModel):
         res = ssi_stochastic(ys, horizon=i, past=p, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
         if self.max_sd_ratio is not None:
-            res = self._bounded(res, ys, i, p, np.vstack(ys).std(axis=0), [s.n_frames for s in items])
+            res = self._bounded(res, ys, i, p, np.vstack(ys).std(axis=0), [s.n_frames for s in items],
+                                float(self.max_sd_ratio))
         self.horizon_ = i
         self.past_ = p
         self.order_ = res.order
@@ -211,15 +212,14 @@ class SubspaceLDS(InputDrivenModel):
         return self
 
     def _bounded(self, res: Any, ys: list[np.ndarray], i: int, p: int, data_sd: np.ndarray,
-                 lengths: list[int]) -> Any:
+                 lengths: list[int], limit: float) -> Any:
         """``res``, or the identification again at the largest radius cap of ``BOUND_RADII`` whose
-        stationary output sd is within ``max_sd_ratio`` of the data's on every output (same order).
+        stationary output sd is within ``limit`` times the data's on every output (same order).
 
         Raises ``UnboundedModelError`` (the ratios and the series' length in the message) if none is.
         """
         from ._bounded import BOUND_RADII, UnboundedModelError, stationary_output_sd
 
-        limit = float(self.max_sd_ratio)
         ratio = stationary_output_sd(res.A, res.C, res.K, res.innovation_cov) / np.maximum(data_sd, 1e-12)
         worst = [float(ratio.max())]
         for radius in (r for r in BOUND_RADII if r < spectral_radius(res.A)):
