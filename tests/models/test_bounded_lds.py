@@ -14,7 +14,7 @@ from vid2gait.errors import ConvergenceWarning
 from vid2gait.evaluate import leaves_range
 from vid2gait.mocap import load_mocap
 from vid2gait.models import longest_finite_run, make_model
-from vid2gait.models._bounded import UnboundedModelError, stationary_output_sd
+from vid2gait.models._bounded import UnboundedModelError, sd_ratio
 
 RUN = Path(__file__).absolute().parents[2] / "fixtures" / "mocap" / "cmu" / "subject16" / "16_35.amc"
 JOINTS = ["right_shoulder", "right_elbow", "right_hip", "right_knee"]
@@ -32,8 +32,7 @@ def _fit(series, **kw):
 
 
 def _sd_ratio(m, series) -> float:
-    sd = stationary_output_sd(m.A_, m.C_, m.K_, m.innovation_cov_)
-    return float((sd / series.values.std(axis=0)).max())
+    return sd_ratio(m, series.values.std(axis=0))
 
 
 def _excess_deg(series, sims) -> float:
@@ -46,14 +45,15 @@ def test_bounded_synthesis_stays_in_range_where_the_unbounded_left_it(run):
     old, new = _fit(run, max_sd_ratio=None), _fit(run)
     sims_old = [old.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
     sims_new = [new.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
-    # measured: unbounded stationary sd 4.6 x the data's, 2 of 3 syntheses 45 degrees past the range
-    # (worst 115); bounded: 1.02 x at radius 0.93, none past it (worst 14 degrees)
-    assert _sd_ratio(old, run) > 3 and _sd_ratio(new, run) <= 1.3
+    # measured: unbounded stationary sd 3.3 x the data's, 2 of 3 syntheses 45 degrees past the range
+    # (worst 115); bounded: 0.77 x at radius 0.93, none past it (worst 14 degrees)
+    assert _sd_ratio(old, run) > 2.5 and _sd_ratio(new, run) <= 1.0
     assert sum(leaves_range(run, x) for x in sims_old) >= 2 and _excess_deg(run, sims_old) > 60
     assert not any(leaves_range(run, x) for x in sims_new) and _excess_deg(run, sims_new) < 30
     assert new.spectral_radius_ < old.spectral_radius_ and new.order_ == old.order_
 
 
 def test_a_model_no_cap_can_bound_is_refused_with_the_reason(run):
-    with pytest.raises(UnboundedModelError, match=r"stationary output sd is 4\.\d+ times the data's"):
-        _fit(run, max_sd_ratio=0.5)
+    msg = r"stationary output sd is 3\.\d+ times the data's \(allowed 0\.3\)"
+    with pytest.raises(UnboundedModelError, match=msg):
+        _fit(run, max_sd_ratio=0.3)

@@ -65,12 +65,13 @@ class SubspaceLDS(InputDrivenModel):
     density : {'histogram', 'kde'}, default 'histogram'
     n_bins : int, optional
     ica_restarts : int, default 4
-    max_sd_ratio : float or None, default 1.3
-        Bound on the stationary output sd over the data's sd (every joint): a model past it is
-        identified again with its eigenvalues capped at a smaller radius (``_bounded.BOUND_RADII``),
-        or refused with ``UnboundedModelError`` if no cap brings it within. 1.3: on the issue's 16
-        series the fits left the data's range on 4-5 series at most 1.46-4.6 times the data's sd, and
-        on 0-2 with this bound (docs/synthesis.md); None: no bound.
+    max_sd_ratio : float or None, default 1.0
+        Bound on the stationary output sd (the input drawn as the training innovations) over the
+        data's sd, every joint: a model past it is identified again with its eigenvalues capped at a
+        smaller radius (``_bounded.BOUND_RADII``), or refused with ``UnboundedModelError`` if no cap
+        brings it within. 1.0, a gait no wider than the person's: on the issue's 16 series the fits
+        that left the data's range were at 1.9-3.3, the others at 0.6-1.0 (docs/synthesis.md); None: no
+        bound.
 
     Attributes
     ----------
@@ -112,7 +113,7 @@ class SubspaceLDS(InputDrivenModel):
         n_bins: int | None = None,
         ica_restarts: int = 4,
         random_state: RandomStateLike = None,
-        max_sd_ratio: float | None = 1.3,
+        max_sd_ratio: float | None = 1.0,
     ) -> None:
         self.order = order
         self.input = input
@@ -182,12 +183,24 @@ class SubspaceLDS(InputDrivenModel):
         ys = [(s.values - mean) @ basis for s in items]
         res = ssi_stochastic(ys, horizon=i, past=p, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
+        self._set_system(res, basis, mean, items, i, p)
         if self.max_sd_ratio is not None:
-            res = self._bounded(res, ys, i, p, np.vstack(ys).std(axis=0), [s.n_frames for s in items],
-                                float(self.max_sd_ratio))
-        self.horizon_ = i
-        self.past_ = p
-        self.order_ = res.order
+            from ._bounded import bound_system
+
+            bound_system(self, ys, items, float(self.max_sd_ratio))
+        inp: GaussianInput
+        if self.input == "ica":
+            inp = ICAInput(density=self.density, n_bins=self.n_bins, restarts=self.ica_restarts)
+        else:
+            inp = GaussianInput()
+        inp.fit(self.residuals_, rng=gen)
+        self.input_ = inp
+        return self
+
+    def _set_system(self, res: Any, basis: np.ndarray, mean: np.ndarray, items: list[AngleSeries], i: int,
+                    p: int) -> None:
+        """The identified system's attributes (joint space) and its training innovations."""
+        self.horizon_, self.past_, self.order_ = i, p, res.order
         self.mean_ = mean
         self.components_ = basis
         self.A_ = np.ascontiguousarray(res.A)
@@ -202,42 +215,6 @@ class SubspaceLDS(InputDrivenModel):
         self.initial_ = np.array(items[0].values[:i])
         innov = [self._innovations(s.values - mean)[i:] @ basis for s in items]
         self.residuals_ = np.vstack(innov)
-        inp: GaussianInput
-        if self.input == "ica":
-            inp = ICAInput(density=self.density, n_bins=self.n_bins, restarts=self.ica_restarts)
-        else:
-            inp = GaussianInput()
-        inp.fit(self.residuals_, rng=gen)
-        self.input_ = inp
-        return self
-
-    def _bounded(self, res: Any, ys: list[np.ndarray], i: int, p: int, data_sd: np.ndarray,
-                 lengths: list[int], limit: float) -> Any:
-        """``res``, or the identification again at the largest radius cap of ``BOUND_RADII`` whose
-        stationary output sd is within ``limit`` times the data's on every output (same order).
-
-        Raises ``UnboundedModelError`` (the ratios and the series' length in the message) if none is.
-        """
-        from ._bounded import BOUND_RADII, UnboundedModelError, stationary_output_sd
-
-        ratio = stationary_output_sd(res.A, res.C, res.K, res.innovation_cov) / np.maximum(data_sd, 1e-12)
-        worst = [float(ratio.max())]
-        for radius in (r for r in BOUND_RADII if r < spectral_radius(res.A)):
-            if worst[-1] <= limit:
-                break
-            res = ssi_stochastic(ys, horizon=i, past=p, order=res.order, max_radius=radius)
-            ratio = stationary_output_sd(res.A, res.C, res.K, res.innovation_cov) / np.maximum(data_sd, 1e-12)
-            worst.append(float(ratio.max()))
-            logger.info("SubspaceLDS: stationary sd %.2f x the data's; radius capped at %.2f",
-                        worst[-2], radius)
-        if worst[-1] > limit:
-            raise UnboundedModelError(
-                f"{self._who()} cannot keep its syntheses within the data's spread on series of "
-                f"{lengths} frames: its stationary output sd is {worst[0]:.2f} times the data's (allowed "
-                f"{limit:g}), still {worst[-1]:.2f} with every eigenvalue pulled to radius "
-                f"{min(BOUND_RADII):g}; identified from so few frames, the system's noise gain is "
-                f"larger than the gait it should drive (give a longer series, or max_sd_ratio=None)")
-        return res
 
     # ------------------------------------------------------------------ filtering
     def _filter(self, y0: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
