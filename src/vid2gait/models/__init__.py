@@ -10,6 +10,7 @@ from .._runs import longest_finite_run
 from ._ar import ARModel
 from ._ar_ml import ARMLModel, fit_many, innovation_loglik  # ar-ml, docs/ar_ml.md
 from ._base import GaitModel, load
+from ._bounded import UnboundedModelError  # SubspaceLDS(max_sd_ratio=...), docs/synthesis.md
 from ._densities import GaussianDensity, HistogramDensity, KDEDensity
 from ._dynamic_ica import DynamicICA
 from ._gaps import GAP_MODES, FitAngles, prepare_angles
@@ -18,6 +19,7 @@ from ._input import GaussianInput, ICAInput
 from ._mixture import MixtureDensity, MixtureInput  # ar-ml
 from ._particle import ParticleLDS
 from ._phase import PhaseARModel  # phase-ar, docs/ar_ml.md
+from ._phase_osc import PhaseOscillatorModel  # phase-osc, docs/synthesis.md
 from ._registry import GAIT_AR, MODEL_KINDS, ModelKind, make_model
 from ._subspace import SubspaceLDS
 
@@ -50,4 +52,7 @@ __all__ = [
     "MixtureDensity",
     "MixtureInput",
     "PhaseARModel",
+    # -- phase-osc, bounded LDS
+    "PhaseOscillatorModel",
+    "UnboundedModelError",
 ]
