@@ -19,7 +19,7 @@ import numpy as np
 from ..series import AngleSeries
 from ._ar import ARModel
 from ._base import as_series_list, check_series
-from ._phase import PhaseARModel
+from ._phase import INIT_STRIDE_FRACTION, PhaseARModel
 from ._phase_cycle import Cycle, fit_cycle, harmonic_basis
 from ._phase_track import AR1, cycle_and_slope, joint_offsets, local_gain, rate_from_phase, track_phase
 
@@ -31,6 +31,9 @@ TRACK_ROUNDS = 2
 #: The rate's variogram is fitted over lags up to this many strides (and a third of the longest
 #: series): long enough to see the rate return to its mean, short enough to hold many lags' pairs.
 VARIOGRAM_STRIDES = 3
+#: A stride's gain is clipped to this range of the mean cycle's amplitude: a window over a stumble or
+#: a stop would otherwise give a gain near 0 (log gain unbounded) or one the cycle never had.
+GAIN_LIMITS = (0.2, 5.0)
 
 
 class PhaseOscillatorModel(PhaseARModel):
@@ -97,7 +100,7 @@ class PhaseOscillatorModel(PhaseARModel):
         m, dm = cycle_and_slope(phi, cycle.coef)
         width = max(3, int(round(2 * np.pi / cycle.omega)))
         g = local_gain(v, m, c0, width) if self.gain else np.ones(v.shape[0])
-        g = np.clip(g, 0.2, 5.0)  # a stride of a fifth or five times the mean cycle's amplitude
+        g = np.clip(g, *GAIN_LIMITS)
         scaled = c0 + g[:, None] * (m - c0)
         psi = (joint_offsets(v, scaled, g[:, None] * dm, width) if self.joint_phase
                else np.zeros_like(v))
@@ -162,7 +165,7 @@ class PhaseOscillatorModel(PhaseARModel):
         devs = [s.with_values(v - st["mean"]) for s, v, st in zip(items, values, states)]
         dev.fit(devs if len(devs) > 1 else devs[0], rng=self.random_state if rng is None else rng)
         self.deviation_ = dev
-        k = max(len(dev.initial_), int(np.ceil(0.5 * 2 * np.pi / rate.mean)))
+        k = max(len(dev.initial_), int(np.ceil(INIT_STRIDE_FRACTION * 2 * np.pi / rate.mean)))
         self.initial_ = np.array(items[0].values[:min(k, items[0].n_frames)])
         self.fps_ = items[0].fps
         self.joint_names_ = items[0].joint_names
