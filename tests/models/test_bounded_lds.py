@@ -46,10 +46,14 @@ def test_bounded_synthesis_stays_in_range_where_the_unbounded_left_it(run):
     sims_old = [old.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
     sims_new = [new.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
     # measured: unbounded stationary sd 3.3 x the data's, 2 of 3 syntheses 45 degrees past the range
-    # (worst 115); bounded: 0.77 x at radius 0.93, none past it (worst 14 degrees)
-    assert _sd_ratio(old, run) > 2.5 and _sd_ratio(new, run) <= 1.0
+    # (worst 115); bounded: 1.50 x at radius 0.98, none past it (worst 39 degrees); with the stricter
+    # max_sd_ratio=1.0: 0.77 x at radius 0.93, worst 14 degrees
+    assert _sd_ratio(old, run) > 2.5 and _sd_ratio(new, run) <= 1.5
     assert sum(leaves_range(run, x) for x in sims_old) >= 2 and _excess_deg(run, sims_old) > 60
-    assert not any(leaves_range(run, x) for x in sims_new) and _excess_deg(run, sims_new) < 30
+    assert not any(leaves_range(run, x) for x in sims_new) and _excess_deg(run, sims_new) < 45
+    strict = _fit(run, max_sd_ratio=1.0)
+    sims_strict = [strict.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
+    assert _sd_ratio(strict, run) <= 1.0 and _excess_deg(run, sims_strict) < 30
     assert new.spectral_radius_ < old.spectral_radius_ and new.order_ == old.order_
 
 

@@ -65,13 +65,14 @@ class SubspaceLDS(InputDrivenModel):
     density : {'histogram', 'kde'}, default 'histogram'
     n_bins : int, optional
     ica_restarts : int, default 4
-    max_sd_ratio : float or None, default 1.0
+    max_sd_ratio : float or None, default 1.5
         Bound on the stationary output sd (the input drawn as the training innovations) over the
         data's sd, every joint: a model past it is identified again with its eigenvalues capped at a
         smaller radius (``_bounded.BOUND_RADII``), or refused with ``UnboundedModelError`` if no cap
-        brings it within. 1.0, a gait no wider than the person's: on the issue's 16 series the fits
-        that left the data's range were at 1.9-3.3, the others at 0.6-1.0 (docs/synthesis.md); None: no
-        bound.
+        brings it within. 1.5: the fits that left the data's range on the issue's 16 series were at
+        1.9-3.3, the others at 0.6-1.0; on 44 longer walks a bound of 1.0 capped 12 fits and damped
+        their stride (held-out gap +0.04), 1.5 leaves the stride as it was (docs/synthesis.md); None:
+        no bound.
 
     Attributes
     ----------
@@ -113,7 +114,7 @@ class SubspaceLDS(InputDrivenModel):
         n_bins: int | None = None,
         ica_restarts: int = 4,
         random_state: RandomStateLike = None,
-        max_sd_ratio: float | None = 1.0,
+        max_sd_ratio: float | None = 1.5,
     ) -> None:
         self.order = order
         self.input = input
