@@ -65,6 +65,14 @@ class SubspaceLDS(InputDrivenModel):
     density : {'histogram', 'kde'}, default 'histogram'
     n_bins : int, optional
     ica_restarts : int, default 4
+    max_sd_ratio : float or None, default 1.5
+        Bound on the stationary output sd (the input drawn as the training innovations) over the
+        data's sd, every joint: a model past it is identified again with its eigenvalues capped at a
+        smaller radius (``_bounded.BOUND_RADII``), or refused with ``UnboundedModelError`` if no cap
+        brings it within. 1.5: the fits that left the data's range on the issue's 16 series were at
+        1.9-3.3, the others at 0.6-1.0; on 44 longer walks a bound of 1.0 capped 12 fits and damped
+        their stride (held-out gap +0.04), 1.5 leaves the stride as it was (docs/synthesis.md); None:
+        no bound.
 
     Attributes
     ----------
@@ -106,6 +114,7 @@ class SubspaceLDS(InputDrivenModel):
         n_bins: int | None = None,
         ica_restarts: int = 4,
         random_state: RandomStateLike = None,
+        max_sd_ratio: float | None = 1.5,
     ) -> None:
         self.order = order
         self.input = input
@@ -119,6 +128,7 @@ class SubspaceLDS(InputDrivenModel):
         self.n_bins = n_bins
         self.ica_restarts = ica_restarts
         self.random_state = random_state
+        self.max_sd_ratio = max_sd_ratio
 
     def _who(self) -> str:
         return f"SubspaceLDS(order={self.order}, horizon={self.horizon}, past={self.past})"
@@ -174,9 +184,24 @@ class SubspaceLDS(InputDrivenModel):
         ys = [(s.values - mean) @ basis for s in items]
         res = ssi_stochastic(ys, horizon=i, past=p, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
-        self.horizon_ = i
-        self.past_ = p
-        self.order_ = res.order
+        self._set_system(res, basis, mean, items, i, p)
+        if self.max_sd_ratio is not None:
+            from ._bounded import bound_system
+
+            bound_system(self, ys, items, float(self.max_sd_ratio))
+        inp: GaussianInput
+        if self.input == "ica":
+            inp = ICAInput(density=self.density, n_bins=self.n_bins, restarts=self.ica_restarts)
+        else:
+            inp = GaussianInput()
+        inp.fit(self.residuals_, rng=gen)
+        self.input_ = inp
+        return self
+
+    def _set_system(self, res: Any, basis: np.ndarray, mean: np.ndarray, items: list[AngleSeries], i: int,
+                    p: int) -> None:
+        """The identified system's attributes (joint space) and its training innovations."""
+        self.horizon_, self.past_, self.order_ = i, p, res.order
         self.mean_ = mean
         self.components_ = basis
         self.A_ = np.ascontiguousarray(res.A)
@@ -191,14 +216,6 @@ class SubspaceLDS(InputDrivenModel):
         self.initial_ = np.array(items[0].values[:i])
         innov = [self._innovations(s.values - mean)[i:] @ basis for s in items]
         self.residuals_ = np.vstack(innov)
-        inp: GaussianInput
-        if self.input == "ica":
-            inp = ICAInput(density=self.density, n_bins=self.n_bins, restarts=self.ica_restarts)
-        else:
-            inp = GaussianInput()
-        inp.fit(self.residuals_, rng=gen)
-        self.input_ = inp
-        return self
 
     # ------------------------------------------------------------------ filtering
     def _filter(self, y0: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
