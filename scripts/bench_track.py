@@ -2,7 +2,7 @@
 per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames, and where the time goes.
 
 Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]
-[--no-prefetch]``
+[--no-prefetch] [--renderer stick|person [--sizes 320x240,640x480] [--seeds 0] [--inits keypoints,auto]]``
 (prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
 legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
@@ -17,6 +17,11 @@ loaded machine it varies far less than the wall-clock fps, so compare it between
 back to back (``PYTHONPATH=... python scripts/bench_track.py`` on each). Frames larger than the working
 height (240) are tracked at 240 rows, so the larger sizes differ by the reading and resizing of the
 frames; the DIS flow runs on the input frames.
+
+``--renderer person`` instead tracks footage-like renders of real motion capture (the CMU walk, across the
+frame and on the spot; ``scripts/_bench_speed_person.py`` says what it prints: the frame loop's and the
+whole call's fps, their ratio to one DIS flow, and where the whole call's time goes, per part and per
+stage); ``--repeat`` defaults to 1 there.
 
 ``--memory`` instead measures the peak memory of ``vid2gait track`` (automatic initialisation, people
 finding, silhouette check: the defaults) on a short and a long 1768x994 clip made from a real one
@@ -75,14 +80,29 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=150)
-    ap.add_argument("--repeat", type=int, default=3, help="runs per size; the fastest is reported")
+    ap.add_argument("--repeat", type=int, default=None,
+                    help="runs per size; the fastest is reported (default 3; 1 with --renderer person)")
     ap.add_argument("--threads", type=int, default=None, help="cv2.setNumThreads (default: OpenCV's)")
     ap.add_argument("--gait", default="walk", choices=("walk", "run"))
     ap.add_argument("--no-prefetch", action="store_true", help="no pyramid prefetch thread")
     ap.add_argument("--memory", action="store_true", help="peak memory of vid2gait track (see above)")
     ap.add_argument("--seconds", default="7,30", help="--memory: the short and long clips' seconds")
     ap.add_argument("--clips", default="/tmp/vid2gait_bench_memory", help="--memory: where the clips go")
+    ap.add_argument("--renderer", default="stick", choices=("stick", "person"),
+                    help="stick figures (vid2gait.synthetic) or render-person clips of mocap")
+    ap.add_argument("--sizes", default="320x240,640x480", help="--renderer person: frame sizes")
+    ap.add_argument("--seeds", default="0", help="--renderer person: render seeds (odd: facing left)")
+    ap.add_argument("--inits", default="keypoints", help="--renderer person: keypoints and/or auto")
     args = ap.parse_args(argv)
+    if args.renderer == "person":
+        from _bench_speed_person import person_bench
+
+        sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
+        return person_bench(sizes, args.frames, [int(s) for s in args.seeds.split(",")],
+                            [s.strip() for s in args.inits.split(",")],
+                            1 if args.repeat is None else args.repeat)
+    if args.repeat is None:
+        args.repeat = 3
     if args.memory:
         from _bench_memory import memory_bench
 

@@ -1,16 +1,23 @@
-"""`TrackInfo`: what the tracker reports about a clip besides the arrays (``TrackResult.info``)."""
+"""`TrackInfo`: what the tracker reports about a clip besides the arrays (``TrackResult.info``), and
+`PartClock`: where ``track_video``'s time goes (``TrackResult.timing["parts_seconds"]``)."""
 
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
 from ..body import Skeleton
 from ._shared import limb_names, ranges
 
-__all__ = ["TrackInfo"]
+__all__ = ["TrackInfo", "PartClock"]
+
+_T = TypeVar("_T")
 
 
 @dataclass(eq=False)
@@ -66,3 +73,51 @@ class TrackInfo:
             info["init_refinement"] = self.init_refinement
         info.update(self.report)
         return info
+
+
+class PartClock:
+    """Wall and process-CPU seconds per named part of one ``track_video`` call, each part's own time
+    only: a part timed inside another (the background model inside the calibration, re-acquisition inside
+    the frame loop) is taken out of the outer one, so the parts add up to the time they cover (CPU: all
+    threads', a worker's counted in the part then open). ``track_video`` reports them as
+    ``timing["parts_seconds"]`` and ``timing["parts_cpu_seconds"]`` (the untimed rest: the clip's loading,
+    the thickness fit, the assembly), and ``timing["loop_fps"]``: the frames tracked over the
+    ``frame loop`` part's own wall seconds."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+        self.cpu_seconds: dict[str, float] = {}
+        self._open: list[list] = []  # [name, wall and CPU time it last resumed]
+
+    @contextmanager
+    def part(self, name: str) -> Iterator[None]:
+        """Time the block as ``name`` (added to what ``name`` had)."""
+        now = (time.perf_counter(), time.process_time())
+        if self._open:
+            self._charge(self._open[-1], now)
+        self._open.append([name, now])
+        try:
+            yield
+        finally:
+            now = (time.perf_counter(), time.process_time())
+            self._charge(self._open.pop(), now)
+            if self._open:
+                self._open[-1][1] = now
+
+    def timed(self, name: str, fn: Callable[..., _T]) -> Callable[..., _T]:
+        """``fn`` with every call timed as ``name``."""
+        def timed_fn(*args, **kwargs):
+            with self.part(name):
+                return fn(*args, **kwargs)
+
+        return timed_fn
+
+    def timing(self, frames: int) -> dict:
+        """The entries of ``TrackResult.timing`` (see the class), ``frames`` the frames tracked."""
+        return {"parts_seconds": dict(self.seconds), "parts_cpu_seconds": dict(self.cpu_seconds),
+                "loop_fps": frames / max(self.seconds.get("frame loop", 0.0), 1e-9)}
+
+    def _charge(self, entry: list, now: tuple[float, float]) -> None:
+        name, (wall, cpu) = entry
+        self.seconds[name] = self.seconds.get(name, 0.0) + now[0] - wall
+        self.cpu_seconds[name] = self.cpu_seconds.get(name, 0.0) + now[1] - cpu

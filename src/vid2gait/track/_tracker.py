@@ -24,7 +24,7 @@ from ..errors import TrackingWarning
 from ..evaluate._plausibility import judge_gait
 from ..keypoints import Keypoints
 from ..series import AngleSeries
-from ._info import TrackInfo
+from ._info import PartClock, TrackInfo
 from ._options import TrackOptions
 from ._result import TrackResult
 from ._shared import LIMBS, reported_yaw
@@ -161,19 +161,21 @@ def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
               progress: Callable[[int, int], None] | None, *, interlace: bool = False) -> _Run:
     """The tracker on one clip with ``opts`` (validated): prepare, initialise, run, post-process,
     assemble (``interlace``: an interlaced clip is tracked on its fields, by this on each)."""
-    t0 = time.perf_counter()
+    t0, clock = time.perf_counter(), PartClock()
     clip = load_clip(video_or_frames, fps=fps)
     kp = resolve_init(init, clip)
     if interlace and opts.prepare.deinterlace is not False:
         res = _interlaced(clip, kp, opts, progress)
         if res is not None:
             return _Run(res, None)
-    prep = _prepare(clip, kp, opts)
-    start = _initialise(clip, prep, opts)
+    prep = _prepare(clip, kp, opts, clock)
+    start = _initialise(clip, prep, opts, clock)
     t_init = time.perf_counter()
-    tracked, outcome, threaded = _track_frames(clip, prep, start, opts, progress)
+    tracked, outcome, threaded = clock.timed("frame loop", _track_frames)(clip, prep, start, opts, progress,
+                                                                          clock)
     for stage in post_stages(replace(opts.post, silhouette_check=tracked.masks is not None)):
-        stage(tracked)
+        with clock.part(f"post {type(stage).__name__}"):
+            stage(tracked)
     _warn_lost(tracked.buffers.lost, outcome.start)
     info = TrackInfo(
         source=clip.source, init=prep.method, init_frame=outcome.start, reinit=outcome.reinit,
@@ -184,7 +186,7 @@ def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
         unobserved_frames=tracked.report.pop("unobserved_frames"), hidden=tracked.buffers.hidden,
         grey=start.grey_info, thickness=start.thickness, version=_version(),
         thickness_fit=start.thickness_fit, init_refinement=start.refinement, report=tracked.report)
-    return _Run(_assemble(clip, tracked, outcome, info, threaded, t0, t_init), info)
+    return _Run(_assemble(clip, tracked, outcome, info, threaded, t0, t_init, clock), info)
 
 
 @dataclass(eq=False)
@@ -216,33 +218,33 @@ class _Initial:
     refinement: list[dict] | None
 
 
-def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions) -> _Prepared:
+def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions, clock: PartClock) -> _Prepared:
     """The initial keypoints (automatic where none are given) and the working scale they call for."""
     method = "keypoints" if kp is not None else "auto"
-    people, person = find_person(clip, kp, opts.init.person)
+    people, person = clock.timed("people", find_person)(clip, kp, opts.init.person)
     if kp is None:
-        kp = auto_keypoints(clip.frames, 1.0, guide=person_guide(person))
+        kp = clock.timed("auto init", auto_keypoints)(clip.frames, 1.0, guide=person_guide(person))
     person_px = person_height(kp)
     p = opts.prepare
     wh = working_height(p.working_height, clip.frames.shape[1], person_px, p.min_person_height,
                         p.max_working_height)
-    grey, factor = working_frames(clip, wh)
+    grey, factor = clock.timed("working frames", working_frames)(clip, wh)
     h, w = grey[0].shape
     kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
-    masks = silhouettes_once(clip.frames, (w, h))
+    masks = clock.timed("background model", silhouettes_once(clip.frames, (w, h)))
     return _Prepared(kp, method, person_px, wh, grey, factor, masks, people, person)
 
 
-def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions) -> _Initial:
+def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions, clock: PartClock) -> _Initial:
     """Calibrate an automatic initialisation, choose the thickness, and the grey channel to track."""
     kp, refinement, calibrate = prep.kp, None, prep.method == "auto"
     if not calibrate and opts.init.refine_init:  # given keypoints, maybe a few pixels off (issue 14)
-        kp, kp_fit, calibrate = fitted_keypoints(kp, opts.init, prep.person)
+        kp, kp_fit, calibrate = clock.timed("keypoint fit", fitted_keypoints)(kp, opts.init, prep.person)
         refinement = [kp_fit] if calibrate else None
     if opts.init.refine_init and calibrate:
         window = max(int(round(opts.init.pass_seconds * float(clip.fps))), opts.init.min_pass_frames)
-        track = _pass_tracker(clip, prep.factor, prep.working_height, opts)
-        kp, passes = calibrated_keypoints(kp, prep.silhouettes, track, window)
+        track = clock.timed("calibration passes", _pass_tracker(clip, prep.factor, prep.working_height, opts))
+        kp, passes = clock.timed("calibration fit", calibrated_keypoints)(kp, prep.silhouettes, track, window)
         refinement = (refinement or []) + passes
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness, thickness_fit = opts.init.thickness, None
@@ -253,8 +255,8 @@ def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions) -> _Initial:
         else:
             measured, thickness_fit = measured_thickness(prep.silhouettes, skeleton0, pose0, kp.frame)
         thickness = measured if measured >= opts.init.thicker else 1.0
-    grey, grey_info = channel_to_track(clip, prep.grey, prep.working_height, skeleton0.thickened(thickness),
-                                       pose0, kp.frame)
+    grey, grey_info = clock.timed("channel", channel_to_track)(
+        clip, prep.grey, prep.working_height, skeleton0.thickened(thickness), pose0, kp.frame)
     return _Initial(kp, thickness, grey, grey_info, thickness_fit, refinement)
 
 
@@ -309,9 +311,10 @@ def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions
 
 
 def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptions,
-                  progress: Callable[[int, int], None] | None) -> tuple[Tracked, RunOutcome, bool]:
+                  progress: Callable[[int, int], None] | None, clock: PartClock
+                  ) -> tuple[Tracked, RunOutcome, bool]:
     """The frame loop over the working frames (one OpenCV thread: per-frame calls on frames this small
-    run faster so), with the pyramids and the check's masks built ahead."""
+    run faster so), with the pyramids and the check's masks built ahead (``clock``: its parts timed)."""
     import cv2
 
     grey, kp, factor, thickness = start.grey, start.kp, prep.factor, start.thickness
@@ -330,10 +333,11 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
             report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if opts.fit.flow_init else None  # type: ignore[attr-defined]
     person = prep.person
-    again = reacquirer(clip.frames, factor, person) if opts.loss.reacquire else None
+    again = clock.timed("reacquire", reacquirer(clip.frames, factor, person)) if opts.loss.reacquire else None
     fo = opts.fit  # the clip's background, once, for the fit's layers and for judging the fit
     layers, judged = fo.layer_noise > 0.0, fo.likelihood_reliability
-    levels = background_levels(grey, fo.pyramid_levels) if layers or judged else None
+    levels = (clock.timed("background levels", background_levels)(grey, fo.pyramid_levels) if layers or judged
+              else None)
     background, scene = (levels if layers else None), (levels if judged else None)
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
@@ -343,9 +347,9 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     try:
         outcome = loop.run(kp)
         if opts.init.backward and kp.frame >= opts.init.min_backward_seconds * clip.fps:
-            report["backward_frames"] = track_backward(grey, buffers, kp, opts, prep.person, prep.factor,
-                                                       thickness, prep.method == "auto", flow, background,
-                                                       scene)
+            report["backward_frames"] = clock.timed("backward", track_backward)(
+                grey, buffers, kp, opts, prep.person, prep.factor, thickness, prep.method == "auto", flow,
+                background, scene)
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)
@@ -369,8 +373,8 @@ def _warn_lost(lost: np.ndarray, start: int) -> None:
 
 
 def _assemble(clip: Clip, tracked: Tracked, outcome: RunOutcome, info: TrackInfo, threaded: bool, t0: float,
-              t_init: float) -> TrackResult:
-    """The result: the buffers as an :class:`AngleSeries` and arrays, ``info`` and the timing."""
+              t_init: float, clock: PartClock) -> TrackResult:
+    """The result: the buffers as an :class:`AngleSeries` and arrays, ``info`` and the timing (with clock)."""
     b, end = tracked.buffers, time.perf_counter()
     tracked_n = max(len(b.lost) - outcome.start, 1)
     series = AngleSeries(values=b.angles, fps=clip.fps, joint_names=JOINT_NAMES, confidence=b.confidence,
@@ -381,7 +385,7 @@ def _assemble(clip: Clip, tracked: Tracked, outcome: RunOutcome, info: TrackInfo
     timing = {"seconds": end - t0, "fps": tracked_n / max(end - t0, 1e-9), "init_seconds": t_init - t0,
               "track_fps": tracked_n / max(track_s, 1e-9),
               "stages_ms": {k: 1000.0 * v / tracked_n for k, v in stages.items()},
-              "pyramid_prefetch": threaded}
+              "pyramid_prefetch": threaded} | clock.timing(tracked_n)
     if tracked.masks is not None and "silhouette_check" in tracked.report:
         timing["check_seconds"] = tracked.check_seconds
     return TrackResult(angles=series, keypoints=b.keypoints, residuals=b.residuals, lost=b.lost,

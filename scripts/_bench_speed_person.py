@@ -1,0 +1,164 @@
+"""``bench_track.py --renderer person``: the tracker's speed on footage-like renders of real motion capture.
+
+Clips: the CMU walk 16_15 (``fixtures/mocap``) rendered by :func:`vid2gait.synthetic.person.render_person`
+walking across the frame and on the spot (``in_place``), at each size, per seed (facing right for even
+seeds, left for odd), at most ``frames`` frames. Each clip is tracked with ``track_video``'s defaults from
+the true keypoints of frame 0 and/or automatically, ``repeat`` times (the fastest whole call is kept).
+
+Printed per clip and initialisation:
+
+- "loop fps": frames tracked over the frame loop's own wall time (``timing["loop_fps"]``: without
+  re-acquisition, background model and levels, backward run); "whole fps": frames over the whole
+  ``track_video`` call (initialisation, calibration, re-acquisitions, post stages included);
+- "DIS ms": one OpenCV DIS flow per frame pair on the same (input) frames, grey, preset FAST (the preset
+  of the tracker's own ``flow_init`` and of the stick-figure table; MEDIUM printed beside it); the ratios
+  "loop/DIS" and "whole/DIS" are the tracker's wall time per frame over it, both measured in this run;
+- "CPU ms": the process CPU time of the whole call per frame (all threads): steadier than wall time on
+  a shared machine;
+- the RMSE of the legs and near arm as a check that the clip was tracked ("max RMSE", degrees).
+
+Then, per clip, where the whole call's time goes (``timing["parts_seconds"]``, each part's own time,
+ms per frame; "rest": what no part covers) and the frame loop's per-frame stages (``stages_ms``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+_TAKE = Path(__file__).resolve().parents[1] / "fixtures" / "mocap" / "cmu" / "subject16" / "16_15.amc"
+_CLIPS = (("walk across", False), ("walk in place", True))
+
+
+def dis_ms(frames: np.ndarray) -> dict[str, float]:
+    """Milliseconds of one DIS flow per frame pair (grey input frames), per preset, the best of two
+    passes over the clip."""
+    import cv2
+
+    grey = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) if f.ndim == 3 else f for f in frames]
+    out = {}
+    for name in ("FAST", "MEDIUM"):
+        dis = cv2.DISOpticalFlow_create(getattr(cv2, f"DISOPTICAL_FLOW_PRESET_{name}"))  # type: ignore[attr-defined]
+        dis.calc(grey[0], grey[1], None)
+        best = np.inf
+        for _ in range(2):
+            t0 = time.perf_counter()
+            for a, b in zip(grey[:-1], grey[1:]):
+                dis.calc(a, b, None)
+            best = min(best, (time.perf_counter() - t0) / (len(grey) - 1))
+        out[name] = 1000.0 * best
+    return out
+
+
+def _main_rmse(res, video) -> float:
+    """Largest per-joint RMSE (degrees) over the legs and the near arm where reported."""
+    from vid2gait.conventions import JOINT_NAMES
+
+    far = "left" if video.facing == "right" else "right"
+    err = np.degrees(res.angles.values - video.truth.values)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a joint never reported: NaN
+        rmse = np.sqrt(np.nanmean(err**2, axis=0))
+    return float(max(r for r, j in zip(rmse, JOINT_NAMES) if not j.startswith((f"{far}_shoulder",
+                                                                                 f"{far}_elbow"))))
+
+
+def _track(video, init: str, repeat: int):
+    """The fastest of ``repeat`` whole ``track_video`` calls and the least CPU seconds per frame."""
+    from vid2gait.track import track_video
+
+    best, cpu = None, np.inf
+    for _ in range(max(repeat, 1)):
+        kp = video.keypoints_at(0) if init == "keypoints" else None
+        c0 = time.process_time()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = track_video(video.frames, init=kp, fps=video.fps)
+        cpu = min(cpu, (time.process_time() - c0) / video.n_frames)
+        if best is None or res.timing["seconds"] < best.timing["seconds"]:
+            best = res
+    return best, cpu
+
+
+def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat: int) -> int:
+    """Run and print the benchmark (see the module docstring)."""
+    import cv2
+
+    from vid2gait.mocap import load_mocap
+    from vid2gait.synthetic.person import render_person
+    from vid2gait.track import track_video
+
+    n = min(frames, load_mocap(_TAKE).n_frames)
+    warm = render_person(_TAKE, n_frames=8, rng=0, codec=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        track_video(warm.frames, init=warm.keypoints_at(0), fps=warm.fps)  # compile the kernels (cached)
+    rows = []
+    for clip, in_place in _CLIPS:
+        for size in sizes:
+            for seed in seeds:
+                video = render_person(_TAKE, size=size, facing=("right", "left")[seed % 2], n_frames=n,
+                                      gait="walk", rng=seed, in_place=in_place)
+                for init in inits:
+                    res, cpu = _track(video, init, repeat)
+                    rows.append((clip, size, seed, init, res, cpu, dis_ms(video.frames),
+                                 _main_rmse(res, video)))
+    load = os.getloadavg()
+    print(f"render-person CMU 16_15 walk, {n} frames, best of {repeat}; cv2 threads {cv2.getNumThreads()}; "
+          f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    _print_speed(rows)
+    _print_parts(rows)
+    _print_stages(rows)
+    return 0
+
+
+def _label(row) -> str:
+    clip, size, seed, init = row[:4]
+    return f"{clip:13s} {size[0]:>4}x{size[1]:<4} {seed:>4} {init:9s}"
+
+
+def _print_speed(rows) -> None:
+    print(f"{'clip':13s} {'size':>9s} {'seed':>4} {'init':9s} {'loop fps':>8} {'whole fps':>9} "
+          f"{'DIS ms':>6} {'MEDIUM':>6} {'loop/DIS':>8} {'whole/DIS':>9} {'CPU ms':>7} {'reinit':>6} "
+          f"{'max RMSE':>8}")
+    for row in rows:
+        res, cpu, dis, err = row[4:]
+        t = res.timing
+        n = len(res.lost)
+        whole_ms, loop_ms = 1000.0 * t["seconds"] / n, 1000.0 / t["loop_fps"]
+        print(f"{_label(row)} {t['loop_fps']:>8.1f} {n / t['seconds']:>9.1f} {dis['FAST']:>6.2f} "
+              f"{dis['MEDIUM']:>6.2f} {loop_ms / dis['FAST']:>8.1f} {whole_ms / dis['FAST']:>9.1f} "
+              f"{1000 * cpu:>7.1f} {res.info['reinit']:>6d} {err:>8.2f}")
+
+
+def _print_parts(rows) -> None:
+    print("\nwhere the whole call goes: each part's own wall time, ms per frame (CPU ms in brackets for "
+          "the three largest)")
+    names = list(dict.fromkeys(k for row in rows for k in row[4].timing["parts_seconds"]))
+    for row in rows:
+        res = row[4]
+        n = len(res.lost)
+        wall, cpu = res.timing["parts_seconds"], res.timing["parts_cpu_seconds"]
+        rest = res.timing["seconds"] - sum(wall.values())
+        top = _largest(wall)
+        cells = [f"{k} {1000 * wall[k] / n:.1f}" + (f" ({1000 * cpu[k] / n:.1f})" if k in top else "")
+                 for k in names if k in wall and 1000 * wall[k] / n >= 0.05]
+        print(f"{_label(row)} " + ", ".join(cells) + f", rest {1000 * rest / n:.1f}")
+
+
+def _largest(parts: dict[str, float]) -> list[str]:
+    return sorted(parts, key=lambda k: -parts[k])[:3]
+
+
+def _print_stages(rows) -> None:
+    print("\nthe frame loop's per-frame stages, ms per frame ('other': the loop's rest, re-acquisition "
+          "included)")
+    names = list(dict.fromkeys(k for row in rows for k in row[4].timing.get("stages_ms", {})))
+    print(f"{'':42s} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
+    for row in rows:
+        st = row[4].timing.get("stages_ms", {})
+        print(f"{_label(row)} " + " ".join(f"{st.get(k, 0.0):>8.2f}" for k in names))
