@@ -32,10 +32,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..._jit import compiled
 from ...body import Pose, Skeleton
 from ...conventions import JOINT_NAMES
 from ..foreground import _background as sil_mod
-from ._corrected import CorrectedPoses, nearest_capsule
+from ._corrected import CorrectedPoses, frame_terms_jit, nearest_capsule
 
 if TYPE_CHECKING:
     from ..foreground import Silhouettes
@@ -232,6 +233,7 @@ def _measured(skeleton: Skeleton, known: np.ndarray, frames_used: list[int]
 _X_SCALE = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02, 0.05]
 _FD_STEP = 1e-6  # finite-difference step of the lean and the yaw
 _FD_PARAMS = (2, 21)  # lean and yaw by finite differences of the capsule ends; the rest analytic
+_FD_COLS = np.array(_FD_PARAMS, dtype=np.int64)
 _MIN_BOUNDARY = 20  # a frame needs this many boundary points near the model to be fitted
 _BOX_MARGIN = 3.0  # px (plus half the largest radius) around the model where the boundary is taken
 
@@ -277,7 +279,11 @@ def _boundary_samples(silhouettes: Silhouettes, model: CorrectedPoses, pick: np.
 def _frame_terms(model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray, vis: np.ndarray,
                  off: np.ndarray, q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """Frame ``k``'s residuals (signed distances of its boundary points to the model's outline; 0 near a
-    guessed limb) and, ``with_jac``, their Jacobian in the correction ``q``."""
+    guessed limb) and, ``with_jac``, their Jacobian in the correction ``q`` (compiled where Numba is:
+    :func:`._corrected.frame_terms_jit`, the same values)."""
+    kernel = compiled(frame_terms_jit)
+    if kernel is not None:
+        return _frame_terms_compiled(kernel, model, k, pts, dth, vis, off, q, with_jac)
     if not with_jac:
         ends, radii = model.capsules(k, q)
     else:
@@ -311,6 +317,33 @@ def _frame_terms(model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray
         J[off[seg]] = 0.0
     J[:, 13:21] = J[:, 4:12] * dth[None, :]
     return sd, J
+
+
+def _frame_terms_compiled(kernel, model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray,
+                          vis: np.ndarray, off: np.ndarray, q: np.ndarray, with_jac: bool
+                          ) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`_frame_terms` by the compiled ``kernel``."""
+    if with_jac:
+        ends, radii, vel = model.capsules_3d(k, q)
+        fd = [model.capsules(k, _stepped(q, j)) for j in _FD_PARAMS]
+        fd_ends, fd_radii = np.stack([e for e, _ in fd]), np.stack([r for _, r in fd])
+        J = np.empty((len(pts), _N_PARAMS))
+    else:
+        ends, radii = model.capsules(k, q)
+        vel, fd_ends = np.zeros((8,) + ends.shape), np.zeros((2,) + ends.shape)
+        fd_radii = np.zeros((2,) + radii.shape)
+        J = np.empty((0, _N_PARAMS))
+    pos = model.root[k, :2] + q[:2]  # the pose's position
+    sd = np.empty(len(pts))
+    kernel(ends, radii, vel, fd_ends, fd_radii, _FD_STEP, _FD_COLS, pts, pos, model.body.astype(float), off,
+           vis, dth, float(q[12]), with_jac, sd, J)
+    return sd, (J if with_jac else None)
+
+
+def _stepped(q: np.ndarray, j: int) -> np.ndarray:
+    qj = q.copy()
+    qj[j] += _FD_STEP
+    return qj
 
 
 def _solve(evaluate, q0: np.ndarray, max_iter: int) -> tuple[np.ndarray, int]:

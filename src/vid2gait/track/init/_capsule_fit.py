@@ -10,7 +10,9 @@ Private helper of :mod:`._posefit`. Two kinds of residual, in pixels:
 With the whole silhouette as the only target this is a symmetric chamfer fit; with the silhouette split
 into colour classes (trunk, near limbs, far limbs) each class constrains its own segments, which pins the
 internal structure that the outline alone leaves ambiguous. The Jacobian is analytic in the distances and
-numerical (cheap) in the capsule ends.
+numerical (cheap) in the capsule ends. The cover terms are compiled where Numba is (:mod:`vid2gait._jit`:
+:func:`_cover_residuals_jit`, :func:`_cover_jacobian_jit`, the NumPy operations in the same order, so the
+same values to the last bit).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 from scipy.optimize import least_squares
 
+from ..._jit import compiled
 from . import _capsules as cap
 
 # Bounds of the refinement (radians), per parameter.
@@ -102,7 +105,7 @@ def refine(
         ends, radii = segs_of(q)
         out = []
         for pix, segs, w in groups_c:
-            out.append(w * np.maximum(cap.distances(ends[segs], radii[segs], pix).min(axis=0), 0.0))
+            out.append(_cover_residuals(pix, segs, w, ends, radii))
         for segs, dt, w in groups_i:
             pts = cap.axis_samples(ends[segs], radii[segs])
             out.append(w * map_coordinates(dt, [pts[:, 1], pts[:, 0]], order=1, mode="nearest"))
@@ -142,10 +145,27 @@ def _end_derivatives(segs_of, q: np.ndarray, ends: np.ndarray, radii: np.ndarray
     return d_ends, d_radii
 
 
+def _cover_residuals(pix: np.ndarray, segs: np.ndarray, w: float, ends: np.ndarray, radii: np.ndarray
+                     ) -> np.ndarray:
+    """The cover residuals of one group: each pixel's distance outside the nearest allowed capsule, times
+    the group's weight."""
+    kernel = compiled(_cover_residuals_jit)
+    if kernel is None:
+        return w * np.maximum(cap.distances(ends[segs], radii[segs], pix).min(axis=0), 0.0)
+    out = np.empty(len(pix))
+    kernel(pix, np.ascontiguousarray(ends[segs]), np.ascontiguousarray(radii[segs]), float(w), out)
+    return out
+
+
 def _cover_jacobian(pix: np.ndarray, segs: np.ndarray, w: float, ends: np.ndarray, radii: np.ndarray,
                     d_ends: np.ndarray, d_radii: np.ndarray) -> np.ndarray:
     """Jacobian block (n_params, n_pix) of the cover residuals: analytic in the distance to the nearest
     allowed capsule."""
+    kernel = compiled(_cover_jacobian_jit)
+    if kernel is not None:
+        out = np.empty((d_ends.shape[0], len(pix)))
+        kernel(pix, segs.astype(np.int64), float(w), ends, radii, d_ends, d_radii, out)
+        return out
     a, b = ends[segs, 0, None, :], ends[segs, 1, None, :]
     d = b - a
     t = np.clip(((pix[None] - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-12), 0.0, 1.0)
@@ -171,3 +191,65 @@ def _inside_jacobian(segs: np.ndarray, dt: np.ndarray, w: float, ends: np.ndarra
     moved = cap.axis_samples(ends[segs][None] + h * d_ends[:, segs], radii[segs][None] + h * d_radii[:, segs])
     dp = (moved - pts[None]) / h
     return (dp[..., 0] * gx + dp[..., 1] * gy) * w
+
+
+def _cover_residuals_jit(pix, ends, radii, w, out):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`_cover_residuals` point by point (``ends``, ``radii``: the allowed capsules'), with
+    :func:`._capsules.distances`' operations (a NaN distance wins the minimum, as in ``np.min``)."""
+    for i in range(pix.shape[0]):
+        px, py = pix[i, 0], pix[i, 1]
+        m = np.inf
+        for s in range(ends.shape[0]):
+            ax, ay = ends[s, 0, 0], ends[s, 0, 1]
+            dx, dy = ends[s, 1, 0] - ax, ends[s, 1, 1] - ay
+            dd = dx * dx + dy * dy
+            if dd < 1e-12:
+                dd = 1e-12
+            t = ((px - ax) * dx + (py - ay) * dy) / dd
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+            v = np.sqrt(ex * ex + ey * ey) - radii[s]
+            if v != v:
+                m = v
+                break
+            if v < m:
+                m = v
+        out[i] = w * (m if m >= 0.0 or m != m else 0.0)
+
+
+def _cover_jacobian_jit(pix, segs, w, ends, radii, d_ends, d_radii, out):  # pragma: no cover - compiled
+    """:func:`_cover_jacobian` point by point into ``out`` (n_params, n_pix): the nearest allowed capsule
+    (the first of a tie, a NaN distance first, as ``np.argmin``) and its derivatives."""
+    for i in range(pix.shape[0]):
+        px, py = pix[i, 0], pix[i, 1]
+        kb, best, nan_seen = 0, np.inf, False
+        tb, exb, eyb, distb = 0.0, 0.0, 0.0, 0.0
+        for k in range(segs.shape[0]):
+            s = segs[k]
+            ax, ay = ends[s, 0, 0], ends[s, 0, 1]
+            dx, dy = ends[s, 1, 0] - ax, ends[s, 1, 1] - ay
+            dd = dx * dx + dy * dy
+            if dd < 1e-12:
+                dd = 1e-12
+            t = ((px - ax) * dx + (py - ay) * dy) / dd
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+            dist = np.sqrt(ex * ex + ey * ey)
+            v = dist - radii[s]
+            if not nan_seen and (v != v or v < best):
+                kb, best, tb, exb, eyb, distb, nan_seen = k, v, t, ex, ey, dist, v != v
+        den = distb if distb >= 1e-9 else 1e-9
+        nx, ny = exb / den, eyb / den
+        s = segs[kb]
+        aw = w if distb - radii[s] > 0 else 0.0
+        u = 1 - tb
+        for p in range(d_ends.shape[0]):
+            jx = -(u * d_ends[p, s, 0, 0] + tb * d_ends[p, s, 1, 0])
+            jy = -(u * d_ends[p, s, 0, 1] + tb * d_ends[p, s, 1, 1])
+            out[p, i] = ((jx * nx + jy * ny) - d_radii[p, s]) * aw

@@ -1,6 +1,8 @@
 """The tracked poses of a calibration, as a function of the correction: capsule ends and radii in the
 image, their velocities per joint angle, and the signed distance of points to the capsules' outline
-(private helpers of :mod:`._calibrate`)."""
+(private helpers of :mod:`._calibrate`); :func:`frame_terms_jit`, the per-point residuals and Jacobian
+rows that :func:`._calibrate._frame_terms` computes in NumPy, fused into one loop for Numba
+(:mod:`vid2gait._jit`; the same operations in the same order, so the same values to the last bit)."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import numpy as np
 from ...body import Pose, Skeleton
 from ...body._skeleton import root_rotation
 
-__all__ = ["CorrectedPoses", "nearest_capsule"]
+__all__ = ["CorrectedPoses", "nearest_capsule", "frame_terms_jit"]
 
 
 class CorrectedPoses:
@@ -40,9 +42,15 @@ class CorrectedPoses:
                     facing=self.facing, yaw=self.yaw + q[21])
 
     def capsules(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Capsule axis ends ``(n_seg, 2, 2)`` and radii ``(n_seg,)`` in pixels (radii with the pad)."""
-        ends, radii, _ = self.capsules_3d(k, q)
-        return ends, radii
+        """Capsule axis ends ``(n_seg, 2, 2)`` and radii ``(n_seg,)`` in pixels (radii with the pad): the
+        first two of :meth:`capsules_3d`, without the velocities."""
+        pose = self.pose(k, q)
+        sk = self.skeleton
+        G = sk.segment_poses(pose)
+        ends = np.einsum("kij,kej->kei", G[:, :3, :3], sk.capsule_ends) + G[:, None, :3, 3]
+        s = float(pose.scale)
+        radii = sk.capsule_radii * s * np.where(self.body, math.exp(q[22]), 1.0) + q[12]
+        return ends[:, :, :2] * s + np.asarray(pose.position, float), radii
 
     def capsules_3d(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`capsules` and the image velocity ``(8, n_seg, 2, 2)`` of the ends per joint angle."""
@@ -75,3 +83,68 @@ def nearest_capsule(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray):
     cols = np.arange(pts.shape[0])
     nrm = diff[k, cols] / np.maximum(dist[k, cols], 1e-9)[:, None]
     return sd[k, cols], k, t[k, cols], nrm
+
+
+def frame_terms_jit(ends, radii, vel, fd_ends, fd_radii, fd_step, fd_cols, pts, pos, body, off, vis, dth,
+                    pad, with_jac, sd, J):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`nearest_capsule` and the rows of :func:`._calibrate._frame_terms`, point by point, into
+    ``sd`` (n,) and, ``with_jac``, ``J`` (n, 23): ``ends``/``radii``/``vel`` of
+    :meth:`CorrectedPoses.capsules_3d`, ``fd_ends``/``fd_radii`` (2, ...) the capsules at the correction
+    plus ``fd_step`` in the parameters ``fd_cols``, ``pos`` the pelvis, ``body`` (float 0/1) the segments
+    the thickness scales, ``off`` the guessed segments, ``vis`` and ``dth`` (8,) the joints' weights and
+    tracked changes, ``pad`` the edge pad. The first nearest capsule wins a tie and a NaN distance wins
+    (``np.argmin``)."""
+    n_seg = ends.shape[0]
+    for i in range(pts.shape[0]):
+        px, py = pts[i, 0], pts[i, 1]
+        kb, best, nan_seen = 0, np.inf, False
+        tb, exb, eyb, distb = 0.0, 0.0, 0.0, 0.0
+        for s in range(n_seg):
+            ax, ay = ends[s, 0, 0], ends[s, 0, 1]
+            dx, dy = ends[s, 1, 0] - ax, ends[s, 1, 1] - ay
+            dd = dx * dx + dy * dy
+            if dd < 1e-12:
+                dd = 1e-12
+            t = ((px - ax) * dx + (py - ay) * dy) / dd
+            if t < 0.0:
+                t = 0.0
+            elif t > 1.0:
+                t = 1.0
+            ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+            dist = np.sqrt(ex * ex + ey * ey)
+            v = dist - radii[s]
+            if nan_seen:
+                continue
+            if v != v or v < best:
+                kb, best, tb, exb, eyb, distb, nan_seen = s, v, t, ex, ey, dist, v != v
+        sd[i] = 0.0 if off[kb] else best
+        if not with_jac:
+            continue
+        den = distb if distb >= 1e-9 else 1e-9
+        nx, ny = exb / den, eyb / den
+        u = 1.0 - tb
+        J[i, 0], J[i, 1] = -nx, -ny
+        dcx = u * (ends[kb, 0, 0] - pos[0]) + tb * (ends[kb, 1, 0] - pos[0])
+        dcy = u * (ends[kb, 0, 1] - pos[1]) + tb * (ends[kb, 1, 1] - pos[1])
+        rp = radii[kb] - pad
+        J[i, 3] = -(nx * dcx + ny * dcy) - rp
+        J[i, 22] = -rp * body[kb]
+        for j in range(8):
+            dcx = u * vel[j, kb, 0, 0] + tb * vel[j, kb, 1, 0]
+            dcy = u * vel[j, kb, 0, 1] + tb * vel[j, kb, 1, 1]
+            J[i, 4 + j] = -(nx * dcx + ny * dcy)
+        for f in range(fd_cols.shape[0]):
+            d0x = (fd_ends[f, kb, 0, 0] - ends[kb, 0, 0]) / fd_step
+            d0y = (fd_ends[f, kb, 0, 1] - ends[kb, 0, 1]) / fd_step
+            d1x = (fd_ends[f, kb, 1, 0] - ends[kb, 1, 0]) / fd_step
+            d1y = (fd_ends[f, kb, 1, 1] - ends[kb, 1, 1]) / fd_step
+            dr = (fd_radii[f, kb] - radii[kb]) / fd_step
+            J[i, fd_cols[f]] = -(nx * (u * d0x + tb * d1x) + ny * (u * d0y + tb * d1y)) - dr
+        J[i, 12] = -1.0
+        for j in range(8):
+            J[i, 4 + j] *= vis[j]
+        if off[kb]:
+            for c in range(J.shape[1]):
+                J[i, c] = 0.0
+        for j in range(8):
+            J[i, 13 + j] = J[i, 4 + j] * dth[j]
