@@ -1,0 +1,85 @@
+"""The compiled kernels of the initialisation's fits against their NumPy references (bit for bit: they
+only make the fits cheaper), and the parts clock behind ``TrackResult.timing["parts_seconds"]``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vid2gait import _jit
+from vid2gait.body import Skeleton
+from vid2gait.track._info import PartClock
+from vid2gait.track._shared import draw_capsules
+from vid2gait.track.foreground import Silhouettes
+from vid2gait.track.init import _capsules as cap
+from vid2gait.track.init._calibrate import calibrate_init
+from vid2gait.track.init._capsule_fit import _cover_jacobian_jit, _cover_residuals_jit, refine
+from vid2gait.track.init._corrected import frame_terms_jit
+
+synthetic = pytest.importorskip("vid2gait.synthetic")
+pytest.importorskip("numba")
+
+
+def _without(monkeypatch, kernels, fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` with the compiled ``kernels`` turned off (the NumPy path)."""
+    for k in kernels:
+        monkeypatch.setitem(_jit._COMPILED, k, None)
+    try:
+        return fn(*args, **kwargs)
+    finally:
+        monkeypatch.undo()
+
+
+def test_compiled_calibration_fits_the_numpy_correction_bit_for_bit(monkeypatch):
+    assert _jit.compiled(frame_terms_jit) is not None
+    video = synthetic.render_gait("walk", 40, rng=7)
+    sil = Silhouettes(video.frames, video.frame_size)
+    tr = video.truth
+    offsets = np.radians(np.random.default_rng(3).uniform(-2.0, 2.0, 8))
+    root = tr.root + [0.6, -0.5, math.radians(0.5), 0.0]
+    known = np.ones(tr.values.shape, bool)
+    known[::4, 4:6] = False  # some guessed arm frames: their segments' points weigh nothing
+    args = (sil, Skeleton(), tr.values + offsets, root)
+    kwargs = {"facing": tr.facing, "yaw": math.radians(5.0), "init_frame": 3, "known": known}
+    a = calibrate_init(*args, **kwargs)
+    b = _without(monkeypatch, [frame_terms_jit], calibrate_init, *args, **kwargs)
+    # the correction moved the pose (so the Jacobian mattered), and both paths found the same to the bit
+    assert np.abs(a.correction[4:12]).max() > math.radians(0.5)
+    np.testing.assert_array_equal(a.correction, b.correction)
+    assert (a.rms_before, a.rms_after, a.frames) == (b.rms_before, b.rms_after, b.frames)
+
+
+def test_compiled_capsule_fit_refines_to_the_numpy_parameters_bit_for_bit(monkeypatch):
+    assert _jit.compiled(_cover_jacobian_jit) is not None
+    truth = np.array([160.0, 120.0, 0.05, math.log(40.0), 0.4, 0.2, -0.3, 0.6, 0.3, 0.4, -0.4, 0.3])
+    ends, radii = cap.segments(truth, 1)
+    sil = draw_capsules(ends, radii, (240, 320))
+    start = truth + np.r_[3.0, -2.0, 0.04, 0.03, [0.15, -0.1] * 4]
+    every = list(range(len(cap.SEGMENTS)))
+    box = (60, 10, 260, 235)
+    kwargs = {"cover": [(sil, every)], "inside": [(every, sil)], "max_nfev": 30}
+    p, cost = refine(start, 1, box, **kwargs)
+    q, cost_q = _without(monkeypatch, [_cover_jacobian_jit, _cover_residuals_jit], refine, start, 1, box,
+                         **kwargs)
+    # the fit went most of the way back to the drawn pose: the limb angles from 0.125 rad off on average
+    # to 0.044 (measured; the pelvis stays 2.4 px high, where the thighs meet the trunk the outline is
+    # ambiguous: fit_trunk_colour's reason)
+    assert np.abs(p[4:] - truth[4:]).mean() < 0.06
+    np.testing.assert_array_equal(p, q)
+    assert cost == cost_q
+
+
+def test_parts_clock_counts_each_part_its_own_time(monkeypatch):
+    ticks = iter(float(t) for t in range(100))
+    monkeypatch.setattr("vid2gait.track._info.time.perf_counter", lambda: next(ticks))
+    monkeypatch.setattr("vid2gait.track._info.time.process_time", lambda: 0.0)
+    clock = PartClock()
+    with clock.part("outer"):  # enters at 0
+        with clock.part("inner"):  # 1 .. 2
+            pass
+        clock.timed("inner", lambda: None)()  # 3 .. 4
+    # leaves at 5: outer holds 0..1, 2..3 and 4..5
+    assert clock.seconds == {"outer": 3.0, "inner": 2.0}
+    assert clock.timing(10)["loop_fps"] == pytest.approx(10 / 1e-9)  # (no frame loop part: no division by 0)
