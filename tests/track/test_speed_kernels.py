@@ -83,3 +83,28 @@ def test_parts_clock_counts_each_part_its_own_time(monkeypatch):
     # leaves at 5: outer holds 0..1, 2..3 and 4..5
     assert clock.seconds == {"outer": 3.0, "inner": 2.0}
     assert clock.timing(10)["loop_fps"] == pytest.approx(10 / 1e-9)  # (no frame loop part: no division by 0)
+
+
+def test_compiled_capsule_geometry_matches_numpy_bit_for_bit(monkeypatch):
+    # segments: the model's capsule ends from 2000 random parameter vectors (both facings);
+    # axis_samples: inside points of random capsules, batched as the Jacobian asks, and a zero-length one
+    rng = np.random.default_rng(1)
+    spread, centre = np.r_[50.0, 50.0, 0.5, 1.0, [1.0] * 8], np.r_[160.0, 120.0, 0.0, 3.0, [0.0] * 8]
+    params = rng.normal(size=(2000, 12)) * spread + centre
+    kernels = [cap._segments_jit, cap._axis_samples_jit]
+    assert all(_jit.compiled(k) is not None for k in kernels)
+    capsules = [(rng.normal(size=(12, 2, 2)) * 30, rng.random(12) * 5) for _ in range(200)]
+    capsules += [(rng.normal(size=(12, 6, 2, 2)) * 30, rng.random((12, 6)) * 5),
+                 (np.zeros((3, 2, 2)), np.ones(3))]
+
+    def geometry():
+        segs = [cap.segments(p, (-1, 1)[i % 2]) for i, p in enumerate(params)]
+        return segs, [cap.axis_samples(e, r) for e, r in capsules]
+
+    (segs_a, samples_a), (segs_b, samples_b) = geometry(), _without(monkeypatch, kernels, geometry)
+    for (ea, ra), (eb, rb) in zip(segs_a, segs_b, strict=True):
+        np.testing.assert_array_equal(ea, eb)
+        np.testing.assert_array_equal(ra, rb)
+    for a, b in zip(samples_a, samples_b, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_array_equal(a, b)

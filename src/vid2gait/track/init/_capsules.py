@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from ..._jit import compiled
+
 # Proportions (units of thigh length) and capsule radii of the default skeleton.
 TRUNK, NECK_HEAD, HEAD_R = 1.35, 0.35, 0.22
 THIGH, SHANK, FOOT = 1.0, 1.0, 0.35
@@ -130,12 +132,52 @@ def segments(p: np.ndarray, facing: int) -> tuple[np.ndarray, np.ndarray]:
     radii : ndarray of shape (12,)
         Capsule radii, pixels.
     """
+    kernel = compiled(_segments_jit)
+    if kernel is not None:  # the same operations, compiled (math.sin and the rest: the same libm calls)
+        ends = np.empty((len(_PAIR_INDEX), 2, 2))
+        kernel(np.asarray(p, dtype=float), float(facing), _PAIR_INDEX, ends)
+        return ends, RADII * math.exp(float(p[3]))
     body = _body_array(p)
     s = math.exp(float(p[3]))
     pts = np.empty_like(body)
     pts[:, 0] = p[0] + s * facing * body[:, 0]
     pts[:, 1] = p[1] - s * body[:, 1]
     return pts[_PAIR_INDEX], RADII * s
+
+
+def _segments_jit(q, facing, pairs, ends):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`segments`' capsule ends into ``ends`` (12, 2, 2): :func:`_body_array`'s scalar math, then
+    the pixels, in the same order."""
+    body = np.empty((13, 2))
+    lean = q[2]
+    su, cu = math.sin(lean), math.cos(lean)
+    nx, ny = TRUNK * su, TRUNK * cu
+    body[0, 0], body[0, 1] = 0.0, 0.0
+    body[1, 0], body[1, 1] = nx, ny
+    body[2, 0], body[2, 1] = nx + NECK_HEAD * su, ny + NECK_HEAD * cu
+    for leg in range(2):
+        a_t = q[4 + 2 * leg] - lean
+        a_s = a_t - q[5 + 2 * leg]
+        kx, ky = THIGH * math.sin(a_t), -THIGH * math.cos(a_t)
+        ax, ay = kx + SHANK * math.sin(a_s), ky - SHANK * math.cos(a_s)
+        r = 3 + 3 * leg
+        body[r, 0], body[r, 1] = kx, ky
+        body[r + 1, 0], body[r + 1, 1] = ax, ay
+        body[r + 2, 0], body[r + 2, 1] = ax + FOOT * math.cos(a_s), ay + FOOT * math.sin(a_s)
+    for arm in range(2):
+        a_u = q[8 + 2 * arm] - lean
+        ex, ey = nx + UPPER_ARM * math.sin(a_u), ny - UPPER_ARM * math.cos(a_u)
+        a_f = a_u + q[9 + 2 * arm]
+        r = 9 + 2 * arm
+        body[r, 0], body[r, 1] = ex, ey
+        body[r + 1, 0], body[r + 1, 1] = ex + FOREARM * math.sin(a_f), ey - FOREARM * math.cos(a_f)
+    s = math.exp(q[3])
+    sf = s * facing
+    for k in range(pairs.shape[0]):
+        for e in range(2):
+            b = pairs[k, e]
+            ends[k, e, 0] = q[0] + sf * body[b, 0]
+            ends[k, e, 1] = q[1] - s * body[b, 1]
 
 
 def distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -155,6 +197,15 @@ def axis_samples(ends: np.ndarray, radii: np.ndarray, *, n_along: int = 5) -> np
     pixels; leading axes are batch axes.
     """
     t = np.linspace(0.0, 1.0, n_along)
+    kernel = compiled(_axis_samples_jit)
+    if kernel is not None:
+        lead, n_seg = ends.shape[:-3], ends.shape[-3]
+        flat_ends = np.ascontiguousarray(ends, dtype=float).reshape(-1, n_seg, 2, 2)
+        flat_radii = np.ascontiguousarray(np.broadcast_to(radii, ends.shape[:-2]),
+                                          dtype=float).reshape(-1, n_seg)
+        out = np.empty((len(flat_ends), n_seg * 3 * n_along, 2))
+        kernel(flat_ends, flat_radii, t, out)
+        return out.reshape(*lead, -1, 2)
     a, b = ends[..., 0, :], ends[..., 1, :]
     d = b - a
     norm = np.linalg.norm(d, axis=-1, keepdims=True)
@@ -164,3 +215,26 @@ def axis_samples(ends: np.ndarray, radii: np.ndarray, *, n_along: int = 5) -> np
     off = 0.6 * radii[..., None, None] * nrm[..., None, :]
     out = np.concatenate([base, base + off, base - off], axis=-2)
     return out.reshape(*out.shape[:-3], -1, 2)
+
+
+def _axis_samples_jit(ends, radii, t, out):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`axis_samples` for ``ends`` (batch, n_seg, 2, 2) and ``radii`` (batch, n_seg) into ``out``
+    (batch, n_seg * 3 * len(t), 2): the same operations in the same order."""
+    n_t = t.shape[0]
+    for bt in range(ends.shape[0]):
+        for k in range(ends.shape[1]):
+            ax, ay = ends[bt, k, 0, 0], ends[bt, k, 0, 1]
+            dx, dy = ends[bt, k, 1, 0] - ax, ends[bt, k, 1, 1] - ay
+            norm = np.sqrt(dx * dx + dy * dy)
+            den = norm if norm >= 1e-9 else 1e-9
+            nx, ny = -dy / den, dx / den
+            if norm < 1e-6:
+                nx, ny = 1.0, 0.0
+            r6 = 0.6 * radii[bt, k]
+            ox, oy = r6 * nx, r6 * ny
+            row = k * 3 * n_t
+            for i in range(n_t):
+                bx, by = ax + t[i] * dx, ay + t[i] * dy
+                out[bt, row + i, 0], out[bt, row + i, 1] = bx, by
+                out[bt, row + n_t + i, 0], out[bt, row + n_t + i, 1] = bx + ox, by + oy
+                out[bt, row + 2 * n_t + i, 0], out[bt, row + 2 * n_t + i, 1] = bx - ox, by - oy
