@@ -88,6 +88,7 @@ def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat:
     """Run and print the benchmark (see the module docstring)."""
     import cv2
 
+    from vid2gait.errors import TrackingError
     from vid2gait.mocap import load_mocap
     from vid2gait.synthetic.person import render_person
     from vid2gait.track import track_video
@@ -104,7 +105,11 @@ def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat:
                 video = render_person(_TAKE, size=size, facing=("right", "left")[seed % 2], n_frames=n,
                                       gait="walk", rng=seed, in_place=in_place)
                 for init in inits:
-                    res, cpu = _track(video, init, repeat)
+                    try:
+                        res, cpu = _track(video, init, repeat)
+                    except TrackingError as exc:  # (automatic init on the spot: no walker to find)
+                        print(f"{clip} {size[0]}x{size[1]} seed {seed} {init}: {type(exc).__name__}: {exc}")
+                        continue
                     rows.append((clip, size, seed, init, res, cpu, dis_ms(video.frames),
                                  _main_rmse(res, video)))
     load = os.getloadavg()
