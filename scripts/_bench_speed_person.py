@@ -15,7 +15,10 @@ Printed per clip and initialisation:
   "loop/DIS" and "whole/DIS" are the tracker's wall time per frame over it, both measured in this run;
 - "CPU ms": the process CPU time of the whole call per frame (all threads): steadier than wall time on
   a shared machine;
-- the RMSE of the legs and near arm as a check that the clip was tracked ("max RMSE", degrees).
+- the RMSE of the legs and near arm as a check that the clip was tracked ("max RMSE", degrees);
+- "jit": with ``kernels=["on", "off"]`` (``--kernels on,off``) each clip is tracked with the
+  initialisation's compiled kernels on and off, interleaved (off: their NumPy path, the same outputs:
+  the before and after of 2026-12-21 in one run).
 
 Then, per clip, where the whole call's time goes (``timing["parts_seconds"]``, each part's own time,
 ms per frame; "rest": what no part covers) and the frame loop's per-frame stages (``stages_ms``).
@@ -67,24 +70,48 @@ def _main_rmse(res, video) -> float:
                                                                                  f"{far}_elbow"))))
 
 
-def _track(video, init: str, repeat: int):
-    """The fastest of ``repeat`` whole ``track_video`` calls and the least CPU seconds per frame."""
+def _init_kernels() -> list:
+    """The initialisation's compiled kernels (calibration, capsule fit, capsule model; 2026-12-21): with
+    ``--kernels on,off`` each clip is also tracked with them off (their NumPy path, the same outputs)."""
+    from vid2gait.track.init import _capsule_fit, _capsules, _corrected
+
+    return [_corrected.frame_terms_jit, _capsule_fit._cover_residuals_jit, _capsule_fit._cover_jacobian_jit,
+            _capsules._segments_jit, _capsules._axis_samples_jit]
+
+
+def _track(video, init: str, repeat: int, kernels: list[str]) -> dict:
+    """Per kernel setting, the fastest of ``repeat`` whole ``track_video`` calls and the least CPU seconds
+    per frame (the settings interleaved)."""
+    from vid2gait import _jit
     from vid2gait.track import track_video
 
-    best, cpu = None, np.inf
+    out: dict = {}
     for _ in range(max(repeat, 1)):
-        kp = video.keypoints_at(0) if init == "keypoints" else None
-        c0 = time.process_time()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = track_video(video.frames, init=kp, fps=video.fps)
-        cpu = min(cpu, (time.process_time() - c0) / video.n_frames)
-        if best is None or res.timing["seconds"] < best.timing["seconds"]:
-            best = res
-    return best, cpu
+        for setting in kernels:
+            saved = {k: _jit._COMPILED.get(k) for k in _init_kernels()}
+            if setting == "off":
+                _jit._COMPILED.update(dict.fromkeys(saved))
+            kp = video.keypoints_at(0) if init == "keypoints" else None
+            c0 = time.process_time()
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    res = track_video(video.frames, init=kp, fps=video.fps)
+            finally:  # (a kernel not compiled before is left to compile on its first use)
+                for k, v in saved.items():
+                    if v is None:
+                        _jit._COMPILED.pop(k, None)
+                    else:
+                        _jit._COMPILED[k] = v
+            cpu = (time.process_time() - c0) / video.n_frames
+            best, least = out.get(setting, (None, np.inf))
+            out[setting] = (res if best is None or res.timing["seconds"] < best.timing["seconds"] else best,
+                            min(least, cpu))
+    return out
 
 
-def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat: int) -> int:
+def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat: int,
+                 kernels: list[str] | None = None) -> int:
     """Run and print the benchmark (see the module docstring)."""
     import cv2
 
@@ -106,12 +133,13 @@ def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat:
                                       gait="walk", rng=seed, in_place=in_place)
                 for init in inits:
                     try:
-                        res, cpu = _track(video, init, repeat)
+                        runs = _track(video, init, repeat, kernels or ["on"])
                     except TrackingError as exc:  # (automatic init on the spot: no walker to find)
                         print(f"{clip} {size[0]}x{size[1]} seed {seed} {init}: {type(exc).__name__}: {exc}")
                         continue
-                    rows.append((clip, size, seed, init, res, cpu, dis_ms(video.frames),
-                                 _main_rmse(res, video)))
+                    dis = dis_ms(video.frames)
+                    rows += [(clip, size, seed, init, setting, res, cpu, dis, _main_rmse(res, video))
+                             for setting, (res, cpu) in runs.items()]
     load = os.getloadavg()
     print(f"render-person CMU 16_15 walk, {n} frames, best of {repeat}; cv2 threads {cv2.getNumThreads()}; "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
@@ -122,16 +150,16 @@ def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat:
 
 
 def _label(row) -> str:
-    clip, size, seed, init = row[:4]
-    return f"{clip:13s} {size[0]:>4}x{size[1]:<4} {seed:>4} {init:9s}"
+    clip, size, seed, init, setting = row[:5]
+    return f"{clip:13s} {size[0]:>4}x{size[1]:<4} {seed:>4} {init:9s} {setting:>3s}"
 
 
 def _print_speed(rows) -> None:
-    print(f"{'clip':13s} {'size':>9s} {'seed':>4} {'init':9s} {'loop fps':>8} {'whole fps':>9} "
+    print(f"{'clip':13s} {'size':>9s} {'seed':>4} {'init':9s} {'jit':>3s} {'loop fps':>8} {'whole fps':>9} "
           f"{'DIS ms':>6} {'MEDIUM':>6} {'loop/DIS':>8} {'whole/DIS':>9} {'CPU ms':>7} {'reinit':>6} "
           f"{'max RMSE':>8}")
     for row in rows:
-        res, cpu, dis, err = row[4:]
+        res, cpu, dis, err = row[5:]
         t = res.timing
         n = len(res.lost)
         whole_ms, loop_ms = 1000.0 * t["seconds"] / n, 1000.0 / t["loop_fps"]
@@ -143,9 +171,9 @@ def _print_speed(rows) -> None:
 def _print_parts(rows) -> None:
     print("\nwhere the whole call goes: each part's own wall time, ms per frame (CPU ms in brackets for "
           "the three largest)")
-    names = list(dict.fromkeys(k for row in rows for k in row[4].timing["parts_seconds"]))
+    names = list(dict.fromkeys(k for row in rows for k in row[5].timing["parts_seconds"]))
     for row in rows:
-        res = row[4]
+        res = row[5]
         n = len(res.lost)
         wall, cpu = res.timing["parts_seconds"], res.timing["parts_cpu_seconds"]
         rest = res.timing["seconds"] - sum(wall.values())
@@ -162,8 +190,8 @@ def _largest(parts: dict[str, float]) -> list[str]:
 def _print_stages(rows) -> None:
     print("\nthe frame loop's per-frame stages, ms per frame ('other': the loop's rest, re-acquisition "
           "included)")
-    names = list(dict.fromkeys(k for row in rows for k in row[4].timing.get("stages_ms", {})))
-    print(f"{'':42s} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
+    names = list(dict.fromkeys(k for row in rows for k in row[5].timing.get("stages_ms", {})))
+    print(f"{'':46s} " + " ".join(f"{k.split(' ')[0]:>8}" for k in names))
     for row in rows:
-        st = row[4].timing.get("stages_ms", {})
+        st = row[5].timing.get("stages_ms", {})
         print(f"{_label(row)} " + " ".join(f"{st.get(k, 0.0):>8.2f}" for k in names))

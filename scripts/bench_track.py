@@ -2,7 +2,8 @@
 per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames, and where the time goes.
 
 Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]
-[--no-prefetch] [--renderer stick|person [--sizes 320x240,640x480] [--seeds 0] [--inits keypoints,auto]]``
+[--no-prefetch] [--renderer stick|person [--sizes 320x240,640x480] [--seeds 0] [--inits keypoints,auto]
+[--kernels on,off]]``
 (prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
 legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
@@ -93,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="320x240,640x480", help="--renderer person: frame sizes")
     ap.add_argument("--seeds", default="0", help="--renderer person: render seeds (odd: facing left)")
     ap.add_argument("--inits", default="keypoints", help="--renderer person: keypoints and/or auto")
+    ap.add_argument("--kernels", default="on",
+                    help="--renderer person: the initialisation's compiled kernels 'on', 'off' or 'on,off'")
     args = ap.parse_args(argv)
     if args.renderer == "person":
         from _bench_speed_person import person_bench
@@ -100,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
         return person_bench(sizes, args.frames, [int(s) for s in args.seeds.split(",")],
                             [s.strip() for s in args.inits.split(",")],
-                            1 if args.repeat is None else args.repeat)
+                            1 if args.repeat is None else args.repeat, args.kernels.split(","))
     if args.repeat is None:
         args.repeat = 3
     if args.memory:
