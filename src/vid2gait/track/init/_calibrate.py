@@ -36,7 +36,13 @@ from ..._jit import compiled
 from ...body import Pose, Skeleton
 from ...conventions import JOINT_NAMES
 from ..foreground import _background as sil_mod
-from ._corrected import CorrectedPoses, frame_terms_jit, nearest_capsule
+from ._corrected import (
+    CorrectedPoses,
+    compiled_frame_terms,
+    frame_terms_jit,
+    nearest_capsule,
+    signed_distances,
+)
 
 if TYPE_CHECKING:
     from ..foreground import Silhouettes
@@ -261,7 +267,7 @@ def _boundary_samples(silhouettes: Silhouettes, model: CorrectedPoses, pick: np.
         inner = ((pts[:, 0] > 0.5) & (pts[:, 0] < x1 - x0 - 1.5) & (pts[:, 1] > 0.5)
                  & (pts[:, 1] < y1 - y0 - 1.5))
         pts = pts[inner] + [x0, y0]
-        sd, *_ = nearest_capsule(ends, radii, pts)
+        sd = signed_distances(ends, radii, pts)
         pts = pts[np.abs(sd) < margin]
         if len(pts) > _MAX_POINTS:
             pts = pts[np.linspace(0, len(pts) - 1, _MAX_POINTS).round().astype(int)]
@@ -283,7 +289,7 @@ def _frame_terms(model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray
     :func:`._corrected.frame_terms_jit`, the same values)."""
     kernel = compiled(frame_terms_jit)
     if kernel is not None:
-        return _frame_terms_compiled(kernel, model, k, pts, dth, vis, off, q, with_jac)
+        return compiled_frame_terms(kernel, model, k, pts, (dth, vis, off), q, with_jac, _FD_COLS, _FD_STEP)
     if not with_jac:
         ends, radii = model.capsules(k, q)
     else:
@@ -317,33 +323,6 @@ def _frame_terms(model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray
         J[off[seg]] = 0.0
     J[:, 13:21] = J[:, 4:12] * dth[None, :]
     return sd, J
-
-
-def _frame_terms_compiled(kernel, model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray,
-                          vis: np.ndarray, off: np.ndarray, q: np.ndarray, with_jac: bool
-                          ) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`_frame_terms` by the compiled ``kernel``."""
-    if with_jac:
-        ends, radii, vel = model.capsules_3d(k, q)
-        fd = [model.capsules(k, _stepped(q, j)) for j in _FD_PARAMS]
-        fd_ends, fd_radii = np.stack([e for e, _ in fd]), np.stack([r for _, r in fd])
-        J = np.empty((len(pts), _N_PARAMS))
-    else:
-        ends, radii = model.capsules(k, q)
-        vel, fd_ends = np.zeros((8,) + ends.shape), np.zeros((2,) + ends.shape)
-        fd_radii = np.zeros((2,) + radii.shape)
-        J = np.empty((0, _N_PARAMS))
-    pos = model.root[k, :2] + q[:2]  # the pose's position
-    sd = np.empty(len(pts))
-    kernel(ends, radii, vel, fd_ends, fd_radii, _FD_STEP, _FD_COLS, pts, pos, model.body.astype(float), off,
-           vis, dth, float(q[12]), with_jac, sd, J)
-    return sd, (J if with_jac else None)
-
-
-def _stepped(q: np.ndarray, j: int) -> np.ndarray:
-    qj = q.copy()
-    qj[j] += _FD_STEP
-    return qj
 
 
 def _solve(evaluate, q0: np.ndarray, max_iter: int) -> tuple[np.ndarray, int]:

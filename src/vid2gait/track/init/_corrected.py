@@ -10,10 +10,11 @@ import math
 
 import numpy as np
 
+from ..._jit import compiled
 from ...body import Pose, Skeleton
 from ...body._skeleton import root_rotation
 
-__all__ = ["CorrectedPoses", "nearest_capsule", "frame_terms_jit"]
+__all__ = ["CorrectedPoses", "nearest_capsule", "frame_terms_jit", "compiled_frame_terms", "signed_distances"]
 
 
 class CorrectedPoses:
@@ -83,6 +84,47 @@ def nearest_capsule(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray):
     cols = np.arange(pts.shape[0])
     nrm = diff[k, cols] / np.maximum(dist[k, cols], 1e-9)[:, None]
     return sd[k, cols], k, t[k, cols], nrm
+
+
+def compiled_frame_terms(kernel, model: CorrectedPoses, k: int, pts: np.ndarray, weights: tuple,
+                         q: np.ndarray, with_jac: bool, fd_cols: np.ndarray, fd_step: float
+                         ) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`._calibrate._frame_terms` by the compiled ``kernel`` (:func:`frame_terms_jit`): ``weights``
+    are its ``(dth, vis, off)``, ``fd_cols`` the parameters differentiated numerically by ``fd_step``."""
+    dth, vis, off = weights
+    if with_jac:
+        ends, radii, vel = model.capsules_3d(k, q)
+        fd = [model.capsules(k, _stepped(q, int(j), fd_step)) for j in fd_cols]
+        fd_ends, fd_radii = np.stack([e for e, _ in fd]), np.stack([r for _, r in fd])
+    else:
+        ends, radii = model.capsules(k, q)
+        vel, fd_ends = np.zeros((8,) + ends.shape), np.zeros((len(fd_cols),) + ends.shape)
+        fd_radii = np.zeros((len(fd_cols),) + radii.shape)
+    J = np.empty((len(pts) if with_jac else 0, len(q)))
+    pos = model.root[k, :2] + q[:2]  # the pose's position
+    sd = np.empty(len(pts))
+    kernel(ends, radii, vel, fd_ends, fd_radii, fd_step, fd_cols, pts, pos, model.body.astype(float), off,
+           vis, dth, float(q[12]), with_jac, sd, J)
+    return sd, (J if with_jac else None)
+
+
+def _stepped(q: np.ndarray, j: int, step: float) -> np.ndarray:
+    qj = q.copy()
+    qj[j] += step
+    return qj
+
+
+def signed_distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """:func:`nearest_capsule`'s signed distances alone (by :func:`frame_terms_jit` where it is compiled)."""
+    kernel = compiled(frame_terms_jit)
+    if kernel is None:
+        return nearest_capsule(ends, radii, pts)[0]
+    none, n_seg = np.zeros(len(ends), dtype=bool), len(ends)
+    sd = np.empty(len(pts))
+    kernel(ends, radii, np.zeros((8,) + ends.shape), np.zeros((1,) + ends.shape), np.zeros((1, n_seg)), 1.0,
+           np.zeros(0, dtype=np.int64), pts, np.zeros(2), none.astype(float), none, np.zeros(8), np.zeros(8),
+           0.0, False, sd, np.empty((0, 23)))
+    return sd
 
 
 def frame_terms_jit(ends, radii, vel, fd_ends, fd_radii, fd_step, fd_cols, pts, pos, body, off, vis, dth,
