@@ -49,6 +49,7 @@ def test_compiled_calibration_fits_the_numpy_correction_bit_for_bit(monkeypatch)
     assert np.abs(a.correction[4:12]).max() > math.radians(0.5)
     np.testing.assert_array_equal(a.correction, b.correction)
     assert (a.rms_before, a.rms_after, a.frames) == (b.rms_before, b.rms_after, b.frames)
+    assert a.n_points == b.n_points > 5000  # the boundary samples (their distances: the kernel's too)
 
 
 def test_compiled_capsule_fit_refines_to_the_numpy_parameters_bit_for_bit(monkeypatch):
