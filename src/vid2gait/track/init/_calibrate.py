@@ -32,10 +32,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..._jit import compiled
 from ...body import Pose, Skeleton
 from ...conventions import JOINT_NAMES
 from ..foreground import _background as sil_mod
-from ._corrected import CorrectedPoses, nearest_capsule
+from ._corrected import (
+    CorrectedPoses,
+    compiled_frame_terms,
+    frame_terms_jit,
+    nearest_capsule,
+    signed_distances,
+)
 
 if TYPE_CHECKING:
     from ..foreground import Silhouettes
@@ -232,6 +239,7 @@ def _measured(skeleton: Skeleton, known: np.ndarray, frames_used: list[int]
 _X_SCALE = np.r_[0.5, 0.5, 0.005, 0.005, [0.01] * 8, 0.1, [0.02] * 8, 0.02, 0.05]
 _FD_STEP = 1e-6  # finite-difference step of the lean and the yaw
 _FD_PARAMS = (2, 21)  # lean and yaw by finite differences of the capsule ends; the rest analytic
+_FD_COLS = np.array(_FD_PARAMS, dtype=np.int64)
 _MIN_BOUNDARY = 20  # a frame needs this many boundary points near the model to be fitted
 _BOX_MARGIN = 3.0  # px (plus half the largest radius) around the model where the boundary is taken
 
@@ -259,7 +267,7 @@ def _boundary_samples(silhouettes: Silhouettes, model: CorrectedPoses, pick: np.
         inner = ((pts[:, 0] > 0.5) & (pts[:, 0] < x1 - x0 - 1.5) & (pts[:, 1] > 0.5)
                  & (pts[:, 1] < y1 - y0 - 1.5))
         pts = pts[inner] + [x0, y0]
-        sd, *_ = nearest_capsule(ends, radii, pts)
+        sd = signed_distances(ends, radii, pts)
         pts = pts[np.abs(sd) < margin]
         if len(pts) > _MAX_POINTS:
             pts = pts[np.linspace(0, len(pts) - 1, _MAX_POINTS).round().astype(int)]
@@ -277,7 +285,11 @@ def _boundary_samples(silhouettes: Silhouettes, model: CorrectedPoses, pick: np.
 def _frame_terms(model: CorrectedPoses, k: int, pts: np.ndarray, dth: np.ndarray, vis: np.ndarray,
                  off: np.ndarray, q: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """Frame ``k``'s residuals (signed distances of its boundary points to the model's outline; 0 near a
-    guessed limb) and, ``with_jac``, their Jacobian in the correction ``q``."""
+    guessed limb) and, ``with_jac``, their Jacobian in the correction ``q`` (compiled where Numba is:
+    :func:`._corrected.frame_terms_jit`, the same values)."""
+    kernel = compiled(frame_terms_jit)
+    if kernel is not None:
+        return compiled_frame_terms(kernel, model, k, pts, (dth, vis, off), q, with_jac, _FD_COLS, _FD_STEP)
     if not with_jac:
         ends, radii = model.capsules(k, q)
     else:
