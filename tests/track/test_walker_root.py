@@ -118,8 +118,9 @@ def test_the_box_measures_the_hand_marked_pelvis_of_a_real_walker():
     marks = json.loads((FIXTURES / "vtest_walker_marks.json").read_text())
     crop_frame, crop_x, crop_y = 480, 60, 150  # the crop's origin (fixtures/people/README.md)
     walker = choose_person(find_people(FIXTURES / "vtest_walker.mp4"))
-    sigma = FitOptions().root_box_sigma
-    root = box_root(FitOptions(), walker, 1.0)
+    opts = FitOptions(root_box_sigma=0.04)  # the error model as measured (off by default: _options.py)
+    sigma = opts.root_box_sigma
+    root = box_root(opts, walker, 1.0)
     assert root is not None
     rows, sds = [], []
     for f, mark in sorted(marks["frames"].items(), key=lambda kv: int(kv[0])):

@@ -176,8 +176,11 @@ class FitOptions:
     # --- the chosen person's box as a measurement of the root (issue 13, track/run/_rootbox.py): the pelvis
     # keeps its offset in the box (measured at each run's start) within this many box heights (1 sd, a
     # box seen in full; / sqrt(cue confidence) for weaker cues): the pelvis's sway in the box through a
-    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off
-    root_box_sigma: float = 0.04
+    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off. Off by default:
+    # at 0.04, vtest.avi's walker is on her in 78 -> 87 % of the hand-marked frames, but a render-person walk
+    # through sun and shade (tests/track/test_reliability.py) loses 4 frames and is on the person 100 -> 87 %
+    # (its box takes in the shadow: 117-140 px for a 106-108 px walker; anchoring at the box's top: worse)
+    root_box_sigma: float = 0.0
     # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
     # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
     root_box_scale_sigma: float = 0.05

@@ -4,14 +4,17 @@ and checks, their names, runs of a frame mask, JSON scalars, and the capsule dra
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
 from .._jsonutil import to_jsonable
 from .._runs import true_runs
 from ..conventions import JOINT_NAMES
+from ..errors import TrackingWarning
 
-__all__ = ["LIMBS", "limb_names", "runs", "ranges", "json_scalar", "draw_capsules", "reported_yaw"]
+__all__ = ["LIMBS", "limb_names", "runs", "ranges", "json_scalar", "draw_capsules", "reported_yaw",
+           "warn_lost"]
 
 #: (proximal joint, distal joint, segment names of the limb) in JOINT_NAMES indices.
 LIMBS: tuple[tuple[int, int, tuple[str, ...]], ...] = (
@@ -71,3 +74,12 @@ def draw_capsules(ends: np.ndarray, radii: np.ndarray, shape: tuple[int, int], *
         th = max(1, int(round(2 * float(r) / step)))
         cv2.line(canvas, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
     return canvas.astype(bool)
+
+
+def warn_lost(lost: np.ndarray, start: int) -> None:
+    """Warn once (``TrackingWarning``) where frames after the initialisation at ``start`` were lost."""
+    n_lost = int(np.sum(lost[start:]))
+    if n_lost:
+        warnings.warn(TrackingWarning(
+            f"track lost in {n_lost} of {len(lost) - start} frames after the initialisation at frame "
+            f"{start}; those frames are NaN with confidence 0"), stacklevel=4)

@@ -27,7 +27,7 @@ from ..series import AngleSeries
 from ._info import PartClock, TrackInfo
 from ._options import TrackOptions
 from ._result import TrackResult
-from ._shared import LIMBS, reported_yaw
+from ._shared import LIMBS, reported_yaw, warn_lost
 from .foreground import background_levels, silhouettes_once
 from .init import auto_keypoints, calibrated_keypoints, fitted_keypoints, measured_thickness, resolve_init
 from .init._person import find_person, person_guide, person_summary
@@ -180,7 +180,7 @@ def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
     if prep.person is not None and opts.post.limbs_off_person:  # (after the stages: they read whole limbs)
         tracked.report["person"]["off_person_limbs"] = blank_limbs_off_person(  # type: ignore[index]
             tracked.buffers, prep.person, opts.loss.off_person_share, opts.post.misfit_confidence)
-    _warn_lost(tracked.buffers.lost, outcome.start)
+    warn_lost(tracked.buffers.lost, outcome.start)
     info = TrackInfo(
         source=clip.source, init=prep.method, init_frame=outcome.start, reinit=outcome.reinit,
         skeleton=outcome.skeleton, yaw=outcome.yaw, working_height=prep.working_height,
@@ -366,15 +366,6 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
                       outcome.facing or kp.facing, factor, silhouettes, masks=masks, report=report,
                       fps=clip.fps, start=outcome.start, guessed_start=prep.method == "auto")
     return tracked, outcome, pyramids.threaded
-
-
-def _warn_lost(lost: np.ndarray, start: int) -> None:
-    n_lost = int(np.sum(lost[start:]))
-    if n_lost:
-        warnings.warn(TrackingWarning(
-            f"track lost in {n_lost} of {len(lost) - start} frames after the initialisation at frame "
-            f"{start}; "
-            "those frames are NaN with confidence 0"), stacklevel=4)
 
 
 def _assemble(clip: Clip, tracked: Tracked, outcome: RunOutcome, info: TrackInfo, threaded: bool, t0: float,
