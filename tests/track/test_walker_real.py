@@ -44,8 +44,8 @@ def test_automatic_init_stays_on_the_real_walker_and_says_the_gait_is_not_truste
     assert np.mean(on) >= 0.85
     assert np.mean(wrong) <= 0.02
     assert res.info["person"]["is_walker"] and res.info["person"]["facing"] == "left"
-    # the legs at 73 px and 10 fps are not a trustworthy gait: the verdict says so (measured: suspect,
-    # stride 0.25 Hz where she walks at 1.05; pelvis within 0.01-0.06 heights of the marks)
+    # the legs at 73 px and 10 fps are not a trustworthy gait: the verdict says so (measured on the walker
+    # branch: suspect, stride 0.25 Hz where she walks at 1.05; pelvis within 0.01-0.06 heights of the marks)
     assert res.info["verdict"]["status"] != "ok"
 
 

@@ -36,8 +36,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--overwrite", action="store_true", help="redo finished videos")
     p.add_argument("--real", action="store_true",
                    help="also a clip of real footage (vtest.avi, a walker among pedestrians), tracked with "
-                   "automatic initialisation; its verdict is in the report (measured: 'suspect', its "
-                   "stride unlike a gait, so the demo exits 1)")
+                   "automatic initialisation; its verdict is in the report (not 'ok' today: the legs of a "
+                   "73-px walker at 10 fps are not yet a trustworthy gait, so the demo exits 1)")
     p.set_defaults(func=_main)
     return p
 
