@@ -273,13 +273,8 @@ class ARModel(InputDrivenModel):
         AngleSeries
             Shape (n_frames, n_joints), the training fps and joint names.
         """
-        self._check_fitted()
-        n_frames = int(n_frames)
-        if n_frames < 1:
-            raise ValueError(f"simulate needs n_frames >= 1; got {n_frames}")
+        n_frames, init = self._simulation_start(n_frames, initial)
         p = self.order_
-        init = self.initial_ if initial is None else np.asarray(
-            initial.values if isinstance(initial, AngleSeries) else initial, dtype=float)
         if init.shape != (p, self.mean_.size):
             raise ValueError(
                 f"initial must have shape ({p}, {self.mean_.size}) (order, n_joints); got {init.shape}")

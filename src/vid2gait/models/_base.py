@@ -72,6 +72,7 @@ class GaitModel:
     kind: ClassVar[str] = "base"
     format_version: ClassVar[int] = 1
     _fitted_attr: ClassVar[str] = "A_"
+    initial_: np.ndarray  # the frames a synthesis continues by default (set by a model that simulates so)
 
     # -- scikit-learn style parameters
     def get_params(self) -> dict[str, Any]:
@@ -90,6 +91,18 @@ class GaitModel:
             raise NotFittedError(
                 f"this {type(self).__name__} is not fitted yet; call fit(series) before using it"
             )
+
+    def _simulation_start(self, n_frames: int, initial: np.ndarray | AngleSeries | None
+                          ) -> tuple[int, np.ndarray]:
+        """``simulate``'s checked arguments: the frame count (at least 1) and the frames it continues
+        (``initial`` as an array, default the fitted ``initial_``); each model checks their shape."""
+        self._check_fitted()
+        n_frames = int(n_frames)
+        if n_frames < 1:
+            raise ValueError(f"simulate needs n_frames >= 1; got {n_frames}")
+        init = self.initial_ if initial is None else np.asarray(
+            initial.values if isinstance(initial, AngleSeries) else initial, dtype=float)
+        return n_frames, init
 
     # -- the model contract (every subclass implements these)
     def fit(self, *args: Any, **kwargs: Any) -> GaitModel:

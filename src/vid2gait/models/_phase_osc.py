@@ -184,12 +184,7 @@ class PhaseOscillatorModel(PhaseARModel):
                  initial: np.ndarray | AngleSeries | None = None) -> AngleSeries:
         """Synthesize ``n_frames`` frames continuing ``initial`` (default ``initial_``; the output begins
         with it): its phase on the cycle, then the oscillator's states and the deviations."""
-        self._check_fitted()
-        n_frames = int(n_frames)
-        if n_frames < 1:
-            raise ValueError(f"simulate needs n_frames >= 1; got {n_frames}")
-        init = self.initial_ if initial is None else np.asarray(
-            initial.values if isinstance(initial, AngleSeries) else initial, dtype=float)
+        n_frames, init = self._simulation_start(n_frames, initial)
         if init.shape != self.initial_.shape:
             raise ValueError(
                 f"initial must have shape {self.initial_.shape} (frames, n_joints); got {init.shape}")

@@ -302,12 +302,7 @@ class SubspaceLDS(InputDrivenModel):
         rng : int, numpy.random.Generator or None
         initial : ndarray of shape (n_initial, n_joints) or AngleSeries, optional
         """
-        self._check_fitted()
-        n_frames = int(n_frames)
-        if n_frames < 1:
-            raise ValueError(f"simulate needs n_frames >= 1; got {n_frames}")
-        init = self.initial_ if initial is None else np.asarray(
-            initial.values if isinstance(initial, AngleSeries) else initial, dtype=float)
+        n_frames, init = self._simulation_start(n_frames, initial)
         if init.ndim != 2 or init.shape[1] != self.mean_.size or not np.isfinite(init).all():
             raise ValueError(
                 f"initial must be finite with shape (n_initial, {self.mean_.size}); got {init.shape}")
