@@ -37,14 +37,14 @@ _TAKE = Path(__file__).resolve().parents[1] / "fixtures" / "mocap" / "cmu" / "su
 _CLIPS = (("walk across", False), ("walk in place", True))
 
 
-def dis_ms(frames: np.ndarray) -> dict[str, float]:
+def dis_ms(frames: np.ndarray, presets: tuple[str, ...] = ("FAST", "MEDIUM")) -> dict[str, float]:
     """Milliseconds of one DIS flow per frame pair (grey input frames), per preset, the best of two
     passes over the clip."""
     import cv2
 
     grey = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) if f.ndim == 3 else f for f in frames]
     out = {}
-    for name in ("FAST", "MEDIUM"):
+    for name in presets:
         dis = cv2.DISOpticalFlow_create(getattr(cv2, f"DISOPTICAL_FLOW_PRESET_{name}"))  # type: ignore[attr-defined]
         dis.calc(grey[0], grey[1], None)
         best = np.inf

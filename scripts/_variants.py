@@ -37,3 +37,19 @@ def parse_variants(text: str) -> list[tuple[str, dict]]:
             kv[key.strip()] = _value(item, val.strip())
         out.append((name.strip(), kv))
     return out
+
+
+def track_options(fields: dict | None):
+    """``TrackOptions`` with ``fields`` changed (``stage.field``; a bare field is ``fit``'s; a list value
+    becomes a tuple), as :func:`parse_variants` gives them."""
+    from dataclasses import replace
+
+    from vid2gait.track import TrackOptions
+
+    opts = TrackOptions()
+    for key, value in (fields or {}).items():
+        stage, _, name = key.rpartition(".")
+        stage = stage or "fit"
+        value = tuple(value) if isinstance(value, list) else value
+        opts = replace(opts, **{stage: replace(getattr(opts, stage), **{name: value})})
+    return opts

@@ -18,29 +18,16 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from _variants import parse_variants
+from _variants import parse_variants, track_options
 
 _ROOT = Path(__file__).resolve().parents[1]
 _WALK = _ROOT / "fixtures" / "mocap" / "cmu" / "subject16" / "16_15.amc"
 _PELVIS = 2  # KEYPOINT_NAMES index
 _ON_PERSON = 0.2  # of the person's height (issue 13's measure)
-
-
-def _options(fields: dict):
-    from vid2gait.track import TrackOptions
-
-    opts = TrackOptions()
-    for key, value in fields.items():
-        stage, _, name = key.rpartition(".")
-        stage = stage or "fit"
-        value = tuple(value) if isinstance(value, list) else value
-        opts = replace(opts, **{stage: replace(getattr(opts, stage), **{name: value})})
-    return opts
 
 
 def measure(video, init: str, fields: dict) -> dict:
@@ -52,7 +39,7 @@ def measure(video, init: str, fields: dict) -> dict:
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = track_video(video.frames, init=kp, fps=video.fps, options=_options(fields))
+        res = track_video(video.frames, init=kp, fps=video.fps, options=track_options(fields))
     seconds = time.perf_counter() - t0
     first = 0 if init == "keypoints" else min(30, video.n_frames // 3)
     truth = video.keypoints[first:]

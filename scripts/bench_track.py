@@ -45,21 +45,6 @@ import numpy as np
 _SIZES = ((320, 240), (640, 480), (1280, 720))
 
 
-def _dis_seconds_per_frame(frames: np.ndarray) -> float:
-    import cv2
-
-    grey = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
-    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST)
-    dis.calc(grey[0], grey[1], None)
-    best = np.inf
-    for _ in range(2):
-        t0 = time.perf_counter()
-        for a, b in zip(grey[:-1], grey[1:]):
-            dis.calc(a, b, None)
-        best = min(best, (time.perf_counter() - t0) / (len(grey) - 1))
-    return best
-
-
 def _rmse_split(res, video) -> tuple[float, float]:
     """Largest per-joint RMSE (degrees) over the legs and the near arm, and over the far arm (hidden half
     of each stride and bridged; the accuracy tests report it separately)."""
@@ -114,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["VID2GAIT_NO_PREFETCH"] = "1"
     if args.threads is not None:
         cv2.setNumThreads(args.threads)
+    from _bench_speed_person import dis_ms
+
     rows, stages = [], []
     used: set[bool] = set()  # whether the fastest runs built pyramids ahead (by default: a core free)
     for size in _SIZES:
@@ -131,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                     best = res
         fps = best.timing["track_fps"]
         check_ms = 1000.0 * best.timing.get("check_seconds", 0.0) / max(video.n_frames - 1, 1)
-        dis = _dis_seconds_per_frame(video.frames)
+        dis = dis_ms(video.frames, ("FAST",))["FAST"] / 1000.0  # s per frame pair
         rows.append((size, video.n_frames, fps, dis, *_rmse_split(best, video), check_ms, cpu))
         stages.append((size, best.timing.get("stages_ms", {})))
         used.add(bool(best.timing.get("pyramid_prefetch", False)))

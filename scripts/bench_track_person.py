@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _variants import parse_variants
+from _variants import parse_variants, track_options
 
 _ROOT = Path(__file__).resolve().parents[1]
 _CMU = _ROOT / "fixtures" / "mocap" / "cmu"
@@ -60,17 +60,10 @@ def _size(text: str) -> tuple[int, int]:
 def measure(video, init: str, fields: dict | None = None) -> dict:
     """Track a :class:`PersonVideo` from its frame-0 keypoints or automatically (with the options
     ``fields`` changed, as :func:`_variants.parse_variants` gives them); errors in degrees."""
-    from dataclasses import replace
-
     from vid2gait.conventions import JOINT_NAMES
-    from vid2gait.track import TrackOptions, track_video
+    from vid2gait.track import track_video
 
-    opts = TrackOptions()
-    for key, value in (fields or {}).items():
-        stage, _, name = key.rpartition(".")
-        stage = stage or "fit"
-        value = tuple(value) if isinstance(value, list) else value
-        opts = replace(opts, **{stage: replace(getattr(opts, stage), **{name: value})})
+    opts = track_options(fields)
     kp = video.keypoints_at(0) if init == "keypoints" else None
     t0 = time.perf_counter()
     with warnings.catch_warnings():

@@ -29,7 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _shared_data import SHARED  # noqa: E402
-from _variants import parse_variants  # noqa: E402
+from _variants import parse_variants, track_options  # noqa: E402
 from vid2gait.conventions import KEYPOINT_NAMES  # noqa: E402
 from vid2gait.evaluate import keypoint_agreement  # noqa: E402
 
@@ -85,20 +85,6 @@ def hand_agreement(keypoints: np.ndarray, confidence: np.ndarray, first: int, ma
             "reported_while_gone": f"{int(shown.sum())}/{len(gone)}"}
 
 
-def _options(fields: dict):
-    from dataclasses import replace
-
-    from vid2gait.track import TrackOptions
-
-    opts = TrackOptions()
-    for key, value in fields.items():
-        stage, _, name = key.rpartition(".")
-        stage = stage or "fit"
-        value = tuple(value) if isinstance(value, list) else value
-        opts = replace(opts, **{stage: replace(getattr(opts, stage), **{name: value})})
-    return opts
-
-
 def _segment(src: Path, a: int, b: int, out: Path) -> tuple[np.ndarray, float]:
     from vid2gait.video import read_video, write_video
 
@@ -128,7 +114,7 @@ def real_clip(name: str, path: Path, a: int, b: int, python: str,
             t0 = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                res = track_video(seg, options=_options(fields))
+                res = track_video(seg, options=track_options(fields))
             seconds = time.perf_counter() - t0
             conf = np.asarray(res.angles.confidence)
             row = {"clip": name, "variant": vname, "frames": f"{a}-{b}",
