@@ -23,7 +23,8 @@ import numpy as np
 
 from ._shape_rows import segment_runs
 
-__all__ = ["OutlinePoints", "outline_points", "ShapeLevel", "shape_level", "model_gradient"]
+__all__ = ["OutlinePoints", "outline_points", "ShapeLevel", "shape_level", "model_gradient",
+           "level_gradient", "gradient_weight"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,14 +142,29 @@ def shape_level(state, pyr, pose, level: int) -> ShapeLevel | None:
     if o.shape_weight <= 0.0:
         return None
     pts = _OUTLINES.points(state, _OUTLINE_SPACING_PX / float(pose.scale))
+    gm = level_gradient(state, pyr, pose, level)
+    if not gm > 0.0:
+        return None
+    return ShapeLevel(points=pts, seg_run=segment_runs(state.kin_level[level]),
+                      labels=state.labels(pose, level), image=pyr.levels[level],
+                      threshold=o.shape_edge_gain * gm, weight=gradient_weight(state, o.shape_weight, gm),
+                      max_px=o.shape_max_px, probe_px=o.shape_probe_px)
+
+
+def level_gradient(state, pyr, pose, level: int) -> float:
+    """The model's median gradient on ``level`` of frame ``pyr`` at ``pose`` (once per frame and level,
+    shared by the shape and silhouette rows)."""
     img = pyr.levels[level]
+
     def measure() -> float:
         return model_gradient(img, state.project(pose, level), state.visibility(pose, level))
 
-    gm = _OUTLINES.gradient(state, pyr, level, measure)
-    if not gm > 0.0:
-        return None
-    weight = o.shape_weight * (o.key_weight + o.prev_weight) * (gm / float(state.noise)) ** 2
-    return ShapeLevel(points=pts, seg_run=segment_runs(state.kin_level[level]),
-                      labels=state.labels(pose, level), image=img, threshold=o.shape_edge_gain * gm,
-                      weight=float(weight), max_px=o.shape_max_px, probe_px=o.shape_probe_px)
+    return _OUTLINES.gradient(state, pyr, level, measure)
+
+
+def gradient_weight(state, weight: float, gm: float) -> float:
+    """The shape terms' weight rule: a 1-px offset costs ``weight`` times a 1-px offset of a template
+    point of the model's median gradient ``gm`` in the keyframe and previous-frame rows at the run's
+    noise, ``weight (key + prev) (gm / noise)^2``."""
+    o = state.fit_opts
+    return float(weight * (o.key_weight + o.prev_weight) * (gm / float(state.noise)) ** 2)

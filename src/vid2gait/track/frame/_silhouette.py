@@ -26,7 +26,7 @@ import numpy as np
 
 from ..foreground._background import clean, threshold
 from ._points import sample
-from ._shape import _OUTLINES, model_gradient, outline_points
+from ._shape import gradient_weight, level_gradient, outline_points
 from ._shape_rows import segment_runs
 from ._silhouette_rows import CORE, RIM, RIM_IN
 
@@ -209,11 +209,7 @@ def silhouette_level(state, pyr, pose, level: int) -> SilhouetteLevel | None:
     f = 0.5 ** level
     s, ox, oy = float(pose.scale) * f, float(pose.position[0]) * f, float(pose.position[1]) * f
     img = pyr.levels[level]
-
-    def measure() -> float:
-        return model_gradient(img, state.project(pose, level), state.visibility(pose, level))
-
-    gm = _OUTLINES.gradient(state, pyr, level, measure)
+    gm = level_gradient(state, pyr, pose, level)
     if not gm > 0.0:
         return None
     pts = _FIELDS.points(state, _SPACING_PX / float(pose.scale))
@@ -221,10 +217,10 @@ def silhouette_level(state, pyr, pose, level: int) -> SilhouetteLevel | None:
     field = _FIELDS.field(state, pyr, level, _model_box(G, pts, s, ox, oy, img.shape[:2]))
     if field is None:
         return None
-    weight = o.silhouette_weight * (o.key_weight + o.prev_weight) * (gm / float(state.noise)) ** 2
     return SilhouetteLevel(points=pts, seg_run=segment_runs(state.kin_level[level]),
                            labels=state.labels(pose, level), field=field,
-                           ground_y=_ground_top(state.sk, G, s, oy), weight=float(weight),
+                           ground_y=_ground_top(state.sk, G, s, oy),
+                           weight=gradient_weight(state, o.silhouette_weight, gm),
                            max_px=o.silhouette_max_px, out_px=o.silhouette_outward_px, probe_px=_PROBE_PX)
 
 
