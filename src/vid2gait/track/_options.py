@@ -142,6 +142,14 @@ class FitOptions:
     # (rate 1: 88.0 / 1.1 %; docs/benchmarks_person.md)
     evidence_template_rate: float = 0.3
     evidence_fit_gain: float = 2.2
+    # a segment's veto also weighs the model's own parts behind it: a point whose pixel the (lit) keyframe of
+    # a hidden point of another segment within evidence_behind_px explains better is evidence against its
+    # segment (a forearm on the trunk, a shank on the other leg; frame/_evidence.behind_residual)
+    evidence_behind: bool = True
+    evidence_behind_px: int = 1  # the point grid's step is about 1 px: the nearest hidden point is <= 1 px
+    # the template update moves only the points whose pixel the person explains this surely (posterior
+    # against the background and the part behind): an ambiguous or occluded point keeps its appearance
+    template_point_evidence: float = 0.0
     # shape term (issue 14, frame/_shape.py): each outline point's offset from the strongest edge along its
     # normal as a row of the fit; a 1-px outline offset costs shape_weight times what a 1-px offset of a
     # template point of the model's median gradient costs (key + previous-frame rows); 0: off (render-person:

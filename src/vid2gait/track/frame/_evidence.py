@@ -8,13 +8,18 @@ explained: clothing folds, another person, a shadow). The posterior of the perso
 ``q = 1 / (1 + exp((min(e_p^2, t^2) - min(e_b^2, t^2)) / 2 s^2))``, is ~1 where only the person explains
 the pixel, ~0 where only the background does, and 0.5 where both or neither do: a stale template on the
 person's own pixels is no evidence that the model left them, a template slipped onto the grass is.
+
+Where the model's own parts overlap (a forearm across the trunk, the near shank over the far one), a
+point's pixel has a third explanation: the part the model puts *behind* it shows through, so the point's
+segment is not where the model has it (:func:`behind_residual`). Judged against the better of the
+background and that part, such a segment reads ~0 instead of 0.5 ("neither").
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["lighting", "person_posterior", "segment_evidence"]
+__all__ = ["behind_residual", "lighting", "person_posterior", "segment_evidence"]
 
 
 def lighting(values: np.ndarray, template: np.ndarray, segments: np.ndarray, n_segments: int,
@@ -58,3 +63,33 @@ def segment_evidence(q: np.ndarray, segments: np.ndarray, n_segments: int) -> tu
     mean = np.full(n_segments, 0.5)
     mean[n > 0] = s[n > 0] / n[n > 0]
     return mean, n.astype(int)
+
+
+def behind_residual(values: np.ndarray, uv: np.ndarray, segments: np.ndarray, uv_behind: np.ndarray,
+                    seg_behind: np.ndarray, lit_behind: np.ndarray, shape: tuple[int, int],
+                    radius: int) -> np.ndarray:
+    """Per seen point (intensity ``values`` at ``uv``, of ``segments``), the smallest absolute difference
+    from the (lit) keyframe intensity ``lit_behind`` of a point of *another* segment that the model hides
+    (``uv_behind``, ``seg_behind``: occluded by nearer parts) within ``radius`` pixels: how well the part
+    behind it explains the pixel. ``inf`` where no hidden point of another segment is that near."""
+    out = np.full(len(values), np.inf)
+    if len(values) == 0 or len(uv_behind) == 0:
+        return out
+    h, w = shape
+    xy = np.rint(uv_behind).astype(np.int64)
+    inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
+    xy = xy[inside]
+    seg_img = np.full((h, w), -1, dtype=np.int32)
+    val_img = np.zeros((h, w), dtype=np.float64)
+    seg_img[xy[:, 1], xy[:, 0]] = seg_behind[inside]
+    val_img[xy[:, 1], xy[:, 0]] = lit_behind[inside]
+    p = np.rint(uv).astype(np.int64)
+    v = np.asarray(values, dtype=np.float64)
+    for dy in range(-radius, radius + 1):
+        y = np.clip(p[:, 1] + dy, 0, h - 1)
+        for dx in range(-radius, radius + 1):
+            x = np.clip(p[:, 0] + dx, 0, w - 1)
+            s = seg_img[y, x]
+            ok = (s >= 0) & (s != segments)
+            out[ok] = np.minimum(out[ok], np.abs(v[ok] - val_img[y[ok], x[ok]]))
+    return out

@@ -14,7 +14,7 @@ import numpy as np
 from ...body import Pose
 from .._options import TrackOptions
 from .._shared import LIMBS
-from ._evidence import lighting, person_posterior, segment_evidence
+from ._evidence import behind_residual, lighting, person_posterior, segment_evidence
 from ._gauss_newton import refine
 from ._moments import segment_gains
 from ._points import Pyramid, sample
@@ -42,7 +42,9 @@ class FrameFit:
     ``support`` the visible share of the template; ``confidence`` in [0, 1]; ``search_gain`` the limb
     search's cost ratios, ``search_kept`` per limb whether the search's move beat the unsearched start;
     ``evidence`` (n_segments,): each segment's mean person posterior against the background (None where
-    the run has no background to judge by: the grey-level inlier rule judges).
+    the run has no background to judge by: the grey-level inlier rule judges); ``sure`` (n_points,):
+    the checked points whose pixel the person explains better than the background and the model's parts
+    behind them (posterior at least ``template_point_evidence``; None without ``evidence``).
     """
 
     pose: Pose
@@ -59,6 +61,7 @@ class FrameFit:
     search_gain: list[float] | None = None
     search_kept: list[bool] | None = None
     evidence: np.ndarray | None = None
+    sure: np.ndarray | None = None
 
     @property
     def hidden(self) -> np.ndarray:
@@ -222,12 +225,18 @@ class FrameStep:
         m = vis & tr.key_valid
         inlier = np.zeros_like(m)
         rms, mad, inliers, evidence, inliers_q = math.nan, math.nan, 0.0, None, 0.0
+        veto_evidence = sure = None
         n_seg = tr.sk.chain.n_segments
         if np.sum(m) > o.min_checked:
             val, key, seg = sample(pyr.grey[0], uv[m]), tr.key[0][m], tr.pts.segments[m]
             if tr.scene is not None:  # (the lit residuals give the noise: sun and shade are no noise)
-                e, good, q = self.judge(val, key, seg, uv[m])
+                behind = tr.key_valid & ~vis
+                e, good, q, q_veto = self.judge(val, key, seg, uv[m], (uv[behind], tr.pts.segments[behind],
+                                                                      tr.key[0][behind]))
                 evidence = segment_evidence(q, seg, n_seg)[0]
+                veto_evidence = segment_evidence(q_veto, seg, n_seg)[0]
+                sure = np.zeros_like(m)
+                sure[m] = q_veto >= o.template_point_evidence
                 inliers_q = float(np.mean(q))
             else:
                 e = val - segment_gains(val, key, seg, n_seg, o.max_segment_gain)[seg] * key
@@ -242,32 +251,42 @@ class FrameStep:
         # a limb is bad when one of its first veto_segments segments mostly misfits the keyframe
         seg_bad = [c >= o.bad_segment_points and i < o.bad_segment_inliers * c for c, i in zip(n_chk, n_inl)]
         share, veto = inliers, o.veto_segments
-        if evidence is not None:  # ... (lit) or the background explains its pixels better than the person
-            if not o.evidence_misfit:  # (with it, the grey-level misfits above stay bad)
-                seg_bad = [False] * n_seg
+        if veto_evidence is not None:  # ... (lit) or the background (or the part behind) explains its
+            if not o.evidence_misfit:  # pixels better than the person (with evidence_misfit, the grey-level
+                seg_bad = [False] * n_seg  # misfits above stay bad)
             seg_bad = [sb or (c >= o.bad_segment_points and ev < o.evidence_bad)
-                       for sb, c, ev in zip(seg_bad, n_chk, evidence)]
+                       for sb, c, ev in zip(seg_bad, n_chk, veto_evidence)]
             share, veto = inliers_q, o.evidence_veto_segments
         bad = np.array([any(seg_bad[k] for k in ks[:veto]) for ks in tr.limb_segments])
         confidence = share * min(1.0, support / o.full_support)
         return FrameFit(pose=pose, frozen=frozen, limb_bad=bad, visible=vis, checked=m, inlier=inlier,
                         rms=rms, mad=mad, inliers=inliers, support=support, confidence=float(confidence),
-                        search_gain=gains, search_kept=kept, evidence=evidence)
+                        search_gain=gains, search_kept=kept, evidence=evidence, sure=sure)
 
-    def judge(self, val: np.ndarray, key: np.ndarray, seg: np.ndarray, uv: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def judge(self, val: np.ndarray, key: np.ndarray, seg: np.ndarray, uv: np.ndarray,
+              behind: tuple[np.ndarray, np.ndarray, np.ndarray]
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Reliability from likelihoods (:mod:`._evidence`): the residuals of the points' intensities
         ``val`` against their keyframe ``key`` under each segment's lighting (gain and bias), the inliers
-        (within ``evidence_noise`` noise levels) and each point's person posterior against the clip's
-        background at ``uv``."""
+        (within ``evidence_noise`` noise levels), each point's person posterior against the clip's
+        background at ``uv``, and the same against the better of the background and the model's hidden
+        points ``behind`` (image positions, segments, keyframe intensities: the veto's posterior;
+        ``evidence_behind``)."""
         o, tr = self.fit_opts, self.state
         assert tr.scene is not None
         sigma = max(float(tr.noise), o.evidence_min_noise)
         g, b = lighting(val, key, seg, tr.sk.chain.n_segments, o.lighting_gain, o.lighting_bias,
                         o.lighting_ridge)
         e = val - (g[seg] * key + b[seg])
-        q = person_posterior(e, val - sample(tr.scene[0], uv), sigma, o.evidence_noise)
-        return e, np.abs(e) < o.evidence_noise * sigma, q
+        e_bg = np.abs(val - sample(tr.scene[0], uv))
+        q = person_posterior(e, e_bg, sigma, o.evidence_noise)
+        q_veto = q
+        if o.evidence_behind:
+            uv_h, seg_h, key_h = behind
+            e_h = behind_residual(val, uv, seg, uv_h, seg_h, g[seg_h] * key_h + b[seg_h], tr.shape,
+                                  o.evidence_behind_px)
+            q_veto = person_posterior(e, np.minimum(e_bg, e_h), sigma, o.evidence_noise)
+        return e, np.abs(e) < o.evidence_noise * sigma, q, q_veto
 
     def learn(self, pyr: Pyramid, fit: FrameFit, *, first: bool) -> None:
         """After a frame is accepted: the noise (from the run's first fitted frame), the keyframe's new
@@ -280,8 +299,10 @@ class FrameStep:
         tr.set_prev(pyr, fit.pose, fit.visible)
         if o.template_rate > 0.0 and fit.confidence > o.template_confidence:
             upd = fit.checked & fit.inlier & tr.trusted(fit.checked, fit.inlier)
-            if fit.evidence is not None:
+            if fit.evidence is not None:  # (a point whose pixel the part behind explains is held too)
                 upd &= self.undrifted(pyr, fit)
+                if fit.sure is not None:
+                    upd &= fit.sure
             else:
                 upd &= tr.on_person(fit.pose, tr.prev[0], o.template_person_noise * tr.noise)
             tr.refresh_key(upd, o.template_rate)
