@@ -150,6 +150,20 @@ class FitOptions:
     # the template update moves only the points whose pixel the person explains this surely (posterior
     # against the background and the part behind): an ambiguous or occluded point keeps its appearance
     template_point_evidence: float = 0.0
+    # a segment misfits (and may veto its limb) where its lit inlier share falls below this share of what
+    # is usual for it in the run (a running mean at evidence_misfit_rate per frame): relative, so that
+    # loose clothing that always fits half its points is not flagged where painted limbs are; 0: off
+    evidence_misfit_relative: float = 0.0
+    evidence_misfit_rate: float = 0.1
+    # the template update moves only segments whose lit inlier share is below this (a template that still
+    # explains its segment needs no refresh, and every refresh risks drift); 1.01: every segment
+    template_stale_share: float = 1.01
+    # the fit takes the lighting (evidence_fit_gain) only once some segment of at least evidence_light_points
+    # checked points is on average more than this many noise levels off its template (sun to shade); until
+    # then the gain would only let a partly seen segment slide; 0: from the run's start
+    evidence_light_change: float = 0.0
+    evidence_light_points: int = 50
+    evidence_light_segments: int = 2  # ... in at least this many segments (one slid onto another colour: 1)
     # shape term (issue 14, frame/_shape.py): each outline point's offset from the strongest edge along its
     # normal as a row of the fit; a 1-px outline offset costs shape_weight times what a 1-px offset of a
     # template point of the model's median gradient costs (key + previous-frame rows); 0: off (render-person:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["behind_residual", "lighting", "person_posterior", "segment_evidence"]
+__all__ = ["behind_residual", "light_changed", "lighting", "person_posterior", "segment_evidence"]
 
 
 def lighting(values: np.ndarray, template: np.ndarray, segments: np.ndarray, n_segments: int,
@@ -65,13 +65,15 @@ def segment_evidence(q: np.ndarray, segments: np.ndarray, n_segments: int) -> tu
     return mean, n.astype(int)
 
 
-def behind_residual(values: np.ndarray, uv: np.ndarray, segments: np.ndarray, uv_behind: np.ndarray,
-                    seg_behind: np.ndarray, lit_behind: np.ndarray, shape: tuple[int, int],
-                    radius: int) -> np.ndarray:
-    """Per seen point (intensity ``values`` at ``uv``, of ``segments``), the smallest absolute difference
-    from the (lit) keyframe intensity ``lit_behind`` of a point of *another* segment that the model hides
-    (``uv_behind``, ``seg_behind``: occluded by nearer parts) within ``radius`` pixels: how well the part
-    behind it explains the pixel. ``inf`` where no hidden point of another segment is that near."""
+def behind_residual(values: np.ndarray, own: np.ndarray, uv: np.ndarray, segments: np.ndarray,
+                    uv_behind: np.ndarray, seg_behind: np.ndarray, lit_behind: np.ndarray,
+                    shape: tuple[int, int], radius: int, contrast: float) -> np.ndarray:
+    """Per seen point (intensity ``values`` at ``uv``, of ``segments``, its own lit keyframe ``own``), the
+    smallest absolute difference from the (lit) keyframe intensity ``lit_behind`` of a point of *another*
+    segment that the model hides (``uv_behind``, ``seg_behind``: occluded by nearer parts) within
+    ``radius`` pixels: how well the part behind explains the pixel. Only a hidden point that differs from
+    ``own`` by more than ``contrast`` counts (two legs in the same trousers cannot tell which one a
+    pixel shows: no evidence). ``inf`` where no such point is that near."""
     out = np.full(len(values), np.inf)
     if len(values) == 0 or len(uv_behind) == 0:
         return out
@@ -90,6 +92,21 @@ def behind_residual(values: np.ndarray, uv: np.ndarray, segments: np.ndarray, uv
         for dx in range(-radius, radius + 1):
             x = np.clip(p[:, 0] + dx, 0, w - 1)
             s = seg_img[y, x]
-            ok = (s >= 0) & (s != segments)
-            out[ok] = np.minimum(out[ok], np.abs(v[ok] - val_img[y[ok], x[ok]]))
+            b = val_img[y, x]
+            ok = (s >= 0) & (s != segments) & (np.abs(b - own) > contrast)
+            out[ok] = np.minimum(out[ok], np.abs(v[ok] - b[ok]))
     return out
+
+
+def light_changed(values: np.ndarray, template: np.ndarray, segments: np.ndarray, n_segments: int,
+                  min_points: int, shift: float, min_segments: int) -> bool:
+    """Whether the light on the person has changed since the keyframe: at least ``min_segments``
+    segments with ``min_points`` points or more are on average more than ``shift`` grey levels brighter
+    or darker than their templates (sun to shade moves whole segments; noise, texture and a model slid
+    along its limb's texture average out, and one segment slid onto another colour is one)."""
+    if len(values) == 0:
+        return False
+    n = np.bincount(segments, minlength=n_segments)
+    d = np.bincount(segments, weights=values.astype(np.float64) - template, minlength=n_segments)
+    big = n >= min_points
+    return int(np.sum(np.abs(d[big]) > shift * n[big])) >= min_segments

@@ -76,6 +76,10 @@ class TrackState(SupportMaps):
         for ks in self.limb_segments:
             self.limb_points.append((np.isin(segs, ks), segs == ks[0], np.isin(segs, ks[1:])))
         self.segment_points = np.bincount(segs, minlength=skeleton.chain.n_segments)  # points per segment
+        # per segment, its usual inlier share in this run (FitOptions.evidence_misfit_relative), NaN until
+        # it is first measured
+        self.segment_fit = np.full(skeleton.chain.n_segments, np.nan)
+        self.lighting_taken = False  # whether the fit takes the lighting (take_lighting)
         # the clip's background per pyramid level (static camera; foreground.background_levels), or None
         self.background: list[np.ndarray] | None = None
         # ... the same for the likelihood reliability (FitOptions.likelihood_reliability), or None
@@ -122,10 +126,19 @@ class TrackState(SupportMaps):
         if check and share < fo.evidence_min_share:
             self.scene = None
             return False
-        # judged by the scene, the run's template follows the person and the fit takes the lighting
-        self.fit_opts = replace(fo, template_rate=fo.template_rate or fo.evidence_template_rate,
-                                max_segment_gain=max(fo.max_segment_gain, fo.evidence_fit_gain))
+        # judged by the scene, the run's template follows the person and the fit takes the lighting (at
+        # once, or with evidence_light_change once the light is seen to change: take_lighting)
+        self.fit_opts = replace(fo, template_rate=fo.template_rate or fo.evidence_template_rate)
+        if fo.evidence_light_change <= 0.0:
+            self.take_lighting()
         return True
+
+    def take_lighting(self) -> None:
+        """From now on the run's fit takes each segment's lighting (``max_segment_gain`` at least
+        ``evidence_fit_gain``)."""
+        fo = self.fit_opts
+        self.fit_opts = replace(fo, max_segment_gain=max(fo.max_segment_gain, fo.evidence_fit_gain))
+        self.lighting_taken = True
 
     @contextmanager
     def registered_to(self, key: list[np.ndarray]) -> Iterator[None]:
@@ -184,6 +197,15 @@ class TrackState(SupportMaps):
             return np.ones(len(values), dtype=bool)
         bg = sample(self.background[0], self.project(pose, 0))
         return np.abs(values - bg) > min_grey
+
+    def learn_segment_fit(self, share: np.ndarray, misfit: np.ndarray, rate: float) -> None:
+        """Move each measured segment's usual inlier share (:attr:`segment_fit`) ``rate`` of the way to
+        this frame's ``share`` (the first measurement: all the way), except where it ``misfit``."""
+        upd = np.isfinite(share) & ~misfit
+        first = upd & ~np.isfinite(self.segment_fit)
+        self.segment_fit[first] = share[first]
+        again = upd & ~first
+        self.segment_fit[again] += rate * (share[again] - self.segment_fit[again])
 
     def refresh_key(self, update: np.ndarray, rate: float) -> int:
         """Move the keyframe intensities of the points ``update`` this share of the way to the

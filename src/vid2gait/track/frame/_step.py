@@ -14,7 +14,7 @@ import numpy as np
 from ...body import Pose
 from .._options import TrackOptions
 from .._shared import LIMBS
-from ._evidence import behind_residual, lighting, person_posterior, segment_evidence
+from ._evidence import behind_residual, light_changed, lighting, person_posterior, segment_evidence
 from ._gauss_newton import refine
 from ._moments import segment_gains
 from ._points import Pyramid, sample
@@ -44,7 +44,9 @@ class FrameFit:
     ``evidence`` (n_segments,): each segment's mean person posterior against the background (None where
     the run has no background to judge by: the grey-level inlier rule judges); ``sure`` (n_points,):
     the checked points whose pixel the person explains better than the background and the model's parts
-    behind them (posterior at least ``template_point_evidence``; None without ``evidence``).
+    behind them (posterior at least ``template_point_evidence``; None without ``evidence``);
+    ``segment_share`` (n_segments,): each segment's inlier share where it has ``bad_segment_points``
+    checked points (NaN elsewhere; None without ``evidence``).
     """
 
     pose: Pose
@@ -62,6 +64,7 @@ class FrameFit:
     search_kept: list[bool] | None = None
     evidence: np.ndarray | None = None
     sure: np.ndarray | None = None
+    segment_share: np.ndarray | None = None
 
     @property
     def hidden(self) -> np.ndarray:
@@ -225,7 +228,7 @@ class FrameStep:
         m = vis & tr.key_valid
         inlier = np.zeros_like(m)
         rms, mad, inliers, evidence, inliers_q = math.nan, math.nan, 0.0, None, 0.0
-        veto_evidence = sure = None
+        veto_evidence = sure = seg_share = None
         n_seg = tr.sk.chain.n_segments
         if np.sum(m) > o.min_checked:
             val, key, seg = sample(pyr.grey[0], uv[m]), tr.key[0][m], tr.pts.segments[m]
@@ -254,14 +257,33 @@ class FrameStep:
         if veto_evidence is not None:  # ... (lit) or the background (or the part behind) explains its
             if not o.evidence_misfit:  # pixels better than the person (with evidence_misfit, the grey-level
                 seg_bad = [False] * n_seg  # misfits above stay bad)
-            seg_bad = [sb or (c >= o.bad_segment_points and ev < o.evidence_bad)
-                       for sb, c, ev in zip(seg_bad, n_chk, veto_evidence)]
+            seg_share = self.segment_share(n_chk, n_inl)
+            seg_bad = [sb or (c >= o.bad_segment_points and ev < o.evidence_bad) or bool(mf)
+                       for sb, c, ev, mf in zip(seg_bad, n_chk, veto_evidence, self.misfits(seg_share))]
             share, veto = inliers_q, o.evidence_veto_segments
         bad = np.array([any(seg_bad[k] for k in ks[:veto]) for ks in tr.limb_segments])
         confidence = share * min(1.0, support / o.full_support)
         return FrameFit(pose=pose, frozen=frozen, limb_bad=bad, visible=vis, checked=m, inlier=inlier,
                         rms=rms, mad=mad, inliers=inliers, support=support, confidence=float(confidence),
-                        search_gain=gains, search_kept=kept, evidence=evidence, sure=sure)
+                        search_gain=gains, search_kept=kept, evidence=evidence, sure=sure,
+                        segment_share=seg_share)
+
+    def segment_share(self, n_chk: list[int], n_inl: list[int]) -> np.ndarray:
+        """Per segment, the share of its checked points that are inliers (NaN with fewer than
+        ``bad_segment_points`` checked)."""
+        c, i = np.array(n_chk, dtype=float), np.array(n_inl, dtype=float)
+        return np.where(c >= self.fit_opts.bad_segment_points, i / np.maximum(c, 1.0), np.nan)
+
+    def misfits(self, share: np.ndarray) -> np.ndarray:
+        """Per segment, whether its inlier share ``share`` fell below ``evidence_misfit_relative`` of what
+        is usual for it in this run (:attr:`TrackState.segment_fit`): a painted limb that fits 100 % of
+        the time misfits at 60 %, loose trousers that fit half the time only at 30 % (their folds are
+        no evidence that the model left them; a model slid along the limb's texture is)."""
+        ratio, usual = self.fit_opts.evidence_misfit_relative, self.state.segment_fit
+        if ratio <= 0.0:
+            return np.zeros(len(share), dtype=bool)
+        with np.errstate(invalid="ignore"):
+            return np.isfinite(share) & np.isfinite(usual) & (share < ratio * usual)
 
     def judge(self, val: np.ndarray, key: np.ndarray, seg: np.ndarray, uv: np.ndarray,
               behind: tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -278,13 +300,19 @@ class FrameStep:
         g, b = lighting(val, key, seg, tr.sk.chain.n_segments, o.lighting_gain, o.lighting_bias,
                         o.lighting_ridge)
         e = val - (g[seg] * key + b[seg])
+        if not tr.lighting_taken and light_changed(val, key, seg, tr.sk.chain.n_segments,
+                                                   o.evidence_light_points, o.evidence_light_change * sigma,
+                                                   o.evidence_light_segments):
+            tr.take_lighting()  # (the light changed: from the next fit on, the fit takes it)
+            self.fit_opts = tr.fit_opts
         e_bg = np.abs(val - sample(tr.scene[0], uv))
         q = person_posterior(e, e_bg, sigma, o.evidence_noise)
         q_veto = q
         if o.evidence_behind:
             uv_h, seg_h, key_h = behind
-            e_h = behind_residual(val, uv, seg, uv_h, seg_h, g[seg_h] * key_h + b[seg_h], tr.shape,
-                                  o.evidence_behind_px)
+            band = o.evidence_noise * sigma  # (the part behind tells apart only what differs by more)
+            e_h = behind_residual(val, val - e, uv, seg, uv_h, seg_h, g[seg_h] * key_h + b[seg_h], tr.shape,
+                                  o.evidence_behind_px, band)
             q_veto = person_posterior(e, np.minimum(e_bg, e_h), sigma, o.evidence_noise)
         return e, np.abs(e) < o.evidence_noise * sigma, q, q_veto
 
@@ -297,12 +325,18 @@ class FrameStep:
         if fit.confidence > o.key_fill_confidence:
             tr.fill_key(pyr, fit.pose, fit.visible, tr.trusted(fit.checked, fit.inlier))
         tr.set_prev(pyr, fit.pose, fit.visible)
+        if fit.segment_share is not None:  # what is usual for each segment (misfits: not learnt)
+            tr.learn_segment_fit(fit.segment_share, self.misfits(fit.segment_share), o.evidence_misfit_rate)
         if o.template_rate > 0.0 and fit.confidence > o.template_confidence:
             upd = fit.checked & fit.inlier & tr.trusted(fit.checked, fit.inlier)
             if fit.evidence is not None:  # (a point whose pixel the part behind explains is held too)
                 upd &= self.undrifted(pyr, fit)
                 if fit.sure is not None:
                     upd &= fit.sure
+                if fit.segment_share is not None:  # (a template that still explains its segment is kept)
+                    with np.errstate(invalid="ignore"):
+                        stale = ~(fit.segment_share >= o.template_stale_share)
+                    upd &= stale[tr.pts.segments]
             else:
                 upd &= tr.on_person(fit.pose, tr.prev[0], o.template_person_noise * tr.noise)
             tr.refresh_key(upd, o.template_rate)
