@@ -142,25 +142,32 @@ class FitOptions:
     # (rate 1: 88.0 / 1.1 %; docs/benchmarks_person.md)
     evidence_template_rate: float = 0.3
     evidence_fit_gain: float = 2.2
-    # a segment's veto also weighs the model's own parts behind it: a point whose pixel the (lit) keyframe of
-    # a hidden point of another segment within evidence_behind_px explains better is evidence against its
-    # segment (a forearm on the trunk, a shank on the other leg; frame/_evidence.behind_residual)
-    evidence_behind: bool = True
+    # --- the judged stick-figure run (issue 14, fourth session; docs/benchmarks_person.md "The judged
+    # stick-figure run"). Under likelihood_reliability all five below together take test_track_accuracy's
+    # run (rng 1) from 1.17 deg worst / far arm 0.95, 1.81 to 0.61 / 0.997, 0.78 (within its 1.0), but
+    # render-person (CMU walk, 3 seeds, keypoints) worst 19.1 -> 28.1 deg, legs RMSE 12.1 -> 17.1,
+    # reported 57 -> 69 %, and 8 other tests of tests/track still fail with likelihood on: all off.
+    # A segment's veto also weighs the model's own parts behind it: a point whose pixel the (lit)
+    # keyframe of a hidden point of another segment within evidence_behind_px explains better is evidence
+    # against its segment (a forearm on the trunk, a shank on the other leg; _evidence.behind_residual)
+    evidence_behind: bool = False
     evidence_behind_px: int = 1  # the point grid's step is about 1 px: the nearest hidden point is <= 1 px
     # the template update moves only the points whose pixel the person explains this surely (posterior
-    # against the background and the part behind): an ambiguous or occluded point keeps its appearance
+    # against the background and the part behind); 0: off (0.7 / 0.9: stick run far elbow 1.86 / 1.43)
     template_point_evidence: float = 0.0
     # a segment misfits (and may veto its limb) where its lit inlier share falls below this share of what
     # is usual for it in the run (a running mean at evidence_misfit_rate per frame): relative, so that
     # loose clothing that always fits half its points is not flagged where painted limbs are; 0: off
+    # (0.6 is the value that passes the stick run; 0.5 and 0.4: far elbow 1.38, near elbow 1.71)
     evidence_misfit_relative: float = 0.0
-    evidence_misfit_rate: float = 0.1
+    evidence_misfit_rate: float = 0.1  # ~10 frames of memory: a third of a stride at 30 Hz
     # the template update moves only segments whose lit inlier share is below this (a template that still
     # explains its segment needs no refresh, and every refresh risks drift); 1.01: every segment
     template_stale_share: float = 1.01
-    # the fit takes the lighting (evidence_fit_gain) only once some segment of at least evidence_light_points
-    # checked points is on average more than this many noise levels off its template (sun to shade); until
-    # then the gain would only let a partly seen segment slide; 0: from the run's start
+    # the fit takes the lighting (evidence_fit_gain) only once evidence_light_segments segments of at
+    # least evidence_light_points checked points are on average more than this many noise levels off
+    # their first keyframe (sun to shade); until then the gain only lets a partly seen segment slide (the
+    # stick run's far elbow 1.34 with the gain, 0.71 without); 0: from the run's start
     evidence_light_change: float = 0.0
     evidence_light_points: int = 50
     evidence_light_segments: int = 2  # ... in at least this many segments (one slid onto another colour: 1)

@@ -241,6 +241,7 @@ class FrameStep:
                 sure = np.zeros_like(m)
                 sure[m] = q_veto >= o.template_point_evidence
                 inliers_q = float(np.mean(q))
+                self.watch_light(val, tr.key0[0][m], seg)
             else:
                 e = val - segment_gains(val, key, seg, n_seg, o.max_segment_gain)[seg] * key
                 good = np.abs(e) < max(o.inlier_noise * tr.noise, o.min_inlier_grey)
@@ -267,6 +268,19 @@ class FrameStep:
                         rms=rms, mad=mad, inliers=inliers, support=support, confidence=float(confidence),
                         search_gain=gains, search_kept=kept, evidence=evidence, sure=sure,
                         segment_share=seg_share)
+
+    def watch_light(self, val: np.ndarray, key0: np.ndarray, seg: np.ndarray) -> None:
+        """Where the fit does not take the lighting yet (``evidence_light_change``): from the next frame
+        on it does once the light on the person differs from the *first* keyframe's ``key0`` (the
+        updated template follows a slow change of light, so it cannot tell)."""
+        o, tr = self.fit_opts, self.state
+        if tr.lighting_taken:
+            return
+        shift = o.evidence_light_change * max(float(tr.noise), o.evidence_min_noise)
+        if light_changed(val, key0, seg, tr.sk.chain.n_segments, o.evidence_light_points, shift,
+                         o.evidence_light_segments):
+            tr.take_lighting()
+            self.fit_opts = tr.fit_opts
 
     def segment_share(self, n_chk: list[int], n_inl: list[int]) -> np.ndarray:
         """Per segment, the share of its checked points that are inliers (NaN with fewer than
@@ -300,11 +314,6 @@ class FrameStep:
         g, b = lighting(val, key, seg, tr.sk.chain.n_segments, o.lighting_gain, o.lighting_bias,
                         o.lighting_ridge)
         e = val - (g[seg] * key + b[seg])
-        if not tr.lighting_taken and light_changed(val, key, seg, tr.sk.chain.n_segments,
-                                                   o.evidence_light_points, o.evidence_light_change * sigma,
-                                                   o.evidence_light_segments):
-            tr.take_lighting()  # (the light changed: from the next fit on, the fit takes it)
-            self.fit_opts = tr.fit_opts
         e_bg = np.abs(val - sample(tr.scene[0], uv))
         q = person_posterior(e, e_bg, sigma, o.evidence_noise)
         q_veto = q
