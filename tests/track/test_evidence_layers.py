@@ -50,7 +50,8 @@ def test_the_part_behind_explains_a_forearm_slid_onto_the_trunk():
                            1, k * sigma)
     assert np.all(np.isinf(same))
     # a hidden point of the segment itself (its own far side) or further than the radius is no evidence
-    assert np.all(np.isinf(behind_residual(image, forearm, uv, seg, uv, seg, trunk, (100, 100), 1, k * sigma)))
+    itself = behind_residual(image, forearm, uv, seg, uv, seg, trunk, (100, 100), 1, k * sigma)
+    assert np.all(np.isinf(itself))
     far = behind_residual(image, forearm, uv, seg, uv + 3.0, np.zeros(len(uv), dtype=int), trunk, (100, 100),
                           1, k * sigma)
     assert np.all(np.isinf(far[:20]))  # (the first two rows: no hidden point within 1 px)
