@@ -5,6 +5,7 @@ take the lighting, and the relative misfit rule (painted limbs against loose clo
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vid2gait.track.frame._evidence import behind_residual, light_changed, person_posterior, segment_evidence
 
@@ -95,3 +96,32 @@ def test_relative_misfit_flags_a_painted_limb_not_loose_clothing():
     assert step.misfits(np.array([np.nan, 0.2, 0.9])).tolist() == [False, True, False]
     step.fit_opts = replace(opts.fit, evidence_misfit_relative=0.0)  # off
     assert not step.misfits(np.array([0.0, 0.0, 0.0])).any()
+
+
+@pytest.mark.slow
+def test_judged_stick_figure_run_keeps_its_accuracy_with_the_four_mechanisms():
+    import warnings
+    from dataclasses import replace
+
+    from vid2gait.conventions import JOINT_NAMES
+    from vid2gait.track import TrackOptions, track_video
+
+    synthetic = pytest.importorskip("vid2gait.synthetic")
+    # test_track_accuracy's run (rng 1, 150 frames, facing right: the left arm is the far one)
+    video = synthetic.render_gait("run", 150, rng=1)
+    opts = TrackOptions()
+    opts = replace(opts, fit=replace(opts.fit, likelihood_reliability=True, evidence_behind=True,
+                                     evidence_misfit_relative=0.6, template_stale_share=0.9,
+                                     evidence_light_change=1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=UserWarning)
+        res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps, options=opts)
+    err = np.degrees(res.angles.values - video.truth.values)
+    rmse = dict(zip(JOINT_NAMES, np.sqrt(np.nanmean(err ** 2, axis=0))))
+    assert video.facing == "right" and not res.lost.any()
+    main = {k: v for k, v in rmse.items() if k not in ("left_shoulder", "left_elbow")}
+    # measured: main worst 0.61 (far knee), far elbow 0.78 (the branch point's likelihood judgement:
+    # 1.17 and 1.81); the far shoulder (0.997, as 0.998 with the grey-level rule) is the bridge's error,
+    # test_track_accuracy's to hold
+    assert max(main.values()) <= 1.0, main
+    assert rmse["left_elbow"] <= 1.0, rmse["left_elbow"]
