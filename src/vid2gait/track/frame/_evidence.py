@@ -8,13 +8,18 @@ explained: clothing folds, another person, a shadow). The posterior of the perso
 ``q = 1 / (1 + exp((min(e_p^2, t^2) - min(e_b^2, t^2)) / 2 s^2))``, is ~1 where only the person explains
 the pixel, ~0 where only the background does, and 0.5 where both or neither do: a stale template on the
 person's own pixels is no evidence that the model left them, a template slipped onto the grass is.
+
+Where the model's own parts overlap (a forearm across the trunk, the near shank over the far one), a
+point's pixel has a third explanation: the part the model puts *behind* it shows through, so the point's
+segment is not where the model has it (:func:`behind_residual`). Judged against the better of the
+background and that part, such a segment reads ~0 instead of 0.5 ("neither").
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["lighting", "person_posterior", "segment_evidence"]
+__all__ = ["behind_residual", "light_changed", "lighting", "person_posterior", "segment_evidence"]
 
 
 def lighting(values: np.ndarray, template: np.ndarray, segments: np.ndarray, n_segments: int,
@@ -58,3 +63,50 @@ def segment_evidence(q: np.ndarray, segments: np.ndarray, n_segments: int) -> tu
     mean = np.full(n_segments, 0.5)
     mean[n > 0] = s[n > 0] / n[n > 0]
     return mean, n.astype(int)
+
+
+def behind_residual(values: np.ndarray, own: np.ndarray, uv: np.ndarray, segments: np.ndarray,
+                    uv_behind: np.ndarray, seg_behind: np.ndarray, lit_behind: np.ndarray,
+                    shape: tuple[int, int], radius: int, contrast: float) -> np.ndarray:
+    """Per seen point (intensity ``values`` at ``uv``, of ``segments``, its own lit keyframe ``own``), the
+    smallest absolute difference from the (lit) keyframe intensity ``lit_behind`` of a point of *another*
+    segment that the model hides (``uv_behind``, ``seg_behind``: occluded by nearer parts) within
+    ``radius`` pixels: how well the part behind explains the pixel. Only a hidden point that differs from
+    ``own`` by more than ``contrast`` counts (two legs in the same trousers cannot tell which one a
+    pixel shows: no evidence). ``inf`` where no such point is that near."""
+    out = np.full(len(values), np.inf)
+    if len(values) == 0 or len(uv_behind) == 0:
+        return out
+    h, w = shape
+    xy = np.rint(uv_behind).astype(np.int64)
+    inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
+    xy = xy[inside]
+    seg_img = np.full((h, w), -1, dtype=np.int32)
+    val_img = np.zeros((h, w), dtype=np.float64)
+    seg_img[xy[:, 1], xy[:, 0]] = seg_behind[inside]
+    val_img[xy[:, 1], xy[:, 0]] = lit_behind[inside]
+    p = np.rint(uv).astype(np.int64)
+    v = np.asarray(values, dtype=np.float64)
+    for dy in range(-radius, radius + 1):
+        y = np.clip(p[:, 1] + dy, 0, h - 1)
+        for dx in range(-radius, radius + 1):
+            x = np.clip(p[:, 0] + dx, 0, w - 1)
+            s = seg_img[y, x]
+            b = val_img[y, x]
+            ok = (s >= 0) & (s != segments) & (np.abs(b - own) > contrast)
+            out[ok] = np.minimum(out[ok], np.abs(v[ok] - b[ok]))
+    return out
+
+
+def light_changed(values: np.ndarray, template: np.ndarray, segments: np.ndarray, n_segments: int,
+                  min_points: int, shift: float, min_segments: int) -> bool:
+    """Whether the light on the person has changed since the keyframe: at least ``min_segments``
+    segments with ``min_points`` points or more are on average more than ``shift`` grey levels brighter
+    or darker than their templates (sun to shade moves whole segments; noise, texture and a model slid
+    along its limb's texture average out, and one segment slid onto another colour is one)."""
+    if len(values) == 0:
+        return False
+    n = np.bincount(segments, minlength=n_segments)
+    d = np.bincount(segments, weights=values.astype(np.float64) - template, minlength=n_segments)
+    big = n >= min_points
+    return int(np.sum(np.abs(d[big]) > shift * n[big])) >= min_segments
