@@ -184,6 +184,11 @@ class FitOptions:
     # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
     # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
     root_box_scale_sigma: float = 0.05
+    # ... and each box's bottom moves up to the feet where the person's cast shadow lies under them
+    # (track/run/_shadow.py: the ground darkened by a common factor, its chroma kept): the people finder's
+    # box takes the shadow in (render-person in sun and shade: 117-140 px for a 120-px person; with the
+    # rule within 5 px; vtest.avi's walker: box bottoms 2.5 px below the hand marks on average, 0.8 px above)
+    root_box_shadow: bool = True
 
 
 @dataclass(frozen=True)

@@ -346,7 +346,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
                      flow=flow, reacquire=again, background=background, scene=scene,
-                     root_box=box_root(opts.fit, person, factor))
+                     root_box=box_root(opts.fit, person, factor, silhouettes=silhouettes))
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
@@ -354,7 +354,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
         if opts.init.backward and kp.frame >= opts.init.min_backward_seconds * clip.fps:
             report["backward_frames"] = clock.timed("backward", track_backward)(
                 grey, buffers, kp, opts, prep.person, prep.factor, thickness, prep.method == "auto", flow,
-                background, scene)
+                background, scene, silhouettes)
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)

@@ -24,6 +24,7 @@ from ._rootbox import box_root
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
+    from ..foreground import Silhouettes
 
 __all__ = ["loss_rule", "reacquirer", "track_backward"]
 
@@ -66,9 +67,11 @@ def reacquirer(frames: np.ndarray, factor: float, person: PersonTrack | None
 def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints, opts: TrackOptions,
                    person: PersonTrack | None, factor: float, thickness: float, guessed_start: bool,
                    flow: object, background: list[np.ndarray] | None = None,
-                   scene: list[np.ndarray] | None = None) -> int:
+                   scene: list[np.ndarray] | None = None,
+                   silhouettes: Callable[[], Silhouettes] | None = None) -> int:
     """Track from the initialisation frame back to the clip's first frame (the frames in reverse, no
-    re-acquisition), into ``buffers`` before that frame; returns the frames tracked so."""
+    re-acquisition), into ``buffers`` before that frame; returns the frames tracked so (``silhouettes``:
+    the clip's background model, for the person's box without its shadow)."""
     k = kp.frame
     back = grey[k::-1]
     rev = TrackBuffers.empty(len(back))
@@ -76,7 +79,7 @@ def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints,
     loop = FrameLoop(back, rev, opts, factor=factor, thickness=thickness,
                      loss=loss_rule(opts, person, k, -1), pyramids=pyramids, guessed_start=guessed_start,
                      flow=flow, background=background, scene=scene,
-                     root_box=box_root(opts.fit, person, factor, k, -1))
+                     root_box=box_root(opts.fit, person, factor, k, -1, silhouettes))
     try:
         loop.run(Keypoints(kp.points, frame=0, facing=kp.facing))
     finally:

@@ -31,9 +31,11 @@ import numpy as np
 from ...body import Pose
 from .._options import FitOptions
 from ..frame._solver import Prior
+from ._shadow import ShadowFreeBoxes
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
+    from ..foreground import Silhouettes
 
 __all__ = ["BoxRoot", "RootMeasure", "box_root"]
 
@@ -132,17 +134,22 @@ class BoxRoot:
 
 
 def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first: int = 0,
-             step: int = 1) -> BoxRoot | None:
+             step: int = 1, silhouettes: Callable[[], Silhouettes] | None = None) -> BoxRoot | None:
     """The root measurement of a run whose frame ``u`` is the clip's ``first + step * u`` (None without a
-    chosen person, or with ``root_box_sigma`` 0: off)."""
+    chosen person, or with ``root_box_sigma`` 0: off). With the clip's background model
+    (``silhouettes``) and ``root_box_shadow``, each box's bottom is moved up to the feet where a cast
+    shadow lies under them (:class:`._shadow.ShadowFreeBoxes`)."""
     if person is None or not opts.root_box_sigma > 0:
         return None
     f0 = int(person.frames[0]) if person.frames.size else 0
+    refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and opts.root_box_shadow else None
 
     def box_at(u: int) -> tuple[np.ndarray, float] | None:
-        i = first + step * u - f0  # (a person track's frames are consecutive)
+        frame = first + step * u
+        i = frame - f0  # (a person track's frames are consecutive)
         if not 0 <= i < person.frames.size:
             return None
-        return np.asarray(person.boxes[i], dtype=float), float(person.confidence[i])
+        box = np.asarray(person.boxes[i], dtype=float)
+        return (box if refine is None else refine(frame, box)), float(person.confidence[i])
 
     return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma)
