@@ -142,7 +142,8 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
     if person is None or not opts.root_box_sigma > 0:
         return None
     f0 = int(person.frames[0]) if person.frames.size else 0
-    refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and opts.root_box_shadow else None
+    shadow = silhouettes is not None and opts.root_box_shadow
+    refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and shadow else None
 
     def box_at(u: int) -> tuple[np.ndarray, float] | None:
         frame = first + step * u

@@ -11,8 +11,9 @@ background with ``k`` in :data:`SHADOW_GAIN`, its chroma kept (Cucchiara et al. 
 objects, ghosts and shadows in video streams"). The person's own pixels (clothing, skin) rarely are
 the ground's colour scaled: the feet's row is the lowest row of the box, in the box's bottom
 :data:`MAX_TRIM` share, that the person's non-shadow foreground joined to the legs spans
-:data:`FEET_SHARE` of the box's height in; the rows under it are trimmed where shadow pixels outnumber the person's
-there (an empty band, or the finder's closing, is not a shadow: the box is kept).
+:data:`FEET_SHARE` of the box's height in; the rows under it are trimmed where shadow pixels outnumber
+the person's there, or are empty (the finder's lower threshold and closing reach below the feet);
+where the person's own pixels fill them, the box is kept.
 """
 
 from __future__ import annotations
@@ -37,8 +38,10 @@ CHROMA_NOISE_SD = 3.0
 #: ... or within this share of the background's value (skylight tints a real shadow slightly blue)
 CHROMA_SHARE = 0.1
 #: a row holds the feet where the person's non-shadow foreground spans this share of the box's height
-#: (a shoe's sole: ~0.1 heights wide at the stance, a few pixels at the heel strike's tip)
-FEET_SHARE = 0.03
+#: (a shoe's sole seen from the side: 0.1-0.15 heights at the stance); specks of the ground's texture
+#: inside a shadow that join the feet span less (render-person, 120 px: 2-6 px; at 0.03 they moved the
+#: feet 7 px down in 2 of 90 frames; at 0.07 the box ended up to 6 px above vtest.avi's marked feet)
+FEET_SHARE = 0.05
 #: the person's pixels join the legs across gaps of up to twice this (px): clothing as grey as the
 #: ground, darker, passes the shadow test in places (vtest.avi's jeans on the paving) and breaks the legs
 JOIN_PX = 1
@@ -65,7 +68,8 @@ def feet_row(foreground: np.ndarray, shadow: np.ndarray, height: float) -> int |
     band's masks, its last row the box's bottom. The person's non-shadow pixels that join the legs
     (8-connected to the band's top row: specks of the ground's texture inside the shadow do not) reach
     down to the feet; their lowest row with :data:`FEET_SHARE` of ``height`` is the feet's, where the
-    rows under it hold more shadow than person; None where the box's bottom stands."""
+    rows under it hold at least as much shadow as person (or nothing); None where the box's bottom
+    stands."""
     import cv2
 
     person = (foreground & ~shadow).astype(np.uint8)
@@ -84,8 +88,8 @@ def feet_row(foreground: np.ndarray, shadow: np.ndarray, height: float) -> int |
         return None  # the feet are at the box's bottom
     below = slice(row + 1, None)
     cast = int(np.sum(foreground[below] & shadow[below]))
-    if cast <= int(np.sum(person[below])):
-        return None  # no shadow under the feet: what is there is the person's (or nothing)
+    if cast < int(np.sum(person[below])):
+        return None  # more of the person than shadow under the feet: the person's (a foot off the legs)
     return row
 
 
@@ -100,8 +104,8 @@ class ShadowFreeBoxes:
         self.factor = float(factor)
 
     def __call__(self, frame: int, box: np.ndarray) -> np.ndarray:
-        from ..foreground import working_colour
         from ..foreground import _background as sil_mod
+        from ..foreground import working_colour
 
         sil = self._silhouettes()
         bg = sil.background
