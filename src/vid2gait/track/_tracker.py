@@ -35,7 +35,7 @@ from .post import Tracked, post_stages
 from .post._person import blank_limbs_off_person, blank_off_person
 from .prepare import channel_to_track, load_clip, opened_clip, person_height, working_frames, working_height
 from .run import FrameLoop, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
-from .run._person import loss_rule, reacquirer, track_backward
+from .run._person import loss_rule, reacquirer, track_backward, tracks_backward
 from .run._rootbox import box_root
 
 if TYPE_CHECKING:
@@ -351,7 +351,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     cv2.setNumThreads(1)
     try:
         outcome = loop.run(kp)
-        if opts.init.backward and kp.frame >= opts.init.min_backward_seconds * clip.fps:
+        if tracks_backward(opts, kp.frame, clip.fps):
             report["backward_frames"] = clock.timed("backward", track_backward)(
                 grey, buffers, kp, opts, prep.person, prep.factor, thickness, prep.method == "auto", flow,
                 background, scene, silhouettes)

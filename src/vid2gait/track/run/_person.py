@@ -26,13 +26,26 @@ if TYPE_CHECKING:
     from ...people import PersonTrack
     from ..foreground import Silhouettes
 
-__all__ = ["loss_rule", "reacquirer", "track_backward"]
+__all__ = ["loss_rule", "reacquirer", "track_backward", "tracks_backward"]
 
 logger = logging.getLogger(__name__)
 
 #: whole-body views of the person right after a loss among which re-acquisition fits the clearest (the
 #: start's 10 would restart up to 10 frames later, 1 s at 10 fps, leaving that gap unknown)
 REACQUIRE_CANDIDATES = 3
+#: the run back from the initialisation is made where at least this many frames precede it, or the
+#: frames of ``InitOptions.min_backward_seconds`` where those are fewer: a back run of a frame or two
+#: carries the initialisation's guessed hidden limbs into the bridging (InitOptions), but at 10 fps
+#: the second's 10 frames left vtest.avi 440-620's first 5 frames (the initialisation at 445) unknown
+MIN_BACKWARD_FRAMES = 3
+
+
+def tracks_backward(opts: TrackOptions, frame: int, fps: float) -> bool:
+    """Whether the tracker runs back from an initialisation at ``frame`` (of a clip at ``fps``):
+    ``InitOptions.backward``, and the frames before it at least :data:`MIN_BACKWARD_FRAMES` or at least
+    ``min_backward_seconds``."""
+    need = min(float(MIN_BACKWARD_FRAMES), opts.init.min_backward_seconds * fps)
+    return opts.init.backward and frame >= max(need, 1.0)
 
 
 def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1) -> LossRule:
