@@ -153,3 +153,20 @@ def test_the_hand_marks_state_their_own_error():
                           np.hypot(*np.subtract(first["pelvis"], again["pelvis"]))))
     assert len(spread) == 5 and max(spread) <= marks["marking_error_px"]["repeat_spread"] + 1e-9
     assert sum(m["pelvis"] is not None for m in marks["frames"].values()) >= 20
+
+
+def test_an_initialisation_half_a_second_into_a_10_fps_clip_is_tracked_back():
+    """vtest.avi 440-620 at 10 fps is initialised at frame 5 (445): under the second that the run back
+    asked for, so frames 440-444 were left unknown; 3 frames or more are tracked back, 1-2 are not (the
+    guessed hidden limbs of a back run of a frame or two: InitOptions.min_backward_seconds)."""
+    from vid2gait.track import InitOptions, TrackOptions
+    from vid2gait.track.run._person import MIN_BACKWARD_FRAMES, tracks_backward
+
+    opts = TrackOptions()
+    assert MIN_BACKWARD_FRAMES == 3 and opts.init.min_backward_seconds == 1.0
+    assert tracks_backward(opts, 5, 10.0) and tracks_backward(opts, 3, 30.0)
+    assert not tracks_backward(opts, 2, 30.0) and not tracks_backward(opts, 2, 10.0)
+    assert not tracks_backward(opts, 0, 30.0)  # nothing before the first frame
+    # a slower clip: a second is fewer frames than the minimum
+    assert tracks_backward(opts, 2, 2.0) and not tracks_backward(opts, 1, 2.0)
+    assert not tracks_backward(TrackOptions(init=InitOptions(backward=False)), 50, 10.0)
