@@ -97,24 +97,29 @@ class BoxRoot:
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
+        self._measuring = False  # the current run started on a box
 
     def start(self, frame: int, pose: Pose) -> None:
-        """A run starts at ``frame`` with ``pose``: the pelvis's offset in the box and the scale per box
-        height are measured there (none where the person's box is not there)."""
-        self._offset = None
+        """A run starts at ``frame`` with ``pose``: the scale per box height is measured there, and the
+        pelvis's offset in the box at the first run that starts on a box (the initialisation's pose: a
+        re-acquisition's quicker fit right after a loss can start a body part off, and its offset would
+        hold the whole run there); no measurement where the person's box is not there."""
+        self._measuring = False
         seen = self.box_at(frame)
         if seen is None or seen[1] < _MIN_CONFIDENCE:
             return
         box, h = seen[0] * self.factor, float(seen[0][3] - seen[0][1]) * self.factor
         if not h > 0:
             return
-        centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
-        self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
+        if self._offset is None:
+            centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
+            self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
         self._height, self._scale = h, float(pose.scale)
+        self._measuring = True
 
     def at(self, frame: int) -> RootMeasure | None:
         """The measurement at run frame ``frame``, or None (no box there, or the run's start had none)."""
-        if self._offset is None:
+        if self._offset is None or not self._measuring:
             return None
         seen = self.box_at(frame)
         if seen is None or seen[1] < _MIN_CONFIDENCE:
