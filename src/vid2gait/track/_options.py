@@ -174,13 +174,12 @@ class FitOptions:
     silhouette_outward_px: float = 2.0
     silhouette_arms: bool = True  # the arms carry rows too (False: the trunk, head and legs only)
     # --- the chosen person's box as a measurement of the root (issue 13, track/run/_rootbox.py): the pelvis
-    # keeps its offset in the box (measured at each run's start) within this many box heights (1 sd, a
-    # box seen in full; / sqrt(cue confidence) for weaker cues): the pelvis's sway in the box through a
-    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off. Off by default:
-    # at 0.04, vtest.avi's walker is on her in 78 -> 87 % of the hand-marked frames, but a render-person walk
-    # through sun and shade (tests/track/test_reliability.py) loses 4 frames and is on the person 100 -> 87 %
-    # (its box takes in the shadow: 117-140 px for a 106-108 px walker; anchoring at the box's top: worse)
-    root_box_sigma: float = 0.0
+    # keeps its offset in the box (measured at the first run's start) within this many box heights (1 sd,
+    # a box seen in full; / sqrt(cue confidence) for weaker cues): the pelvis's sway in the box through a
+    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off. On by default
+    # with the box's shadow left out (root_box_shadow): vtest.avi's walker on her in 78 -> 96 % of the
+    # hand-marked frames; the sun-and-shade walk (tests/track/test_reliability.py) 0 lost, 100 % on
+    root_box_sigma: float = 0.04
     # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
     # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
     root_box_scale_sigma: float = 0.05
