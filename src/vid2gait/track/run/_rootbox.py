@@ -5,10 +5,12 @@ Error model. Within one run the pelvis keeps its offset from the box's centre, i
 the pelvis's sway in the box through a stride and the box's own error: one standard deviation
 ``FitOptions.root_box_sigma`` box heights (x and y) for a box seen in full (cue confidence 1), growing
 as ``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's prediction: 0.2). The
-offset is measured at the run's first frame (the initial pose against the box: a person's proportions
-and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's
-hand marks); the scale follows the box's height from that frame on, with ``root_box_scale_sigma`` (log
-scale) at full confidence. A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in
+offset is measured at the first run's first frame (the initial pose against the box: a person's
+proportions and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53
+on vtest.avi's hand marks) and kept through re-acquisitions (whose quicker fits can start off); the
+scale follows the box's height from each run's first frame on, with ``root_box_scale_sigma`` (log
+scale) at full confidence. The box's bottom leaves out the person's cast shadow where the clip's
+background model is given (:mod:`._shadow`). A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in
 something beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on
 the vtest.avi crop): its centre's x is uncertain by half the excess width more (1 sd, added in
 quadrature). The measurement is fused with the fit's constant-velocity prediction as a
