@@ -1,24 +1,23 @@
 """The chosen person's box as a measurement of the root (issue 13): where the flow fit fails (10 fps,
 people 60-110 px tall), the person track still says where the pelvis is and, by its height, the scale.
 
-Error model. Within one run the pelvis keeps its offset from the box's centre, in box heights, up to
-the pelvis's sway in the box through a stride and the box's own error: one standard deviation
-``FitOptions.root_box_sigma`` box heights (x and y) for a box seen in full (cue confidence 1), growing
-as ``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's prediction: 0.2). The
-offset is measured at the first run's first frame (the initial pose against the box: a person's
-proportions and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53
-on vtest.avi's hand marks) and kept through re-acquisitions (whose quicker fits can start off); the
-scale follows the box's height from each run's first frame on, with ``root_box_scale_sigma`` (log
-scale) at full confidence. The box's bottom leaves out the person's cast shadow where the clip's
-background model is given (:mod:`._shadow`). A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in
-something beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on
-the vtest.avi crop): its centre's x is uncertain by half the excess width more (1 sd, added in
-quadrature). The measurement is fused with the fit's constant-velocity prediction as a
-Kalman update of the root's position and scale (:meth:`RootMeasure.prior`): the fit's prior holds both
-terms; the fit starts at the fused pose only where the prediction and the measurement disagree beyond
-their errors (the innovation outside its 99 % ellipse: the flow fit has failed), else at the prediction
-(moving a good prediction's start by the box's sway cost render-person treading scenes their walker:
-on him in 0.51 of the frames against 0.90).
+Error model. Within one run the pelvis keeps its offset from the box's centre, in box heights, up to the
+pelvis's sway in the box through a stride and the box's own error: one standard deviation
+``FitOptions.root_box_sigma`` box heights (x and y) for a box seen in full (cue confidence 1), growing as
+``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's prediction: 0.2). The offset
+is measured at the first run's first frame (the initial pose against the box: a person's proportions and
+the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's hand
+marks) and kept through re-acquisitions (whose quicker fits can start off); the scale follows the box's
+height from each run's first frame on, with ``root_box_scale_sigma`` (log scale) at full confidence. The
+box's bottom leaves out the person's cast shadow where the clip's background model is given
+(:mod:`._shadow`). A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in something
+beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on the vtest.avi
+crop): its centre's x is uncertain by half the excess width more (1 sd, added in quadrature). The
+measurement is fused with the fit's constant-velocity prediction as a Kalman update of the root's position
+and scale (:meth:`RootMeasure.prior`): the fit's prior holds both terms; the fit starts at the fused pose
+only where the prediction and the measurement disagree beyond their errors (the innovation outside its 99
+% ellipse: the flow fit has failed), else at the prediction (moving a good prediction's start by the box's
+sway cost render-person treading scenes their walker: on him in 0.51 of the frames against 0.90).
 """
 
 from __future__ import annotations
