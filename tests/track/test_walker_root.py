@@ -157,15 +157,15 @@ def test_the_hand_marks_state_their_own_error():
 
 def test_an_initialisation_half_a_second_into_a_10_fps_clip_is_tracked_back():
     """vtest.avi 440-620 at 10 fps is initialised at frame 5 (445): under the second that the run back
-    asked for, so frames 440-444 were left unknown; 3 frames or more are tracked back, 1-2 are not (the
-    guessed hidden limbs of a back run of a frame or two: InitOptions.min_backward_seconds)."""
+    asked for, so frames 440-444 were left unknown; 4 frames or more are tracked back, 1-3 are not (the
+    guessed hidden limbs of a short back run: InitOptions.min_backward_seconds)."""
     from vid2gait.track import InitOptions, TrackOptions
     from vid2gait.track.run._person import MIN_BACKWARD_FRAMES, tracks_backward
 
     opts = TrackOptions()
-    assert MIN_BACKWARD_FRAMES == 3 and opts.init.min_backward_seconds == 1.0
-    assert tracks_backward(opts, 5, 10.0) and tracks_backward(opts, 3, 30.0)
-    assert not tracks_backward(opts, 2, 30.0) and not tracks_backward(opts, 2, 10.0)
+    assert MIN_BACKWARD_FRAMES == 4 and opts.init.min_backward_seconds == 1.0
+    assert tracks_backward(opts, 5, 10.0) and tracks_backward(opts, 4, 30.0)
+    assert not tracks_backward(opts, 3, 30.0) and not tracks_backward(opts, 3, 10.0)
     assert not tracks_backward(opts, 0, 30.0)  # nothing before the first frame
     # a slower clip: a second is fewer frames than the minimum
     assert tracks_backward(opts, 2, 2.0) and not tracks_backward(opts, 1, 2.0)

@@ -34,10 +34,11 @@ logger = logging.getLogger(__name__)
 #: start's 10 would restart up to 10 frames later, 1 s at 10 fps, leaving that gap unknown)
 REACQUIRE_CANDIDATES = 3
 #: the run back from the initialisation is made where at least this many frames precede it, or the
-#: frames of ``InitOptions.min_backward_seconds`` where those are fewer: a back run of a frame or two
-#: carries the initialisation's guessed hidden limbs into the bridging (InitOptions), but at 10 fps
-#: the second's 10 frames left vtest.avi 440-620's first 5 frames (the initialisation at 445) unknown
-MIN_BACKWARD_FRAMES = 3
+#: frames of ``InitOptions.min_backward_seconds`` where those are fewer: a back run of a few frames
+#: carries the initialisation's guessed hidden limbs into the bridging (InitOptions: measured at 1
+#: frame; tests/track/test_track_errors.py keeps 3 frames before an init at 30 fps unknown), but at
+#: 10 fps the second's 10 frames left vtest.avi 440-620's first 5 frames (the init at 445) unknown
+MIN_BACKWARD_FRAMES = 4
 
 
 def tracks_backward(opts: TrackOptions, frame: int, fps: float) -> bool:

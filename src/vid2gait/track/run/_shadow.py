@@ -114,9 +114,10 @@ class ShadowFreeBoxes:
         f = self.factor
         x0, y0, x1, y1 = (float(v) * f for v in box)
         h = y1 - y0
-        top, bottom = int(round(y1 - MAX_TRIM * h)), int(round(y1))
+        # (a box down to the frame's border, a long shadow cut by it, ends at the frame's last row)
+        top, bottom = int(round(y1 - MAX_TRIM * h)), min(int(round(y1)), bg.shape[0] - 1)
         left, right = max(int(np.floor(x0)), 0), min(int(np.ceil(x1)) + 1, bg.shape[1])
-        if not h > 0 or top < 0 or bottom >= bg.shape[0] or right - left < 1:
+        if not h > 0 or top < 0 or bottom - top < 2 or right - left < 1:
             return box
         img = working_colour(sil.frames, np.array([frame]), sil.size, sil.gain)
         if sil.noisy:
