@@ -83,3 +83,26 @@ def test_a_walker_crossing_sun_and_shade_is_not_lost_for_the_light():
     assert int(res.lost.sum()) == 0, int(res.lost.sum())
     assert float(np.mean(on)) >= 0.95, float(np.mean(on))
     assert float(np.mean(~res.lost & ~on)) <= 0.02  # confidently wrong (issue 13's goal)
+
+
+@pytest.mark.slow
+def test_the_walk_through_sun_and_shade_keeps_the_person_with_the_box_as_a_root_measurement():
+    """The same walk with the chosen person's box measuring the root (FitOptions.root_box_sigma, off by
+    default): the box without the cast shadow (track/run/_shadow.py) follows the person through sun and
+    shade, so the measurement does not move with the light."""
+    from vid2gait.synthetic.person import render_person
+    from vid2gait.track import TrackOptions, track_video
+
+    video = render_person(_CMU_WALK, size=(320, 240), facing="left", n_frames=90, gait="walk", rng=1)
+    opts = TrackOptions()
+    opts = replace(opts, fit=replace(opts.fit, likelihood_reliability=True, root_box_sigma=0.04),
+                   init=replace(opts.init, calibrate_keypoints=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps, options=opts)
+    on = _pelvis_on_person(res, video)
+    # measured: 0 frames lost, on the person in 100 % of the frames; with the finder's box as it is
+    # (root_box_shadow False, the shadow in it): 4 frames lost, on the person in 86.7 %, 8.9 % wrong
+    assert int(res.lost.sum()) == 0, int(res.lost.sum())
+    assert float(np.mean(on)) >= 0.95, float(np.mean(on))
+    assert float(np.mean(~res.lost & ~on)) <= 0.02

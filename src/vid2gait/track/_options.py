@@ -174,20 +174,26 @@ class FitOptions:
     silhouette_outward_px: float = 2.0
     silhouette_arms: bool = True  # the arms carry rows too (False: the trunk, head and legs only)
     # --- the chosen person's box as a measurement of the root (issue 13, track/run/_rootbox.py): the pelvis
-    # keeps its offset in the box (measured at the first run's start) within this many box heights (1 sd,
-    # a box seen in full; / sqrt(cue confidence) for weaker cues): the pelvis's sway in the box through a
-    # stride, 0.02-0.05 heights on render-person truth and vtest.avi's hand marks; 0: off. On by default
-    # with the box's shadow left out (root_box_shadow): vtest.avi's walker on her in 78 -> 96 % of the
-    # hand-marked frames; the sun-and-shade walk (tests/track/test_reliability.py) 0 lost, 100 % on
-    root_box_sigma: float = 0.04
+    # keeps its offset in the box within this many box heights (1 sd, a box seen in full; / sqrt(cue
+    # confidence) for weaker cues): the pelvis's sway in the box through a stride, 0.02-0.05 heights on
+    # render-person truth and vtest.avi's hand marks; 0: off. Off by default: at 0.04 (with the shadow-free
+    # box) vtest.avi's walker is on her in 78 -> 96 % of the hand-marked frames and the sun-and-shade walk
+    # of tests/track/test_reliability.py keeps 0 lost, 100 % on, but render-person walks from automatic
+    # initialisation (CMU 16_15, seeds 0-2) are on the person 77 -> 47 %, confidently wrong 6 -> 18 %
+    # (docs/tracker.md "The person's box as a measurement of the root")
+    root_box_sigma: float = 0.0
     # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
     # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
     root_box_scale_sigma: float = 0.05
     # ... and each box's bottom moves up to the feet where the person's cast shadow lies under them
     # (track/run/_shadow.py: the ground darkened by a common factor, its chroma kept): the people finder's
-    # box takes the shadow in (render-person in sun and shade: 117-140 px for a 120-px person; with the
-    # rule within 5 px; vtest.avi's walker: box bottoms 2.5 px below the hand marks on average, 0.8 px above)
+    # box takes the shadow in (render-person in sun and shade: up to 20.5 px taller than the person; with
+    # the rule within 5.0 px; vtest.avi's walker: bottoms 3.6 px below her hand-marked feet, with it 1.2)
     root_box_shadow: bool = True
+    # ... and the pelvis's offset in the box is the first run's (the initialisation's pose), kept through
+    # re-acquisitions (False: each run's own): a re-acquired start 11 px low held vtest.avi's walker off
+    # MediaPipe's pelvis in 64 % of the frames (kept: 11 %)
+    root_box_first_offset: bool = True
 
 
 @dataclass(frozen=True)

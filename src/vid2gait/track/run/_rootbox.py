@@ -93,8 +93,10 @@ class BoxRoot:
     """
 
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
-                 sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT) -> None:
+                 sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT,
+                 first_offset: bool = True) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
+        self.first_offset = first_offset
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
@@ -112,7 +114,7 @@ class BoxRoot:
         box, h = seen[0] * self.factor, float(seen[0][3] - seen[0][1]) * self.factor
         if not h > 0:
             return
-        if self._offset is None:
+        if self._offset is None or not self.first_offset:
             centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
             self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
         self._height, self._scale = h, float(pose.scale)
@@ -159,4 +161,5 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         box = np.asarray(person.boxes[i], dtype=float)
         return (box if refine is None else refine(frame, box)), float(person.confidence[i])
 
-    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma)
+    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma,
+                   first_offset=opts.root_box_first_offset)
