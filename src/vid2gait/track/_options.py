@@ -188,7 +188,7 @@ class FitOptions:
     # ... and each box's bottom moves up to the feet where the person's cast shadow lies under them
     # (track/run/_shadow.py: the ground darkened by a common factor, its chroma kept): the people finder's
     # box takes the shadow in (render-person in sun and shade: up to 20.5 px taller than the person; with
-    # the rule within 5.0 px; vtest.avi's walker: bottoms 3.6 px below her hand-marked feet, with it 1.2)
+    # the rule within 5.0 px; vtest.avi's walker: bottoms 2.4 px off her hand-marked feet, with it 1.1)
     root_box_shadow: bool = True
     # ... and the pelvis's offset in the box is the first run's (the initialisation's pose), kept through
     # re-acquisitions (False: each run's own): a re-acquired start 11 px low held vtest.avi's walker off
