@@ -35,7 +35,7 @@ from .post import Tracked, post_stages
 from .post._person import blank_limbs_off_person, blank_off_person
 from .prepare import channel_to_track, load_clip, opened_clip, person_height, working_frames, working_height
 from .run import FrameLoop, MasksAhead, Pyramids, RunOutcome, TrackBuffers, prefetch_enabled
-from .run._person import loss_rule, reacquirer, track_backward
+from .run._person import loss_rule, reacquirer, track_backward, tracks_backward
 from .run._rootbox import box_root
 
 if TYPE_CHECKING:
@@ -346,15 +346,15 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
                      flow=flow, reacquire=again, background=background, scene=scene,
-                     root_box=box_root(opts.fit, person, factor))
+                     root_box=box_root(opts.fit, person, factor, silhouettes=silhouettes))
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
         outcome = loop.run(kp)
-        if opts.init.backward and kp.frame >= opts.init.min_backward_seconds * clip.fps:
+        if tracks_backward(opts, kp.frame, clip.fps):
             report["backward_frames"] = clock.timed("backward", track_backward)(
                 grey, buffers, kp, opts, prep.person, prep.factor, thickness, prep.method == "auto", flow,
-                background, scene)
+                background, scene, silhouettes)
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)

@@ -24,14 +24,29 @@ from ._rootbox import box_root
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
+    from ..foreground import Silhouettes
 
-__all__ = ["loss_rule", "reacquirer", "track_backward"]
+__all__ = ["loss_rule", "reacquirer", "track_backward", "tracks_backward"]
 
 logger = logging.getLogger(__name__)
 
 #: whole-body views of the person right after a loss among which re-acquisition fits the clearest (the
 #: start's 10 would restart up to 10 frames later, 1 s at 10 fps, leaving that gap unknown)
 REACQUIRE_CANDIDATES = 3
+#: the run back from the initialisation is made where at least this many frames precede it, or the
+#: frames of ``InitOptions.min_backward_seconds`` where those are fewer: a back run of a few frames
+#: carries the initialisation's guessed hidden limbs into the bridging (InitOptions: measured at 1
+#: frame; tests/track/test_track_errors.py keeps 3 frames before an init at 30 fps unknown), but at
+#: 10 fps the second's 10 frames left vtest.avi 440-620's first 5 frames (the init at 445) unknown
+MIN_BACKWARD_FRAMES = 4
+
+
+def tracks_backward(opts: TrackOptions, frame: int, fps: float) -> bool:
+    """Whether the tracker runs back from an initialisation at ``frame`` (of a clip at ``fps``):
+    ``InitOptions.backward``, and the frames before it at least :data:`MIN_BACKWARD_FRAMES` or at least
+    ``min_backward_seconds``."""
+    need = min(float(MIN_BACKWARD_FRAMES), opts.init.min_backward_seconds * fps)
+    return opts.init.backward and frame >= max(need, 1.0)
 
 
 def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1) -> LossRule:
@@ -66,9 +81,11 @@ def reacquirer(frames: np.ndarray, factor: float, person: PersonTrack | None
 def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints, opts: TrackOptions,
                    person: PersonTrack | None, factor: float, thickness: float, guessed_start: bool,
                    flow: object, background: list[np.ndarray] | None = None,
-                   scene: list[np.ndarray] | None = None) -> int:
+                   scene: list[np.ndarray] | None = None,
+                   silhouettes: Callable[[], Silhouettes] | None = None) -> int:
     """Track from the initialisation frame back to the clip's first frame (the frames in reverse, no
-    re-acquisition), into ``buffers`` before that frame; returns the frames tracked so."""
+    re-acquisition), into ``buffers`` before that frame; returns the frames tracked so (``silhouettes``:
+    the clip's background model, for the person's box without its shadow)."""
     k = kp.frame
     back = grey[k::-1]
     rev = TrackBuffers.empty(len(back))
@@ -76,7 +93,7 @@ def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints,
     loop = FrameLoop(back, rev, opts, factor=factor, thickness=thickness,
                      loss=loss_rule(opts, person, k, -1), pyramids=pyramids, guessed_start=guessed_start,
                      flow=flow, background=background, scene=scene,
-                     root_box=box_root(opts.fit, person, factor, k, -1))
+                     root_box=box_root(opts.fit, person, factor, k, -1, silhouettes))
     try:
         loop.run(Keypoints(kp.points, frame=0, facing=kp.facing))
     finally:

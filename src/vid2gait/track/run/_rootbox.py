@@ -1,22 +1,23 @@
 """The chosen person's box as a measurement of the root (issue 13): where the flow fit fails (10 fps,
 people 60-110 px tall), the person track still says where the pelvis is and, by its height, the scale.
 
-Error model. Within one run the pelvis keeps its offset from the box's centre, in box heights, up to
-the pelvis's sway in the box through a stride and the box's own error: one standard deviation
-``FitOptions.root_box_sigma`` box heights (x and y) for a box seen in full (cue confidence 1), growing
-as ``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's prediction: 0.2). The
-offset is measured at the run's first frame (the initial pose against the box: a person's proportions
-and the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's
-hand marks); the scale follows the box's height from that frame on, with ``root_box_scale_sigma`` (log
-scale) at full confidence. A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in
-something beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on
-the vtest.avi crop): its centre's x is uncertain by half the excess width more (1 sd, added in
-quadrature). The measurement is fused with the fit's constant-velocity prediction as a
-Kalman update of the root's position and scale (:meth:`RootMeasure.prior`): the fit's prior holds both
-terms; the fit starts at the fused pose only where the prediction and the measurement disagree beyond
-their errors (the innovation outside its 99 % ellipse: the flow fit has failed), else at the prediction
-(moving a good prediction's start by the box's sway cost render-person treading scenes their walker:
-on him in 0.51 of the frames against 0.90).
+Error model. Within one run the pelvis keeps its offset from the box's centre, in box heights, up to the
+pelvis's sway in the box through a stride and the box's own error: one standard deviation
+``FitOptions.root_box_sigma`` box heights (x and y) for a box seen in full (cue confidence 1), growing as
+``1 / sqrt(confidence)`` for weaker cues (a box bridged by the person track's prediction: 0.2). The offset
+is measured at the first run's first frame (the initial pose against the box: a person's proportions and
+the box's edges differ by clip, 0.42-0.46 heights from the top on render-person, 0.53 on vtest.avi's hand
+marks) and kept through re-acquisitions (whose quicker fits can start off); the scale follows the box's
+height from each run's first frame on, with ``root_box_scale_sigma`` (log scale) at full confidence. The
+box's bottom leaves out the person's cast shadow where the clip's background model is given
+(:mod:`._shadow`). A box wider than a walker's (:data:`MAX_ASPECT` of its height) has taken in something
+beside the person (a blob merged with a sign or a passer-by: 0.15-0.24 heights off in x on the vtest.avi
+crop): its centre's x is uncertain by half the excess width more (1 sd, added in quadrature). The
+measurement is fused with the fit's constant-velocity prediction as a Kalman update of the root's position
+and scale (:meth:`RootMeasure.prior`): the fit's prior holds both terms; the fit starts at the fused pose
+only where the prediction and the measurement disagree beyond their errors (the innovation outside its 99
+% ellipse: the flow fit has failed), else at the prediction (moving a good prediction's start by the box's
+sway cost render-person treading scenes their walker: on him in 0.51 of the frames against 0.90).
 """
 
 from __future__ import annotations
@@ -31,9 +32,11 @@ import numpy as np
 from ...body import Pose
 from .._options import FitOptions
 from ..frame._solver import Prior
+from ._shadow import ShadowFreeBoxes
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
+    from ..foreground import Silhouettes
 
 __all__ = ["BoxRoot", "RootMeasure", "box_root"]
 
@@ -90,29 +93,36 @@ class BoxRoot:
     """
 
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
-                 sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT) -> None:
+                 sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT,
+                 first_offset: bool = True) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
+        self.first_offset = first_offset
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
+        self._measuring = False  # the current run started on a box
 
     def start(self, frame: int, pose: Pose) -> None:
-        """A run starts at ``frame`` with ``pose``: the pelvis's offset in the box and the scale per box
-        height are measured there (none where the person's box is not there)."""
-        self._offset = None
+        """A run starts at ``frame`` with ``pose``: the scale per box height is measured there, and the
+        pelvis's offset in the box at the first run that starts on a box (the initialisation's pose: a
+        re-acquisition's quicker fit right after a loss can start a body part off, and its offset would
+        hold the whole run there); no measurement where the person's box is not there."""
+        self._measuring = False
         seen = self.box_at(frame)
         if seen is None or seen[1] < _MIN_CONFIDENCE:
             return
         box, h = seen[0] * self.factor, float(seen[0][3] - seen[0][1]) * self.factor
         if not h > 0:
             return
-        centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
-        self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
+        if self._offset is None or not self.first_offset:
+            centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
+            self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
         self._height, self._scale = h, float(pose.scale)
+        self._measuring = True
 
     def at(self, frame: int) -> RootMeasure | None:
         """The measurement at run frame ``frame``, or None (no box there, or the run's start had none)."""
-        if self._offset is None:
+        if self._offset is None or not self._measuring:
             return None
         seen = self.box_at(frame)
         if seen is None or seen[1] < _MIN_CONFIDENCE:
@@ -132,17 +142,24 @@ class BoxRoot:
 
 
 def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first: int = 0,
-             step: int = 1) -> BoxRoot | None:
+             step: int = 1, silhouettes: Callable[[], Silhouettes] | None = None) -> BoxRoot | None:
     """The root measurement of a run whose frame ``u`` is the clip's ``first + step * u`` (None without a
-    chosen person, or with ``root_box_sigma`` 0: off)."""
+    chosen person, or with ``root_box_sigma`` 0: off). With the clip's background model
+    (``silhouettes``) and ``root_box_shadow``, each box's bottom is moved up to the feet where a cast
+    shadow lies under them (:class:`._shadow.ShadowFreeBoxes`)."""
     if person is None or not opts.root_box_sigma > 0:
         return None
     f0 = int(person.frames[0]) if person.frames.size else 0
+    shadow = silhouettes is not None and opts.root_box_shadow
+    refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and shadow else None
 
     def box_at(u: int) -> tuple[np.ndarray, float] | None:
-        i = first + step * u - f0  # (a person track's frames are consecutive)
+        frame = first + step * u
+        i = frame - f0  # (a person track's frames are consecutive)
         if not 0 <= i < person.frames.size:
             return None
-        return np.asarray(person.boxes[i], dtype=float), float(person.confidence[i])
+        box = np.asarray(person.boxes[i], dtype=float)
+        return (box if refine is None else refine(frame, box)), float(person.confidence[i])
 
-    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma)
+    return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma,
+                   first_offset=opts.root_box_first_offset)
