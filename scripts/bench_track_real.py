@@ -10,8 +10,11 @@ compared with it (:func:`vid2gait.evaluate.keypoint_agreement`): on the person (
 height), confidently wrong (reported while off), image-plane angles. The reference's own error is
 measured the same way on ``render-person`` clips, whose truth is known. A firmer reference where there
 is one: the walker marked by hand (``fixtures/people/vtest_walker_marks.json``: box and pelvis on 23
-frames of vtest.avi 440-578, gone from view 582-619), compared by :func:`hand_agreement`. Figures:
-``docs/benchmarks_real.md``.
+frames of vtest.avi 440-578, gone from view 582-619), compared by :func:`hand_agreement`; with
+``--legs``, her legs marked by hand on the same frames (``fixtures/people/vtest_walker_legs.json``),
+compared by :func:`vid2gait.evaluate._legmarks.leg_agreement` for the tracker and for MediaPipe (the
+reference's own error on this walker). ``--save DIR``: each variant's track written there (to look at
+or re-judge without tracking again). Figures: ``docs/benchmarks_real.md``.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from vid2gait.evaluate import keypoint_agreement  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MARKS = ROOT / "fixtures" / "people" / "vtest_walker_marks.json"
+LEG_MARKS = ROOT / "fixtures" / "people" / "vtest_walker_legs.json"
 #: the pelvis within this share of the person's (marked) height is on the person (issue 13's measure)
 ON_SHARE = 0.2
 #: (name, file under data/video, first frame, end frame): the vtest.avi walker that vid2gait.people
@@ -94,9 +98,20 @@ def _segment(src: Path, a: int, b: int, out: Path) -> tuple[np.ndarray, float]:
     return frames, float(v.fps)
 
 
-def real_clip(name: str, path: Path, a: int, b: int, python: str,
-              variants: list[tuple[str, dict]]) -> list[dict]:
-    """One row per variant: the verdict, the share reported, against MediaPipe and the hand marks."""
+def _legs(keypoints: np.ndarray, confidence: np.ndarray, first: int, facing: str | None) -> dict | None:
+    """The legs against the hand-marked legs (None without marks on the clip)."""
+    from vid2gait.evaluate._legmarks import leg_agreement
+
+    if not LEG_MARKS.exists():
+        return None
+    got = leg_agreement(keypoints, confidence, json.loads(LEG_MARKS.read_text()), first, facing or "left")
+    return None if got is None else got.to_dict()
+
+
+def real_clip(name: str, path: Path, a: int, b: int, python: str, variants: list[tuple[str, dict]],
+              legs: bool = False, save: Path | None = None) -> list[dict]:
+    """One row per variant: the verdict, the share reported, against MediaPipe and the hand marks (and
+    the hand-marked legs with ``legs``; MediaPipe's legs against them in a row of their own)."""
     from vid2gait.people import choose_person, find_people
     from vid2gait.track import track_video
     from vid2gait.track.prepare import load_clip
@@ -110,6 +125,9 @@ def real_clip(name: str, path: Path, a: int, b: int, python: str,
         person = choose_person(find_people(clip.frames, fps=clip.fps))
         boxes = {int(f): [float(x) for x in person.box_at(int(f))] for f in person.frames}
         ref = _reference(python, seg, boxes, len(frames))
+        if legs and ref is not None and "vtest" in str(path):
+            found = np.isfinite(ref[:, KEYPOINT_NAMES.index("pelvis")]).all(axis=1).astype(float)
+            rows.append({"clip": name, "variant": "MediaPipe", "legs_vs_hand": _legs(ref, found, a, "left")})
         for vname, fields in variants:
             t0 = time.perf_counter()
             with warnings.catch_warnings():
@@ -130,6 +148,11 @@ def real_clip(name: str, path: Path, a: int, b: int, python: str,
             hand = hand_agreement(res.keypoints, conf, a, marks) if marks and "vtest" in str(path) else None
             if hand is not None:
                 row["against_hand_marks"] = hand
+            if legs and "vtest" in str(path):
+                row["legs_vs_hand"] = _legs(res.keypoints, conf, a, res.angles.facing)
+                row["silhouette_check"] = res.info.get("silhouette_check")
+            if save is not None:
+                res.save(save / f"{name}_{vname}")
             rows.append(row)
     return rows
 
@@ -166,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default="default:",
                     help="name:stage.field=value,...;name2:... (TrackOptions changes; a bare field is fit's)")
     ap.add_argument("--no-reference-error", action="store_true", help="skip MediaPipe against render-person")
+    ap.add_argument("--legs", action="store_true", help="the legs against the hand-marked legs (vtest)")
+    ap.add_argument("--save", type=Path, default=None, help="write each track into DIR/CLIP_VARIANT")
     args = ap.parse_args(argv)
     variants = parse_variants(args.variants)
     only = set(filter(None, args.clips.split(",")))
@@ -176,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, rel, a, b in CLIPS:
         if only and name not in only:
             continue
-        for row in real_clip(name, video_root / rel, a, b, args.reference_python, variants):
+        for row in real_clip(name, video_root / rel, a, b, args.reference_python, variants, args.legs,
+                             args.save):
             print(json.dumps(row), flush=True)
     if not args.no_reference_error:
         for row in reference_error(args.reference_python):

@@ -236,6 +236,14 @@ class PostOptions:
     # a limb whose elbow and wrist (knee and ankle) leave the chosen person's box (grown by
     # LossOptions.off_person_share) reported unknown, misfit_confidence off its frame (post/_person.py)
     limbs_off_person: bool = True
+    # --- the silhouette check near the person (post/_silcheck.py, post/_shadow.py; branch legmarks)
+    # its applicability counts only the foreground within the figure's box grown by this many person
+    # heights (other people farther away do not switch it off; vtest.avi: far share 0.90 over the frame,
+    # 0.16 within one height); 0: the whole frame (before)
+    silhouette_region: float = 1.0
+    # foreground that is the background dimmed (a cast shadow) is not the person (vtest.avi: legs posed
+    # into the shadow around her feet were "on the foreground")
+    silhouette_shadows: bool = True
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,7 @@ from ...body import Pose, Skeleton
 from .._result import TrackResult
 from .._shared import LIMBS
 from ..foreground import Silhouettes, working_colour
+from ._shadow import shadow_mask
 from ._silscores import _Body, _judge_frame
 
 __all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "TrackedPoses", "limb_misfit"]
@@ -217,7 +218,8 @@ def _two_of_three(flags: np.ndarray) -> np.ndarray:
 
 def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
                 silhouettes: Silhouettes | None = None,
-                masks: Callable[[int], np.ndarray] | None = None) -> SilhouetteCheck:
+                masks: Callable[[int], np.ndarray] | None = None, region: float = 1.0,
+                shadows: bool = True) -> SilhouetteCheck:
     """Judge every tracked limb of every frame against the clip's foreground silhouettes.
 
     Parameters
@@ -232,6 +234,13 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
     masks : callable, optional
         ``masks(k)``: frame ``k``'s foreground mask (:meth:`Silhouettes.foreground`), where computed ahead
         (the tracker computes them on a spare core while it tracks).
+    region : float, default 1
+        Person heights: where > 0, the applicability's far share counts only the foreground within the
+        figure's box grown by this much (the person's surroundings: other people farther away do not make
+        the check inapplicable; :attr:`PostOptions.silhouette_region`); 0: the whole frame.
+    shadows : bool, default True
+        Foreground that is only the background dimmed (a cast shadow, :func:`._shadow.shadow_mask`) is
+        not the person: a limb posed into the shadow around the feet is not on the foreground there.
 
     Returns
     -------
@@ -260,7 +269,11 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
         if pose is None:
             continue
         whole = masks(k) if masks is not None else sil.foreground(k)
-        _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats)
+        if shadows:
+            colour = working_colour(sil.frames, np.array([k]), sil.size, sil.gain)[0]
+            whole = whole & ~shadow_mask(colour, sil.background, whole)
+        _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats,
+                     region)
     far_share, trunk_on, area_ratio = clip_stats
     with np.errstate(all="ignore"):
         stats = {"far_share": float(np.nanmedian(far_share)) if np.isfinite(far_share).any() else math.nan,

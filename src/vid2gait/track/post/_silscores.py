@@ -63,9 +63,11 @@ class _Body:
 
 def _judge_frame(body: _Body, k: int, pose: Pose, known: np.ndarray, whole: np.ndarray,
                  size: tuple[int, int], ground: float, on_fg: np.ndarray, uncov: np.ndarray,
-                 visible: np.ndarray, clip_stats: np.ndarray) -> None:
+                 visible: np.ndarray, clip_stats: np.ndarray, region: float = 0.0) -> None:
     """Frame ``k``'s scores (in place): each limb's ``on_foreground``, ``uncovered`` and visible share,
-    and the clip statistics (far share, trunk on the foreground, area ratio) of the frame."""
+    and the clip statistics (far share, trunk on the foreground, area ratio) of the frame. ``region``
+    (person heights, > 0): the far share counts only the foreground within the figure's box grown by this
+    (the person's surroundings; 0: the whole frame)."""
     unknown_limb = [not known[[j1, j2]].all() for j1, j2, _ in LIMBS]
     drawn = body.radii.copy()
     for i, ks in enumerate(body.limb_segs):
@@ -75,9 +77,11 @@ def _judge_frame(body: _Body, k: int, pose: Pose, known: np.ndarray, whole: np.n
     core, _, _ = rasterise(_with_radii(body.skeleton, drawn * _CORE), pose, (size[1], size[0]))
     s = float(pose.scale)
     reach = 0.5 * body.reach_length * s  # about half the person's height
-    fg_area = int(np.count_nonzero(whole))
     if fbox[2] <= fbox[0] or fbox[3] <= fbox[1]:
         return
+    # the foreground the far share is taken over: the whole frame, or the person's surroundings
+    fg_area = (int(np.count_nonzero(whole)) if region <= 0
+               else _count_around(whole, fbox, max(2.0 * reach * region, reach + 1)))
     # everything on the box of the figure grown by the reach: the foreground outside it is far
     g = int(math.ceil(reach)) + 1
     x0, y0 = max(fbox[0] - g, 0), max(fbox[1] - g, 0)
@@ -116,6 +120,13 @@ def _judge_frame(body: _Body, k: int, pose: Pose, known: np.ndarray, whole: np.n
         n_core = int(np.count_nonzero(lc))
         if n_core >= _MIN_CORE_PX:
             on_fg[k, i] = float(np.count_nonzero(lc & near_fg)) / n_core
+
+
+def _count_around(mask: np.ndarray, box: tuple, grow: float) -> int:
+    """Foreground pixels of ``mask`` within ``box`` (x0, y0, x1, y1) grown by ``grow`` px."""
+    g = int(math.ceil(grow))
+    x0, y0 = max(box[0] - g, 0), max(box[1] - g, 0)
+    return int(np.count_nonzero(mask[y0:box[3] + g, x0:box[2] + g]))
 
 
 def _uncovered_counts(body: _Body, model: np.ndarray, near: np.ndarray, cls_map: np.ndarray, s: float,

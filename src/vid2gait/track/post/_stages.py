@@ -107,8 +107,9 @@ class CheckSilhouettes:
     """Limbs whose capsules misfit the clip's foreground silhouettes reported unknown
     (:func:`._silcheck.limb_misfit`); each takes ``misfit_confidence`` off its frame's confidence."""
 
-    def __init__(self, misfit_confidence: float) -> None:
+    def __init__(self, misfit_confidence: float, region: float = 1.0, shadows: bool = True) -> None:
         self.misfit_confidence = misfit_confidence
+        self.region, self.shadows = region, shadows  # PostOptions.silhouette_region, silhouette_shadows
 
     def __call__(self, tracked: Tracked) -> None:
         from ._silcheck import TrackedPoses, limb_misfit
@@ -122,7 +123,8 @@ class CheckSilhouettes:
             poses = TrackedPoses.build(tracked.skeleton, b.angles, b.root, b.lost, facing=tracked.facing,
                                        yaw=reported_yaw(tracked.yaw), factor=tracked.factor)
         try:
-            chk = limb_misfit(tracked.frames, poses, silhouettes=tracked.silhouettes(), masks=tracked.masks)
+            chk = limb_misfit(tracked.frames, poses, silhouettes=tracked.silhouettes(), masks=tracked.masks,
+                              region=self.region, shadows=self.shadows)
         except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it
             logger.info("silhouette check failed: %s", exc)
             tracked.report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
@@ -156,5 +158,6 @@ def post_stages(options: PostOptions) -> list[PostStage]:
     stages: list[PostStage] = [SwapLegs.of(options)] if options.leg_swaps else []
     stages += [BridgeHidden(options.fill_hidden), BlankUnbridged()]
     if options.silhouette_check:
-        stages.append(CheckSilhouettes(options.misfit_confidence))
+        stages.append(CheckSilhouettes(options.misfit_confidence, options.silhouette_region,
+                                       options.silhouette_shadows))
     return stages

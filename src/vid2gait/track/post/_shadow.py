@@ -1,0 +1,40 @@
+"""Foreground that is only the background dimmed: a shadow (or a faint change of light), not the person.
+
+A background model's foreground takes in the soft shadow that people cast on the ground around their
+feet; the silhouette check then finds a leg posed into that shadow "on the foreground". A cast shadow
+keeps the background's colour and dims it by a factor (Horprasert, Harwood & Davis 1999: brightness and
+chromaticity distortion; Cucchiara et al. 2003): here a foreground pixel whose colour is the background's
+times ``alpha`` with ``alpha`` in [:data:`SHADOW_DIMMING_MIN`, 1] and whose colour departs from that by
+at most :data:`SHADOW_CHROMA_MAX` of the background's brightness is a shadow. Measured on vtest.avi
+(440-620, working size, 5 hand-marked frames): the walker's jeans alpha 0.07-0.64 (10-90 %), the
+foreground around her feet that is not her 0.77-0.98.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["SHADOW_CHROMA_MAX", "SHADOW_DIMMING_MIN", "shadow_mask"]
+
+#: a shadow dims the background at most to this share of its brightness: soft daylight shadows dim by
+#: 5-30 % (vtest's 0.77-0.98); a dark garment on pale ground is far darker (vtest's jeans: at most 0.64)
+SHADOW_DIMMING_MIN = 0.7
+#: a shadow keeps the background's colour: the pixel departs from the dimmed background colour by at most
+#: this share of the background's brightness (vtest's shadows: 90 % within 0.03-0.10)
+SHADOW_CHROMA_MAX = 0.1
+
+
+def shadow_mask(colour: np.ndarray, background: np.ndarray, foreground: np.ndarray) -> np.ndarray:
+    """The pixels of ``foreground`` (h, w bool) whose ``colour`` (h, w, c) is the ``background``
+    (h, w, c) dimmed, by the rule above (grey frames: by brightness alone)."""
+    out = np.zeros(foreground.shape, dtype=bool)
+    ys, xs = np.nonzero(foreground)
+    if not len(ys):
+        return out
+    i = np.asarray(colour, np.float32)[ys, xs].reshape(len(ys), -1)
+    b = np.asarray(background, np.float32)[ys, xs].reshape(len(ys), -1)
+    bb = np.maximum(np.einsum("kc,kc->k", b, b), 1.0)
+    alpha = np.einsum("kc,kc->k", i, b) / bb
+    chroma = np.linalg.norm(i - alpha[:, None] * b, axis=1) / np.sqrt(bb)
+    out[ys, xs] = (alpha >= SHADOW_DIMMING_MIN) & (alpha <= 1.0) & (chroma <= SHADOW_CHROMA_MAX)
+    return out
