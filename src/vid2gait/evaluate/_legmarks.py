@@ -22,7 +22,7 @@ from ..conventions import KEYPOINT_NAMES
 __all__ = ["CONFIDENTLY_WRONG_DEG", "LegAgreement", "leg_agreement", "segment_angle"]
 
 #: a reported leg whose thigh or shank is this far off the marks is wrong, not noisy: four times the
-#: marks' own spread (thigh 4.5 deg, shank 5.2 deg rms between two markings of the same frames)
+#: marks' own spread (thigh 4.6 deg, shank 5.2 deg rms between two markings of the same frames)
 CONFIDENTLY_WRONG_DEG = 20.0
 _K = {k: i for i, k in enumerate(KEYPOINT_NAMES)}
 _SIDES = {"left": "right", "right": "left"}
