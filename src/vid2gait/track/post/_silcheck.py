@@ -240,7 +240,8 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
         the check inapplicable; :attr:`PostOptions.silhouette_region`); 0: the whole frame.
     shadows : bool, default True
         Foreground that is only the background dimmed (a cast shadow, :func:`._shadow.shadow_mask`) is
-        not the person: a limb posed into the shadow around the feet is not on the foreground there.
+        not the person: a limb posed into the shadow around the feet is not on the foreground there (the
+        limbs' ``on_foreground`` only; the applicability and the uncovered share keep the whole mask).
 
     Returns
     -------
@@ -269,11 +270,12 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
         if pose is None:
             continue
         whole = masks(k) if masks is not None else sil.foreground(k)
+        solid = None
         if shadows:
             colour = working_colour(sil.frames, np.array([k]), sil.size, sil.gain)[0]
-            whole = whole & ~shadow_mask(colour, sil.background, whole)
+            solid = whole & ~shadow_mask(colour, sil.background, whole)
         _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats,
-                     region)
+                     region, solid)
     far_share, trunk_on, area_ratio = clip_stats
     with np.errstate(all="ignore"):
         stats = {"far_share": float(np.nanmedian(far_share)) if np.isfinite(far_share).any() else math.nan,

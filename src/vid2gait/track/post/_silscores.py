@@ -63,11 +63,14 @@ class _Body:
 
 def _judge_frame(body: _Body, k: int, pose: Pose, known: np.ndarray, whole: np.ndarray,
                  size: tuple[int, int], ground: float, on_fg: np.ndarray, uncov: np.ndarray,
-                 visible: np.ndarray, clip_stats: np.ndarray, region: float = 0.0) -> None:
+                 visible: np.ndarray, clip_stats: np.ndarray, region: float = 0.0,
+                 solid: np.ndarray | None = None) -> None:
     """Frame ``k``'s scores (in place): each limb's ``on_foreground``, ``uncovered`` and visible share,
     and the clip statistics (far share, trunk on the foreground, area ratio) of the frame. ``region``
     (person heights, > 0): the far share counts only the foreground within the figure's box grown by this
-    (the person's surroundings; 0: the whole frame)."""
+    (the person's surroundings; 0: the whole frame). ``solid``: the foreground less its cast shadows,
+    where given, for the limbs' ``on_foreground`` (a limb posed into the shadow is not on the person);
+    the clip statistics and the uncovered share keep ``whole``."""
     unknown_limb = [not known[[j1, j2]].all() for j1, j2, _ in LIMBS]
     drawn = body.radii.copy()
     for i, ks in enumerate(body.limb_segs):
@@ -90,6 +93,7 @@ def _judge_frame(body: _Body, k: int, pose: Pose, known: np.ndarray, whole: np.n
     model = full >= 0
     tol_k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * _FG_TOLERANCE + 1,) * 2)
     near_fg = cv2.dilate(mask.astype(np.uint8), tol_k).astype(bool)
+    near_solid = near_fg if solid is None else cv2.dilate(solid[y0:y1, x0:x1].astype(np.uint8), tol_k) > 0
     # clip statistics: foreground far from the model, the trunk on the foreground, the areas
     dist = cv2.distanceTransform((~model).astype(np.uint8), cv2.DIST_L2, 3)
     near = mask & (dist <= reach)
@@ -119,7 +123,7 @@ def _judge_frame(body: _Body, k: int, pose: Pose, known: np.ndarray, whole: np.n
         lc = core_cls == i
         n_core = int(np.count_nonzero(lc))
         if n_core >= _MIN_CORE_PX:
-            on_fg[k, i] = float(np.count_nonzero(lc & near_fg)) / n_core
+            on_fg[k, i] = float(np.count_nonzero(lc & near_solid)) / n_core
 
 
 def _count_around(mask: np.ndarray, box: tuple, grow: float) -> int:
