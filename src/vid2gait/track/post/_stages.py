@@ -35,6 +35,12 @@ __all__ = ["Tracked", "PostStage", "BridgeHidden", "BlankUnbridged", "CheckSilho
 
 logger = logging.getLogger(__name__)
 
+#: a frame whose every limb the silhouette check reports unknown keeps this share of its confidence: its
+#: root is still measured (the pelvis and head on the person's box, the trunk judged on the foreground),
+#: only no angle is (vtest.avi with the box's root: the pelvis on her in 87 % of the hand-marked frames,
+#: 52 % had such frames gone to confidence 0)
+ROOT_ONLY_CONFIDENCE = 0.05
+
 
 @dataclass(eq=False)
 class Tracked:
@@ -105,7 +111,8 @@ class BlankUnbridged:
 
 class CheckSilhouettes:
     """Limbs whose capsules misfit the clip's foreground silhouettes reported unknown
-    (:func:`._silcheck.limb_misfit`); each takes ``misfit_confidence`` off its frame's confidence."""
+    (:func:`._silcheck.limb_misfit`); each takes ``misfit_confidence`` off its frame's confidence, down to
+    :data:`ROOT_ONLY_CONFIDENCE`."""
 
     def __init__(self, misfit_confidence: float, region: float = 1.0, shadows: bool = True) -> None:
         self.misfit_confidence = misfit_confidence
@@ -149,7 +156,8 @@ class CheckSilhouettes:
         if any(counts.values()):
             logger.info("silhouette check: limbs reported unknown where they misfit (%s)", counts)
             b.angles, b.keypoints = values, keypoints
-            b.confidence = np.asarray(b.confidence, dtype=float) * (1.0 - self.misfit_confidence * n_blanked)
+            keep = np.maximum(1.0 - self.misfit_confidence * n_blanked, ROOT_ONLY_CONFIDENCE)
+            b.confidence = np.asarray(b.confidence, dtype=float) * keep
         return counts
 
 
