@@ -12,9 +12,10 @@ foreground around her feet that is not her 0.77-0.98.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-__all__ = ["SHADOW_CHROMA_MAX", "SHADOW_DIMMING_MIN", "shadow_mask"]
+__all__ = ["SHADOW_CHROMA_MAX", "SHADOW_DIMMING_MIN", "frame_shadows", "shadow_mask"]
 
 #: a shadow dims the background at most to this share of its brightness: soft daylight shadows dim by
 #: 5-30 % (vtest's 0.77-0.98); a dark garment on pale ground is far darker (vtest's jeans: at most 0.64)
@@ -31,10 +32,34 @@ def shadow_mask(colour: np.ndarray, background: np.ndarray, foreground: np.ndarr
     ys, xs = np.nonzero(foreground)
     if not len(ys):
         return out
-    i = np.asarray(colour, np.float32)[ys, xs].reshape(len(ys), -1)
-    b = np.asarray(background, np.float32)[ys, xs].reshape(len(ys), -1)
+    i = np.asarray(colour)[ys, xs].reshape(len(ys), -1).astype(np.float32)
+    b = np.asarray(background)[ys, xs].reshape(len(ys), -1).astype(np.float32)
     bb = np.maximum(np.einsum("kc,kc->k", b, b), 1.0)
     alpha = np.einsum("kc,kc->k", i, b) / bb
     chroma = np.linalg.norm(i - alpha[:, None] * b, axis=1) / np.sqrt(bb)
     out[ys, xs] = (alpha >= SHADOW_DIMMING_MIN) & (alpha <= 1.0) & (chroma <= SHADOW_CHROMA_MAX)
+    return out
+
+
+def frame_shadows(frame: np.ndarray, background: np.ndarray, foreground: np.ndarray, gain: float,
+                  window: tuple[int, int, int, int] | None = None) -> np.ndarray:
+    """:func:`shadow_mask` of one input ``frame`` (H, W[, c]) against a ``background`` model at the working
+    size of ``foreground``: the frame resized as it is (area averaging; in its own type, which is several
+    times cheaper than in float and within half a grey level of it), only the foreground's pixels taken
+    to float and times ``gain`` (the background model's scale for float frames in [0, 1]). ``window``
+    (x0, y0, x1, y1, working px): only there (elsewhere no shadow)."""
+    f = np.asarray(frame)
+    if f.ndim == 3 and f.shape[2] == 1:
+        f = f[:, :, 0]
+    f = f[:, :, :3] if f.ndim == 3 else f
+    h, w = foreground.shape
+    if f.shape[:2] != (h, w):
+        f = cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA)
+    colour = f.astype(np.float32) * np.float32(gain) if gain != 1.0 else f
+    colour = colour if colour.ndim == 3 else colour[:, :, None]
+    x0, y0, x1, y1 = window if window is not None else (0, 0, w, h)
+    x0, y0 = max(x0, 0), max(y0, 0)
+    out = np.zeros((h, w), dtype=bool)
+    out[y0:y1, x0:x1] = shadow_mask(colour[y0:y1, x0:x1], np.asarray(background)[y0:y1, x0:x1],
+                                    foreground[y0:y1, x0:x1])
     return out
