@@ -29,7 +29,10 @@ applicable (and decides nothing) when the frames of a textured background do not
 at zero shift (phase correlation: a shaking or panning camera, a scrolling backdrop), when the
 foreground is mostly far from the model (clutter, heavy noise), when the trunk, the tracker's most
 reliable part, is partly off the foreground (a treadmill: the person standing in the background
-model), or when the foreground near the person is several times the model's area.
+model), or when the foreground near the person is several times the model's area. "Far" is judged
+within a person height of the figure (``region``): other people farther away do not switch it off.
+Foreground that is only the background dimmed (a cast shadow, ``shadows``) does not count as the
+person for the limbs' ``on_foreground``.
 
 Measurements: ``docs/tracker.md``.
 
