@@ -29,7 +29,10 @@ applicable (and decides nothing) when the frames of a textured background do not
 at zero shift (phase correlation: a shaking or panning camera, a scrolling backdrop), when the
 foreground is mostly far from the model (clutter, heavy noise), when the trunk, the tracker's most
 reliable part, is partly off the foreground (a treadmill: the person standing in the background
-model), or when the foreground near the person is several times the model's area.
+model), or when the foreground near the person is several times the model's area. "Far" is judged
+within a person height of the figure (``region``): other people farther away do not switch it off.
+Foreground that is only the background dimmed (a cast shadow, ``shadows``) does not count as the
+person for the limbs' ``on_foreground``.
 
 Measurements: ``docs/tracker.md``.
 
@@ -53,6 +56,7 @@ from ...body import Pose, Skeleton
 from .._result import TrackResult
 from .._shared import LIMBS
 from ..foreground import Silhouettes, working_colour
+from ._shadow import frame_shadows
 from ._silscores import _Body, _judge_frame
 
 __all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "TrackedPoses", "limb_misfit"]
@@ -217,7 +221,8 @@ def _two_of_three(flags: np.ndarray) -> np.ndarray:
 
 def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
                 silhouettes: Silhouettes | None = None,
-                masks: Callable[[int], np.ndarray] | None = None) -> SilhouetteCheck:
+                masks: Callable[[int], np.ndarray] | None = None, region: float = 1.0,
+                shadows: bool = True) -> SilhouetteCheck:
     """Judge every tracked limb of every frame against the clip's foreground silhouettes.
 
     Parameters
@@ -232,6 +237,14 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
     masks : callable, optional
         ``masks(k)``: frame ``k``'s foreground mask (:meth:`Silhouettes.foreground`), where computed ahead
         (the tracker computes them on a spare core while it tracks).
+    region : float, default 1
+        Person heights: where > 0, the applicability's far share counts only the foreground within the
+        figure's box grown by this much (the person's surroundings: other people farther away do not make
+        the check inapplicable; :attr:`PostOptions.silhouette_region`); 0: the whole frame.
+    shadows : bool, default True
+        Foreground that is only the background dimmed (a cast shadow, :func:`._shadow.shadow_mask`) is
+        not the person: a limb posed into the shadow around the feet is not on the foreground there (the
+        limbs' ``on_foreground`` only; the applicability and the uncovered share keep the whole mask).
 
     Returns
     -------
@@ -260,7 +273,14 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
         if pose is None:
             continue
         whole = masks(k) if masks is not None else sil.foreground(k)
-        _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats)
+        solid = None
+        if shadows:
+            # (only around the figure: its limbs' cores lie within a person height of the pelvis)
+            cx, cy, half = int(pose.position[0]), int(pose.position[1]), int(body.reach_length * pose.scale)
+            window = (cx - half, cy - half, cx + half + 1, cy + half + 1)
+            solid = whole & ~frame_shadows(sil.frames[k], sil.background, whole, sil.gain, window)
+        _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats,
+                     region, solid)
     far_share, trunk_on, area_ratio = clip_stats
     with np.errstate(all="ignore"):
         stats = {"far_share": float(np.nanmedian(far_share)) if np.isfinite(far_share).any() else math.nan,

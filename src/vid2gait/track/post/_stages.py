@@ -35,6 +35,12 @@ __all__ = ["Tracked", "PostStage", "BridgeHidden", "BlankUnbridged", "CheckSilho
 
 logger = logging.getLogger(__name__)
 
+#: a frame whose every limb the silhouette check reports unknown keeps this share of its confidence: its
+#: root is still measured (the pelvis and head on the person's box, the trunk judged on the foreground),
+#: only no angle is (vtest.avi with the box's root: the pelvis on her in 87 % of the hand-marked frames,
+#: 52 % had such frames gone to confidence 0)
+ROOT_ONLY_CONFIDENCE = 0.05
+
 
 @dataclass(eq=False)
 class Tracked:
@@ -105,10 +111,12 @@ class BlankUnbridged:
 
 class CheckSilhouettes:
     """Limbs whose capsules misfit the clip's foreground silhouettes reported unknown
-    (:func:`._silcheck.limb_misfit`); each takes ``misfit_confidence`` off its frame's confidence."""
+    (:func:`._silcheck.limb_misfit`); each takes ``misfit_confidence`` off its frame's confidence, down to
+    :data:`ROOT_ONLY_CONFIDENCE`."""
 
-    def __init__(self, misfit_confidence: float) -> None:
+    def __init__(self, misfit_confidence: float, region: float = 1.0, shadows: bool = True) -> None:
         self.misfit_confidence = misfit_confidence
+        self.region, self.shadows = region, shadows  # PostOptions.silhouette_region, silhouette_shadows
 
     def __call__(self, tracked: Tracked) -> None:
         from ._silcheck import TrackedPoses, limb_misfit
@@ -122,7 +130,8 @@ class CheckSilhouettes:
             poses = TrackedPoses.build(tracked.skeleton, b.angles, b.root, b.lost, facing=tracked.facing,
                                        yaw=reported_yaw(tracked.yaw), factor=tracked.factor)
         try:
-            chk = limb_misfit(tracked.frames, poses, silhouettes=tracked.silhouettes(), masks=tracked.masks)
+            chk = limb_misfit(tracked.frames, poses, silhouettes=tracked.silhouettes(), masks=tracked.masks,
+                              region=self.region, shadows=self.shadows)
         except Exception as exc:  # noqa: BLE001 - a best-effort check: the track stands without it
             logger.info("silhouette check failed: %s", exc)
             tracked.report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
@@ -147,7 +156,8 @@ class CheckSilhouettes:
         if any(counts.values()):
             logger.info("silhouette check: limbs reported unknown where they misfit (%s)", counts)
             b.angles, b.keypoints = values, keypoints
-            b.confidence = np.asarray(b.confidence, dtype=float) * (1.0 - self.misfit_confidence * n_blanked)
+            keep = np.maximum(1.0 - self.misfit_confidence * n_blanked, ROOT_ONLY_CONFIDENCE)
+            b.confidence = np.asarray(b.confidence, dtype=float) * keep
         return counts
 
 
@@ -156,5 +166,6 @@ def post_stages(options: PostOptions) -> list[PostStage]:
     stages: list[PostStage] = [SwapLegs.of(options)] if options.leg_swaps else []
     stages += [BridgeHidden(options.fill_hidden), BlankUnbridged()]
     if options.silhouette_check:
-        stages.append(CheckSilhouettes(options.misfit_confidence))
+        stages.append(CheckSilhouettes(options.misfit_confidence, options.silhouette_region,
+                                       options.silhouette_shadows))
     return stages
