@@ -19,6 +19,7 @@ Run: ``.venv/bin/python scripts/bench_synthesis.py [--mocap DIR] [--kinds ar-gau
 from __future__ import annotations
 
 import argparse
+import json
 import time
 import warnings
 from pathlib import Path
@@ -34,6 +35,8 @@ from vid2gait.evaluate._synthesis_fidelity import min_frames
 from vid2gait.models import longest_finite_run, make_model
 
 JOINTS = ["right_shoulder", "right_elbow", "right_hip", "right_knee"]
+#: Frames of the long syntheses of part (a) (``--long-synth``): 20 s, the CLI's typical synthesis.
+LONG_FRAMES = 600
 MODEL_ERRORS = (Vid2GaitError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
@@ -85,29 +88,41 @@ def _fit(kind: str, kw: dict[str, Any], seed: int, series: AngleSeries) -> Any:
         return make_model(kind, random_state=seed, **kw).fit(series)
 
 
-def part_a(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int) -> None:
+def part_a(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int,
+           long_synth: int = 0) -> None:
+    """Per model and seed: fitted, refused ("cannot model": the error's class), syntheses leaving the
+    range; with ``long_synth`` also that many syntheses of 600 frames per fit (the range bound is on
+    the stationary reach, which a synthesis as long as a short series does not reach)."""
     print(f"## (a) whole-series fits on the {len(series)} distinct series: stride-frequency error and "
           "syntheses leaving the data's range\n")
     print(f"Each model fitted on the whole series with random_state s in {seeds}; {n_synth} syntheses "
-          "(seeds 1000 s + 0, 1, ..) as long as the series after a 2-s burn-in. Stride error: median "
+          "(seeds 1000 s + 0, 1, ..) as long as the series after a 2-s burn-in"
+          + (f", and {long_synth} of {LONG_FRAMES} frames" if long_synth else "") + ". Stride error: median "
           "over the series of |synthesized - real| / real (mean over syntheses), as min-max over "
           "seeds; out of range: series where some synthesis goes 45 degrees past the data's range, "
-          "min-max over seeds.\n")
-    print("| model | fitted | stride error (median) | out of range (series) |")
-    print("|---|---|---|---|")
+          "min-max over seeds; refused: the model said it cannot model the series (which error).\n")
+    print("| model | fitted | refused (cannot model) | stride error (median) | out of range (series) | "
+          "worst excursion past the range (deg) |")
+    print("|---|---|---|---|---|---|")
     for name, (kind, kw) in models.items():
-        errs, gone, fitted = [], [], []
+        errs, gone, fitted, refused, worst, where = [], [], [], {}, [], set()
         for seed in seeds:
             e_seed, g_seed, n_fit = [], 0, 0
-            for _, s in series:
+            for sname, s in series:
                 try:
                     m = _fit(kind, kw, seed, s)
                     sims = [m.simulate(60 + s.n_frames, rng=1000 * seed + r).crop(60) for r in range(n_synth)]
-                except MODEL_ERRORS:
+                    sims += [m.simulate(60 + LONG_FRAMES, rng=1000 * seed + 100 + r).crop(60)
+                             for r in range(long_synth)]
+                except MODEL_ERRORS as exc:
+                    refused.setdefault(type(exc).__name__, set()).add(sname)
                     continue
                 n_fit += 1
-                g_seed += int(any(leaves_range(s, x) for x in sims))
-                ok = [x for x in sims if np.isfinite(x.values).all()]
+                if any(leaves_range(s, x) for x in sims):
+                    g_seed += 1
+                    where.add(Path(sname).stem)
+                worst.append(max(_excursion_deg(s, x) for x in sims))
+                ok = [x for x in sims[:n_synth] if np.isfinite(x.values).all()]
                 f_real = stride_frequency(s).frequency_hz
                 if ok:
                     e_seed.append(np.mean([abs(stride_frequency(x).frequency_hz - f_real) / f_real
@@ -115,9 +130,19 @@ def part_a(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
             errs.append(float(np.median(e_seed)) if e_seed else float("nan"))
             gone.append(g_seed)
             fitted.append(n_fit)
-        print(f"| {name} | {min(fitted)}-{max(fitted)}/{len(series)} | {_span(errs, pct=True)} | "
-              f"{min(gone)}-{max(gone)} |")
+        why = "; ".join(f"{k}: {len(v)} series" for k, v in refused.items()) or "0"
+        print(f"| {name} | {min(fitted)}-{max(fitted)}/{len(series)} | {why} | {_span(errs, pct=True)} | "
+              f"{min(gone)}-{max(gone)} {sorted(where) if where else ''} | "
+              f"{max(worst) if worst else float('nan'):.0f} |", flush=True)
     print()
+
+
+def _excursion_deg(real: AngleSeries, synth: AngleSeries) -> float:
+    """Largest excursion of ``synth`` past ``real``'s range on any joint, degrees (inf if not finite)."""
+    if not np.isfinite(synth.values).all():
+        return float("inf")
+    lo, hi = real.values.min(axis=0), real.values.max(axis=0)
+    return float(np.degrees(np.maximum(synth.values - hi, lo - synth.values).max()))
 
 
 def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
@@ -130,8 +155,11 @@ def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
 
 
 def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int | None,
-           n_trees: int, n_boot: int) -> dict[tuple[str, str, int], float]:
-    """The held-out measure's table and summary; returns the difference of each (model, series, seed)."""
+           n_trees: int, n_boot: int, save: Path | None = None) -> dict[tuple[str, str, int], float]:
+    """The held-out measure's table and summary; returns the difference of each (model, series, seed).
+
+    ``save``: a JSON-lines file that gets one record per row as it is measured (``--combine`` reads
+    them back, so runs of different models or seeds make one summary and one Wilcoxon table)."""
     need = min_frames(30.0)
     long = [(name, s) for name, s in series if s.n_frames >= need]
     print(f"## (b) held-out measure with a floor on the {len(long)} series of {need} frames or more\n")
@@ -160,9 +188,13 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
                         r = synthesis_fidelity(make_model(kind, random_state=seed, **kw), s, n_synth=n_synth,
                                                n_trees=n_trees, n_boot=n_boot, rng=seed)
                 except MODEL_ERRORS as exc:
-                    print(f"| {sname} | {s.n_frames} | {mname} | {seed} | cannot fit: {str(exc)[:50]} "
-                          "|||||||||")
+                    print(f"| {sname} | {s.n_frames} | {mname} | {seed} | cannot model: "
+                          f"{type(exc).__name__}: {str(exc)[:80]} |||||||||")
+                    _save(save, {"model": mname, "series": sname, "seed": seed, "frames": s.n_frames,
+                                 "refused": f"{type(exc).__name__}: {exc}"})
                     continue
+                _save(save, {"model": mname, "series": sname, "seed": seed, "frames": s.n_frames,
+                             **r.as_dict()})
                 floors[sname] = r.floor
                 agg[mname][seed].append(r.difference)
                 rows[(mname, sname, seed)] = r.difference
@@ -187,6 +219,16 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
         print(f"| {mname} | {cells} | {spread} |")
     print()
     return rows
+
+
+def _plain(value: Any) -> Any:
+    return value.tolist() if hasattr(value, "tolist") else str(value)
+
+
+def _save(path: Path | None, record: dict[str, Any]) -> None:
+    if path is not None:
+        with path.open("a") as f:
+            f.write(json.dumps(record, default=_plain) + "\n")
 
 
 def wilcoxon_pairs(rows: dict[tuple[str, str, int], float], pairs: str) -> None:
@@ -233,6 +275,10 @@ def main() -> None:
     ap.add_argument("--trees", type=int, default=100)
     ap.add_argument("--boot", type=int, default=400)
     ap.add_argument("--part", nargs="+", default=["a", "b"], choices=["a", "b"])
+    ap.add_argument("--long-synth", type=int, default=0,
+                    help=f"part (a): also this many syntheses of {LONG_FRAMES} frames per fit")
+    ap.add_argument("--save", type=Path, default=None,
+                    help="JSON-lines file that part (b) appends one record per row to")
     args = ap.parse_args()
     if not args.mocap.is_dir():
         print(f"{args.mocap} is absent; skipped")
@@ -245,9 +291,11 @@ def main() -> None:
           f"{', '.join(f'{n} ({k} {kw})' if kw else n for n, (k, kw) in models.items())}; "
           f"fit seeds {seeds}.\n")
     if "a" in args.part:
-        part_a(series[:17] if args.dataset2 else series, models, seeds, args.n_synth or 3)
+        part_a(series[:17] if args.dataset2 else series, models, seeds, args.n_synth or 3,
+               args.long_synth)
     if "b" in args.part:
-        wilcoxon_pairs(part_b(series, models, seeds, args.n_synth, args.trees, args.boot), args.pairs)
+        rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save)
+        wilcoxon_pairs(rows, args.pairs)
     print(f"Total {time.perf_counter() - t0:.0f} s.")
 
 

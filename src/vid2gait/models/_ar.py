@@ -57,6 +57,11 @@ class ARModel(InputDrivenModel):
         recomputed with the scaled coefficients.
     max_radius : float, default 0.995
         Largest eigenvalue modulus kept when ``stable``.
+    max_range_ratio : float or None, default 1.0
+        Bound on the syntheses' stationary reach (``|mean - centre| + 3 sd`` per joint, the input
+        drawn as the residuals) over the data's half range plus 45 degrees: past it the lags are
+        scaled to smaller radii (``_bounded.BOUND_RADII``), or the fit is refused with
+        ``UnboundedModelError`` naming the series' length (``_bounded.bound_ar_lags``); None: none.
     ridge : float, default 0.0
         Tikhonov regularisation, relative: ``ridge * trace(G) / dim(G)`` is added to the regressors'
         Gram matrix ``G`` (0 gives eq. 15 exactly).
@@ -129,6 +134,7 @@ class ARModel(InputDrivenModel):
         ica_restarts: int = 4,
         max_order: int = 6,
         random_state: RandomStateLike = None,
+        max_range_ratio: float | None = 1.0,
     ) -> None:
         self.order = order
         self.input = input
@@ -142,6 +148,7 @@ class ARModel(InputDrivenModel):
         self.ica_restarts = ica_restarts
         self.max_order = max_order
         self.random_state = random_state
+        self.max_range_ratio = max_range_ratio
 
     # ------------------------------------------------------------------ fitting
     def _check_params(self) -> None:
@@ -206,6 +213,7 @@ class ARModel(InputDrivenModel):
                 a[:, i * dim : (i + 1) * dim] *= shrink ** (i + 1)
             logger.info("ARModel: spectral radius %.4f > %.4f; lag coefficients scaled by c^i, c=%.4f",
                         raw, self.max_radius, shrink)
+        a = self._bounded(a, zs, mean, basis, items)
         resid = np.vstack([tgt - phi @ a.T for phi, tgt in (_lagged(z, p) for z in zs)])
         inp: GaussianInput
         if self.input == "ica":
@@ -226,6 +234,19 @@ class ARModel(InputDrivenModel):
         self.fps_ = items[0].fps
         self.joint_names_ = items[0].joint_names
         return self
+
+    def _bounded(self, a: np.ndarray, zs: list[np.ndarray], mean: np.ndarray, basis: np.ndarray,
+                 items: list[AngleSeries]) -> np.ndarray:
+        """``a``, or its lags scaled until the syntheses' reach is within ``max_range_ratio``
+        (``_bounded.bound_ar_lags``; raises ``UnboundedModelError`` where no radius cap does)."""
+        limit = getattr(self, "max_range_ratio", None)  # models loaded from files before it existed
+        if limit is None:
+            return a
+        from ._bounded import bound_ar_lags
+
+        rows = [lagged(z, a.shape[1] // a.shape[0]) for z in zs]
+        phi, y = np.vstack([r[0] for r in rows]), np.vstack([r[1] for r in rows])
+        return bound_ar_lags(a, phi, y, mean, basis, items, float(limit), self._who())
 
     def _basis(self, y0: np.ndarray) -> np.ndarray:
         return pca_basis(y0, self.n_components, who="ARModel")

@@ -42,6 +42,10 @@ class ARMLModel(ARModel):
         As :class:`ARModel` (they shape the two-stage start and the stability limit). When the ML
         estimate has spectral radius above ``max_radius`` (and ``stable``), its lag coefficients are
         scaled as ARModel scales them and ``B`` and the densities are refitted with ``A`` held.
+    max_range_ratio : float or None, default 1.0
+        As :class:`ARModel`, applied to the start and again to the ML estimate (lags scaled, then
+        ``B`` and the densities refitted with ``A`` held): the ML dynamics put modes at the radius
+        limit, and their syntheses left the range on 13 of 88 held-out rows without it.
     n_mixture : int, default 4
         Gaussians per source density.
     max_iter : int, default 100
@@ -75,10 +79,11 @@ class ARMLModel(ARModel):
         n_mixture: int = 4,
         max_iter: int = 100,
         random_state: np.random.Generator | int | None = None,
+        max_range_ratio: float | None = 1.0,
     ) -> None:
         super().__init__(order, input="ica", order_criterion=order_criterion, stable=stable,
                          max_radius=max_radius, ridge=ridge, n_components=n_components,
-                         ica_restarts=ica_restarts, max_order=max_order)
+                         ica_restarts=ica_restarts, max_order=max_order, max_range_ratio=max_range_ratio)
         self.n_mixture = n_mixture
         self.max_iter = max_iter
         self.random_state = random_state
@@ -107,7 +112,7 @@ class ARMLModel(ARModel):
         self._check_ml_params()
         problem = self._start(series, self.random_state if rng is None else rng)
         self._finish(fit_ml_batch([problem], n_mix=int(self.n_mixture), max_iter=int(self.max_iter))[0],
-                     problem)
+                     problem, as_series_list(series))
         return self
 
     # ------------------------------------------------------------------ the two steps
@@ -122,13 +127,21 @@ class ARMLModel(ARModel):
         lam = float(self.ridge) * float(np.trace(gram)) / gram.shape[0]  # as ar_least_squares's ridge
         return MLProblem(phi=phi, y=y, a0=self.A_.copy(), w0=np.linalg.inv(self.input_.mixing_), lam=lam)
 
-    def _finish(self, res: MLResult, problem: MLProblem) -> None:
-        """Adopt the ML estimate (after the stability limit) as ``A_``, ``input_``, ``residuals_``."""
+    def _finish(self, res: MLResult, problem: MLProblem, items: list[AngleSeries]) -> None:
+        """Adopt the ML estimate (after the stability limit and the range bound) as ``A_``,
+        ``input_``, ``residuals_``."""
         self.loglik_start_ = res.loglik0
+        a = res.a
         if self.stable and spectral_radius(companion(res.a)) > self.max_radius:
             a = _scaled_lags(res.a, self.max_radius)
             logger.info("ARMLModel: ML radius %.4f > %.4f; lags scaled, B and densities refitted",
                         spectral_radius(companion(res.a)), self.max_radius)
+        if self.max_range_ratio is not None:
+            from ._bounded import bound_ar_lags
+
+            a = bound_ar_lags(a, problem.phi, problem.y, self.mean_, self.components_, items,
+                              float(self.max_range_ratio), self._who())
+        if a is not res.a:
             held = MLProblem(phi=problem.phi, y=problem.y, a0=a, w0=res.w, lam=problem.lam)
             res = fit_ml_batch([held], n_mix=int(self.n_mixture), max_iter=int(self.max_iter),
                                fix_a=True)[0]
@@ -217,7 +230,7 @@ def fit_many(series: Sequence[AngleSeries | Sequence[AngleSeries]], *,
         m0 = models[idx[0]]
         results = fit_ml_batch([problems[i] for i in idx], n_mix=int(m0.n_mixture), max_iter=int(m0.max_iter))
         for i, r in zip(idx, results):
-            models[i]._finish(r, problems[i])
+            models[i]._finish(r, problems[i], as_series_list(series[i]))
     return models
 
 

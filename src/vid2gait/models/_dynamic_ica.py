@@ -128,10 +128,11 @@ class DynamicICA(ARModel):
         max_order: int = 6,
         ridge: float = 0.0,
         random_state: RandomStateLike = None,
+        max_range_ratio: float | None = 1.0,
     ) -> None:
         super().__init__(order, input="ica", order_criterion=order_criterion, stable=stable,
                          max_radius=max_radius, ridge=ridge, n_components=n_components, n_bins=n_bins,
-                         max_order=max_order)
+                         max_order=max_order, max_range_ratio=max_range_ratio)
         self.n_lags = n_lags
         self.max_iter = max_iter
         self.tol = tol
@@ -197,6 +198,7 @@ class DynamicICA(ARModel):
                 a[:, i * dim:(i + 1) * dim] *= shrink ** (i + 1)
             logger.info("DynamicICA: spectral radius %.4f > %.4f; lags scaled by c^i, c=%.4f",
                         raw, self.max_radius, shrink)
+        a = self._bounded(a, zs, self.mean_, basis, as_series_list(series))
         resid = np.vstack([tgt - phi @ a.T for phi, tgt in (_lagged(z, p) for z in zs)])
         e_mean = resid.mean(axis=0)
         v = np.linalg.solve(np.linalg.inv(res.W[0]), (resid - e_mean).T).T

@@ -96,7 +96,7 @@ class PhaseARModel(GaitModel):
                           n_harmonics=int(self.n_harmonics))
         devs = [s.with_values(v - cycle.mean_at(cycle.phases(v.shape[0], o)))
                 for s, v, o in zip(items, values, cycle.offsets)]
-        dev = make_model(self.deviation, order=self.order)
+        dev = make_model(self.deviation, order=self.order, max_range_ratio=None)  # the cycle bounds it
         if not isinstance(dev, ARModel):  # every DEVIATION_KINDS entry makes one; a registry change may not
             raise TypeError(f"deviation kind {self.deviation!r} made a {type(dev).__name__}, not an ARModel")
         dev.fit(devs if len(devs) > 1 else devs[0], rng=self.random_state if rng is None else rng)

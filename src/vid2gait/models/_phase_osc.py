@@ -159,7 +159,7 @@ class PhaseOscillatorModel(PhaseARModel):
                                for j in range(values[0].shape[1])]
         self.weights_ = weights
         extra = {} if self.max_order is None else {"max_order": int(self.max_order)}
-        dev = make_model(self.deviation, order=self.order, **extra)
+        dev = make_model(self.deviation, order=self.order, max_range_ratio=None, **extra)  # cycle bounds
         if not isinstance(dev, ARModel):
             raise TypeError(f"deviation kind {self.deviation!r} made a {type(dev).__name__}, not an ARModel")
         devs = [s.with_values(v - st["mean"]) for s, v, st in zip(items, values, states)]

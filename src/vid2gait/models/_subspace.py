@@ -73,6 +73,12 @@ class SubspaceLDS(InputDrivenModel):
         1.9-3.3, the others at 0.6-1.0; on 44 longer walks a bound of 1.0 capped 12 fits and damped
         their stride (held-out gap +0.04), 1.5 leaves the stride as it was (docs/synthesis.md); None:
         no bound.
+    max_range_ratio : float or None, default 1.0
+        Bound on :func:`_bounded.range_ratio`: the stationary reach (``|mean - centre| + 3 sd``) over
+        the data's half range plus 45 degrees, every joint; handled as ``max_sd_ratio`` (caps, then
+        ``UnboundedModelError`` naming the series' length). The sd bound alone let 1-2 short series
+        (36-46 frames, sd ratio 1.24-1.50 but range ratio 1.19-1.23) leave the range: over one stride
+        a gait spans +-1.4 of its sds, a synthesis about 3 (docs/synthesis.md, round 4). None: no bound.
 
     Attributes
     ----------
@@ -115,6 +121,7 @@ class SubspaceLDS(InputDrivenModel):
         ica_restarts: int = 4,
         random_state: RandomStateLike = None,
         max_sd_ratio: float | None = 1.5,
+        max_range_ratio: float | None = 1.0,
     ) -> None:
         self.order = order
         self.input = input
@@ -129,6 +136,7 @@ class SubspaceLDS(InputDrivenModel):
         self.ica_restarts = ica_restarts
         self.random_state = random_state
         self.max_sd_ratio = max_sd_ratio
+        self.max_range_ratio = max_range_ratio
 
     def _who(self) -> str:
         return f"SubspaceLDS(order={self.order}, horizon={self.horizon}, past={self.past})"
@@ -185,10 +193,11 @@ class SubspaceLDS(InputDrivenModel):
         res = ssi_stochastic(ys, horizon=i, past=p, order=self.order, order_tol=float(self.order_tol),
                              max_radius=self.max_radius if self.stable else None)
         self._set_system(res, basis, mean, items, i, p)
-        if self.max_sd_ratio is not None:
+        if self.max_sd_ratio is not None or self.max_range_ratio is not None:
             from ._bounded import bound_system
 
-            bound_system(self, ys, items, float(self.max_sd_ratio))
+            bound_system(self, ys, items, _float_or_none(self.max_sd_ratio),
+                         _float_or_none(self.max_range_ratio))
         inp: GaussianInput
         if self.input == "ica":
             inp = ICAInput(density=self.density, n_bins=self.n_bins, restarts=self.ica_restarts)
@@ -363,3 +372,7 @@ class SubspaceLDS(InputDrivenModel):
         self.spectral_radius_ = spectral_radius(self.A_)
         if not math.isfinite(self.spectral_radius_):  # pragma: no cover - defensive
             raise ValueError("loaded SubspaceLDS has a non-finite A")
+
+
+def _float_or_none(value: float | None) -> float | None:
+    return None if value is None else float(value)
