@@ -42,7 +42,9 @@ def _excess_deg(series, sims) -> float:
 
 
 def test_bounded_synthesis_stays_in_range_where_the_unbounded_left_it(run):
-    old, new = _fit(run, max_sd_ratio=None), _fit(run)
+    # the sd bound alone (the range bound, max_range_ratio, off: tests/models/test_bounded_range.py)
+    old = _fit(run, max_sd_ratio=None, max_range_ratio=None)
+    new = _fit(run, max_range_ratio=None)
     sims_old = [old.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
     sims_new = [new.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
     # measured: unbounded stationary sd 3.3 x the data's, 2 of 3 syntheses 45 degrees past the range
@@ -51,7 +53,7 @@ def test_bounded_synthesis_stays_in_range_where_the_unbounded_left_it(run):
     assert _sd_ratio(old, run) > 2.5 and _sd_ratio(new, run) <= 1.5
     assert sum(leaves_range(run, x) for x in sims_old) >= 2 and _excess_deg(run, sims_old) > 60
     assert not any(leaves_range(run, x) for x in sims_new) and _excess_deg(run, sims_new) < 45
-    strict = _fit(run, max_sd_ratio=1.0)
+    strict = _fit(run, max_sd_ratio=1.0, max_range_ratio=None)
     sims_strict = [strict.simulate(60 + run.n_frames, rng=r).crop(60) for r in range(3)]
     assert _sd_ratio(strict, run) <= 1.0 and _excess_deg(run, sims_strict) < 30
     assert new.spectral_radius_ < old.spectral_radius_ and new.order_ == old.order_
@@ -60,4 +62,4 @@ def test_bounded_synthesis_stays_in_range_where_the_unbounded_left_it(run):
 def test_a_model_no_cap_can_bound_is_refused_with_the_reason(run):
     msg = r"stationary output sd is 3\.\d+ times the data's \(allowed 0\.3\)"
     with pytest.raises(UnboundedModelError, match=msg):
-        _fit(run, max_sd_ratio=0.3)
+        _fit(run, max_sd_ratio=0.3, max_range_ratio=None)
