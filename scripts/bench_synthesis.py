@@ -155,13 +155,14 @@ def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
 
 
 def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int | None,
-           n_trees: int, n_boot: int, save: Path | None = None) -> dict[tuple[str, str, int], float]:
+           n_trees: int, n_boot: int, save: Path | None = None, only: str = ""
+           ) -> dict[tuple[str, str, int], float]:
     """The held-out measure's table and summary; returns the difference of each (model, series, seed).
 
     ``save``: a JSON-lines file that gets one record per row as it is measured (``--combine`` reads
     them back, so runs of different models or seeds make one summary and one Wilcoxon table)."""
     need = min_frames(30.0)
-    long = [(name, s) for name, s in series if s.n_frames >= need]
+    long = [(name, s) for name, s in series if s.n_frames >= need and only in name]
     print(f"## (b) held-out measure with a floor on the {len(long)} series of {need} frames or more\n")
     count = "as many syntheses as the floor's pieces (2)" if n_synth is None else f"{n_synth} syntheses"
     print(f"Fit on the first two thirds, {count}, each as long as a piece of the training part (about "
@@ -275,11 +276,20 @@ def main() -> None:
     ap.add_argument("--trees", type=int, default=100)
     ap.add_argument("--boot", type=int, default=400)
     ap.add_argument("--part", nargs="+", default=["a", "b"], choices=["a", "b"])
+    ap.add_argument("--only", default="", help="part (b): only the series whose name contains this")
+    ap.add_argument("--combine", type=Path, nargs="+", default=None,
+                    help="no measuring: the summary and Wilcoxon tables of these --save files (a later "
+                         "record of the same model, series and seed replaces an earlier one)")
     ap.add_argument("--long-synth", type=int, default=0,
                     help=f"part (a): also this many syntheses of {LONG_FRAMES} frames per fit")
     ap.add_argument("--save", type=Path, default=None,
                     help="JSON-lines file that part (b) appends one record per row to")
     args = ap.parse_args()
+    if args.combine:
+        from _bench_synthesis_combine import combine
+
+        combine(args.combine, args.pairs)
+        return
     if not args.mocap.is_dir():
         print(f"{args.mocap} is absent; skipped")
         return
@@ -294,7 +304,7 @@ def main() -> None:
         part_a(series[:17] if args.dataset2 else series, models, seeds, args.n_synth or 3,
                args.long_synth)
     if "b" in args.part:
-        rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save)
+        rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save, args.only)
         wilcoxon_pairs(rows, args.pairs)
     print(f"Total {time.perf_counter() - t0:.0f} s.")
 
