@@ -91,3 +91,16 @@ def test_a_model_no_cap_can_bring_in_range_is_refused_with_the_series_length(tak
     with pytest.raises(UnboundedModelError, match=r"cannot model series of \[41\] frames \(1\.4 s\).*"
                        r"allowed 0\.2.*needs a longer series"):
         _fit(kind, s, max_range_ratio=0.2)
+
+
+@pytest.mark.slow
+def test_ar_ml_bounds_its_maximum_likelihood_dynamics():
+    # measured on 16_15 (118 frames): unbounded reach 0.82 at radius 0.999; with max_range_ratio=0.6
+    # the ML lags are capped at radius 0.98 (reach 0.57) and B and the densities refitted with A held
+    path = CMU / "subject16" / "16_15.amc"
+    s = longest_finite_run(load_mocap(str(path), fps=30.0).select(JOINTS))
+    m = _fit("ar-ml", s, max_range_ratio=0.6)
+    shift = ar_mean_shift(m.A_, m.components_, m.residuals_)
+    reach = range_ratio(m.mean_ + shift, ar_stationary_sd(m.A_, m.components_, m.residuals_), [s])
+    assert reach <= 0.6 and m.spectral_radius_ <= 0.98 + 1e-9
+    assert np.isfinite(m.loglik_) and _share_leaving(m, s) <= 0.05
