@@ -57,7 +57,7 @@ class ARModel(InputDrivenModel):
         recomputed with the scaled coefficients.
     max_radius : float, default 0.995
         Largest eigenvalue modulus kept when ``stable``.
-    max_range_ratio : float or None, default 1.0
+    max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
         Bound on the syntheses' stationary reach (``|mean - centre| + 3 sd`` per joint, the input
         drawn as the residuals) over the data's half range plus 45 degrees: past it the lags are
         scaled to smaller radii (``_bounded.BOUND_RADII``), or the fit is refused with
@@ -134,7 +134,7 @@ class ARModel(InputDrivenModel):
         ica_restarts: int = 4,
         max_order: int = 6,
         random_state: RandomStateLike = None,
-        max_range_ratio: float | None = 1.0,
+        max_range_ratio: float | None = None,
     ) -> None:
         self.order = order
         self.input = input

@@ -42,7 +42,7 @@ class ARMLModel(ARModel):
         As :class:`ARModel` (they shape the two-stage start and the stability limit). When the ML
         estimate has spectral radius above ``max_radius`` (and ``stable``), its lag coefficients are
         scaled as ARModel scales them and ``B`` and the densities are refitted with ``A`` held.
-    max_range_ratio : float or None, default 1.0
+    max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
         As :class:`ARModel`, applied to the start and again to the ML estimate (lags scaled, then
         ``B`` and the densities refitted with ``A`` held): the ML dynamics put modes at the radius
         limit, and their syntheses left the range on 13 of 88 held-out rows without it.
@@ -79,7 +79,7 @@ class ARMLModel(ARModel):
         n_mixture: int = 4,
         max_iter: int = 100,
         random_state: np.random.Generator | int | None = None,
-        max_range_ratio: float | None = 1.0,
+        max_range_ratio: float | None = None,
     ) -> None:
         super().__init__(order, input="ica", order_criterion=order_criterion, stable=stable,
                          max_radius=max_radius, ridge=ridge, n_components=n_components,

@@ -28,8 +28,9 @@ logger = logging.getLogger(__name__)
 BOUND_RADII = (0.99, 0.98, 0.96, 0.93, 0.9)
 
 
-#: Stationary sds a synthesis reaches: a few hundred frames of a gait span tens of stride-long
-#: correlation times, whose Gaussian maximum is about 3 sd (a sinusoid's peak is 1.4 sd).
+#: Stationary sds a synthesis is allowed to reach: 600 frames of a gait span tens of stride-long
+#: correlation times on 4 joints, whose Gaussian maximum is 3-4 sd (a sinusoid's peak is 1.4 sd); at 3
+#: the LDS kinds still left it on 1-4 of the 17 short takes in 600-frame syntheses, at 4 on 0-1.
 EXCURSION_SD = 4.0
 #: How far past the data's range a synthesis may go: the issue's in-range criterion
 #: (``evaluate.RANGE_MARGIN_DEG``, 45 degrees; the two are asserted equal in the tests).
@@ -193,3 +194,31 @@ def _range_error(who: str, items: list[AngleSeries], first: float, last: float, 
         f"eigenvalue pulled to radius {radius:.3g}); identified from so few frames (about a stride), "
         "its noise gain is larger than the gait it should drive: it needs a longer series "
         "(or max_range_ratio=None)")
+
+
+def bound_state_space(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, mean: np.ndarray,
+                      items: list[AngleSeries], limit: float, who: str) -> np.ndarray:
+    """``a`` of ``x(t+1) = A x + B v``, ``y = mean + C x + w`` (``v`` unit-variance, ``cov w = R``), or
+    ``a`` scaled (every eigenvalue times ``c``, frequencies kept; ``B, C, R`` kept) to the largest
+    radius of ``BOUND_RADII`` whose :func:`range_ratio` is within ``limit``.
+
+    Raises ``UnboundedModelError`` (the ratios, the series' length and what would do) if none is.
+    """
+    def ratio(m: np.ndarray) -> float:
+        if np.max(np.abs(np.linalg.eigvals(m))) >= 1:
+            return float("inf")
+        p = solve_discrete_lyapunov(m, b @ b.T)
+        return range_ratio(mean, np.sqrt(np.maximum(np.diag(c @ p @ c.T + r), 0.0)), items)
+
+    radius = float(np.max(np.abs(np.linalg.eigvals(a))))
+    worst, out = [ratio(a)], a
+    for cap in (x for x in BOUND_RADII if x < radius):
+        if worst[-1] <= limit:
+            break
+        out = a * (cap / radius)
+        worst.append(ratio(out))
+        logger.info("%s: range ratio %.2f; radius capped at %.2f", who, worst[-2], cap)
+    if worst[-1] > limit:
+        raise _range_error(who, items, worst[0], worst[-1], limit,
+                           float(np.max(np.abs(np.linalg.eigvals(out)))))
+    return out

@@ -128,7 +128,7 @@ class DynamicICA(ARModel):
         max_order: int = 6,
         ridge: float = 0.0,
         random_state: RandomStateLike = None,
-        max_range_ratio: float | None = 1.0,
+        max_range_ratio: float | None = None,
     ) -> None:
         super().__init__(order, input="ica", order_criterion=order_criterion, stable=stable,
                          max_radius=max_radius, ridge=ridge, n_components=n_components, n_bins=n_bins,

@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InputShapeError, listed
 from ..series import AngleSeries
 from ._base import GaitModel, as_series_list, check_series
+from ._bounded import bound_state_space
 from ._linear import eigen_summary, spectral_radius
 from ._particle_em import gaussian_start, particle_em
 from ._particle_params import checked_params, set_params
@@ -84,6 +85,10 @@ class ParticleLDS(GaitModel):
         ``random_state`` wins when both are given).
     random_state : int, numpy.random.Generator, RandomState or None, default None
         As ``rng``, by scikit-learn's name (``fit``'s ``rng`` overrides both).
+    max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
+        Bound on the syntheses' stationary reach (``_bounded.range_ratio``): past it EM's ``A`` is
+        scaled to smaller radii (``B, C, R`` kept), or the fit is refused with ``UnboundedModelError``
+        naming the series' length (``_bounded.bound_state_space``); None: no bound.
 
     Attributes
     ----------
@@ -107,7 +112,8 @@ class ParticleLDS(GaitModel):
     def __init__(self, n_states: int | None = None, *, n_particles: int = 1000, density: str = "laplace",
                  n_em_iter: int = 10, n_smooth: int = 10, stable: bool = True, max_radius: float = 0.995,
                  diagonal_R: bool = True, m_step: str = "ica",
-                 rng: np.random.Generator | int | None = None, random_state: RandomStateLike = None) -> None:
+                 rng: np.random.Generator | int | None = None, random_state: RandomStateLike = None,
+                 max_range_ratio: float | None = None) -> None:
         self.n_states = n_states
         self.n_particles = n_particles
         self.density = density
@@ -119,6 +125,7 @@ class ParticleLDS(GaitModel):
         self.m_step = m_step
         self.rng = rng
         self.random_state = random_state
+        self.max_range_ratio = max_range_ratio
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -211,6 +218,8 @@ class ParticleLDS(GaitModel):
             y - mu, g, density=self.density, n_iter=int(self.n_em_iter), n_particles=int(self.n_particles),
             n_smooth=int(self.n_smooth), diagonal_R=bool(self.diagonal_R), max_radius=max_r,
             m_step=self.m_step, rng=rng)
+        if self.max_range_ratio is not None:  # EM's A leaves the range on short takes (docs/synthesis.md)
+            A = bound_state_space(A, B, C, R, mu, [s], float(self.max_range_ratio), "ParticleLDS")
         self.A_, self.B_, self.C_, self.R_ = A, B, C, R
         self.x0_mean_, self.x0_cov_ = m0, P0
         self.mean_ = mu

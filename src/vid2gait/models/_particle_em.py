@@ -40,7 +40,7 @@ def gaussian_start(series: AngleSeries, y0: np.ndarray, *, n_states: int | None,
 
     from ._subspace import SubspaceLDS
 
-    sub = SubspaceLDS(order=n_states).fit(series)
+    sub = SubspaceLDS(order=n_states).fit(series)  # no range bound: the class default
     A, C = sub.A_, sub.C_
     d = A.shape[0]
     sig = sub.innovation_cov_

@@ -13,7 +13,8 @@ from ._dynamic_ica import DynamicICA
 from ._particle import ParticleLDS
 from ._subspace import SubspaceLDS
 
-__all__ = ["ModelKind", "MODEL_KINDS", "GAIT_AR", "DEFAULT_RANDOM_STATE", "make_model", "model_class"]
+__all__ = ["ModelKind", "MODEL_KINDS", "GAIT_AR", "GAIT_RANGE", "DEFAULT_RANDOM_STATE", "make_model",
+           "model_class"]
 
 # -- reproducible fits (issue 17): every kind is made with a fixed random_state unless given one
 #: Seed of a model made by a :class:`ModelKind` (or :func:`make_model`) without ``random_state``: the
@@ -31,9 +32,19 @@ def _with_default_seed(cls: type[GaitModel], kwargs: dict[str, Any]) -> dict[str
 # -- end of reproducible fits
 
 #: The AR configuration that keeps real gaits periodic (docs/models.md, scripts/bench_models.py): order
-#: chosen by held-out 1/5/15-step prediction up to 8, light ridge, spectral radius at most 0.999.
+#: chosen by held-out 1/5/15-step prediction up to 8, light ridge, spectral radius at most 0.999, and
+#: the syntheses' stationary reach within the data's range + 45 degrees (``GAIT_RANGE``).
 GAIT_AR: dict[str, Any] = {"order": "auto", "order_criterion": "holdout", "max_order": 8, "ridge": 1e-3,
                            "max_radius": 0.999}
+
+# -- every offered kind bounded in the data's range (issue 17, round 4; docs/synthesis.md)
+#: ``max_range_ratio`` of every gait kind: the reach (``_bounded.range_ratio``, 4 sd) at most the data's
+#: half range + 45 degrees (the evaluation's in-range criterion). The classes default to no bound (a
+#: known system's own range is no bound on it: its data span +-3 sd, its syntheses 4); gaits are
+#: bounded, and on the short takes that left the range it keeps 600-frame syntheses in it.
+GAIT_RANGE: dict[str, Any] = {"max_range_ratio": 1.0}
+GAIT_AR.update(GAIT_RANGE)
+# -- end of the range bound
 
 
 @dataclass(frozen=True)
@@ -62,10 +73,10 @@ class ModelKind:
 MODEL_KINDS: dict[str, ModelKind] = {
     "ar-ica": ModelKind(ARModel, GAIT_AR, {"input": "ica"}),
     "ar-gauss": ModelKind(ARModel, GAIT_AR, {"input": "gaussian"}),
-    "lds": ModelKind(SubspaceLDS, fixed={"input": "gaussian"}),
-    "lds-ica": ModelKind(SubspaceLDS, fixed={"input": "ica"}),
+    "lds": ModelKind(SubspaceLDS, GAIT_RANGE, fixed={"input": "gaussian"}),
+    "lds-ica": ModelKind(SubspaceLDS, GAIT_RANGE, fixed={"input": "ica"}),
     "dynica": ModelKind(DynamicICA, GAIT_AR),
-    "particle": ModelKind(ParticleLDS, order_keyword="n_states"),
+    "particle": ModelKind(ParticleLDS, GAIT_RANGE, order_keyword="n_states"),
 }
 
 # -- maximum likelihood by torch autograd, and a linear system on the gait's phase (docs/ar_ml.md)

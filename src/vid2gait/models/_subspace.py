@@ -73,7 +73,7 @@ class SubspaceLDS(InputDrivenModel):
         1.9-3.3, the others at 0.6-1.0; on 44 longer walks a bound of 1.0 capped 12 fits and damped
         their stride (held-out gap +0.04), 1.5 leaves the stride as it was (docs/synthesis.md); None:
         no bound.
-    max_range_ratio : float or None, default 1.0
+    max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
         Bound on :func:`_bounded.range_ratio`: the stationary reach (``|mean - centre| + 3 sd``) over
         the data's half range plus 45 degrees, every joint; handled as ``max_sd_ratio`` (caps, then
         ``UnboundedModelError`` naming the series' length). The sd bound alone let 1-2 short series
@@ -121,7 +121,7 @@ class SubspaceLDS(InputDrivenModel):
         ica_restarts: int = 4,
         random_state: RandomStateLike = None,
         max_sd_ratio: float | None = 1.5,
-        max_range_ratio: float | None = 1.0,
+        max_range_ratio: float | None = None,
     ) -> None:
         self.order = order
         self.input = input
