@@ -64,15 +64,15 @@ def test_ml_raises_the_likelihood_it_maximises(figures):
 
 
 def test_same_data_and_seed_give_the_same_model_bit_for_bit(tmp_path):
-    ks = known_system(300, seed=5)
-    a = make_model("ar-ml", order=1, random_state=3, max_iter=40).fit(ks.series)
-    b = make_model("ar-ml", order=1, random_state=3, max_iter=40).fit(ks.series)
+    ks = known_system(300, seed=5)  # a known system, not a gait: no range bound (GAIT_RANGE)
+    a = make_model("ar-ml", order=1, random_state=3, max_iter=40, max_range_ratio=None).fit(ks.series)
+    b = make_model("ar-ml", order=1, random_state=3, max_iter=40, max_range_ratio=None).fit(ks.series)
     assert np.array_equal(a.A_, b.A_) and np.array_equal(a.B_, b.B_)
     assert all(np.array_equal(x.means, y.means) and np.array_equal(x.scales, y.scales)
                for x, y in zip(a.densities_, b.densities_))
     assert np.array_equal(a.simulate(100, rng=0).values, b.simulate(100, rng=0).values)
     # fit(rng=...) overrides random_state as the CLI's --seed does
-    c = make_model("ar-ml", order=1, random_state=99, max_iter=40).fit(ks.series, rng=3)
+    c = make_model("ar-ml", order=1, random_state=99, max_iter=40, max_range_ratio=None).fit(ks.series, rng=3)
     assert np.array_equal(a.A_, c.A_)
 
 

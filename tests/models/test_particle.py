@@ -189,7 +189,8 @@ def test_predict_score_and_model_kinds():
     A, B, C, R = _system(rng, r=0.01)
     y = _simulate(rng, A, B, C, R, 120, laplace=True)
     s = AngleSeries(y, fps=30, joint_names=NAMES4)
-    m = make_model("particle", order=4, n_particles=200, n_em_iter=2, n_smooth=4).fit(s, rng=0)
+    m = make_model("particle", order=4, n_particles=200, n_em_iter=2, n_smooth=4,
+                   max_range_ratio=None).fit(s, rng=0)  # a known system, not a gait: no range bound
     assert isinstance(m, ParticleLDS) and m.A_.shape == (4, 4)
     sc = m.score(s, rng=1)
     assert set(sc) >= {"residual_rms_deg", "kl", "prediction_rms_deg", "log_likelihood", "stable"}

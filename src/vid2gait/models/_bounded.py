@@ -191,9 +191,9 @@ def _range_error(who: str, items: list[AngleSeries], first: float, last: float, 
         f"{who} cannot model series of {frames} frames ({seconds:.1f} s): its syntheses would leave "
         f"the data's range (their {EXCURSION_SD:g}-sd reach is {first:.2f} times the data's half range "
         f"+ {np.degrees(RANGE_MARGIN_RAD):.0f} degrees, allowed {limit:g}; still {last:.2f} with every "
-        f"eigenvalue pulled to radius {radius:.3g}); identified from so few frames (about a stride), "
-        "its noise gain is larger than the gait it should drive: it needs a longer series "
-        "(or max_range_ratio=None)")
+        f"eigenvalue pulled to radius {radius:.3g}); identified from these frames, its noise gain is "
+        "larger than the data's spread allows (on gaits: series of about a stride): it needs a longer "
+        "series (or max_range_ratio=None)")
 
 
 def bound_state_space(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, mean: np.ndarray,
