@@ -86,9 +86,8 @@ class ParticleLDS(GaitModel):
     random_state : int, numpy.random.Generator, RandomState or None, default None
         As ``rng``, by scikit-learn's name (``fit``'s ``rng`` overrides both).
     max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
-        Bound on the syntheses' stationary reach (``_bounded.range_ratio``): past it EM's ``A`` is
-        scaled to smaller radii (``B, C, R`` kept), or the fit is refused with ``UnboundedModelError``
-        naming the series' length (``_bounded.bound_state_space``); None: no bound.
+        Bound on the syntheses' stationary reach: past it EM's ``A`` is scaled to smaller radii, or the
+        fit is refused with ``UnboundedModelError`` (``_bounded.bound_state_space``); None: no bound.
 
     Attributes
     ----------
@@ -218,7 +217,7 @@ class ParticleLDS(GaitModel):
             y - mu, g, density=self.density, n_iter=int(self.n_em_iter), n_particles=int(self.n_particles),
             n_smooth=int(self.n_smooth), diagonal_R=bool(self.diagonal_R), max_radius=max_r,
             m_step=self.m_step, rng=rng)
-        if self.max_range_ratio is not None:  # EM's A leaves the range on short takes (docs/synthesis.md)
+        if self.max_range_ratio is not None:  # EM's A left the range on short takes (docs/synthesis.md)
             A = bound_state_space(A, B, C, R, mu, [s], float(self.max_range_ratio), "ParticleLDS")
         self.A_, self.B_, self.C_, self.R_ = A, B, C, R
         self.x0_mean_, self.x0_cov_ = m0, P0
