@@ -64,7 +64,7 @@ def test_reach_of_a_known_ar1_with_a_mean_input():
 @pytest.mark.parametrize("take", sorted(TAKES))
 def test_range_bound_keeps_600_frame_syntheses_in_range_where_the_sd_bound_did_not(takes, take):
     # measured (lds, seed 0; 20 syntheses of 600 frames): with the sd bound alone 16 (09_06) and 15
-    # (16_35) of 20 leave the range 45 degrees past it; with the range bound none (radius 0.96, 0.93)
+    # (16_35) of 20 leave the range 45 degrees past it; with the range bound none (radius 0.93, 0.90)
     s = takes[take]
     sd_only = _fit("lds", s, max_range_ratio=None)
     bounded = _fit("lds", s)
@@ -75,7 +75,7 @@ def test_range_bound_keeps_600_frame_syntheses_in_range_where_the_sd_bound_did_n
 
 @pytest.mark.parametrize("kind", ["ar-gauss", "lds-ica"])
 def test_every_short_take_is_in_range_or_refused(takes, kind):
-    # measured: ar-gauss 0 of 20 on both takes (radius 0.999 and 0.98), lds-ica 0 of 20 (0.96, 0.93)
+    # measured: ar-gauss 0 of 20 on both takes (radius 0.999 and 0.98), lds-ica 0 of 20 (0.93, 0.90)
     for s in takes.values():
         try:
             m = _fit(kind, s)

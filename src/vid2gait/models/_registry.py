@@ -13,8 +13,8 @@ from ._dynamic_ica import DynamicICA
 from ._particle import ParticleLDS
 from ._subspace import SubspaceLDS
 
-__all__ = ["ModelKind", "MODEL_KINDS", "GAIT_AR", "GAIT_RANGE", "DEFAULT_RANDOM_STATE", "make_model",
-           "model_class"]
+__all__ = ["ModelKind", "MODEL_KINDS", "GAIT_AR", "GAIT_RANGE", "GAIT_RANGE_LDS", "DEFAULT_RANDOM_STATE",
+           "make_model", "model_class"]
 
 # -- reproducible fits (issue 17): every kind is made with a fixed random_state unless given one
 #: Seed of a model made by a :class:`ModelKind` (or :func:`make_model`) without ``random_state``: the
@@ -44,6 +44,10 @@ GAIT_AR: dict[str, Any] = {"order": "auto", "order_criterion": "holdout", "max_o
 #: bounded, and on the short takes that left the range it keeps 600-frame syntheses in it.
 GAIT_RANGE: dict[str, Any] = {"max_range_ratio": 1.0}
 GAIT_AR.update(GAIT_RANGE)
+#: The LDS kinds' bound: a reach of 4.5 sds (0.89 x 4). At 4 ``lds-ica``'s 600-frame syntheses still
+#: left CMU 16_55 (46 frames) in one seed of three; at 4.5 that series is refused and no LDS synthesis
+#: on the 17 or the 44 series leaves the range, for +0.01 on the held-out gap (docs/synthesis.md).
+GAIT_RANGE_LDS: dict[str, Any] = {"max_range_ratio": 0.89}
 # -- end of the range bound
 
 
@@ -73,8 +77,8 @@ class ModelKind:
 MODEL_KINDS: dict[str, ModelKind] = {
     "ar-ica": ModelKind(ARModel, GAIT_AR, {"input": "ica"}),
     "ar-gauss": ModelKind(ARModel, GAIT_AR, {"input": "gaussian"}),
-    "lds": ModelKind(SubspaceLDS, GAIT_RANGE, fixed={"input": "gaussian"}),
-    "lds-ica": ModelKind(SubspaceLDS, GAIT_RANGE, fixed={"input": "ica"}),
+    "lds": ModelKind(SubspaceLDS, GAIT_RANGE_LDS, fixed={"input": "gaussian"}),
+    "lds-ica": ModelKind(SubspaceLDS, GAIT_RANGE_LDS, fixed={"input": "ica"}),
     "dynica": ModelKind(DynamicICA, GAIT_AR),
     "particle": ModelKind(ParticleLDS, GAIT_RANGE, order_keyword="n_states"),
 }
