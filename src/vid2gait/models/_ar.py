@@ -58,7 +58,7 @@ class ARModel(InputDrivenModel):
     max_radius : float, default 0.995
         Largest eigenvalue modulus kept when ``stable``.
     max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
-        Bound on the syntheses' stationary reach (``|mean - centre| + 3 sd`` per joint, the input
+        Bound on the syntheses' stationary reach (``|mean - centre| + 4 sd`` per joint, the input
         drawn as the residuals) over the data's half range plus 45 degrees: past it the lags are
         scaled to smaller radii (``_bounded.BOUND_RADII``), or the fit is refused with
         ``UnboundedModelError`` naming the series' length (``_bounded.bound_ar_lags``); None: none.

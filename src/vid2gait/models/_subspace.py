@@ -74,11 +74,12 @@ class SubspaceLDS(InputDrivenModel):
         their stride (held-out gap +0.04), 1.5 leaves the stride as it was (docs/synthesis.md); None:
         no bound.
     max_range_ratio : float or None, default None (the registry's gait kinds: 1.0, ``GAIT_RANGE``)
-        Bound on :func:`_bounded.range_ratio`: the stationary reach (``|mean - centre| + 3 sd``) over
+        Bound on :func:`_bounded.range_ratio`: the stationary reach (``|mean - centre| + 4 sd``) over
         the data's half range plus 45 degrees, every joint; handled as ``max_sd_ratio`` (caps, then
-        ``UnboundedModelError`` naming the series' length). The sd bound alone let 1-2 short series
-        (36-46 frames, sd ratio 1.24-1.50 but range ratio 1.19-1.23) leave the range: over one stride
-        a gait spans +-1.4 of its sds, a synthesis about 3 (docs/synthesis.md, round 4). None: no bound.
+        ``UnboundedModelError`` naming the series' length). The sd bound alone let 4-7 of 17 short
+        series (sd ratio up to 1.5, reach at 3 sd 1.19-1.23) leave the range in 600-frame syntheses:
+        over a stride a gait spans +-1.4 of its sds, a synthesis 3-4 (docs/synthesis.md, round 4).
+        The registry's ``lds``/``lds-ica`` use 0.89 (``GAIT_RANGE_LDS``). None: no bound.
 
     Attributes
     ----------
