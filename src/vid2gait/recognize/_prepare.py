@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputShapeError, SequenceTooShortError
-from ..models import GaitModel, longest_finite_run, make_model
+from ..models import MODEL_KINDS, GaitModel, longest_finite_run, make_model
 from ..series import AngleSeries
 
 __all__ = ["RECOGNITION_PARAMS", "FPS", "prepare_series", "fit_gait_model", "read_gait", "kind_to_fit"]
@@ -101,6 +101,9 @@ def fit_gait_model(series: AngleSeries, *, model: str = "ar-ica", params: dict[s
     """A model of kind ``model`` (with :data:`RECOGNITION_PARAMS` unless ``params``) fitted on a
     prepared series; a series too short for it raises ``SequenceTooShortError`` naming ``name``."""
     kw = dict(RECOGNITION_PARAMS.get(model, {})) if params is None else dict(params)
+    # -- recognition describes the data, it does not synthesize: no range bound (issue 17, round 4)
+    if model in MODEL_KINDS and "max_range_ratio" in MODEL_KINDS[model].defaults:
+        kw.setdefault("max_range_ratio", None)
     try:
         return make_model(model, **kw).fit(series, rng=rng)
     except SequenceTooShortError as exc:
