@@ -68,8 +68,9 @@ def track_video(video_or_frames: str | os.PathLike | Video | np.ndarray, *,
         The clip (BGR or grey uint8 frames; a path is streamed, :func:`vid2gait.video.stream_video`).
     init : Keypoints, path-like or None
         The initial pose (keypoints JSON of docs/conventions.md, input pixels) at its ``frame``; tracking runs
-        forward from that frame and earlier frames are reported lost. ``None``: automatic
-        initialisation, self-calibrated on short tracking passes (``refine_init``).
+        forward from that frame, and back to the first frame where enough frames precede it
+        (``InitOptions.backward``, :func:`.run._person.tracks_backward`; else they are reported lost).
+        ``None``: automatic initialisation, self-calibrated on short tracking passes (``refine_init``).
     options : TrackOptions, optional
         Every tuning value (:class:`TrackOptions`); each keyword below that is given (not None)
         overrides its field.
