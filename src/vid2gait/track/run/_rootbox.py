@@ -33,6 +33,7 @@ from ...body import Pose
 from .._options import FitOptions
 from ..frame._solver import Prior
 from ._shadow import ShadowFreeBoxes
+from ._trunk import TrunkColumns
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
@@ -94,9 +95,10 @@ class BoxRoot:
 
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
                  sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT,
-                 first_offset: bool = True) -> None:
+                 first_offset: bool = True,
+                 centre_x: Callable[[int, np.ndarray], float | None] | None = None) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
-        self.first_offset = first_offset
+        self.first_offset, self.centre_x = first_offset, centre_x
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
@@ -111,14 +113,21 @@ class BoxRoot:
         seen = self.box_at(frame)
         if seen is None or seen[1] < _MIN_CONFIDENCE:
             return
-        box, h = seen[0] * self.factor, float(seen[0][3] - seen[0][1]) * self.factor
+        h = float(seen[0][3] - seen[0][1]) * self.factor
         if not h > 0:
             return
         if self._offset is None or not self.first_offset:
-            centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
+            centre = self._centre(frame, seen[0])
             self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
         self._height, self._scale = h, float(pose.scale)
         self._measuring = True
+
+    def _centre(self, frame: int, box: np.ndarray) -> np.ndarray:
+        """The box's centre (working px) at run frame ``frame`` of ``box`` (input px); its x the
+        person's trunk column where ``centre_x`` measures one (:class:`._trunk.TrunkColumns`)."""
+        x = None if self.centre_x is None else self.centre_x(frame, box)
+        cx = 0.5 * (box[0] + box[2]) if x is None else x
+        return np.array([cx, 0.5 * (box[1] + box[3])]) * self.factor
 
     def at(self, frame: int) -> RootMeasure | None:
         """The measurement at run frame ``frame``, or None (no box there, or the run's start had none)."""
@@ -131,7 +140,7 @@ class BoxRoot:
         h = float(box[3] - box[1])
         if not h > 0:
             return None
-        centre = np.array([0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])])
+        centre = self._centre(frame, seen[0])
         weak = 1.0 / math.sqrt(min(conf, 1.0))
         sd = np.full(2, self.sigma * h * weak)
         excess = float(box[2] - box[0]) - self.aspect * h  # wider than the person: something merged in
@@ -152,6 +161,7 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
     f0 = int(person.frames[0]) if person.frames.size else 0
     shadow = silhouettes is not None and opts.root_box_shadow
     refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and shadow else None
+    trunk = TrunkColumns(silhouettes, factor) if silhouettes is not None and opts.root_box_trunk else None
 
     def box_at(u: int) -> tuple[np.ndarray, float] | None:
         frame = first + step * u
@@ -161,5 +171,8 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         box = np.asarray(person.boxes[i], dtype=float)
         return (box if refine is None else refine(frame, box)), float(person.confidence[i])
 
+    def centre_x(u: int, box: np.ndarray) -> float | None:
+        return None if trunk is None else trunk(first + step * u, box)
+
     return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma,
-                   first_offset=opts.root_box_first_offset)
+                   first_offset=opts.root_box_first_offset, centre_x=centre_x)
