@@ -7,9 +7,8 @@ stay as they are (:mod:`vid2gait.people`); only the measurement the tracker take
 here: the box's bottom moves up to the feet's row.
 
 A cast shadow darkens the ground by one common factor in every channel: the pixel is ``k`` times its
-background with ``k`` in :data:`SHADOW_GAIN`, its chroma kept (Cucchiara et al. 2003, "Detecting moving
-objects, ghosts and shadows in video streams"; the test: ``foreground._shadow.dimmed_background``).
-The person's own pixels (clothing, skin) rarely are
+background with ``k`` in :data:`SHADOW_GAIN`, its chroma kept (`foreground._shadow.dimmed_background`; Cucchiara et al. 2003, "Detecting moving
+objects, ghosts and shadows in video streams"). The person's own pixels (clothing, skin) rarely are
 the ground's colour scaled: the feet's row is the lowest row of the box, in the box's bottom
 :data:`MAX_TRIM` share, that the person's non-shadow foreground joined to the legs spans
 :data:`FEET_SHARE` of the box's height in; the rows under it are trimmed where shadow pixels outnumber
