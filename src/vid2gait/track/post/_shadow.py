@@ -15,8 +15,6 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..foreground._shadow import dimmed_background
-
 __all__ = ["SHADOW_CHROMA_MAX", "SHADOW_DIMMING_MIN", "frame_shadows", "shadow_mask"]
 
 #: a shadow dims the background at most to this share of its brightness: soft daylight shadows dim by
@@ -34,9 +32,12 @@ def shadow_mask(colour: np.ndarray, background: np.ndarray, foreground: np.ndarr
     ys, xs = np.nonzero(foreground)
     if not len(ys):
         return out
-    i = np.asarray(colour, np.float32)[ys, xs].reshape(len(ys), -1)
-    b = np.asarray(background, np.float32)[ys, xs].reshape(len(ys), -1)
-    out[ys, xs] = dimmed_background(i, b, (SHADOW_DIMMING_MIN, 1.0), SHADOW_CHROMA_MAX)
+    i = np.asarray(colour)[ys, xs].reshape(len(ys), -1).astype(np.float32)
+    b = np.asarray(background)[ys, xs].reshape(len(ys), -1).astype(np.float32)
+    bb = np.maximum(np.einsum("kc,kc->k", b, b), 1.0)
+    alpha = np.einsum("kc,kc->k", i, b) / bb
+    chroma = np.linalg.norm(i - alpha[:, None] * b, axis=1) / np.sqrt(bb)
+    out[ys, xs] = (alpha >= SHADOW_DIMMING_MIN) & (alpha <= 1.0) & (chroma <= SHADOW_CHROMA_MAX)
     return out
 
 

@@ -7,7 +7,7 @@ stay as they are (:mod:`vid2gait.people`); only the measurement the tracker take
 here: the box's bottom moves up to the feet's row.
 
 A cast shadow darkens the ground by one common factor in every channel: the pixel is ``k`` times its
-background with ``k`` in :data:`SHADOW_GAIN`, its chroma kept (`foreground._shadow.dimmed_background`; Cucchiara et al. 2003, "Detecting moving
+background with ``k`` in :data:`SHADOW_GAIN`, its chroma kept (Cucchiara et al. 2003, "Detecting moving
 objects, ghosts and shadows in video streams"). The person's own pixels (clothing, skin) rarely are
 the ground's colour scaled: the feet's row is the lowest row of the box, in the box's bottom
 :data:`MAX_TRIM` share, that the person's non-shadow foreground joined to the legs spans
@@ -22,8 +22,6 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
-
-from ..foreground._shadow import dimmed_background
 
 if TYPE_CHECKING:
     from ..foreground import Silhouettes
@@ -55,11 +53,14 @@ MAX_TRIM = 0.3
 
 def shadow_pixels(image: np.ndarray, background: np.ndarray, noise_sd: float) -> np.ndarray:
     """Per pixel of ``image`` (h, w, 3), whether it is its ``background`` darkened by a common factor
-    in :data:`SHADOW_GAIN` with its chroma kept (within :data:`CHROMA_SHARE` of the background's
-    brightness, or :data:`CHROMA_NOISE_SD` noise sd per channel where that is more):
-    :func:`~vid2gait.track.foreground._shadow.dimmed_background`."""
-    floor = CHROMA_NOISE_SD * noise_sd * np.sqrt(np.shape(image)[-1])
-    return dimmed_background(image, background, SHADOW_GAIN, CHROMA_SHARE, floor)
+    in :data:`SHADOW_GAIN` with its chroma kept (within :data:`CHROMA_NOISE_SD` noise sd or
+    :data:`CHROMA_SHARE` of the background per channel)."""
+    img = np.asarray(image, dtype=np.float32)
+    bg = np.asarray(background, dtype=np.float32)
+    k = np.sum(img * bg, axis=-1) / np.maximum(np.sum(bg * bg, axis=-1), 1.0)  # least squares per pixel
+    tol = np.maximum(np.float32(CHROMA_NOISE_SD * noise_sd), np.float32(CHROMA_SHARE) * bg)
+    kept = np.all(np.abs(img - k[..., None] * bg) <= tol, axis=-1)
+    return kept & (k >= SHADOW_GAIN[0]) & (k <= SHADOW_GAIN[1])
 
 
 def feet_row(foreground: np.ndarray, shadow: np.ndarray, height: float) -> int | None:
