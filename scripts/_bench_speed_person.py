@@ -18,7 +18,8 @@ Printed per clip and initialisation:
 - the RMSE of the legs and near arm as a check that the clip was tracked ("max RMSE", degrees);
 - "jit": with ``kernels=["on", "off"]`` (``--kernels on,off``) each clip is tracked with the
   initialisation's compiled kernels on and off, interleaved (off: their NumPy path, the same outputs:
-  the before and after of 2026-12-21 in one run).
+  the before and after of 2026-12-21 in one run); ``base`` turns off only the kernels of that day's
+  evening session (``_speed2_kernels``: before and after of ``docs/benchmarks.md``'s last section).
 
 Then, per clip, where the whole call's time goes (``timing["parts_seconds"]``, each part's own time,
 ms per frame; "rest": what no part covers) and the frame loop's per-frame stages (``stages_ms``).
@@ -79,6 +80,20 @@ def _init_kernels() -> list:
             _capsules._segments_jit, _capsules._axis_samples_jit]
 
 
+def _speed2_kernels() -> list:
+    """The kernels of the 2026-12-21 evening session (the background model's per-pixel mode): with
+    ``--kernels base,on`` each clip is also tracked with only these off (the code before that session)."""
+    from vid2gait.track.foreground import _background
+
+    return [_background._background_jit]
+
+
+def _off(setting: str) -> list:
+    """The kernels a setting turns off: 'on' none, 'off' all of the initialisation's, 'base' this
+    evening's."""
+    return {"on": [], "off": _init_kernels() + _speed2_kernels(), "base": _speed2_kernels()}[setting]
+
+
 def _track(video, init: str, repeat: int, kernels: list[str]) -> dict:
     """Per kernel setting, the fastest of ``repeat`` whole ``track_video`` calls and the least CPU seconds
     per frame (the settings interleaved)."""
@@ -88,9 +103,8 @@ def _track(video, init: str, repeat: int, kernels: list[str]) -> dict:
     out: dict = {}
     for _ in range(max(repeat, 1)):
         for setting in kernels:
-            saved = {k: _jit._COMPILED.get(k) for k in _init_kernels()}
-            if setting == "off":
-                _jit._COMPILED.update(dict.fromkeys(saved))
+            saved = {k: _jit._COMPILED.get(k) for k in _init_kernels() + _speed2_kernels()}
+            _jit._COMPILED.update(dict.fromkeys(_off(setting)))
             kp = video.keypoints_at(0) if init == "keypoints" else None
             c0 = time.process_time()
             try:
@@ -145,6 +159,7 @@ def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat:
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     _print_speed(rows)
     _print_parts(rows)
+    _print_parts_cpu(rows)
     _print_stages(rows)
     return 0
 
@@ -181,6 +196,18 @@ def _print_parts(rows) -> None:
         cells = [f"{k} {1000 * wall[k] / n:.1f}" + (f" ({1000 * cpu[k] / n:.1f})" if k in top else "")
                  for k in names if k in wall and 1000 * wall[k] / n >= 0.05]
         print(f"{_label(row)} " + ", ".join(cells) + f", rest {1000 * rest / n:.1f}")
+
+
+def _print_parts_cpu(rows) -> None:
+    print("\neach part's own process CPU time, ms per frame ('rest': the whole call's CPU not in a part)")
+    names = list(dict.fromkeys(k for row in rows for k in row[5].timing["parts_cpu_seconds"]))
+    for row in rows:
+        res, cpu_call = row[5], row[6]
+        n = len(res.lost)
+        cpu = res.timing["parts_cpu_seconds"]
+        cells = [f"{k} {1000 * cpu[k] / n:.1f}" for k in names if k in cpu and 1000 * cpu[k] / n >= 0.05]
+        rest = 1000 * cpu_call - 1000 * sum(cpu.values()) / n
+        print(f"{_label(row)} " + ", ".join(cells) + f", rest {rest:.1f}")
 
 
 def _largest(parts: dict[str, float]) -> list[str]:

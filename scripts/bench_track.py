@@ -3,7 +3,7 @@ per-frame cost to one OpenCV DIS (fast preset) optical flow on the same frames, 
 
 Usage: ``python scripts/bench_track.py [--frames N] [--repeat R] [--threads T] [--gait walk|run]
 [--no-prefetch] [--renderer stick|person [--sizes 320x240,640x480] [--seeds 0] [--inits keypoints,auto]
-[--kernels on,off]]``
+[--kernels base,on,off]]``
 (prints two tables; figures for docs/benchmarks.md; "max RMSE" is the largest per-joint error over the
 legs and the near arm, "far arm" the far arm's, degrees). Frames are rendered stick-figure walks
 (``vid2gait.synthetic``), tracked from the keypoints of frame 0; rendering and initialisation are not
@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="0", help="--renderer person: render seeds (odd: facing left)")
     ap.add_argument("--inits", default="keypoints", help="--renderer person: keypoints and/or auto")
     ap.add_argument("--kernels", default="on",
-                    help="--renderer person: the initialisation's compiled kernels 'on', 'off' or 'on,off'")
+                    help="--renderer person: the initialisation's compiled kernels 'on', 'off', 'base' "
+                         "(scripts/_bench_speed_person.py) or several, e.g. 'base,on'")
     args = ap.parse_args(argv)
     if args.renderer == "person":
         from _bench_speed_person import person_bench

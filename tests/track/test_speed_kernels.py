@@ -109,3 +109,33 @@ def test_compiled_capsule_geometry_matches_numpy_bit_for_bit(monkeypatch):
     for a, b in zip(samples_a, samples_b, strict=True):
         assert a.shape == b.shape
         np.testing.assert_array_equal(a, b)
+
+
+def _scene_with_walker(n_channels: int) -> tuple[np.ndarray, np.ndarray]:
+    """25 frames (float32) of a textured background under sensor noise (sigma 2) with a block of
+    varied colours crossing it, covering columns 30-48 in 60 % of the frames, and the background."""
+    rng = np.random.default_rng(5)
+    bg = rng.uniform(20.0, 235.0, (60, 80, n_channels)).astype(np.float32)
+    frames = np.repeat(bg[None], 25, axis=0) + rng.normal(0.0, 2.0, (25, 60, 80, n_channels))
+    for k in range(25):  # 30 px wide, moving 2 px a frame: columns 30-48 are covered in 15 frames
+        frames[k, 10:50, 2 * k:2 * k + 30] = rng.uniform(0.0, 255.0, (40, 30, n_channels))
+    frames[:, 55:, :10] = rng.uniform(0.0, 255.0, (25, 5, 10, n_channels))  # no colour comes back here
+    return frames.astype(np.float32), bg
+
+
+@pytest.mark.parametrize("n_channels", [3, 1])
+def test_compiled_background_model_matches_numpy_bit_for_bit(monkeypatch, n_channels):
+    from vid2gait.track.foreground import _background
+
+    assert _jit.compiled(_background._background_jit) is not None
+    frames, bg = _scene_with_walker(n_channels)
+    a = _background.background(frames)
+    b = _without(monkeypatch, [_background._background_jit], _background.background, frames)
+    np.testing.assert_array_equal(a, b)
+    # the mode is the background where the walker covers a pixel in most frames (a median keeps him):
+    # 90th percentile of the error there, mode 2.6 (colour) and 7.1 (grey), median 46.6 and 29.3 measured
+    covered = (slice(10, 50), slice(30, 49))
+    assert np.percentile(np.abs(a - bg).max(axis=-1)[covered], 90) < 10.0
+    assert np.percentile(np.abs(np.median(frames, axis=0) - bg).max(axis=-1)[covered], 90) > 25.0
+    # (colour: some pixels have no sample near all three modes, and take the median's path there too)
+    assert _background._background_numpy(frames, 16.0, 16)[1][55:, :10].any() == (n_channels == 3)

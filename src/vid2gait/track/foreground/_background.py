@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..._jit import compiled
+
 logger = logging.getLogger(__name__)
 
 #: Longest side of the working resolution (pixels); larger clips are shrunk to it.
@@ -94,6 +96,21 @@ def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
     a slow walk), where a temporal median would keep a ghost of the person.
     """
     n_bins = int(np.ceil(256.0 / bin_width))
+    kernel = compiled(_background_jit)
+    if kernel is not None and work.dtype == np.float32:  # the same operations per pixel, compiled
+        out = np.empty(work.shape[1:], np.float32)
+        empty = np.empty(work.shape[1:3], np.bool_)
+        kernel(np.ascontiguousarray(work), np.float32(bin_width), n_bins, out, empty)
+    else:
+        out, empty = _background_numpy(work, bin_width, n_bins)
+    if empty.any():
+        k = work.shape[0]
+        out[empty] = np.partition(work[:, empty], k // 2, axis=0)[k // 2]
+    return out
+
+
+def _background_numpy(work: np.ndarray, bin_width: float, n_bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`background`'s mode-selected mean and the pixels with no sample near every mode (NumPy)."""
     sel = np.ones(work.shape[:3], bool)
     for c in range(work.shape[-1]):
         b = np.clip((work[..., c] / bin_width).astype(np.int16), 0, n_bins - 1)
@@ -106,11 +123,45 @@ def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
     w = sel.astype(np.float32)[..., None]
     n = w.sum(axis=0)
     out = (work * w).sum(axis=0) / np.maximum(n, 1.0)
-    empty = n[..., 0] == 0
-    if empty.any():
-        k = work.shape[0]
-        out[empty] = np.partition(work[:, empty], k // 2, axis=0)[k // 2]
-    return out
+    return out, n[..., 0] == 0
+
+
+def _background_jit(work, bin_width, n_bins, out, empty):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`_background_numpy` one pixel at a time into ``out`` (h, w, c) and ``empty`` (h, w): the
+    float32 bins, the smoothed histogram's first maximum, the float32 sum in frame order."""
+    k, h, w, n_c = work.shape
+    bins = np.empty((n_c, k), np.int64)
+    counts = np.zeros(n_bins, np.int64)
+    sel = np.empty(k, np.bool_)
+    for y in range(h):
+        for x in range(w):
+            sel[:] = True
+            for c in range(n_c):
+                counts[:] = 0
+                for i in range(k):
+                    b = min(max(int(work[i, y, x, c] / bin_width), 0), n_bins - 1)
+                    bins[c, i] = b
+                    counts[b] += 1
+                mode, best = 0, -1
+                for j in range(n_bins):
+                    smooth = counts[j]
+                    smooth += counts[j - 1] if j > 0 else 0
+                    smooth += counts[j + 1] if j < n_bins - 1 else 0
+                    if smooth > best:
+                        mode, best = j, smooth
+                for i in range(k):
+                    if abs(bins[c, i] - mode) > 1:
+                        sel[i] = False
+            n = 0
+            for i in range(k):
+                n += sel[i]
+            for c in range(n_c):
+                acc = np.float32(0.0)
+                for i in range(k):
+                    if sel[i]:
+                        acc += work[i, y, x, c]
+                out[y, x, c] = acc / np.float32(max(n, 1))
+            empty[y, x] = n == 0
 
 
 def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
