@@ -16,6 +16,7 @@ Printed per clip and initialisation:
 - "CPU ms": the process CPU time of the whole call per frame (all threads): steadier than wall time on
   a shared machine;
 - the RMSE of the legs and near arm as a check that the clip was tracked ("max RMSE", degrees);
+- "same": whether the track agrees to the bit with the clip's first setting's;
 - "jit": with ``kernels=["on", "off"]`` (``--kernels on,off``) each clip is tracked with the
   initialisation's compiled kernels on and off, interleaved (off: their NumPy path, the same outputs:
   the before and after of 2026-12-21 in one run); ``base`` turns off only the kernels of that day's
@@ -81,11 +82,13 @@ def _init_kernels() -> list:
 
 
 def _speed2_kernels() -> list:
-    """The kernels of the 2026-12-21 evening session (the background model's per-pixel mode): with
-    ``--kernels base,on`` each clip is also tracked with only these off (the code before that session)."""
+    """The kernels of the 2026-12-21 evening session (the background model's per-pixel mode, the
+    foreground blobs' pixel statistics, the automatic initialisation's capsule cover): with ``--kernels
+    base,on`` each clip is also tracked with only these off (the code before that session)."""
     from vid2gait.track.foreground import _background
+    from vid2gait.track.init import _capsules
 
-    return [_background._background_jit]
+    return [_background._background_jit, _background._blob_stats_jit, _capsules._covered_jit]
 
 
 def _off(setting: str) -> list:
@@ -172,15 +175,26 @@ def _label(row) -> str:
 def _print_speed(rows) -> None:
     print(f"{'clip':13s} {'size':>9s} {'seed':>4} {'init':9s} {'jit':>3s} {'loop fps':>8} {'whole fps':>9} "
           f"{'DIS ms':>6} {'MEDIUM':>6} {'loop/DIS':>8} {'whole/DIS':>9} {'CPU ms':>7} {'reinit':>6} "
-          f"{'max RMSE':>8}")
+          f"{'max RMSE':>8} same")
+    first: dict = {}
     for row in rows:
         res, cpu, dis, err = row[5:]
+        ref = first.setdefault(row[:4], res)
         t = res.timing
         n = len(res.lost)
         whole_ms, loop_ms = 1000.0 * t["seconds"] / n, 1000.0 / t["loop_fps"]
         print(f"{_label(row)} {t['loop_fps']:>8.1f} {n / t['seconds']:>9.1f} {dis['FAST']:>6.2f} "
               f"{dis['MEDIUM']:>6.2f} {loop_ms / dis['FAST']:>8.1f} {whole_ms / dis['FAST']:>9.1f} "
-              f"{1000 * cpu:>7.1f} {res.info['reinit']:>6d} {err:>8.2f}")
+              f"{1000 * cpu:>7.1f} {res.info['reinit']:>6d} {err:>8.2f} {_same(res, ref)}")
+
+
+def _same(a, b) -> str:
+    """'yes' where two tracks of one clip agree to the bit (angles, keypoints, residuals, lost frames,
+    confidence, root), else 'NO'."""
+    pairs = [(a.angles.values, b.angles.values), (a.angles.root, b.angles.root), (a.keypoints, b.keypoints),
+             (a.residuals, b.residuals),
+             (a.lost, b.lost), (a.confidence, b.confidence)]
+    return "yes" if all(np.array_equal(x, y, equal_nan=True) for x, y in pairs) else "NO"
 
 
 def _print_parts(rows) -> None:

@@ -139,3 +139,36 @@ def test_compiled_background_model_matches_numpy_bit_for_bit(monkeypatch, n_chan
     assert np.percentile(np.abs(np.median(frames, axis=0) - bg).max(axis=-1)[covered], 90) > 25.0
     # (colour: some pixels have no sample near all three modes, and take the median's path there too)
     assert _background._background_numpy(frames, 16.0, 16)[1][55:, :10].any() == (n_channels == 3)
+
+
+def test_compiled_blobs_and_capsule_cover_match_numpy_bit_for_bit(monkeypatch):
+    from vid2gait.track.foreground import _background
+
+    kernels = [_background._blob_stats_jit, cap._covered_jit]
+    assert all(_jit.compiled(k) is not None for k in kernels)
+    # blobs: a drawn figure (its area known) among speckle, a view of it, many small components
+    truth = np.array([160.0, 120.0, 0.05, math.log(40.0), 0.4, 0.2, -0.3, 0.6, 0.3, 0.4, -0.4, 0.3])
+    ends, radii = cap.segments(truth, 1)
+    figure = draw_capsules(ends, radii, (240, 320))
+    rng = np.random.default_rng(4)
+    masks = [figure | (rng.random((240, 320)) < 0.02), figure[20:200, 40:300], rng.random((240, 320)) < 0.3]
+    yy, xx = np.mgrid[0:240, 0:320]
+    pts = [np.stack([xx.ravel(), yy.ravel()], 1).astype(float), rng.uniform(0.0, 320.0, (20000, 2))]
+
+    def run():
+        found = [_background.blobs(m, min_area=a) for m in masks for a in (1, 20)]
+        return found, [cap.covered(ends, radii, p) for p in pts]
+
+    (blobs_a, cover_a), (blobs_b, cover_b) = run(), _without(monkeypatch, kernels, run)
+    for fa, fb in zip(blobs_a, blobs_b, strict=True):
+        assert [(b.area, b.bbox) for b in fa] == [(b.area, b.bbox) for b in fb]
+        for a, b in zip(fa, fb, strict=True):
+            np.testing.assert_array_equal(a.mask, b.mask)
+            np.testing.assert_array_equal(a.centroid, b.centroid)
+    # the figure is the largest blob of the first mask, with the speckle that touches it (measured 1.035)
+    assert 1.0 <= blobs_a[1][0].area / figure.sum() < 1.05
+    np.testing.assert_array_equal(cover_a[0], cover_b[0])
+    np.testing.assert_array_equal(cover_a[1], cover_b[1])
+    # the cover is the drawn figure up to the rasteriser's rounding at the outline (measured 0.44 % of the
+    # frame: 341 outline pixels of the figure's 3619)
+    assert np.mean(cover_a[0].reshape(240, 320) != figure) < 0.01

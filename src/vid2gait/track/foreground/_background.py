@@ -203,25 +203,62 @@ def blobs(mask: np.ndarray, *, min_area: int) -> list[Blob]:
     """
     grown = cv2.dilate(mask.astype(np.uint8), np.ones((5, 5), np.uint8))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
-    out = []
-    for i in range(1, n):
-        if stats[i, cv2.CC_STAT_AREA] < min_area:
-            continue
-        comp = (labels == i) & mask
-        area = int(comp.sum())
-        if area < min_area:
-            continue
-        ys, xs = np.nonzero(comp)
-        out.append(
-            Blob(
-                mask=comp,
-                area=area,
-                centroid=np.array([xs.mean(), ys.mean()]),
-                bbox=(int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1),
-            )
-        )
+    kernel = compiled(_blob_stats_jit)
+    if kernel is not None and mask.dtype == np.bool_:
+        out = _blobs_compiled(kernel, mask, n, labels, stats, min_area)
+    else:
+        out = []
+        for i in range(1, n):
+            if stats[i, cv2.CC_STAT_AREA] < min_area:
+                continue
+            comp = (labels == i) & mask
+            area = int(comp.sum())
+            if area < min_area:
+                continue
+            ys, xs = np.nonzero(comp)
+            out.append(Blob(mask=comp, area=area, centroid=np.array([xs.mean(), ys.mean()]),
+                            bbox=(int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)))
     out.sort(key=lambda b: -b.area)
     return out
+
+
+def _blobs_compiled(kernel, mask: np.ndarray, n: int, labels: np.ndarray, stats: np.ndarray,
+                    min_area: int) -> list[Blob]:
+    """:func:`blobs`' components from one compiled pass over the pixels (each component's pixel count,
+    coordinate sums and box), its mask drawn in its box only: the same blobs, without a full-frame
+    comparison per component. The centroid is the exact integer sum over the count, as NumPy's mean of
+    the coordinates (exact in float64 below 2**53)."""
+    sums = np.zeros((n, 7), np.int64)  # count, sum x, sum y, x0, y0, x1, y1
+    sums[:, 3:5] = np.iinfo(np.int64).max
+    kernel(labels, np.ascontiguousarray(mask), sums)
+    out = []
+    for i in range(1, n):
+        area, sx, sy, x0, y0, x1, y1 = (int(v) for v in sums[i])
+        if stats[i, cv2.CC_STAT_AREA] < min_area or area < max(min_area, 1):
+            continue
+        comp = np.zeros(mask.shape, np.bool_)
+        comp[y0:y1, x0:x1] = (labels[y0:y1, x0:x1] == i) & mask[y0:y1, x0:x1]
+        out.append(Blob(mask=comp, area=area, centroid=np.array([sx / area, sy / area]),
+                        bbox=(x0, y0, x1, y1)))
+    return out
+
+
+def _blob_stats_jit(labels, mask, sums):  # pragma: no cover - compiled (vid2gait._jit)
+    """Per label of ``labels`` over the pixels of ``mask``: count, x and y sums, box (x0, y0, x1, y1;
+    inclusive-exclusive) into ``sums`` (n_labels, 7)."""
+    h, w = labels.shape
+    for y in range(h):
+        for x in range(w):
+            i = labels[y, x]
+            if i == 0 or not mask[y, x]:
+                continue
+            sums[i, 0] += 1
+            sums[i, 1] += x
+            sums[i, 2] += y
+            sums[i, 3] = min(sums[i, 3], x)
+            sums[i, 4] = min(sums[i, 4], y)
+            sums[i, 5] = max(sums[i, 5], x + 1)
+            sums[i, 6] = max(sums[i, 6], y + 1)
 
 
 def pick(found: list[Blob], *, near: np.ndarray | None, previous: Blob | None = None) -> Blob | None:

@@ -255,7 +255,7 @@ def _iou(ends: np.ndarray, radii: np.ndarray, sil: np.ndarray) -> float:
     x0, y0 = max(0, xs.min() - m), max(0, ys.min() - m)
     x1, y1 = min(sil.shape[1], xs.max() + m), min(sil.shape[0], ys.max() + m)
     yy, xx = np.mgrid[y0:y1, x0:x1]
-    model = (cap.distances(ends, radii, np.stack([xx.ravel(), yy.ravel()], 1).astype(float)) <= 0).any(0)
+    model = cap.covered(ends, radii, np.stack([xx.ravel(), yy.ravel()], 1).astype(float))
     s = sil[y0:y1, x0:x1].ravel()
     return float((model & s).sum() / max((model | s).sum(), 1))
 

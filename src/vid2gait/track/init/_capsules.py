@@ -190,6 +190,34 @@ def distances(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarra
     return np.sqrt(((pts[None] - q) ** 2).sum(-1)) - radii[:, None]
 
 
+def covered(ends: np.ndarray, radii: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Boolean ``(n_points,)``: the pixels ``pts`` inside any capsule (:func:`distances` <= 0), compiled
+    where Numba is (the same operations per point and capsule: the same pixels)."""
+    kernel = compiled(_covered_jit)
+    if kernel is None:
+        return np.asarray((distances(ends, radii, pts) <= 0).any(0))
+    out = np.zeros(len(pts), np.bool_)
+    kernel(np.ascontiguousarray(ends, dtype=float), np.ascontiguousarray(radii, dtype=float),
+           np.ascontiguousarray(pts, dtype=float), out)
+    return out
+
+
+def _covered_jit(ends, radii, pts, out):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`covered` into ``out``: :func:`distances`' arithmetic, one point and capsule at a time."""
+    for k in range(ends.shape[0]):
+        ax, ay = ends[k, 0, 0], ends[k, 0, 1]
+        dx, dy = ends[k, 1, 0] - ax, ends[k, 1, 1] - ay
+        dd = max(dx * dx + dy * dy, 1e-12)
+        for i in range(pts.shape[0]):
+            if out[i]:
+                continue
+            px, py = pts[i, 0], pts[i, 1]
+            t = min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
+            ex, ey = px - (ax + t * dx), py - (ay + t * dy)
+            if np.sqrt(ex * ex + ey * ey) - radii[k] <= 0:
+                out[i] = True
+
+
 def axis_samples(ends: np.ndarray, radii: np.ndarray, *, n_along: int = 5) -> np.ndarray:
     """Points inside each capsule: along the axis and at ±0.6 radius across it.
 
