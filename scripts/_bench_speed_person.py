@@ -20,7 +20,8 @@ Printed per clip and initialisation:
 - "jit": with ``kernels=["on", "off"]`` (``--kernels on,off``) each clip is tracked with the
   initialisation's compiled kernels on and off, interleaved (off: their NumPy path, the same outputs:
   the before and after of 2026-12-21 in one run); ``base`` turns off only the kernels of that day's
-  evening session (``_speed2_kernels``: before and after of ``docs/benchmarks.md``'s last section).
+  evening session (``_speed2_kernels``, and the grid search of before: ``_setting``; the before and
+  after of ``docs/benchmarks.md``'s last section).
 
 Then, per clip, where the whole call's time goes (``timing["parts_seconds"]``, each part's own time,
 ms per frame; "rest": what no part covers) and the frame loop's per-frame stages (``stages_ms``).
@@ -28,6 +29,7 @@ ms per frame; "rest": what no part covers) and the frame loop's per-frame stages
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 import warnings
@@ -97,29 +99,60 @@ def _off(setting: str) -> list:
     return {"on": [], "off": _init_kernels() + _speed2_kernels(), "base": _speed2_kernels()}[setting]
 
 
+def _masks_before(p, facing, chain, grid, shape, origin, step):
+    """``init._posefit._masks`` before the 2026-12-21 evening session (one ``draw_capsules`` call per
+    grid entry; the same masks): the 'base' setting tracks with it."""
+    from vid2gait.track._shared import draw_capsules
+    from vid2gait.track.init import _capsules as cap
+
+    seg = cap.CHAIN_SEGMENTS[chain]
+    i0 = {"leg_a": cap.LEG_A, "arm_a": cap.ARM_A}[chain]
+    out = np.empty((len(grid), shape[0] * shape[1]), bool)
+    q = p.copy()
+    for g, (u, v) in enumerate(grid):
+        q[i0[0]], q[i0[1]] = u, v
+        ends, radii = cap.segments(q, facing)
+        out[g] = draw_capsules(ends[seg], radii[seg], shape, origin=origin, step=step).ravel()
+    return out
+
+
+@contextlib.contextmanager
+def _setting(setting: str):
+    """The kernels of ``setting`` off (:func:`_off`) and, for 'base', the grid search of before (its
+    masks drawn one by one, the leg search repeated from each of the three best roots)."""
+    from vid2gait import _jit
+    from vid2gait.track.init import _posefit
+
+    saved = {k: _jit._COMPILED.get(k) for k in _init_kernels() + _speed2_kernels()}
+    masks, search = _posefit._masks, _posefit.grid_search
+    _jit._COMPILED.update(dict.fromkeys(_off(setting)))
+    if setting == "base":  # one draw_capsules per grid entry, and every leg search done anew
+        _posefit._masks = _masks_before
+        _posefit.grid_search = lambda *args, legs=None, **kwargs: search(*args, **kwargs)
+    try:
+        yield
+    finally:  # (a kernel not compiled before is left to compile on its first use)
+        _posefit._masks, _posefit.grid_search = masks, search
+        for k, v in saved.items():
+            if v is None:
+                _jit._COMPILED.pop(k, None)
+            else:
+                _jit._COMPILED[k] = v
+
+
 def _track(video, init: str, repeat: int, kernels: list[str]) -> dict:
     """Per kernel setting, the fastest of ``repeat`` whole ``track_video`` calls and the least CPU seconds
     per frame (the settings interleaved)."""
-    from vid2gait import _jit
     from vid2gait.track import track_video
 
     out: dict = {}
     for _ in range(max(repeat, 1)):
         for setting in kernels:
-            saved = {k: _jit._COMPILED.get(k) for k in _init_kernels() + _speed2_kernels()}
-            _jit._COMPILED.update(dict.fromkeys(_off(setting)))
             kp = video.keypoints_at(0) if init == "keypoints" else None
             c0 = time.process_time()
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    res = track_video(video.frames, init=kp, fps=video.fps)
-            finally:  # (a kernel not compiled before is left to compile on its first use)
-                for k, v in saved.items():
-                    if v is None:
-                        _jit._COMPILED.pop(k, None)
-                    else:
-                        _jit._COMPILED[k] = v
+            with _setting(setting), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = track_video(video.frames, init=kp, fps=video.fps)
             cpu = (time.process_time() - c0) / video.n_frames
             best, least = out.get(setting, (None, np.inf))
             out[setting] = (res if best is None or res.timing["seconds"] < best.timing["seconds"] else best,

@@ -172,3 +172,24 @@ def test_compiled_blobs_and_capsule_cover_match_numpy_bit_for_bit(monkeypatch):
     # the cover is the drawn figure up to the rasteriser's rounding at the outline (measured 0.44 % of the
     # frame: 341 outline pixels of the figure's 3619)
     assert np.mean(cover_a[0].reshape(240, 320) != figure) < 0.01
+
+
+def test_grid_search_masks_are_the_capsules_drawn_one_by_one():
+    from vid2gait.track.init import _posefit
+
+    # the batched masks of the grid search against draw_capsules per grid entry, on a sub-sampled grid
+    p = np.array([150.0, 110.0, 0.05, math.log(45.0)] + [0.1] * 8)
+    step, origin = 3.0, np.array([20.0, 10.0])
+    shape = np.mgrid[10:230:step, 20:290:step][0].shape
+    chains = (("leg_a", _posefit._LEG_GRID, cap.LEG_A), ("arm_a", _posefit._ARM_GRID, cap.ARM_A))
+    for chain, grid, i0 in chains:
+        masks = _posefit._masks(p, -1, chain, grid, shape, origin, step)
+        seg = cap.CHAIN_SEGMENTS[chain]
+        for g in range(0, len(grid), 7):
+            q = p.copy()
+            q[list(i0)] = grid[g]
+            ends, radii = cap.segments(q, -1)
+            one = draw_capsules(ends[seg], radii[seg], shape, origin=origin, step=step).ravel()
+            np.testing.assert_array_equal(masks[g], one)
+        # the limb moves over the grid: its masks differ (a limb of ~2 x 40 px by 6 px cells: 30-60 cells)
+        assert 20 < masks.sum(axis=1).mean() < 200 and len({m.tobytes() for m in masks}) > 0.9 * len(grid)

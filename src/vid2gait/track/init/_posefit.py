@@ -10,7 +10,7 @@ import logging
 import cv2
 import numpy as np
 
-from .._shared import draw_capsules
+from .._shared import _SUBPIXEL, draw_capsules
 from . import _capsules as cap
 from ._capsule_fit import refine
 
@@ -61,16 +61,24 @@ def _longest_run(row: np.ndarray) -> float | None:
 
 def _masks(p: np.ndarray, facing: int, chain: str, grid: np.ndarray, shape: tuple[int, int],
            origin: np.ndarray, step: float) -> np.ndarray:
-    """Boolean masks ``(len(grid), n_pix)`` of one limb chain over a grid of its two angles."""
+    """Boolean masks ``(len(grid), n_pix)`` of one limb chain over a grid of its two angles: each entry's
+    capsules as :func:`~vid2gait.track._shared.draw_capsules` draws them (the same rounding, line widths
+    and OpenCV calls), into one canvas (the radii, so the widths, do not change along the grid)."""
     seg = cap.CHAIN_SEGMENTS[chain]
     i0 = {"leg_a": cap.LEG_A, "arm_a": cap.ARM_A}[chain]
-    out = np.empty((len(grid), shape[0] * shape[1]), bool)
     q = p.copy()
+    ends = np.empty((len(grid), len(seg), 2, 2))
     for g, (u, v) in enumerate(grid):
         q[i0[0]], q[i0[1]] = u, v
-        ends, radii = cap.segments(q, facing)
-        out[g] = draw_capsules(ends[seg], radii[seg], shape, origin=origin, step=step).ravel()
-    return out
+        ends[g] = cap.segments(q, facing)[0][seg]
+    radii = cap.segments(p, facing)[1][seg]
+    widths = [max(1, int(round(2 * float(r) / step))) for r in radii]
+    pts = np.round((ends - origin) / step * _SUBPIXEL).astype(np.int64)
+    canvas = np.zeros((len(grid), *shape), np.uint8)
+    for g in range(len(grid)):
+        for (a, b), th in zip(pts[g], widths):
+            cv2.line(canvas[g], (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, th, cv2.LINE_8, 4)
+    return canvas.reshape(len(grid), -1).astype(bool)
 
 
 def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple[int, int, float]:
@@ -92,8 +100,11 @@ def _best_pair(masks: np.ndarray, rest: np.ndarray, target: np.ndarray) -> tuple
 
 
 def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int, int, int], *,
-                arms: bool = True) -> tuple[np.ndarray, float]:
-    """Legs, then arms, by an exhaustive search over pairs of grid poses; the pose and its IoU."""
+                arms: bool = True, legs: tuple[int, int] | None = None
+                ) -> tuple[np.ndarray, float, tuple[int, int]]:
+    """Legs, then arms, by an exhaustive search over pairs of grid poses; the pose, its IoU and the leg
+    grid entries. ``legs``: the entries a search from the same root (pelvis, lean, scale) found: the leg
+    search sees only the root, the trunk and the legs, so it would find them again and is not repeated."""
     x0, y0, x1, y1 = box
     step = float(max(1, round(np.exp(p[3]) / 15.0)))  # ~15 samples per unit length
     yy, xx = np.mgrid[y0:y1:step, x0:x1:step].astype(int)
@@ -103,16 +114,21 @@ def grid_search(p: np.ndarray, facing: int, sil: np.ndarray, box: tuple[int, int
     p = p.copy()
     ends, radii = cap.segments(p, facing)
     trunk = draw_capsules(ends[:2], radii[:2], shape, origin=origin, step=step).ravel()
-    legs = _masks(p, facing, "leg_a", _LEG_GRID, shape, origin, step)
-    i, j, iou = _best_pair(legs, trunk, target)
+    if legs is None:
+        leg_masks = _masks(p, facing, "leg_a", _LEG_GRID, shape, origin, step)
+        i, j, iou = _best_pair(leg_masks, trunk, target)
+        leg_i, leg_j = leg_masks[i], leg_masks[j]
+    else:
+        (i, j), iou = legs, np.nan  # (the IoU of the legs alone is not asked for with the arms)
+        leg_i, leg_j = _masks(p, facing, "leg_a", _LEG_GRID[[i, j]], shape, origin, step)
     p[list(cap.LEG_A)], p[list(cap.LEG_B)] = _LEG_GRID[i], _LEG_GRID[j]
     if not arms:
-        return p, iou
-    rest = trunk | legs[i] | legs[j]
+        return p, iou, (i, j)
+    rest = trunk | leg_i | leg_j
     arm_masks = _masks(p, facing, "arm_a", _ARM_GRID, shape, origin, step)
-    i, j, iou = _best_pair(arm_masks, rest, target)
-    p[list(cap.ARM_A)], p[list(cap.ARM_B)] = _ARM_GRID[i], _ARM_GRID[j]
-    return p, iou
+    a, b, iou = _best_pair(arm_masks, rest, target)
+    p[list(cap.ARM_A)], p[list(cap.ARM_B)] = _ARM_GRID[a], _ARM_GRID[b]
+    return p, iou, (i, j)
 
 
 def fit_silhouette(sil: np.ndarray, facing: int, *, image: np.ndarray | None = None) -> np.ndarray:
@@ -137,8 +153,8 @@ def fit_silhouette(sil: np.ndarray, facing: int, *, image: np.ndarray | None = N
             starts.append(grid_search(start, facing, sil, box, arms=False))
     starts.sort(key=lambda pi: -pi[1])
     best: tuple[np.ndarray, float] | None = None
-    for p, _ in starts[:3]:
-        p, _ = grid_search(p, facing, sil, box)
+    for p, _, legs in starts[:3]:
+        p, _, _ = grid_search(p, facing, sil, box, legs=legs)
         p, cost = refine(p, facing, box, cover=[(sil, every)], inside=[(every, sil)], max_nfev=30)
         if image is not None:
             p, cost = fit_trunk_colour(p, facing, image, sil, silhouette_cost=cost)
