@@ -127,41 +127,49 @@ def _background_numpy(work: np.ndarray, bin_width: float, n_bins: int) -> tuple[
 
 
 def _background_jit(work, bin_width, n_bins, out, empty):  # pragma: no cover - compiled (vid2gait._jit)
-    """:func:`_background_numpy` one pixel at a time into ``out`` (h, w, c) and ``empty`` (h, w): the
-    float32 bins, the smoothed histogram's first maximum, the float32 sum in frame order."""
+    """:func:`_background_numpy` one row at a time into ``out`` (h, w, c) and ``empty`` (h, w): the
+    float32 bins, the smoothed histogram's first maximum, the float32 sum in frame order (each frame's
+    row read in memory order)."""
     k, h, w, n_c = work.shape
-    bins = np.empty((n_c, k), np.int64)
-    counts = np.zeros(n_bins, np.int64)
-    sel = np.empty(k, np.bool_)
+    bins = np.empty((k, w, n_c), np.int64)
+    counts = np.empty((w, n_c, n_bins), np.int64)
+    mode = np.empty((w, n_c), np.int64)
+    acc = np.empty((w, n_c), np.float32)
+    n = np.empty(w, np.int64)
     for y in range(h):
-        for x in range(w):
-            sel[:] = True
-            for c in range(n_c):
-                counts[:] = 0
-                for i in range(k):
+        counts[:] = 0
+        for i in range(k):
+            for x in range(w):
+                for c in range(n_c):
                     b = min(max(int(work[i, y, x, c] / bin_width), 0), n_bins - 1)
-                    bins[c, i] = b
-                    counts[b] += 1
-                mode, best = 0, -1
-                for j in range(n_bins):
-                    smooth = counts[j]
-                    smooth += counts[j - 1] if j > 0 else 0
-                    smooth += counts[j + 1] if j < n_bins - 1 else 0
-                    if smooth > best:
-                        mode, best = j, smooth
-                for i in range(k):
-                    if abs(bins[c, i] - mode) > 1:
-                        sel[i] = False
-            n = 0
-            for i in range(k):
-                n += sel[i]
+                    bins[i, x, c] = b
+                    counts[x, c, b] += 1
+        for x in range(w):
             for c in range(n_c):
-                acc = np.float32(0.0)
-                for i in range(k):
-                    if sel[i]:
-                        acc += work[i, y, x, c]
-                out[y, x, c] = acc / np.float32(max(n, 1))
-            empty[y, x] = n == 0
+                m, best = 0, -1
+                for j in range(n_bins):
+                    smooth = counts[x, c, j]
+                    smooth += counts[x, c, j - 1] if j > 0 else 0
+                    smooth += counts[x, c, j + 1] if j < n_bins - 1 else 0
+                    if smooth > best:
+                        m, best = j, smooth
+                mode[x, c] = m
+        acc[:] = 0.0
+        n[:] = 0
+        for i in range(k):
+            for x in range(w):
+                ok = True
+                for c in range(n_c):
+                    if abs(bins[i, x, c] - mode[x, c]) > 1:
+                        ok = False
+                if ok:
+                    n[x] += 1
+                    for c in range(n_c):
+                        acc[x, c] += work[i, y, x, c]
+        for x in range(w):
+            for c in range(n_c):
+                out[y, x, c] = acc[x, c] / np.float32(max(n[x], 1))
+            empty[y, x] = n[x] == 0
 
 
 def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
