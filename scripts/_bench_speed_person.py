@@ -16,9 +16,12 @@ Printed per clip and initialisation:
 - "CPU ms": the process CPU time of the whole call per frame (all threads): steadier than wall time on
   a shared machine;
 - the RMSE of the legs and near arm as a check that the clip was tracked ("max RMSE", degrees);
+- "same": whether the track agrees to the bit with the clip's first setting's;
 - "jit": with ``kernels=["on", "off"]`` (``--kernels on,off``) each clip is tracked with the
   initialisation's compiled kernels on and off, interleaved (off: their NumPy path, the same outputs:
-  the before and after of 2026-12-21 in one run).
+  the before and after of 2026-12-21 in one run); ``base`` turns off only the kernels of that day's
+  evening session (``_speed2_kernels``, and the grid search of before: ``_setting``; the before and
+  after of ``docs/benchmarks.md``'s last section).
 
 Then, per clip, where the whole call's time goes (``timing["parts_seconds"]``, each part's own time,
 ms per frame; "rest": what no part covers) and the frame loop's per-frame stages (``stages_ms``).
@@ -26,6 +29,7 @@ ms per frame; "rest": what no part covers) and the frame loop's per-frame stages
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 import warnings
@@ -79,30 +83,76 @@ def _init_kernels() -> list:
             _capsules._segments_jit, _capsules._axis_samples_jit]
 
 
+def _speed2_kernels() -> list:
+    """The kernels of the 2026-12-21 evening session (the background model's per-pixel mode, the
+    foreground blobs' pixel statistics, the automatic initialisation's capsule cover): with ``--kernels
+    base,on`` each clip is also tracked with only these off (the code before that session)."""
+    from vid2gait.track.foreground import _background
+    from vid2gait.track.init import _capsules
+
+    return [_background._background_jit, _background._blob_stats_jit, _capsules._covered_jit]
+
+
+def _off(setting: str) -> list:
+    """The kernels a setting turns off: 'on' none, 'off' all of the initialisation's, 'base' this
+    evening's."""
+    return {"on": [], "off": _init_kernels() + _speed2_kernels(), "base": _speed2_kernels()}[setting]
+
+
+def _masks_before(p, facing, chain, grid, shape, origin, step):
+    """``init._posefit._masks`` before the 2026-12-21 evening session (one ``draw_capsules`` call per
+    grid entry; the same masks): the 'base' setting tracks with it."""
+    from vid2gait.track._shared import draw_capsules
+    from vid2gait.track.init import _capsules as cap
+
+    seg = cap.CHAIN_SEGMENTS[chain]
+    i0 = {"leg_a": cap.LEG_A, "arm_a": cap.ARM_A}[chain]
+    out = np.empty((len(grid), shape[0] * shape[1]), bool)
+    q = p.copy()
+    for g, (u, v) in enumerate(grid):
+        q[i0[0]], q[i0[1]] = u, v
+        ends, radii = cap.segments(q, facing)
+        out[g] = draw_capsules(ends[seg], radii[seg], shape, origin=origin, step=step).ravel()
+    return out
+
+
+@contextlib.contextmanager
+def _setting(setting: str):
+    """The kernels of ``setting`` off (:func:`_off`) and, for 'base', the grid search of before (its
+    masks drawn one by one, the leg search repeated from each of the three best roots)."""
+    from vid2gait import _jit
+    from vid2gait.track.init import _posefit
+
+    saved = {k: _jit._COMPILED.get(k) for k in _init_kernels() + _speed2_kernels()}
+    masks, search = _posefit._masks, _posefit.grid_search
+    _jit._COMPILED.update(dict.fromkeys(_off(setting)))
+    if setting == "base":  # one draw_capsules per grid entry, and every leg search done anew
+        _posefit._masks = _masks_before
+        _posefit.grid_search = lambda *args, legs=None, **kwargs: search(*args, **kwargs)
+    try:
+        yield
+    finally:  # (a kernel not compiled before is left to compile on its first use)
+        _posefit._masks, _posefit.grid_search = masks, search
+        for k, v in saved.items():
+            if v is None:
+                _jit._COMPILED.pop(k, None)
+            else:
+                _jit._COMPILED[k] = v
+
+
 def _track(video, init: str, repeat: int, kernels: list[str]) -> dict:
     """Per kernel setting, the fastest of ``repeat`` whole ``track_video`` calls and the least CPU seconds
     per frame (the settings interleaved)."""
-    from vid2gait import _jit
     from vid2gait.track import track_video
 
     out: dict = {}
     for _ in range(max(repeat, 1)):
         for setting in kernels:
-            saved = {k: _jit._COMPILED.get(k) for k in _init_kernels()}
-            if setting == "off":
-                _jit._COMPILED.update(dict.fromkeys(saved))
             kp = video.keypoints_at(0) if init == "keypoints" else None
             c0 = time.process_time()
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    res = track_video(video.frames, init=kp, fps=video.fps)
-            finally:  # (a kernel not compiled before is left to compile on its first use)
-                for k, v in saved.items():
-                    if v is None:
-                        _jit._COMPILED.pop(k, None)
-                    else:
-                        _jit._COMPILED[k] = v
+            with _setting(setting), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = track_video(video.frames, init=kp, fps=video.fps)
             cpu = (time.process_time() - c0) / video.n_frames
             best, least = out.get(setting, (None, np.inf))
             out[setting] = (res if best is None or res.timing["seconds"] < best.timing["seconds"] else best,
@@ -145,6 +195,7 @@ def person_bench(sizes, frames: int, seeds: list[int], inits: list[str], repeat:
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     _print_speed(rows)
     _print_parts(rows)
+    _print_parts_cpu(rows)
     _print_stages(rows)
     return 0
 
@@ -157,15 +208,26 @@ def _label(row) -> str:
 def _print_speed(rows) -> None:
     print(f"{'clip':13s} {'size':>9s} {'seed':>4} {'init':9s} {'jit':>3s} {'loop fps':>8} {'whole fps':>9} "
           f"{'DIS ms':>6} {'MEDIUM':>6} {'loop/DIS':>8} {'whole/DIS':>9} {'CPU ms':>7} {'reinit':>6} "
-          f"{'max RMSE':>8}")
+          f"{'max RMSE':>8} same")
+    first: dict = {}
     for row in rows:
         res, cpu, dis, err = row[5:]
+        ref = first.setdefault(row[:4], res)
         t = res.timing
         n = len(res.lost)
         whole_ms, loop_ms = 1000.0 * t["seconds"] / n, 1000.0 / t["loop_fps"]
         print(f"{_label(row)} {t['loop_fps']:>8.1f} {n / t['seconds']:>9.1f} {dis['FAST']:>6.2f} "
               f"{dis['MEDIUM']:>6.2f} {loop_ms / dis['FAST']:>8.1f} {whole_ms / dis['FAST']:>9.1f} "
-              f"{1000 * cpu:>7.1f} {res.info['reinit']:>6d} {err:>8.2f}")
+              f"{1000 * cpu:>7.1f} {res.info['reinit']:>6d} {err:>8.2f} {_same(res, ref)}")
+
+
+def _same(a, b) -> str:
+    """'yes' where two tracks of one clip agree to the bit (angles, keypoints, residuals, lost frames,
+    confidence, root), else 'NO'."""
+    pairs = [(a.angles.values, b.angles.values), (a.angles.root, b.angles.root), (a.keypoints, b.keypoints),
+             (a.residuals, b.residuals),
+             (a.lost, b.lost), (a.confidence, b.confidence)]
+    return "yes" if all(np.array_equal(x, y, equal_nan=True) for x, y in pairs) else "NO"
 
 
 def _print_parts(rows) -> None:
@@ -181,6 +243,18 @@ def _print_parts(rows) -> None:
         cells = [f"{k} {1000 * wall[k] / n:.1f}" + (f" ({1000 * cpu[k] / n:.1f})" if k in top else "")
                  for k in names if k in wall and 1000 * wall[k] / n >= 0.05]
         print(f"{_label(row)} " + ", ".join(cells) + f", rest {1000 * rest / n:.1f}")
+
+
+def _print_parts_cpu(rows) -> None:
+    print("\neach part's own process CPU time, ms per frame ('rest': the whole call's CPU not in a part)")
+    names = list(dict.fromkeys(k for row in rows for k in row[5].timing["parts_cpu_seconds"]))
+    for row in rows:
+        res, cpu_call = row[5], row[6]
+        n = len(res.lost)
+        cpu = res.timing["parts_cpu_seconds"]
+        cells = [f"{k} {1000 * cpu[k] / n:.1f}" for k in names if k in cpu and 1000 * cpu[k] / n >= 0.05]
+        rest = 1000 * cpu_call - 1000 * sum(cpu.values()) / n
+        print(f"{_label(row)} " + ", ".join(cells) + f", rest {rest:.1f}")
 
 
 def _largest(parts: dict[str, float]) -> list[str]:

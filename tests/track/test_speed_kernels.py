@@ -109,3 +109,87 @@ def test_compiled_capsule_geometry_matches_numpy_bit_for_bit(monkeypatch):
     for a, b in zip(samples_a, samples_b, strict=True):
         assert a.shape == b.shape
         np.testing.assert_array_equal(a, b)
+
+
+def _scene_with_walker(n_channels: int) -> tuple[np.ndarray, np.ndarray]:
+    """25 frames (float32) of a textured background under sensor noise (sigma 2) with a block of
+    varied colours crossing it, covering columns 30-48 in 60 % of the frames, and the background."""
+    rng = np.random.default_rng(5)
+    bg = rng.uniform(20.0, 235.0, (60, 80, n_channels)).astype(np.float32)
+    frames = np.repeat(bg[None], 25, axis=0) + rng.normal(0.0, 2.0, (25, 60, 80, n_channels))
+    for k in range(25):  # 30 px wide, moving 2 px a frame: columns 30-48 are covered in 15 frames
+        frames[k, 10:50, 2 * k:2 * k + 30] = rng.uniform(0.0, 255.0, (40, 30, n_channels))
+    frames[:, 55:, :10] = rng.uniform(0.0, 255.0, (25, 5, 10, n_channels))  # no colour comes back here
+    return frames.astype(np.float32), bg
+
+
+@pytest.mark.parametrize("n_channels", [3, 1])
+def test_compiled_background_model_matches_numpy_bit_for_bit(monkeypatch, n_channels):
+    from vid2gait.track.foreground import _background
+
+    assert _jit.compiled(_background._background_jit) is not None
+    frames, bg = _scene_with_walker(n_channels)
+    a = _background.background(frames)
+    b = _without(monkeypatch, [_background._background_jit], _background.background, frames)
+    np.testing.assert_array_equal(a, b)
+    # the mode is the background where the walker covers a pixel in most frames (a median keeps him):
+    # 90th percentile of the error there, mode 2.6 (colour) and 7.1 (grey), median 46.6 and 29.3 measured
+    covered = (slice(10, 50), slice(30, 49))
+    assert np.percentile(np.abs(a - bg).max(axis=-1)[covered], 90) < 10.0
+    assert np.percentile(np.abs(np.median(frames, axis=0) - bg).max(axis=-1)[covered], 90) > 25.0
+    # (colour: some pixels have no sample near all three modes, and take the median's path there too)
+    assert _background._background_numpy(frames, 16.0, 16)[1][55:, :10].any() == (n_channels == 3)
+
+
+def test_compiled_blobs_and_capsule_cover_match_numpy_bit_for_bit(monkeypatch):
+    from vid2gait.track.foreground import _background
+
+    kernels = [_background._blob_stats_jit, cap._covered_jit]
+    assert all(_jit.compiled(k) is not None for k in kernels)
+    # blobs: a drawn figure (its area known) among speckle, a view of it, many small components
+    truth = np.array([160.0, 120.0, 0.05, math.log(40.0), 0.4, 0.2, -0.3, 0.6, 0.3, 0.4, -0.4, 0.3])
+    ends, radii = cap.segments(truth, 1)
+    figure = draw_capsules(ends, radii, (240, 320))
+    rng = np.random.default_rng(4)
+    masks = [figure | (rng.random((240, 320)) < 0.02), figure[20:200, 40:300], rng.random((240, 320)) < 0.3]
+    yy, xx = np.mgrid[0:240, 0:320]
+    pts = [np.stack([xx.ravel(), yy.ravel()], 1).astype(float), rng.uniform(0.0, 320.0, (20000, 2))]
+
+    def run():
+        found = [_background.blobs(m, min_area=a) for m in masks for a in (1, 20)]
+        return found, [cap.covered(ends, radii, p) for p in pts]
+
+    (blobs_a, cover_a), (blobs_b, cover_b) = run(), _without(monkeypatch, kernels, run)
+    for fa, fb in zip(blobs_a, blobs_b, strict=True):
+        assert [(b.area, b.bbox) for b in fa] == [(b.area, b.bbox) for b in fb]
+        for a, b in zip(fa, fb, strict=True):
+            np.testing.assert_array_equal(a.mask, b.mask)
+            np.testing.assert_array_equal(a.centroid, b.centroid)
+    # the figure is the largest blob of the first mask, with the speckle that touches it (measured 1.035)
+    assert 1.0 <= blobs_a[1][0].area / figure.sum() < 1.05
+    np.testing.assert_array_equal(cover_a[0], cover_b[0])
+    np.testing.assert_array_equal(cover_a[1], cover_b[1])
+    # the cover is the drawn figure up to the rasteriser's rounding at the outline (measured 0.44 % of the
+    # frame: 341 outline pixels of the figure's 3619)
+    assert np.mean(cover_a[0].reshape(240, 320) != figure) < 0.01
+
+
+def test_grid_search_masks_are_the_capsules_drawn_one_by_one():
+    from vid2gait.track.init import _posefit
+
+    # the batched masks of the grid search against draw_capsules per grid entry, on a sub-sampled grid
+    p = np.array([150.0, 110.0, 0.05, math.log(45.0)] + [0.1] * 8)
+    step, origin = 3.0, np.array([20.0, 10.0])
+    shape = np.mgrid[10:230:step, 20:290:step][0].shape
+    chains = (("leg_a", _posefit._LEG_GRID, cap.LEG_A), ("arm_a", _posefit._ARM_GRID, cap.ARM_A))
+    for chain, grid, i0 in chains:
+        masks = _posefit._masks(p, -1, chain, grid, shape, origin, step)
+        seg = cap.CHAIN_SEGMENTS[chain]
+        for g in range(0, len(grid), 7):
+            q = p.copy()
+            q[list(i0)] = grid[g]
+            ends, radii = cap.segments(q, -1)
+            one = draw_capsules(ends[seg], radii[seg], shape, origin=origin, step=step).ravel()
+            np.testing.assert_array_equal(masks[g], one)
+        # the limb moves over the grid: its masks differ (a limb of ~2 x 40 px by 6 px cells: 30-60 cells)
+        assert 20 < masks.sum(axis=1).mean() < 200 and len({m.tobytes() for m in masks}) > 0.9 * len(grid)

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..._jit import compiled
+
 logger = logging.getLogger(__name__)
 
 #: Longest side of the working resolution (pixels); larger clips are shrunk to it.
@@ -94,6 +96,21 @@ def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
     a slow walk), where a temporal median would keep a ghost of the person.
     """
     n_bins = int(np.ceil(256.0 / bin_width))
+    kernel = compiled(_background_jit)
+    if kernel is not None and work.dtype == np.float32:  # the same operations per pixel, compiled
+        out = np.empty(work.shape[1:], np.float32)
+        empty = np.empty(work.shape[1:3], np.bool_)
+        kernel(np.ascontiguousarray(work), np.float32(bin_width), n_bins, out, empty)
+    else:
+        out, empty = _background_numpy(work, bin_width, n_bins)
+    if empty.any():
+        k = work.shape[0]
+        out[empty] = np.partition(work[:, empty], k // 2, axis=0)[k // 2]
+    return out
+
+
+def _background_numpy(work: np.ndarray, bin_width: float, n_bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`background`'s mode-selected mean and the pixels with no sample near every mode (NumPy)."""
     sel = np.ones(work.shape[:3], bool)
     for c in range(work.shape[-1]):
         b = np.clip((work[..., c] / bin_width).astype(np.int16), 0, n_bins - 1)
@@ -106,11 +123,53 @@ def background(work: np.ndarray, *, bin_width: float = 16.0) -> np.ndarray:
     w = sel.astype(np.float32)[..., None]
     n = w.sum(axis=0)
     out = (work * w).sum(axis=0) / np.maximum(n, 1.0)
-    empty = n[..., 0] == 0
-    if empty.any():
-        k = work.shape[0]
-        out[empty] = np.partition(work[:, empty], k // 2, axis=0)[k // 2]
-    return out
+    return out, n[..., 0] == 0
+
+
+def _background_jit(work, bin_width, n_bins, out, empty):  # pragma: no cover - compiled (vid2gait._jit)
+    """:func:`_background_numpy` one row at a time into ``out`` (h, w, c) and ``empty`` (h, w): the
+    float32 bins, the smoothed histogram's first maximum, the float32 sum in frame order (each frame's
+    row read in memory order)."""
+    k, h, w, n_c = work.shape
+    bins = np.empty((k, w, n_c), np.int64)
+    counts = np.empty((w, n_c, n_bins), np.int64)
+    mode = np.empty((w, n_c), np.int64)
+    acc = np.empty((w, n_c), np.float32)
+    n = np.empty(w, np.int64)
+    for y in range(h):
+        counts[:] = 0
+        for i in range(k):
+            for x in range(w):
+                for c in range(n_c):
+                    b = min(max(int(work[i, y, x, c] / bin_width), 0), n_bins - 1)
+                    bins[i, x, c] = b
+                    counts[x, c, b] += 1
+        for x in range(w):
+            for c in range(n_c):
+                m, best = 0, -1
+                for j in range(n_bins):
+                    smooth = counts[x, c, j]
+                    smooth += counts[x, c, j - 1] if j > 0 else 0
+                    smooth += counts[x, c, j + 1] if j < n_bins - 1 else 0
+                    if smooth > best:
+                        m, best = j, smooth
+                mode[x, c] = m
+        acc[:] = 0.0
+        n[:] = 0
+        for i in range(k):
+            for x in range(w):
+                ok = True
+                for c in range(n_c):
+                    if abs(bins[i, x, c] - mode[x, c]) > 1:
+                        ok = False
+                if ok:
+                    n[x] += 1
+                    for c in range(n_c):
+                        acc[x, c] += work[i, y, x, c]
+        for x in range(w):
+            for c in range(n_c):
+                out[y, x, c] = acc[x, c] / np.float32(max(n[x], 1))
+            empty[y, x] = n[x] == 0
 
 
 def difference(frame: np.ndarray, bg: np.ndarray) -> np.ndarray:
@@ -152,25 +211,62 @@ def blobs(mask: np.ndarray, *, min_area: int) -> list[Blob]:
     """
     grown = cv2.dilate(mask.astype(np.uint8), np.ones((5, 5), np.uint8))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
-    out = []
-    for i in range(1, n):
-        if stats[i, cv2.CC_STAT_AREA] < min_area:
-            continue
-        comp = (labels == i) & mask
-        area = int(comp.sum())
-        if area < min_area:
-            continue
-        ys, xs = np.nonzero(comp)
-        out.append(
-            Blob(
-                mask=comp,
-                area=area,
-                centroid=np.array([xs.mean(), ys.mean()]),
-                bbox=(int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1),
-            )
-        )
+    kernel = compiled(_blob_stats_jit)
+    if kernel is not None and mask.dtype == np.bool_:
+        out = _blobs_compiled(kernel, mask, n, labels, stats, min_area)
+    else:
+        out = []
+        for i in range(1, n):
+            if stats[i, cv2.CC_STAT_AREA] < min_area:
+                continue
+            comp = (labels == i) & mask
+            area = int(comp.sum())
+            if area < min_area:
+                continue
+            ys, xs = np.nonzero(comp)
+            out.append(Blob(mask=comp, area=area, centroid=np.array([xs.mean(), ys.mean()]),
+                            bbox=(int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)))
     out.sort(key=lambda b: -b.area)
     return out
+
+
+def _blobs_compiled(kernel, mask: np.ndarray, n: int, labels: np.ndarray, stats: np.ndarray,
+                    min_area: int) -> list[Blob]:
+    """:func:`blobs`' components from one compiled pass over the pixels (each component's pixel count,
+    coordinate sums and box), its mask drawn in its box only: the same blobs, without a full-frame
+    comparison per component. The centroid is the exact integer sum over the count, as NumPy's mean of
+    the coordinates (exact in float64 below 2**53)."""
+    sums = np.zeros((n, 7), np.int64)  # count, sum x, sum y, x0, y0, x1, y1
+    sums[:, 3:5] = np.iinfo(np.int64).max
+    kernel(labels, np.ascontiguousarray(mask), sums)
+    out = []
+    for i in range(1, n):
+        area, sx, sy, x0, y0, x1, y1 = (int(v) for v in sums[i])
+        if stats[i, cv2.CC_STAT_AREA] < min_area or area < max(min_area, 1):
+            continue
+        comp = np.zeros(mask.shape, np.bool_)
+        comp[y0:y1, x0:x1] = (labels[y0:y1, x0:x1] == i) & mask[y0:y1, x0:x1]
+        out.append(Blob(mask=comp, area=area, centroid=np.array([sx / area, sy / area]),
+                        bbox=(x0, y0, x1, y1)))
+    return out
+
+
+def _blob_stats_jit(labels, mask, sums):  # pragma: no cover - compiled (vid2gait._jit)
+    """Per label of ``labels`` over the pixels of ``mask``: count, x and y sums, box (x0, y0, x1, y1;
+    inclusive-exclusive) into ``sums`` (n_labels, 7)."""
+    h, w = labels.shape
+    for y in range(h):
+        for x in range(w):
+            i = labels[y, x]
+            if i == 0 or not mask[y, x]:
+                continue
+            sums[i, 0] += 1
+            sums[i, 1] += x
+            sums[i, 2] += y
+            sums[i, 3] = min(sums[i, 3], x)
+            sums[i, 4] = min(sums[i, 4], y)
+            sums[i, 5] = max(sums[i, 5], x + 1)
+            sums[i, 6] = max(sums[i, 6], y + 1)
 
 
 def pick(found: list[Blob], *, near: np.ndarray | None, previous: Blob | None = None) -> Blob | None:
