@@ -223,10 +223,11 @@ class FitOptions:
     # re-acquisitions (False: each run's own): a re-acquired start 11 px low held vtest.avi's walker off
     # MediaPipe's pelvis in 64 % of the frames (kept: 11 %)
     root_box_first_offset: bool = True
-    # ... and the box's x is its trunk column (run/_trunk.py: the median foreground column of the box's
-    # trunk band), not its centre: the centre swings 0.03-0.09 box heights (sd) with the stride on
-    # render-person, the trunk column 0.004-0.006 (0.011-0.048 with a second person in the box)
-    root_box_trunk: bool = True
+    # ... and (True) the box's x is its trunk column (run/_trunk.py: the median foreground column of the
+    # box's trunk band), not its centre: the centre swings 0.03-0.09 box heights (sd) with the stride on
+    # render-person, the trunk column 0.004-0.006; off: on vtest.avi's walker with the box on, on her
+    # 95.7 -> 87.0 % of the hand-marked frames, confidently wrong 0 -> 4.3 % (docs/benchmarks_real.md)
+    root_box_trunk: bool = False
 
 
 @dataclass(frozen=True)
