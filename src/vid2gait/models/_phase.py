@@ -74,6 +74,20 @@ class PhaseARModel(GaitModel):
             raise ValueError(
                 f"PhaseARModel deviation must be one of {DEVIATION_KINDS}; got {self.deviation!r}")
 
+    def _fixed_rate_cycle(self, series: AngleSeries | Sequence[AngleSeries]
+                          ) -> tuple[list[AngleSeries], list[np.ndarray], Cycle]:
+        """The first step of every phase model's fit: the parameters and series checked, and the mean
+        cycle fitted at a fixed rate (the stride frequency of the longest series)."""
+        from ..evaluate import stride_frequency
+
+        self._check_params()
+        items = as_series_list(series)
+        values = [check_series(s, min_frames=8, who=type(self).__name__) for s in items]
+        longest = max(items, key=lambda s: s.n_frames)
+        cycle = fit_cycle(values, items[0].fps, stride_frequency(longest).frequency_hz,
+                          n_harmonics=int(self.n_harmonics))
+        return items, values, cycle
+
     def fit(self, series: AngleSeries | Sequence[AngleSeries], *,
             rng: np.random.Generator | int | None = None) -> PhaseARModel:
         """Fit the cycle (frequency, offsets, harmonics), then the deviation model on what it leaves.
@@ -85,15 +99,9 @@ class PhaseARModel(GaitModel):
         NonFiniteError, ValueError
             NaN angles, a constant joint, a bad parameter.
         """
-        from ..evaluate import stride_frequency
         from ._registry import make_model
 
-        self._check_params()
-        items = as_series_list(series)
-        values = [check_series(s, min_frames=8, who="PhaseARModel") for s in items]
-        longest = max(items, key=lambda s: s.n_frames)
-        cycle = fit_cycle(values, items[0].fps, stride_frequency(longest).frequency_hz,
-                          n_harmonics=int(self.n_harmonics))
+        items, values, cycle = self._fixed_rate_cycle(series)
         devs = [s.with_values(v - cycle.mean_at(cycle.phases(v.shape[0], o)))
                 for s, v, o in zip(items, values, cycle.offsets)]
         dev = make_model(self.deviation, order=self.order, max_range_ratio=None)  # the cycle bounds it

@@ -18,9 +18,8 @@ import numpy as np
 
 from ..series import AngleSeries
 from ._ar import ARModel
-from ._base import as_series_list, check_series
 from ._phase import INIT_STRIDE_FRACTION, PhaseARModel
-from ._phase_cycle import Cycle, fit_cycle, harmonic_basis
+from ._phase_cycle import Cycle, harmonic_basis
 from ._phase_track import AR1, cycle_and_slope, joint_offsets, local_gain, rate_from_phase, track_phase
 
 __all__ = ["PhaseOscillatorModel"]
@@ -127,15 +126,9 @@ class PhaseOscillatorModel(PhaseARModel):
         NonFiniteError, ValueError
             NaN angles, a constant joint, a bad parameter.
         """
-        from ..evaluate import stride_frequency
         from ._registry import make_model
 
-        self._check_params()
-        items = as_series_list(series)
-        values = [check_series(s, min_frames=8, who="PhaseOscillatorModel") for s in items]
-        longest = max(items, key=lambda s: s.n_frames)
-        cycle = fit_cycle(values, items[0].fps, stride_frequency(longest).frequency_hz,
-                          n_harmonics=int(self.n_harmonics))
+        items, values, cycle = self._fixed_rate_cycle(series)
         resid = np.vstack([v - cycle.mean_at(cycle.phases(v.shape[0], o))
                            for v, o in zip(values, cycle.offsets)])
         weights = 1.0 / np.maximum(resid.var(axis=0), 1e-12)
