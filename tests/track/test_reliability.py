@@ -58,26 +58,33 @@ def _pelvis_on_person(res, video) -> np.ndarray:
     return np.linalg.norm(res.keypoints[:, _PELVIS] - kp[:, _PELVIS], axis=1) <= 0.2 * height
 
 
-@pytest.mark.slow
-def test_a_walker_crossing_sun_and_shade_is_not_lost_for_the_light():
-    from vid2gait.conventions import KEYPOINT_NAMES
+def _sun_and_shade_walk(**fit_fields):
+    """The tracked result of CMU 16_15 walking across the frame through sun and shade (shade 0.45-0.7
+    of the sun), facing left, from its true keypoints, under the likelihood rule and ``fit_fields``, and
+    per frame whether its pelvis is on the person. The true keypoints are given as they are, without the
+    calibration passes that keypoints fitted as noisy get (init/_keypoint_fit.py: render-person's mocap
+    joints are 2.3 px off the skeleton here): with them, this clip loses 12 frames under
+    likelihood_reliability (0 without) while the grey-level rule loses 1 frame with them and 12 without;
+    the interaction is open (docs/tracker.md)."""
     from vid2gait.synthetic.person import render_person
     from vid2gait.track import TrackOptions, track_video
 
-    assert KEYPOINT_NAMES[_PELVIS] == "pelvis"
-    # across the frame through sun and shade (shade 0.45-0.7 of the sun), facing left; the walker is found
     video = render_person(_CMU_WALK, size=(320, 240), facing="left", n_frames=90, gait="walk", rng=1)
     opts = TrackOptions()
-    # the true keypoints as given, without the calibration passes that keypoints fitted as noisy get
-    # (init/_keypoint_fit.py: render-person's mocap joints are 2.3 px off the skeleton here): with them,
-    # this clip loses 12 frames under likelihood_reliability (0 without) while the grey-level rule loses
-    # 1 frame with them and 12 without; the interaction is open (docs/tracker.md)
-    opts = replace(opts, fit=replace(opts.fit, likelihood_reliability=True),
+    opts = replace(opts, fit=replace(opts.fit, likelihood_reliability=True, **fit_fields),
                    init=replace(opts.init, calibrate_keypoints=False))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps, options=opts)
-    on = _pelvis_on_person(res, video)
+    return res, _pelvis_on_person(res, video)
+
+
+@pytest.mark.slow
+def test_a_walker_crossing_sun_and_shade_is_not_lost_for_the_light():
+    from vid2gait.conventions import KEYPOINT_NAMES
+
+    assert KEYPOINT_NAMES[_PELVIS] == "pelvis"
+    res, on = _sun_and_shade_walk()  # the walker is found by the people finder
     # measured: 0 frames lost, the pelvis on the person in 100 % of the frames; the grey-level rule
     # (likelihood_reliability False): 12 frames lost, on the person in 78.9 %, 7.8 % confidently wrong
     assert int(res.lost.sum()) == 0, int(res.lost.sum())
@@ -90,17 +97,7 @@ def test_the_walk_through_sun_and_shade_keeps_the_person_with_the_box_as_a_root_
     """The same walk with the chosen person's box measuring the root (FitOptions.root_box_sigma, off by
     default): the box without the cast shadow (track/run/_shadow.py) follows the person through sun and
     shade, so the measurement does not move with the light."""
-    from vid2gait.synthetic.person import render_person
-    from vid2gait.track import TrackOptions, track_video
-
-    video = render_person(_CMU_WALK, size=(320, 240), facing="left", n_frames=90, gait="walk", rng=1)
-    opts = TrackOptions()
-    opts = replace(opts, fit=replace(opts.fit, likelihood_reliability=True, root_box_sigma=0.04),
-                   init=replace(opts.init, calibrate_keypoints=False))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = track_video(video.frames, init=video.keypoints_at(0), fps=video.fps, options=opts)
-    on = _pelvis_on_person(res, video)
+    res, on = _sun_and_shade_walk(root_box_sigma=0.04)
     # measured: 0 frames lost, on the person in 100 % of the frames; with the finder's box as it is
     # (root_box_shadow False, the shadow in it): 4 frames lost, on the person in 86.7 %, 8.9 % wrong
     assert int(res.lost.sum()) == 0, int(res.lost.sum())
