@@ -68,6 +68,7 @@ class Silhouettes:
         self.background = bg
         self.threshold = float(thr)
         self._masks: dict[int, np.ndarray] = {}
+        self._last_image: tuple[int, np.ndarray] | None = None
 
     def mask(self, k: int) -> np.ndarray:
         """Cleaned foreground mask (h, w) of frame ``k`` (:meth:`foreground`, kept)."""
@@ -75,12 +76,21 @@ class Silhouettes:
             self._masks[k] = self.foreground(k)
         return self._masks[k]
 
-    def foreground(self, k: int) -> np.ndarray:
-        """:meth:`mask` of frame ``k``, computed anew and not kept (for a pass over every frame)."""
+    def image(self, k: int) -> np.ndarray:
+        """Frame ``k`` as the background model sees it (h, w, c): at the working size, scaled as its
+        samples, denoised where the clip is noisy. The last frame's is kept (the root box's shadow and
+        trunk rules read the same frame in turn)."""
+        if self._last_image is not None and self._last_image[0] == k:
+            return self._last_image[1]
         img = working_colour(self.frames, np.array([k]), self.size, self.gain)
         if self.noisy:
             img = sil_mod.denoise(img)
-        return sil_mod.clean(sil_mod.difference(img[0], self.background) > self.threshold)
+        self._last_image = (k, img[0])
+        return img[0]
+
+    def foreground(self, k: int) -> np.ndarray:
+        """:meth:`mask` of frame ``k``, computed anew and not kept (for a pass over every frame)."""
+        return sil_mod.clean(sil_mod.difference(self.image(k), self.background) > self.threshold)
 
     def person(self, k: int, near: np.ndarray) -> sil_mod.Blob | None:
         """The foreground blob of frame ``k`` nearest ``near`` (x, y: the pelvis), or None."""

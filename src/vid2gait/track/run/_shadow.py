@@ -105,7 +105,6 @@ class ShadowFreeBoxes:
 
     def __call__(self, frame: int, box: np.ndarray) -> np.ndarray:
         from ..foreground import _background as sil_mod
-        from ..foreground import working_colour
 
         sil = self._silhouettes()
         bg = sil.background
@@ -119,10 +118,7 @@ class ShadowFreeBoxes:
         left, right = max(int(np.floor(x0)), 0), min(int(np.ceil(x1)) + 1, bg.shape[1])
         if not h > 0 or top < 0 or bottom - top < 2 or right - left < 1:
             return box
-        img = working_colour(sil.frames, np.array([frame]), sil.size, sil.gain)
-        if sil.noisy:
-            img = sil_mod.denoise(img)
-        band = img[0, top:bottom + 1, left:right]
+        band = sil.image(frame)[top:bottom + 1, left:right]
         ground = bg[top:bottom + 1, left:right]
         fg = sil_mod.difference(band, ground) > sil.threshold
         row = feet_row(fg, shadow_pixels(band, ground, sil.threshold / 5.0), h)

@@ -49,7 +49,6 @@ class TrunkColumns:
 
     def __call__(self, frame: int, box: np.ndarray) -> float | None:
         from ..foreground import _background as sil_mod
-        from ..foreground import working_colour
 
         sil = self._silhouettes()
         bg = sil.background
@@ -61,9 +60,7 @@ class TrunkColumns:
         left, right = max(int(np.floor(x0)), 0), min(int(np.ceil(x1)) + 1, bg.shape[1])
         if not h > 0 or bottom - top < 2 or right - left < 2:
             return None
-        img = working_colour(sil.frames, np.array([frame]), sil.size, sil.gain)
-        if sil.noisy:
-            img = sil_mod.denoise(img)
-        band = sil_mod.difference(img[0, top:bottom, left:right], bg[top:bottom, left:right]) > sil.threshold
+        band = sil_mod.difference(sil.image(frame)[top:bottom, left:right], bg[top:bottom, left:right])
+        band = band > sil.threshold
         col = trunk_column(band)
         return None if col is None else (left + col + 0.5) / f
