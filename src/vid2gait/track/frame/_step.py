@@ -233,9 +233,9 @@ class FrameStep:
         if np.sum(m) > o.min_checked:
             val, key, seg = sample(pyr.grey[0], uv[m]), tr.key[0][m], tr.pts.segments[m]
             if tr.scene is not None:  # (the lit residuals give the noise: sun and shade are no noise)
-                behind = tr.key_valid & ~vis
-                e, good, q, q_veto = self.judge(val, key, seg, uv[m], (uv[behind], tr.pts.segments[behind],
-                                                                      tr.key[0][behind]))
+                hid = tr.key_valid & ~vis if o.evidence_behind else None
+                behind = None if hid is None else (uv[hid], tr.pts.segments[hid], tr.key[0][hid])
+                e, good, q, q_veto = self.judge(val, key, seg, uv[m], behind)
                 evidence = segment_evidence(q, seg, n_seg)[0]
                 veto_evidence = segment_evidence(q_veto, seg, n_seg)[0]
                 sure = np.zeros_like(m)
@@ -300,14 +300,14 @@ class FrameStep:
             return np.isfinite(share) & np.isfinite(usual) & (share < ratio * usual)
 
     def judge(self, val: np.ndarray, key: np.ndarray, seg: np.ndarray, uv: np.ndarray,
-              behind: tuple[np.ndarray, np.ndarray, np.ndarray]
+              behind: tuple[np.ndarray, np.ndarray, np.ndarray] | None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Reliability from likelihoods (:mod:`._evidence`): the residuals of the points' intensities
         ``val`` against their keyframe ``key`` under each segment's lighting (gain and bias), the inliers
         (within ``evidence_noise`` noise levels), each point's person posterior against the clip's
         background at ``uv``, and the same against the better of the background and the model's hidden
-        points ``behind`` (image positions, segments, keyframe intensities: the veto's posterior;
-        ``evidence_behind``)."""
+        points ``behind`` (image positions, segments, keyframe intensities: the veto's posterior; given
+        with ``evidence_behind`` only)."""
         o, tr = self.fit_opts, self.state
         assert tr.scene is not None
         sigma = max(float(tr.noise), o.evidence_min_noise)
@@ -317,7 +317,7 @@ class FrameStep:
         e_bg = np.abs(val - sample(tr.scene[0], uv))
         q = person_posterior(e, e_bg, sigma, o.evidence_noise)
         q_veto = q
-        if o.evidence_behind:
+        if behind is not None:
             uv_h, seg_h, key_h = behind
             band = o.evidence_noise * sigma  # (the part behind tells apart only what differs by more)
             e_h = behind_residual(val, val - e, uv, seg, uv_h, seg_h, g[seg_h] * key_h + b[seg_h], tr.shape,
@@ -334,7 +334,8 @@ class FrameStep:
         if fit.confidence > o.key_fill_confidence:
             tr.fill_key(pyr, fit.pose, fit.visible, tr.trusted(fit.checked, fit.inlier))
         tr.set_prev(pyr, fit.pose, fit.visible)
-        if fit.segment_share is not None:  # what is usual for each segment (misfits: not learnt)
+        if fit.segment_share is not None and o.evidence_misfit_relative > 0.0:  # what is usual for each
+            # segment (misfits: not learnt; read only by the relative misfit rule)
             tr.learn_segment_fit(fit.segment_share, self.misfits(fit.segment_share), o.evidence_misfit_rate)
         if o.template_rate > 0.0 and fit.confidence > o.template_confidence:
             upd = fit.checked & fit.inlier & tr.trusted(fit.checked, fit.inlier)
