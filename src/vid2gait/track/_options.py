@@ -228,6 +228,15 @@ class FitOptions:
     # render-person, the trunk column 0.004-0.006; off: on vtest.avi's walker with the box on, on her
     # 95.7 -> 87.0 % of the hand-marked frames, confidently wrong 0 -> 4.3 % (docs/benchmarks_real.md)
     root_box_trunk: bool = False
+    # ... and (True) the pelvis's x offset in the box is the body's, 0 (the box's centre over a stride:
+    # render-person truth -0.03..+0.02 box heights, vtest.avi's hand marks -0.006), not the first run's
+    # start pose's: from automatic initialisation that pose is 0.03-0.06 heights off in x on render-person
+    # and its offset held the track there (scripts/diag_rootauto.py, docs/benchmarks_real.md)
+    root_box_body_x: bool = False
+    # ... and (True) a frame whose fitted pelvis is off the box's measured one (beyond the 99.9 % ellipse
+    # of the measurement's sd, run/_rootloss.py) counts towards a loss, as one off the person's box: the
+    # fit can drift away from a right measurement (render-person seed 0: 0.03 -> 0.31 heights in 12 frames)
+    root_box_loss: bool = False
 
 
 @dataclass(frozen=True)

@@ -344,10 +344,11 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     levels = (clock.timed("background levels", background_levels)(grey, fo.pyramid_levels) if layers or judged
               else None)
     background, scene = (levels if layers else None), (levels if judged else None)
-    loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, loss=loss_rule(opts, person),
+    root = box_root(opts.fit, person, factor, silhouettes=silhouettes)
+    loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness,
+                     loss=loss_rule(opts, person, root=root, factor=factor),
                      pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
-                     flow=flow, reacquire=again, background=background, scene=scene,
-                     root_box=box_root(opts.fit, person, factor, silhouettes=silhouettes))
+                     flow=flow, reacquire=again, background=background, scene=scene, root_box=root)
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:

@@ -20,7 +20,8 @@ from ._ahead import Pyramids
 from ._buffers import TrackBuffers
 from ._loop import FrameLoop
 from ._loss import LossRule, LowConfidence, OffPerson
-from ._rootbox import box_root
+from ._rootbox import BoxRoot, box_root
+from ._rootloss import OffRoot
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
@@ -49,12 +50,21 @@ def tracks_backward(opts: TrackOptions, frame: int, fps: float) -> bool:
     return opts.init.backward and frame >= max(need, 1.0)
 
 
-def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1) -> LossRule:
+def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1,
+              root: BoxRoot | None = None, factor: float = 1.0) -> LossRule:
     """Low confidence, or (with a chosen person) the pelvis off that person's box: the loss rule of a run
-    whose frame ``u`` is the clip's ``first + step * u``."""
+    whose frame ``u`` is the clip's ``first + step * u``; with the run's root measurement ``root`` and
+    ``FitOptions.root_box_loss``, also the pelvis off the measured one (:class:`._rootloss.OffRoot`;
+    ``factor``: working px per input px)."""
     if person is None:
         return LowConfidence(opts.loss)
-    return OffPerson(opts.loss, lambda u: person.box_at(first + step * u))
+
+    def box_at(u: int) -> np.ndarray | None:
+        return person.box_at(first + step * u)
+
+    if root is not None and opts.fit.root_box_loss:
+        return OffRoot(opts.loss, box_at, root, factor)
+    return OffPerson(opts.loss, box_at)
 
 
 def reacquirer(frames: np.ndarray, factor: float, person: PersonTrack | None
@@ -90,10 +100,11 @@ def track_backward(grey: list[np.ndarray], buffers: TrackBuffers, kp: Keypoints,
     back = grey[k::-1]
     rev = TrackBuffers.empty(len(back))
     pyramids = Pyramids(back, opts.fit.pyramid_levels, threaded=False)
+    root = box_root(opts.fit, person, factor, k, -1, silhouettes)
     loop = FrameLoop(back, rev, opts, factor=factor, thickness=thickness,
-                     loss=loss_rule(opts, person, k, -1), pyramids=pyramids, guessed_start=guessed_start,
-                     flow=flow, background=background, scene=scene,
-                     root_box=box_root(opts.fit, person, factor, k, -1, silhouettes))
+                     loss=loss_rule(opts, person, k, -1, root, factor), pyramids=pyramids,
+                     guessed_start=guessed_start, flow=flow, background=background, scene=scene,
+                     root_box=root)
     try:
         loop.run(Keypoints(kp.points, frame=0, facing=kp.facing))
     finally:

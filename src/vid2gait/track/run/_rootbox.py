@@ -49,6 +49,10 @@ GATE_SD = 3.03
 #: a walker's box is at most this wide for its height (a step of ~0.45 heights plus a foot; the vtest.avi
 #: walker's boxes: 95 % under 0.48, the widest 0.61); a wider box has taken in something beside them
 MAX_ASPECT = 0.6
+#: the pelvis's x offset from the box's centre (box heights) by the body (``root_box_body_x``): a walker's
+#: box is symmetric about the pelvis over a stride (render-person, CMU 16_15 seeds 0-2, at the
+#: initialisation frame: -0.03..+0.02; vtest.avi's hand marks: mean -0.006, sd 0.035)
+BODY_OFFSET_X = 0.0
 
 
 @dataclass(frozen=True)
@@ -96,13 +100,15 @@ class BoxRoot:
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
                  sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT,
                  first_offset: bool = True,
-                 centre_x: Callable[[int, np.ndarray], float | None] | None = None) -> None:
+                 centre_x: Callable[[int, np.ndarray], float | None] | None = None,
+                 body_x: bool = False) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
-        self.first_offset, self.centre_x = first_offset, centre_x
+        self.first_offset, self.centre_x, self.body_x = first_offset, centre_x, body_x
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
         self._measuring = False  # the current run started on a box
+        self._last: tuple[int, RootMeasure | None] = (-1, None)  # (run frame, the measurement made there)
 
     def start(self, frame: int, pose: Pose) -> None:
         """A run starts at ``frame`` with ``pose``: the scale per box height is measured there, and the
@@ -119,6 +125,8 @@ class BoxRoot:
         if self._offset is None or not self.first_offset:
             centre = self._centre(frame, seen[0])
             self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
+            if self.body_x:
+                self._offset[0] = BODY_OFFSET_X
         self._height, self._scale = h, float(pose.scale)
         self._measuring = True
 
@@ -131,6 +139,7 @@ class BoxRoot:
 
     def at(self, frame: int) -> RootMeasure | None:
         """The measurement at run frame ``frame``, or None (no box there, or the run's start had none)."""
+        self._last = (frame, None)
         if self._offset is None or not self._measuring:
             return None
         seen = self.box_at(frame)
@@ -146,8 +155,14 @@ class BoxRoot:
         excess = float(box[2] - box[0]) - self.aspect * h  # wider than the person: something merged in
         if excess > 0:
             sd[0] = math.hypot(sd[0], 0.5 * excess)
-        return RootMeasure(centre + self._offset * h, sd, self._scale * h / self._height,
-                           self.scale_sigma * weak)
+        m = RootMeasure(centre + self._offset * h, sd, self._scale * h / self._height,
+                        self.scale_sigma * weak)
+        self._last = (frame, m)
+        return m
+
+    def measured(self, frame: int) -> RootMeasure | None:
+        """The measurement :meth:`at` last made, where it was for run frame ``frame`` (else None)."""
+        return self._last[1] if self._last[0] == frame else None
 
 
 def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first: int = 0,
@@ -175,4 +190,4 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         return None if trunk is None else trunk(first + step * u, box)
 
     return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma,
-                   first_offset=opts.root_box_first_offset, centre_x=centre_x)
+                   first_offset=opts.root_box_first_offset, centre_x=centre_x, body_x=opts.root_box_body_x)
