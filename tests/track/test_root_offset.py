@@ -1,0 +1,82 @@
+"""The box's root measurement from automatic initialisation (issue 13, branch ``rootauto``): the body's x
+offset instead of the start pose's (``FitOptions.root_box_body_x``) and the pelvis off the measured one
+counted towards a loss (``FitOptions.root_box_loss``, track/run/_rootloss.py). Both off by default: the
+figures behind that are in docs/benchmarks_real.md ("The root box from automatic initialisation")."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vid2gait.body import Pose
+from vid2gait.track import FitOptions, LossOptions, TrackOptions
+from vid2gait.track.run._loss import OffPerson
+from vid2gait.track.run._person import loss_rule
+from vid2gait.track.run._rootbox import BODY_OFFSET_X, BoxRoot
+from vid2gait.track.run._rootloss import ROOT_LOSS_SD, OffRoot
+
+_BOX = np.array([100.0, 50.0, 140.0, 150.0])  # input px: centre (120, 100), 100 px tall
+
+
+def _pose(x: float, y: float) -> Pose:
+    return Pose(position=np.array([x, y]), scale=10.0, rotation=np.eye(3), angles=np.zeros(8))
+
+
+def _root(body_x: bool) -> BoxRoot:
+    return BoxRoot(lambda u: (_BOX, 1.0) if 0 <= u < 20 else None, factor=1.0, sigma=0.04,
+                   scale_sigma=0.05, body_x=body_x)
+
+
+def test_the_body_x_offset_ignores_a_start_pose_off_in_x_and_keeps_its_y():
+    """An automatic start 8 px (0.08 heights) right of the box's pelvis and 3 px low: with the start
+    pose's offset the measurement keeps both errors; with the body's x the x is the box centre's."""
+    learnt, body = _root(False), _root(True)
+    for root in (learnt, body):
+        root.start(0, _pose(128.0, 103.0))
+    m_learnt, m_body = learnt.at(5), body.at(5)
+    assert m_learnt is not None and m_body is not None
+    assert m_learnt.position == pytest.approx([128.0, 103.0])
+    assert m_body.position == pytest.approx([120.0 + BODY_OFFSET_X * 100.0, 103.0])
+
+
+def test_the_last_measurement_is_read_back_for_its_frame_only():
+    root = _root(False)
+    root.start(0, _pose(120.0, 100.0))
+    m = root.at(4)
+    assert root.measured(4) is m and root.measured(5) is None
+    assert root.at(30) is None and root.measured(30) is None  # no box there: no measurement
+
+
+def test_a_pelvis_off_the_measured_one_counts_towards_a_loss():
+    """The measurement's sd is 0.04 x 100 = 4 px per axis: a pelvis 3.72 sd off (14.9 px) is still on
+    it; 16 px off, three frames running, is a loss from the first of them. The person's box grown by
+    0.2 heights (OffPerson alone) holds all of these."""
+    root = _root(False)
+    root.start(0, _pose(120.0, 100.0))
+    opts = LossOptions()
+    rule, plain = OffRoot(opts, lambda u: _BOX, root, factor=1.0), OffPerson(opts, lambda u: _BOX)
+    near = 0.99 * ROOT_LOSS_SD * 4.0
+    far = 16.0
+    assert far / 4.0 > ROOT_LOSS_SD
+    lost = []
+    for u, dx in enumerate([0.0, near, far, far, far], start=1):
+        root.at(u)
+        pelvis = np.array([[120.0 + dx / math.sqrt(2), 100.0 + dx / math.sqrt(2)], [120.0, 60.0]])
+        lost.append(rule.lost_from(u, 0.9, pelvis))
+        assert plain.lost_from(u, 0.9, pelvis) is None
+    assert lost == [None, None, None, None, 3]
+
+
+def test_the_loss_rule_watches_the_measurement_only_when_asked():
+    class Person:
+        def box_at(self, frame):
+            return _BOX
+
+    root = _root(False)
+    off = TrackOptions()
+    on = TrackOptions(fit=FitOptions(root_box_sigma=0.04, root_box_loss=True))
+    assert type(loss_rule(off, Person(), root=root)) is OffPerson
+    assert type(loss_rule(on, Person(), root=None)) is OffPerson
+    assert isinstance(loss_rule(on, Person(), root=root), OffRoot)
