@@ -80,3 +80,33 @@ def test_the_loss_rule_watches_the_measurement_only_when_asked():
     assert type(loss_rule(off, Person(), root=root)) is OffPerson
     assert type(loss_rule(on, Person(), root=None)) is OffPerson
     assert isinstance(loss_rule(on, Person(), root=root), OffRoot)
+
+
+def test_the_box_sides_move_in_to_the_person_past_a_shadow_cast_sideways():
+    """A 100-px person 20 columns wide in a box 60 wide: the body above the band, the legs in it, and
+    the shadow cast sideways on the ground beside the feet (columns 30-59). The sides move in to the
+    person's columns; a hand's reach beside them (not shadow) keeps the box."""
+    from vid2gait.track.run._shadow import joined_legs, side_columns
+
+    height, rows, cols = 100.0, 100, 60
+    fg = np.zeros((rows, cols), bool)
+    cast = np.zeros_like(fg)
+    fg[0:70, 10:30] = True  # head, trunk and arms
+    fg[70:100, 12:16] = fg[70:100, 22:28] = True  # the legs
+    fg[85:100, 30:60] = cast[85:100, 30:60] = True  # the shadow beside the feet
+    band = slice(70, 100)
+    legs = joined_legs(fg[band], cast[band])
+    assert legs is not None
+    person = np.vstack([fg[:70], legs])
+    assert side_columns(fg, person, cast, height) == (10, 29)
+    # an arm reaching out over the shadow's columns (6 px tall, over the 5-px share) is the person's:
+    # the box keeps its width
+    reach = fg.copy()
+    reach[30:36, 30:60] = True
+    assert side_columns(reach, np.vstack([reach[:70], legs]), cast, height) is None
+    # foreground beside the person that is not shadow (a passer-by's), more of it than shadow: kept
+    other = fg.copy()
+    other[20:70, 35:60] = True
+    assert side_columns(other, person, cast, height) is None
+    # no shadow at all: the box stands
+    assert side_columns(fg, person, np.zeros_like(cast), height) is None

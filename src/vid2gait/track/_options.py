@@ -237,6 +237,10 @@ class FitOptions:
     # of the measurement's sd, run/_rootloss.py) counts towards a loss, as one off the person's box: the
     # fit can drift away from a right measurement (render-person seed 0: 0.03 -> 0.31 heights in 12 frames)
     root_box_loss: bool = False
+    # ... and (True, with root_box_shadow) the box's sides move in to the person's columns where those
+    # beside hold more cast shadow than anything else (run/_shadow.side_columns): in low sun the shadow
+    # cast sideways made render-person boxes up to 0.9 heights wide, their centre 0.29 heights off
+    root_box_shadow_sides: bool = False
 
 
 @dataclass(frozen=True)

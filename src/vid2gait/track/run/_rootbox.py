@@ -175,7 +175,8 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         return None
     f0 = int(person.frames[0]) if person.frames.size else 0
     shadow = silhouettes is not None and opts.root_box_shadow
-    refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and shadow else None
+    refine = (ShadowFreeBoxes(silhouettes, factor, sides=opts.root_box_shadow_sides)
+              if silhouettes is not None and shadow else None)
     trunk = TrunkColumns(silhouettes, factor) if silhouettes is not None and opts.root_box_trunk else None
 
     def box_at(u: int) -> tuple[np.ndarray, float] | None:

@@ -26,7 +26,7 @@ import numpy as np
 if TYPE_CHECKING:
     from ..foreground import Silhouettes
 
-__all__ = ["ShadowFreeBoxes", "feet_row", "shadow_pixels"]
+__all__ = ["ShadowFreeBoxes", "feet_row", "joined_legs", "shadow_pixels", "side_columns"]
 
 #: a cast shadow scales the ground's light by a factor in this range: the render's shadow in full sun
 #: is 0.5 (SHADOW_DEPTH) blurred toward 1 at its edge; real shadows 0.35-0.95 (Cucchiara et al.); below
@@ -49,6 +49,12 @@ JOIN_PX = 1
 #: 0.1-0.3 of the height under the feet, boxes 117-140 px for a 120-px person): the feet are searched
 #: in the box's bottom this share only, so that legs mistaken for a shadow cannot shrink it further
 MAX_TRIM = 0.3
+#: with ``sides``, a column of the box holds the person where their pixels span this share of its height
+#: (an arm or a shin seen from the side: 0.1 heights and more; specks of the threshold's noise and of a
+#: shadow's texture span a few px): the box's sides move in to the person's where the columns beside
+#: hold more cast shadow than anything else (render-person in low sun: the shadow cast sideways made the
+#: finder's box up to 0.9 heights wide, its centre 0.29 heights off the pelvis, scripts/diag_rootauto.py)
+SIDE_COLUMN_SHARE = 0.05
 
 
 def shadow_pixels(image: np.ndarray, background: np.ndarray, noise_sd: float) -> np.ndarray:
@@ -63,13 +69,10 @@ def shadow_pixels(image: np.ndarray, background: np.ndarray, noise_sd: float) ->
     return kept & (k >= SHADOW_GAIN[0]) & (k <= SHADOW_GAIN[1])
 
 
-def feet_row(foreground: np.ndarray, shadow: np.ndarray, height: float) -> int | None:
-    """The feet's row in a box's bottom band: ``foreground`` and ``shadow`` (rows, columns) are the
-    band's masks, its last row the box's bottom. The person's non-shadow pixels that join the legs
-    (8-connected to the band's top row: specks of the ground's texture inside the shadow do not) reach
-    down to the feet; their lowest row with :data:`FEET_SHARE` of ``height`` is the feet's, where the
-    rows under it hold at least as much shadow as person (or nothing); None where the box's bottom
-    stands."""
+def joined_legs(foreground: np.ndarray, shadow: np.ndarray) -> np.ndarray | None:
+    """The person's non-shadow pixels of a box's bottom band (``foreground``, ``shadow``: its masks) that
+    join the legs coming down into it (8-connected, across gaps of :data:`JOIN_PX`, to the band's top
+    row), or None where none do."""
     import cv2
 
     person = (foreground & ~shadow).astype(np.uint8)
@@ -78,7 +81,41 @@ def feet_row(foreground: np.ndarray, shadow: np.ndarray, height: float) -> int |
     legs = np.setdiff1d(np.unique(labels[0][person[0] > 0]), [0])
     if n < 2 or not legs.size:
         return None
-    joined = np.isin(labels, legs) & (person > 0)
+    return np.isin(labels, legs) & (person > 0)
+
+
+def side_columns(foreground: np.ndarray, person: np.ndarray, cast: np.ndarray, height: float
+                 ) -> tuple[int, int] | None:
+    """The person's first and last column in a box (masks over its rows and columns: ``foreground``,
+    ``person`` the person's pixels: the body above the bottom band and the legs joined in it, ``cast``
+    the band's cast shadow): columns whose person pixels span :data:`SIDE_COLUMN_SHARE` of ``height``;
+    None where the box's sides stand (no such column, or the columns beside them hold less cast shadow
+    than other foreground: the person's, a hand's reach)."""
+    cols = np.flatnonzero(np.sum(person, axis=0) >= max(SIDE_COLUMN_SHARE * height, 1.0))
+    if not cols.size:
+        return None
+    c0, c1 = int(cols[0]), int(cols[-1])
+    beside = np.ones(foreground.shape[1], dtype=bool)
+    beside[c0:c1 + 1] = False
+    if not beside.any():
+        return None
+    shadow_px = int(np.sum(cast[:, beside]))
+    if shadow_px == 0 or shadow_px < int(np.sum(foreground[:, beside] & ~cast[:, beside])):
+        return None
+    return c0, c1
+
+
+def feet_row(foreground: np.ndarray, shadow: np.ndarray, height: float) -> int | None:
+    """The feet's row in a box's bottom band: ``foreground`` and ``shadow`` (rows, columns) are the
+    band's masks, its last row the box's bottom. The person's non-shadow pixels that join the legs
+    (8-connected to the band's top row: specks of the ground's texture inside the shadow do not) reach
+    down to the feet; their lowest row with :data:`FEET_SHARE` of ``height`` is the feet's, where the
+    rows under it hold at least as much shadow as person (or nothing); None where the box's bottom
+    stands."""
+    joined = joined_legs(foreground, shadow)
+    if joined is None:
+        return None
+    person = foreground & ~shadow
     counts = np.sum(joined, axis=1)
     found = np.flatnonzero(counts >= max(FEET_SHARE * height, 1.0))
     if not found.size:
@@ -99,9 +136,9 @@ class ShadowFreeBoxes:
     (``silhouettes``: the tracker's background model, built on first use; ``factor``: working px per
     input px). A grey clip, or a box without the band in the frame, keeps its box."""
 
-    def __init__(self, silhouettes: Callable[[], Silhouettes], factor: float) -> None:
+    def __init__(self, silhouettes: Callable[[], Silhouettes], factor: float, sides: bool = False) -> None:
         self._silhouettes = silhouettes
-        self.factor = float(factor)
+        self.factor, self.sides = float(factor), sides
 
     def __call__(self, frame: int, box: np.ndarray) -> np.ndarray:
         from ..foreground import _background as sil_mod
@@ -118,12 +155,33 @@ class ShadowFreeBoxes:
         left, right = max(int(np.floor(x0)), 0), min(int(np.ceil(x1)) + 1, bg.shape[1])
         if not h > 0 or top < 0 or bottom - top < 2 or right - left < 1:
             return box
-        band = sil.image(frame)[top:bottom + 1, left:right]
-        ground = bg[top:bottom + 1, left:right]
+        image = sil.image(frame)
+        band, ground = image[top:bottom + 1, left:right], bg[top:bottom + 1, left:right]
         fg = sil_mod.difference(band, ground) > sil.threshold
-        row = feet_row(fg, shadow_pixels(band, ground, sil.threshold / 5.0), h)
-        if row is None:
-            return box
+        shadow = shadow_pixels(band, ground, sil.threshold / 5.0)
+        row = feet_row(fg, shadow, h)
         out = np.array(box, dtype=float)
-        out[3] = min(float(box[3]), (top + row) / f)
+        if row is not None:
+            out[3] = min(float(box[3]), (top + row) / f)
+        if self.sides:
+            cols = self._sides(image, fg, shadow, (max(int(round(y0)), 0), top, left, right), h)
+            if cols is not None:
+                out[0], out[2] = max(float(box[0]), (left + cols[0]) / f), min(float(box[2]),
+                                                                              (left + cols[1] + 1) / f)
         return out
+
+    def _sides(self, image: np.ndarray, fg: np.ndarray, shadow: np.ndarray, rect: tuple[int, int, int, int],
+               h: float) -> tuple[int, int] | None:
+        """The person's columns in the box (:func:`side_columns`): ``fg``, ``shadow``, the bottom band's
+        masks; ``rect``: the box's first row, the band's first row, and the columns (working px)."""
+        from ..foreground import _background as sil_mod
+
+        sil = self._silhouettes()
+        y0, top, left, right = rect
+        legs = joined_legs(fg, shadow)
+        if legs is None or top <= y0:
+            return None
+        body = image[y0:top, left:right]
+        above = sil_mod.difference(body, sil.background[y0:top, left:right]) > sil.threshold
+        return side_columns(np.vstack([above, fg]), np.vstack([above, legs]),
+                            np.vstack([np.zeros_like(above), fg & shadow]), h)
