@@ -110,3 +110,21 @@ def test_the_box_sides_move_in_to_the_person_past_a_shadow_cast_sideways():
     assert side_columns(other, person, cast, height) is None
     # no shadow at all: the box stands
     assert side_columns(fg, person, np.zeros_like(cast), height) is None
+
+
+def test_a_learnt_offset_is_held_to_a_body_s_range():
+    """An automatic start 12 px (0.12 heights) high and 9 px right: the offset learnt there is held to
+    BODY_OFFSET_RANGE (x 0.05, y -0.05), so the measurement is 0.07 and 0.04 heights nearer the box's
+    pelvis; a start within the range keeps its own offset."""
+    from vid2gait.track.run._rootbox import BODY_OFFSET_RANGE
+
+    root = BoxRoot(lambda u: (_BOX, 1.0), factor=1.0, sigma=0.04, scale_sigma=0.05, body_bounds=True)
+    root.start(0, _pose(129.0, 88.0))
+    m = root.at(3)
+    assert m is not None
+    low, high = BODY_OFFSET_RANGE
+    assert m.position == pytest.approx([120.0 + 100.0 * high[0], 100.0 + 100.0 * low[1]])
+    inside = BoxRoot(lambda u: (_BOX, 1.0), factor=1.0, sigma=0.04, scale_sigma=0.05, body_bounds=True)
+    inside.start(0, _pose(122.0, 103.0))
+    m_in = inside.at(3)
+    assert m_in is not None and m_in.position == pytest.approx([122.0, 103.0])

@@ -241,6 +241,10 @@ class FitOptions:
     # beside hold more cast shadow than anything else (run/_shadow.side_columns): in low sun the shadow
     # cast sideways made render-person boxes up to 0.9 heights wide, their centre 0.29 heights off
     root_box_shadow_sides: bool = False
+    # ... and (True) the learnt offset of the pelvis in the box is held to a body's range
+    # (run/_rootbox.BODY_OFFSET_RANGE, x within 0.05, y -0.05..+0.07 box heights): an automatic start 0.09
+    # heights high (render-person seed 2) learnt -0.10 and the box held the pelvis there
+    root_box_body_bounds: bool = False
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,13 @@ MAX_ASPECT = 0.6
 #: box is symmetric about the pelvis over a stride (render-person, CMU 16_15 seeds 0-2, at the
 #: initialisation frame: -0.03..+0.02; vtest.avi's hand marks: mean -0.006, sd 0.035)
 BODY_OFFSET_X = 0.0
+#: the pelvis's offset from the box's centre (box heights; x, y) that a body can have, ((x, y) low, high),
+#: where ``root_box_body_bounds`` holds a learnt offset to it: the hip joint is 0.47-0.53 of the stature
+#: below the head's top (the greater trochanter 0.52-0.53 of it above the floor: Drillis & Contini), y
+#: -0.03..+0.03, widened by the box's edges (hair, soles: 0.02) and a camera above the walker (vtest.avi:
+#: +0.015 learnt, +0.053 by the hand marks; render-person truth -0.014..-0.019); x: over a stride within
+#: -0.031..+0.020 at the render-person starts, learnt +0.013 on vtest.avi (automatic starts: up to 0.09)
+BODY_OFFSET_RANGE = ((-0.05, -0.05), (0.05, 0.07))
 
 
 @dataclass(frozen=True)
@@ -101,9 +108,10 @@ class BoxRoot:
                  sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT,
                  first_offset: bool = True,
                  centre_x: Callable[[int, np.ndarray], float | None] | None = None,
-                 body_x: bool = False) -> None:
+                 body_x: bool = False, body_bounds: bool = False) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
         self.first_offset, self.centre_x, self.body_x = first_offset, centre_x, body_x
+        self.body_bounds = body_bounds
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
@@ -127,6 +135,8 @@ class BoxRoot:
             self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
             if self.body_x:
                 self._offset[0] = BODY_OFFSET_X
+            if self.body_bounds:
+                self._offset = np.clip(self._offset, BODY_OFFSET_RANGE[0], BODY_OFFSET_RANGE[1])
         self._height, self._scale = h, float(pose.scale)
         self._measuring = True
 
@@ -191,4 +201,5 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         return None if trunk is None else trunk(first + step * u, box)
 
     return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma,
-                   first_offset=opts.root_box_first_offset, centre_x=centre_x, body_x=opts.root_box_body_x)
+                   first_offset=opts.root_box_first_offset, centre_x=centre_x, body_x=opts.root_box_body_x,
+                   body_bounds=opts.root_box_body_bounds)
