@@ -49,6 +49,17 @@ GATE_SD = 3.03
 #: a walker's box is at most this wide for its height (a step of ~0.45 heights plus a foot; the vtest.avi
 #: walker's boxes: 95 % under 0.48, the widest 0.61); a wider box has taken in something beside them
 MAX_ASPECT = 0.6
+#: the pelvis's x offset from the box's centre (box heights) by the body (``root_box_body_x``): a walker's
+#: box is symmetric about the pelvis over a stride (render-person, CMU 16_15 seeds 0-2, at the
+#: initialisation frame: -0.03..+0.02; vtest.avi's hand marks: mean -0.006, sd 0.035)
+BODY_OFFSET_X = 0.0
+#: the pelvis's offset from the box's centre (box heights; x, y) that a body can have, ((x, y) low, high),
+#: where ``root_box_body_bounds`` holds a learnt offset to it: the hip joint is 0.47-0.53 of the stature
+#: below the head's top (the greater trochanter 0.52-0.53 of it above the floor: Drillis & Contini), y
+#: -0.03..+0.03, widened by the box's edges (hair, soles: 0.02) and a camera above the walker (vtest.avi:
+#: +0.015 learnt, +0.053 by the hand marks; render-person truth -0.014..-0.019); x: over a stride within
+#: -0.031..+0.020 at the render-person starts, learnt +0.013 on vtest.avi (automatic starts: up to 0.09)
+BODY_OFFSET_RANGE = ((-0.05, -0.05), (0.05, 0.07))
 
 
 @dataclass(frozen=True)
@@ -96,13 +107,16 @@ class BoxRoot:
     def __init__(self, box_at: Callable[[int], tuple[np.ndarray, float] | None], factor: float,
                  sigma: float, scale_sigma: float, aspect: float = MAX_ASPECT,
                  first_offset: bool = True,
-                 centre_x: Callable[[int, np.ndarray], float | None] | None = None) -> None:
+                 centre_x: Callable[[int, np.ndarray], float | None] | None = None,
+                 body_x: bool = False, body_bounds: bool = False) -> None:
         self.box_at, self.factor, self.aspect = box_at, factor, aspect
-        self.first_offset, self.centre_x = first_offset, centre_x
+        self.first_offset, self.centre_x, self.body_x = first_offset, centre_x, body_x
+        self.body_bounds = body_bounds
         self.sigma, self.scale_sigma = sigma, scale_sigma
         self._offset: np.ndarray | None = None
         self._height = self._scale = math.nan
         self._measuring = False  # the current run started on a box
+        self._last: tuple[int, RootMeasure | None] = (-1, None)  # (run frame, the measurement made there)
 
     def start(self, frame: int, pose: Pose) -> None:
         """A run starts at ``frame`` with ``pose``: the scale per box height is measured there, and the
@@ -119,6 +133,10 @@ class BoxRoot:
         if self._offset is None or not self.first_offset:
             centre = self._centre(frame, seen[0])
             self._offset = (np.asarray(pose.position, dtype=float) - centre) / h
+            if self.body_x:
+                self._offset[0] = BODY_OFFSET_X
+            if self.body_bounds:
+                self._offset = np.clip(self._offset, BODY_OFFSET_RANGE[0], BODY_OFFSET_RANGE[1])
         self._height, self._scale = h, float(pose.scale)
         self._measuring = True
 
@@ -131,6 +149,7 @@ class BoxRoot:
 
     def at(self, frame: int) -> RootMeasure | None:
         """The measurement at run frame ``frame``, or None (no box there, or the run's start had none)."""
+        self._last = (frame, None)
         if self._offset is None or not self._measuring:
             return None
         seen = self.box_at(frame)
@@ -146,8 +165,14 @@ class BoxRoot:
         excess = float(box[2] - box[0]) - self.aspect * h  # wider than the person: something merged in
         if excess > 0:
             sd[0] = math.hypot(sd[0], 0.5 * excess)
-        return RootMeasure(centre + self._offset * h, sd, self._scale * h / self._height,
-                           self.scale_sigma * weak)
+        m = RootMeasure(centre + self._offset * h, sd, self._scale * h / self._height,
+                        self.scale_sigma * weak)
+        self._last = (frame, m)
+        return m
+
+    def measured(self, frame: int) -> RootMeasure | None:
+        """The measurement :meth:`at` last made, where it was for run frame ``frame`` (else None)."""
+        return self._last[1] if self._last[0] == frame else None
 
 
 def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first: int = 0,
@@ -160,7 +185,8 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         return None
     f0 = int(person.frames[0]) if person.frames.size else 0
     shadow = silhouettes is not None and opts.root_box_shadow
-    refine = ShadowFreeBoxes(silhouettes, factor) if silhouettes is not None and shadow else None
+    refine = (ShadowFreeBoxes(silhouettes, factor, sides=opts.root_box_shadow_sides)
+              if silhouettes is not None and shadow else None)
     trunk = TrunkColumns(silhouettes, factor) if silhouettes is not None and opts.root_box_trunk else None
 
     def box_at(u: int) -> tuple[np.ndarray, float] | None:
@@ -175,4 +201,5 @@ def box_root(opts: FitOptions, person: PersonTrack | None, factor: float, first:
         return None if trunk is None else trunk(first + step * u, box)
 
     return BoxRoot(box_at, factor, opts.root_box_sigma, opts.root_box_scale_sigma,
-                   first_offset=opts.root_box_first_offset, centre_x=centre_x)
+                   first_offset=opts.root_box_first_offset, centre_x=centre_x, body_x=opts.root_box_body_x,
+                   body_bounds=opts.root_box_body_bounds)
