@@ -288,6 +288,15 @@ class PostOptions:
     # foreground that is the background dimmed (a cast shadow) is not the person (vtest.avi: legs posed
     # into the shadow around her feet were "on the foreground")
     silhouette_shadows: bool = True
+    # --- legs from the foreground and the gait prior (post/_legfit.py, branch legphase; off until measured
+    # better everywhere): both legs re-fitted below the pelvis, each reported only where the image decides it
+    leg_fit: bool = False
+    legfit_image_weight: float = 50.0  # nats per leg area of image score: the image leads, the prior picks
+    legfit_prior_weight: float = 1.0  # the gait prior's weight between frames (a leg does not jump)
+    legfit_noise_deg: float = 5.0  # the angle noise widening the prior (the fine grid's 6-10 deg steps)
+    # a leg is reported where its pair explains the mask this much better (nats per leg area) than the best
+    # pair with that leg elsewhere (vtest 440-620: 0.2 -> 16 legs of 46, 2 > 20 deg off; 0: 23, 8)
+    legfit_min_margin: float = 0.2
 
 
 @dataclass(frozen=True)

@@ -365,7 +365,8 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
     report["person"] = person_summary(prep.people, person, off)
     tracked = Tracked(buffers, clip.frames, outcome.skeleton, thickness, outcome.yaw,
                       outcome.facing or kp.facing, factor, silhouettes, masks=masks, report=report,
-                      fps=clip.fps, start=outcome.start, guessed_start=prep.method == "auto")
+                      fps=clip.fps, start=outcome.start, guessed_start=prep.method == "auto",
+                      person=prep.person)
     return tracked, outcome, pyramids.threaded
 
 

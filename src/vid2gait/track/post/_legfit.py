@@ -23,10 +23,11 @@ import numpy as np
 
 from ...body import Skeleton
 from ._gaitprior import GaitPrior
+from ._leghyp import Crop, LegFrame, LegGrid, frame_masks, leg_crop, leg_frames, leg_points, pair_scores
 from ._legswap import mirror_angles
-from ._leghyp import Crop, LegFrame, LegGrid, frame_masks, leg_crop, leg_frames, pair_scores
 
-__all__ = ["LegFitParams", "LegFit", "fit_legs", "leg_margins", "DISTINCT_DEG", "N_HYPOTHESES", "MIRROR_MARGIN"]
+__all__ = ["LegFitParams", "LegFit", "fit_legs", "leg_margins", "DISTINCT_DEG", "N_HYPOTHESES",
+           "MIRROR_MARGIN"]
 
 #: a leg more than this far (degrees, thigh or shank) from the chosen one is "elsewhere" for the margin:
 #: under the 20-deg limit of a confidently wrong leg, over the grid's steps
@@ -73,7 +74,8 @@ class LegFit:
     hip, knee; NaN where not fitted), each leg's margin ``(n, 2)`` (NaN where not fitted), the frames
     fitted ``(n,)``, whether the legs are those of the mirrored facing, and what the mirror gains (nats
     over the clip; positive: the mirror fits better), and each frame's root hypothesis ``(n, 2)``
-    (forward, scale; :func:`_best_root`)."""
+    (forward, scale; :func:`_best_root`) and the legs' hip, knee and ankle ``(n, 2, 3, 2)`` in input px
+    (on the root hypothesis: the keypoints to report)."""
 
     legs: np.ndarray
     margin: np.ndarray
@@ -81,6 +83,7 @@ class LegFit:
     mirrored: bool = False
     mirror_gain: float = 0.0
     moves: np.ndarray | None = None
+    points: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,7 +276,7 @@ def _smoothed(values: np.ndarray, ok: np.ndarray) -> np.ndarray:
     out = values.copy()
     half = ROOT_SMOOTH // 2
     for t in np.flatnonzero(ok):
-        near = np.arange(max(t - half, 0), min(t + half + 1, len(ok)))
+        near = np.arange(max(int(t) - half, 0), min(int(t) + half + 1, len(ok)))
         out[t] = np.median(values[near[ok[near]]], axis=0)
     return out
 
@@ -317,7 +320,9 @@ def _fit(skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, use: np.ndarr
             continue
         crops[t] = crop
         for v in (0, 1):
-            found[v, t], choice[v, t] = _best_root(skeleton, coarse, cdist, views[v][t], crop)
+            lfv = views[v][t]
+            assert lfv is not None  # (both views of a frame are known or neither)
+            found[v, t], choice[v, t] = _best_root(skeleton, coarse, cdist, lfv, crop)
     ok = np.isfinite(found[0])
     gain = float(found[1, ok].sum() - found[0, ok].sum()) * params.image_weight
     v = int(gain > MIRROR_MARGIN)
@@ -330,4 +335,12 @@ def _fit(skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, use: np.ndarr
         left, right, area = frame_masks(skeleton, grid, lf.moved(*moves[t]), crop)
         hyps[t] = _frame_hyps(*_scored_pairs(left, right, crop.weight, dist, float(area)), dist)
     legs, margin, _ = _decode(hyps, prior, grid, dist, fps, params)
-    return LegFit(legs, margin, ok, bool(v), gain, np.where(ok[:, None], moves, np.nan))
+    points = np.full((n, 2, 3, 2), np.nan)
+    for t in np.flatnonzero(ok & np.isfinite(legs).all(axis=1)):
+        lf = views[v][t]
+        assert lf is not None
+        lf = lf.moved(*moves[t])
+        for side in (0, 1):
+            unit = leg_points(skeleton, legs[t, [2 * side]], legs[t, [2 * side + 1]])[0, :3]
+            points[t, side] = lf.hips[side] + unit @ lf.maps[side].T
+    return LegFit(legs, margin, ok, bool(v), gain, np.where(ok[:, None], moves, np.nan), points / factor)

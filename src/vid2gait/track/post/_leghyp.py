@@ -176,7 +176,8 @@ def leg_crop(frame: LegFrame, legs_px: float, fg: np.ndarray, box: np.ndarray | 
     if box is not None:
         xs = x0 + step * (np.arange(nx) + 0.5) - 0.5
         ys = y0 + step * (np.arange(ny) + 0.5) - 0.5
-        off = ((xs[None, :] < box[0]) | (xs[None, :] > box[2]) | (ys[:, None] < box[1]) | (ys[:, None] > box[3]))
+        off = ((xs[None, :] < box[0]) | (xs[None, :] > box[2])
+               | (ys[:, None] < box[1]) | (ys[:, None] > box[3]))
         weight[off.ravel()] = 0.0
     return Crop((x0, y0), step, (ny, nx), weight.astype(np.float32))
 
@@ -201,13 +202,15 @@ def draw_legs(points: np.ndarray, radii_px: np.ndarray, crop: Crop) -> np.ndarra
         canvas[:] = 0
         for s in range(3):
             a, b = fixed[c, s], fixed[c, s + 1]
-            cv2.line(canvas, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 255, widths[s], cv2.LINE_AA, _SHIFT)
+            cv2.line(canvas, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 255, widths[s], cv2.LINE_AA,
+                     _SHIFT)
         out[c] = canvas.ravel()
     out *= np.float32(1.0 / 255.0)
     return out
 
 
-def frame_masks(skeleton: Skeleton, grid: LegGrid, frame: LegFrame, crop: Crop) -> tuple[np.ndarray, ...]:
+def frame_masks(skeleton: Skeleton, grid: LegGrid, frame: LegFrame, crop: Crop
+                ) -> tuple[np.ndarray, np.ndarray, float]:
     """The left and right legs' soft masks ``(m, cells)`` of every grid configuration on ``crop``, and
     the area (px) of a straight leg at the frame's scale."""
     unit = leg_points(skeleton, grid.hip, grid.knee)
@@ -222,7 +225,7 @@ def frame_masks(skeleton: Skeleton, grid: LegGrid, frame: LegFrame, crop: Crop) 
     scale = float(np.sqrt(abs(np.linalg.det(frame.maps[0]))))
     length = (g["thigh"] + g["shank"]) / g["thigh"] * scale
     area = 2.0 * float(radii[:2].mean()) * scale * length
-    return out[0], out[1], np.float64(area)
+    return out[0], out[1], area
 
 
 def pair_scores(left: np.ndarray, right: np.ndarray, weight: np.ndarray) -> np.ndarray:

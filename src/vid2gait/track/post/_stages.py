@@ -5,7 +5,7 @@ changes it in place: :class:`BridgeHidden` (bridge a hidden limb's gaps, :func:`
 :class:`BlankUnbridged` (what stays held is reported unknown), :class:`CheckSilhouettes` (limbs that misfit
 the foreground reported unknown), :class:`SwapLegs` (near/far leg swaps at crossings and a mirrored facing
 undone, :mod:`._legswap`; first, so that the others see the legs as relabelled). :func:`post_stages` lists
-the default ones for the options.
+the default ones for the options; with ``leg_fit`` the legs are re-fitted last (:class:`._legstage.FitLegs`).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from ._fill import fill_hidden
 from ._swapstage import SwapLegs
 
 if TYPE_CHECKING:
+    from ...people import PersonTrack
     from ..foreground import Silhouettes
 
 __all__ = ["Tracked", "PostStage", "BridgeHidden", "BlankUnbridged", "CheckSilhouettes", "post_stages",
@@ -62,6 +63,7 @@ class Tracked:
     fps: float | None = None  # the clip's frame rate (the leg-swap stage's prior is in rad/s)
     start: int = 0  # the initialising frame
     guessed_start: bool = False  # its keypoints guessed (automatic), not given: their labels too
+    person: PersonTrack | None = None  # the chosen person (the leg fit reads the foreground in its box)
 
 
 class PostStage(Protocol):
@@ -168,4 +170,8 @@ def post_stages(options: PostOptions) -> list[PostStage]:
     if options.silhouette_check:
         stages.append(CheckSilhouettes(options.misfit_confidence, options.silhouette_region,
                                        options.silhouette_shadows))
+    if options.leg_fit:  # (last: its legs are judged by their own margins, not the check's)
+        from ._legstage import FitLegs
+
+        stages.append(FitLegs.of(options))
     return stages
