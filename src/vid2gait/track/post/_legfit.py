@@ -23,7 +23,17 @@ import numpy as np
 
 from ...body import Skeleton
 from ._gaitprior import GaitPrior
-from ._leghyp import Crop, LegFrame, LegGrid, frame_masks, leg_crop, leg_frames, leg_points, pair_scores
+from ._leghyp import (
+    Crop,
+    LegFrame,
+    LegGrid,
+    frame_masks,
+    leg_area,
+    leg_crop,
+    leg_frames,
+    leg_points,
+    pair_scores,
+)
 from ._legswap import mirror_angles
 
 __all__ = ["LegFitParams", "LegFit", "fit_legs", "leg_margins", "DISTINCT_DEG", "N_HYPOTHESES",
@@ -49,9 +59,12 @@ COARSE = 2
 #: is a few px off the person and its scale drifts (render-person: the pelvis at the back of the body,
 #: the legs 20 % too long)
 ROOT_FORWARD = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
-ROOT_SCALE = (0.7, 0.8, 0.9, 1.0, 1.1, 1.2)
+ROOT_SCALE = (0.8, 0.9, 1.0, 1.1, 1.2)
 #: the root hypothesis of a frame is the median of the best ones over this many frames
 ROOT_SMOOTH = 5
+#: the mirrored facing is tried on every this-many frames (a clip's decision: half the frames decide it
+#: as well, at three quarters of the cost)
+FACING_EVERY = 2
 #: one leg's prior cost between two frames is capped here (nats): a misfit frame, not a forbidden path
 _MAX_PRIOR_COST = 25.0
 
@@ -248,8 +261,8 @@ def _views(skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, idx: np.nda
                        frames=idx)]
 
 
-def _best_root(skeleton: Skeleton, coarse: LegGrid, cdist: np.ndarray, lf: LegFrame, crop: Crop
-               ) -> tuple[float, tuple[float, float]]:
+def _best_root(skeleton: Skeleton, coarse: LegGrid, cdist: np.ndarray, lf: LegFrame, crop: Crop,
+               area: float) -> tuple[float, tuple[float, float]]:
     """The best score (nats per leg area) of the coarse grid's pairs over the root hypotheses, and
     the hypothesis (forward, scale) that gave it: the forward shift at the tracked scale, then the
     scale at that shift, then the shift again at that scale (a coordinate search over the grids of
@@ -258,8 +271,8 @@ def _best_root(skeleton: Skeleton, coarse: LegGrid, cdist: np.ndarray, lf: LegFr
 
     def score(move: tuple[float, float]) -> float:
         if move not in seen:
-            left, right, area = frame_masks(skeleton, coarse, lf.moved(*move), crop)
-            seen[move] = float(_scored_pairs(left, right, crop.weight, cdist, float(area))[0].max())
+            left, right = frame_masks(skeleton, coarse, lf.moved(*move), crop)
+            seen[move] = float(_scored_pairs(left, right, crop.weight, cdist, area)[0].max())
         return seen[move]
 
     fwd, sc = 0.0, 1.0
@@ -319,21 +332,29 @@ def _fit(skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, use: np.ndarr
         if crop is None or not np.any(crop.weight > 0):
             continue
         crops[t] = crop
-        for v in (0, 1):
+        area = leg_area(skeleton, lf0)
+        for v in (0, 1) if len(crops) - crops.count(None) <= 1 or t % FACING_EVERY == 0 else (0,):
             lfv = views[v][t]
             assert lfv is not None  # (both views of a frame are known or neither)
-            found[v, t], choice[v, t] = _best_root(skeleton, coarse, cdist, lfv, crop)
+            found[v, t], choice[v, t] = _best_root(skeleton, coarse, cdist, lfv, crop, area)
     ok = np.isfinite(found[0])
-    gain = float(found[1, ok].sum() - found[0, ok].sum()) * params.image_weight
+    both = ok & np.isfinite(found[1])
+    gain = float(found[1, both].sum() - found[0, both].sum()) * params.image_weight
     v = int(gain > MIRROR_MARGIN)
+    if v:  # (the root of the frames the mirror was not tried on)
+        for t in np.flatnonzero(ok & ~both):
+            lfv, crop = views[1][t], crops[t]
+            assert lfv is not None and crop is not None and views[0][t] is not None
+            found[1, t], choice[1, t] = _best_root(skeleton, coarse, cdist, lfv, crop,
+                                                   leg_area(skeleton, views[0][t]))
     moves = _smoothed(choice[v], ok)
     hyps: list[_Hyps | None] = [None] * n
     for t in np.flatnonzero(ok):
         crop = crops[t]
         lf = views[v][t]
         assert crop is not None and lf is not None
-        left, right, area = frame_masks(skeleton, grid, lf.moved(*moves[t]), crop)
-        hyps[t] = _frame_hyps(*_scored_pairs(left, right, crop.weight, dist, float(area)), dist)
+        left, right = frame_masks(skeleton, grid, lf.moved(*moves[t]), crop)
+        hyps[t] = _frame_hyps(*_scored_pairs(left, right, crop.weight, dist, leg_area(skeleton, lf)), dist)
     legs, margin, _ = _decode(hyps, prior, grid, dist, fps, params)
     points = np.full((n, 2, 3, 2), np.nan)
     for t in np.flatnonzero(ok & np.isfinite(legs).all(axis=1)):

@@ -23,6 +23,7 @@ import numpy as np
 from ...body import Skeleton
 
 __all__ = ["LegGrid", "LegFrame", "Crop", "leg_frames", "leg_points", "leg_crop", "draw_legs", "frame_masks",
+           "leg_area",
            "pair_scores", "P_LEG",
            "P_OTHER", "TARGET_LEG_PX"]
 
@@ -210,9 +211,8 @@ def draw_legs(points: np.ndarray, radii_px: np.ndarray, crop: Crop) -> np.ndarra
 
 
 def frame_masks(skeleton: Skeleton, grid: LegGrid, frame: LegFrame, crop: Crop
-                ) -> tuple[np.ndarray, np.ndarray, float]:
-    """The left and right legs' soft masks ``(m, cells)`` of every grid configuration on ``crop``, and
-    the area (px) of a straight leg at the frame's scale."""
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The left and right legs' soft masks ``(m, cells)`` of every grid configuration on ``crop``."""
     unit = leg_points(skeleton, grid.hip, grid.knee)
     radii = _leg_radii(skeleton)
     out = []
@@ -221,11 +221,15 @@ def frame_masks(skeleton: Skeleton, grid: LegGrid, frame: LegFrame, crop: Crop
         pts = frame.hips[s] + np.einsum("ij,mkj->mki", M, unit)
         scale = float(np.sqrt(abs(np.linalg.det(M))))  # px per thigh length (the map's mean gain)
         out.append(draw_legs(pts, radii * scale, crop))
+    return out[0], out[1]
+
+
+def leg_area(skeleton: Skeleton, frame: LegFrame) -> float:
+    """The area (px) of a straight leg (thigh and shank) at the frame's scale: the unit of the scores
+    (one frame's hypotheses of every root are scored in the same unit)."""
     g = skeleton.geometry
-    scale = float(np.sqrt(abs(np.linalg.det(frame.maps[0]))))
-    length = (g["thigh"] + g["shank"]) / g["thigh"] * scale
-    area = 2.0 * float(radii[:2].mean()) * scale * length
-    return out[0], out[1], area
+    radii = _leg_radii(skeleton)
+    return 2.0 * float(radii[:2].mean()) * frame.thigh_px ** 2 * (g["thigh"] + g["shank"]) / g["thigh"]
 
 
 def pair_scores(left: np.ndarray, right: np.ndarray, weight: np.ndarray) -> np.ndarray:
