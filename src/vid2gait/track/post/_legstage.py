@@ -1,8 +1,8 @@
 """The post stage that re-estimates both legs from the foreground and the gait prior (:mod:`._legfit`) on a
 tracked clip, in place: each leg's hip and knee (and its keypoints, on the fit's root hypothesis) where
 the image decides it, unknown where it does not; the facing mirrored where the legs' bend says so; near
-and far from the image (:func:`._legfront.front_evidence`, one decision per run of fitted frames: the
-prior keeps the legs' identities within a run)."""
+and far from the image (:func:`._legfront.front_evidence`) per stretch between the legs' crossings, and
+the gait prior across them (:func:`._legswap.stretch_labels`, as the leg-swap stage)."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np
 
 from .._options import PostOptions
 from ._gaitprior import LEG_JOINTS, load_gait_prior
-from ._legfit import LegFit, LegFitParams, _runs, fit_legs
+from ._legfit import LegFit, LegFitParams, fit_legs
 from ._legfront import front_evidence
-from ._legswap import _LEG_KP, _LEG_LIMBS, COLOUR_WEIGHT, swap_legs
+from ._legswap import _LEG_KP, _LEG_LIMBS, LegSwapParams, stretch_labels, swap_legs
 from ._shadow import frame_shadows
 from ._swapstage import SwapLegs, _frame_facing
 
@@ -36,8 +36,9 @@ class FitLegs:
     (``report["leg_fit"]``: the legs reported, the mirror's gain, the runs relabelled); a leg the image
     does not decide is reported unknown, whatever the tracker had."""
 
-    def __init__(self, params: LegFitParams) -> None:
+    def __init__(self, params: LegFitParams, swaps: LegSwapParams) -> None:
         self.params = params
+        self.swaps = swaps
 
     @classmethod
     def of(cls, options: PostOptions) -> FitLegs:
@@ -48,7 +49,8 @@ class FitLegs:
             if not math.isfinite(v) or v < 0 or (positive and v == 0):
                 raise ValueError(f"PostOptions.{name} must be a {'positive' if positive else 'non-negative'} "
                                  f"finite number; got {v!r}")
-        return cls(LegFitParams(*(float(getattr(options, name)) for name in _FIELDS)))
+        swaps = SwapLegs.of(options).params  # (the leg-swap stage's tuning, checked there)
+        return cls(LegFitParams(*(float(getattr(options, name)) for name in _FIELDS)), swaps)
 
     def __call__(self, tracked: Tracked) -> None:
         t0 = time.perf_counter()
@@ -64,11 +66,12 @@ class FitLegs:
         if fit.mirrored:
             SwapLegs._mirror(tracked)  # (all keypoints redrawn under the other facing; the legs' next)
         reported = self._write(tracked, fit)
-        relabelled = self._near_far(tracked, fit.fitted)
+        relabelled = self._near_far(tracked, fit)
         m = np.where(np.isfinite(fit.margin), fit.margin, np.nan)[fit.fitted]
         tracked.report["leg_fit"] = {
             "applies": True, "fitted_frames": int(fit.fitted.sum()), "reported_legs": reported,
-            "mirrored": fit.mirrored, "mirror_gain": round(fit.mirror_gain, 2), "runs_relabelled": relabelled,
+            "mirrored": fit.mirrored, "mirror_gain": round(fit.mirror_gain, 2),
+            "frames_relabelled": relabelled,
             "margin_median": [round(float(v), 3) for v in np.nanmedian(m, axis=0)] if len(m) else None,
             "seconds": round(time.perf_counter() - t0, 3)}
         logger.info("leg fit: %s", tracked.report["leg_fit"])
@@ -94,30 +97,31 @@ class FitLegs:
         b.angles, b.keypoints, b.hidden = angles, keypoints, hidden
         return counts
 
-    @staticmethod
-    def _near_far(tracked: Tracked, fitted: np.ndarray) -> int:
-        """Each run of fitted frames relabelled where the image says its leg labelled near is behind
-        (the colour and outline cues summed over the run's frames with both legs); returns how many."""
+    def _near_far(self, tracked: Tracked, fit: LegFit) -> int:
+        """The fitted legs' labels decided over the clip (:func:`._legswap.stretch_labels` on the fit's
+        legs, reported or not: cut at the crossings, each stretch labelled by the image's front evidence,
+        labels changing at a cut where the gait prior favours it); returns the frames relabelled."""
         b = tracked.buffers
-        both = fitted & np.isfinite(b.angles[:, [2, 3, 6, 7]]).all(axis=1)
-        if tracked.skeleton is None or not both.any():
+        if tracked.skeleton is None or tracked.fps is None or fit.points is None or fit.fitted.sum() < 2:
             return 0
-        ev = front_evidence(tracked.frames, b.keypoints, b.root, tracked.skeleton, _frame_facing(tracked),
-                            both)
-        front = COLOUR_WEIGHT * ev[:, 0] + ev[:, 1]
-        n = 0
-        for a, e in _runs(fitted):
-            if front[a:e].sum() < 0:
-                mask = np.zeros(len(fitted), dtype=bool)
-                mask[a:e] = True
-                b.angles = swap_legs(b.angles, mask)
-                keypoints, hidden = np.array(b.keypoints), np.array(b.hidden)
-                (lk, rk), (ll, rl) = _LEG_KP, _LEG_LIMBS
-                keypoints[np.ix_(mask, np.r_[lk, rk])] = b.keypoints[np.ix_(mask, np.r_[rk, lk])]
-                hidden[mask, ll], hidden[mask, rl] = b.hidden[mask, rl], b.hidden[mask, ll]
-                b.keypoints, b.hidden = keypoints, hidden
-                n += 1
-        return n
+        legs = np.full((len(fit.fitted), 8), np.nan)
+        legs[:, [2, 3, 6, 7]] = fit.legs
+        kp = np.full(np.shape(b.keypoints), np.nan)
+        kp[:, _LEG_KP[0]], kp[:, _LEG_KP[1]] = fit.points[:, 0], fit.points[:, 1]
+        skeleton, fitted = tracked.skeleton, fit.fitted
+
+        def evidence() -> np.ndarray:
+            return front_evidence(tracked.frames, kp, b.root, skeleton, _frame_facing(tracked), fitted)
+
+        swapped, _ = stretch_labels(load_gait_prior(), legs, evidence, kp, float(tracked.fps), self.swaps)
+        if swapped.any():
+            b.angles = swap_legs(b.angles, swapped)
+            keypoints, hidden = np.array(b.keypoints), np.array(b.hidden)
+            (lk, rk), (ll, rl) = _LEG_KP, _LEG_LIMBS
+            keypoints[np.ix_(swapped, np.r_[lk, rk])] = b.keypoints[np.ix_(swapped, np.r_[rk, lk])]
+            hidden[swapped, ll], hidden[swapped, rl] = b.hidden[swapped, rl], b.hidden[swapped, ll]
+            b.keypoints, b.hidden = keypoints, hidden
+        return int(swapped.sum())
 
 
 def _person_box(tracked: Tracked):
