@@ -345,7 +345,8 @@ def _fit(skeleton: Skeleton, angles: np.ndarray, root: np.ndarray, use: np.ndarr
         for t in np.flatnonzero(ok & ~both):
             lfv, crop, lf0 = views[1][t], crops[t], views[0][t]
             assert lfv is not None and crop is not None and lf0 is not None
-            found[1, t], choice[1, t] = _best_root(skeleton, coarse, cdist, lfv, crop, leg_area(skeleton, lf0))
+            found[1, t], choice[1, t] = _best_root(skeleton, coarse, cdist, lfv, crop,
+                                                   leg_area(skeleton, lf0))
     moves = _smoothed(choice[v], ok)
     hyps: list[_Hyps | None] = [None] * n
     for t in np.flatnonzero(ok):
