@@ -114,6 +114,7 @@ class FitLegs:
             return front_evidence(tracked.frames, kp, b.root, skeleton, _frame_facing(tracked), fitted)
 
         swapped, _ = stretch_labels(load_gait_prior(), legs, evidence, kp, float(tracked.fps), self.swaps)
+        swapped &= fitted  # (the frames not fitted keep the tracker's labels)
         if swapped.any():
             b.angles = swap_legs(b.angles, swapped)
             keypoints, hidden = np.array(b.keypoints), np.array(b.hidden)
