@@ -295,7 +295,8 @@ class PostOptions:
     legfit_prior_weight: float = 1.0  # the gait prior's weight between frames (a leg does not jump)
     legfit_noise_deg: float = 5.0  # the angle noise widening the prior (the fine grid's 6-10 deg steps)
     # a leg is reported where its pair explains the mask this much better (nats per leg area) than the best
-    # pair with that leg elsewhere (vtest 440-620: 0.2 -> 16 legs of 46, 2 > 20 deg off; 0: 23, 8)
+    # pair with that leg elsewhere (vtest 440-620, one track: 0.2 -> 16 legs of 46, 1 > 20 deg off; 0.1 -> 18,
+    # 2; 0 -> 23-25, 5-8)
     legfit_min_margin: float = 0.2
 
 
