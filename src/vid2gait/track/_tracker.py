@@ -287,14 +287,15 @@ def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions
                   ) -> Callable[[Keypoints, int], TrackPass]:
     """One calibration pass: the inner run on the clip up to a frame from keypoints (working pixels), at
     this working height, with the default thickness (the calibration measures the body's against it),
-    no re-acquisition and no silhouette check; a hidden limb's frames place it but do not inform it."""
+    no re-acquisition, no silhouette check and no leg fit (the passes measure the flow fit); a hidden
+    limb's frames place it but do not inform it."""
     from .init._passes import TrackPass
 
     pass_opts = replace(opts, prepare=replace(opts.prepare, working_height=wh, min_person_height=0.0),
                         init=replace(opts.init, refine_init=False, thickness=1.0, person=None,
                                      backward=False),
                         loss=replace(opts.loss, reacquire=False),
-                        post=replace(opts.post, silhouette_check=False))
+                        post=replace(opts.post, silhouette_check=False, leg_fit=False))
 
     def track(points: Keypoints, last: int) -> TrackPass:
         part = clip.frames[:min(last, len(clip.frames) - 1) + 1]

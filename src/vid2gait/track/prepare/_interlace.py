@@ -254,7 +254,7 @@ def _field_init(fields: np.ndarray, kp: Keypoints, phase: float, fps: float, tra
         return kp
     base = options or TrackOptions()
     pilot_options = replace(base, loss=replace(base.loss, reacquire=False),
-                            post=replace(base.post, silhouette_check=False))
+                            post=replace(base.post, silhouette_check=False, leg_fit=False))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TrackingWarning)
         pilot = track(part, Keypoints(kp.points, frame=0, facing=kp.facing), 2.0 * float(fps), pilot_options,
