@@ -79,9 +79,10 @@ class Silhouettes:
     def image(self, k: int) -> np.ndarray:
         """Frame ``k`` as the background model sees it (h, w, c): at the working size, scaled as its
         samples, denoised where the clip is noisy. The last frame's is kept (the root box's shadow and
-        trunk rules read the same frame in turn)."""
-        if self._last_image is not None and self._last_image[0] == k:
-            return self._last_image[1]
+        trunk rules read the same frame in turn; read once, as the masks' worker thread may replace it)."""
+        last = self._last_image
+        if last is not None and last[0] == k:
+            return last[1]
         img = working_colour(self.frames, np.array([k]), self.size, self.gain)
         if self.noisy:
             img = sil_mod.denoise(img)
