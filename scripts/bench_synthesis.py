@@ -5,9 +5,12 @@
     NaN-free run): per model, fitted on the whole series, the stride-frequency error and the share of
     syntheses (as long as the series) that leave the data's range, over the fit seeds.
 (b) The held-out measure (:func:`vid2gait.evaluate.synthesis_fidelity`) on the series long enough for
-    it (6 s and more): those of (a), and with ``--dataset2 K`` the first K walks of each style of the
-    Bandai Namco dataset-2: AUC, floor, difference with its bootstrap interval, the explaining
-    distances, per model and fit seed; then the median over the series and the spread over seeds.
+    it (4 s and more; under 6 s the held-out part is widened to its 3 blocks, up to half the series):
+    those of (a), and with ``--dataset2 K`` the first K takes (-1: all) of each style of the Bandai
+    Namco dataset-2 of ``--motions`` (walk, run; ``--all``: every walk and run): AUC, floor,
+    difference with its bootstrap interval, the explaining distances, per model and fit seed; then
+    the median over the series and the spread over seeds. ``--shard i/n`` splits the series over
+    processes, ``--resume`` skips the rows a ``--save`` file holds.
 
 Models: ``--kinds`` (registry names) and ``--variants 'name=kind:key=value,key=value;...'`` (e.g.
 ``ar16=ar-gauss:max_order=16``). Seeds ``--seeds``: seed s is the model's ``random_state`` and seeds the
@@ -31,7 +34,7 @@ from _shared_data import MOCAP, mocap_takes  # noqa: E402  (scripts/ is on the p
 from vid2gait import AngleSeries
 from vid2gait.errors import ConvergenceWarning, Vid2GaitError
 from vid2gait.evaluate import leaves_range, stride_frequency, synthesis_fidelity
-from vid2gait.evaluate._synthesis_fidelity import min_frames
+from vid2gait.evaluate._synthesis_fidelity import HOLDOUT_SHARE, MAX_HOLDOUT_SHARE, held_out_frames, min_frames
 from vid2gait.models import longest_finite_run, make_model
 
 JOINTS = ["right_shoulder", "right_elbow", "right_hip", "right_knee"]
@@ -40,8 +43,10 @@ LONG_FRAMES = 600
 MODEL_ERRORS = (Vid2GaitError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
-def distinct_series(root: Path, dataset2: int) -> list[tuple[str, AngleSeries]]:
-    """The issue's series (one per take stem), then ``dataset2`` walks of each dataset-2 style."""
+def distinct_series(root: Path, dataset2: int, motions: tuple[str, ...] = ("walk",)
+                    ) -> list[tuple[str, AngleSeries]]:
+    """The issue's series (one per take stem), then ``dataset2`` takes (``-1``: every take) of each
+    dataset-2 style of each of ``motions`` (``walk``, ``run``)."""
     from vid2gait.mocap import load_mocap
 
     seen, out = set(), []
@@ -53,9 +58,10 @@ def distinct_series(root: Path, dataset2: int) -> list[tuple[str, AngleSeries]]:
         s = longest_finite_run(load_mocap(str(path), fps=30.0).select(JOINTS))
         out.append((str(path.relative_to(root)), s))
     styles: dict[str, int] = {}
-    for path in sorted((root / "bandai_namco" / "dataset-2").glob("dataset-2_walk_*.bvh")):
+    takes = [p for m in motions for p in sorted((root / "bandai_namco" / "dataset-2").glob(f"dataset-2_{m}_*.bvh"))]
+    for path in takes:
         style = path.stem.rsplit("_", 1)[0]
-        if styles.get(style, 0) >= dataset2 or (path.parents[1], path.stem) in seen:
+        if 0 <= dataset2 <= styles.get(style, 0) or (path.parents[1], path.stem) in seen:
             continue  # a take the top of bandai_namco/ holds too is counted once
         styles[style] = styles.get(style, 0) + 1
         s = longest_finite_run(load_mocap(str(path), fps=30.0).select(JOINTS))
@@ -155,15 +161,21 @@ def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
 
 
 def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int | None,
-           n_trees: int, n_boot: int, save: Path | None = None, only: str = ""
-           ) -> dict[tuple[str, str, int], float]:
+           n_trees: int, n_boot: int, save: Path | None = None, only: str = "",
+           shard: tuple[int, int] = (0, 1), resume: bool = False) -> dict[tuple[str, str, int], float]:
     """The held-out measure's table and summary; returns the difference of each (model, series, seed).
 
     ``save``: a JSON-lines file that gets one record per row as it is measured (``--combine`` reads
-    them back, so runs of different models or seeds make one summary and one Wilcoxon table)."""
+    them back, so runs of different models or seeds make one summary and one Wilcoxon table); with
+    ``resume`` the rows it already holds are not measured again. ``shard`` (i, n): every n-th series
+    from the i-th, so n processes share the series."""
     need = min_frames(30.0)
-    long = [(name, s) for name, s in series if s.n_frames >= need and only in name]
+    long = [(name, s) for name, s in series if s.n_frames >= need and only in name][shard[0]::shard[1]]
+    done = _saved_keys(save) if resume else set()
     print(f"## (b) held-out measure with a floor on the {len(long)} series of {need} frames or more\n")
+    print(f"Held out: the last {HOLDOUT_SHARE:.0%}, on series under {min_frames(30.0, max_holdout=0)} "
+          f"frames the {held_out_frames(need, 3 * 20)} frames its 3 blocks need (at most "
+          f"{MAX_HOLDOUT_SHARE:.0%}): a 4-6-s series gets a 6-s series' test and a shorter fit.\n")
     count = "as many syntheses as the floor's pieces (2)" if n_synth is None else f"{n_synth} syntheses"
     print(f"Fit on the first two thirds, {count}, each as long as a piece of the training part (about "
           f"the held-out last third); AUC of a random forest ({n_trees} trees) on 10-frame windows (one "
@@ -183,6 +195,8 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
     for sname, s in long:
         for mname, (kind, kw) in models.items():
             for seed in seeds:
+                if (mname, sname, seed) in done:
+                    continue
                 try:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", ConvergenceWarning)
@@ -224,6 +238,14 @@ def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int]
 
 def _plain(value: Any) -> Any:
     return value.tolist() if hasattr(value, "tolist") else str(value)
+
+
+def _saved_keys(path: Path | None) -> set[tuple[str, str, int]]:
+    """(model, series, seed) of the rows a ``--save`` file already holds (none if it is absent)."""
+    if path is None or not path.exists():
+        return set()
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return {(r["model"], r["series"], int(r["seed"])) for r in rows}
 
 
 def _save(path: Path | None, record: dict[str, Any]) -> None:
@@ -268,7 +290,14 @@ def main() -> None:
     ap.add_argument("--kinds", default="ar-gauss,ar-ica,lds,lds-ica,dynica")
     ap.add_argument("--variants", default="", help="'name=kind:key=value,...;...'")
     ap.add_argument("--seeds", default="0,1,2", help="fit seeds (random_state)")
-    ap.add_argument("--dataset2", type=int, default=0, help="walks of each dataset-2 style to add")
+    ap.add_argument("--dataset2", type=int, default=0,
+                    help="takes of each dataset-2 style to add (-1: every take)")
+    ap.add_argument("--motions", default="walk", help="dataset-2 motions: 'walk', 'run' or 'walk,run'")
+    ap.add_argument("--all", action="store_true",
+                    help="every dataset-2 walk and run (--dataset2 -1 --motions walk,run)")
+    ap.add_argument("--shard", default="0/1", help="part (b): 'i/n', every n-th series from the i-th")
+    ap.add_argument("--resume", action="store_true",
+                    help="part (b): skip the (model, series, seed) rows the --save file holds")
     ap.add_argument("--n-synth", type=int, default=None,
                     help="syntheses per fit (default: as many as the floor's training pieces, 2)")
     ap.add_argument("--pairs", default="ar-gauss:ar-ica,lds:lds-ica",
@@ -294,7 +323,9 @@ def main() -> None:
         print(f"{args.mocap} is absent; skipped")
         return
     t0 = time.perf_counter()
-    series = distinct_series(args.mocap, args.dataset2)
+    if args.all:
+        args.dataset2, args.motions = -1, "walk,run"
+    series = distinct_series(args.mocap, args.dataset2, tuple(args.motions.split(",")))
     models = parse_models(args.kinds, args.variants)
     seeds = [int(x) for x in args.seeds.split(",")]
     print(f"# Synthesis benchmark (scripts/bench_synthesis.py)\n\nSeries: {len(series)}; models: "
@@ -304,7 +335,9 @@ def main() -> None:
         part_a(series[:17] if args.dataset2 else series, models, seeds, args.n_synth or 3,
                args.long_synth)
     if "b" in args.part:
-        rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save, args.only)
+        i, n = (int(x) for x in args.shard.split("/"))
+        rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save, args.only,
+                      (i, n), args.resume)
         wilcoxon_pairs(rows, args.pairs)
     print(f"Total {time.perf_counter() - t0:.0f} s.")
 

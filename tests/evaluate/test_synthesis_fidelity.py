@@ -8,7 +8,7 @@ import pytest
 from vid2gait import AngleSeries
 from vid2gait.errors import SequenceTooShortError
 from vid2gait.evaluate import fidelity_auc, gait_distances, leaves_range, synthesis_fidelity
-from vid2gait.evaluate._synthesis_fidelity import floor_pieces
+from vid2gait.evaluate._synthesis_fidelity import floor_pieces, held_out_plan, min_frames
 from vid2gait.evaluate._two_sample import block_starts
 from vid2gait.models._base import GaitModel
 
@@ -157,7 +157,40 @@ def test_gait_distances_measure_known_changes():
 
 
 def test_too_short_series_name_the_numbers():
-    with pytest.raises(SequenceTooShortError, match=r"needs 60 held-out frames .* at least 180 frames"):
-        synthesis_fidelity(TrueProcess(), gait_process(120, 0), n_trees=5, n_boot=5)
+    with pytest.raises(SequenceTooShortError, match=r"needs 60 held-out frames .* at least 120 frames"):
+        synthesis_fidelity(TrueProcess(), gait_process(119, 0), n_trees=5, n_boot=5)
+    with pytest.raises(SequenceTooShortError, match=r"at least 180 frames"):  # no widening asked
+        synthesis_fidelity(TrueProcess(), gait_process(150, 0), max_holdout=0.2, n_trees=5, n_boot=5)
     with pytest.raises(SequenceTooShortError, match="needs at least 3 blocks of windows"):
         fidelity_auc(gait_process(40, 0), gait_process(600, 1), window_s=1 / 3)
+
+
+def test_held_out_plan_widens_a_short_series_to_two_blocks():
+    # 6 s and more: the last third in 3 blocks, as before; 4-6 s: 60 frames in 2 blocks, pieces exact
+    assert min_frames(30.0) == 120
+    assert held_out_plan(180, 10) == (60, 3, False)
+    assert held_out_plan(300, 10) == (100, 3, False)
+    assert held_out_plan(177, 10) == (60, 2, True)  # its last third: 59 frames
+    assert held_out_plan(120, 10) == (60, 2, True)
+    assert floor_pieces(90, 60, 10, exact=True) == (1, 60)
+    assert floor_pieces(130, 60, 10, exact=True) == (2, 60)
+
+
+@pytest.mark.slow
+def test_short_series_measure_floor_near_half_and_a_changed_stride_detected():
+    # 8 series of 5 s (150 frames; a run's stride, 1.4 Hz): 60 held-out frames in 2 blocks against
+    # one 60-frame piece of the training part (the floor) or one synthesis. Measured (12 series):
+    # floor 0.48 +- 0.06, the true process's difference +0.03 +- 0.08, a stride 30 % faster +0.33.
+    hz, floors, right, fast = 1.4, [], [], []
+    for s in range(8):
+        series = gait_process(150, 100 + s, hz=hz)
+        r = synthesis_fidelity(TrueProcess(hz=hz), series, rng=s, n_trees=TREES, n_boot=20)
+        f = synthesis_fidelity(TrueProcess(hz=1.3 * hz), series, rng=s, n_trees=TREES, n_boot=20)
+        assert (r.n_held, r.n_train, r.n_synth, r.windows["blocks"]) == (60, 90, 1, 2)
+        assert r.windows["held"] == r.windows["synth"] == r.windows["train"]  # one shape
+        floors.append(r.floor)
+        right.append(r.difference)
+        fast.append(f.difference)
+    assert abs(np.mean(floors) - 0.5) < 0.1
+    assert abs(np.mean(right)) < 0.1
+    assert np.mean(fast) > 0.15 and np.mean(fast) > np.mean(right) + 0.15

@@ -24,12 +24,18 @@ from ._fidelity import HOP_FRAMES
 from ._gait_distances import gait_distances, leaves_range
 from ._two_sample import bootstrap_auc, two_sample_auc
 
-__all__ = ["SynthesisFidelity", "synthesis_fidelity", "min_frames", "floor_pieces", "HOLDOUT_SHARE",
-           "WINDOW_S", "N_BLOCKS", "BURN_S"]
+__all__ = ["SynthesisFidelity", "synthesis_fidelity", "min_frames", "floor_pieces", "held_out_plan",
+           "HOLDOUT_SHARE", "MAX_HOLDOUT_SHARE", "SHORT_BLOCKS", "WINDOW_S", "N_BLOCKS", "BURN_S"]
 
 #: Share of the series held out at its end: a third leaves the fit two thirds and the test 3 blocks
 #: of 10-frame windows with 10-frame gaps on series of 6 s (the longer mocap walks are 6-14 s).
 HOLDOUT_SHARE = 1 / 3
+#: Largest share held out on a series too short for ``HOLDOUT_SHARE`` (4-6 s): the held-out part keeps
+#: the 60 frames of a 6-s series' (3 windows and gaps) and the fit keeps at least half the series.
+MAX_HOLDOUT_SHARE = 1 / 2
+#: Blocks of a short series' held-out part (its 60 frames): 3 blocks of 20 frames leave the second and
+#: third one window each (13 windows, 11 in one fold), 2 of 30 frames leave 21 and 11 (32).
+SHORT_BLOCKS = 2
 #: Window of the classifier, seconds: 10 frames at 30 Hz, the issue's windows (a third of a stride:
 #: the shape of a swing, not the whole cycle, so that short held-out parts still hold several).
 WINDOW_S = 1 / 3
@@ -69,7 +75,7 @@ class SynthesisFidelity:
     n_train, n_held, n_synth : int
         Frames fitted, frames held out, syntheses (each ``n_held`` frames after the burn-in).
     windows : dict
-        Windows of each sample: ``held``, ``synth``, ``train``.
+        Windows of each sample: ``held``, ``synth``, ``train``; ``blocks``: the test's blocks.
     """
 
     auc: float
@@ -92,32 +98,53 @@ class SynthesisFidelity:
 
 
 def min_frames(fps: float, *, holdout: float = HOLDOUT_SHARE, window_s: float = WINDOW_S,
-               n_blocks: int = N_BLOCKS) -> int:
+               n_blocks: int = N_BLOCKS, max_holdout: float = MAX_HOLDOUT_SHARE) -> int:
     """The shortest series :func:`synthesis_fidelity` measures: its held-out part must hold
-    ``n_blocks`` blocks of a window and a one-window gap each."""
+    ``n_blocks`` blocks of a window and a one-window gap each, within ``max(holdout, max_holdout)``
+    of the series."""
     w = max(3, int(round(window_s * fps)))
-    return int(np.ceil(n_blocks * 2 * w / holdout))
+    return int(np.ceil(n_blocks * 2 * w / max(holdout, max_holdout)))
 
 
-def _split(series: AngleSeries, holdout: float, need_held: int) -> tuple[AngleSeries, AngleSeries]:
-    if not 0 < holdout < 1:
-        raise ValueError(f"synthesis_fidelity holdout must be in (0, 1); got {holdout!r}")
+def held_out_plan(n_frames: int, window: int, *, holdout: float = HOLDOUT_SHARE,
+                  max_holdout: float = MAX_HOLDOUT_SHARE, n_blocks: int = N_BLOCKS,
+                  short_blocks: int = SHORT_BLOCKS) -> tuple[int, int, bool]:
+    """Frames held out at the end of a series of ``n_frames``, blocks of the test, and whether the
+    series is short: ``holdout`` of it in ``n_blocks`` blocks of windows of ``window`` frames with a
+    window's gap; where that share cannot hold them (a series under 6 s at 30 Hz), as many frames as
+    those blocks need, up to ``max_holdout`` of the series, in ``short_blocks`` blocks (short: the
+    floor's pieces and the syntheses are then exactly as long as the held-out part).
+
+    Raises ``SequenceTooShortError`` (with the numbers) when even ``max_holdout`` cannot hold them."""
+    if not 0 < holdout < 1 or not 0 < max_holdout < 1:
+        raise ValueError(f"synthesis_fidelity holdout and max_holdout must be in (0, 1); got {holdout!r} "
+                         f"and {max_holdout!r}")
+    need = n_blocks * 2 * window
+    held = n_frames - int(round(n_frames * (1 - holdout)))
+    if held >= need:
+        return held, int(n_blocks), False
+    share = max(holdout, max_holdout)
+    if need <= share * n_frames:
+        return need, int(short_blocks), True
+    raise SequenceTooShortError(
+        f"synthesis_fidelity holds out the last {holdout:.0%} of the series (up to {share:.0%}) and "
+        f"needs {need} held-out frames ({n_blocks} blocks of windows with gaps); got a series of "
+        f"{n_frames} frames, so at least {int(np.ceil(need / share))} frames")
+
+
+def _split(series: AngleSeries, n_held: int) -> tuple[AngleSeries, AngleSeries]:
     if np.isnan(series.values).any():
         raise InputShapeError("synthesis_fidelity needs finite angles; the series has NaN (take "
                               "vid2gait.models.longest_finite_run of it)")
-    cut = int(round(series.n_frames * (1 - holdout)))
-    if series.n_frames - cut < need_held:
-        raise SequenceTooShortError(
-            f"synthesis_fidelity holds out the last {holdout:.0%} of the series and needs {need_held} "
-            f"held-out frames ({N_BLOCKS} blocks of windows with gaps); got a series of "
-            f"{series.n_frames} frames ({series.n_frames - cut} held out), so at least "
-            f"{int(np.ceil(need_held / holdout))} frames")
-    return series.crop(0, cut), series.crop(cut)
+    return series.crop(0, series.n_frames - n_held), series.crop(series.n_frames - n_held)
 
 
-def floor_pieces(n_train: int, n_held: int, gap: int) -> tuple[int, int]:
+def floor_pieces(n_train: int, n_held: int, gap: int, *, exact: bool = False) -> tuple[int, int]:
     """How many pieces of the training part the floor compares, and their length: as many held-out
-    lengths as the training part holds (at least 1), a ``gap`` between neighbours."""
+    lengths as the training part holds (at least 1), a ``gap`` between neighbours; ``exact`` (short
+    series): pieces exactly ``n_held`` long, as many as fit (at least 1, at most the training part)."""
+    if exact:
+        return max(1, (n_train + gap) // (n_held + gap)), min(n_held, n_train)
     pieces = max(1, int(round(n_train / n_held)))
     return pieces, (n_train - (pieces - 1) * gap) // pieces
 
@@ -144,6 +171,8 @@ def synthesis_fidelity(
     series: AngleSeries,
     *,
     holdout: float = HOLDOUT_SHARE,
+    max_holdout: float = MAX_HOLDOUT_SHARE,
+    short_blocks: int = SHORT_BLOCKS,
     n_synth: int | None = None,
     window_s: float = WINDOW_S,
     n_blocks: int = N_BLOCKS,
@@ -162,6 +191,10 @@ def synthesis_fidelity(
         Finite angles of one gait.
     holdout : float, default ``HOLDOUT_SHARE``
         Share of the series held out at its end.
+    max_holdout, short_blocks : float, int (``MAX_HOLDOUT_SHARE``, ``SHORT_BLOCKS``)
+        Where ``holdout`` of the series cannot hold ``n_blocks`` blocks, as many frames as they need
+        are held out (up to ``max_holdout`` of the series) and cut in ``short_blocks`` blocks
+        (:func:`held_out_plan`); ``max_holdout <= holdout`` refuses such series.
     n_synth : int, optional
         Syntheses, each as long as a piece of the floor's sample (:func:`floor_pieces`: about the
         held-out part, after ``BURN_S`` seconds dropped). Default: as many as the floor's pieces (2 at
@@ -176,7 +209,13 @@ def synthesis_fidelity(
     Raises
     ------
     SequenceTooShortError
-        If the held-out part cannot hold ``n_blocks`` blocks of windows with gaps (numbers given).
+        If ``max(holdout, max_holdout)`` of the series cannot hold ``n_blocks`` blocks of windows
+        with gaps (numbers given).
+
+    Notes
+    -----
+    A series under 6 s (30 Hz) is measured with 60 held-out frames in 2 blocks and one or two
+    pieces/syntheses of 60 frames: the test has little power there (docs/synthesis.md, round 5).
     """
     if isinstance(model, str):
         from ..models import make_model
@@ -184,9 +223,11 @@ def synthesis_fidelity(
         model = make_model(model)
     w = max(3, int(round(window_s * series.fps)))
     gap = w
-    train, held = _split(series, holdout, n_blocks * (w + gap))
+    n_held, n_blocks, short = held_out_plan(series.n_frames, w, holdout=holdout, max_holdout=max_holdout,
+                                            n_blocks=n_blocks, short_blocks=short_blocks)
+    train, held = _split(series, n_held)
     model.fit(train)
-    pieces, length = floor_pieces(train.n_frames, held.n_frames, gap)
+    pieces, length = floor_pieces(train.n_frames, held.n_frames, gap, exact=short)
     n_synth = pieces if n_synth is None else int(n_synth)
     sims = _syntheses(model, length, int(round(BURN_S * series.fps)), n_synth, rng)
     gone = [leaves_range(series, s) for s in sims]
@@ -200,13 +241,14 @@ def synthesis_fidelity(
         auc, auc_boot = 1.0, np.ones(int(n_boot))
         floor_boot = bootstrap_auc([floor], n_boot=int(n_boot), rng=boot_rng)[:, 0]
         distances: dict[str, Any] = {}
-        windows = {"held": floor.n_windows[0], "synth": 0, "train": floor.n_windows[1]}
+        windows = {"held": floor.n_windows[0], "synth": 0, "train": floor.n_windows[1], "blocks": n_blocks}
     else:
         test = two_sample_auc([held.values], [s.values for s in finite], series.fps, **cut)
         boot = bootstrap_auc([test, floor], n_boot=int(n_boot), rng=boot_rng)
         auc, auc_boot, floor_boot = test.auc, boot[:, 0], boot[:, 1]
         distances = gait_distances(held, finite)
-        windows = {"held": test.n_windows[0], "synth": test.n_windows[1], "train": floor.n_windows[1]}
+        windows = {"held": test.n_windows[0], "synth": test.n_windows[1], "train": floor.n_windows[1],
+                   "blocks": n_blocks}
     return SynthesisFidelity(
         auc=float(auc), floor=floor.auc, difference=float(auc - floor.auc),
         interval=_interval(auc_boot - floor_boot), auc_interval=_interval(auc_boot),
