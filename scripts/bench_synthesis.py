@@ -34,7 +34,7 @@ from _shared_data import MOCAP, mocap_takes  # noqa: E402  (scripts/ is on the p
 from vid2gait import AngleSeries
 from vid2gait.errors import ConvergenceWarning, Vid2GaitError
 from vid2gait.evaluate import leaves_range, stride_frequency, synthesis_fidelity
-from vid2gait.evaluate._synthesis_fidelity import HOLDOUT_SHARE, MAX_HOLDOUT_SHARE, held_out_frames, min_frames
+from vid2gait.evaluate._synthesis_fidelity import HOLDOUT_SHARE, MAX_HOLDOUT_SHARE, held_out_plan, min_frames
 from vid2gait.models import longest_finite_run, make_model
 
 JOINTS = ["right_shoulder", "right_elbow", "right_hip", "right_knee"]
@@ -58,7 +58,8 @@ def distinct_series(root: Path, dataset2: int, motions: tuple[str, ...] = ("walk
         s = longest_finite_run(load_mocap(str(path), fps=30.0).select(JOINTS))
         out.append((str(path.relative_to(root)), s))
     styles: dict[str, int] = {}
-    takes = [p for m in motions for p in sorted((root / "bandai_namco" / "dataset-2").glob(f"dataset-2_{m}_*.bvh"))]
+    folder = root / "bandai_namco" / "dataset-2"
+    takes = [p for m in motions for p in sorted(folder.glob(f"dataset-2_{m}_*.bvh"))]
     for path in takes:
         style = path.stem.rsplit("_", 1)[0]
         if 0 <= dataset2 <= styles.get(style, 0) or (path.parents[1], path.stem) in seen:
@@ -162,20 +163,23 @@ def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
 
 def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int | None,
            n_trees: int, n_boot: int, save: Path | None = None, only: str = "",
-           shard: tuple[int, int] = (0, 1), resume: bool = False) -> dict[tuple[str, str, int], float]:
+           shard: tuple[int, int] = (0, 1), resume: bool = False, max_frames: int = 0
+           ) -> dict[tuple[str, str, int], float]:
     """The held-out measure's table and summary; returns the difference of each (model, series, seed).
 
     ``save``: a JSON-lines file that gets one record per row as it is measured (``--combine`` reads
     them back, so runs of different models or seeds make one summary and one Wilcoxon table); with
     ``resume`` the rows it already holds are not measured again. ``shard`` (i, n): every n-th series
-    from the i-th, so n processes share the series."""
+    from the i-th, so n processes share the series; ``max_frames``: only series up to that long."""
     need = min_frames(30.0)
-    long = [(name, s) for name, s in series if s.n_frames >= need and only in name][shard[0]::shard[1]]
+    long = [(name, s) for name, s in series if s.n_frames >= need and only in name
+            and (max_frames <= 0 or s.n_frames <= max_frames)][shard[0]::shard[1]]
     done = _saved_keys(save) if resume else set()
     print(f"## (b) held-out measure with a floor on the {len(long)} series of {need} frames or more\n")
-    print(f"Held out: the last {HOLDOUT_SHARE:.0%}, on series under {min_frames(30.0, max_holdout=0)} "
-          f"frames the {held_out_frames(need, 3 * 20)} frames its 3 blocks need (at most "
-          f"{MAX_HOLDOUT_SHARE:.0%}): a 4-6-s series gets a 6-s series' test and a shorter fit.\n")
+    n_short, short_blocks, _ = held_out_plan(need, 10)
+    print(f"Held out: the last {HOLDOUT_SHARE:.0%}; where it holds fewer than {n_short} frames (series of "
+          f"4-6 s), {n_short} frames (at most {MAX_HOLDOUT_SHARE:.0%} of the series) in {short_blocks} "
+          "blocks, against training pieces and syntheses of exactly that length.\n")
     count = "as many syntheses as the floor's pieces (2)" if n_synth is None else f"{n_synth} syntheses"
     print(f"Fit on the first two thirds, {count}, each as long as a piece of the training part (about "
           f"the held-out last third); AUC of a random forest ({n_trees} trees) on 10-frame windows (one "
@@ -296,6 +300,7 @@ def main() -> None:
     ap.add_argument("--all", action="store_true",
                     help="every dataset-2 walk and run (--dataset2 -1 --motions walk,run)")
     ap.add_argument("--shard", default="0/1", help="part (b): 'i/n', every n-th series from the i-th")
+    ap.add_argument("--max-frames", type=int, default=0, help="part (b): only series up to this long")
     ap.add_argument("--resume", action="store_true",
                     help="part (b): skip the (model, series, seed) rows the --save file holds")
     ap.add_argument("--n-synth", type=int, default=None,
@@ -337,7 +342,7 @@ def main() -> None:
     if "b" in args.part:
         i, n = (int(x) for x in args.shard.split("/"))
         rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save, args.only,
-                      (i, n), args.resume)
+                      (i, n), args.resume, args.max_frames)
         wilcoxon_pairs(rows, args.pairs)
     print(f"Total {time.perf_counter() - t0:.0f} s.")
 

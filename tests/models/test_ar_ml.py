@@ -35,7 +35,7 @@ def _mean(figs, i, key):
 
 
 def test_ml_beats_two_stage_on_eigenvalues_and_densities(figures):
-    # measured (3 draws): eigenvalue error 0.076 -> 0.055, density KL 0.133 -> 0.057 nats
+    # measured (3 draws): eigenvalue error 0.076 -> 0.046, density KL 0.133 -> 0.048 nats
     assert _mean(figures, 1, "eig_error") <= _mean(figures, 0, "eig_error")
     assert _mean(figures, 1, "eig_error") < 0.06
     assert _mean(figures, 1, "density_kl") < 0.5 * _mean(figures, 0, "density_kl")
@@ -43,9 +43,10 @@ def test_ml_beats_two_stage_on_eigenvalues_and_densities(figures):
 
 
 def test_ml_unmixing_is_as_good_as_ica(figures):
-    # measured: Amari index 0.028 (ar-ica) and 0.029 (ar-ml); allow ar-ml 15 % above ar-ica
-    assert _mean(figures, 1, "amari") <= 1.15 * _mean(figures, 0, "amari")
-    assert _mean(figures, 1, "amari") < 0.04
+    # measured: Amari index 0.028 (ar-ica) and 0.023 (ar-ml; 0.029 before the scale start chosen by
+    # held-out likelihood and the wider variance prior, SIGMA_PRIOR 0.1 -> 0.3): no worse than ar-ica
+    assert _mean(figures, 1, "amari") <= _mean(figures, 0, "amari")
+    assert _mean(figures, 1, "amari") < 0.03
 
 
 def test_ml_raises_the_likelihood_it_maximises(figures):

@@ -20,20 +20,32 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["MLProblem", "MLResult", "fit_ml_batch", "SIGMA_PRIOR", "MEAN_PRIOR", "DENSITY_ITERS",
-           "TORCH_THREADS"]
+           "DENSITY_STARTS", "SCALE_START", "TORCH_THREADS"]
 
 #: Weak priors on each mixture component, relative to the sources' standard deviation s (totals, not
 #: per row): variance inverse-gamma, -log p = SIGMA_PRIOR^2 s^2 / (2 sigma^2) + log sigma^2 (a component
 #: shrinking onto one sample makes the likelihood unbounded; one with no samples shrinks to the mode
 #: sigma = SIGMA_PRIOR s / sqrt(2) instead of drifting wide), and mean normal with sd MEAN_PRIOR s.
 #: Without them, unused components drifted to scale 50 and mean -367 at weight 0.2 % and syntheses drew
-#: from them (bench_ar_ml.py part c, real takes: 100-250 degrees out of range).
-SIGMA_PRIOR = 0.1
+#: from them (bench_ar_ml.py part c, real takes: 100-250 degrees out of range). SIGMA_PRIOR 0.3 puts
+#: the mode at 0.21 s, about a kernel bandwidth of 500-2,000 rows (Silverman: 0.9 n^-1/5 = 0.26-0.20):
+#: at 0.1 (mode 0.07 s) components fitted the sample's clusters and tilted W towards them (known
+#: systems, 500 frames, 24 draws: Amari index 0.0335 against ar-ica's 0.0285; docs/ar_ml.md).
+SIGMA_PRIOR = 0.3
 MEAN_PRIOR = 3.0
 
 #: Iterations of the densities-only stage (A and W held at the two-stage start): the mixtures start
 #: from quantiles of the ICA sources and must fit them before A and W may move.
 DENSITY_ITERS = 50
+
+#: Starts of the densities-only stage, per source the one of higher held-out likelihood kept:
+#: ``quantiles`` (means spread over the sources' quantiles) fits uniform and bimodal sources; from it
+#: alone a Laplace source ended as a location mixture with a rounded peak, and its unmixing row was
+#: the worst (known systems, 500 frames: row error 0.155 against ICA's 0.108); ``scales`` (zero
+#: means) reaches the peaked shape.
+DENSITY_STARTS = ("quantiles", "scales")
+#: The scale start's smallest and largest component scale, times the source's sd.
+SCALE_START = (0.25, 2.0)
 
 #: Torch threads during a fit: one thread gives the same float reductions on every machine (bit-for-bit
 #: reproducible fits) and, for these small batched problems, is 50 times faster than two threads on a
@@ -142,6 +154,88 @@ def _start_mixtures(s0: np.ndarray, n_mix: int) -> tuple[np.ndarray, np.ndarray,
     return np.zeros_like(mu), mu, np.log(sd)
 
 
+def _start_scale_mixtures(s0: np.ndarray, n_mix: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The second start (b, d, K): every mean at 0, scales ``SCALE_START`` times each source's sd (a
+    scale mixture: the peaked, heavy-tailed shape that the quantile start's spread means do not reach)."""
+    sd = np.nanstd(s0, axis=1)[..., None] * np.geomspace(*SCALE_START, n_mix)[None, None, :]
+    return np.zeros_like(sd), np.zeros_like(sd), np.log(sd)
+
+
+def _source_objective(params, phi, y, mask, counts, lam, linv, *, prior: bool = True):  # type: ignore[no-untyped-def]
+    """Per source (b, d): the negative log-likelihood per row of its density over the rows of
+    ``mask`` (plus its prior), with ``A`` and ``W`` as they are: separable over sources."""
+    import torch
+
+    a, w, logit, mu, log_sd = params
+    s = (y - phi @ a.transpose(1, 2)) @ w.transpose(1, 2)
+    pi, m, sd = _mixture(logit, mu, log_sd)
+    z = (s[..., None] - m[:, None]) / sd[:, None]
+    comp = torch.log(pi)[:, None] - torch.log(sd)[:, None] - _HALF_LOG_2PI - 0.5 * z * z
+    ll = (torch.logsumexp(comp, dim=-1) * mask[..., None]).sum(1)  # (b, d)
+    if not prior:
+        return -ll / counts[:, None]
+    s_sd = torch.sqrt((s * s * mask[..., None]).sum(1) / counts[:, None])
+    rel_sd, rel_mu = sd / s_sd[..., None], m / s_sd[..., None]
+    pen = (0.5 * SIGMA_PRIOR**2 / rel_sd**2 + 2 * torch.log(rel_sd)
+           + 0.5 * (rel_mu / MEAN_PRIOR) ** 2).sum(-1)
+    return (pen - ll) / counts[:, None]
+
+
+def _densities_from(params, data, start) -> list:  # type: ignore[no-untyped-def]
+    """The densities-only stage (``DENSITY_ITERS``, ``A`` and ``W`` held) on ``data`` from ``start``;
+    returns the fitted mixture parameters (the tensors in ``params`` are left at them)."""
+    import torch
+
+    with torch.no_grad():
+        for p, v in zip(params[2:], start):
+            p.copy_(torch.as_tensor(v, dtype=torch.float64))
+
+    def closure():  # type: ignore[no-untyped-def]
+        for p in params:
+            p.grad = None
+        loss = _nll(params, *data)[0]
+        loss.backward()
+        return loss
+
+    _lbfgs(params[2:], closure, DENSITY_ITERS)
+    return [p.detach().clone() for p in params[2:]]
+
+
+def _fit_densities(params, data, s0: np.ndarray, n_mix: int) -> None:  # type: ignore[no-untyped-def]
+    """The densities-only stage from each start of ``DENSITY_STARTS``; per source the start whose
+    mixture has the higher held-out likelihood (two folds of alternate rows, each fitted on the
+    other) is kept, fitted on every row. The training likelihood would favour the mixture that
+    fits the sample's clusters (and tilts ``W`` towards them)."""
+    import torch
+
+    phi, y, mask, counts, lam, linv = data
+    parity = (torch.arange(mask.shape[1]) % 2)[None, :].to(mask.dtype)
+    folds = [mask * parity, mask * (1 - parity)]
+    makers = {"quantiles": _start_mixtures, "scales": _start_scale_mixtures}
+    best, best_held = None, None
+    for name in DENSITY_STARTS:
+        held = torch.zeros(mask.shape[0], y.shape[-1], dtype=torch.float64)
+        if len(DENSITY_STARTS) > 1:
+            for fit_m, test_m in (folds, folds[::-1]):
+                s0_k = np.where(fit_m.numpy()[..., None] > 0, s0, np.nan)
+                fit_data = (phi, y, fit_m, fit_m.sum(1).clamp(min=1), lam, linv)
+                _densities_from(params, fit_data, makers[name](s0_k, n_mix))
+                with torch.no_grad():
+                    held = held + _source_objective(params, phi, y, test_m, test_m.sum(1).clamp(min=1),
+                                                    lam, linv, prior=False)
+        now = _densities_from(params, data, makers[name](s0, n_mix))
+        held = torch.where(torch.isfinite(held), held, torch.full_like(held, math.inf))
+        if best is None or best_held is None:
+            best, best_held = now, held
+        else:
+            better = (held < best_held)[..., None]
+            best = [torch.where(better, n, b) for n, b in zip(now, best)]
+            best_held = torch.minimum(held, best_held)
+    with torch.no_grad():
+        for p, v in zip(params[2:], best):
+            p.copy_(v)
+
+
 def fit_ml_batch(problems: list[MLProblem], *, n_mix: int = 4, max_iter: int = 100,
                  fix_a: bool = False) -> list[MLResult]:
     """Maximum-likelihood fits of several independent problems (same ``d`` and ``dp``) in one batch.
@@ -197,7 +291,7 @@ def _fit_batch(problems: list[MLProblem], *, n_mix: int, max_iter: int, fix_a: b
         loss.backward()
         return loss
 
-    _lbfgs(params[2:], closure, DENSITY_ITERS)
+    _fit_densities(params, data, s0, int(n_mix))
     start = [p.detach().clone() for p in params]
     with torch.no_grad():
         _, ll0, obj0 = (x.numpy() for x in _nll(start, *data))
