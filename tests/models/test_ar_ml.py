@@ -26,7 +26,8 @@ def figures():
         ks = known_system(500, seed=seed)
         two = ARModel(1, input="ica").fit(ks.series, rng=0)
         ml = ARMLModel(1, random_state=0, **FAST).fit(ks.series)
-        out.append((fit_figures(two, ks), fit_figures(ml, ks), ml))
+        old = ARMLModel(1, random_state=0, sigma_prior=0.1, density_starts="quantiles", **FAST).fit(ks.series)
+        out.append((fit_figures(two, ks), fit_figures(ml, ks), ml, fit_figures(old, ks)))
     return out
 
 
@@ -49,8 +50,15 @@ def test_ml_unmixing_is_as_good_as_ica(figures):
     assert _mean(figures, 1, "amari") < 0.03
 
 
+def test_scale_start_and_wider_prior_lower_the_amari_index(figures):
+    # the quantile start alone with the narrow prior (SIGMA_PRIOR 0.1; the registry's gait ar-ml):
+    # Amari 0.029, above ar-ica's 0.028; the class's defaults 0.023 (24 draws: docs/ar_ml.md)
+    assert _mean(figures, 1, "amari") < _mean(figures, 3, "amari") - 0.003
+    assert _mean(figures, 3, "amari") > _mean(figures, 0, "amari")
+
+
 def test_ml_raises_the_likelihood_it_maximises(figures):
-    for *_, ml in figures:
+    for _, _, ml, _ in figures:
         assert ml.ml_improved_ and ml.loglik_ > ml.loglik_start_
         assert ml.spectral_radius_ < 0.995
         # the training sources are scaled to unit variance; the zero-mean densities fit them: their
@@ -125,6 +133,10 @@ def test_bad_parameters_and_series_are_named():
         ARMLModel(n_mixture=0).fit(s)
     with pytest.raises(ValueError, match="max_iter must be an int >= 0"):
         ARMLModel(max_iter=-1).fit(s)
+    with pytest.raises(ValueError, match="sigma_prior must be a positive number; got 0"):
+        ARMLModel(sigma_prior=0).fit(s)
+    with pytest.raises(ValueError, match="density_starts must be .*; got 'kde'"):
+        ARMLModel(density_starts="kde").fit(s)
     short = AngleSeries(values=s.values[:4], fps=30.0, joint_names=s.joint_names)
     with pytest.raises(SequenceTooShortError, match=r"ARMLModel\(order=1\) on 4 joints needs at least"):
         ARMLModel(1).fit(short)

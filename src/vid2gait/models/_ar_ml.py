@@ -21,7 +21,7 @@ from ._ar_order import lagged
 from ._base import as_series_list
 from ._linear import companion, spectral_radius
 from ._mixture import MixtureDensity, MixtureInput
-from ._ml_torch import MLProblem, MLResult, fit_ml_batch
+from ._ml_torch import DENSITY_STARTS, SIGMA_PRIOR, MLProblem, MLResult, fit_ml_batch
 
 __all__ = ["ARMLModel", "fit_many", "innovation_loglik"]
 
@@ -51,6 +51,14 @@ class ARMLModel(ARModel):
     max_iter : int, default 100
         L-BFGS iterations of the joint fit (the known-system figures of docs/ar_ml.md hold from about
         30; more iterations raise the training likelihood by < 0.005 nats per frame).
+    sigma_prior : float, default ``SIGMA_PRIOR`` (0.3; the registry's gait kind: 0.1, ``GAIT_ML``)
+        Scale of each mixture component's variance prior, relative to its source's sd (mode
+        ``sigma_prior / sqrt(2)``): how narrow a component may become before the prior resists.
+    density_starts : str, default ``"quantiles+scales"`` (the registry's gait kind: ``"quantiles"``)
+        Starts of the densities, ``+``-joined: ``quantiles`` (means spread over the sources'
+        quantiles) and ``scales`` (zero-mean scale mixture); with both, per source the one of
+        higher held-out likelihood. On known systems both with 0.3 bring the Amari index level with
+        ``ar-ica``'s; on short real gaits they raised the fits' reach (docs/ar_ml.md).
     random_state : int, numpy.random.Generator or None
         Seeds the ICA restarts of the start (scikit-learn's convention); the ML stage draws nothing,
         so the same data and seed give the same model bit for bit. ``fit(..., rng=...)`` overrides it.
@@ -80,6 +88,8 @@ class ARMLModel(ARModel):
         max_iter: int = 100,
         random_state: np.random.Generator | int | None = None,
         max_range_ratio: float | None = None,
+        sigma_prior: float = SIGMA_PRIOR,
+        density_starts: str = "+".join(DENSITY_STARTS),
     ) -> None:
         super().__init__(order, input="ica", order_criterion=order_criterion, stable=stable,
                          max_radius=max_radius, ridge=ridge, n_components=n_components,
@@ -87,6 +97,8 @@ class ARMLModel(ARModel):
         self.n_mixture = n_mixture
         self.max_iter = max_iter
         self.random_state = random_state
+        self.sigma_prior = sigma_prior
+        self.density_starts = density_starts
 
     def get_params(self) -> dict[str, Any]:
         params = super().get_params()
@@ -102,6 +114,18 @@ class ARMLModel(ARModel):
             raise ValueError(f"ARMLModel n_mixture must be a positive int; got {self.n_mixture!r}")
         if not (isinstance(self.max_iter, int | np.integer) and self.max_iter >= 0):
             raise ValueError(f"ARMLModel max_iter must be an int >= 0; got {self.max_iter!r}")
+        if not (isinstance(self.sigma_prior, int | float) and np.isfinite(self.sigma_prior)
+                and self.sigma_prior > 0):
+            raise ValueError(f"ARMLModel sigma_prior must be a positive number; got {self.sigma_prior!r}")
+        if not (isinstance(self.density_starts, str)
+                and set(self.density_starts.split("+")) <= {"quantiles", "scales"}):
+            raise ValueError("ARMLModel density_starts must be 'quantiles', 'scales' or "
+                             f"'quantiles+scales'; got {self.density_starts!r}")
+
+    def _ml_options(self) -> dict[str, Any]:
+        """The keywords of :func:`fit_ml_batch` this model's parameters set."""
+        return {"n_mix": int(self.n_mixture), "max_iter": int(self.max_iter),
+                "sigma_prior": float(self.sigma_prior), "starts": tuple(self.density_starts.split("+"))}
 
     def fit(self, series: AngleSeries | Sequence[AngleSeries], *,
             rng: np.random.Generator | int | None = None) -> ARMLModel:
@@ -111,8 +135,7 @@ class ARMLModel(ARModel):
         """
         self._check_ml_params()
         problem = self._start(series, self.random_state if rng is None else rng)
-        self._finish(fit_ml_batch([problem], n_mix=int(self.n_mixture), max_iter=int(self.max_iter))[0],
-                     problem, as_series_list(series))
+        self._finish(fit_ml_batch([problem], **self._ml_options())[0], problem, as_series_list(series))
         return self
 
     # ------------------------------------------------------------------ the two steps
@@ -143,8 +166,7 @@ class ARMLModel(ARModel):
                               float(self.max_range_ratio), self._who())
         if a is not res.a:
             held = MLProblem(phi=problem.phi, y=problem.y, a0=a, w0=res.w, lam=problem.lam)
-            res = fit_ml_batch([held], n_mix=int(self.n_mixture), max_iter=int(self.max_iter),
-                               fix_a=True)[0]
+            res = fit_ml_batch([held], fix_a=True, **self._ml_options())[0]
         self.residuals_ = problem.y - problem.phi @ res.a.T
         src = self.residuals_ @ res.w.T  # the training sources bound each density's draws
         dens = [MixtureDensity(res.weights[i], res.means[i], res.scales[i], low=float(src[:, i].min()),
@@ -228,7 +250,7 @@ def fit_many(series: Sequence[AngleSeries | Sequence[AngleSeries]], *,
         groups.setdefault(p.a0.shape, []).append(i)
     for idx in groups.values():
         m0 = models[idx[0]]
-        results = fit_ml_batch([problems[i] for i in idx], n_mix=int(m0.n_mixture), max_iter=int(m0.max_iter))
+        results = fit_ml_batch([problems[i] for i in idx], **m0._ml_options())
         for i, r in zip(idx, results):
             models[i]._finish(r, problems[i], as_series_list(series[i]))
     return models

@@ -30,7 +30,8 @@ __all__ = ["MLProblem", "MLResult", "fit_ml_batch", "SIGMA_PRIOR", "MEAN_PRIOR",
 #: from them (bench_ar_ml.py part c, real takes: 100-250 degrees out of range). SIGMA_PRIOR 0.3 puts
 #: the mode at 0.21 s, about a kernel bandwidth of 500-2,000 rows (Silverman: 0.9 n^-1/5 = 0.26-0.20):
 #: at 0.1 (mode 0.07 s) components fitted the sample's clusters and tilted W towards them (known
-#: systems, 500 frames, 24 draws: Amari index 0.0335 against ar-ica's 0.0285; docs/ar_ml.md).
+#: systems, 500 frames, 24 draws: Amari index 0.0335 against ar-ica's 0.0285; docs/ar_ml.md). The
+#: registry's gait ``ar-ml`` keeps 0.1 and the quantile start alone (``GAIT_ML``, models/_registry.py).
 SIGMA_PRIOR = 0.3
 MEAN_PRIOR = 3.0
 
@@ -113,9 +114,10 @@ def _mixture(logit, mu, log_sd):  # type: ignore[no-untyped-def]
     return pi, mu - (pi * mu).sum(-1, keepdim=True), torch.exp(log_sd)
 
 
-def _nll(params, phi, y, mask, counts, lam, linv):  # type: ignore[no-untyped-def]
+def _nll(params, phi, y, mask, counts, lam, linv, sp):  # type: ignore[no-untyped-def]
     """Sum over the batch of each problem's negative log-likelihood per row (plus the prior and the
-    ridge penalty ``lam ||W A||^2 / 2``, ``W A = W~ A~ L^-1`` in the free coordinates)."""
+    ridge penalty ``lam ||W A||^2 / 2``, ``W A = W~ A~ L^-1`` in the free coordinates); ``sp``: the
+    variance prior's scale (``SIGMA_PRIOR``)."""
     import torch
 
     a, w, logit, mu, log_sd = params
@@ -128,7 +130,7 @@ def _nll(params, phi, y, mask, counts, lam, linv):  # type: ignore[no-untyped-de
     ll = ll + counts * torch.linalg.slogdet(w)[1]
     s_sd = torch.sqrt((s * s * mask[..., None]).sum(1) / counts[:, None])  # (b, d): the sources' sd
     rel_sd, rel_mu = sd / s_sd[..., None], m / s_sd[..., None]
-    prior = (0.5 * SIGMA_PRIOR**2 / rel_sd**2 + 2 * torch.log(rel_sd)
+    prior = (0.5 * sp**2 / rel_sd**2 + 2 * torch.log(rel_sd)
              + 0.5 * (rel_mu / MEAN_PRIOR) ** 2).sum((-1, -2))
     ridge = 0.5 * lam * ((w @ a @ linv) ** 2).sum((-1, -2))
     per_problem = (prior + ridge - ll) / counts
@@ -161,7 +163,11 @@ def _start_scale_mixtures(s0: np.ndarray, n_mix: int) -> tuple[np.ndarray, np.nd
     return np.zeros_like(sd), np.zeros_like(sd), np.log(sd)
 
 
-def _source_objective(params, phi, y, mask, counts, lam, linv, *, prior: bool = True):  # type: ignore[no-untyped-def]
+_STARTS = {"quantiles": _start_mixtures, "scales": _start_scale_mixtures}
+
+
+def _source_objective(params, phi, y, mask, counts, lam, linv, sp, *,  # type: ignore[no-untyped-def]
+                      prior: bool = True):
     """Per source (b, d): the negative log-likelihood per row of its density over the rows of
     ``mask`` (plus its prior), with ``A`` and ``W`` as they are: separable over sources."""
     import torch
@@ -176,7 +182,7 @@ def _source_objective(params, phi, y, mask, counts, lam, linv, *, prior: bool = 
         return -ll / counts[:, None]
     s_sd = torch.sqrt((s * s * mask[..., None]).sum(1) / counts[:, None])
     rel_sd, rel_mu = sd / s_sd[..., None], m / s_sd[..., None]
-    pen = (0.5 * SIGMA_PRIOR**2 / rel_sd**2 + 2 * torch.log(rel_sd)
+    pen = (0.5 * sp**2 / rel_sd**2 + 2 * torch.log(rel_sd)
            + 0.5 * (rel_mu / MEAN_PRIOR) ** 2).sum(-1)
     return (pen - ll) / counts[:, None]
 
@@ -201,28 +207,29 @@ def _densities_from(params, data, start) -> list:  # type: ignore[no-untyped-def
     return [p.detach().clone() for p in params[2:]]
 
 
-def _fit_densities(params, data, s0: np.ndarray, n_mix: int) -> None:  # type: ignore[no-untyped-def]
-    """The densities-only stage from each start of ``DENSITY_STARTS``; per source the start whose
+def _fit_densities(params, data, s0: np.ndarray, n_mix: int,  # type: ignore[no-untyped-def]
+                   starts: tuple[str, ...]) -> None:
+    """The densities-only stage from each of ``starts`` (``DENSITY_STARTS``); per source the start whose
     mixture has the higher held-out likelihood (two folds of alternate rows, each fitted on the
     other) is kept, fitted on every row. The training likelihood would favour the mixture that
     fits the sample's clusters (and tilts ``W`` towards them)."""
     import torch
 
-    phi, y, mask, counts, lam, linv = data
+    phi, y, mask, counts, lam, linv, sp = data
     parity = (torch.arange(mask.shape[1]) % 2)[None, :].to(mask.dtype)
     folds = [mask * parity, mask * (1 - parity)]
-    makers = {"quantiles": _start_mixtures, "scales": _start_scale_mixtures}
+    makers = _STARTS
     best, best_held = None, None
-    for name in DENSITY_STARTS:
+    for name in starts:
         held = torch.zeros(mask.shape[0], y.shape[-1], dtype=torch.float64)
-        if len(DENSITY_STARTS) > 1:
+        if len(starts) > 1:
             for fit_m, test_m in (folds, folds[::-1]):
                 s0_k = np.where(fit_m.numpy()[..., None] > 0, s0, np.nan)
-                fit_data = (phi, y, fit_m, fit_m.sum(1).clamp(min=1), lam, linv)
+                fit_data = (phi, y, fit_m, fit_m.sum(1).clamp(min=1), lam, linv, sp)
                 _densities_from(params, fit_data, makers[name](s0_k, n_mix))
                 with torch.no_grad():
                     held = held + _source_objective(params, phi, y, test_m, test_m.sum(1).clamp(min=1),
-                                                    lam, linv, prior=False)
+                                                    lam, linv, sp, prior=False)
         now = _densities_from(params, data, makers[name](s0, n_mix))
         held = torch.where(torch.isfinite(held), held, torch.full_like(held, math.inf))
         if best is None or best_held is None:
@@ -237,16 +244,25 @@ def _fit_densities(params, data, s0: np.ndarray, n_mix: int) -> None:  # type: i
 
 
 def fit_ml_batch(problems: list[MLProblem], *, n_mix: int = 4, max_iter: int = 100,
-                 fix_a: bool = False) -> list[MLResult]:
+                 fix_a: bool = False, sigma_prior: float = SIGMA_PRIOR,
+                 starts: tuple[str, ...] = DENSITY_STARTS) -> list[MLResult]:
     """Maximum-likelihood fits of several independent problems (same ``d`` and ``dp``) in one batch.
 
     The densities are fitted first with ``A``, ``W`` at the start (``DENSITY_ITERS`` iterations), then
     everything jointly (``max_iter``; ``fix_a`` keeps ``A`` at its start). A problem whose joint fit is
     not finite or does not lower its penalised objective keeps the start (``improved`` False). Runs on
-    ``TORCH_THREADS`` threads.
+    ``TORCH_THREADS`` threads. ``sigma_prior``: the components' variance prior (``SIGMA_PRIOR``);
+    ``starts``: the densities' starts (``DENSITY_STARTS``; several: chosen per source by held-out
+    likelihood).
     """
+    bad = sorted(set(starts) - set(_STARTS))
+    if not starts or bad:
+        raise ValueError(f"fit_ml_batch starts must be some of {sorted(_STARTS)}; got {list(starts)}")
+    if not (np.isfinite(sigma_prior) and sigma_prior > 0):
+        raise ValueError(f"fit_ml_batch sigma_prior must be a positive number; got {sigma_prior!r}")
     with _torch_threads(TORCH_THREADS):
-        return _fit_batch(problems, n_mix=n_mix, max_iter=max_iter, fix_a=fix_a)
+        return _fit_batch(problems, n_mix=n_mix, max_iter=max_iter, fix_a=fix_a,
+                          sigma_prior=float(sigma_prior), starts=tuple(starts))
 
 
 def _padded(problems: list[MLProblem]) -> tuple[np.ndarray, ...]:
@@ -269,7 +285,8 @@ def _padded(problems: list[MLProblem]) -> tuple[np.ndarray, ...]:
     return phi, y, mask, chol, w0, np.array([p.lam for p in problems], dtype=float)
 
 
-def _fit_batch(problems: list[MLProblem], *, n_mix: int, max_iter: int, fix_a: bool) -> list[MLResult]:
+def _fit_batch(problems: list[MLProblem], *, n_mix: int, max_iter: int, fix_a: bool, sigma_prior: float,
+               starts: tuple[str, ...]) -> list[MLResult]:
     import torch
 
     phi, y, mask, chol, w0, lam = _padded(problems)
@@ -279,7 +296,7 @@ def _fit_batch(problems: list[MLProblem], *, n_mix: int, max_iter: int, fix_a: b
     t = {k: torch.tensor(v, dtype=torch.float64) for k, v in
          {"phi": phi, "y": y, "mask": mask, "counts": mask.sum(1), "lam": lam,
           "linv": np.linalg.inv(chol)}.items()}
-    data = (t["phi"], t["y"], t["mask"], t["counts"], t["lam"], t["linv"])
+    data = (t["phi"], t["y"], t["mask"], t["counts"], t["lam"], t["linv"], sigma_prior)
     eye = np.broadcast_to(np.eye(w0.shape[1]), w0.shape)
     params = [torch.tensor(v, dtype=torch.float64).requires_grad_(True)
               for v in (a_free, eye, *_start_mixtures(s0, int(n_mix)))]
@@ -291,7 +308,7 @@ def _fit_batch(problems: list[MLProblem], *, n_mix: int, max_iter: int, fix_a: b
         loss.backward()
         return loss
 
-    _fit_densities(params, data, s0, int(n_mix))
+    _fit_densities(params, data, s0, int(n_mix), starts)
     start = [p.detach().clone() for p in params]
     with torch.no_grad():
         _, ll0, obj0 = (x.numpy() for x in _nll(start, *data))
