@@ -163,17 +163,18 @@ def _span(x: list[float], pct: bool = False, nd: int = 2) -> str:
 
 def part_b(series: list[tuple[str, AngleSeries]], models: dict, seeds: list[int], n_synth: int | None,
            n_trees: int, n_boot: int, save: Path | None = None, only: str = "",
-           shard: tuple[int, int] = (0, 1), resume: bool = False, max_frames: int = 0
-           ) -> dict[tuple[str, str, int], float]:
+           shard: tuple[int, int] = (0, 1), resume: bool = False, max_frames: int = 0,
+           min_len: int = 0) -> dict[tuple[str, str, int], float]:
     """The held-out measure's table and summary; returns the difference of each (model, series, seed).
 
     ``save``: a JSON-lines file that gets one record per row as it is measured (``--combine`` reads
     them back, so runs of different models or seeds make one summary and one Wilcoxon table); with
     ``resume`` the rows it already holds are not measured again. ``shard`` (i, n): every n-th series
-    from the i-th, so n processes share the series; ``max_frames``: only series up to that long."""
+    from the i-th, so n processes share the series; ``min_len``, ``max_frames``: only series that
+    long or longer, that long or shorter."""
     need = min_frames(30.0)
     long = [(name, s) for name, s in series if s.n_frames >= need and only in name
-            and (max_frames <= 0 or s.n_frames <= max_frames)][shard[0]::shard[1]]
+            and min_len <= s.n_frames and (max_frames <= 0 or s.n_frames <= max_frames)][shard[0]::shard[1]]
     done = _saved_keys(save) if resume else set()
     print(f"## (b) held-out measure with a floor on the {len(long)} series of {need} frames or more\n")
     n_short, short_blocks, _ = held_out_plan(need, 10)
@@ -301,6 +302,7 @@ def main() -> None:
                     help="every dataset-2 walk and run (--dataset2 -1 --motions walk,run)")
     ap.add_argument("--shard", default="0/1", help="part (b): 'i/n', every n-th series from the i-th")
     ap.add_argument("--max-frames", type=int, default=0, help="part (b): only series up to this long")
+    ap.add_argument("--min-frames", type=int, default=0, help="part (b): only series this long or longer")
     ap.add_argument("--resume", action="store_true",
                     help="part (b): skip the (model, series, seed) rows the --save file holds")
     ap.add_argument("--n-synth", type=int, default=None,
@@ -342,7 +344,7 @@ def main() -> None:
     if "b" in args.part:
         i, n = (int(x) for x in args.shard.split("/"))
         rows = part_b(series, models, seeds, args.n_synth, args.trees, args.boot, args.save, args.only,
-                      (i, n), args.resume, args.max_frames)
+                      (i, n), args.resume, args.max_frames, args.min_frames)
         wilcoxon_pairs(rows, args.pairs)
     print(f"Total {time.perf_counter() - t0:.0f} s.")
 

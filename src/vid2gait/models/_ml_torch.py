@@ -16,6 +16,7 @@ import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -219,7 +220,8 @@ def _fit_densities(params, data, s0: np.ndarray, n_mix: int,  # type: ignore[no-
     parity = (torch.arange(mask.shape[1]) % 2)[None, :].to(mask.dtype)
     folds = [mask * parity, mask * (1 - parity)]
     makers = _STARTS
-    best, best_held = None, None
+    best: list[Any] = []
+    best_held = None
     for name in starts:
         held = torch.zeros(mask.shape[0], y.shape[-1], dtype=torch.float64)
         if len(starts) > 1:
@@ -232,7 +234,7 @@ def _fit_densities(params, data, s0: np.ndarray, n_mix: int,  # type: ignore[no-
                                                     lam, linv, sp, prior=False)
         now = _densities_from(params, data, makers[name](s0, n_mix))
         held = torch.where(torch.isfinite(held), held, torch.full_like(held, math.inf))
-        if best is None or best_held is None:
+        if best_held is None:
             best, best_held = now, held
         else:
             better = (held < best_held)[..., None]
