@@ -89,7 +89,7 @@ from ._phase import PhaseARModel  # noqa: E402
 
 #: ``ar-ml``'s densities on gaits: the round-4 variance prior and quantile start. The class's defaults
 #: (prior 0.3, quantile and scale starts chosen by held-out likelihood) bring its Amari index on known
-#: systems level with ar-ica's, but on short real takes they raised the fits' reach (6 takes: 4 higher,
+#: systems level with ar-ica's, but on short real takes they raised the fits' reach (6 takes: 5 higher,
 #: CMU 07_01 1.29 -> 4.72, 16_15 0.82 -> 2.69) and the range bound then capped or refused them.
 GAIT_ML: dict[str, Any] = {"sigma_prior": 0.1, "density_starts": "quantiles"}
 MODEL_KINDS["ar-ml"] = ModelKind(ARMLModel, {**GAIT_AR, **GAIT_ML})
