@@ -84,14 +84,51 @@ def wilcoxon_table(rows: dict[tuple[str, str, int], dict[str, Any]], pairs: str)
                 print(f"| {gauss} | {other} | {label} | {paired.size} | — | — | — | — |")
                 continue
             print(f"| {gauss} | {other} | {label} | {paired.size} | {np.median(paired):+.3f} | "
-                  f"{(paired < 0).sum()} / {(paired > 0).sum()} | {wilcoxon(paired).pvalue:.3f} | "
-                  f"{wilcoxon(paired, alternative='less').pvalue:.3f} |")
+                  f"{(paired < 0).sum()} / {(paired > 0).sum()} | {_p(wilcoxon(paired).pvalue)} | "
+                  f"{_p(wilcoxon(paired, alternative='less').pvalue)} |")
     print()
+
+
+def group_of(series: str) -> str:
+    """The data group of a series name: CMU, Bandai Namco dataset-1, dataset-2 walks, dataset-2 runs."""
+    if series.startswith("cmu/"):
+        return "CMU"
+    if "dataset-1_" in series:
+        return "dataset-1"
+    return "dataset-2 runs" if "_run_" in series else "dataset-2 walks"
+
+
+def group_table(rows: dict[tuple[str, str, int], dict[str, Any]]) -> None:
+    """Per group and model: series, rows measured and refused, the median difference over the
+    group's series per seed (with the series each seed has), out-of-range rows, the median floor."""
+    seeds = sorted({k[2] for k in rows})
+    print("| group | model | series | rows | refused | median difference per seed ("
+          + " / ".join(map(str, seeds)) + ") | series per seed | median floor | rows leaving the range |")
+    print("|---|" + "---|" * 8)
+    models = list(dict.fromkeys(k[0] for k in rows))
+    for g in ("CMU", "dataset-1", "dataset-2 walks", "dataset-2 runs"):
+        for m in models:
+            mine = [r for k, r in rows.items() if k[0] == m and group_of(k[1]) == g]
+            if not mine:
+                continue
+            ok = [r for r in mine if "refused" not in r]
+            per = [[r["difference"] for r in ok if r["seed"] == s] for s in seeds]
+            print(f"| {g} | {m} | {len({r['series'] for r in mine})} | {len(ok)} | {len(mine) - len(ok)} | "
+                  + " / ".join(f"{_med(v):+.3f}" if v else "—" for v in per)
+                  + f" | {' / '.join(str(len(v)) for v in per)} | {_med([r['floor'] for r in ok]):.2f} | "
+                  f"{sum(r['out_of_range'] > 0 for r in ok)} |")
+    print()
+
+
+def _p(value: float) -> str:
+    return "< 0.001" if value < 0.001 else f"{value:.3f}"
 
 
 def combine(paths: list[Path], pairs: str) -> None:
     rows = load_rows(paths)
     print(f"# Synthesis benchmark, combined rows of {', '.join(str(p) for p in paths)}\n")
     summary(rows)
+    print("### Per group of series\n")
+    group_table(rows)
     print("### Gaussian against non-Gaussian input: paired Wilcoxon signed-rank test over the series\n")
     wilcoxon_table(rows, pairs)
