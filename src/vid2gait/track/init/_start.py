@@ -8,13 +8,14 @@ import os
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ...body import Pose, Skeleton
+from ...conventions import KEYPOINT_NAMES
 from ...errors import InputShapeError, TrackingError
 from ...keypoints import Keypoints, read_keypoints
 
 if TYPE_CHECKING:
-    import numpy as np
-
     from ...people import PersonTrack
     from .._options import InitOptions
     from ..foreground import Silhouettes
@@ -22,9 +23,18 @@ if TYPE_CHECKING:
     from ._passes import TrackPass
     from ._scene import PersonGuide
 
-__all__ = ["resolve_init", "auto_keypoints", "fitted_keypoints", "calibrated_keypoints", "measured_thickness"]
+__all__ = ["resolve_init", "auto_keypoints", "fitted_keypoints", "calibrated_keypoints", "measured_thickness",
+           "trunk_on_foreground"]
 
 logger = logging.getLogger(__name__)
+
+#: the calibration fits the model's outline to the foreground's: where less than this share of the
+#: initial trunk's axis is foreground, the silhouette is not the person's (a person walking on the spot is
+#: part of the clip's background: render-person's walk on the spot 0.0-0.44 at frame 0, seeds 0-3; walking
+#: across 0.88-1.0 in every frame) and the passes would pull the model onto what is left, the legs
+MIN_TRUNK_ON_FOREGROUND = 0.6
+_TRUNK_AXIS = (KEYPOINT_NAMES.index("pelvis"), KEYPOINT_NAMES.index("neck"))
+_AXIS_SAMPLES = 25  # points sampled along the trunk's axis, pelvis to neck
 
 
 def resolve_init(init: Keypoints | str | os.PathLike | None, clip: Clip) -> Keypoints | None:
@@ -96,10 +106,24 @@ def calibrated_keypoints(kp: Keypoints, silhouettes: Callable[[], Silhouettes],
     from ._passes import refine_auto_init
 
     try:
-        return refine_auto_init(kp, silhouettes(), track, window=window)
+        sil = silhouettes()
+        on = trunk_on_foreground(sil.mask(kp.frame), kp)
+        if on < MIN_TRUNK_ON_FOREGROUND:
+            raise ValueError(f"the initial trunk is off the foreground ({on:.2f} of its axis on it, "
+                             f"{MIN_TRUNK_ON_FOREGROUND} needed): the person is part of the background")
+        return refine_auto_init(kp, sil, track, window=window)
     except (ValueError, TrackingError) as exc:
         logger.info("automatic initialisation not refined: %s", exc)
         return kp, [{"failed": str(exc)}]
+
+
+def trunk_on_foreground(mask: np.ndarray, kp: Keypoints) -> float:
+    """The share of the trunk's axis (pelvis to neck of ``kp``, working pixels) on the foreground ``mask``
+    (points outside the frame count as off it)."""
+    pts = np.round(np.linspace(kp.points[_TRUNK_AXIS[0]], kp.points[_TRUNK_AXIS[1]], _AXIS_SAMPLES))
+    x, y = pts[:, 0].astype(int), pts[:, 1].astype(int)
+    inside = (x >= 0) & (x < mask.shape[1]) & (y >= 0) & (y < mask.shape[0])
+    return float(np.sum(mask[y[inside], x[inside]]) / _AXIS_SAMPLES)
 
 
 def measured_thickness(silhouettes: Callable[[], Silhouettes], skeleton: Skeleton, pose: Pose,
