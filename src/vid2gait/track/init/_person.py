@@ -12,7 +12,6 @@ import numpy as np
 from ...conventions import KEYPOINT_NAMES
 from ...errors import NoPersonError, NoWalkerError, PersonNotFoundError
 from ...keypoints import Keypoints
-from ..run._loss import box_bounds_person
 from ._scene import PersonGuide
 
 if TYPE_CHECKING:
@@ -87,9 +86,11 @@ def person_guide(person: PersonTrack | None, start: int = 0) -> PersonGuide | No
     return PersonGuide(box_at, tuple(int(f) - start for f in views[:_N_CANDIDATES]), facing)
 
 
-def person_summary(people: People | None, person: PersonTrack | None, off_frames: int) -> dict:
+def person_summary(people: People | None, person: PersonTrack | None, off_frames: int,
+                   box_bounds: bool = True) -> dict:
     """``info["person"]``: who was tracked among how many, the frames blanked as off the person, and
-    whether the person's boxes bound them (``box_bounds``; else no frame or limb is judged off them)."""
+    whether the person's boxes bound them (``box_bounds``; False: the person is part of the clip's
+    background, so no frame or limb was judged off them)."""
     if people is None:
         return {"finding": False}
     out: dict = {"finding": True, "people": len(people), "chosen": None if person is None else person.index}
@@ -97,5 +98,5 @@ def person_summary(people: People | None, person: PersonTrack | None, off_frames
         out.update(walker_score=round(float(person.walker_score), 3), is_walker=bool(person.is_walker),
                    facing=person.facing, first_frame=int(person.frames[0]), last_frame=int(person.frames[-1]),
                    stride_hz=None if not np.isfinite(person.stride_hz) else round(float(person.stride_hz), 3),
-                   off_person_frames=int(off_frames), box_bounds=box_bounds_person(person))
+                   off_person_frames=int(off_frames), box_bounds=bool(box_bounds))
     return out

@@ -1,9 +1,7 @@
 """Frames whose model is off the chosen person are reported unknown, not written as angles: the whole
 frame where the pelvis or the head leaves the person's box (the trunk is not on them), a limb where its
 elbow and wrist (knee and ankle) leave it (issue 13: at 10 fps and 60-110 px the fit keeps the pelvis
-on the person but loses the legs, with the frame's brightness fit still confident). Nothing is blanked
-for a person whose boxes do not bound them (:func:`..run._loss.box_bounds_person`: walking on the spot,
-the still head and trunk are in the people finder's background)."""
+on the person but loses the legs, with the frame's brightness fit still confident)."""
 
 from __future__ import annotations
 
@@ -14,7 +12,7 @@ import numpy as np
 from ...conventions import JOINT_NAMES, KEYPOINT_NAMES
 from .._shared import LIMBS, limb_names
 from ..run._buffers import TrackBuffers
-from ..run._loss import box_bounds_person, off_person
+from ..run._loss import off_person
 
 if TYPE_CHECKING:
     from ...people import PersonTrack
@@ -41,8 +39,6 @@ def blank_off_person(buffers: TrackBuffers, person: PersonTrack, share: float) -
     """Forget (NaN, confidence 0, lost) every tracked frame whose pelvis or head is off ``person``'s box
     grown by ``share`` of its height, or where the person is not seen; returns how many frames."""
     n = 0
-    if not box_bounds_person(person):
-        return n
     for t in np.flatnonzero(~buffers.lost):
         pelvis = buffers.keypoints[t, _PELVIS]
         if np.isfinite(pelvis).all() and _off(buffers.keypoints[t, _TRUNK], person.box_at(int(t)), share):
@@ -57,8 +53,6 @@ def blank_limbs_off_person(buffers: TrackBuffers, person: PersonTrack, share: fl
     whose elbow or wrist (knee or ankle) is off ``person``'s box grown by ``share`` of its height; each
     takes ``confidence_cost`` off its frame's confidence. Returns the limb-frames per limb name."""
     counts = dict.fromkeys(limb_names(), 0)
-    if not box_bounds_person(person):
-        return counts
     for t in np.flatnonzero(~buffers.lost):
         box = person.box_at(int(t))
         n = 0

@@ -1,25 +1,16 @@
 """When the track is lost: a replaceable rule that watches each frame's confidence and, where the person
-is known (:mod:`vid2gait.people`) and their boxes bound them (:func:`box_bounds_person`), whether the
-model is still on that person."""
+is known (:mod:`vid2gait.people`), whether the model is still on that person."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from .._options import LossOptions
 
-if TYPE_CHECKING:
-    from ...people import PeopleOptions, PersonTrack
-
-__all__ = ["LossRule", "LowConfidence", "OffPerson", "STILL_PART_WIDTH", "box_bounds_person", "off_person"]
-
-#: the widest part of a person that can stand still on its pixels (body heights): the shoulders seen
-#: from the front, 0.23-0.26 of the stature (side view: the trunk, 0.15-0.2); a part that moves less
-#: than this over half the people finder's background window is in its median
-STILL_PART_WIDTH = 0.25
+__all__ = ["LossRule", "LowConfidence", "OffPerson", "off_person"]
 
 
 class LossRule(Protocol):
@@ -55,24 +46,6 @@ class LowConfidence:
 
     def _bad(self, frame: int, confidence: float, pelvis: np.ndarray | None) -> bool:
         return confidence < self.threshold
-
-
-def box_bounds_person(person: PersonTrack, options: PeopleOptions | None = None) -> bool:
-    """Whether ``person``'s boxes bound their whole body, so a model point off the box is off the person.
-
-    The people finder's box is its foreground blob against a median background of ``bg_samples`` frames
-    ``bg_sample_s`` apart: a part that covers its pixels for over half of those samples is background, and
-    the box holds only the parts that move. A person who travels less than :data:`STILL_PART_WIDTH`
-    heights in half that window (walking on the spot, a treadmill: the head and trunk stay put) has boxes
-    of their legs alone, heads 30-90 px below the head on render-person's walk on the spot.
-    """
-    from ...people import PeopleOptions
-
-    opts = options or PeopleOptions()
-    if person.duration_s <= 0.0:
-        return False
-    half_window_s = 0.5 * (opts.bg_samples - 1) * opts.bg_sample_s
-    return person.travel_heights / person.duration_s * half_window_s >= STILL_PART_WIDTH
 
 
 def off_person(pelvis: np.ndarray, box: np.ndarray | None, share: float) -> bool:

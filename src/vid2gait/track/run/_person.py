@@ -19,7 +19,7 @@ from ..init._person import person_guide
 from ._ahead import Pyramids
 from ._buffers import TrackBuffers
 from ._loop import FrameLoop
-from ._loss import LossRule, LowConfidence, OffPerson, box_bounds_person
+from ._loss import LossRule, LowConfidence, OffPerson
 from ._rootbox import box_root
 
 if TYPE_CHECKING:
@@ -50,10 +50,9 @@ def tracks_backward(opts: TrackOptions, frame: int, fps: float) -> bool:
 
 
 def loss_rule(opts: TrackOptions, person: PersonTrack | None, first: int = 0, step: int = 1) -> LossRule:
-    """Low confidence, or (with a chosen person whose boxes bound them, :func:`._loss.box_bounds_person`)
-    the pelvis or head off that person's box: the loss rule of a run whose frame ``u`` is the clip's
-    ``first + step * u``."""
-    if person is None or not box_bounds_person(person):
+    """Low confidence, or (with a chosen person) the pelvis off that person's box: the loss rule of a run
+    whose frame ``u`` is the clip's ``first + step * u``."""
+    if person is None:
         return LowConfidence(opts.loss)
     return OffPerson(opts.loss, lambda u: person.box_at(first + step * u))
 
