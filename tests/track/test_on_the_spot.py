@@ -47,7 +47,7 @@ def test_the_trunk_axis_share_on_a_mask():
 def test_a_walker_on_the_spot_is_held_from_keypoints(on_the_spot):
     video, res = on_the_spot
     person = res.info["person"]
-    assert person["finding"] and person["box_bounds"] is False, person
+    assert person["finding"] and person["box_bounds"] is False and person["in_background"], person
     assert res.info["reinit"] == 0, res.info["reinit"]
     assert int(res.lost.sum()) <= 2, int(res.lost.sum())
     err = np.degrees(res.angles.values[:, _LEGS] - video.truth.values[:, _LEGS])
@@ -58,7 +58,7 @@ def test_a_walker_on_the_spot_is_held_from_keypoints(on_the_spot):
     # the calibration was not run: the silhouettes do not hold the trunk
     refinement = res.info["init_refinement"] or []
     assert not any(r.get("kept") for r in refinement), refinement
-    assert any("off the foreground" in str(r.get("failed", "")) for r in refinement), refinement
+    assert any("part of the clip's background" in str(r.get("failed", "")) for r in refinement), refinement
 
 
 def test_the_calibration_gate_separates_on_the_spot_from_across():

@@ -31,7 +31,7 @@ from ._shared import LIMBS, reported_yaw, warn_lost
 from .foreground import background_levels, silhouettes_once
 from .init import auto_keypoints, calibrated_keypoints, fitted_keypoints, measured_thickness, resolve_init
 from .init._person import find_person, person_guide, person_summary
-from .init._start import MIN_TRUNK_ON_FOREGROUND, trunk_on_foreground
+from .init._start import in_background
 from .post import Tracked, post_stages
 from .post._person import blank_limbs_off_person, blank_off_person
 from .prepare import channel_to_track, load_clip, opened_clip, person_height, working_frames, working_height
@@ -179,9 +179,9 @@ def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
     for stage in post_stages(replace(opts.post, silhouette_check=tracked.masks is not None)):
         with clock.part(f"post {type(stage).__name__}"):
             stage(tracked)
-    if prep.boxed is not None and opts.post.limbs_off_person:  # (after the stages: they read whole limbs)
+    if prep.person is not None and not prep.still and opts.post.limbs_off_person:  # (after the stages)
         tracked.report["person"]["off_person_limbs"] = blank_limbs_off_person(  # type: ignore[index]
-            tracked.buffers, prep.boxed, opts.loss.off_person_share, opts.post.misfit_confidence)
+            tracked.buffers, prep.person, opts.loss.off_person_share, opts.post.misfit_confidence)
     warn_lost(tracked.buffers.lost, outcome.start)
     info = TrackInfo(
         source=clip.source, init=prep.method, init_frame=outcome.start, reinit=outcome.reinit,
@@ -209,7 +209,7 @@ class _Prepared:
     silhouettes: Callable[[], Silhouettes]
     people: People | None = None
     person: PersonTrack | None = None
-    boxed: PersonTrack | None = None  # the person, None where in the background (on the spot: boxes of legs)
+    still: str = ""  # why the person is part of the clip's background ("" if not): no box judges them
 
 
 @dataclass(eq=False)
@@ -239,9 +239,8 @@ def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions, clock: PartCl
     h, w = grey[0].shape
     kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
     masks = clock.timed("background model", silhouettes_once(clip.frames, (w, h)))
-    on = trunk_on_foreground(masks().mask(kp.frame), kp) if person is not None else 1.0  # (on the spot: <0.5)
-    boxed = person if on >= MIN_TRUNK_ON_FOREGROUND else None
-    return _Prepared(kp, method, person_px, wh, grey, factor, masks, people, person, boxed)
+    still = in_background(masks(), kp, person) if person is not None else ""
+    return _Prepared(kp, method, person_px, wh, grey, factor, masks, people, person, still)
 
 
 def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions, clock: PartClock) -> _Initial:
@@ -253,7 +252,8 @@ def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions, clock: PartCloc
     if opts.init.refine_init and calibrate:
         window = max(int(round(opts.init.pass_seconds * float(clip.fps))), opts.init.min_pass_frames)
         track = clock.timed("calibration passes", _pass_tracker(clip, prep.factor, prep.working_height, opts))
-        kp, passes = clock.timed("calibration fit", calibrated_keypoints)(kp, prep.silhouettes, track, window)
+        kp, passes = clock.timed("calibration fit", calibrated_keypoints)(kp, prep.silhouettes, track, window,
+                                                                    prep.still)
         refinement = (refinement or []) + passes
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness, thickness_fit = opts.init.thickness, None
@@ -341,7 +341,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
             logger.info("silhouette check not possible: %s", exc)
             report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if opts.fit.flow_init else None  # type: ignore[attr-defined]
-    person, boxed = prep.person, prep.boxed
+    person, boxed = prep.person, (None if prep.still else prep.person)  # (boxes that bound the person)
     again = clock.timed("reacquire", reacquirer(clip.frames, factor, person)) if opts.loss.reacquire else None
     fo = opts.fit  # the clip's background, once, for the fit's layers and for judging the fit
     layers, judged = fo.layer_noise > 0.0 or fo.silhouette_weight > 0.0, fo.likelihood_reliability
@@ -366,7 +366,7 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
         if masks is not None:
             masks.close()  # (the masks computed ahead stay available)
     off = blank_off_person(buffers, boxed, opts.loss.off_person_share) if boxed is not None else 0
-    report["person"] = person_summary(prep.people, person, off, boxed is not None)
+    report["person"] = person_summary(prep.people, person, off, prep.still)
     tracked = Tracked(buffers, clip.frames, outcome.skeleton, thickness, outcome.yaw,
                       outcome.facing or kp.facing, factor, silhouettes, masks=masks, report=report,
                       fps=clip.fps, start=outcome.start, guessed_start=prep.method == "auto")

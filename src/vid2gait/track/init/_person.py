@@ -87,10 +87,10 @@ def person_guide(person: PersonTrack | None, start: int = 0) -> PersonGuide | No
 
 
 def person_summary(people: People | None, person: PersonTrack | None, off_frames: int,
-                   box_bounds: bool = True) -> dict:
+                   still: str = "") -> dict:
     """``info["person"]``: who was tracked among how many, the frames blanked as off the person, and
-    whether the person's boxes bound them (``box_bounds``; False: the person is part of the clip's
-    background, so no frame or limb was judged off them)."""
+    whether the person's boxes bound them (``box_bounds``; False where the person is part of the clip's
+    background, ``still`` saying why as ``in_background``: no frame or limb was judged off them)."""
     if people is None:
         return {"finding": False}
     out: dict = {"finding": True, "people": len(people), "chosen": None if person is None else person.index}
@@ -98,5 +98,7 @@ def person_summary(people: People | None, person: PersonTrack | None, off_frames
         out.update(walker_score=round(float(person.walker_score), 3), is_walker=bool(person.is_walker),
                    facing=person.facing, first_frame=int(person.frames[0]), last_frame=int(person.frames[-1]),
                    stride_hz=None if not np.isfinite(person.stride_hz) else round(float(person.stride_hz), 3),
-                   off_person_frames=int(off_frames), box_bounds=bool(box_bounds))
+                   off_person_frames=int(off_frames), box_bounds=not still)
+        if still:
+            out["in_background"] = still
     return out

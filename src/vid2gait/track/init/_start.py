@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from ._scene import PersonGuide
 
 __all__ = ["resolve_init", "auto_keypoints", "fitted_keypoints", "calibrated_keypoints", "measured_thickness",
-           "trunk_on_foreground"]
+           "in_background", "trunk_on_foreground"]
 
 logger = logging.getLogger(__name__)
 
@@ -98,23 +98,38 @@ def fitted_keypoints(kp: Keypoints, opts: InitOptions, person: PersonTrack | Non
 
 
 def calibrated_keypoints(kp: Keypoints, silhouettes: Callable[[], Silhouettes],
-                         track: Callable[[Keypoints, int], TrackPass], window: int
+                         track: Callable[[Keypoints, int], TrackPass], window: int, still: str = ""
                          ) -> tuple[Keypoints, list[dict]]:
     """Self-calibrated automatic-initialisation keypoints (working pixels) and each pass's summary
     (:func:`._passes.refine_auto_init`; ``track``: one pass of the tracker's inner run over ``window``
-    frames). A failed fit keeps the keypoints as they are."""
+    frames). A failed fit keeps the keypoints as they are; so does a person part of the background
+    (``still``: why, as :func:`in_background` says; else measured here): the passes would fit the model's
+    outline to the silhouette of their moving parts alone."""
     from ._passes import refine_auto_init
 
     try:
         sil = silhouettes()
-        on = trunk_on_foreground(sil.mask(kp.frame), kp)
-        if on < MIN_TRUNK_ON_FOREGROUND:
-            raise ValueError(f"the initial trunk is off the foreground ({on:.2f} of its axis on it, "
-                             f"{MIN_TRUNK_ON_FOREGROUND} needed): the person is part of the background")
+        still = still or in_background(sil, kp, None)
+        if still:
+            raise ValueError(f"{still}: the person is part of the clip's background")
         return refine_auto_init(kp, sil, track, window=window)
     except (ValueError, TrackingError) as exc:
         logger.info("automatic initialisation not refined: %s", exc)
         return kp, [{"failed": str(exc)}]
+
+
+def in_background(silhouettes: Silhouettes, kp: Keypoints, person: PersonTrack | None) -> str:
+    """Why the person at ``kp`` (working pixels) is part of the clip's background, "" where not: the
+    person finder measured no travel (``facing`` 'none': under 0.3 heights over their track; walking on
+    the spot or standing, their still parts are in its median), or less than
+    :data:`MIN_TRUNK_ON_FOREGROUND` of the initial trunk's axis is on the clip's foreground."""
+    if person is not None and person.facing == "none":
+        return f"the person does not travel ({person.travel_heights:.2f} heights over their track)"
+    on = trunk_on_foreground(silhouettes.mask(kp.frame), kp)
+    if on < MIN_TRUNK_ON_FOREGROUND:
+        return (f"the initial trunk is off the foreground ("
+                f"{on:.2f} of its axis, {MIN_TRUNK_ON_FOREGROUND} needed)")
+    return ""
 
 
 def trunk_on_foreground(mask: np.ndarray, kp: Keypoints) -> float:
