@@ -31,6 +31,7 @@ from ._shared import LIMBS, reported_yaw, warn_lost
 from .foreground import background_levels, silhouettes_once
 from .init import auto_keypoints, calibrated_keypoints, fitted_keypoints, measured_thickness, resolve_init
 from .init._person import find_person, person_guide, person_summary
+from .init._start import in_background
 from .post import Tracked, post_stages
 from .post._person import blank_limbs_off_person, blank_off_person
 from .prepare import channel_to_track, load_clip, opened_clip, person_height, working_frames, working_height
@@ -178,7 +179,7 @@ def _run_clip(video_or_frames: str | os.PathLike | Video | np.ndarray,
     for stage in post_stages(replace(opts.post, silhouette_check=tracked.masks is not None)):
         with clock.part(f"post {type(stage).__name__}"):
             stage(tracked)
-    if prep.person is not None and opts.post.limbs_off_person:  # (after the stages: they read whole limbs)
+    if prep.person is not None and not prep.still and opts.post.limbs_off_person:  # (after the stages)
         tracked.report["person"]["off_person_limbs"] = blank_limbs_off_person(  # type: ignore[index]
             tracked.buffers, prep.person, opts.loss.off_person_share, opts.post.misfit_confidence)
     warn_lost(tracked.buffers.lost, outcome.start)
@@ -208,6 +209,7 @@ class _Prepared:
     silhouettes: Callable[[], Silhouettes]
     people: People | None = None
     person: PersonTrack | None = None
+    still: str = ""  # why the person is part of the clip's background ("" if not): no box judges them
 
 
 @dataclass(eq=False)
@@ -237,7 +239,8 @@ def _prepare(clip: Clip, kp: Keypoints | None, opts: TrackOptions, clock: PartCl
     h, w = grey[0].shape
     kp = Keypoints(kp.points * factor, frame=kp.frame, facing=kp.facing)
     masks = clock.timed("background model", silhouettes_once(clip.frames, (w, h)))
-    return _Prepared(kp, method, person_px, wh, grey, factor, masks, people, person)
+    still = in_background(masks(), kp, person) if person is not None else ""
+    return _Prepared(kp, method, person_px, wh, grey, factor, masks, people, person, still)
 
 
 def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions, clock: PartClock) -> _Initial:
@@ -249,7 +252,8 @@ def _initialise(clip: Clip, prep: _Prepared, opts: TrackOptions, clock: PartCloc
     if opts.init.refine_init and calibrate:
         window = max(int(round(opts.init.pass_seconds * float(clip.fps))), opts.init.min_pass_frames)
         track = clock.timed("calibration passes", _pass_tracker(clip, prep.factor, prep.working_height, opts))
-        kp, passes = clock.timed("calibration fit", calibrated_keypoints)(kp, prep.silhouettes, track, window)
+        kp, passes = clock.timed("calibration fit", calibrated_keypoints)(kp, prep.silhouettes, track, window,
+                                                                    prep.still)
         refinement = (refinement or []) + passes
     skeleton0, pose0 = Skeleton.from_keypoints(kp)
     thickness, thickness_fit = opts.init.thickness, None
@@ -287,14 +291,13 @@ def _pass_tracker(clip: Clip, factor: float, wh: int, opts: TrackOptions
                   ) -> Callable[[Keypoints, int], TrackPass]:
     """One calibration pass: the inner run on the clip up to a frame from keypoints (working pixels), at
     this working height, with the default thickness (the calibration measures the body's against it),
-    no re-acquisition, no silhouette check and no leg fit (the passes measure the flow fit); a hidden
-    limb's frames place it but do not inform it."""
+    no re-acquisition, silhouette check or leg fit (they measure the flow fit); a hidden limb's frames
+    place it but do not inform it."""
     from .init._passes import TrackPass
 
     pass_opts = replace(opts, prepare=replace(opts.prepare, working_height=wh, min_person_height=0.0),
                         init=replace(opts.init, refine_init=False, thickness=1.0, person=None,
-                                     backward=False),
-                        loss=replace(opts.loss, reacquire=False),
+                                     backward=False), loss=replace(opts.loss, reacquire=False),
                         post=replace(opts.post, silhouette_check=False, leg_fit=False))
 
     def track(points: Keypoints, last: int) -> TrackPass:
@@ -338,33 +341,33 @@ def _track_frames(clip: Clip, prep: _Prepared, start: _Initial, opts: TrackOptio
             logger.info("silhouette check not possible: %s", exc)
             report["silhouette_check"] = {"applies": False, "reason": f"failed: {exc}"}
     flow = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_FAST) if opts.fit.flow_init else None  # type: ignore[attr-defined]
-    person = prep.person
+    person, boxed = prep.person, (None if prep.still else prep.person)  # (boxes that bound the person)
     again = clock.timed("reacquire", reacquirer(clip.frames, factor, person)) if opts.loss.reacquire else None
     fo = opts.fit  # the clip's background, once, for the fit's layers and for judging the fit
     layers, judged = fo.layer_noise > 0.0 or fo.silhouette_weight > 0.0, fo.likelihood_reliability
     levels = (clock.timed("background levels", background_levels)(grey, fo.pyramid_levels) if layers or judged
               else None)
     background, scene = (levels if layers else None), (levels if judged else None)
-    root = box_root(opts.fit, person, factor, silhouettes=silhouettes)
-    loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness,
-                     loss=loss_rule(opts, person, root=root, factor=factor),
-                     pyramids=pyramids, masks=masks, guessed_start=prep.method == "auto", progress=progress,
-                     flow=flow, reacquire=again, background=background, scene=scene, root_box=root)
+    root = box_root(opts.fit, boxed, factor, silhouettes=silhouettes)
+    loop = FrameLoop(grey, buffers, opts, factor=factor, thickness=thickness, pyramids=pyramids,
+                     loss=loss_rule(opts, boxed, root=root, factor=factor), masks=masks, root_box=root,
+                     guessed_start=prep.method == "auto", progress=progress, flow=flow, reacquire=again,
+                     background=background, scene=scene)
     n_threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
         outcome = loop.run(kp)
         if tracks_backward(opts, kp.frame, clip.fps):
             report["backward_frames"] = clock.timed("backward", track_backward)(
-                grey, buffers, kp, opts, prep.person, prep.factor, thickness, prep.method == "auto", flow,
+                grey, buffers, kp, opts, boxed, prep.factor, thickness, prep.method == "auto", flow,
                 background, scene, silhouettes)
     finally:
         pyramids.close()
         cv2.setNumThreads(n_threads)
         if masks is not None:
             masks.close()  # (the masks computed ahead stay available)
-    off = blank_off_person(buffers, person, opts.loss.off_person_share) if person is not None else 0
-    report["person"] = person_summary(prep.people, person, off)
+    off = blank_off_person(buffers, boxed, opts.loss.off_person_share) if boxed is not None else 0
+    report["person"] = person_summary(prep.people, person, off, prep.still)
     tracked = Tracked(buffers, clip.frames, outcome.skeleton, thickness, outcome.yaw,
                       outcome.facing or kp.facing, factor, silhouettes, masks=masks, report=report,
                       fps=clip.fps, start=outcome.start, guessed_start=prep.method == "auto",
@@ -379,8 +382,7 @@ def _assemble(clip: Clip, tracked: Tracked, outcome: RunOutcome, info: TrackInfo
     tracked_n = max(len(b.lost) - outcome.start, 1)
     series = AngleSeries(values=b.angles, fps=clip.fps, joint_names=JOINT_NAMES, confidence=b.confidence,
                          root=b.root, facing=tracked.facing)
-    stages = outcome.stages
-    track_s = end - t_init - tracked.check_seconds
+    stages, track_s = outcome.stages, end - t_init - tracked.check_seconds
     stages["other"] = max(track_s - sum(v for k, v in stages.items() if "part of" not in k), 0.0)
     timing = {"seconds": end - t0, "fps": tracked_n / max(end - t0, 1e-9), "init_seconds": t_init - t0,
               "track_fps": tracked_n / max(track_s, 1e-9),

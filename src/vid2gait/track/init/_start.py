@@ -8,13 +8,14 @@ import os
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ...body import Pose, Skeleton
+from ...conventions import KEYPOINT_NAMES
 from ...errors import InputShapeError, TrackingError
 from ...keypoints import Keypoints, read_keypoints
 
 if TYPE_CHECKING:
-    import numpy as np
-
     from ...people import PersonTrack
     from .._options import InitOptions
     from ..foreground import Silhouettes
@@ -22,9 +23,18 @@ if TYPE_CHECKING:
     from ._passes import TrackPass
     from ._scene import PersonGuide
 
-__all__ = ["resolve_init", "auto_keypoints", "fitted_keypoints", "calibrated_keypoints", "measured_thickness"]
+__all__ = ["resolve_init", "auto_keypoints", "fitted_keypoints", "calibrated_keypoints", "measured_thickness",
+           "in_background", "trunk_on_foreground"]
 
 logger = logging.getLogger(__name__)
+
+#: the calibration fits the model's outline to the foreground's: where less than this share of the
+#: initial trunk's axis is foreground, the silhouette is not the person's (a person walking on the spot is
+#: part of the clip's background: render-person's walk on the spot 0.0-0.44 at frame 0, seeds 0-3; walking
+#: across 0.88-1.0 in every frame) and the passes would pull the model onto what is left, the legs
+MIN_TRUNK_ON_FOREGROUND = 0.6
+_TRUNK_AXIS = (KEYPOINT_NAMES.index("pelvis"), KEYPOINT_NAMES.index("neck"))
+_AXIS_SAMPLES = 25  # points sampled along the trunk's axis, pelvis to neck
 
 
 def resolve_init(init: Keypoints | str | os.PathLike | None, clip: Clip) -> Keypoints | None:
@@ -88,18 +98,47 @@ def fitted_keypoints(kp: Keypoints, opts: InitOptions, person: PersonTrack | Non
 
 
 def calibrated_keypoints(kp: Keypoints, silhouettes: Callable[[], Silhouettes],
-                         track: Callable[[Keypoints, int], TrackPass], window: int
+                         track: Callable[[Keypoints, int], TrackPass], window: int, still: str = ""
                          ) -> tuple[Keypoints, list[dict]]:
     """Self-calibrated automatic-initialisation keypoints (working pixels) and each pass's summary
     (:func:`._passes.refine_auto_init`; ``track``: one pass of the tracker's inner run over ``window``
-    frames). A failed fit keeps the keypoints as they are."""
+    frames). A failed fit keeps the keypoints as they are; so does a person part of the background
+    (``still``: why, as :func:`in_background` says; else measured here): the passes would fit the model's
+    outline to the silhouette of their moving parts alone."""
     from ._passes import refine_auto_init
 
     try:
-        return refine_auto_init(kp, silhouettes(), track, window=window)
+        sil = silhouettes()
+        still = still or in_background(sil, kp, None)
+        if still:
+            raise ValueError(f"{still}: the person is part of the clip's background")
+        return refine_auto_init(kp, sil, track, window=window)
     except (ValueError, TrackingError) as exc:
         logger.info("automatic initialisation not refined: %s", exc)
         return kp, [{"failed": str(exc)}]
+
+
+def in_background(silhouettes: Silhouettes, kp: Keypoints, person: PersonTrack | None) -> str:
+    """Why the person at ``kp`` (working pixels) is part of the clip's background, "" where not: the
+    person finder measured no travel (``facing`` 'none': under 0.3 heights over their track; walking on
+    the spot or standing, their still parts are in its median), or less than
+    :data:`MIN_TRUNK_ON_FOREGROUND` of the initial trunk's axis is on the clip's foreground."""
+    if person is not None and person.facing == "none":
+        return f"the person does not travel ({person.travel_heights:.2f} heights over their track)"
+    on = trunk_on_foreground(silhouettes.mask(kp.frame), kp)
+    if on < MIN_TRUNK_ON_FOREGROUND:
+        return (f"the initial trunk is off the foreground ("
+                f"{on:.2f} of its axis, {MIN_TRUNK_ON_FOREGROUND} needed)")
+    return ""
+
+
+def trunk_on_foreground(mask: np.ndarray, kp: Keypoints) -> float:
+    """The share of the trunk's axis (pelvis to neck of ``kp``, working pixels) on the foreground ``mask``
+    (points outside the frame count as off it)."""
+    pts = np.round(np.linspace(kp.points[_TRUNK_AXIS[0]], kp.points[_TRUNK_AXIS[1]], _AXIS_SAMPLES))
+    x, y = pts[:, 0].astype(int), pts[:, 1].astype(int)
+    inside = (x >= 0) & (x < mask.shape[1]) & (y >= 0) & (y < mask.shape[0])
+    return float(np.sum(mask[y[inside], x[inside]]) / _AXIS_SAMPLES)
 
 
 def measured_thickness(silhouettes: Callable[[], Silhouettes], skeleton: Skeleton, pose: Pose,
