@@ -205,10 +205,12 @@ class FitOptions:
     # --- the chosen person's box as a measurement of the root (issue 13, track/run/_rootbox.py): the pelvis
     # keeps its offset in the box within this many box heights (1 sd, a box seen in full; / sqrt(cue
     # confidence) for weaker cues): the pelvis's sway in the box through a stride, 0.02-0.05 heights on
-    # render-person truth and vtest.avi's hand marks; 0: off. On by default (issue 13, with the shadow
-    # sides and the root loss below): vtest.avi's walker on her 78.3 -> 95.7 % of the hand-marked frames,
-    # confidently wrong down on every bench (docs/benchmarks_real.md "The box on by default")
-    root_box_sigma: float = 0.04
+    # render-person truth and vtest.avi's hand marks; 0: off. Off by default: at 0.04 (with the shadow-free
+    # box) vtest.avi's walker is on her in 78 -> 96 % of the hand-marked frames and the sun-and-shade walk
+    # of tests/track/test_reliability.py keeps 0 lost, 100 % on, but render-person walks from automatic
+    # initialisation (CMU 16_15, seeds 0-2) are on the person 77 -> 47 %, confidently wrong 6 -> 18 %
+    # (docs/tracker.md "The person's box as a measurement of the root")
+    root_box_sigma: float = 0.0
     # ... and the scale follows the box's height within this (log scale, 1 sd): the box's height error,
     # 3 % between people boxes and hand marks on vtest.avi, plus the head's and feet's stride bob
     root_box_scale_sigma: float = 0.05
@@ -234,11 +236,11 @@ class FitOptions:
     # ... and (True) a frame whose fitted pelvis is off the box's measured one (beyond the 99.9 % ellipse
     # of the measurement's sd, run/_rootloss.py) counts towards a loss, as one off the person's box: the
     # fit can drift away from a right measurement (render-person seed 0: 0.03 -> 0.31 heights in 12 frames)
-    root_box_loss: bool = True
+    root_box_loss: bool = False
     # ... and (True, with root_box_shadow) the box's sides move in to the person's columns where those
     # beside hold more cast shadow than anything else (run/_shadow.side_columns): in low sun the shadow
     # cast sideways made render-person boxes up to 0.9 heights wide, their centre 0.29 heights off
-    root_box_shadow_sides: bool = True
+    root_box_shadow_sides: bool = False
     # ... and (True) the learnt offset of the pelvis in the box is held to a body's range
     # (run/_rootbox.BODY_OFFSET_RANGE, x within 0.05, y -0.05..+0.07 box heights): an automatic start 0.09
     # heights high (render-person seed 2) learnt -0.10 and the box held the pelvis there
