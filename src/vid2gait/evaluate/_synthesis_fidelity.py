@@ -236,19 +236,7 @@ def synthesis_fidelity(
            "n_trees": int(n_trees), "seed": int(rng)}
     train_pieces = _cut(train.values, pieces, length, gap)
     floor = two_sample_auc([held.values], train_pieces, series.fps, **cut)
-    boot_rng = np.random.default_rng(rng)
-    if not finite:  # nothing to classify: every synthesis diverged, which tells them apart at once
-        auc, auc_boot = 1.0, np.ones(int(n_boot))
-        floor_boot = bootstrap_auc([floor], n_boot=int(n_boot), rng=boot_rng)[:, 0]
-        distances: dict[str, Any] = {}
-        windows = {"held": floor.n_windows[0], "synth": 0, "train": floor.n_windows[1], "blocks": n_blocks}
-    else:
-        test = two_sample_auc([held.values], [s.values for s in finite], series.fps, **cut)
-        boot = bootstrap_auc([test, floor], n_boot=int(n_boot), rng=boot_rng)
-        auc, auc_boot, floor_boot = test.auc, boot[:, 0], boot[:, 1]
-        distances = gait_distances(held, finite)
-        windows = {"held": test.n_windows[0], "synth": test.n_windows[1], "train": floor.n_windows[1],
-                   "blocks": n_blocks}
+    auc, auc_boot, floor_boot, distances, windows = _scored(held, finite, floor, series.fps, cut, n_boot, rng)
     return SynthesisFidelity(
         auc=float(auc), floor=floor.auc, difference=float(auc - floor.auc),
         interval=_interval(auc_boot - floor_boot), auc_interval=_interval(auc_boot),
@@ -256,3 +244,20 @@ def synthesis_fidelity(
         floor_distances=gait_distances(held, [train.with_values(v) for v in train_pieces]),
         out_of_range=float(np.mean(gone)),
         n_train=train.n_frames, n_held=held.n_frames, n_synth=len(sims), windows=windows)
+
+
+def _scored(held: AngleSeries, finite: list[AngleSeries], floor: Any, fps: float, cut: dict, n_boot: int,
+            rng: int) -> tuple[float, np.ndarray, np.ndarray, dict[str, Any], dict]:
+    """The syntheses' AUC against the held-out part, its and the floor's bootstrap replicates, the
+    distances and the window counts (``floor``: the held-out part against the training pieces)."""
+    boot_rng = np.random.default_rng(rng)
+    if not finite:  # nothing to classify: every synthesis diverged, which tells them apart at once
+        floor_boot = bootstrap_auc([floor], n_boot=int(n_boot), rng=boot_rng)[:, 0]
+        windows = {"held": floor.n_windows[0], "synth": 0, "train": floor.n_windows[1],
+                   "blocks": cut["n_blocks"]}
+        return 1.0, np.ones(int(n_boot)), floor_boot, {}, windows
+    test = two_sample_auc([held.values], [s.values for s in finite], fps, **cut)
+    boot = bootstrap_auc([test, floor], n_boot=int(n_boot), rng=boot_rng)
+    windows = {"held": test.n_windows[0], "synth": test.n_windows[1], "train": floor.n_windows[1],
+               "blocks": cut["n_blocks"]}
+    return float(test.auc), boot[:, 0], boot[:, 1], gait_distances(held, finite), windows
