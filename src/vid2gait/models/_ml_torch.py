@@ -138,6 +138,19 @@ def _nll(params, phi, y, mask, counts, lam, linv, sp):  # type: ignore[no-untype
     return per_problem.sum(), ll / counts, per_problem
 
 
+def _nll_closure(params, data):  # type: ignore[no-untyped-def]
+    """L-BFGS's closure: the negative log-likelihood of ``params`` on ``data``, its gradients set anew."""
+
+    def closure():  # type: ignore[no-untyped-def]
+        for p in params:
+            p.grad = None
+        loss = _nll(params, *data)[0]
+        loss.backward()
+        return loss
+
+    return closure
+
+
 def _lbfgs(free, closure, max_iter: int) -> None:  # type: ignore[no-untyped-def]
     import torch
 
@@ -197,14 +210,7 @@ def _densities_from(params, data, start) -> list:  # type: ignore[no-untyped-def
         for p, v in zip(params[2:], start):
             p.copy_(torch.as_tensor(v, dtype=torch.float64))
 
-    def closure():  # type: ignore[no-untyped-def]
-        for p in params:
-            p.grad = None
-        loss = _nll(params, *data)[0]
-        loss.backward()
-        return loss
-
-    _lbfgs(params[2:], closure, DENSITY_ITERS)
+    _lbfgs(params[2:], _nll_closure(params, data), DENSITY_ITERS)
     return [p.detach().clone() for p in params[2:]]
 
 
@@ -303,13 +309,7 @@ def _fit_batch(problems: list[MLProblem], *, n_mix: int, max_iter: int, fix_a: b
     params = [torch.tensor(v, dtype=torch.float64).requires_grad_(True)
               for v in (a_free, eye, *_start_mixtures(s0, int(n_mix)))]
 
-    def closure():  # type: ignore[no-untyped-def]
-        for p in params:
-            p.grad = None
-        loss = _nll(params, *data)[0]
-        loss.backward()
-        return loss
-
+    closure = _nll_closure(params, data)
     _fit_densities(params, data, s0, int(n_mix), starts)
     start = [p.detach().clone() for p in params]
     with torch.no_grad():
