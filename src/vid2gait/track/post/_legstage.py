@@ -18,7 +18,7 @@ from ._gaitprior import LEG_JOINTS, load_gait_prior
 from ._legfit import LegFit, LegFitParams, fit_legs
 from ._legfront import front_evidence
 from ._legswap import _LEG_KP, _LEG_LIMBS, LegSwapParams, stretch_labels, swap_legs
-from ._shadow import frame_shadows
+from ._shadow import solid_foreground
 from ._swapstage import SwapLegs, _frame_facing
 
 if TYPE_CHECKING:
@@ -138,7 +138,7 @@ def _person_box(tracked: Tracked):
 
 def _solid_foreground(tracked: Tracked):
     """``foreground(t)``: frame ``t``'s foreground mask (working size) less the cast shadows near the
-    figure (:func:`._shadow.frame_shadows`)."""
+    figure (:func:`._shadow.solid_foreground`)."""
     sil = tracked.silhouettes()
     b = tracked.buffers
     g = tracked.skeleton.geometry if tracked.skeleton is not None else {}
@@ -147,8 +147,6 @@ def _solid_foreground(tracked: Tracked):
     def foreground(t: int) -> np.ndarray:
         whole = tracked.masks(t) if tracked.masks is not None else sil.foreground(t)
         x, y, _, s = np.asarray(b.root[t], dtype=float) * [tracked.factor, tracked.factor, 1, tracked.factor]
-        half = int(reach * s) + 1
-        window = (int(x) - half, int(y) - half, int(x) + half + 1, int(y) + half + 1)
-        return whole & ~frame_shadows(sil.frames[t], sil.background, whole, sil.gain, window)
+        return solid_foreground(sil, t, whole, (x, y), int(reach * s) + 1)
 
     return foreground

@@ -12,10 +12,15 @@ foreground around her feet that is not her 0.77-0.98.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import cv2
 import numpy as np
 
-__all__ = ["SHADOW_CHROMA_MAX", "SHADOW_DIMMING_MIN", "frame_shadows", "shadow_mask"]
+if TYPE_CHECKING:
+    from ..foreground import Silhouettes
+
+__all__ = ["SHADOW_CHROMA_MAX", "SHADOW_DIMMING_MIN", "frame_shadows", "shadow_mask", "solid_foreground"]
 
 #: a shadow dims the background at most to this share of its brightness: soft daylight shadows dim by
 #: 5-30 % (vtest's 0.77-0.98); a dark garment on pale ground is far darker (vtest's jeans: at most 0.64)
@@ -63,3 +68,13 @@ def frame_shadows(frame: np.ndarray, background: np.ndarray, foreground: np.ndar
     out[y0:y1, x0:x1] = shadow_mask(colour[y0:y1, x0:x1], np.asarray(background)[y0:y1, x0:x1],
                                     foreground[y0:y1, x0:x1])
     return out
+
+
+def solid_foreground(silhouettes: Silhouettes, k: int, whole: np.ndarray,
+                     centre: np.ndarray | tuple[float, float], half: int) -> np.ndarray:
+    """Frame ``k``'s foreground ``whole`` less its cast shadows (:func:`frame_shadows`) within ``half`` px
+    of ``centre`` (x, y, working px): only around the figure, where its limbs can lie."""
+    cx, cy = int(centre[0]), int(centre[1])
+    window = (cx - half, cy - half, cx + half + 1, cy + half + 1)
+    sil = silhouettes
+    return whole & ~frame_shadows(sil.frames[k], sil.background, whole, sil.gain, window)

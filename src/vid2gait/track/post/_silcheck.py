@@ -56,7 +56,7 @@ from ...body import Pose, Skeleton
 from .._result import TrackResult
 from .._shared import LIMBS
 from ..foreground import Silhouettes, working_colour
-from ._shadow import frame_shadows
+from ._shadow import solid_foreground
 from ._silscores import _Body, _judge_frame
 
 __all__ = ["ON_FOREGROUND_MIN", "UNCOVERED_MAX", "SilhouetteCheck", "TrackedPoses", "limb_misfit"]
@@ -276,9 +276,7 @@ def limb_misfit(frames: np.ndarray, track: TrackedPoses | TrackResult | None, *,
         solid = None
         if shadows:
             # (only around the figure: its limbs' cores lie within a person height of the pelvis)
-            cx, cy, half = int(pose.position[0]), int(pose.position[1]), int(body.reach_length * pose.scale)
-            window = (cx - half, cy - half, cx + half + 1, cy + half + 1)
-            solid = whole & ~frame_shadows(sil.frames[k], sil.background, whole, sil.gain, window)
+            solid = solid_foreground(sil, k, whole, pose.position, int(body.reach_length * pose.scale))
         _judge_frame(body, k, pose, track.known[k], whole, size, ground, on_fg, uncov, visible, clip_stats,
                      region, solid)
     far_share, trunk_on, area_ratio = clip_stats
